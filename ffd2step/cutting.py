@@ -1,0 +1,176 @@
+"""Cutting polygons by knot planes (paper Sect. 3.2; DESIGN note 7).
+
+Every convex polygon is cut by the knot planes of u, then v, then w, so that each
+sub-polygon lies in one knot box. The paper walks a cycle-linked list per polygon
+(Sect. 3.2.2); here the same result comes from arrays:
+
+1. Every vertex gets a *level* along the axis: ``2s`` on breakpoint ``s``, ``2s+1``
+   strictly between breakpoints ``s`` and ``s+1``. A vertex within the snap distance
+   of a plane is put on it (the singular cases of Fig. 4b and Fig. 5).
+2. Each undirected mesh edge is intersected with the planes strictly between its
+   end levels *once*, from its lower-indexed end, so both polygons that share the
+   edge get bit-identical points (one shared vertex): the cut mesh stays conforming.
+3. The piece of a convex polygon in slab ``o`` (odd level) is its corners with level
+   in ``[o-1, o+1]``, in cyclic order. A polygon lying in a plane goes to one side.
+
+No piece is 0-area or has a 0-length edge: points closer than the snap distance to
+a plane are on it, so every new edge is at least that long along the cut axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import polygons as pg
+from .lattice import Lattice
+
+
+@dataclass
+class CutMesh:
+    """The sub-polygons, each inside one knot box.
+
+    vertices : (n, 3) float
+        Pre-image points: the input vertices (snapped onto knot planes where
+        within the snap distance) followed by the intersection points.
+    indices, offsets : ragged sub-polygons, winding of their source polygon
+    box : (q, 3) int, knot-span indices (i, j, k) of each sub-polygon's box
+    source : (q,) int, the input polygon each sub-polygon came from
+    input_vertex_count : int, vertices [0, input_vertex_count) are input vertices
+    """
+
+    vertices: np.ndarray
+    indices: np.ndarray
+    offsets: np.ndarray
+    box: np.ndarray
+    source: np.ndarray
+    input_vertex_count: int
+
+    @property
+    def count(self) -> int:
+        return len(self.offsets) - 1
+
+
+def cut(
+    vertices: np.ndarray,
+    indices: np.ndarray,
+    offsets: np.ndarray,
+    lattice: Lattice,
+    snap: float,
+) -> CutMesh:
+    """Cut convex polygons by all knot planes of ``lattice``.
+
+    vertices : (n, 3) float, inside the lattice's box
+    snap : float, absolute snap distance (see :func:`tolerances.snap_distance`)
+    """
+    verts = np.array(vertices, dtype=float, copy=True)
+    source = np.arange(len(offsets) - 1)
+    slabs = np.zeros((len(offsets) - 1, 3), dtype=np.int64)
+    for axis in range(3):
+        breaks = lattice.breakpoints(axis)
+        verts, indices, offsets, piece_slab, parent = _cut_axis(verts, indices, offsets, axis, breaks, snap)
+        source = source[parent]
+        slabs = slabs[parent]
+        slabs[:, axis] = piece_slab
+    box = np.stack([lattice.span_of_interval(a)[slabs[:, a]] for a in range(3)], axis=1)
+    return CutMesh(verts, indices, offsets, box, source, len(vertices))
+
+
+def vertex_levels(coord: np.ndarray, breaks: np.ndarray) -> np.ndarray:
+    """Level of each coordinate: 2s on breakpoint s, 2s+1 between s and s+1 (exact test).
+
+    coord : (n,) float, already snapped; breaks : (m,) float sorted  ->  (n,) int
+    """
+    idx = np.searchsorted(breaks, coord, side="left")
+    on = (idx < len(breaks)) & (breaks[np.minimum(idx, len(breaks) - 1)] == coord)
+    return np.where(on, 2 * idx, 2 * idx - 1)
+
+
+def snap_to_planes(coord: np.ndarray, breaks: np.ndarray, snap: float) -> np.ndarray:
+    """Put coordinates within ``snap`` of a breakpoint exactly on it. (n,) -> (n,)"""
+    idx = np.clip(np.searchsorted(breaks, coord), 1, len(breaks) - 1)
+    lo, hi = breaks[idx - 1], breaks[idx]
+    nearest = np.where(coord - lo <= hi - coord, lo, hi)
+    return np.where(np.abs(coord - nearest) <= snap, nearest, coord)
+
+
+def _cut_axis(verts, indices, offsets, axis, breaks, snap):
+    """One pass: returns (vertices, indices, offsets, slab of each piece, parent polygon)."""
+    verts[:, axis] = snap_to_planes(verts[:, axis], breaks, snap)
+    level = vertex_levels(verts[:, axis], breaks)
+    nv = len(verts)
+
+    # --- 2. intersections, once per undirected edge ----------------------------
+    edges = pg.directed_edges(indices, offsets)
+    keys = pg.edge_keys(edges, nv)
+    ukeys, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+    a = np.minimum(edges[first, 0], edges[first, 1])
+    b = np.maximum(edges[first, 0], edges[first, 1])
+    la, lb = level[a], level[b]
+    lo_l, hi_l = np.minimum(la, lb), np.maximum(la, lb)
+    s_first, s_last = lo_l // 2 + 1, (hi_l - 1) // 2
+    ncross = np.maximum(s_last - s_first + 1, 0)
+    start = pg.offsets_from_sizes(ncross)
+    total = int(start[-1])
+    e_of = np.repeat(np.arange(len(ukeys)), ncross)
+    r = np.arange(total) - start[e_of]
+    ascending = la[e_of] < lb[e_of]
+    s = np.where(ascending, s_first[e_of] + r, s_last[e_of] - r)  # ordered from a to b
+    ca, cb = verts[a[e_of], axis], verts[b[e_of], axis]
+    t = (breaks[s] - ca) / (cb - ca)
+    pa, pb = verts[a[e_of]], verts[b[e_of]]
+    new_pts = pa + t[:, None] * (pb - pa)
+    new_pts[:, axis] = breaks[s]
+    verts = np.concatenate([verts, new_pts])
+    level = np.concatenate([level, 2 * s])
+
+    # --- insert the points into each polygon's corner cycle --------------------
+    e_c = inv.ravel()
+    cnt = ncross[e_c]
+    forward = edges[:, 0] == a[e_c]
+    new_size = 1 + cnt
+    out_start = pg.offsets_from_sizes(new_size)
+    corner_of = np.repeat(np.arange(len(indices)), new_size)
+    rr = np.arange(out_start[-1]) - out_start[corner_of]  # 0 = the corner itself
+    ins = rr - 1
+    e_r = e_c[corner_of]
+    inserted = nv + start[e_r] + np.where(forward[corner_of], ins, cnt[corner_of] - 1 - ins)
+    new_indices = np.where(rr == 0, indices[corner_of], inserted)
+    poly = pg.polygon_of_corner(offsets)
+    new_offsets = pg.offsets_from_sizes(np.bincount(poly[corner_of], minlength=len(offsets) - 1))
+
+    # --- 3. pieces: corners with level in [o-1, o+1] ---------------------------
+    lev_c = level[new_indices]
+    npoly = len(new_offsets) - 1
+    l0 = np.minimum.reduceat(lev_c, new_offsets[:-1])
+    l1 = np.maximum.reduceat(lev_c, new_offsets[:-1])
+    top = 2 * (len(breaks) - 1)
+    o_first = np.where(l0 % 2 == 1, l0, l0 + 1)
+    o_last = np.where(l1 % 2 == 1, l1, l1 - 1)
+    flat = l0 == l1
+    in_plane = flat & (l0 % 2 == 0)
+    # a polygon lying in a knot plane goes to the box above it (below at the top end)
+    o_plane = np.where(l0 + 1 < top, l0 + 1, l0 - 1)
+    o_first = np.where(in_plane, o_plane, o_first)
+    o_last = np.where(in_plane, o_plane, o_last)
+    npieces = (o_last - o_first) // 2 + 1
+
+    piece_poly = np.repeat(np.arange(npoly), npieces)
+    piece_o = o_first[piece_poly] + 2 * (np.arange(len(piece_poly)) - np.repeat(pg.offsets_from_sizes(npieces)[:-1], npieces))
+    psize = pg.sizes(new_offsets)[piece_poly]
+    row_piece = np.repeat(np.arange(len(piece_poly)), psize)
+    row_corner = np.repeat(new_offsets[piece_poly], psize) + (
+        np.arange(int(psize.sum())) - np.repeat(pg.offsets_from_sizes(psize)[:-1], psize)
+    )
+    lv = lev_c[row_corner]
+    o_r = piece_o[row_piece]
+    keep = (lv >= o_r - 1) & (lv <= o_r + 1) | in_plane[piece_poly][row_piece]
+    piece_indices = new_indices[row_corner[keep]]
+    piece_sizes = np.bincount(row_piece[keep], minlength=len(piece_poly))
+    ok = piece_sizes >= 3
+    piece_offsets = pg.offsets_from_sizes(piece_sizes)
+    if not np.all(ok):
+        piece_indices, piece_offsets = pg.select(piece_indices, piece_offsets, ok)
+    slab = (piece_o[ok] - 1) // 2
+    return verts, piece_indices, piece_offsets, slab, piece_poly[ok]

@@ -1,0 +1,100 @@
+"""Bézier control points by sampling and interpolation (paper Sect. 3.4, Eq. 3 and 4; DESIGN notes 5-6).
+
+A tensor-product Bézier surface of bidegree (p, q) is fixed by its values at the
+equispaced samples ``(i/p, j/q)``. The paper solves Eq. (3) along one direction
+and Eq. (4) along the other with the constant inverse matrices ``B_k^{-1}``;
+both stages together are one ``einsum``, batched over every group of one bidegree.
+Samples are evaluated with the *group's* knot box (generalized de Boor-Cox,
+Sect. 3.4.2), since a group's bounding rectangle may stick out of its box.
+
+Edges (note 6): the image of a segment ``(1-t) A + t B`` in one knot box is a
+Bézier curve of degree ``Σ k_m`` over the axes where ``B - A`` is non-zero; its end
+control points are set to the vertex images, so curves and vertices agree bit for bit.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from math import comb
+
+import numpy as np
+
+from .lattice import Lattice
+
+
+def bernstein_basis(degree: int, t: np.ndarray) -> np.ndarray:
+    """All Bernstein polynomials of a degree at parameters: t (...) -> (..., degree+1)."""
+    t = np.asarray(t, dtype=float)[..., None]
+    r = np.arange(degree + 1)
+    binom = np.array([comb(degree, int(j)) for j in r], dtype=float)
+    return binom * t**r * (1 - t) ** (degree - r)
+
+
+@lru_cache(maxsize=None)
+def bernstein_matrix(degree: int) -> np.ndarray:
+    """B_k of Eq. (3): ``B[i, r] = B_r^k(i/k)``. (k+1, k+1) float."""
+    return bernstein_basis(degree, np.arange(degree + 1) / max(degree, 1))
+
+
+@lru_cache(maxsize=None)
+def bernstein_inverse(degree: int) -> np.ndarray:
+    """B_k^{-1}, precomputed once per degree (the paper keeps k <= 12). (k+1, k+1) float."""
+    inv = np.linalg.inv(bernstein_matrix(degree))
+    inv.flags.writeable = False
+    return inv
+
+
+def bernstein_eval(poles: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Evaluate Bézier curves. poles : (..., d+1, 3); t : (s,)  ->  (..., s, 3)"""
+    basis = bernstein_basis(poles.shape[-2] - 1, t)  # (s, d+1)
+    return np.einsum("sr,...rx->...sx", basis, poles)
+
+
+def surface_eval(poles: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Evaluate one Bézier surface at points. poles : (p+1, q+1, 3); u, v : (s,) -> (s, 3)"""
+    bu = bernstein_basis(poles.shape[0] - 1, u)
+    bv = bernstein_basis(poles.shape[1] - 1, v)
+    return np.einsum("sa,sb,abx->sx", bu, bv, poles)
+
+
+def interpolate_surfaces(
+    lattice: Lattice,
+    corner: np.ndarray,
+    du: np.ndarray,
+    dv: np.ndarray,
+    box: np.ndarray,
+    bidegree: tuple[int, int],
+) -> np.ndarray:
+    """Control points of the images of parallelograms of one bidegree (Eq. 3-4).
+
+    corner : (g, 3) float, the point at (u, v) = (0, 0)
+    du, dv : (g, 3) float, the parallelogram's sides (u and v from 0 to 1)
+    box : (g, 3) int, knot box of each group
+    Returns (g, p+1, q+1, 3) float.
+    """
+    p, q = bidegree
+    u = np.arange(p + 1) / max(p, 1)
+    v = np.arange(q + 1) / max(q, 1)
+    pts = corner[:, None, None, :] + u[None, :, None, None] * du[:, None, None, :] + v[None, None, :, None] * dv[:, None, None, :]
+    spans = np.broadcast_to(box[:, None, None, :], pts.shape)
+    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
+    return np.einsum("ia,gabx,jb->gijx", bernstein_inverse(p), samples, bernstein_inverse(q), optimize=True)
+
+
+def interpolate_segments(
+    lattice: Lattice,
+    start: np.ndarray,
+    end: np.ndarray,
+    box: np.ndarray,
+    degree: int,
+) -> np.ndarray:
+    """Control points of the images of segments of one degree (note 6).
+
+    start, end : (e, 3) float pre-image end points; box : (e, 3) int
+    Returns (e, degree+1, 3) float (end poles still to be pinned to vertex images).
+    """
+    t = np.arange(degree + 1) / max(degree, 1)
+    pts = start[:, None, :] + t[None, :, None] * (end - start)[:, None, :]
+    spans = np.broadcast_to(box[:, None, :], pts.shape)
+    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
+    return np.einsum("ia,eax->eix", bernstein_inverse(degree), samples)

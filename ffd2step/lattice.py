@@ -1,0 +1,278 @@
+"""The trivariate B-spline lattice (paper Sect. 3.1, Eq. 1 and 2; DESIGN notes 1-2).
+
+A :class:`Lattice` is a B-spline volume ``R(u, v, w)`` with per-axis degree and
+control-point count and clamped knot vectors in world coordinates. The identity
+construction (:func:`identity_lattice`) puts the control points at the Greville
+abscissae of uniform clamped knots, so ``R(x) = x``: local coordinates are world
+coordinates and the Jacobian is the identity (paper Sect. 3.1.3, Eq. 2).
+
+Inside one knot box the volume is a polynomial (a Bézier volume). Evaluating with
+a fixed box (``spans=``) evaluates that polynomial anywhere, inside or outside the
+box: the paper's "generalized de Boor-Cox" (Sect. 3.4.2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import LatticeError
+
+#: Points evaluated per chunk, bounding temporary memory (~650 bytes per point at 2x2x2).
+_CHUNK = 65536
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """A B-spline volume.
+
+    Attributes
+    ----------
+    degree : (3,) int
+        Degrees (ku, kv, kw).
+    knots : tuple of three (n_a + k_a + 1,) float
+        Clamped, non-decreasing knot vectors in world coordinates.
+    control_points : (nu, nv, nw, 3) float
+        Control points, index order [i][j][k].
+    """
+
+    degree: tuple[int, int, int]
+    knots: tuple[np.ndarray, np.ndarray, np.ndarray]
+    control_points: np.ndarray
+
+    def __post_init__(self) -> None:
+        validate(self.degree, self.knots, self.control_points, min_degree=0)
+
+    @property
+    def counts(self) -> tuple[int, int, int]:
+        """Control-point counts (nu, nv, nw)."""
+        return tuple(int(n) for n in self.control_points.shape[:3])  # type: ignore[return-value]
+
+    @property
+    def box(self) -> np.ndarray:
+        """(2, 3) float: the parameter domain, ``[U[k], U[n]]`` per axis."""
+        return np.array(
+            [[t[k], t[len(t) - k - 1]] for t, k in zip(self.knots, self.degree)]
+        ).T
+
+    def breakpoints(self, axis: int) -> np.ndarray:
+        """(m,) float: the distinct knot values of one axis inside the domain, ends included."""
+        t, k = self.knots[axis], self.degree[axis]
+        return np.unique(t[k : len(t) - k])
+
+    def span_of_interval(self, axis: int) -> np.ndarray:
+        """(m-1,) int: the knot-span index i (t[i] < t[i+1]) of each interval between breakpoints."""
+        t, k = self.knots[axis], self.degree[axis]
+        idx = np.nonzero(t[1:] > t[:-1])[0]
+        return idx[(idx >= k) & (idx < len(t) - k - 1)]
+
+    def find_spans(self, points: np.ndarray) -> np.ndarray:
+        """The knot box containing each point (the last box is closed).
+
+        points : (n, 3) float  ->  (n, 3) int span indices
+        """
+        points = np.asarray(points, dtype=float)
+        out = np.empty(points.shape, dtype=np.int64)
+        for a in range(3):
+            t, k = self.knots[a], self.degree[a]
+            n = len(t) - k - 1
+            s = np.searchsorted(t, points[:, a], side="right") - 1
+            out[:, a] = np.clip(s, k, n - 1)
+            # Repeated knots: searchsorted lands on the last of equal knots, which is
+            # the non-empty span; clipping keeps the right end in the last span.
+        return out
+
+    def evaluate(self, points: np.ndarray, spans: np.ndarray | None = None) -> np.ndarray:
+        """Evaluate R at many points.
+
+        points : (n, 3) float
+        spans : (n, 3) or (3,) int, optional
+            Evaluate the polynomial of these knot boxes (generalized de Boor-Cox,
+            paper Sect. 3.4.2); by default the box containing each point.
+        Returns (n, 3) float.
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if spans is None:
+            spans = self.find_spans(points)
+        spans = np.broadcast_to(np.asarray(spans, dtype=np.int64), points.shape)
+        out = np.empty_like(points)
+        for lo in range(0, len(points), _CHUNK):
+            sl = slice(lo, lo + _CHUNK)
+            out[sl] = self._evaluate_chunk(points[sl], spans[sl])
+        return out
+
+    def _evaluate_chunk(self, points: np.ndarray, spans: np.ndarray) -> np.ndarray:
+        ku, kv, kw = self.degree
+        nu = basis_functions(self.knots[0], ku, spans[:, 0], points[:, 0])
+        nv = basis_functions(self.knots[1], kv, spans[:, 1], points[:, 1])
+        nw = basis_functions(self.knots[2], kw, spans[:, 2], points[:, 2])
+        iu = spans[:, 0, None] - ku + np.arange(ku + 1)
+        iv = spans[:, 1, None] - kv + np.arange(kv + 1)
+        iw = spans[:, 2, None] - kw + np.arange(kw + 1)
+        cp = self.control_points[iu[:, :, None, None], iv[:, None, :, None], iw[:, None, None, :]]
+        return np.einsum("na,nb,nc,nabcx->nx", nu, nv, nw, cp, optimize=True)
+
+    def derivative(self, axis: int) -> Lattice:
+        """The partial derivative dR/d(axis) as a B-spline volume of one degree less."""
+        k = self.degree[axis]
+        if k == 0:
+            raise LatticeError("cannot differentiate a degree-0 axis")
+        t = self.knots[axis]
+        p = np.moveaxis(self.control_points, axis, 0)
+        denom = (t[k + 1 : len(t) - 1] - t[1 : len(t) - k - 1]).reshape((-1,) + (1,) * 3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = np.where(denom > 0, k * (p[1:] - p[:-1]) / np.where(denom > 0, denom, 1), 0.0)
+        degree = list(self.degree)
+        degree[axis] = k - 1
+        knots = list(self.knots)
+        knots[axis] = t[1:-1]
+        return Lattice(tuple(degree), tuple(knots), np.ascontiguousarray(np.moveaxis(q, 0, axis)))
+
+    def jacobian_determinant(self, points: np.ndarray, spans: np.ndarray | None = None) -> np.ndarray:
+        """det(dR/dx) at points: (n, 3) float -> (n,) float."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if spans is None:
+            spans = self.find_spans(points)
+        cols = []
+        for a in range(3):
+            d = self.derivative(a)
+            s = np.array(spans, dtype=np.int64, copy=True)
+            s[..., a] -= 1  # the derivative's knot vector lost its first knot
+            cols.append(d.evaluate(points, s))
+        return np.linalg.det(np.stack(cols, axis=-1))
+
+
+def basis_functions(knots: np.ndarray, degree: int, span: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The degree+1 non-zero B-spline basis functions of ``span`` at ``x`` (Cox-de Boor).
+
+    The Piegl-Tiller algorithm A2.2, vectorized over points. With ``x`` outside
+    the span it evaluates that span's polynomial pieces there (generalized de Boor-Cox).
+
+    knots : (m,) float; span : (n,) int; x : (n,) float  ->  (n, degree+1) float
+    """
+    n = len(x)
+    basis = np.zeros((n, degree + 1))
+    basis[:, 0] = 1.0
+    left = np.zeros((n, degree + 1))
+    right = np.zeros((n, degree + 1))
+    for j in range(1, degree + 1):
+        left[:, j] = x - knots[span + 1 - j]
+        right[:, j] = knots[span + j] - x
+        saved = np.zeros(n)
+        for r in range(j):
+            temp = basis[:, r] / (right[:, r + 1] + left[:, j - r])
+            basis[:, r] = saved + right[:, r + 1] * temp
+            saved = left[:, j - r] * temp
+        basis[:, j] = saved
+    return basis
+
+
+def clamped_uniform_knots(lo: float, hi: float, count: int, degree: int) -> np.ndarray:
+    """DESIGN note 1: k+1 copies of lo, lo + j*h (j = 1..n-k-1), k+1 copies of hi."""
+    h = (hi - lo) / (count - degree)
+    interior = lo + h * np.arange(1, count - degree)
+    return np.concatenate([np.full(degree + 1, lo), interior, np.full(degree + 1, hi)])
+
+
+def greville(knots: np.ndarray, degree: int) -> np.ndarray:
+    """Greville abscissae g_i = mean(t[i+1 .. i+k]); for degree 0 the span midpoints."""
+    count = len(knots) - degree - 1
+    if degree == 0:
+        return 0.5 * (knots[:-1] + knots[1:])
+    idx = np.arange(count)[:, None] + 1 + np.arange(degree)
+    return knots[idx].mean(axis=1)
+
+
+def identity_lattice(
+    bounds: np.ndarray,
+    degree: tuple[int, int, int] = (2, 2, 2),
+    counts: tuple[int, int, int] = (4, 4, 4),
+    margin: float = 0.0,
+) -> Lattice:
+    """The end-interpolating identity lattice over a box (paper Sect. 3.1.3, DESIGN note 1).
+
+    bounds : (2, 3) float
+        Box corners [min, max]. An axis of zero extent gets a small one so the
+        knot vector is valid (a flat mesh).
+    margin : float
+        Enlarge the box by this fraction of each axis' extent on every side.
+    """
+    degree = tuple(int(k) for k in degree)
+    counts = tuple(int(n) for n in counts)
+    for k, n in zip(degree, counts):
+        if k < 1:
+            raise LatticeError(f"degree must be at least 1, got {k}")
+        if n <= k:
+            raise LatticeError(f"control-point count {n} must exceed the degree {k}")
+    if margin < 0:
+        raise LatticeError(f"margin must not be negative, got {margin}")
+    bounds = np.asarray(bounds, dtype=float).reshape(2, 3)
+    if not np.all(np.isfinite(bounds)):
+        raise LatticeError("the box has non-finite coordinates")
+    lo, hi = bounds[0].copy(), bounds[1].copy()
+    extent = hi - lo
+    diag = float(np.linalg.norm(extent))
+    flat = extent <= 1e-9 * max(diag, 1.0)
+    pad = np.where(flat, 0.5e-3 * max(diag, 1.0), margin * extent)
+    lo, hi = lo - pad, hi + pad
+    knots = tuple(clamped_uniform_knots(lo[a], hi[a], counts[a], degree[a]) for a in range(3))
+    g = [greville(knots[a], degree[a]) for a in range(3)]
+    cp = np.stack(np.meshgrid(*g, indexing="ij"), axis=-1)
+    validate(degree, knots, cp)
+    return Lattice(degree, knots, cp)  # type: ignore[arg-type]
+
+
+def validate(degree, knots, control_points, min_degree: int = 1) -> None:
+    """Raise :class:`LatticeError` naming the first fault of a lattice definition.
+
+    User lattices need degree >= 1 and interior knots of multiplicity <= degree
+    (so the volume is continuous and faces meet across knot planes); derivative
+    volumes built internally pass ``min_degree=0``.
+    """
+    if len(degree) != 3 or len(knots) != 3:
+        raise LatticeError("a lattice needs three degrees and three knot vectors")
+    cp = np.asarray(control_points)
+    if cp.ndim != 4 or cp.shape[3] != 3:
+        raise LatticeError(f"control points must have shape (nu, nv, nw, 3), got {cp.shape}")
+    if not np.all(np.isfinite(cp)):
+        raise LatticeError("control points contain NaN or infinite values")
+    for a, name in enumerate("uvw"):
+        k, t, n = int(degree[a]), np.asarray(knots[a]), cp.shape[a]
+        if k < min_degree:
+            raise LatticeError(f"degree {name} must be at least {min_degree}, got {k}")
+        if n <= k:
+            raise LatticeError(f"{name}: {n} control points must exceed the degree {k}")
+        if t.ndim != 1 or len(t) != n + k + 1:
+            raise LatticeError(
+                f"knots {name}: expected {n + k + 1} values for {n} points of degree {k}, got {t.size}"
+            )
+        if not np.all(np.isfinite(t)):
+            raise LatticeError(f"knots {name} contain NaN or infinite values")
+        if np.any(np.diff(t) < 0):
+            i = int(np.nonzero(np.diff(t) < 0)[0][0])
+            raise LatticeError(f"knots {name} decrease at index {i + 1}: {t[i]} > {t[i + 1]}")
+        if np.any(t[: k + 1] != t[0]) or np.any(t[-k - 1 :] != t[-1]):
+            raise LatticeError(f"knots {name} are not clamped ({k + 1} equal values at each end)")
+        if not t[-1] > t[0]:
+            raise LatticeError(f"knots {name} span an empty interval")
+        inner = t[k + 1 : -k - 1]
+        if inner.size and min_degree > 0:
+            _, mult = np.unique(inner, return_counts=True)
+            if mult.max() > k:
+                raise LatticeError(f"knots {name}: an interior knot repeats more than degree {k} times")
+
+
+def fold_check(lattice: Lattice, samples_per_box: int = 3) -> float:
+    """The smallest Jacobian determinant over a grid in every knot box, relative to the
+    identity's (1). Negative means the lattice folds over (DESIGN note 9): the
+    deformed mesh intersects itself there.
+    """
+    axes = []
+    for a in range(3):
+        b = lattice.breakpoints(a)
+        f = (np.arange(samples_per_box) + 0.5) / samples_per_box
+        axes.append((b[:-1, None] + (b[1:] - b[:-1])[:, None] * f).ravel())
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    det = lattice.jacobian_determinant(pts)
+    return float(det.min())

@@ -1,0 +1,369 @@
+"""Polygons in: reading a mesh and making it fit for cutting (issue 2, item 2).
+
+The result is a :class:`PolygonMesh`: a shared vertex table and convex planar
+polygons with consistent outward winding. Triangles and planar convex polygons
+are kept whole; other polygons are triangulated. Duplicate vertices are merged,
+zero-area and duplicate faces dropped, and every such repair is counted in a
+:class:`MeshReport`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import polygons as pg
+from . import tolerances as tol
+from .errors import InputError
+
+#: File endings read through trimesh (and .obj, read here to keep its n-gons).
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf")
+
+
+@dataclass
+class MeshReport:
+    """What cleaning the input changed."""
+
+    input_vertices: int = 0
+    input_polygons: int = 0
+    merged_vertices: int = 0
+    dropped_degenerate: int = 0
+    dropped_duplicate: int = 0
+    split_polygons: int = 0
+    flipped_components: int = 0
+    repaired_winding: int = 0
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class PolygonMesh:
+    """Vertices and convex planar polygons.
+
+    vertices : (n, 3) float
+    indices, offsets : ragged polygons (see :mod:`ffd2step.polygons`)
+    component : (p,) int, connected component of each polygon (through manifold edges)
+    closed : (c,) bool, whether each component is a closed 2-manifold
+    """
+
+    vertices: np.ndarray
+    indices: np.ndarray
+    offsets: np.ndarray
+    component: np.ndarray
+    closed: np.ndarray
+    report: MeshReport
+
+    @property
+    def polygon_count(self) -> int:
+        return len(self.offsets) - 1
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float bounding box of the used vertices."""
+        used = self.vertices[np.unique(self.indices)]
+        return np.array([used.min(axis=0), used.max(axis=0)])
+
+    @property
+    def diagonal(self) -> float:
+        b = self.bounds
+        return float(np.linalg.norm(b[1] - b[0]))
+
+    def triangles(self) -> np.ndarray:
+        """(t, 3) int: a fan triangulation of every polygon (they are convex)."""
+        size = pg.sizes(self.offsets)
+        first = np.repeat(self.offsets[:-1], size - 2)
+        k = np.arange(len(first)) - np.repeat(pg.offsets_from_sizes(size - 2)[:-1], size - 2)
+        return np.stack(
+            [self.indices[first], self.indices[first + k + 1], self.indices[first + k + 2]], axis=1
+        )
+
+
+def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Read a mesh file -> (vertices (n, 3) float, indices, offsets).
+
+    OBJ is parsed here so that its quads and n-gons stay polygons; the other
+    formats go through trimesh (which gives triangles).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if not path.is_file():
+        raise InputError(f"{path}: not a file")
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise InputError(f"{path}: unknown mesh format '{suffix}' (use one of {', '.join(MESH_SUFFIXES)})")
+    if path.stat().st_size == 0:
+        raise InputError(f"{path}: the file is empty")
+    if suffix == ".obj":
+        return _read_obj(path)
+    import trimesh
+
+    try:
+        mesh = trimesh.load(str(path), process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise InputError(f"{path}: cannot read the mesh ({type(exc).__name__}: {exc})") from None
+    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
+    verts = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float)
+    if faces.size == 0:
+        raise InputError(f"{path}: the mesh has no faces")
+    return (verts, *pg.from_triangles(faces))
+
+
+def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    verts: list[list[float]] = []
+    faces: list[list[int]] = []
+    try:
+        text = path.read_text(errors="strict")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text OBJ file") from None
+    for lineno, line in enumerate(text.splitlines(), 1):
+        parts = line.split()
+        if not parts:
+            continue
+        try:
+            if parts[0] == "v":
+                verts.append([float(x) for x in parts[1:4]])
+                if len(verts[-1]) != 3:
+                    raise ValueError("a vertex needs three coordinates")
+            elif parts[0] == "f":
+                idx = [int(p.split("/")[0]) for p in parts[1:]]
+                faces.append([i - 1 if i > 0 else len(verts) + i for i in idx])
+        except ValueError as exc:
+            raise InputError(f"{path}:{lineno}: cannot parse '{line.strip()[:40]}' ({exc})") from None
+    if not faces:
+        raise InputError(f"{path}: the mesh has no faces")
+    v = np.array(verts, dtype=float).reshape(-1, 3)
+    indices, offsets = pg.from_lists(faces)
+    if indices.min() < 0 or indices.max() >= len(v):
+        raise InputError(f"{path}: a face refers to a vertex that does not exist")
+    return v, indices, offsets
+
+
+def load(source, faces=None) -> PolygonMesh:
+    """Make a :class:`PolygonMesh` from a path, a trimesh object, or arrays.
+
+    source : path, ``trimesh.Trimesh``, or (n, 3) vertices (then ``faces`` is a
+    (p, 3) array or a list of index lists).
+    """
+    if faces is not None:
+        vertices = np.asarray(source, dtype=float)
+        indices, offsets = pg.from_lists(faces)
+        where = "the input arrays"
+    elif isinstance(source, (str, os.PathLike)):
+        vertices, indices, offsets = read_mesh(source)
+        where = str(source)
+    elif hasattr(source, "vertices") and hasattr(source, "faces"):
+        vertices = np.asarray(source.vertices, dtype=float)
+        indices, offsets = pg.from_triangles(np.asarray(source.faces))
+        where = "the trimesh object"
+    else:
+        raise InputError(f"cannot make a mesh from {type(source).__name__}")
+    return clean(vertices, indices, offsets, where=where)
+
+
+def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where: str = "mesh") -> PolygonMesh:
+    """Merge, drop, split and orient: see the module docstring."""
+    report = MeshReport(input_vertices=len(vertices), input_polygons=len(offsets) - 1)
+    if len(offsets) < 2 or len(vertices) == 0:
+        raise InputError(f"{where}: the mesh is empty")
+    if vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise InputError(f"{where}: vertices must have shape (n, 3), got {vertices.shape}")
+    if len(indices) and (indices.min() < 0 or indices.max() >= len(vertices)):
+        raise InputError(f"{where}: a face refers to a vertex that does not exist")
+    bad = ~np.all(np.isfinite(vertices), axis=1)
+    if np.any(bad[indices]):
+        v = int(np.nonzero(bad)[0][0])
+        raise InputError(f"{where}: vertex {v} has a NaN or infinite coordinate")
+
+    # Merge duplicate vertices (exact copies: STL repeats each vertex per triangle).
+    uniq, inverse = np.unique(vertices, axis=0, return_inverse=True)
+    report.merged_vertices = int(len(np.unique(indices)) - len(np.unique(inverse.ravel()[indices])))
+    vertices, indices = uniq, inverse.ravel()[indices]
+    diag = float(np.linalg.norm(np.ptp(vertices[indices], axis=0)))
+    if diag == 0:
+        raise InputError(f"{where}: all vertices coincide")
+
+    # Drop repeated consecutive corners, then polygons with fewer than 3 corners.
+    keep_corner = indices != indices[pg.next_corner(offsets)]
+    poly = pg.polygon_of_corner(offsets)
+    indices = indices[keep_corner]
+    offsets = pg.offsets_from_sizes(np.bincount(poly[keep_corner], minlength=len(offsets) - 1))
+    ok = pg.sizes(offsets) >= 3
+    report.dropped_degenerate += int((~ok).sum())
+    indices, offsets = pg.select(indices, offsets, ok)
+
+    indices, offsets, report.split_polygons = _split_unfit(vertices, indices, offsets, diag)
+
+    area = 0.5 * np.linalg.norm(pg.newell_normals(vertices, indices, offsets), axis=1)
+    ok = area > tol.AREA_REL * diag * diag
+    report.dropped_degenerate += int((~ok).sum())
+    indices, offsets = pg.select(indices, offsets, ok)
+
+    # Duplicate faces: the same vertex set (either winding) counts once.
+    size = pg.sizes(offsets)
+    width = int(size.max()) if len(size) else 3
+    key = np.full((len(size), width), -1, dtype=np.int64)
+    pos = np.arange(len(indices)) - np.repeat(offsets[:-1], size)
+    key[pg.polygon_of_corner(offsets), pos] = indices
+    key.sort(axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    ok = np.zeros(len(size), dtype=bool)
+    ok[first] = True
+    report.dropped_duplicate = int((~ok).sum())
+    indices, offsets = pg.select(indices, offsets, ok)
+    if len(offsets) < 2:
+        raise InputError(f"{where}: no face with a non-zero area")
+
+    indices, offsets, component, closed = _orient(vertices, indices, offsets, report)
+    return PolygonMesh(vertices, indices, offsets, component, closed, report)
+
+
+def _split_unfit(vertices, indices, offsets, diag):
+    """Triangulate polygons (more than 3 corners) that are not planar or not convex."""
+    size = pg.sizes(offsets)
+    big = np.nonzero(size > 3)[0]
+    if len(big) == 0:
+        return indices, offsets, 0
+    normals = pg.newell_normals(vertices, indices, offsets)
+    unit = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    out: list[list[int]] = []
+    bad = np.zeros(len(size), dtype=bool)
+    for f in big:  # only n-gons reach this loop (rare in practice, never triangles)
+        ids = indices[offsets[f] : offsets[f + 1]]
+        p = vertices[ids]
+        n = unit[f]
+        planar = np.abs((p - p.mean(axis=0)) @ n).max() <= tol.PLANAR_REL * diag
+        turn = np.cross(np.roll(p, -1, axis=0) - p, np.roll(p, -2, axis=0) - np.roll(p, -1, axis=0)) @ n
+        convex = np.all(turn > -tol.AREA_REL * diag * diag)
+        if planar and convex and not np.all(turn <= 0):
+            continue
+        bad[f] = True
+        out.extend(_ear_clip(p, n, ids))
+    keep_i, keep_o = pg.select(indices, offsets, ~bad)
+    tri_i, tri_o = pg.from_triangles(np.array(out, dtype=np.int64).reshape(-1, 3))
+    return (
+        np.concatenate([keep_i, tri_i]),
+        np.concatenate([keep_o, tri_o[1:] + keep_o[-1]]),
+        int(bad.sum()),
+    )
+
+
+def _ear_clip(p: np.ndarray, n: np.ndarray, ids: np.ndarray) -> list[list[int]]:
+    """Triangulate one simple polygon by ear clipping in its best-fit plane."""
+    axis = int(np.argmax(np.abs(n)))
+    uv = np.delete(p, axis, axis=1)
+    if n[axis] < 0:
+        uv = uv[:, ::-1]
+    order = list(range(len(p)))
+    tris = []
+    guard = 0
+    while len(order) > 3 and guard < 10 * len(p):
+        guard += 1
+        m = len(order)
+        for k in range(m):
+            a, b, c = order[k - 1], order[k], order[(k + 1) % m]
+            e1, e2 = uv[b] - uv[a], uv[c] - uv[b]
+            if e1[0] * e2[1] - e1[1] * e2[0] <= 0:
+                continue
+            tri = uv[[a, b, c]]
+            if any(_in_triangle(uv[o], tri) for o in order if o not in (a, b, c)):
+                continue
+            tris.append([ids[a], ids[b], ids[c]])
+            order.pop(k)
+            break
+        else:  # no ear: degenerate input, fall back to a fan
+            break
+    for k in range(1, len(order) - 1):
+        tris.append([ids[order[0]], ids[order[k]], ids[order[k + 1]]])
+    return tris
+
+
+def _in_triangle(q, tri) -> bool:
+    d = [(tri[(i + 1) % 3] - tri[i]) for i in range(3)]
+    s = [d[i][0] * (q[1] - tri[i][1]) - d[i][1] * (q[0] - tri[i][0]) for i in range(3)]
+    return all(x >= 0 for x in s)
+
+
+def _orient(vertices, indices, offsets, report):
+    """Components through manifold edges, consistent winding, outward for closed ones."""
+    edges = pg.directed_edges(indices, offsets)
+    nv = len(vertices)
+    key = pg.edge_keys(edges, nv)
+    poly = pg.polygon_of_corner(offsets)
+    _, inv, count = np.unique(key, return_inverse=True, return_counts=True)
+    order = np.argsort(inv, kind="stable")
+    manifold = count[inv] == 2
+    # pairs of polygons sharing a manifold edge
+    srt = order[manifold[order]]
+    pairs = np.stack([poly[srt[0::2]], poly[srt[1::2]]], axis=1)
+    same_dir = edges[srt[0::2], 0] == edges[srt[1::2], 0]
+    npoly = len(offsets) - 1
+    component = pg.connected_components(npoly, pairs)
+
+    if np.any(same_dir):
+        indices, offsets, flipped = _fix_winding(indices, offsets, pairs, same_dir, component)
+        report.repaired_winding = flipped
+        if flipped:
+            report.notes.append(f"inconsistent winding repaired: {flipped} polygons flipped")
+        edges = pg.directed_edges(indices, offsets)
+        same_dir = edges[srt[0::2], 0] == edges[srt[1::2], 0]
+
+    ncomp = int(component.max()) + 1
+    # closed: every edge of the component is manifold and consistently oriented
+    open_edge = np.zeros(ncomp, dtype=bool)
+    np.logical_or.at(open_edge, component[poly[~manifold]], True)
+    np.logical_or.at(open_edge, component[pairs[same_dir, 0]], True)
+    closed = ~open_edge
+
+    # outward: signed volume of each closed component must be positive
+    tri_first = np.repeat(indices[offsets[:-1]], pg.sizes(offsets))
+    nxt = pg.next_corner(offsets)
+    vol = np.einsum("ij,ij->i", vertices[tri_first], np.cross(vertices[indices], vertices[indices[nxt]])) / 6
+    comp_vol = np.bincount(component[poly], weights=vol, minlength=ncomp)
+    flip = closed & (comp_vol < 0)
+    if np.any(flip):
+        indices, offsets = _reverse(indices, offsets, flip[component])
+        report.flipped_components = int(flip.sum())
+        report.notes.append(f"{int(flip.sum())} inward-facing closed components turned outward")
+    return indices, offsets, component, closed
+
+
+def _reverse(indices, offsets, which):
+    """Reverse the corner order of the polygons where ``which`` (p,) bool."""
+    size = pg.sizes(offsets)
+    pos = np.arange(len(indices)) - np.repeat(offsets[:-1], size)
+    rev_pos = np.repeat(size, size) - 1 - pos
+    src = np.where(np.repeat(which, size), np.repeat(offsets[:-1], size) + rev_pos, np.arange(len(indices)))
+    return indices[src], offsets
+
+
+def _fix_winding(indices, offsets, pairs, same_dir, component):
+    """Flip polygons so that neighbours agree (breadth-first over manifold edges)."""
+    npoly = len(offsets) - 1
+    flip = np.full(npoly, -1, dtype=np.int8)
+    nbr: list[list[tuple[int, bool]]] = [[] for _ in range(npoly)]
+    for (a, b), s in zip(pairs.tolist(), same_dir.tolist()):
+        nbr[a].append((b, s))
+        nbr[b].append((a, s))
+    for seed in range(npoly):
+        if flip[seed] >= 0:
+            continue
+        flip[seed] = 0
+        stack = [seed]
+        while stack:
+            f = stack.pop()
+            for g, s in nbr[f]:
+                want = flip[f] ^ int(s)
+                if flip[g] < 0:
+                    flip[g] = want
+                    stack.append(g)
+    which = flip == 1
+    # flip the minority in each component
+    comp_n = np.bincount(component, minlength=int(component.max()) + 1)
+    comp_flip = np.bincount(component, weights=which, minlength=len(comp_n))
+    invert = comp_flip > comp_n / 2
+    which = which ^ invert[component]
+    indices, offsets = _reverse(indices, offsets, which)
+    return indices, offsets, int(which.sum())

@@ -1,0 +1,118 @@
+"""Ragged polygon arrays: the one representation of polygons used by every stage.
+
+A set of ``p`` polygons with ``m`` corners in total is two arrays:
+
+- ``indices`` : (m,) int, vertex index of each corner, polygon after polygon,
+  each polygon's corners in counter-clockwise order about its outward normal;
+- ``offsets`` : (p + 1,) int, polygon ``f`` has corners ``offsets[f]:offsets[f+1]``.
+
+Free functions on these arrays stand in for per-polygon Python loops.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def sizes(offsets: np.ndarray) -> np.ndarray:
+    """(p,) int corner count of each polygon."""
+    return np.diff(offsets)
+
+
+def polygon_of_corner(offsets: np.ndarray) -> np.ndarray:
+    """(m,) int: the polygon each corner belongs to."""
+    return np.repeat(np.arange(len(offsets) - 1), sizes(offsets))
+
+
+def next_corner(offsets: np.ndarray) -> np.ndarray:
+    """(m,) int: the following corner of the same polygon (cyclically)."""
+    m = offsets[-1]
+    nxt = np.arange(1, m + 1)
+    ends = offsets[1:] - 1
+    nxt[ends] = offsets[:-1]
+    return nxt
+
+
+def offsets_from_sizes(counts: np.ndarray) -> np.ndarray:
+    """(p + 1,) int offsets for polygons of the given corner counts."""
+    out = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=out[1:])
+    return out
+
+
+def from_triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(p, 3) int triangles -> (indices, offsets)."""
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    return faces.ravel().copy(), np.arange(0, 3 * len(faces) + 1, 3, dtype=np.int64)
+
+
+def from_lists(faces) -> tuple[np.ndarray, np.ndarray]:
+    """A sequence of vertex-index sequences -> (indices, offsets)."""
+    if isinstance(faces, np.ndarray) and faces.ndim == 2:
+        counts = np.full(len(faces), faces.shape[1], dtype=np.int64)
+        return faces.astype(np.int64).ravel(), offsets_from_sizes(counts)
+    counts = np.array([len(f) for f in faces], dtype=np.int64)
+    flat = np.fromiter((i for f in faces for i in f), dtype=np.int64, count=int(counts.sum()))
+    return flat, offsets_from_sizes(counts)
+
+
+def select(indices: np.ndarray, offsets: np.ndarray, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Keep the polygons where ``keep`` (p,) bool is true."""
+    corner_keep = np.repeat(keep, sizes(offsets))
+    return indices[corner_keep], offsets_from_sizes(sizes(offsets)[keep])
+
+
+def newell_normals(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Area vectors (twice the area times the unit normal) by Newell's method.
+
+    Exact for planar polygons and well conditioned for convex ones: the sum of
+    cross products of consecutive corners about the polygon's first corner.
+    Returns (p, 3) float.
+    """
+    first = np.repeat(indices[offsets[:-1]], sizes(offsets))
+    nxt = next_corner(offsets)
+    a = vertices[indices] - vertices[first]
+    b = vertices[indices[nxt]] - vertices[first]
+    cross = np.cross(a, b)
+    return np.add.reduceat(cross, offsets[:-1], axis=0) if len(offsets) > 1 else np.zeros((0, 3))
+
+
+def directed_edges(indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(m, 2) int: the edge leaving each corner, (this vertex, next vertex)."""
+    return np.stack([indices, indices[next_corner(offsets)]], axis=1)
+
+
+def edge_keys(edges: np.ndarray, nvert: int) -> np.ndarray:
+    """(m,) int64 key of each undirected edge (order of its two vertices ignored)."""
+    lo = np.minimum(edges[:, 0], edges[:, 1]).astype(np.int64)
+    hi = np.maximum(edges[:, 0], edges[:, 1]).astype(np.int64)
+    return lo * np.int64(nvert) + hi
+
+
+def connected_components(count: int, pairs: np.ndarray) -> np.ndarray:
+    """Label the connected components of a graph on ``count`` nodes.
+
+    pairs : (e, 2) int edges. Returns (count,) int labels 0..c-1, in order of each
+    component's smallest node. Min-label propagation with pointer jumping: a few
+    dozen vectorized passes even for long chains.
+    """
+    label = np.arange(count)
+    if len(pairs) == 0:
+        return label
+    a, b = pairs[:, 0], pairs[:, 1]
+    while True:
+        m = np.minimum(label[a], label[b])
+        new = label.copy()
+        np.minimum.at(new, a, m)
+        np.minimum.at(new, b, m)
+        # pointer jumping: follow labels to their root
+        while True:
+            jumped = new[new]
+            if np.array_equal(jumped, new):
+                break
+            new = jumped
+        if np.array_equal(new, label):
+            break
+        label = new
+    _, compact = np.unique(label, return_inverse=True)
+    return compact

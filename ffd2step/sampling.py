@@ -1,0 +1,121 @@
+"""Points sampled on the mesh, with what they should map to: the one sampling
+procedure behind the exactness tests, the round-trip checks and the benchmarks.
+
+Samples are drawn on the sub-polygons (which tile the input mesh), area-weighted,
+so each carries its pre-image point, its group and its surface parameters; the
+expected image is the lattice evaluated directly at the pre-image (not the patches).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import polygons as pg
+from .core import CoreResult
+from .interpolation import bernstein_basis, surface_eval
+
+
+@dataclass
+class Samples:
+    """points : (s, 3) pre-images; images : (s, 3) lattice values; group : (s,) int;
+    face : (s,) int; uv : (s, 2) surface parameters."""
+
+    points: np.ndarray
+    images: np.ndarray
+    group: np.ndarray
+    face: np.ndarray
+    uv: np.ndarray
+
+
+def sample_mesh(result: CoreResult, count: int, seed: int = 0, per_polygon: int = 0) -> Samples:
+    """Sample ``count`` points area-weighted, plus ``per_polygon`` in every sub-polygon."""
+    rng = np.random.default_rng(seed)
+    cm = result.cut
+    size = pg.sizes(cm.offsets)
+    # fan triangles of every (convex) sub-polygon
+    first = np.repeat(cm.offsets[:-1], size - 2)
+    k = np.arange(len(first)) - np.repeat(pg.offsets_from_sizes(size - 2)[:-1], size - 2)
+    tri = np.stack([cm.indices[first], cm.indices[first + k + 1], cm.indices[first + k + 2]], axis=1)
+    tri_poly = np.repeat(np.arange(cm.count), size - 2)
+    v = cm.vertices
+    area = 0.5 * np.linalg.norm(np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]]), axis=1)
+    picks = [rng.choice(len(tri), size=count, p=area / area.sum())] if count else []
+    if per_polygon:
+        # one fan triangle per sub-polygon, chosen by area within the polygon
+        cum = np.cumsum(area)
+        base = np.concatenate([[0.0], cum])[pg.offsets_from_sizes(size - 2)[:-1]]
+        poly_area = np.add.reduceat(area, pg.offsets_from_sizes(size - 2)[:-1])
+        for _ in range(per_polygon):
+            target = base + rng.random(cm.count) * poly_area
+            picks.append(np.minimum(np.searchsorted(cum, target), len(tri) - 1))
+    t = np.concatenate(picks) if picks else np.zeros(0, dtype=np.int64)
+    r1, r2 = rng.random(len(t)), rng.random(len(t))
+    flip = r1 + r2 > 1
+    r1, r2 = np.where(flip, 1 - r1, r1), np.where(flip, 1 - r2, r2)
+    p = v[tri[t, 0]] + r1[:, None] * (v[tri[t, 1]] - v[tri[t, 0]]) + r2[:, None] * (v[tri[t, 2]] - v[tri[t, 0]])
+    sub = tri_poly[t]
+    group = result.sub_group[sub]
+    face = _face_of_sub_polygons(result)[sub]
+    return Samples(p, result.lattice.evaluate(p), group, face, result.groups.uv(group, p))
+
+
+def _face_of_sub_polygons(result: CoreResult) -> np.ndarray:
+    """(q,) int: the face each sub-polygon lies in (the outer loop enclosing it)."""
+    loops = result.loops
+    face = np.full(result.cut.count, -1)
+    group_faces = np.bincount(loops.group[loops.outer], minlength=result.groups.count)
+    single = group_faces[result.sub_group] == 1
+    face_of_group = np.full(result.groups.count, -1)
+    face_of_group[loops.group[loops.outer]] = loops.face[loops.outer]
+    face[single] = face_of_group[result.sub_group[single]]
+    if np.any(~single):
+        # groups with several faces: find the face whose outer loop holds the centroid
+        from .grouping import _point_in_polygon
+
+        uv_c = _sub_polygon_centroid_uv(result)
+        outer_ids = np.nonzero(loops.outer)[0]
+        for s in np.nonzero(~single)[0]:
+            g = result.sub_group[s]
+            for lid in outer_ids[loops.group[outer_ids] == g]:
+                if _point_in_polygon(uv_c[s], result.loop_uv[loops.offsets[lid] : loops.offsets[lid + 1]]):
+                    face[s] = loops.face[lid]
+                    break
+    return face
+
+
+def _sub_polygon_centroid_uv(result: CoreResult) -> np.ndarray:
+    cm = result.cut
+    size = pg.sizes(cm.offsets)
+    cen = np.add.reduceat(cm.vertices[cm.indices], cm.offsets[:-1], axis=0) / size[:, None]
+    return result.groups.uv(result.sub_group, cen)
+
+
+def patch_deviation(result: CoreResult, samples: Samples) -> np.ndarray:
+    """(s,) float: |patch(u, v) - R(x)| for every sample, through the Bézier patches."""
+    dev = np.empty(len(samples.points))
+    for g in np.unique(samples.group):
+        m = samples.group == g
+        got = surface_eval(result.groups.poles[g], samples.uv[m, 0], samples.uv[m, 1])
+        dev[m] = np.linalg.norm(got - samples.images[m], axis=1)
+    return dev
+
+
+def edge_deviation(result: CoreResult, per_edge: int = 3, seed: int = 0) -> np.ndarray:
+    """(e * per_edge,) float: |curve(t) - R((1-t) A + t B)| at random t on every edge."""
+    rng = np.random.default_rng(seed)
+    e = result.edges
+    t = rng.random((e.count, per_edge))
+    a = result.cut.vertices[e.ends[:, 0]]
+    b = result.cut.vertices[e.ends[:, 1]]
+    pre = a[:, None, :] + t[..., None] * (b - a)[:, None, :]
+    expect = result.lattice.evaluate(pre.reshape(-1, 3)).reshape(pre.shape)
+    got = np.empty_like(expect)
+    for d in np.unique(e.degree):
+        sel = np.nonzero(e.degree == d)[0]
+        poles = np.stack([e.poles[i] for i in sel])
+        basis = bernstein_basis(int(d), t[sel])  # (n, s, d+1)
+        got[sel] = np.einsum("nsr,nrx->nsx", basis, poles)
+    return np.linalg.norm(got - expect, axis=2).ravel()
+

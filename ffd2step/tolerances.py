@@ -1,0 +1,60 @@
+"""Every tolerance ffd2step uses, in one place.
+
+Relative tolerances are fractions of the mesh bounding-box diagonal unless said
+otherwise; absolute ones are in model units. See DESIGN notes 7 and 10 and the
+"Open CASCADE" section for where the numbers come from.
+"""
+
+from __future__ import annotations
+
+#: OCCT's Precision::Confusion, in model units: the smallest distance Open CASCADE
+#: tells apart. Edges shorter than a safe multiple of it collapse on STEP reload.
+OCC_CONFUSION = 1e-7
+
+#: A vertex closer than this (relative) to a knot plane is put on it (DESIGN note 7).
+SNAP_REL = 1e-9
+#: ... and never closer than this many OCC_CONFUSION, so no edge the cutting makes is
+#: shorter than OCCT can hold.
+SNAP_ABS_FACTOR = 10.0
+
+#: Input vertices closer than this (relative) are merged as duplicates.
+MERGE_REL = 1e-12
+
+#: A polygon whose area is below this (relative to diagonal squared) is degenerate.
+AREA_REL = 1e-14
+
+#: Coplanarity of two polygons (DESIGN note 10, replacing the paper's Sect. 3.3.2
+#: thresholds eps_n = 2.2e-8 on n1.n2 - 1 and eps_d = 1.1e-6): normals compared by
+#: angle, |n1 x n2| below this ...
+COPLANAR_ANGLE = 1e-9
+#: ... and every vertex within this (relative) of the other polygon's plane.
+COPLANAR_OFFSET_REL = 1e-9
+
+#: A polygon with more than three vertices is kept whole only if all its vertices
+#: are within this (relative) of its plane; otherwise it is triangulated.
+PLANAR_REL = 1e-9
+
+#: Components of unit vectors below this are exactly zero (frames, Table 1 rows).
+UNIT_ZERO = 1e-13
+
+#: Skew frames (DESIGN note 4) are used only while |n_l| is at least this; the
+#: parallelogram's area factor is |n_l|, so smaller means long and thin.
+SKEW_LIMIT = 0.25
+
+#: Paper's Sect. 3.3.2 thresholds, kept for reference and for `frames="paper"` tests.
+PAPER_EPS_N = 2.2e-8
+PAPER_EPS_D = 1.1e-6
+
+#: Round-trip checks (issue 3): area and volume of the reloaded shape against the
+#: in-memory one, and sampled points against the lattice (relative to diagonal).
+CHECK_MEASURE_REL = 1e-9
+CHECK_POINT_REL = 1e-7
+
+#: A mesh vertex may stick out of the lattice's parameter box by this (relative)
+#: and is then clamped onto it; further out is an error.
+BOX_SLACK_REL = 1e-12
+
+
+def snap_distance(diagonal: float) -> float:
+    """The knot-plane snap distance for a mesh of the given bounding-box diagonal."""
+    return max(SNAP_REL * diagonal, SNAP_ABS_FACTOR * OCC_CONFUSION)

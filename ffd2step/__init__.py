@@ -1,3 +1,14 @@
 """ffd2step: exact B-spline free-form deformation of polygon meshes, written as STEP B-reps."""
 
 __version__ = "0.1.0"
+
+from .api import CheckReport, Conversion, check_shape, convert, default_lattice
+from .errors import Ffd2stepError, GeometryError, InputError, LatticeError, OccError, VerificationError
+from .lattice import Lattice, identity_lattice
+from .mesh import PolygonMesh, load
+
+__all__ = [
+    "CheckReport", "Conversion", "check_shape", "convert", "default_lattice",
+    "Ffd2stepError", "GeometryError", "InputError", "LatticeError", "OccError", "VerificationError",
+    "Lattice", "identity_lattice", "PolygonMesh", "load",
+]

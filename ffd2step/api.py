@@ -1,0 +1,287 @@
+"""The library API: mesh and lattice in, an exact B-rep and a checked STEP file out.
+
+>>> from ffd2step import convert
+>>> result = convert("part.stl", degree=(2, 2, 2), points=(4, 4, 4))   # doctest: +SKIP
+>>> report = result.write_step("part.step")                            # doctest: +SKIP
+>>> solid = result.to_build123d()                                      # doctest: +SKIP
+
+The library never prints; progress goes to an optional callback.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import core as core_mod
+from . import sampling
+from . import tolerances as tol
+from .errors import InputError, VerificationError
+from .frames import FrameKind
+from .lattice import Lattice, fold_check, identity_lattice
+from .mesh import PolygonMesh, load
+
+Progress = Callable[[str, float], None]
+
+
+def _quiet(stage: str, fraction: float) -> None:
+    """The default progress callback: says nothing."""
+
+
+@dataclass
+class CheckReport:
+    """The outcome of reading a STEP file back and checking it (issue 3, item 4)."""
+
+    passed: bool
+    failures: list[str]
+    faces: int
+    shells: int
+    solids: int
+    valid: bool
+    free_edges: int
+    area: float
+    volume: float
+    area_rel_error: float | None
+    volume_rel_error: float | None
+    max_deviation: float
+    bbox_diagonal: float
+    samples: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Conversion:
+    """An exact conversion: the core's patches and edges and the B-rep built from them."""
+
+    core: core_mod.CoreResult
+    built: object  # occ_impl.BuiltShape
+    name: str
+    timings: dict = field(default_factory=dict)
+    fold_min_jacobian: float = 1.0
+
+    @property
+    def shape(self):
+        """The OCCT shape (TopoDS_Solid, TopoDS_Shell or TopoDS_Compound)."""
+        return self.built.shape
+
+    @property
+    def mesh(self) -> PolygonMesh:
+        return self.core.mesh
+
+    @property
+    def lattice(self) -> Lattice:
+        return self.core.lattice
+
+    @property
+    def folded(self) -> bool:
+        """True when the lattice folds over somewhere (negative Jacobian): the result
+        then intersects itself (DESIGN note 9)."""
+        return self.fold_min_jacobian <= 0
+
+    def statistics(self) -> dict:
+        st = self.core.statistics()
+        st["shells"] = self.built.shells
+        st["solids"] = self.built.solids
+        st["timings_s"] = dict(self.timings)
+        st["mesh_repairs"] = {k: v for k, v in asdict(self.mesh.report).items() if k != "notes"}
+        st["notes"] = list(self.mesh.report.notes)
+        return st
+
+    def area_volume(self) -> tuple[float, float]:
+        from .occ_impl.checks import area_volume
+
+        return area_volume(self.shape)
+
+    def to_build123d(self):
+        from .occ_impl import to_build123d
+
+        return to_build123d(self.shape)
+
+    def to_cadquery(self):
+        from .occ_impl import to_cadquery
+
+        return to_cadquery(self.shape)
+
+    def write_step(
+        self,
+        path: str | os.PathLike,
+        *,
+        name: str | None = None,
+        schema: str = "AP214",
+        unit: str = "mm",
+        verify: bool = True,
+        samples: int = 2000,
+        progress: Progress = _quiet,
+    ) -> CheckReport | None:
+        """Write the STEP file; with ``verify`` read it back and check it first.
+
+        The file is written under a temporary name beside ``path`` and renamed
+        only when complete (and verified): ``path`` is never left partial. A
+        failed check keeps the file as ``NAME.invalid.step`` and raises
+        :class:`VerificationError`. Returns the check report (None without verify).
+        """
+        from .occ_impl import read_step, write_step
+
+        path = Path(path)
+        if not path.parent.is_dir():
+            raise InputError(f"{path.parent}: the output directory does not exist")
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.step", dir=path.parent)
+        os.close(fd)
+        tmp = Path(tmp_name)
+        try:
+            t0 = time.perf_counter()
+            progress("writing STEP", 0.0)
+            write_step(self.shape, tmp, name or self.name, schema, unit)
+            t1 = time.perf_counter()
+            self.timings["step_write"] = t1 - t0
+            report = None
+            if verify:
+                progress("reading back", 0.0)
+                shape = read_step(tmp, unit)
+                t2 = time.perf_counter()
+                self.timings["reload"] = t2 - t1
+                progress("checking", 0.0)
+                report = check_shape(shape, self.core, samples=samples, expected=self)
+                self.timings["checks"] = time.perf_counter() - t2
+                if not report.passed:
+                    bad = path.with_name(path.stem + ".invalid.step")
+                    _match_umask(tmp)
+                    os.replace(tmp, bad)
+                    raise VerificationError(
+                        f"{path}: the read-back check failed ({'; '.join(report.failures)}); kept as {bad}",
+                        report.failures,
+                    )
+            _match_umask(tmp)
+            os.replace(tmp, path)
+            return report
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+
+
+def _match_umask(path: Path) -> None:
+    """Give a temporary file (mkstemp makes it 0600) the mode a new file would get."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
+
+
+def check_shape(
+    shape,
+    core: core_mod.CoreResult,
+    samples: int = 2000,
+    expected: Conversion | None = None,
+    tolerance: float = tol.CHECK_POINT_REL,
+    seed: int = 0,
+) -> CheckReport:
+    """Check a (reloaded) shape against the exact deformation of the mesh.
+
+    Validity, closedness where the mesh is closed, and sampled mesh points mapped
+    through the lattice directly lying on the shape's faces within ``tolerance``
+    times the diagonal; with ``expected`` also the counts, area and volume of the
+    in-memory shape.
+    """
+    from .occ_impl import FaceLocator, facts
+
+    f = facts(shape)
+    failures: list[str] = []
+    if not f.valid:
+        failures.append("the shape is not valid (BRepCheck)")
+    closed = core.mesh.closed
+    if np.all(closed) and f.free_edges:
+        failures.append(f"{f.free_edges} free edges in a closed model")
+    if f.solids < int(closed.sum()):
+        failures.append(f"{f.solids} solids for {int(closed.sum())} closed components")
+    area_err = vol_err = None
+    if expected is not None:
+        built = expected.built
+        if f.faces != core.face_count:
+            failures.append(f"{f.faces} faces read back, {core.face_count} written")
+        if f.shells != built.shells or f.solids != built.solids:
+            failures.append(f"{f.shells} shells / {f.solids} solids read back, {built.shells} / {built.solids} written")
+        area0, vol0 = expected.area_volume()
+        area_err = abs(f.area - area0) / abs(area0)
+        if area_err > tol.CHECK_MEASURE_REL:
+            failures.append(f"area differs by {area_err:.2e} (relative)")
+        if built.solids:
+            vol_err = abs(f.volume - vol0) / abs(vol0)
+            if vol_err > tol.CHECK_MEASURE_REL:
+                failures.append(f"volume differs by {vol_err:.2e} (relative)")
+            if f.volume <= 0:
+                failures.append("the solid has a negative volume (inside out)")
+    images = core.vertex_images
+    diag = float(np.linalg.norm(images.max(axis=0) - images.min(axis=0)))
+    smp = sampling.sample_mesh(core, samples, seed=seed)
+    dist = FaceLocator(shape).distances(smp.images, pad=tolerance * diag, hint_face=smp.face, hint_uv=smp.uv)
+    max_dev = float(dist.max()) if len(dist) else 0.0
+    if not max_dev <= tolerance * diag:
+        far = int(np.sum(~(dist <= tolerance * diag)))
+        failures.append(f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {tolerance * diag:.3g})")
+    return CheckReport(
+        passed=not failures,
+        failures=failures,
+        faces=f.faces,
+        shells=f.shells,
+        solids=f.solids,
+        valid=f.valid,
+        free_edges=f.free_edges,
+        area=f.area,
+        volume=f.volume,
+        area_rel_error=area_err,
+        volume_rel_error=vol_err,
+        max_deviation=max_dev,
+        bbox_diagonal=diag,
+        samples=len(dist),
+    )
+
+
+def default_lattice(mesh: PolygonMesh, degree=(2, 2, 2), points=(4, 4, 4), margin: float = 0.0) -> Lattice:
+    """The identity lattice over the mesh's bounding box."""
+    return identity_lattice(mesh.bounds, degree, points, margin)
+
+
+def convert(
+    mesh,
+    lattice: Lattice | None = None,
+    *,
+    faces=None,
+    degree=(2, 2, 2),
+    points=(4, 4, 4),
+    frames: FrameKind | str = FrameKind.SKEW,
+    name: str | None = None,
+    progress: Progress = _quiet,
+) -> Conversion:
+    """Deform a mesh exactly and build the B-rep.
+
+    mesh : path, trimesh.Trimesh, :class:`PolygonMesh`, or (n, 3) vertices with ``faces``
+    lattice : the deformed lattice; by default the identity over the mesh's box
+        with ``degree`` and ``points``
+    name : the STEP product name; by default the input file's stem
+    """
+    from .occ_impl import build
+
+    t0 = time.perf_counter()
+    progress("reading mesh", 0.0)
+    pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh, faces)
+    if name is None:
+        name = Path(mesh).stem if isinstance(mesh, (str, os.PathLike)) else "ffd2step"
+    if lattice is None:
+        lattice = default_lattice(pm, degree, points)
+    t1 = time.perf_counter()
+    progress("exact deformation", 0.0)
+    fold = fold_check(lattice)
+    result = core_mod.deform(pm, lattice, frames)
+    t2 = time.perf_counter()
+    progress("building B-rep", 0.0)
+    built = build(result)
+    t3 = time.perf_counter()
+    timings = {"read": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
+    return Conversion(result, built, name, timings, fold)

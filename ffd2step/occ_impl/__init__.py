@@ -1,0 +1,26 @@
+"""Everything that talks to Open CASCADE (through OCP) lives in this subpackage;
+the rest of ffd2step speaks Python and numpy."""
+
+from .brep import BuiltShape, build
+from .checks import FaceLocator, ShapeFacts, facts, is_valid
+from .step import Schema, Unit, product_names, read_step, write_step
+
+
+def to_build123d(shape):
+    """Wrap a TopoDS shape as the matching build123d object (Solid, Shell or Compound)."""
+    import build123d
+
+    return build123d.Shape.cast(shape) if hasattr(build123d.Shape, "cast") else build123d.Compound(shape)
+
+
+def to_cadquery(shape):
+    """Wrap a TopoDS shape as the matching cadquery object (Solid, Shell or Compound)."""
+    import cadquery
+
+    return cadquery.Shape.cast(shape)
+
+
+__all__ = [
+    "BuiltShape", "build", "FaceLocator", "ShapeFacts", "facts", "is_valid",
+    "Schema", "Unit", "product_names", "read_step", "write_step", "to_build123d", "to_cadquery",
+]

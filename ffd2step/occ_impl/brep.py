@@ -1,0 +1,162 @@
+"""The core's patches and edges as an Open CASCADE B-rep (issue 3, items 1-2).
+
+One ``Geom_BezierSurface`` per coplanar group; one face per outer loop, trimmed by
+degree-1 ``Geom2d_BezierCurve`` pcurves on [0, 1] (``Geom2d_Line`` would be
+arc-length parameterized and break SameParameter); one edge per boundary segment
+carrying its exact ``Geom_BezierCurve``, shared by both faces with a pcurve on
+each; one vertex per mesh vertex. Nothing is sewn or approximated: the pcurve
+composed with the surface *is* the edge curve, so SameParameter holds exactly.
+
+Each component of the mesh becomes one shell, closed ones a solid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from OCP.BRep import BRep_Builder
+from OCP.Geom import Geom_BezierCurve, Geom_BezierSurface
+from OCP.Geom2d import Geom2d_BezierCurve
+from OCP.gp import gp_Pnt, gp_Pnt2d
+from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
+from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
+from OCP.TopoDS import TopoDS_Compound, TopoDS_Edge, TopoDS_Face, TopoDS_Shape, TopoDS_Shell, TopoDS_Solid, TopoDS_Vertex, TopoDS_Wire
+
+from ..core import CoreResult
+from ..tolerances import OCC_CONFUSION
+
+
+@dataclass
+class BuiltShape:
+    """The B-rep and what went into it.
+
+    shape : the top shape (a solid, a shell, or a compound of those)
+    faces : list of TopoDS_Face in the core's face order
+    shells, solids : counts
+    """
+
+    shape: TopoDS_Shape
+    faces: list
+    shells: int
+    solids: int
+
+
+def bezier_surface(poles: np.ndarray) -> Geom_BezierSurface:
+    """poles : (p+1, q+1, 3) float -> Geom_BezierSurface (u along the first index)."""
+    n, m = poles.shape[:2]
+    arr = TColgp_Array2OfPnt(1, n, 1, m)
+    for (i, j), (x, y, z) in zip(np.ndindex(n, m), poles.reshape(-1, 3).tolist()):
+        arr.SetValue(i + 1, j + 1, gp_Pnt(x, y, z))
+    return Geom_BezierSurface(arr)
+
+
+def bezier_curve(poles: np.ndarray) -> Geom_BezierCurve:
+    """poles : (d+1, 3) float -> Geom_BezierCurve."""
+    arr = TColgp_Array1OfPnt(1, len(poles))
+    for i, (x, y, z) in enumerate(poles.tolist()):
+        arr.SetValue(i + 1, gp_Pnt(x, y, z))
+    return Geom_BezierCurve(arr)
+
+
+def segment_2d(p0, p1) -> Geom2d_BezierCurve:
+    """A straight pcurve on [0, 1]: a degree-1 Bézier curve."""
+    arr = TColgp_Array1OfPnt2d(1, 2)
+    arr.SetValue(1, gp_Pnt2d(*p0))
+    arr.SetValue(2, gp_Pnt2d(*p1))
+    return Geom2d_BezierCurve(arr)
+
+
+def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
+    """Build the B-rep of a core result: shared vertices, shared exact edges, faces, shells, solids."""
+    bb = BRep_Builder()
+    edges = result.edges
+    images = result.vertex_images
+
+    vertex: dict[tuple[int, int], TopoDS_Vertex] = {}  # (component, vertex id)
+
+    def get_vertex(comp: int, vid: int) -> TopoDS_Vertex:
+        v = vertex.get((comp, vid))
+        if v is None:
+            v = TopoDS_Vertex()
+            bb.MakeVertex(v, gp_Pnt(*images[vid].tolist()), tolerance)
+            vertex[(comp, vid)] = v
+        return v
+
+    occ_edges = []
+    for eid in range(edges.count):
+        comp = int(edges.component[eid])
+        a, b = (int(x) for x in edges.ends[eid])
+        e = TopoDS_Edge()
+        bb.MakeEdge(e, bezier_curve(edges.poles[eid]), tolerance)
+        va, vb = get_vertex(comp, a), get_vertex(comp, b)
+        bb.Add(e, va.Oriented(TopAbs_FORWARD))
+        bb.Add(e, vb.Oriented(TopAbs_REVERSED))
+        bb.UpdateVertex(va, 0.0, e, tolerance)
+        bb.UpdateVertex(vb, 1.0, e, tolerance)
+        bb.Range(e, 0.0, 1.0)
+        occ_edges.append(e)
+
+    loops = result.loops
+    uv = result.loop_uv.tolist()
+    loop_edge = result.loop_edge.tolist()
+    loop_fwd = result.loop_forward.tolist()
+    offs = loops.offsets.tolist()
+    # loops of each face: the outer one first, then holes
+    face_loops: list[list[int]] = [[] for _ in range(result.face_count)]
+    for lid in np.lexsort((~loops.outer, loops.face)).tolist():
+        face_loops[int(loops.face[lid])].append(lid)
+
+    surfaces = [bezier_surface(p) for p in result.groups.poles]
+    faces = []
+    for f, lids in enumerate(face_loops):
+        g = int(result.face_group[f])
+        face = TopoDS_Face()
+        bb.MakeFace(face, surfaces[g], tolerance)
+        for lid in lids:
+            wire = TopoDS_Wire()
+            bb.MakeWire(wire)
+            lo, hi = offs[lid], offs[lid + 1]
+            for c in range(lo, hi):
+                nxt = c + 1 if c + 1 < hi else lo
+                e = occ_edges[loop_edge[c]]
+                if loop_fwd[c]:
+                    bb.UpdateEdge(e, segment_2d(uv[c], uv[nxt]), face, tolerance)
+                    bb.Add(wire, e.Oriented(TopAbs_FORWARD))
+                else:
+                    bb.UpdateEdge(e, segment_2d(uv[nxt], uv[c]), face, tolerance)
+                    bb.Add(wire, e.Oriented(TopAbs_REVERSED))
+            wire.Closed(True)
+            bb.Add(face, wire)
+        faces.append(face)
+
+    return _assemble(bb, result, faces)
+
+
+def _assemble(bb: BRep_Builder, result: CoreResult, faces: list) -> BuiltShape:
+    """One shell per component, a solid where it is closed; a compound of several."""
+    comp_of_face = result.groups.component[result.face_group]
+    parts = []
+    solids = 0
+    for comp in np.unique(comp_of_face).tolist():
+        shell = TopoDS_Shell()
+        bb.MakeShell(shell)
+        for f in np.nonzero(comp_of_face == comp)[0].tolist():
+            bb.Add(shell, faces[f])
+        if result.mesh.closed[comp]:
+            shell.Closed(True)
+            solid = TopoDS_Solid()
+            bb.MakeSolid(solid)
+            bb.Add(solid, shell)
+            parts.append(solid)
+            solids += 1
+        else:
+            parts.append(shell)
+    if len(parts) == 1:
+        top = parts[0]
+    else:
+        top = TopoDS_Compound()
+        bb.MakeCompound(top)
+        for p in parts:
+            bb.Add(top, p)
+    return BuiltShape(top, faces, len(parts), solids)

@@ -1,0 +1,189 @@
+"""Shape inspection for the read-back checks (issue 3, item 4) and ``ffd2step info``.
+
+Counts, validity (``BRepCheck_Analyzer`` plus ``BRepCheck_Shell`` orientation,
+which the analyzer misses inside a free shell), free edges, area and volume, the
+distance from points to a shape's faces, and the degrees of its surfaces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from OCP.Bnd import Bnd_Box
+from OCP.BRep import BRep_Tool
+from OCP.BRepBndLib import BRepBndLib
+from OCP.BRepCheck import BRepCheck_Analyzer, BRepCheck_NoError, BRepCheck_Shell
+from OCP.BRepClass import BRepClass_FaceClassifier
+from OCP.BRepGProp import BRepGProp
+from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+from OCP.GProp import GProp_GProps
+from OCP.gp import gp_Pnt, gp_Pnt2d
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_SHELL, TopAbs_SOLID
+from OCP.TopExp import TopExp, TopExp_Explorer
+from OCP.TopoDS import TopoDS, TopoDS_Shape
+from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
+
+
+@dataclass
+class ShapeFacts:
+    """What ``ffd2step info`` prints and the checks compare."""
+
+    faces: int
+    shells: int
+    solids: int
+    valid: bool
+    free_edges: int
+    area: float
+    volume: float
+    bbox: list
+    degrees: dict
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def subshapes(shape: TopoDS_Shape, kind) -> list:
+    """All sub-shapes of a kind, in explorer order (faces in file order)."""
+    out = []
+    exp = TopExp_Explorer(shape, kind)
+    while exp.More():
+        out.append(exp.Current())
+        exp.Next()
+    return out
+
+
+def faces_of(shape: TopoDS_Shape) -> list:
+    return [TopoDS.Face_s(f) for f in subshapes(shape, TopAbs_FACE)]
+
+
+def is_valid(shape: TopoDS_Shape) -> bool:
+    """BRepCheck validity, including the orientation of every shell."""
+    if not BRepCheck_Analyzer(shape).IsValid():
+        return False
+    for sh in subshapes(shape, TopAbs_SHELL):
+        if BRepCheck_Shell(TopoDS.Shell_s(sh)).Orientation() != BRepCheck_NoError:
+            return False
+    return True
+
+
+def free_edge_count(shape: TopoDS_Shape) -> int:
+    """Edges bounding exactly one face (none for a closed shell)."""
+    amap = TopTools_IndexedDataMapOfShapeListOfShape()
+    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, amap)
+    return sum(1 for i in range(1, amap.Extent() + 1) if amap.FindFromIndex(i).Size() == 1)
+
+
+def area_volume(shape: TopoDS_Shape) -> tuple[float, float]:
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(shape, props)
+    area = props.Mass()
+    props = GProp_GProps()
+    BRepGProp.VolumeProperties_s(shape, props)
+    return area, props.Mass()
+
+
+def bounding_box(shape: TopoDS_Shape) -> list:
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape, box, False)
+    x0, y0, z0, x1, y1, z1 = box.Get()
+    return [[x0, y0, z0], [x1, y1, z1]]
+
+
+def surface_degrees(shape: TopoDS_Shape) -> dict:
+    """Histogram of 'UxV' surface degrees (larger first) over the faces."""
+    hist: dict[str, int] = {}
+    for f in faces_of(shape):
+        s = BRep_Tool.Surface_s(f)
+        try:
+            du, dv = s.UDegree(), s.VDegree()
+        except AttributeError:
+            key = type(s).__name__
+        else:
+            key = f"{max(du, dv)}x{min(du, dv)}"
+        hist[key] = hist.get(key, 0) + 1
+    return dict(sorted(hist.items()))
+
+
+def facts(shape: TopoDS_Shape) -> ShapeFacts:
+    area, volume = area_volume(shape)
+    return ShapeFacts(
+        faces=len(subshapes(shape, TopAbs_FACE)),
+        shells=len(subshapes(shape, TopAbs_SHELL)),
+        solids=len(subshapes(shape, TopAbs_SOLID)),
+        valid=is_valid(shape),
+        free_edges=free_edge_count(shape),
+        area=area,
+        volume=volume,
+        bbox=bounding_box(shape),
+        degrees=surface_degrees(shape),
+    )
+
+
+class FaceLocator:
+    """Distances from points to the faces of a shape: projection onto each
+    candidate face's surface (candidates by bounding box), kept if the foot lies
+    inside the face's trim."""
+
+    def __init__(self, shape: TopoDS_Shape):
+        self.faces = faces_of(shape)
+        boxes = np.empty((len(self.faces), 2, 3))
+        for i, f in enumerate(self.faces):
+            box = Bnd_Box()
+            BRepBndLib.Add_s(f, box, False)
+            x0, y0, z0, x1, y1, z1 = box.Get()
+            boxes[i] = [[x0, y0, z0], [x1, y1, z1]]
+        self.boxes = boxes
+        self.surfaces = [BRep_Tool.Surface_s(f) for f in self.faces]
+
+    def distances(
+        self,
+        points: np.ndarray,
+        pad: float,
+        hint_face: np.ndarray | None = None,
+        hint_uv: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(n, 3) float -> (n,) float distance to the nearest face (inf if none near).
+
+        With hints (the face index and (u, v) each point should have), a point is
+        first tried there: the surface evaluated at (u, v) within ``pad`` and (u, v)
+        inside the face settle it; any other point gets the full search.
+        """
+        out = np.full(len(points), np.inf)
+        todo = np.arange(len(points))
+        if hint_face is not None and hint_uv is not None:
+            todo = self._try_hints(points, pad, hint_face, hint_uv, out)
+        lo, hi = self.boxes[:, 0] - pad, self.boxes[:, 1] + pad
+        for k in todo.tolist():  # one OCCT projection per point and candidate
+            p = points[k].tolist()
+            cand = np.nonzero(np.all((lo <= p) & (p <= hi), axis=1))[0]
+            pnt = gp_Pnt(*p)
+            for c in cand.tolist():
+                proj = GeomAPI_ProjectPointOnSurf(pnt, self.surfaces[c])
+                if proj.NbPoints() == 0:
+                    continue
+                d = proj.LowerDistance()
+                if d >= out[k]:
+                    continue
+                u, v = proj.LowerDistanceParameters()
+                state = BRepClass_FaceClassifier(self.faces[c], gp_Pnt2d(u, v), pad).State()
+                if state in (TopAbs_IN, TopAbs_ON):
+                    out[k] = d
+        return out
+
+    def _try_hints(self, points, pad, hint_face, hint_uv, out) -> np.ndarray:
+        """Fill ``out`` where the hinted face and (u, v) hold; return the others."""
+        rest = []
+        nfaces = len(self.faces)
+        for k, (f, (u, v), p) in enumerate(zip(hint_face.tolist(), hint_uv.tolist(), points.tolist())):
+            if not 0 <= f < nfaces:
+                rest.append(k)
+                continue
+            q = self.surfaces[f].Value(u, v)
+            d = float(np.linalg.norm(np.array([q.X(), q.Y(), q.Z()]) - p))
+            state = BRepClass_FaceClassifier(self.faces[f], gp_Pnt2d(u, v), pad).State() if d <= pad else None
+            if state in (TopAbs_IN, TopAbs_ON):
+                out[k] = d
+            else:
+                rest.append(k)
+        return np.array(rest, dtype=np.int64)

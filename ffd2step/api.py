@@ -11,7 +11,6 @@ The library never prints; progress goes to an optional callback.
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -22,7 +21,8 @@ import numpy as np
 from . import core as core_mod
 from . import sampling
 from . import tolerances as tol
-from .errors import InputError, VerificationError
+from .atomic import match_umask, temporary_beside
+from .errors import VerificationError
 from .frames import FrameKind
 from .lattice import Lattice, fold_check, identity_lattice
 from .mesh import PolygonMesh, load
@@ -131,12 +131,7 @@ class Conversion:
         from .occ_impl import read_step, write_step
 
         path = Path(path)
-        if not path.parent.is_dir():
-            raise InputError(f"{path.parent}: the output directory does not exist")
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.step", dir=path.parent)
-        os.close(fd)
-        tmp = Path(tmp_name)
-        try:
+        with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
             progress("writing STEP", 0.0)
             write_step(self.shape, tmp, name or self.name, schema, unit)
@@ -153,25 +148,15 @@ class Conversion:
                 self.timings["checks"] = time.perf_counter() - t2
                 if not report.passed:
                     bad = path.with_name(path.stem + ".invalid.step")
-                    _match_umask(tmp)
+                    match_umask(tmp)
                     os.replace(tmp, bad)
                     raise VerificationError(
                         f"{path}: the read-back check failed ({'; '.join(report.failures)}); kept as {bad}",
                         report.failures,
                     )
-            _match_umask(tmp)
+            match_umask(tmp)
             os.replace(tmp, path)
             return report
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-
-
-def _match_umask(path: Path) -> None:
-    """Give a temporary file (mkstemp makes it 0600) the mode a new file would get."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
 
 
 def check_shape(

@@ -134,7 +134,7 @@ class Conversion:
         with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
             progress("writing STEP", 0.0)
-            write_step(self.shape, tmp, name or self.name, schema, unit)
+            write_step(self.shape, tmp, name or self.name, schema, unit, file_name=path.name)
             t1 = time.perf_counter()
             self.timings["step_write"] = t1 - t0
             report = None

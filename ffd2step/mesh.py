@@ -286,19 +286,25 @@ def _in_triangle(q, tri) -> bool:
     return all(x >= 0 for x in s)
 
 
-def _orient(vertices, indices, offsets, report):
-    """Components through manifold edges, consistent winding, outward for closed ones."""
+def _edge_pairs(nvert, indices, offsets):
+    """Manifold edges as polygon pairs: (pairs (k, 2), same direction (k,) bool, non-manifold corners (m,) bool)."""
     edges = pg.directed_edges(indices, offsets)
-    nv = len(vertices)
-    key = pg.edge_keys(edges, nv)
+    key = pg.edge_keys(edges, nvert)
     poly = pg.polygon_of_corner(offsets)
     _, inv, count = np.unique(key, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
     order = np.argsort(inv, kind="stable")
     manifold = count[inv] == 2
-    # pairs of polygons sharing a manifold edge
     srt = order[manifold[order]]
     pairs = np.stack([poly[srt[0::2]], poly[srt[1::2]]], axis=1)
     same_dir = edges[srt[0::2], 0] == edges[srt[1::2], 0]
+    return pairs, same_dir, ~manifold
+
+
+def _orient(vertices, indices, offsets, report):
+    """Components through manifold edges, consistent winding, outward for closed ones."""
+    nv = len(vertices)
+    pairs, same_dir, non_manifold = _edge_pairs(nv, indices, offsets)
     npoly = len(offsets) - 1
     component = pg.connected_components(npoly, pairs)
 
@@ -307,13 +313,13 @@ def _orient(vertices, indices, offsets, report):
         report.repaired_winding = flipped
         if flipped:
             report.notes.append(f"inconsistent winding repaired: {flipped} polygons flipped")
-        edges = pg.directed_edges(indices, offsets)
-        same_dir = edges[srt[0::2], 0] == edges[srt[1::2], 0]
+        pairs, same_dir, non_manifold = _edge_pairs(nv, indices, offsets)
+    poly = pg.polygon_of_corner(offsets)
 
     ncomp = int(component.max()) + 1
     # closed: every edge of the component is manifold and consistently oriented
     open_edge = np.zeros(ncomp, dtype=bool)
-    np.logical_or.at(open_edge, component[poly[~manifold]], True)
+    np.logical_or.at(open_edge, component[poly[non_manifold]], True)
     np.logical_or.at(open_edge, component[pairs[same_dir, 0]], True)
     closed = ~open_edge
 

@@ -80,8 +80,10 @@ def write_step(
     product_name: str,
     schema: Schema | str = Schema.AP214,
     unit: Unit | str = Unit.MM,
+    file_name: str | None = None,
 ) -> None:
-    """Write ``shape`` to ``path`` (the caller handles temporary names and renames)."""
+    """Write ``shape`` to ``path`` (the caller handles temporary names and renames);
+    ``file_name`` is the name recorded in the header (default: ``path``'s)."""
     schema, unit = Schema(schema), Unit(unit)
     set_static("write.step.schema", schema.occ_name)
     set_static("write.step.unit", unit.occ_name)
@@ -106,7 +108,7 @@ def write_step(
     header = APIHeaderSection_MakeHeader(model)
     if not header.IsDone():
         raise OccError("cannot edit the STEP header")
-    header.SetName(TCollection_HAsciiString(Path(path).name))
+    header.SetName(TCollection_HAsciiString(file_name or Path(path).name))
     header.SetTimeStamp(TCollection_HAsciiString(TIMESTAMP))
     header.SetOriginatingSystem(TCollection_HAsciiString(f"ffd2step {__version__}"))
     header.SetAuthorValue(1, TCollection_HAsciiString(""))

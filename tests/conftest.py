@@ -1,0 +1,62 @@
+"""Shared fixtures: the sample meshes, the public meshes in ../shared/meshes
+(skipped with a reason where absent), and seeded random lattices."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from ffd2step import load
+from ffd2step.deform import noise, twist
+from ffd2step.lattice import Lattice, identity_lattice
+
+ROOT = Path(__file__).resolve().parent.parent
+SAMPLES = ROOT / "samples"
+SHARED_MESHES = ROOT.parent / "shared" / "meshes"
+
+
+def shared_mesh(name: str) -> Path:
+    path = SHARED_MESHES / f"{name}.obj"
+    if not path.exists():
+        pytest.skip(f"{path} is absent (the public test meshes live in ../shared/meshes)")
+    return path
+
+
+def unit_cube() -> trimesh.Trimesh:
+    m = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    m.apply_translation((0.5, 0.5, 0.5))
+    return m
+
+
+def random_lattice(mesh, degree=(2, 2, 2), counts=(4, 4, 4), amplitude=0.03, seed=0, twist_deg=0.0) -> Lattice:
+    """The identity lattice over the mesh's box, twisted about z and moved at random."""
+    lat = identity_lattice(mesh.bounds, degree, counts)
+    cp = lat.control_points
+    if twist_deg:
+        cp = twist(cp, lat.box, 2, twist_deg)
+    if amplitude:
+        cp = noise(cp, lat.box, amplitude, seed)
+    return Lattice(lat.degree, lat.knots, cp)
+
+
+@pytest.fixture
+def cube_mesh():
+    return load(unit_cube())
+
+
+@pytest.fixture(scope="session")
+def samples_dir() -> Path:
+    return SAMPLES
+
+
+def subdivided_volume(vertices: np.ndarray, triangles: np.ndarray, lattice: Lattice, levels: int) -> float:
+    """Volume of the vertex-deformed mesh after ``levels`` midpoint subdivisions:
+    the uniform-subdivision estimate that converges to the exact volume."""
+    v, f = vertices, triangles
+    for _ in range(levels):
+        v, f = trimesh.remesh.subdivide(v, f)
+    w = lattice.evaluate(v)
+    return float(np.einsum("ij,ij->i", w[f[:, 0]], np.cross(w[f[:, 1]], w[f[:, 2]])).sum() / 6.0)

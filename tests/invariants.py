@@ -1,0 +1,37 @@
+"""Invariants of the cut mesh, shared by the example and property-based tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ffd2step import polygons as pg
+
+
+def assert_cut_invariants(cm, lattice, closed: bool, diag: float) -> None:
+    v = cm.vertices
+    poly = pg.polygon_of_corner(cm.offsets)
+    # every sub-polygon lies in its knot box
+    lo = np.stack([lattice.knots[a][cm.box[:, a]] for a in range(3)], axis=1)
+    hi = np.stack([lattice.knots[a][cm.box[:, a] + 1] for a in range(3)], axis=1)
+    p = v[cm.indices]
+    assert np.all(p >= lo[poly] - 1e-12 * diag) and np.all(p <= hi[poly] + 1e-12 * diag), "a sub-polygon leaves its box"
+    # no degenerate sub-polygon: >= 3 corners, no repeated vertex, no 0-length edge, positive area
+    assert np.all(pg.sizes(cm.offsets) >= 3)
+    e = pg.directed_edges(cm.indices, cm.offsets)
+    assert np.all(e[:, 0] != e[:, 1]), "repeated vertex in a sub-polygon"
+    length = np.linalg.norm(v[e[:, 1]] - v[e[:, 0]], axis=1)
+    assert length.min() > 1e-12 * diag, f"0-length edge ({length.min():.3g})"
+    area = 0.5 * np.linalg.norm(pg.newell_normals(v, cm.indices, cm.offsets), axis=1)
+    assert area.min() > 1e-14 * diag * diag, "0-area sub-polygon"
+    # convex: every turn agrees with the polygon's normal
+    n = pg.newell_normals(v, cm.indices, cm.offsets)[poly]
+    nxt = pg.next_corner(cm.offsets)
+    turn = np.einsum("ij,ij->i", np.cross(v[e[:, 1]] - v[e[:, 0]], v[e[nxt, 1]] - v[e[nxt, 0]]), n)
+    assert turn.min() >= -1e-12 * diag**4, "a non-convex sub-polygon"
+    # each directed edge once; closed input stays closed: every edge also in reverse
+    nv = np.int64(len(v))
+    fwd = e[:, 0] * nv + e[:, 1]
+    assert len(np.unique(fwd)) == len(fwd), "a directed edge used twice"
+    if closed:
+        rev = e[:, 1] * nv + e[:, 0]
+        assert np.all(np.isin(rev, fwd)), "the cut mesh is not closed"

@@ -1,0 +1,170 @@
+"""B-rep and STEP (issue 3): solids, shells, read-back checks, determinism, names, units."""
+
+import os
+
+import numpy as np
+import pytest
+from conftest import random_lattice, shared_mesh, subdivided_volume, unit_cube
+
+import ffd2step
+from ffd2step.lattice import identity_lattice
+from ffd2step.occ_impl import facts, product_names, read_step
+
+
+def test_identity_cube_is_one_unit_solid(tmp_path):
+    mesh = ffd2step.load(unit_cube())
+    c = ffd2step.convert(mesh, identity_lattice(mesh.bounds, (2, 2, 2), (4, 4, 4)))
+    rep = c.write_step(tmp_path / "cube.step")
+    assert rep.passed, rep.failures
+    assert (rep.faces, rep.shells, rep.solids) == (24, 1, 1)
+    assert rep.volume == pytest.approx(1.0, abs=1e-12)
+    assert c.area_volume()[1] == pytest.approx(1.0, abs=1e-12)
+    assert rep.free_edges == 0
+
+
+CLOSED = [("fandisk", "twist"), ("fandisk", "noise"), ("rocker-arm", "twist"), ("rocker-arm", "noise")]
+
+
+@pytest.fixture(scope="module")
+def closed_results(tmp_path_factory):
+    out = {}
+    cache = {}
+
+    def get(name, kind):
+        if (name, kind) not in cache:
+            mesh = ffd2step.load(shared_mesh(name))
+            lat = random_lattice(mesh, amplitude=0.02 if kind == "noise" else 0.0, twist_deg=45 if kind == "twist" else 0.0, seed=5)
+            c = ffd2step.convert(mesh, lat, name=name)
+            path = tmp_path_factory.mktemp(name) / f"{name}-{kind}.step"
+            rep = c.write_step(path, samples=3000)
+            cache[(name, kind)] = (mesh, lat, c, rep, path)
+        return cache[(name, kind)]
+
+    out["get"] = get
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, kind", CLOSED)
+def test_closed_meshes_round_trip(closed_results, name, kind):
+    mesh, lat, c, rep, path = closed_results["get"](name, kind)
+    assert rep.passed, rep.failures
+    assert rep.valid and rep.solids == 1 and rep.shells == 1 and rep.free_edges == 0
+    assert rep.faces == c.core.face_count
+    assert rep.volume_rel_error <= 1e-9 and rep.area_rel_error <= 1e-9
+    assert rep.max_deviation <= 1e-7 * rep.bbox_diagonal
+    # independent: a fresh reload, and its own distance check over every face
+    shape = read_step(path)
+    f = facts(shape)
+    assert (f.faces, f.solids, f.valid) == (c.core.face_count, 1, True)
+    assert f.volume == pytest.approx(rep.volume, rel=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, kind", CLOSED)
+def test_volume_matches_subdivision_limit(closed_results, name, kind):
+    """Uniform subdivision's volume converges to ours at 4x per level (second order);
+    Richardson extrapolation of levels 2 and 3 lands on our value."""
+    mesh, lat, c, rep, path = closed_results["get"](name, kind)
+    exact = rep.volume
+    vols = [subdivided_volume(mesh.vertices, mesh.triangles(), lat, level) for level in range(4)]
+    err = [abs(v - exact) / exact for v in vols]
+    ratios = [err[i] / err[i + 1] for i in range(3)]
+    assert all(3.5 < r < 4.5 for r in ratios), (err, ratios)
+    richardson = (4 * vols[3] - vols[2]) / 3
+    assert abs(richardson - exact) / exact < 2e-2 * err[3]
+
+
+def test_open_mesh_is_a_shell(tmp_path):
+    mesh = ffd2step.load(shared_mesh("teapot"))
+    c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.02, seed=1))
+    rep = c.write_step(tmp_path / "teapot.step", samples=1000)
+    assert rep.passed, rep.failures
+    assert rep.solids == 0 and rep.shells == len(mesh.closed) and rep.valid
+
+
+def test_suzanne_quads_convert(tmp_path):
+    mesh = ffd2step.load(shared_mesh("suzanne"))
+    c = ffd2step.convert(mesh, random_lattice(mesh, counts=(5, 5, 5), amplitude=0.02, seed=2, twist_deg=30))
+    rep = c.write_step(tmp_path / "suzanne.step", samples=1000)
+    assert rep.passed, rep.failures
+
+
+def test_two_components_make_a_compound_of_solids(tmp_path):
+    import trimesh
+
+    a, b = unit_cube(), unit_cube()
+    b.apply_translation((2.0, 0.3, 0.1))
+    both = trimesh.util.concatenate([a, b])
+    c = ffd2step.convert(both, points=(5, 4, 4))
+    rep = c.write_step(tmp_path / "two.step")
+    assert rep.passed and rep.solids == 2 and rep.shells == 2
+    assert rep.volume == pytest.approx(2.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("schema", ["AP214", "AP242"])
+def test_deterministic_named_output(tmp_path, schema, samples_dir):
+    mesh = ffd2step.load(samples_dir / "bracket.obj")
+    lat = random_lattice(mesh, amplitude=0.02, seed=3)
+    paths = []
+    for i in range(2):
+        c = ffd2step.convert(mesh, lat, name="my bracket")
+        (tmp_path / str(i)).mkdir()
+        p = tmp_path / str(i) / "bracket.step"
+        c.write_step(p, schema=schema)
+        paths.append(p)
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+    text = paths[0].read_text()
+    assert ("AP242" in text) == (schema == "AP242") and ("AUTOMOTIVE_DESIGN" in text) == (schema == "AP214")
+    assert product_names(paths[0]) == ["my bracket"]
+    assert "PCURVE" in text  # pcurves written
+
+
+@pytest.mark.parametrize("unit, scale", [("mm", 1.0), ("m", 1000.0), ("in", 25.4)])
+def test_units(tmp_path, unit, scale):
+    mesh = ffd2step.load(unit_cube())
+    c = ffd2step.convert(mesh)
+    p = tmp_path / f"cube-{unit}.step"
+    rep = c.write_step(p, unit=unit)
+    assert rep.passed
+    # read in millimetres, a cube of side 1 <unit> has volume scale^3
+    assert facts(read_step(p, "mm")).volume == pytest.approx(scale**3, rel=1e-9)
+
+
+def test_failed_check_keeps_invalid_file(tmp_path, monkeypatch):
+    from ffd2step import api
+
+    original = api.check_shape
+    monkeypatch.setattr(api, "check_shape", lambda *a, **k: original(*a, **{**k, "tolerance": -1.0}))
+    c = ffd2step.convert(ffd2step.load(unit_cube()))
+    target = tmp_path / "cube.step"
+    with pytest.raises(ffd2step.VerificationError, match="sampled points"):
+        c.write_step(target)
+    assert not target.exists()
+    assert sorted(os.listdir(tmp_path)) == ["cube.invalid.step"]
+
+
+def test_existing_output_replaced_only_when_verified(tmp_path, monkeypatch):
+    from ffd2step import api
+
+    target = tmp_path / "cube.step"
+    target.write_text("old")
+    original = api.check_shape
+    monkeypatch.setattr(api, "check_shape", lambda *a, **k: original(*a, **{**k, "tolerance": -1.0}))
+    with pytest.raises(ffd2step.VerificationError):
+        ffd2step.convert(ffd2step.load(unit_cube())).write_step(target)
+    assert target.read_text() == "old"
+
+
+def test_nothing_printed_to_stdout(tmp_path, capfd):
+    ffd2step.convert(ffd2step.load(unit_cube())).write_step(tmp_path / "q.step")
+    out, _ = capfd.readouterr()
+    assert out == ""
+
+
+def test_statistics_and_timings():
+    c = ffd2step.convert(ffd2step.load(unit_cube()), points=(4, 4, 4))
+    st = c.statistics()
+    assert st["sub_polygons"] == 36 and st["patches"] == 24 and st["faces"] == 24
+    assert st["control_points"] == 24 * 9 and st["max_bidegree"] == [2, 2]
+    assert set(st["timings_s"]) >= {"cutting", "grouping", "interpolation", "brep"}

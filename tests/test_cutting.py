@@ -1,0 +1,120 @@
+"""Cutting by knot planes (paper Sect. 3.2) and grouping (Sect. 3.3.2)."""
+
+import numpy as np
+import pytest
+from conftest import random_lattice, shared_mesh, unit_cube
+from invariants import assert_cut_invariants
+
+from ffd2step import core, load, polygons as pg
+from ffd2step.cutting import cut
+from ffd2step.lattice import identity_lattice
+
+
+def run_cut(mesh, lattice):
+    from ffd2step.tolerances import snap_distance
+
+    return cut(mesh.vertices, mesh.indices, mesh.offsets, lattice, snap_distance(mesh.diagonal))
+
+
+def test_paper_table2_fig7_cube(cube_mesh):
+    """Table 2, Fig. 7 row: 12 triangles, degree 2x2x2, 4x4x4 lattice: 36 sub-polygons, 24 patches."""
+    lat = random_lattice(cube_mesh, amplitude=0.05, seed=1)
+    r = core.deform(cube_mesh, lat)
+    assert r.cut.count == 36
+    assert r.groups.count == 24
+    assert r.face_count == 24
+    assert_cut_invariants(r.cut, lat, closed=True, diag=cube_mesh.diagonal)
+
+
+def test_area_is_preserved(cube_mesh):
+    lat = identity_lattice(cube_mesh.bounds, (2, 2, 2), (5, 6, 7))
+    cm = run_cut(cube_mesh, lat)
+    area = 0.5 * np.linalg.norm(pg.newell_normals(cm.vertices, cm.indices, cm.offsets), axis=1).sum()
+    assert area == pytest.approx(6.0, rel=1e-14)
+
+
+def test_vertices_edges_faces_on_knot_planes():
+    """A mesh whose vertices, edges and faces lie in knot planes (Fig. 4b, Fig. 5)."""
+    # a 2x2x2 grid of cubes' worth of vertices: a cube of side 2 with its mid-planes as knots,
+    # triangulated with vertices on the mid-planes (edges and faces lie in knot planes)
+    import trimesh
+
+    m = trimesh.creation.box(extents=(2, 2, 2))
+    m = m.subdivide().subdivide()
+    m.apply_translation((1, 1, 1))
+    mesh = load(m)
+    lat = identity_lattice(mesh.bounds, (2, 2, 2), (4, 4, 4))  # knots at 0, 1, 2
+    assert np.isin(mesh.vertices, [0.0, 0.5, 1.0, 1.5, 2.0]).all()
+    cm = run_cut(mesh, lat)
+    assert_cut_invariants(cm, lat, closed=True, diag=mesh.diagonal)
+    # nothing to cut: the knot planes only run along existing edges
+    assert cm.count == mesh.polygon_count
+
+
+def test_faces_inside_knot_plane_go_to_one_box():
+    # a flat square lying in the knot plane z = 0.5 of a unit box lattice
+    v = np.array([[0, 0, 0.5], [1, 0, 0.5], [1, 1, 0.5], [0, 1, 0.5]], float)
+    mesh = load(v, [[0, 1, 2, 3]])
+    lat = identity_lattice(np.array([[0, 0, 0], [1, 1, 1]]), (2, 2, 2), (4, 4, 4))
+    cm = run_cut(mesh, lat)
+    assert cm.count == 4  # cut by the x and y mid-planes only
+    assert len(np.unique(cm.box[:, 2])) == 1
+    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal)
+
+
+def test_vertex_a_hair_off_a_knot_plane_is_snapped():
+    """A vertex 1e-12 off the plane x = 0.5 must not produce a sliver."""
+    v = np.array([[0.5 + 1e-12, 0.0, 0.0], [1.0, 0.2, 0.0], [0.0, 1.0, 0.0]], float)
+    mesh = load(v, [[0, 1, 2]])
+    lat = identity_lattice(np.array([[0, 0, -1], [1, 1, 1]]), (2, 2, 2), (4, 4, 4))
+    cm = run_cut(mesh, lat)
+    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal)
+    e = pg.directed_edges(cm.indices, cm.offsets)
+    length = np.linalg.norm(cm.vertices[e[:, 1]] - cm.vertices[e[:, 0]], axis=1)
+    assert length.min() > 1e-6
+
+
+def test_slivers():
+    """Long thin triangles crossing many knot planes."""
+    rng = np.random.default_rng(5)
+    v = np.concatenate([rng.uniform(0, 1, (40, 3)), rng.uniform(0, 1, (40, 3))])
+    v[40:] = v[:40] + 1e-4 * rng.normal(size=(40, 3))  # near-duplicates of the first 40
+    f = np.stack([np.arange(40), np.roll(np.arange(40), 1), 40 + np.arange(40)], axis=1)
+    mesh = load(np.clip(v, 0, 1), f)
+    lat = identity_lattice(mesh.bounds, (3, 2, 2), (9, 8, 7))
+    cm = run_cut(mesh, lat)
+    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal)
+
+
+@pytest.mark.parametrize("name", ["fandisk", "rocker-arm", "suzanne", "cow", "teapot"])
+def test_shared_meshes_through_the_core(name):
+    mesh = load(shared_mesh(name))
+    lat = random_lattice(mesh, counts=(6, 6, 6), amplitude=0.02, seed=2)
+    r = core.deform(mesh, lat)
+    assert_cut_invariants(r.cut, lat, closed=bool(mesh.closed.all()), diag=mesh.diagonal)
+    st = r.statistics()
+    assert st["sub_polygons"] >= mesh.polygon_count
+    assert st["faces"] >= st["patches"] > 0
+    if name in ("fandisk", "rocker-arm", "cow"):
+        assert mesh.closed.all()
+
+
+def test_groups_drop_interior_edges_and_keep_holes(samples_dir):
+    """The bracket's base has a hole: with one knot box (a Bezier lattice) its top is
+    one face with one outer loop and one hole (DESIGN note 8)."""
+    mesh = load(samples_dir / "bracket.obj")
+    lat = identity_lattice(mesh.bounds, (2, 2, 2), (3, 3, 3))
+    r = core.deform(mesh, lat)
+    holes = ~r.loops.outer
+    assert holes.sum() == 2  # top and bottom of the base
+    # every group is one face here, and every loop has no interior (shared) edge
+    assert r.face_count == r.groups.count
+    key = r.loop_edge
+    assert len(np.unique(key)) * 2 == len(key)  # each edge on two faces' loops, closed solid
+
+
+def test_cube_faces_in_single_box_are_single_faces():
+    mesh = load(unit_cube())
+    lat = identity_lattice(mesh.bounds, (2, 2, 2), (3, 3, 3))
+    r = core.deform(mesh, lat)
+    assert r.cut.count == 12 and r.groups.count == 6 and r.face_count == 6

@@ -1,0 +1,61 @@
+"""Exactness (issue 2): every patch and every edge curve equals the lattice evaluated
+directly at the pre-image, on seeded random lattices."""
+
+import numpy as np
+import pytest
+from conftest import SAMPLES, random_lattice, shared_mesh, unit_cube
+
+from ffd2step import core, load, sampling
+
+TOL = 1e-10
+
+CASES = [
+    ("cube", (2, 2, 2), (4, 4, 4)),
+    ("cube", (1, 3, 2), (5, 4, 6)),
+    ("sphere", (3, 3, 3), (5, 5, 5)),
+    ("bracket", (2, 2, 2), (6, 5, 4)),
+    ("bracket", (4, 4, 4), (6, 6, 6)),
+    ("fandisk", (2, 2, 2), (6, 6, 6)),
+    ("rocker-arm", (2, 2, 2), (6, 8, 6)),
+    ("suzanne", (2, 3, 1), (5, 6, 4)),
+]
+
+
+def mesh_for(name):
+    if name == "cube":
+        return load(unit_cube())
+    if name in ("sphere", "bracket"):
+        return load(next(SAMPLES.glob(f"{name}.*")))
+    return load(shared_mesh(name))
+
+
+@pytest.mark.parametrize("frames", ["skew", "paper"])
+@pytest.mark.parametrize("name, degree, counts", CASES)
+def test_patches_and_edges_are_exact(name, degree, counts, frames):
+    mesh = mesh_for(name)
+    for seed in (0, 1):
+        lat = random_lattice(mesh, degree, counts, amplitude=0.04, seed=seed, twist_deg=20 * seed)
+        r = core.deform(mesh, lat, frames)
+        diag = mesh.diagonal
+        smp = sampling.sample_mesh(r, 3000, seed=seed, per_polygon=1)
+        assert smp.uv.min() >= -1e-12 and smp.uv.max() <= 1 + 1e-12
+        assert sampling.patch_deviation(r, smp).max() <= TOL * diag
+        assert sampling.edge_deviation(r, per_edge=3, seed=seed).max() <= TOL * diag
+
+
+def test_edge_ends_are_the_vertex_images(cube_mesh):
+    lat = random_lattice(cube_mesh, amplitude=0.05, seed=4)
+    r = core.deform(cube_mesh, lat)
+    for eid in range(r.edges.count):
+        a, b = r.edges.ends[eid]
+        assert np.array_equal(r.edges.poles[eid][0], r.vertex_images[a])
+        assert np.array_equal(r.edges.poles[eid][-1], r.vertex_images[b])
+
+
+def test_identity_lattice_leaves_the_mesh_in_place(cube_mesh):
+    from ffd2step.lattice import identity_lattice
+
+    r = core.deform(cube_mesh, identity_lattice(cube_mesh.bounds, (3, 2, 4), (5, 5, 6)))
+    assert np.abs(r.vertex_images - r.cut.vertices).max() < 1e-14
+    smp = sampling.sample_mesh(r, 500)
+    assert np.abs(smp.images - smp.points).max() < 1e-14

@@ -1,0 +1,84 @@
+"""Lattice (paper Sect. 3.1): identity, box polynomials, Jacobian, folds, validation."""
+
+import numpy as np
+import pytest
+
+from ffd2step.errors import LatticeError
+from ffd2step.lattice import Lattice, fold_check, identity_lattice
+
+BOX = np.array([[-1.5, 2.0, 0.25], [3.0, 5.5, 0.75]])
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+@pytest.mark.parametrize("extra", [0, 1, 3, 6])
+def test_identity_reproduces_points(k, extra):
+    lat = identity_lattice(BOX, (k, k, k), (k + 1 + extra, k + 2 + extra, k + 1))
+    rng = np.random.default_rng(k * 10 + extra)
+    pts = rng.uniform(BOX[0], BOX[1], size=(5000, 3))
+    pts[:100, 0] = lat.breakpoints(0)[rng.integers(0, len(lat.breakpoints(0)), 100)]  # on knot planes
+    scale = np.abs(BOX).max()
+    assert np.abs(lat.evaluate(pts) - pts).max() <= 1e-12 * scale
+
+
+@pytest.mark.parametrize("degree", [(1, 2, 3), (4, 1, 2), (3, 3, 1)])
+def test_identity_mixed_degrees_and_jacobian(degree):
+    lat = identity_lattice(BOX, degree, (6, 5, 7))
+    pts = np.random.default_rng(1).uniform(BOX[0], BOX[1], size=(2000, 3))
+    assert np.abs(lat.evaluate(pts) - pts).max() <= 1e-12 * 5.5
+    assert np.allclose(lat.jacobian_determinant(pts), 1.0, atol=1e-12)
+    assert fold_check(lat) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_box_polynomial_extends_outside_its_box():
+    """Generalized de Boor-Cox (Sect. 3.4.2): a box's polynomial, evaluated outside it,
+    is the analytic continuation: it matches the volume inside and differs outside."""
+    lat = identity_lattice(BOX, (2, 2, 2), (5, 5, 5))
+    rng = np.random.default_rng(3)
+    lat = Lattice(lat.degree, lat.knots, lat.control_points + rng.normal(scale=0.2, size=lat.control_points.shape))
+    inside = rng.uniform(BOX[0], BOX[1], size=(400, 3))
+    spans = lat.find_spans(inside)
+    assert np.array_equal(lat.evaluate(inside, spans), lat.evaluate(inside))
+    # fix the box of the first point and evaluate along a line out of the box: polynomial in t
+    box = spans[0]
+    t = np.linspace(-1, 2, 7)
+    line = inside[0] + t[:, None] * np.array([0.7, 0.3, 0.05])
+    vals = lat.evaluate(line, box)
+    # degree check: 7 samples of a degree-6 polynomial interpolate it exactly, so an 8th agrees
+    t8 = 0.37
+    p8 = lat.evaluate((inside[0] + t8 * np.array([0.7, 0.3, 0.05]))[None], box)[0]
+    lag = np.array([np.polyval(np.polyfit(t, vals[:, a], 6), t8) for a in range(3)])
+    assert np.abs(lag - p8).max() < 1e-9
+    # and outside its box it is not what the volume itself gives there
+    outside = line[np.any(lat.find_spans(line) != box, axis=1)]
+    assert len(outside) and np.abs(lat.evaluate(outside, box) - lat.evaluate(outside)).max() > 1e-6
+
+
+def test_fold_detected():
+    lat = identity_lattice(BOX, (2, 2, 2), (4, 4, 4))
+    cp = lat.control_points.copy()
+    cp[1, :, :, 0], cp[2, :, :, 0] = cp[2, :, :, 0].copy(), cp[1, :, :, 0].copy()  # swap two slabs: folds
+    assert fold_check(Lattice(lat.degree, lat.knots, cp)) < 0
+
+
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (lambda d, t, c: (d, (t[0][::-1], t[1], t[2]), c), "decrease"),
+        (lambda d, t, c: (d, t, c[:, :, :, :2]), "shape"),
+        (lambda d, t, c: ((0, 2, 2), t, c), "at least 1"),
+        (lambda d, t, c: (d, t, np.where(np.isfinite(c), np.nan, c)), "NaN"),
+        (lambda d, t, c: (d, (t[0][1:], t[1], t[2]), c), "expected"),
+    ],
+)
+def test_validation_messages(mutate, message):
+    from ffd2step.lattice import validate
+
+    lat = identity_lattice(BOX, (2, 2, 2), (4, 4, 4))
+    d, t, c = mutate(lat.degree, lat.knots, lat.control_points)
+    with pytest.raises(LatticeError, match=message):
+        validate(d, t, c)
+
+
+def test_points_must_exceed_degree():
+    with pytest.raises(LatticeError, match="exceed"):
+        identity_lattice(BOX, (3, 2, 2), (3, 4, 4))

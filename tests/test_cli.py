@@ -1,0 +1,192 @@
+"""The command line end to end through its real entry point (issue 4)."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import SAMPLES, shared_mesh
+
+EXE = shutil.which("ffd2step")
+BASE = [EXE] if EXE else [sys.executable, "-m", "ffd2step"]
+CUBE = str(SAMPLES / "cube.stl")
+
+
+def run(*args, cwd=None, timeout=600):
+    return subprocess.run([*BASE, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=timeout)
+
+
+def files(d: Path) -> list[str]:
+    return sorted(p.name for p in d.iterdir())
+
+
+def test_help_has_examples():
+    r = run("--help")
+    assert r.returncode == 0 and "examples:" in r.stdout and "convert" in r.stdout
+    r = run("convert", "--help")
+    assert r.returncode == 0 and "--twist" in r.stdout and "examples:" in r.stdout
+
+
+@pytest.mark.parametrize(
+    "deformation",
+    [["--twist", "z:30"], ["--taper", "x:0.5"], ["--bend", "x:40"], ["--move", "1,2,3:0.1,-0.2,0.3"], ["--noise", "0.02:5"],
+     ["--twist", "y:20", "--taper", "z:1.5", "--twist", "y:-10"]],
+)
+def test_convert_each_deformation(tmp_path, deformation):
+    out, rep = tmp_path / "cube.step", tmp_path / "cube.json"
+    r = run("convert", CUBE, "-o", out, *deformation, "--report", rep)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == ""
+    report = json.loads(rep.read_text())
+    for key in ("input", "sub_polygons", "patches", "faces", "control_points", "max_bidegree", "shells", "solids",
+                "valid", "max_deviation", "bbox_diagonal", "step_bytes", "timings_s"):
+        assert key in report, key
+    assert report["input"] == {"vertices": 8, "polygons": 12}
+    assert report["sub_polygons"] == 36 and report["patches"] == 24 and report["solids"] == 1
+    assert report["valid"] is True and report["max_deviation"] <= 1e-7 * report["bbox_diagonal"]
+    assert report["step_bytes"] == out.stat().st_size
+    assert files(tmp_path) == ["cube.json", "cube.step"]
+
+
+def test_deformations_apply_in_order(tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    assert run("lattice", CUBE, "-o", a, "--twist", "z:30", "--taper", "x:0.5").returncode == 0
+    assert run("lattice", CUBE, "-o", b, "--taper", "x:0.5", "--twist", "z:30").returncode == 0
+    pa = np.array(json.loads(a.read_text())["control_points"])
+    pb = np.array(json.loads(b.read_text())["control_points"])
+    assert pa.shape == (4, 4, 4, 3) and not np.allclose(pa, pb)
+
+
+def test_lattice_file_round_trip(tmp_path):
+    from ffd2step.lattice_file import read_lattice, write_lattice
+
+    lat = tmp_path / "lat.json"
+    r = run("lattice", CUBE, "-o", lat, "--degree", "3", "2", "2", "--points", "5", "4", "6", "--noise", "0.03:1", "--margin", "0.1")
+    assert r.returncode == 0, r.stderr
+    again = tmp_path / "again.json"
+    write_lattice(read_lattice(lat), again)
+    assert lat.read_bytes() == again.read_bytes()
+    data = json.loads(lat.read_text())
+    assert data["format"] == "ffd2step-lattice/1" and data["degree"] == [3, 2, 2]
+    assert [len(k) for k in data["knots"]] == [9, 7, 9]
+
+
+def test_verify_passes_and_fails(tmp_path):
+    lat, other = tmp_path / "lat.json", tmp_path / "other.json"
+    assert run("lattice", CUBE, "-o", lat, "--twist", "z:25").returncode == 0
+    assert run("lattice", CUBE, "-o", other, "--twist", "z:-25").returncode == 0
+    out = tmp_path / "cube.step"
+    assert run("convert", CUBE, "-o", out, "--lattice", lat).returncode == 0
+    r = run("verify", out, "--mesh", CUBE, "--lattice", lat, "--report", tmp_path / "v.json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "v.json").read_text())["passed"] is True
+    r = run("verify", out, "--mesh", CUBE, "--lattice", other)
+    assert r.returncode == 1 and "off the faces" in r.stderr
+
+
+def test_info(tmp_path):
+    out = tmp_path / "c.step"
+    assert run("convert", CUBE, "-o", out, "--quiet").returncode == 0
+    r = run("info", out)
+    assert r.returncode == 0 and "faces 24" in r.stdout and "valid yes" in r.stdout
+    data = json.loads(run("info", out, "--json").stdout)
+    assert data["faces"] == 24 and data["solids"] == 1 and data["volume"] == pytest.approx(1.0)
+    assert data["degrees"] == {"2x2": 24}
+
+
+def test_schema_unit_name(tmp_path):
+    out = tmp_path / "c.step"
+    r = run("convert", CUBE, "-o", out, "--schema", "AP242", "--unit", "m", "--name", "Part 7", "--quiet")
+    assert r.returncode == 0, r.stderr
+    text = out.read_text()
+    assert "AP242" in text and "'Part 7'" in text
+    data = json.loads(run("info", out, "--json", "--unit", "m").stdout)
+    assert data["volume"] == pytest.approx(1.0)
+
+
+def lattice_json(**change):
+    from ffd2step.lattice import identity_lattice
+    from ffd2step.lattice_file import to_dict
+
+    d = to_dict(identity_lattice(np.array([[0, 0, 0], [1, 1, 1.0]]), (2, 2, 2), (4, 4, 4)))
+    d.update(change)
+    return json.dumps(d)
+
+
+BAD = {
+    "missing file": (lambda d: ["convert", d / "nope.stl", "-o", d / "o.step"], "no such file"),
+    "empty mesh": (lambda d: ["convert", _write(d / "e.obj", "# nothing\n"), "-o", d / "o.step"], "no faces"),
+    "unreadable file": (lambda d: ["convert", _write(d / "u.stl", "\x00\x01garbage" * 3), "-o", d / "o.step"], "u.stl"),
+    "NaN coordinates": (lambda d: ["convert", _write(d / "n.obj", "v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), "-o", d / "o.step"], "NaN"),
+    "malformed JSON": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--lattice", _write(d / "l.json", "{oops")], "malformed JSON"),
+    "control points shape": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--lattice", _write(d / "l.json", lattice_json(control_points=[[[[0, 0, 0]]]]))],
+        "control",
+    ),
+    "decreasing knots": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--lattice",
+                   _write(d / "l.json", lattice_json(knots=[[0, 0, 0.6, 0.5, 1, 1, 1]] * 3))],
+        "decrease",
+    ),
+    "points <= degree": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--degree", "3", "3", "3", "--points", "3", "4", "4"], "exceed"),
+    "output directory missing": (lambda d: ["convert", CUBE, "-o", d / "no" / "o.step"], "does not exist"),
+    "mesh outside the box": (
+        lambda d: ["convert", _write(d / "big.obj", "v 0 0 0\nv 3 0 0\nv 0 3 0\nf 1 2 3\n"), "-o", d / "o.step", "--lattice", _write(d / "l.json", lattice_json())],
+        "outside the lattice",
+    ),
+    "bad deformation": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--twist", "q:30"], "axis"),
+}
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_input_exit_2_and_no_file(tmp_path, case):
+    make, message = BAD[case]
+    work = tmp_path / "w"
+    work.mkdir()
+    args = make(work)
+    before = files(work)
+    r = run(*args)
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+    assert files(work) == before  # nothing written, no temporary left
+
+
+def test_interrupt_leaves_nothing(tmp_path):
+    mesh = shared_mesh("fandisk")
+    out = tmp_path / "fd.step"
+    proc = subprocess.Popen([*BASE, "convert", str(mesh), "-o", str(out), "--points", "6", "6", "6"], stderr=subprocess.PIPE, text=True)
+    # wait until the temporary STEP file exists (writing has begun), then interrupt
+    deadline = time.time() + 120
+    while time.time() < deadline and not any(p.name.endswith(".tmp.step") for p in tmp_path.iterdir()):
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    assert files(tmp_path) == []
+
+
+def test_sigterm_leaves_nothing(tmp_path):
+    mesh = shared_mesh("fandisk")
+    out = tmp_path / "fd.step"
+    proc = subprocess.Popen([*BASE, "convert", str(mesh), "-o", str(out)], stderr=subprocess.PIPE, text=True)
+    time.sleep(4)
+    os.kill(proc.pid, signal.SIGTERM)
+    proc.communicate(timeout=300)
+    assert proc.returncode in (130, 0)
+    names = files(tmp_path)
+    assert names in ([], ["fd.step"])  # either interrupted cleanly, or finished complete
+    assert not any(n.endswith(".tmp.step") for n in names)

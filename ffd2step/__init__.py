@@ -8,7 +8,19 @@ from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
 
 __all__ = [
-    "CheckReport", "Conversion", "check_shape", "convert", "default_lattice",
-    "Ffd2stepError", "GeometryError", "InputError", "LatticeError", "OccError", "VerificationError",
-    "Lattice", "identity_lattice", "PolygonMesh", "load",
+    "CheckReport",
+    "Conversion",
+    "check_shape",
+    "convert",
+    "default_lattice",
+    "Ffd2stepError",
+    "GeometryError",
+    "InputError",
+    "LatticeError",
+    "OccError",
+    "VerificationError",
+    "Lattice",
+    "identity_lattice",
+    "PolygonMesh",
+    "load",
 ]

@@ -209,7 +209,9 @@ def check_shape(
     max_dev = float(dist.max()) if len(dist) else 0.0
     if not max_dev <= tolerance * diag:
         far = int(np.sum(~(dist <= tolerance * diag)))
-        failures.append(f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {tolerance * diag:.3g})")
+        failures.append(
+            f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {tolerance * diag:.3g})"
+        )
     return CheckReport(
         passed=not failures,
         failures=failures,

@@ -49,9 +49,24 @@ def _add_lattice_options(p: argparse.ArgumentParser, with_file: bool) -> None:
     g = p.add_argument_group("lattice (the identity over the mesh's bounding box, then DEFORMATIONS in order)")
     if with_file:
         g.add_argument("--lattice", metavar="LATTICE.json", help="use this lattice file instead")
-    g.add_argument("--degree", nargs=3, type=int, metavar=("KU", "KV", "KW"), default=[2, 2, 2], help="degrees (default 2 2 2)")
-    g.add_argument("--points", nargs=3, type=int, metavar=("NU", "NV", "NW"), default=[4, 4, 4], help="control points per axis (default 4 4 4)")
-    g.add_argument("--margin", type=float, default=0.0, metavar="F", help="enlarge the box by F x its size on each side (default 0)")
+    g.add_argument(
+        "--degree", nargs=3, type=int, metavar=("KU", "KV", "KW"), default=[2, 2, 2], help="degrees (default 2 2 2)"
+    )
+    g.add_argument(
+        "--points",
+        nargs=3,
+        type=int,
+        metavar=("NU", "NV", "NW"),
+        default=[4, 4, 4],
+        help="control points per axis (default 4 4 4)",
+    )
+    g.add_argument(
+        "--margin",
+        type=float,
+        default=0.0,
+        metavar="F",
+        help="enlarge the box by F x its size on each side (default 0)",
+    )
     for kind, (metavar, text) in DEFORMATION_HELP.items():
         g.add_argument(f"--{kind}", dest=kind, action=_Ordered, metavar=metavar, help=text + " (repeatable)")
 
@@ -67,11 +82,21 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("convert", help="deform a mesh exactly and write STEP", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "convert",
+        help="deform a mesh exactly and write STEP",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("mesh", metavar="MESH", help="STL, OBJ, PLY, OFF or GLB file")
     p.add_argument("-o", "--output", required=True, metavar="OUT.step")
     _add_lattice_options(p, with_file=True)
-    p.add_argument("--frames", choices=["skew", "paper"], default="skew", help="surface frames: skew (lower degree, default) or paper (Table 1)")
+    p.add_argument(
+        "--frames",
+        choices=["skew", "paper"],
+        default="skew",
+        help="surface frames: skew (lower degree, default) or paper (Table 1)",
+    )
     p.add_argument("--schema", choices=["AP214", "AP242"], default="AP214", help="STEP schema (default AP214)")
     p.add_argument("--unit", choices=["mm", "m", "in"], default="mm", help="what the mesh's numbers mean (default mm)")
     p.add_argument("--name", help="STEP product name (default: the mesh file's name)")
@@ -80,7 +105,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=2000, metavar="N", help="points sampled for the check (default 2000)")
     p.add_argument("--quiet", action="store_true", help="no progress, warnings or summary")
 
-    p = sub.add_parser("lattice", help="write a lattice file for a mesh", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "lattice",
+        help="write a lattice file for a mesh",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("mesh", metavar="MESH")
     p.add_argument("-o", "--output", required=True, metavar="LATTICE.json")
     _add_lattice_options(p, with_file=False)
@@ -90,7 +120,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("step", metavar="OUT.step")
     p.add_argument("--mesh", required=True, metavar="MESH")
     p.add_argument("--lattice", required=True, metavar="LATTICE.json")
-    p.add_argument("--tolerance", type=float, default=1e-7, metavar="REL", help="allowed distance / diagonal (default 1e-7)")
+    p.add_argument(
+        "--tolerance", type=float, default=1e-7, metavar="REL", help="allowed distance / diagonal (default 1e-7)"
+    )
     p.add_argument("--frames", choices=["skew", "paper"], default="skew")
     p.add_argument("--unit", choices=["mm", "m", "in"], default="mm")
     p.add_argument("--samples", type=int, default=2000, metavar="N")
@@ -139,13 +171,20 @@ def _make_lattice(args, mesh):
     deformations = [parse(kind, text) for kind, text in (getattr(args, "deformations", None) or [])]
     if getattr(args, "lattice", None):
         if deformations:
-            raise InputError("--lattice cannot be combined with deformation options (deform the file's lattice with 'ffd2step lattice')")
+            raise InputError(
+                "--lattice cannot be combined with deformation options "
+                "(deform the file's lattice with 'ffd2step lattice')"
+            )
         from .lattice_file import read_lattice
 
         return read_lattice(args.lattice)
     from .lattice import identity_lattice
 
-    lat = identity_lattice(mesh.bounds, tuple(args.degree), tuple(args.points), args.margin) if args.margin else default_lattice(mesh, tuple(args.degree), tuple(args.points))
+    lat = (
+        identity_lattice(mesh.bounds, tuple(args.degree), tuple(args.points), args.margin)
+        if args.margin
+        else default_lattice(mesh, tuple(args.degree), tuple(args.points))
+    )
     return apply_all(lat, deformations)
 
 
@@ -173,10 +212,21 @@ def cmd_convert(args) -> int:
     result = api.convert(mesh, lattice, frames=args.frames, name=args.name or Path(args.mesh).stem, progress=progress)
     if result.folded:
         progress.done()
-        _say(args, f"ffd2step: warning: the lattice folds over (Jacobian determinant down to {result.fold_min_jacobian:.3g}); the result intersects itself")
+        _say(
+            args,
+            f"ffd2step: warning: the lattice folds over (Jacobian determinant down to "
+            f"{result.fold_min_jacobian:.3g}); the result intersects itself",
+        )
     failure = None
     try:
-        check = result.write_step(args.output, schema=args.schema, unit=args.unit, verify=not args.no_verify, samples=args.samples, progress=progress)
+        check = result.write_step(
+            args.output,
+            schema=args.schema,
+            unit=args.unit,
+            verify=not args.no_verify,
+            samples=args.samples,
+            progress=progress,
+        )
     except VerificationError as exc:
         failure, check = exc, None
     progress.done()
@@ -196,7 +246,11 @@ def cmd_convert(args) -> int:
         "frames": args.frames,
         "schema": args.schema,
         "unit": args.unit,
-        "lattice": {"degree": list(result.lattice.degree), "points": list(result.lattice.counts), "folded": result.folded},
+        "lattice": {
+            "degree": list(result.lattice.degree),
+            "points": list(result.lattice.counts),
+            "folded": result.folded,
+        },
     }
     if args.report:
         atomic_write_text(args.report, json.dumps(report, indent=1) + "\n")
@@ -204,7 +258,7 @@ def cmd_convert(args) -> int:
         print(f"ffd2step: verification failed: {failure}", file=sys.stderr)
         return 1
     if not args.quiet:
-        dev = "not checked" if check is None else f"max deviation {check.max_deviation:.2g} ({check.max_deviation / check.bbox_diagonal:.1e} of diagonal)"
+        dev = "not checked" if check is None else f"max deviation {_deviation(check)}"
         valid = "unchecked" if check is None else ("valid" if check.valid else "INVALID")
         print(
             f"wrote {args.output}: {stats['faces']} faces on {stats['patches']} patches, "
@@ -213,6 +267,10 @@ def cmd_convert(args) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _deviation(check) -> str:
+    return f"{check.max_deviation:.2g} ({check.max_deviation / check.bbox_diagonal:.1e} of diagonal)"
 
 
 def _diag(points) -> float:
@@ -229,7 +287,11 @@ def cmd_lattice(args) -> int:
     mesh = load(args.mesh)
     lattice = _make_lattice(args, mesh)
     write_lattice(lattice, args.output)
-    _say(args, f"wrote {args.output}: degree {' '.join(map(str, lattice.degree))}, {'x'.join(map(str, lattice.counts))} control points")
+    _say(
+        args,
+        f"wrote {args.output}: degree {' '.join(map(str, lattice.degree))}, "
+        f"{'x'.join(map(str, lattice.counts))} control points",
+    )
     return 0
 
 
@@ -251,7 +313,10 @@ def cmd_verify(args) -> int:
     if args.report:
         atomic_write_text(args.report, json.dumps(rep.as_dict(), indent=1) + "\n")
     if rep.passed:
-        _say(args, f"{args.step}: OK ({rep.faces} faces, {rep.solids} solid(s), valid, max deviation {rep.max_deviation:.2g} = {rep.max_deviation / rep.bbox_diagonal:.1e} of diagonal)")
+        _say(
+            args,
+            f"{args.step}: OK ({rep.faces} faces, {rep.solids} solid(s), valid, max deviation {_deviation(rep)})",
+        )
         return 0
     for f in rep.failures:
         print(f"{args.step}: {f}", file=sys.stderr)
@@ -302,7 +367,9 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # an internal fault: still one line unless --debug
         if args.debug:
             raise
-        print(f"ffd2step: internal error: {type(exc).__name__}: {exc} (run with --debug for a traceback)", file=sys.stderr)
+        print(
+            f"ffd2step: internal error: {type(exc).__name__}: {exc} (run with --debug for a traceback)", file=sys.stderr
+        )
         return 3
 
 

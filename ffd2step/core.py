@@ -55,7 +55,9 @@ class Groups:
         """Surface parameters (u, v) in [0, 1]^2 of pre-image points. (n,), (n, 3) -> (n, 2)"""
         st = np.einsum("nij,nj->ni", self.to_param[group], points - self.origin[group])
         r = self.rect[group]
-        return np.stack([(st[:, 0] - r[:, 0]) / (r[:, 1] - r[:, 0]), (st[:, 1] - r[:, 2]) / (r[:, 3] - r[:, 2])], axis=1)
+        return np.stack(
+            [(st[:, 0] - r[:, 0]) / (r[:, 1] - r[:, 0]), (st[:, 1] - r[:, 2]) / (r[:, 3] - r[:, 2])], axis=1
+        )
 
     def control_point_count(self) -> int:
         return int(np.prod(self.bidegree + 1, axis=1).sum())
@@ -210,15 +212,29 @@ def deform(mesh: PolygonMesh, lattice: Lattice, frames: FrameKind | str = FrameK
         cps = interpolation.interpolate_surfaces(lattice, corner[sel], du[sel], dv[sel], group_box[sel], tuple(bd))
         for k, gid in enumerate(sel):
             poles[gid] = cps[k]
-    groups = Groups(group_box, group_region, component, normal, origin, fr.a, fr.b, fr.to_param, rect, fr.bidegree, poles)
+    groups = Groups(
+        group_box, group_region, component, normal, origin, fr.a, fr.b, fr.to_param, rect, fr.bidegree, poles
+    )
 
     vertex_images = lattice.evaluate(cm.vertices)
     edges, loop_edge, loop_forward = _edges(cm, bnd, ob, groups, lattice, vertex_images)
     t3 = time.perf_counter()
     timings["interpolation"] = t3 - t2
     return CoreResult(
-        mesh, lattice, frames, cm, sub_group, groups, loops, loop_edge, loop_forward, loop_uv,
-        face_group, edges, vertex_images, timings,
+        mesh,
+        lattice,
+        frames,
+        cm,
+        sub_group,
+        groups,
+        loops,
+        loop_edge,
+        loop_forward,
+        loop_uv,
+        face_group,
+        edges,
+        vertex_images,
+        timings,
     )
 
 

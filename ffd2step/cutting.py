@@ -157,7 +157,9 @@ def _cut_axis(verts, indices, offsets, axis, breaks, snap):
     npieces = (o_last - o_first) // 2 + 1
 
     piece_poly = np.repeat(np.arange(npoly), npieces)
-    piece_o = o_first[piece_poly] + 2 * (np.arange(len(piece_poly)) - np.repeat(pg.offsets_from_sizes(npieces)[:-1], npieces))
+    piece_o = o_first[piece_poly] + 2 * (
+        np.arange(len(piece_poly)) - np.repeat(pg.offsets_from_sizes(npieces)[:-1], npieces)
+    )
     psize = pg.sizes(new_offsets)[piece_poly]
     row_piece = np.repeat(np.arange(len(piece_poly)), psize)
     row_corner = np.repeat(new_offsets[piece_poly], psize) + (

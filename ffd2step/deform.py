@@ -69,7 +69,9 @@ def move(cp: np.ndarray, box: np.ndarray, index: tuple[int, int, int], delta) ->
     """Displace one control point by ``delta`` (model units)."""
     shape = cp.shape[:3]
     if any(not 0 <= i < n for i, n in zip(index, shape)):
-        raise LatticeError(f"--move: control point {index} does not exist in a {shape[0]}x{shape[1]}x{shape[2]} lattice")
+        raise LatticeError(
+            f"--move: control point {index} does not exist in a {shape[0]}x{shape[1]}x{shape[2]} lattice"
+        )
     out = cp.copy()
     out[index] += np.asarray(delta, dtype=float)
     return out

@@ -20,14 +20,14 @@ alone, so knot planes of those axes are exactly iso-parameter lines.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
 from . import tolerances as tol
 
 
-class FrameKind(str, Enum):
+class FrameKind(StrEnum):
     SKEW = "skew"
     PAPER = "paper"
 

@@ -70,13 +70,7 @@ def coplanar_regions(vertices, indices, offsets, component, diagonal) -> Regions
     off_pq = np.abs(np.einsum("ij,ij->i", unit[p], centroid[q] - centroid[p]))
     off_qp = np.abs(np.einsum("ij,ij->i", unit[q], centroid[p] - centroid[q]))
     lim = tol.COPLANAR_OFFSET_REL * diagonal
-    joined = (
-        (cross < tol.COPLANAR_ANGLE)
-        & (dot > 0)
-        & (off_pq < lim)
-        & (off_qp < lim)
-        & (component[p] == component[q])
-    )
+    joined = (cross < tol.COPLANAR_ANGLE) & (dot > 0) & (off_pq < lim) & (off_qp < lim) & (component[p] == component[q])
     region = pg.connected_components(len(size), np.stack([p[joined], q[joined]], axis=1))
     nreg = int(region.max()) + 1
     nsum = np.zeros((nreg, 3))

@@ -14,7 +14,7 @@ control points are set to the vertex images, so curves and vertices agree bit fo
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from math import comb
 
 import numpy as np
@@ -30,13 +30,13 @@ def bernstein_basis(degree: int, t: np.ndarray) -> np.ndarray:
     return binom * t**r * (1 - t) ** (degree - r)
 
 
-@lru_cache(maxsize=None)
+@cache
 def bernstein_matrix(degree: int) -> np.ndarray:
     """B_k of Eq. (3): ``B[i, r] = B_r^k(i/k)``. (k+1, k+1) float."""
     return bernstein_basis(degree, np.arange(degree + 1) / max(degree, 1))
 
 
-@lru_cache(maxsize=None)
+@cache
 def bernstein_inverse(degree: int) -> np.ndarray:
     """B_k^{-1}, precomputed once per degree (the paper keeps k <= 12). (k+1, k+1) float."""
     inv = np.linalg.inv(bernstein_matrix(degree))
@@ -75,7 +75,11 @@ def interpolate_surfaces(
     p, q = bidegree
     u = np.arange(p + 1) / max(p, 1)
     v = np.arange(q + 1) / max(q, 1)
-    pts = corner[:, None, None, :] + u[None, :, None, None] * du[:, None, None, :] + v[None, None, :, None] * dv[:, None, None, :]
+    pts = (
+        corner[:, None, None, :]
+        + u[None, :, None, None] * du[:, None, None, :]
+        + v[None, None, :, None] * dv[:, None, None, :]
+    )
     spans = np.broadcast_to(box[:, None, None, :], pts.shape)
     samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
     return np.einsum("ia,gabx,jb->gijx", bernstein_inverse(p), samples, bernstein_inverse(q), optimize=True)

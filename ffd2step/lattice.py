@@ -52,9 +52,7 @@ class Lattice:
     @property
     def box(self) -> np.ndarray:
         """(2, 3) float: the parameter domain, ``[U[k], U[n]]`` per axis."""
-        return np.array(
-            [[t[k], t[len(t) - k - 1]] for t, k in zip(self.knots, self.degree)]
-        ).T
+        return np.array([[t[k], t[len(t) - k - 1]] for t, k in zip(self.knots, self.degree)]).T
 
     def breakpoints(self, axis: int) -> np.ndarray:
         """(m,) float: the distinct knot values of one axis inside the domain, ends included."""
@@ -244,9 +242,7 @@ def validate(degree, knots, control_points, min_degree: int = 1) -> None:
         if n <= k:
             raise LatticeError(f"{name}: {n} control points must exceed the degree {k}")
         if t.ndim != 1 or len(t) != n + k + 1:
-            raise LatticeError(
-                f"knots {name}: expected {n + k + 1} values for {n} points of degree {k}, got {t.size}"
-            )
+            raise LatticeError(f"knots {name}: expected {n + k + 1} values for {n} points of degree {k}, got {t.size}")
         if not np.all(np.isfinite(t)):
             raise LatticeError(f"knots {name} contain NaN or infinite values")
         if np.any(np.diff(t) < 0):

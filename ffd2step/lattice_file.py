@@ -39,7 +39,9 @@ def from_dict(data, where: str = "lattice") -> Lattice:
         if key not in data:
             raise LatticeError(f"{where}: missing '{key}'")
     deg = data["degree"]
-    if not (isinstance(deg, list) and len(deg) == 3 and all(isinstance(k, int) and not isinstance(k, bool) for k in deg)):
+    if not (
+        isinstance(deg, list) and len(deg) == 3 and all(isinstance(k, int) and not isinstance(k, bool) for k in deg)
+    ):
         raise LatticeError(f"{where}: 'degree' must be three whole numbers")
     knots = data["knots"]
     if not (isinstance(knots, list) and len(knots) == 3):
@@ -53,7 +55,9 @@ def from_dict(data, where: str = "lattice") -> Lattice:
     try:
         cp = np.array(data["control_points"], dtype=float)
     except (TypeError, ValueError):
-        raise LatticeError(f"{where}: 'control_points' must be nested lists of numbers, shape (nu, nv, nw, 3)") from None
+        raise LatticeError(
+            f"{where}: 'control_points' must be nested lists of numbers, shape (nu, nv, nw, 3)"
+        ) from None
     if cp.ndim != 4 or cp.shape[3] != 3:
         raise LatticeError(f"{where}: 'control_points' must have shape (nu, nv, nw, 3), got {cp.shape}")
     try:

@@ -75,9 +75,7 @@ class PolygonMesh:
         size = pg.sizes(self.offsets)
         first = np.repeat(self.offsets[:-1], size - 2)
         k = np.arange(len(first)) - np.repeat(pg.offsets_from_sizes(size - 2)[:-1], size - 2)
-        return np.stack(
-            [self.indices[first], self.indices[first + k + 1], self.indices[first + k + 2]], axis=1
-        )
+        return np.stack([self.indices[first], self.indices[first + k + 1], self.indices[first + k + 2]], axis=1)
 
 
 def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

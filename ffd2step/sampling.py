@@ -118,4 +118,3 @@ def edge_deviation(result: CoreResult, per_edge: int = 3, seed: int = 0) -> np.n
         basis = bernstein_basis(int(d), t[sel])  # (n, s, d+1)
         got[sel] = np.einsum("nsr,nrx->nsx", basis, poles)
     return np.linalg.norm(got - expect, axis=2).ravel()
-

@@ -2,7 +2,6 @@
 
 import os
 
-import numpy as np
 import pytest
 from conftest import random_lattice, shared_mesh, subdivided_volume, unit_cube
 
@@ -33,7 +32,9 @@ def closed_results(tmp_path_factory):
     def get(name, kind):
         if (name, kind) not in cache:
             mesh = ffd2step.load(shared_mesh(name))
-            lat = random_lattice(mesh, amplitude=0.02 if kind == "noise" else 0.0, twist_deg=45 if kind == "twist" else 0.0, seed=5)
+            lat = random_lattice(
+                mesh, amplitude=0.02 if kind == "noise" else 0.0, twist_deg=45 if kind == "twist" else 0.0, seed=5
+            )
             c = ffd2step.convert(mesh, lat, name=name)
             path = tmp_path_factory.mktemp(name) / f"{name}-{kind}.step"
             rep = c.write_step(path, samples=3000)

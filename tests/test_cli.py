@@ -35,8 +35,14 @@ def test_help_has_examples():
 
 @pytest.mark.parametrize(
     "deformation",
-    [["--twist", "z:30"], ["--taper", "x:0.5"], ["--bend", "x:40"], ["--move", "1,2,3:0.1,-0.2,0.3"], ["--noise", "0.02:5"],
-     ["--twist", "y:20", "--taper", "z:1.5", "--twist", "y:-10"]],
+    [
+        ["--twist", "z:30"],
+        ["--taper", "x:0.5"],
+        ["--bend", "x:40"],
+        ["--move", "1,2,3:0.1,-0.2,0.3"],
+        ["--noise", "0.02:5"],
+        ["--twist", "y:20", "--taper", "z:1.5", "--twist", "y:-10"],
+    ],
 )
 def test_convert_each_deformation(tmp_path, deformation):
     out, rep = tmp_path / "cube.step", tmp_path / "cube.json"
@@ -44,8 +50,21 @@ def test_convert_each_deformation(tmp_path, deformation):
     assert r.returncode == 0, r.stderr
     assert r.stdout == ""
     report = json.loads(rep.read_text())
-    for key in ("input", "sub_polygons", "patches", "faces", "control_points", "max_bidegree", "shells", "solids",
-                "valid", "max_deviation", "bbox_diagonal", "step_bytes", "timings_s"):
+    for key in (
+        "input",
+        "sub_polygons",
+        "patches",
+        "faces",
+        "control_points",
+        "max_bidegree",
+        "shells",
+        "solids",
+        "valid",
+        "max_deviation",
+        "bbox_diagonal",
+        "step_bytes",
+        "timings_s",
+    ):
         assert key in report, key
     assert report["input"] == {"vertices": 8, "polygons": 12}
     assert report["sub_polygons"] == 36 and report["patches"] == 24 and report["solids"] == 1
@@ -67,7 +86,24 @@ def test_lattice_file_round_trip(tmp_path):
     from ffd2step.lattice_file import read_lattice, write_lattice
 
     lat = tmp_path / "lat.json"
-    r = run("lattice", CUBE, "-o", lat, "--degree", "3", "2", "2", "--points", "5", "4", "6", "--noise", "0.03:1", "--margin", "0.1")
+    r = run(
+        "lattice",
+        CUBE,
+        "-o",
+        lat,
+        "--degree",
+        "3",
+        "2",
+        "2",
+        "--points",
+        "5",
+        "4",
+        "6",
+        "--noise",
+        "0.03:1",
+        "--margin",
+        "0.1",
+    )
     assert r.returncode == 0, r.stderr
     again = tmp_path / "again.json"
     write_lattice(read_lattice(lat), again)
@@ -123,21 +159,50 @@ BAD = {
     "missing file": (lambda d: ["convert", d / "nope.stl", "-o", d / "o.step"], "no such file"),
     "empty mesh": (lambda d: ["convert", _write(d / "e.obj", "# nothing\n"), "-o", d / "o.step"], "no faces"),
     "unreadable file": (lambda d: ["convert", _write(d / "u.stl", "\x00\x01garbage" * 3), "-o", d / "o.step"], "u.stl"),
-    "NaN coordinates": (lambda d: ["convert", _write(d / "n.obj", "v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), "-o", d / "o.step"], "NaN"),
-    "malformed JSON": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--lattice", _write(d / "l.json", "{oops")], "malformed JSON"),
+    "NaN coordinates": (
+        lambda d: ["convert", _write(d / "n.obj", "v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), "-o", d / "o.step"],
+        "NaN",
+    ),
+    "malformed JSON": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--lattice", _write(d / "l.json", "{oops")],
+        "malformed JSON",
+    ),
     "control points shape": (
-        lambda d: ["convert", CUBE, "-o", d / "o.step", "--lattice", _write(d / "l.json", lattice_json(control_points=[[[[0, 0, 0]]]]))],
+        lambda d: [
+            "convert",
+            CUBE,
+            "-o",
+            d / "o.step",
+            "--lattice",
+            _write(d / "l.json", lattice_json(control_points=[[[[0, 0, 0]]]])),
+        ],
         "control",
     ),
     "decreasing knots": (
-        lambda d: ["convert", CUBE, "-o", d / "o.step", "--lattice",
-                   _write(d / "l.json", lattice_json(knots=[[0, 0, 0.6, 0.5, 1, 1, 1]] * 3))],
+        lambda d: [
+            "convert",
+            CUBE,
+            "-o",
+            d / "o.step",
+            "--lattice",
+            _write(d / "l.json", lattice_json(knots=[[0, 0, 0.6, 0.5, 1, 1, 1]] * 3)),
+        ],
         "decrease",
     ),
-    "points <= degree": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--degree", "3", "3", "3", "--points", "3", "4", "4"], "exceed"),
+    "points <= degree": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--degree", "3", "3", "3", "--points", "3", "4", "4"],
+        "exceed",
+    ),
     "output directory missing": (lambda d: ["convert", CUBE, "-o", d / "no" / "o.step"], "does not exist"),
     "mesh outside the box": (
-        lambda d: ["convert", _write(d / "big.obj", "v 0 0 0\nv 3 0 0\nv 0 3 0\nf 1 2 3\n"), "-o", d / "o.step", "--lattice", _write(d / "l.json", lattice_json())],
+        lambda d: [
+            "convert",
+            _write(d / "big.obj", "v 0 0 0\nv 3 0 0\nv 0 3 0\nf 1 2 3\n"),
+            "-o",
+            d / "o.step",
+            "--lattice",
+            _write(d / "l.json", lattice_json()),
+        ],
         "outside the lattice",
     ),
     "bad deformation": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--twist", "q:30"], "axis"),
@@ -167,7 +232,9 @@ def test_bad_input_exit_2_and_no_file(tmp_path, case):
 def test_interrupt_leaves_nothing(tmp_path):
     mesh = shared_mesh("fandisk")
     out = tmp_path / "fd.step"
-    proc = subprocess.Popen([*BASE, "convert", str(mesh), "-o", str(out), "--points", "6", "6", "6"], stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [*BASE, "convert", str(mesh), "-o", str(out), "--points", "6", "6", "6"], stderr=subprocess.PIPE, text=True
+    )
     # wait until the temporary STEP file exists (writing has begun), then interrupt
     deadline = time.time() + 120
     while time.time() < deadline and not any(p.name.endswith(".tmp.step") for p in tmp_path.iterdir()):

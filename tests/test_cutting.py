@@ -5,7 +5,8 @@ import pytest
 from conftest import random_lattice, shared_mesh, unit_cube
 from invariants import assert_cut_invariants
 
-from ffd2step import core, load, polygons as pg
+from ffd2step import core, load
+from ffd2step import polygons as pg
 from ffd2step.cutting import cut
 from ffd2step.lattice import identity_lattice
 

@@ -38,7 +38,12 @@ def test_non_convex_polygon_is_split(tmp_path):
     p.write_text("v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nf 1 2 3 4 5 6\n")
     m = load(p)
     assert m.report.split_polygons == 1 and m.polygon_count == 4
-    area = 0.5 * np.linalg.norm(np.cross(*np.swapaxes(m.vertices[m.triangles()][:, 1:] - m.vertices[m.triangles()][:, :1], 0, 1)), axis=1).sum()
+    area = (
+        0.5
+        * np.linalg.norm(
+            np.cross(*np.swapaxes(m.vertices[m.triangles()][:, 1:] - m.vertices[m.triangles()][:, :1], 0, 1)), axis=1
+        ).sum()
+    )
     assert area == pytest.approx(3.0)
 
 
@@ -67,7 +72,12 @@ def test_winding_repaired_and_outward():
 
 @pytest.mark.parametrize(
     "content, message",
-    [("", "empty"), ("v 0 0 0\n", "no faces"), ("v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "NaN"), ("v 0 0\nf 1 2 3\n", "parse")],
+    [
+        ("", "empty"),
+        ("v 0 0 0\n", "no faces"),
+        ("v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "NaN"),
+        ("v 0 0\nf 1 2 3\n", "parse"),
+    ],
 )
 def test_bad_files(tmp_path, content, message):
     p = tmp_path / "bad.obj"

@@ -21,6 +21,17 @@ def to_cadquery(shape):
 
 
 __all__ = [
-    "BuiltShape", "build", "FaceLocator", "ShapeFacts", "facts", "is_valid",
-    "Schema", "Unit", "product_names", "read_step", "write_step", "to_build123d", "to_cadquery",
+    "BuiltShape",
+    "build",
+    "FaceLocator",
+    "ShapeFacts",
+    "facts",
+    "is_valid",
+    "Schema",
+    "Unit",
+    "product_names",
+    "read_step",
+    "write_step",
+    "to_build123d",
+    "to_cadquery",
 ]

@@ -10,7 +10,7 @@ fixed timestamp so that the same input gives a byte-identical file.
 from __future__ import annotations
 
 import os
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 
 from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
@@ -25,7 +25,7 @@ from .. import __version__
 from ..errors import InputError, OccError
 
 
-class Schema(str, Enum):
+class Schema(StrEnum):
     """STEP application protocols, by the name users give and the one OCCT takes."""
 
     AP214 = "AP214"
@@ -36,7 +36,7 @@ class Schema(str, Enum):
         return {"AP214": "AP214IS", "AP242": "AP242DIS"}[self.value]
 
 
-class Unit(str, Enum):
+class Unit(StrEnum):
     """Length units: what the mesh's numbers mean, written as the file's unit."""
 
     MM = "mm"

@@ -19,8 +19,8 @@ import numpy as np
 
 from .errors import LatticeError
 
-#: Points evaluated per chunk, bounding temporary memory (~650 bytes per point at 2x2x2).
-_CHUNK = 65536
+#: Points evaluated per chunk, bounding temporary memory (~300 bytes per point at 2x2x2).
+_CHUNK = 262144
 
 
 @dataclass(frozen=True)
@@ -101,15 +101,31 @@ class Lattice:
         return out
 
     def _evaluate_chunk(self, points: np.ndarray, spans: np.ndarray) -> np.ndarray:
+        """Tensor-product basis (n, (ku+1)(kv+1)(kw+1)) times each box's local control
+        net: one matrix product per knot box present, none per point."""
         ku, kv, kw = self.degree
         nu = basis_functions(self.knots[0], ku, spans[:, 0], points[:, 0])
         nv = basis_functions(self.knots[1], kv, spans[:, 1], points[:, 1])
         nw = basis_functions(self.knots[2], kw, spans[:, 2], points[:, 2])
-        iu = spans[:, 0, None] - ku + np.arange(ku + 1)
-        iv = spans[:, 1, None] - kv + np.arange(kv + 1)
-        iw = spans[:, 2, None] - kw + np.arange(kw + 1)
-        cp = self.control_points[iu[:, :, None, None], iv[:, None, :, None], iw[:, None, None, :]]
-        return np.einsum("na,nb,nc,nabcx->nx", nu, nv, nw, cp, optimize=True)
+        basis = (nu[:, :, None, None] * nv[:, None, :, None] * nw[:, None, None, :]).reshape(len(points), -1)
+        _, nv_, nw_ = self.counts
+        key = (spans[:, 0] * nv_ + spans[:, 1]) * nw_ + spans[:, 2]
+        if key.min() == key.max():
+            return basis @ self._local_net(spans[0])
+        small = np.int16 if key.max() < 2**15 else np.int64
+        order = np.argsort(key.astype(small), kind="stable")  # radix sort for small ints
+        ks = key[order]
+        starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1], True])
+        out = np.empty((len(points), 3))
+        for lo, hi in zip(starts[:-1].tolist(), starts[1:].tolist()):
+            sel = order[lo:hi]
+            out[sel] = basis[sel] @ self._local_net(spans[sel[0]])
+        return out
+
+    def _local_net(self, span: np.ndarray) -> np.ndarray:
+        """((ku+1)(kv+1)(kw+1), 3) float: the control points acting on one knot box."""
+        (i, j, k), (ku, kv, kw) = span, self.degree
+        return self.control_points[i - ku : i + 1, j - kv : j + 1, k - kw : k + 1].reshape(-1, 3)
 
     def derivative(self, axis: int) -> Lattice:
         """The partial derivative dR/d(axis) as a B-spline volume of one degree less."""

@@ -3,7 +3,7 @@ the rest of ffd2step speaks Python and numpy."""
 
 from .brep import BuiltShape, build
 from .checks import FaceLocator, ShapeFacts, facts, is_valid
-from .step import Schema, Unit, product_names, read_step, write_step
+from .step import Schema, Unit, plain_round_trip, product_names, read_step, write_step
 
 
 def to_build123d(shape):
@@ -29,6 +29,7 @@ __all__ = [
     "is_valid",
     "Schema",
     "Unit",
+    "plain_round_trip",
     "product_names",
     "read_step",
     "write_step",

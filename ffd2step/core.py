@@ -32,7 +32,7 @@ class Groups:
     normal : (g, 3) unit outward normal; origin : (g, 3) a point of the plane
     a, b : (g, 3) frame vectors; to_param : (g, 2, 3) point -> (σ, τ)
     rect : (g, 4) float (σmin, σmax, τmin, τmax); bidegree : (g, 2) int
-    poles : list of (p+1, q+1, 3) float, the Bézier control points, u along a, v along b
+    poles : PoleSets, ``poles[g]`` (p+1, q+1, 3) float, the Bézier control points, u along a, v along b
     """
 
     box: np.ndarray
@@ -45,7 +45,7 @@ class Groups:
     to_param: np.ndarray
     rect: np.ndarray
     bidegree: np.ndarray
-    poles: list
+    poles: interpolation.PoleSets
 
     @property
     def count(self) -> int:
@@ -68,13 +68,13 @@ class Edges:
     """Boundary segments, one per pair of adjacent faces. ``e`` edges.
 
     ends : (e, 2) int vertex ids, canonical direction (curve parameter 0 -> 1)
-    component : (e,) int; degree : (e,) int; poles : list of (d+1, 3) float
+    component : (e,) int; degree : (e,) int; poles : PoleSets, ``poles[e]`` (d+1, 3) float
     """
 
     ends: np.ndarray
     component: np.ndarray
     degree: np.ndarray
-    poles: list
+    poles: interpolation.PoleSets
 
     @property
     def count(self) -> int:
@@ -206,12 +206,12 @@ def deform(mesh: PolygonMesh, lattice: Lattice, frames: FrameKind | str = FrameK
     corner = origin + rect[:, [0]] * fr.a + rect[:, [2]] * fr.b
     du = (rect[:, 1] - rect[:, 0])[:, None] * fr.a
     dv = (rect[:, 3] - rect[:, 2])[:, None] * fr.b
-    poles: list = [None] * ngroups
+    poles = interpolation.PoleSets(ngroups)
     for bd in np.unique(fr.bidegree, axis=0):
         sel = np.nonzero(np.all(fr.bidegree == bd, axis=1))[0]
-        cps = interpolation.interpolate_surfaces(lattice, corner[sel], du[sel], dv[sel], group_box[sel], tuple(bd))
-        for k, gid in enumerate(sel):
-            poles[gid] = cps[k]
+        poles.put(
+            sel, interpolation.interpolate_surfaces(lattice, corner[sel], du[sel], dv[sel], group_box[sel], tuple(bd))
+        )
     groups = Groups(
         group_box, group_region, component, normal, origin, fr.a, fr.b, fr.to_param, rect, fr.bidegree, poles
     )
@@ -251,20 +251,16 @@ def _edges(cm: CutMesh, bnd, order, groups: Groups, lattice: Lattice, vertex_ima
     hi = np.maximum(bnd[:, 0], bnd[:, 1])
     comp = groups.component[bnd[:, 2]]
     key = np.stack([comp, lo, hi], axis=1)
-    ukey, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inv = inv.ravel()
+    ukey, first, inv = pg.unique_rows(key)
     ends = ukey[:, 1:]
     box = groups.box[bnd[first, 2]]
     a, b = cm.vertices[ends[:, 0]], cm.vertices[ends[:, 1]]
     degree = ((a != b) * np.asarray(lattice.degree)).sum(axis=1)
-    poles: list = [None] * len(ends)
+    poles = interpolation.PoleSets(len(ends))
     for d in np.unique(degree):
         sel = np.nonzero(degree == d)[0]
-        cps = interpolation.interpolate_segments(lattice, a[sel], b[sel], box[sel], int(d))
-        cps[:, 0] = vertex_images[ends[sel, 0]]
-        cps[:, -1] = vertex_images[ends[sel, 1]]
-        for k, eid in enumerate(sel):
-            poles[eid] = cps[k]
+        ia, ib = vertex_images[ends[sel, 0]], vertex_images[ends[sel, 1]]
+        poles.put(sel, interpolation.interpolate_segments(lattice, a[sel], b[sel], box[sel], int(d), ia, ib))
     edges = Edges(ends, ukey[:, 0], degree, poles)
     loop_edge = inv[order]
     loop_forward = bnd[order, 0] == lo[order]

@@ -87,10 +87,12 @@ def coplanar_regions(vertices, indices, offsets, component, diagonal) -> Regions
 
 
 def group_sub_polygons(region_of_sub: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Step 2: group id of each sub-polygon -> (group (q,), group_region (g,), group_box (g, 3))."""
-    key = np.concatenate([region_of_sub[:, None], box], axis=1)
-    ukey, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return group.ravel(), ukey[:, 0], ukey[:, 1:]
+    """Step 2: group id of each sub-polygon -> (group (q,), group_region (g,), group_box (g, 3)).
+
+    Groups are numbered knot box first, so their samples reach the lattice sorted by box."""
+    key = np.concatenate([box, region_of_sub[:, None]], axis=1)
+    ukey, _, group = pg.unique_rows(key)
+    return group, ukey[:, 3], ukey[:, :3]
 
 
 def boundary_edges(indices, offsets, group, nvert) -> np.ndarray:
@@ -118,8 +120,8 @@ def chain_loops(bnd: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray
         return np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
     start_key = np.stack([bnd[:, 2], bnd[:, 0]], axis=1)
     end_key = np.stack([bnd[:, 2], bnd[:, 1]], axis=1)
-    ukey, inv, cnt = np.unique(start_key, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
+    ukey, _, inv = pg.unique_rows(start_key)
+    cnt = np.bincount(inv, minlength=len(ukey))
     # the edge leaving each (group, vertex); at a pinch several leave
     first_out = np.full(len(ukey), -1)
     order_by_key = np.argsort(inv, kind="stable")

@@ -91,14 +91,49 @@ def interpolate_segments(
     end: np.ndarray,
     box: np.ndarray,
     degree: int,
+    start_image: np.ndarray,
+    end_image: np.ndarray,
 ) -> np.ndarray:
     """Control points of the images of segments of one degree (note 6).
 
     start, end : (e, 3) float pre-image end points; box : (e, 3) int
-    Returns (e, degree+1, 3) float (end poles still to be pinned to vertex images).
+    start_image, end_image : (e, 3) float, the vertex images: the end samples,
+        and so exactly the end poles
+    Returns (e, degree+1, 3) float.
     """
-    t = np.arange(degree + 1) / max(degree, 1)
+    t = np.arange(1, degree) / degree
     pts = start[:, None, :] + t[None, :, None] * (end - start)[:, None, :]
     spans = np.broadcast_to(box[:, None, :], pts.shape)
-    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
-    return np.einsum("ia,eax->eix", bernstein_inverse(degree), samples)
+    inner = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
+    samples = np.concatenate([start_image[:, None], inner, end_image[:, None]], axis=1)
+    poles = np.einsum("ia,eax->eix", bernstein_inverse(degree), samples)
+    poles[:, 0], poles[:, -1] = start_image, end_image
+    return poles
+
+
+class PoleSets:
+    """Control points of many curves or surfaces of mixed degree, stored as one
+    array per degree class; ``poles[i]`` is item i's (d+1, 3) or (p+1, q+1, 3) array.
+
+    Filling per class keeps the interpolation free of per-item Python loops.
+    """
+
+    def __init__(self, count: int):
+        self._class = np.full(count, -1, dtype=np.int64)
+        self._slot = np.zeros(count, dtype=np.int64)
+        self._arrays: list[np.ndarray] = []
+
+    def put(self, items: np.ndarray, poles: np.ndarray) -> None:
+        """Store ``poles`` (len(items), ...) for ``items`` (one degree class)."""
+        self._class[items] = len(self._arrays)
+        self._slot[items] = np.arange(len(items))
+        self._arrays.append(poles)
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        return self._arrays[self._class[i]][self._slot[i]]
+
+    def __len__(self) -> int:
+        return len(self._class)
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))

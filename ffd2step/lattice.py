@@ -14,6 +14,7 @@ box: the paper's "generalized de Boor-Cox" (Sect. 3.4.2).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -101,31 +102,103 @@ class Lattice:
         return out
 
     def _evaluate_chunk(self, points: np.ndarray, spans: np.ndarray) -> np.ndarray:
-        """Tensor-product basis (n, (ku+1)(kv+1)(kw+1)) times each box's local control
-        net: one matrix product per knot box present, none per point."""
-        ku, kv, kw = self.degree
-        nu = basis_functions(self.knots[0], ku, spans[:, 0], points[:, 0])
-        nv = basis_functions(self.knots[1], kv, spans[:, 1], points[:, 1])
-        nw = basis_functions(self.knots[2], kw, spans[:, 2], points[:, 2])
-        basis = (nu[:, :, None, None] * nv[:, None, :, None] * nw[:, None, None, :]).reshape(len(points), -1)
+        """Points sorted by knot box; per box, the box's polynomial in local monomial
+        form (:meth:`_box_monomials`) times the points' monomials: one matrix product
+        per box present, none per point."""
         _, nv_, nw_ = self.counts
         key = (spans[:, 0] * nv_ + spans[:, 1]) * nw_ + spans[:, 2]
-        if key.min() == key.max():
-            return basis @ self._local_net(spans[0])
-        small = np.int16 if key.max() < 2**15 else np.int64
-        order = np.argsort(key.astype(small), kind="stable")  # radix sort for small ints
-        ks = key[order]
-        starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1], True])
-        out = np.empty((len(points), 3))
-        for lo, hi in zip(starts[:-1].tolist(), starts[1:].tolist()):
-            sel = order[lo:hi]
-            out[sel] = basis[sel] @ self._local_net(spans[sel[0]])
+        presorted = bool(np.all(key[1:] >= key[:-1]))
+        if presorted:  # e.g. surface samples, grouped by knot box already
+            ks, sp, pts = key, spans, points
+        else:
+            small = np.int16 if key.max() < 2**15 else np.int64
+            order = np.argsort(key.astype(small), kind="stable")  # radix sort for small ints
+            ks, sp, pts = key[order], spans[order], points[order]
+        mono = self._monomials(pts, sp)
+        starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1], True]).tolist()
+        out = np.empty((3, len(points)))
+        for lo, hi in zip(starts[:-1], starts[1:]):
+            np.matmul(self._box_monomials(tuple(sp[lo].tolist())), mono[:, lo:hi], out=out[:, lo:hi])
+        if presorted:
+            return out.T.copy()
+        res = np.empty((len(points), 3))
+        res[order] = out.T
+        return res
+
+    def _monomials(self, points: np.ndarray, spans: np.ndarray) -> np.ndarray:
+        """((ku+1)(kv+1)(kw+1), n) products X^a Y^b Z^c of local box coordinates
+        X = (x - t_s) / (t_{s+1} - t_s), built from contiguous 1-D products."""
+        powers = []
+        for a in range(3):
+            t, k = self.knots[a], self.degree[a]
+            s = spans[:, a]
+            x = (points[:, a] - t[s]) / (t[s + 1] - t[s])
+            p = [np.ones_like(x)]
+            for _ in range(k):
+                p.append(p[-1] * x)
+            powers.append(p)
+        pu, pv, pw = powers
+        out = np.empty((len(pu) * len(pv) * len(pw), len(points)))
+        row = 0
+        for xa in pu:
+            for yb in pv:
+                xy = xa * yb
+                for zc in pw:
+                    np.multiply(xy, zc, out=out[row])
+                    row += 1
         return out
 
-    def _local_net(self, span: np.ndarray) -> np.ndarray:
-        """((ku+1)(kv+1)(kw+1), 3) float: the control points acting on one knot box."""
+    @cached_property
+    def _span_polynomials(self) -> list[dict[int, np.ndarray]]:
+        """Per axis and span s: C (k+1, k+1) with N_{s-k+r}(x) = sum_m C[r, m] X^m.
+
+        The Cox-de Boor recursion carried out on polynomial coefficients in the local
+        coordinate X (exact up to rounding; a loop over spans and degrees only).
+        """
+        out = []
+        for a in range(3):
+            t, k = self.knots[a], self.degree[a]
+            polys = {}
+            for s in self.span_of_interval(a).tolist():
+                h = t[s + 1] - t[s]
+                # N[r] for r = 0..j holds basis function s-j+r of degree j, as coefficients in X
+                basis = [np.array([1.0])]
+                for j in range(1, k + 1):
+                    nxt = []
+                    for r in range(j + 1):
+                        i = s - j + r  # basis function index
+                        acc = np.zeros(j + 1)
+                        if r > 0:  # (x - t_i) / (t_{i+j} - t_i) * N_{i, j-1}
+                            left = basis[r - 1]
+                            c0, c1 = (t[s] - t[i]) / (t[i + j] - t[i]), h / (t[i + j] - t[i])
+                            acc[: len(left)] += c0 * left
+                            acc[1 : len(left) + 1] += c1 * left
+                        if r < j:  # (t_{i+j+1} - x) / (t_{i+j+1} - t_{i+1}) * N_{i+1, j-1}
+                            right = basis[r]
+                            d = t[i + j + 1] - t[i + 1]
+                            c0, c1 = (t[i + j + 1] - t[s]) / d, -h / d
+                            acc[: len(right)] += c0 * right
+                            acc[1 : len(right) + 1] += c1 * right
+                        nxt.append(acc)
+                    basis = nxt
+                polys[s] = np.array([np.pad(b, (0, k + 1 - len(b))) for b in basis])
+            out.append(polys)
+        return out
+
+    def _box_monomials(self, span: tuple[int, int, int]) -> np.ndarray:
+        """(3, (ku+1)(kv+1)(kw+1)): the box's polynomial in local monomials, cached."""
+        cache = self.__dict__.setdefault("_box_cache", {})
+        m = cache.get(span)
+        if m is None:
+            cu, cv, cw = (self._span_polynomials[a][span[a]] for a in range(3))
+            m = np.einsum("ra,sb,tc,rstx->xabc", cu, cv, cw, self._local_net(span), optimize=True).reshape(3, -1)
+            cache[span] = m
+        return m
+
+    def _local_net(self, span) -> np.ndarray:
+        """(ku+1, kv+1, kw+1, 3) float: the control points acting on one knot box."""
         (i, j, k), (ku, kv, kw) = span, self.degree
-        return self.control_points[i - ku : i + 1, j - kv : j + 1, k - kw : k + 1].reshape(-1, 3)
+        return self.control_points[i - ku : i + 1, j - kv : j + 1, k - kw : k + 1]
 
     def derivative(self, axis: int) -> Lattice:
         """The partial derivative dR/d(axis) as a B-spline volume of one degree less."""

@@ -116,3 +116,27 @@ def connected_components(count: int, pairs: np.ndarray) -> np.ndarray:
         label = new
     _, compact = np.unique(label, return_inverse=True)
     return compact
+
+
+def row_keys(rows: np.ndarray) -> np.ndarray:
+    """(n, c) non-negative int rows -> (n,) int64 keys, one per distinct row, ordered
+    like the rows lexicographically (mixed radix). Sorting 1-D keys is far faster
+    than ``np.unique(axis=0)``."""
+    rows = np.asarray(rows, dtype=np.int64)
+    if rows.shape[1] == 0:
+        return np.zeros(len(rows), dtype=np.int64)
+    span = rows.max(axis=0) + 1 if len(rows) else np.ones(rows.shape[1], dtype=np.int64)
+    if float(np.prod(span.astype(float))) >= 2.0**62:
+        raise OverflowError("row keys do not fit in 64 bits")
+    key = rows[:, 0].copy()
+    for c in range(1, rows.shape[1]):
+        key = key * span[c] + rows[:, c]
+    return key
+
+
+def unique_rows(rows: np.ndarray):
+    """``np.unique(rows, axis=0, return_index=True, return_inverse=True)`` through 1-D keys.
+
+    Returns (unique rows (u, c), first index (u,), inverse (n,))."""
+    _, first, inverse = np.unique(row_keys(rows), return_index=True, return_inverse=True)
+    return np.asarray(rows)[first], first, inverse.ravel()

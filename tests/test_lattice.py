@@ -82,3 +82,34 @@ def test_validation_messages(mutate, message):
 def test_points_must_exceed_degree():
     with pytest.raises(LatticeError, match="exceed"):
         identity_lattice(BOX, (3, 2, 2), (3, 4, 4))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_box_monomials_agree_with_cox_de_boor(seed):
+    """The per-box monomial evaluation equals the textbook Cox-de Boor sum, on random
+    non-uniform knots with repeated interior knots, inside and outside the boxes."""
+    from ffd2step.lattice import basis_functions
+
+    rng = np.random.default_rng(seed)
+    degree = tuple(int(k) for k in rng.integers(1, 5, 3))
+    knots = []
+    for k in degree:
+        inner = np.sort(rng.uniform(0, 1, rng.integers(1, 5)))
+        if k > 1:
+            inner = np.sort(np.r_[inner, inner[:1]])  # a double knot
+        knots.append(np.r_[np.zeros(k + 1), inner, np.ones(k + 1)])
+    counts = [len(t) - k - 1 for t, k in zip(knots, degree)]
+    cp = rng.normal(size=(*counts, 3))
+    lat = Lattice(degree, tuple(knots), cp)
+    pts = rng.uniform(-0.2, 1.2, size=(3000, 3))
+    spans = lat.find_spans(np.clip(pts, 0, 1))
+    got = lat.evaluate(pts, spans)
+    nb = [basis_functions(knots[a], degree[a], spans[:, a], pts[:, a]) for a in range(3)]
+    want = np.zeros_like(got)
+    for i in range(degree[0] + 1):
+        for j in range(degree[1] + 1):
+            for k in range(degree[2] + 1):
+                w = nb[0][:, i] * nb[1][:, j] * nb[2][:, k]
+                idx = (spans[:, 0] - degree[0] + i, spans[:, 1] - degree[1] + j, spans[:, 2] - degree[2] + k)
+                want += w[:, None] * cp[idx]
+    assert np.abs(got - want).max() < 1e-10 * np.abs(want).max()

@@ -205,7 +205,10 @@ def check_shape(
     images = core.vertex_images
     diag = float(np.linalg.norm(images.max(axis=0) - images.min(axis=0)))
     smp = sampling.sample_mesh(core, samples, seed=seed)
-    dist = FaceLocator(shape).distances(smp.images, pad=tolerance * diag, hint_face=smp.face, hint_uv=smp.uv)
+    position = np.empty(core.face_count, dtype=np.int64)
+    position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
+    hint = position[smp.face]
+    dist = FaceLocator(shape).distances(smp.images, pad=tolerance * diag, hint_face=hint, hint_uv=smp.uv)
     max_dev = float(dist.max()) if len(dist) else 0.0
     if not max_dev <= tolerance * diag:
         far = int(np.sum(~(dist <= tolerance * diag)))

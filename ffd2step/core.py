@@ -106,6 +106,11 @@ class CoreResult:
     def face_count(self) -> int:
         return len(self.face_group)
 
+    def shape_face_order(self) -> np.ndarray:
+        """(f,) int: core face ids in the order the B-rep holds them: component by
+        component (one shell each), core order within a component."""
+        return np.argsort(self.groups.component[self.face_group], kind="stable")
+
     def statistics(self) -> dict:
         """Counts as the report JSON names them (issue 4)."""
         bideg = self.groups.bidegree

@@ -299,6 +299,27 @@ def _edge_pairs(nvert, indices, offsets):
     return pairs, same_dir, ~manifold
 
 
+def _closed_components(nvert, indices, offsets, corner_component, ncomp) -> np.ndarray:
+    """(c,) bool: within each component, every edge is used exactly once in each
+    direction. Judged per component, so two closed parts touching along an edge
+    (an edge of four faces overall) are both closed."""
+    edges = pg.directed_edges(indices, offsets)
+    nv = np.int64(nvert)
+    comp = corner_component.astype(np.int64)
+    fwd = (comp * nv + edges[:, 0]) * nv + edges[:, 1]
+    rev = (comp * nv + edges[:, 1]) * nv + edges[:, 0]
+    srt = np.sort(fwd)
+    once = np.ones(len(fwd), dtype=bool)
+    dup = srt[1:] == srt[:-1]
+    pos = np.searchsorted(srt, fwd)
+    once &= ~(np.r_[dup, False][pos] | np.r_[False, dup][pos])
+    p = np.clip(np.searchsorted(srt, rev), 0, len(srt) - 1)
+    paired = (srt[p] == rev) & once
+    bad = np.zeros(ncomp, dtype=bool)
+    np.logical_or.at(bad, comp[~paired], True)
+    return ~bad
+
+
 def _orient(vertices, indices, offsets, report):
     """Components through manifold edges, consistent winding, outward for closed ones."""
     nv = len(vertices)
@@ -315,11 +336,7 @@ def _orient(vertices, indices, offsets, report):
     poly = pg.polygon_of_corner(offsets)
 
     ncomp = int(component.max()) + 1
-    # closed: every edge of the component is manifold and consistently oriented
-    open_edge = np.zeros(ncomp, dtype=bool)
-    np.logical_or.at(open_edge, component[poly[non_manifold]], True)
-    np.logical_or.at(open_edge, component[pairs[same_dir, 0]], True)
-    closed = ~open_edge
+    closed = _closed_components(nv, indices, offsets, component[poly], ncomp)
 
     # outward: signed volume of each closed component must be positive
     tri_first = np.repeat(indices[offsets[:-1]], pg.sizes(offsets))

@@ -90,13 +90,17 @@ def bench_conversion(cases, repeat) -> list[dict]:
         for label, mesh in cases:
             lat = deformed(mesh)
             runs = []
-            for _ in range(repeat):
+            for i in range(repeat):
+                # alternate which goes first: the first STEP read in a process runs cold
+                if i % 2:
+                    w, r = plain_round_trip(ffd2step.convert(mesh, lat).shape, Path(tmp) / "plain.step")
                 t0 = time.perf_counter()
                 c = ffd2step.convert(mesh, lat)
                 rep = c.write_step(Path(tmp) / "out.step", samples=2000)
                 total = time.perf_counter() - t0
                 assert rep.passed, rep.failures
-                w, r = plain_round_trip(c.shape, Path(tmp) / "plain.step")
+                if not i % 2:
+                    w, r = plain_round_trip(c.shape, Path(tmp) / "plain.step")
                 runs.append((total, dict(c.timings), w, r, (Path(tmp) / "out.step").stat().st_size))
             faces = c.core.face_count
             med = lambda xs: statistics.median(xs)  # noqa: E731
@@ -183,7 +187,7 @@ def main() -> None:
         "date": time.strftime("%Y-%m-%d"),
     }
     data["core"] = bench_core(core_names, repeat)
-    conv_repeat = 1 if args.quick else 3
+    conv_repeat = 2 if args.quick else 3
     cases = [(n, load(n)) for n in (["cow", "fandisk"] if args.quick else ["cow", "fandisk", "rocker-arm"])]
     bunny = load("stanford-bunny")
     if bunny is not None:

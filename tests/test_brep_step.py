@@ -169,3 +169,19 @@ def test_statistics_and_timings():
     assert st["sub_polygons"] == 36 and st["patches"] == 24 and st["faces"] == 24
     assert st["control_points"] == 24 * 9 and st["max_bidegree"] == [2, 2]
     assert set(st["timings_s"]) >= {"cutting", "grouping", "interpolation", "brep"}
+
+
+@pytest.mark.parametrize("offset, touching", [((1.0, 0.0, 1.0), "edge"), ((1.0, 1.0, 1.0), "vertex")])
+def test_parts_touching_at_an_edge_or_vertex(tmp_path, offset, touching):
+    """Two closed cubes sharing only an edge (or a vertex): two valid solids."""
+    import trimesh
+
+    a, b = unit_cube(), unit_cube()
+    b.apply_translation(offset)
+    mesh = ffd2step.load(trimesh.util.concatenate([a, b]))
+    assert mesh.closed.tolist() == [True, True]
+    c = ffd2step.convert(mesh, points=(5, 5, 5))
+    rep = c.write_step(tmp_path / f"{touching}.step")
+    assert rep.passed, rep.failures
+    assert rep.solids == 2 and rep.shells == 2
+    assert rep.volume == pytest.approx(2.0, rel=1e-12)

@@ -257,3 +257,34 @@ def test_sigterm_leaves_nothing(tmp_path):
     names = files(tmp_path)
     assert names in ([], ["fd.step"])  # either interrupted cleanly, or finished complete
     assert not any(n.endswith(".tmp.step") for n in names)
+
+
+def test_progress_only_on_a_terminal(tmp_path):
+    """A progress line on stderr when it is a terminal; none when piped or --quiet."""
+    import pty
+
+    out = tmp_path / "b.step"
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(
+        [*BASE, "convert", str(SAMPLES / "bracket.obj"), "-o", str(out)], stderr=slave, stdout=subprocess.PIPE
+    )
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    proc.wait(timeout=300)
+    os.close(master)
+    tty_err = b"".join(chunks).decode(errors="replace")
+    assert proc.returncode == 0
+    assert "writing STEP" in tty_err and "reading back" in tty_err and "\r[" in tty_err
+    assert "wrote" in tty_err and "valid" in tty_err  # the closing summary
+    piped = run("convert", SAMPLES / "bracket.obj", "-o", tmp_path / "c.step")
+    assert "\r[" not in piped.stderr and "wrote" in piped.stderr
+    quiet = run("convert", SAMPLES / "bracket.obj", "-o", tmp_path / "d.step", "--quiet")
+    assert quiet.stderr == ""

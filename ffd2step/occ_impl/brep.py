@@ -144,13 +144,16 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
 
 def _assemble(bb: BRep_Builder, result: CoreResult, faces: list) -> BuiltShape:
     """One shell per component, a solid where it is closed; a compound of several."""
-    comp_of_face = result.groups.component[result.face_group]
+    order = result.shape_face_order()
+    comp_of_face = result.groups.component[result.face_group][order]
     parts = []
     solids = 0
-    for comp in np.unique(comp_of_face).tolist():
+    starts = np.flatnonzero(np.r_[True, comp_of_face[1:] != comp_of_face[:-1], True]).tolist()
+    for lo, hi in zip(starts[:-1], starts[1:]):
+        comp = int(comp_of_face[lo])
         shell = TopoDS_Shell()
         bb.MakeShell(shell)
-        for f in np.nonzero(comp_of_face == comp)[0].tolist():
+        for f in order[lo:hi].tolist():
             bb.Add(shell, faces[f])
         if result.mesh.closed[comp]:
             shell.Closed(True)

@@ -59,7 +59,7 @@ def faces_of(shape: TopoDS_Shape) -> list:
 
 def is_valid(shape: TopoDS_Shape) -> bool:
     """BRepCheck validity, including the orientation of every shell."""
-    if not BRepCheck_Analyzer(shape).IsValid():
+    if not BRepCheck_Analyzer(shape, True, True).IsValid():  # geometric controls, in parallel
         return False
     for sh in subshapes(shape, TopAbs_SHELL):
         if BRepCheck_Shell(TopoDS.Shell_s(sh)).Orientation() != BRepCheck_NoError:

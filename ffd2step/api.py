@@ -66,6 +66,8 @@ class Conversion:
     name: str
     timings: dict = field(default_factory=dict)
     fold_min_jacobian: float = 1.0
+    #: the report of the last read-back check (:meth:`write_step` with verify)
+    check: CheckReport | None = None
 
     @property
     def shape(self):
@@ -146,6 +148,7 @@ class Conversion:
                 progress("checking", 0.0)
                 report = check_shape(shape, self.core, samples=samples, expected=self)
                 self.timings["checks"] = time.perf_counter() - t2
+                self.check = report
                 if not report.passed:
                     bad = path.with_name(path.stem + ".invalid.step")
                     match_umask(tmp)

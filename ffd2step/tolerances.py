@@ -17,9 +17,6 @@ SNAP_REL = 1e-9
 #: shorter than OCCT can hold.
 SNAP_ABS_FACTOR = 10.0
 
-#: Input vertices closer than this (relative) are merged as duplicates.
-MERGE_REL = 1e-12
-
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14
 
@@ -40,10 +37,6 @@ UNIT_ZERO = 1e-13
 #: Skew frames (DESIGN note 4) are used only while |n_l| is at least this; the
 #: parallelogram's area factor is |n_l|, so smaller means long and thin.
 SKEW_LIMIT = 0.25
-
-#: Paper's Sect. 3.3.2 thresholds, kept for reference and for `frames="paper"` tests.
-PAPER_EPS_N = 2.2e-8
-PAPER_EPS_D = 1.1e-6
 
 #: Round-trip checks (issue 3): area and volume of the reloaded shape against the
 #: in-memory one, and sampled points against the lattice (relative to diagonal).

@@ -90,7 +90,8 @@ def bench_conversion(cases, repeat) -> list[dict]:
         for label, mesh in cases:
             lat = deformed(mesh)
             runs = []
-            for i in range(repeat):
+            # the largest cases (tens of thousands of faces, hundreds of MB of STEP) once
+            for i in range(repeat if mesh.polygon_count <= 25000 else 1):
                 # alternate which goes first: the first STEP read in a process runs cold
                 if i % 2:
                     w, r = plain_round_trip(ffd2step.convert(mesh, lat).shape, Path(tmp) / "plain.step")

@@ -163,50 +163,25 @@ BAD = {
         lambda d: ["convert", _write(d / "n.obj", "v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), "-o", d / "o.step"],
         "NaN",
     ),
-    "malformed JSON": (
-        lambda d: ["convert", CUBE, "-o", d / "o.step", "--lattice", _write(d / "l.json", "{oops")],
-        "malformed JSON",
-    ),
-    "control points shape": (
-        lambda d: [
-            "convert",
-            CUBE,
-            "-o",
-            d / "o.step",
-            "--lattice",
-            _write(d / "l.json", lattice_json(control_points=[[[[0, 0, 0]]]])),
-        ],
-        "control",
-    ),
-    "decreasing knots": (
-        lambda d: [
-            "convert",
-            CUBE,
-            "-o",
-            d / "o.step",
-            "--lattice",
-            _write(d / "l.json", lattice_json(knots=[[0, 0, 0.6, 0.5, 1, 1, 1]] * 3)),
-        ],
-        "decrease",
-    ),
+    "malformed JSON": (lambda d: _with_lattice(d, "{oops"), "malformed JSON"),
+    "control points shape": (lambda d: _with_lattice(d, lattice_json(control_points=[[[[0, 0, 0]]]])), "control"),
+    "decreasing knots": (lambda d: _with_lattice(d, lattice_json(knots=[[0, 0, 0.6, 0.5, 1, 1, 1]] * 3)), "decrease"),
     "points <= degree": (
         lambda d: ["convert", CUBE, "-o", d / "o.step", "--degree", "3", "3", "3", "--points", "3", "4", "4"],
         "exceed",
     ),
     "output directory missing": (lambda d: ["convert", CUBE, "-o", d / "no" / "o.step"], "does not exist"),
     "mesh outside the box": (
-        lambda d: [
-            "convert",
-            _write(d / "big.obj", "v 0 0 0\nv 3 0 0\nv 0 3 0\nf 1 2 3\n"),
-            "-o",
-            d / "o.step",
-            "--lattice",
-            _write(d / "l.json", lattice_json()),
-        ],
+        lambda d: _with_lattice(d, lattice_json(), mesh=_write(d / "big.obj", "v 0 0 0\nv 3 0 0\nv 0 3 0\nf 1 2 3\n")),
         "outside the lattice",
     ),
     "bad deformation": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--twist", "q:30"], "axis"),
 }
+
+
+def _with_lattice(d: Path, text: str, mesh=CUBE) -> list:
+    """``convert`` arguments using a lattice file with the given text."""
+    return ["convert", mesh, "-o", d / "o.step", "--lattice", _write(d / "l.json", text)]
 
 
 def _write(path: Path, text: str) -> Path:

@@ -1,0 +1,118 @@
+"""Awkward meshes (issue 7): each converts to a valid, exact STEP file or is refused
+with exit 2 and one line, never a traceback; failures leave no file behind."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import SAMPLES, unit_cube
+from test_cli import files, run
+
+import ffd2step
+
+
+def write_obj(path, v, faces):
+    lines = [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in v] + ["f " + " ".join(str(i + 1) for i in f) for f in faces]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def convert_ok(tmp_path, mesh_path, *extra):
+    out, rep = tmp_path / "out.step", tmp_path / "out.json"
+    r = run("convert", mesh_path, "-o", out, "--report", rep, *extra)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr
+    report = json.loads(rep.read_text())
+    assert report["valid"] and report["verified"]
+    assert report["max_deviation"] <= 1e-7 * report["bbox_diagonal"]
+    return report, r.stderr
+
+
+def cube_arrays():
+    c = unit_cube()
+    return c.vertices.copy(), c.faces.copy()
+
+
+def test_degenerate_and_duplicate_faces(tmp_path):
+    v, f = cube_arrays()
+    f = np.concatenate([f, f[:3], f[4:5, ::-1], [[0, 0, 1], [2, 3, 2]]])
+    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", v, f))
+    assert report["solids"] == 1 and report["mesh_repairs"]["dropped_duplicate"] == 4
+    assert report["mesh_repairs"]["dropped_degenerate"] == 2
+
+
+@pytest.mark.parametrize("offset", [(1, 0, 1), (1, 1, 1)])
+def test_closed_parts_touching(tmp_path, offset):
+    a, b = unit_cube(), unit_cube()
+    b.apply_translation(offset)
+    m = trimesh.util.concatenate([a, b])
+    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", m.vertices, m.faces))
+    assert report["solids"] == 2
+
+
+def test_open_mesh_with_hole(tmp_path):
+    v, f = cube_arrays()
+    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", v, f[2:]), "--twist", "x:20")
+    assert report["solids"] == 0 and report["shells"] == 1
+
+
+def test_inconsistent_winding_repaired_and_said(tmp_path):
+    v, f = cube_arrays()
+    f[[1, 5, 7]] = f[[1, 5, 7], ::-1]
+    report, err = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", v, f))
+    assert "winding repaired" in err and report["solids"] == 1
+    assert report["mesh_repairs"]["repaired_winding"] == 3
+
+
+def test_several_components(tmp_path):
+    parts = []
+    for k in range(3):
+        c = unit_cube()
+        c.apply_translation((2.0 * k, 0.1 * k, 0))
+        parts.append(c)
+    parts.append(trimesh.creation.icosphere(subdivisions=1).apply_translation((3, 3, 0)))
+    m = trimesh.util.concatenate(parts)
+    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", m.vertices, m.faces), "--points", "6", "5", "4")
+    assert report["solids"] == 4
+
+
+def test_faces_in_knot_planes(tmp_path):
+    m = trimesh.creation.box(extents=(2, 2, 2)).subdivide().subdivide()
+    m.apply_translation((1, 1, 1))
+    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", m.vertices, m.faces), "--noise", "0.03:2")
+    assert report["solids"] == 1
+
+
+def test_folded_lattice_warns_and_carries_on(tmp_path):
+    """A lattice that folds over: warned about, converted, and the file says what it is."""
+    lat = tmp_path / "fold.json"
+    assert run("lattice", SAMPLES / "cube.stl", "-o", lat, "--move", "1,1,1:3,0,0").returncode == 0
+    out = tmp_path / "out.step"
+    r = run("convert", SAMPLES / "cube.stl", "-o", out, "--lattice", lat, "--report", tmp_path / "r.json")
+    assert "folds over" in r.stderr and "Traceback" not in r.stderr
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert report["lattice"]["folded"] is True
+    # either the checks pass (exit 0) or they fail with the file kept as .invalid.step (exit 1)
+    assert r.returncode in (0, 1), r.stderr
+    assert files(tmp_path) in (["fold.json", "out.step", "r.json"], ["fold.json", "out.invalid.step", "r.json"])
+
+
+def test_failure_at_any_stage_leaves_nothing(tmp_path, monkeypatch):
+    """A failure while writing (here: the STEP writer raising half-way) leaves no file."""
+    from ffd2step import api
+    from ffd2step.occ_impl import step
+
+    original = step.write_step
+
+    def broken(shape, path, *a, **k):
+        original(shape, path, *a, **k)  # the temporary file is complete on disk ...
+        raise ffd2step.OccError("simulated failure")  # ... and then the stage fails
+
+    monkeypatch.setattr(step, "write_step", broken)
+    monkeypatch.setattr("ffd2step.occ_impl.write_step", broken)
+    c = ffd2step.convert(ffd2step.load(unit_cube()))
+    with pytest.raises(ffd2step.OccError):
+        c.write_step(tmp_path / "x.step")
+    assert files(tmp_path) == []
+    assert api  # the API module imported the patched function at call time

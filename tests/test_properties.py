@@ -1,0 +1,81 @@
+"""Property-based tests (issue 7): random meshes with coordinates snapped onto knot
+planes, random lattices and deformations; the core's invariants must hold."""
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from invariants import assert_cut_invariants
+
+import ffd2step
+from ffd2step import core, sampling
+from ffd2step.deform import bend, noise, taper, twist
+from ffd2step.lattice import Lattice, identity_lattice
+
+SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+
+
+@st.composite
+def cases(draw):
+    seed = draw(st.integers(0, 2**31 - 1))
+    rng = np.random.default_rng(seed)
+    degree = tuple(draw(st.integers(1, 4)) for _ in range(3))
+    counts = tuple(k + 1 + draw(st.integers(0, 4)) for k in degree)
+    npts = draw(st.integers(5, 40))
+    box = np.array([[0.0, 0.0, 0.0], [1.0, 1.3, 0.7]])
+    lat0 = identity_lattice(box, degree, counts)
+    pts = rng.uniform(box[0], box[1], size=(npts, 3))
+    # about half the coordinates snapped onto knot planes (breakpoints, ends included)
+    snap = rng.random(pts.shape) < 0.5
+    for a in range(3):
+        b = lat0.breakpoints(a)
+        pts[snap[:, a], a] = b[rng.integers(0, len(b), snap[:, a].sum())]
+    hull = trimesh.convex.convex_hull(pts)
+    kinds = draw(st.lists(st.sampled_from(["twist", "taper", "bend", "noise"]), min_size=0, max_size=3))
+    cp = lat0.control_points
+    for kind in kinds:
+        axis = int(rng.integers(0, 3))
+        if kind == "twist":
+            cp = twist(cp, lat0.box, axis, float(rng.uniform(-90, 90)))
+        elif kind == "taper":
+            cp = taper(cp, lat0.box, axis, float(rng.uniform(0.5, 1.5)))
+        elif kind == "bend":
+            cp = bend(cp, lat0.box, axis, float(rng.uniform(-60, 60)))
+        else:
+            cp = noise(cp, lat0.box, float(rng.uniform(0, 0.05)), int(rng.integers(0, 1000)))
+    return hull, Lattice(lat0.degree, lat0.knots, cp), seed
+
+
+def prepared(hull, lattice):
+    mesh = ffd2step.load(hull)
+    lo, hi = lattice.box
+    if np.any(mesh.bounds[0] < lo) or np.any(mesh.bounds[1] > hi):
+        pytest.skip("hull outside the box")  # cannot happen: points are drawn inside
+    return mesh
+
+
+@settings(max_examples=150, **SETTINGS)
+@given(cases())
+def test_core_invariants(case):
+    hull, lattice, seed = case
+    mesh = prepared(hull, lattice)
+    if not len(hull.faces):
+        return
+    r = core.deform(mesh, lattice, "skew" if seed % 2 else "paper")
+    diag = mesh.diagonal
+    assert_cut_invariants(r.cut, lattice, closed=bool(mesh.closed.all()), diag=diag)
+    smp = sampling.sample_mesh(r, 200, seed=seed, per_polygon=1)
+    assert sampling.patch_deviation(r, smp).max() <= 1e-10 * diag
+    assert sampling.edge_deviation(r, per_edge=2, seed=seed).max() <= 1e-10 * diag
+
+
+@settings(max_examples=15, **SETTINGS)
+@given(cases())
+def test_step_round_trip(tmp_path_factory, case):
+    hull, lattice, seed = case
+    mesh = prepared(hull, lattice)
+    c = ffd2step.convert(mesh, lattice)
+    rep = c.write_step(tmp_path_factory.mktemp("prop") / "hull.step", samples=300)
+    assert rep.passed, rep.failures
+    assert rep.solids == 1 and rep.valid and rep.free_edges == 0

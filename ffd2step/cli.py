@@ -178,13 +178,7 @@ def _make_lattice(args, mesh):
         from .lattice_file import read_lattice
 
         return read_lattice(args.lattice)
-    from .lattice import identity_lattice
-
-    lat = (
-        identity_lattice(mesh.bounds, tuple(args.degree), tuple(args.points), args.margin)
-        if args.margin
-        else default_lattice(mesh, tuple(args.degree), tuple(args.points))
-    )
+    lat = default_lattice(mesh, tuple(args.degree), tuple(args.points), args.margin)
     return apply_all(lat, deformations)
 
 

@@ -113,14 +113,9 @@ class CoreResult:
 
     def statistics(self) -> dict:
         """Counts as the report JSON names them (issue 4)."""
-        bideg = self.groups.bidegree
-        mx = (int(bideg.max()), int(bideg.min(axis=1).max())) if len(bideg) else (0, 0)
-        hist: dict[str, int] = {}
-        for (p, q), n in zip(*np.unique(np.sort(bideg, axis=1)[:, ::-1], axis=0, return_counts=True)):
-            hist[f"{p}x{q}"] = int(n)
-        big = np.sort(bideg, axis=1)[:, ::-1]
-        order = np.lexsort((big[:, 1], big[:, 0]))
-        mx = tuple(int(x) for x in big[order[-1]]) if len(big) else (0, 0)
+        big = np.sort(self.groups.bidegree, axis=1)[:, ::-1]  # larger degree first
+        hist = {f"{p}x{q}": int(n) for (p, q), n in zip(*np.unique(big, axis=0, return_counts=True))}
+        mx = tuple(int(x) for x in big[np.lexsort((big[:, 1], big[:, 0]))[-1]]) if len(big) else (0, 0)
         return {
             "input": {"vertices": int(len(np.unique(self.mesh.indices))), "polygons": self.mesh.polygon_count},
             "sub_polygons": self.cut.count,

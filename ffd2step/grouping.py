@@ -232,14 +232,15 @@ def assign_faces(
                 face[h] = face[cands[0]]
                 continue
             probe = loop_uv(h)[0]
-            inside = [c for c in cands if _point_in_polygon(probe, loop_uv(c))]
+            inside = [c for c in cands if point_in_polygon(probe, loop_uv(c))]
             # the smallest containing outer loop
             best = min(inside or cands, key=lambda c: abs(loop_uv_area[c]))
             face[h] = face[best]
     return face, outer
 
 
-def _point_in_polygon(q: np.ndarray, poly: np.ndarray) -> bool:
+def point_in_polygon(q: np.ndarray, poly: np.ndarray) -> bool:
+    """Even-odd test of a 2D point against one polygon. q : (2,); poly : (m, 2)."""
     x, y = poly[:, 0], poly[:, 1]
     x2, y2 = np.roll(x, -1), np.roll(y, -1)
     crosses = ((y > q[1]) != (y2 > q[1])) & (q[0] < (x2 - x) * (q[1] - y) / np.where(y2 == y, 1, y2 - y) + x)

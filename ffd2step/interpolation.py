@@ -44,12 +44,6 @@ def bernstein_inverse(degree: int) -> np.ndarray:
     return inv
 
 
-def bernstein_eval(poles: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Evaluate Bézier curves. poles : (..., d+1, 3); t : (s,)  ->  (..., s, 3)"""
-    basis = bernstein_basis(poles.shape[-2] - 1, t)  # (s, d+1)
-    return np.einsum("sr,...rx->...sx", basis, poles)
-
-
 def surface_eval(poles: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Evaluate one Bézier surface at points. poles : (p+1, q+1, 3); u, v : (s,) -> (s, 3)"""
     bu = bernstein_basis(poles.shape[0] - 1, u)

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import polygons as pg
 from .core import CoreResult
+from .grouping import point_in_polygon
 from .interpolation import bernstein_basis, surface_eval
 
 
@@ -72,14 +73,12 @@ def _face_of_sub_polygons(result: CoreResult) -> np.ndarray:
     face[single] = face_of_group[result.sub_group[single]]
     if np.any(~single):
         # groups with several faces: find the face whose outer loop holds the centroid
-        from .grouping import _point_in_polygon
-
         uv_c = _sub_polygon_centroid_uv(result)
         outer_ids = np.nonzero(loops.outer)[0]
         for s in np.nonzero(~single)[0]:
             g = result.sub_group[s]
             for lid in outer_ids[loops.group[outer_ids] == g]:
-                if _point_in_polygon(uv_c[s], result.loop_uv[loops.offsets[lid] : loops.offsets[lid + 1]]):
+                if point_in_polygon(uv_c[s], result.loop_uv[loops.offsets[lid] : loops.offsets[lid + 1]]):
                     face[s] = loops.face[lid]
                     break
     return face

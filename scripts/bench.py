@@ -129,6 +129,70 @@ def bench_conversion(cases, repeat) -> list[dict]:
     return rows
 
 
+# Peak memory is VmHWM of the child's own address space: ru_maxrss would carry the
+# parent's peak over through fork and exec.
+LARGE_RUN = """
+import json, sys, time
+from ffd2step.cli import main
+t = time.perf_counter()
+rc = main(sys.argv[1:])
+hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:"))
+print(json.dumps({"rc": rc, "wall_s": time.perf_counter() - t, "peak_rss_mb": hwm / 1024}))
+"""
+
+
+def bench_large(names) -> list[dict]:
+    """Issue 7: large meshes end to end through the command line, each in its own
+    process so that its peak memory is its own."""
+    import subprocess
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            path = MESHES / f"{name}.obj"
+            if not path.exists():
+                continue
+            rep = Path(tmp) / "r.json"
+            args = [
+                "convert",
+                str(path),
+                "-o",
+                str(Path(tmp) / "o.step"),
+                "--points",
+                "6",
+                "6",
+                "6",
+                "--twist",
+                "z:30",
+                "--noise",
+                "0.01:1",
+                "--report",
+                str(rep),
+                "--quiet",
+            ]
+            proc = subprocess.run([sys.executable, "-c", LARGE_RUN, *args], capture_output=True, text=True)
+            run = json.loads(proc.stdout.strip().splitlines()[-1])
+            report = json.loads(rep.read_text())
+            rows.append(
+                {
+                    "mesh": name,
+                    "triangles": report["input"]["polygons"],
+                    "faces": report["faces"],
+                    "rc": run["rc"],
+                    "wall_s": run["wall_s"],
+                    "ms_per_face": run["wall_s"] / report["faces"] * 1e3,
+                    "peak_rss_mb": run["peak_rss_mb"],
+                    "step_mb": report["step_bytes"] / 1e6,
+                    "verified": report["verified"],
+                }
+            )
+            print(
+                f"large {name}: {rows[-1]['ms_per_face']:.2f} ms/face, {rows[-1]['peak_rss_mb']:.0f} MB peak",
+                file=sys.stderr,
+            )
+    return rows
+
+
 def markdown(data) -> str:
     out = [
         "# Benchmarks",
@@ -168,6 +232,32 @@ def markdown(data) -> str:
             f"{s['reload']:.3f} | {s['checks']:.3f} | {s['total']:.3f} | {r['occ_write_read_ms_per_face']:.3f} | "
             f"{r['ratio_total_to_occ']:.2f} | {r['step_bytes'] / 1e6:.1f} | {r['max_deviation_rel']:.1e} |"
         )
+    if data.get("large"):
+        out += [
+            "",
+            "## Large meshes end to end (issue 7)",
+            "",
+            "`ffd2step convert MESH --points 6 6 6 --twist z:30 --noise 0.01:1`, verification included, one process each.",
+            "",
+            "| mesh | triangles | faces | exit | wall s | ms/face | peak RSS MB | STEP MB | verified |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        ]
+        for r in data["large"]:
+            out.append(
+                f"| {r['mesh']} | {r['triangles']} | {r['faces']} | {r['rc']} | {r['wall_s']:.1f} | {r['ms_per_face']:.2f} | "
+                f"{r['peak_rss_mb']:.0f} | {r['step_mb']:.0f} | {r['verified']} |"
+            )
+    conv = {r["mesh"]: r for r in data["conversion"]}
+    small, big = (
+        conv.get("bunny[:5000]"),
+        next((r for k, r in conv.items() if k.startswith("bunny[:") and r["triangles"] > 60000), None),
+    )
+    if small and big:
+        ratio = big["ms_per_face"]["total"] / small["ms_per_face"]["total"]
+        out += [
+            "",
+            f"Time per face, stanford-bunny at {big['triangles']} triangles against 5,000: **{ratio:.2f}x** (goal: within 1.5x).",
+        ]
     return "\n".join(out) + "\n"
 
 
@@ -176,7 +266,16 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeat", type=int, default=None)
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
+    ap.add_argument("--large-only", action="store_true", help="redo only the large-mesh section of an existing JSON")
     args = ap.parse_args()
+    out = Path(args.out)
+    if args.large_only:
+        data = json.loads(out.with_suffix(".json").read_text())
+        data["large"] = bench_large(["beetle-alt", "stanford-bunny"])
+        out.write_text(markdown(data))
+        out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
+        print(out)
+        return
     repeat = args.repeat or (3 if args.quick else 5)
     core_names = ["samples/sphere.stl", "cow", "fandisk", "rocker-arm"] + (
         [] if args.quick else ["beetle-alt", "stanford-bunny"]
@@ -195,7 +294,7 @@ def main() -> None:
         sizes = [1000, 5000] if args.quick else [1000, 5000, 20000, bunny.polygon_count]
         cases += [(f"bunny[:{n}]", subset(bunny, n) if n < bunny.polygon_count else bunny) for n in sizes]
     data["conversion"] = bench_conversion([(a, m) for a, m in cases if m is not None], conv_repeat)
-    out = Path(args.out)
+    data["large"] = [] if args.quick else bench_large(["beetle-alt", "stanford-bunny"])
     out.parent.mkdir(exist_ok=True)
     out.write_text(markdown(data))
     out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")

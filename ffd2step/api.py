@@ -23,6 +23,7 @@ from . import sampling
 from . import tolerances as tol
 from .atomic import match_umask, temporary_beside
 from .errors import VerificationError
+from .facts import ShapeFacts
 from .frames import FrameKind
 from .lattice import Lattice, fold_check, identity_lattice
 from .mesh import PolygonMesh, load
@@ -35,26 +36,17 @@ def _quiet(stage: str, fraction: float) -> None:
 
 
 @dataclass
-class CheckReport:
-    """The outcome of reading a STEP file back and checking it (issue 3, item 4)."""
+class CheckReport(ShapeFacts):
+    """The outcome of reading a STEP file back and checking it (issue 3, item 4):
+    the reloaded shape's facts and how they compare."""
 
     passed: bool
     failures: list[str]
-    faces: int
-    shells: int
-    solids: int
-    valid: bool
-    free_edges: int
-    area: float
-    volume: float
     area_rel_error: float | None
     volume_rel_error: float | None
     max_deviation: float
     bbox_diagonal: float
     samples: int
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 @dataclass
@@ -219,15 +211,9 @@ def check_shape(
             f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {tolerance * diag:.3g})"
         )
     return CheckReport(
+        **f.as_dict(),
         passed=not failures,
         failures=failures,
-        faces=f.faces,
-        shells=f.shells,
-        solids=f.solids,
-        valid=f.valid,
-        free_edges=f.free_edges,
-        area=f.area,
-        volume=f.volume,
         area_rel_error=area_err,
         volume_rel_error=vol_err,
         max_deviation=max_dev,

@@ -7,8 +7,6 @@ distance from points to a shape's faces, and the degrees of its surfaces.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Tool
@@ -24,23 +22,7 @@ from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
 
-
-@dataclass
-class ShapeFacts:
-    """What ``ffd2step info`` prints and the checks compare."""
-
-    faces: int
-    shells: int
-    solids: int
-    valid: bool
-    free_edges: int
-    area: float
-    volume: float
-    bbox: list
-    degrees: dict
-
-    def as_dict(self) -> dict:
-        return dict(self.__dict__)
+from ..facts import ShapeFacts
 
 
 def subshapes(shape: TopoDS_Shape, kind) -> list:

@@ -2,6 +2,7 @@
 
 import os
 
+import numpy as np
 import pytest
 from conftest import random_lattice, shared_mesh, subdivided_volume, unit_cube
 
@@ -185,3 +186,22 @@ def test_parts_touching_at_an_edge_or_vertex(tmp_path, offset, touching):
     assert rep.passed, rep.failures
     assert rep.solids == 2 and rep.shells == 2
     assert rep.volume == pytest.approx(2.0, rel=1e-12)
+
+
+def test_region_touching_itself_at_a_vertex(tmp_path):
+    """A planar region that touches itself at one vertex (a pinch in its boundary):
+    the loops still close and the face is valid and exact."""
+    from ffd2step.lattice import Lattice
+
+    cells = [(i, j) for i in range(3) for j in range(3) if (i, j) not in [(1, 1), (2, 2)]]
+    ids: dict = {}
+    faces = [[ids.setdefault(p, len(ids)) for p in [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]] for i, j in cells]
+    v = np.array([[x, y, 0.0] for x, y in ids], float)
+    mesh = ffd2step.load(v, faces)
+    lat = identity_lattice(np.array([[0, 0, -1], [3, 3, 1.0]]), (1, 1, 1), (2, 2, 2))
+    rng = np.random.default_rng(0)
+    lat = Lattice(lat.degree, lat.knots, lat.control_points + rng.normal(scale=0.1, size=lat.control_points.shape))
+    c = ffd2step.convert(mesh, lat)
+    assert c.core.groups.count == 1
+    rep = c.write_step(tmp_path / "pinch.step")
+    assert rep.passed and rep.valid and rep.faces == c.core.face_count

@@ -193,6 +193,44 @@ def bench_large(names) -> list[dict]:
     return rows
 
 
+def bench_freecad(names) -> list[dict]:
+    """Issue 5: what opening our files costs a FreeCAD user (Part.read, FreeCAD's own OCCT)."""
+    import os
+    import shutil
+    import subprocess
+
+    exe = shutil.which("freecadcmd")
+    if exe is None:
+        return []
+    rows = []
+    probe = ROOT / "scripts" / "freecad_probe.py"
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            mesh = load(name)
+            if mesh is None:
+                continue
+            path = Path(tmp) / f"{name}.step"
+            c = ffd2step.convert(mesh, deformed(mesh))
+            c.write_step(path)
+            env = {**os.environ, "FFD2STEP_PROBE": str(path), "FFD2STEP_PROBE_CHECK": "0"}
+            proc = subprocess.run([exe, str(probe)], env=env, capture_output=True, text=True)
+            got = json.loads(
+                [ln for ln in proc.stdout.splitlines() if ln.startswith("FFD2STEP-PROBE ")][-1].split(" ", 1)[1]
+            )
+            rows.append(
+                {
+                    "mesh": name,
+                    "faces": got["faces"],
+                    "read_s": got["read_s"],
+                    "ms_per_face": got["read_s"] / got["faces"] * 1e3,
+                    "valid": got["valid"],
+                    "solids": got["solids"],
+                }
+            )
+            print(f"freecad {name}: {rows[-1]['ms_per_face']:.2f} ms/face", file=sys.stderr)
+    return rows
+
+
 def markdown(data) -> str:
     out = [
         "# Benchmarks",
@@ -247,6 +285,21 @@ def markdown(data) -> str:
                 f"| {r['mesh']} | {r['triangles']} | {r['faces']} | {r['rc']} | {r['wall_s']:.1f} | {r['ms_per_face']:.2f} | "
                 f"{r['peak_rss_mb']:.0f} | {r['step_mb']:.0f} | {r['verified']} |"
             )
+    if data.get("freecad"):
+        out += [
+            "",
+            "## FreeCAD 0.20 reading the files (issue 5)",
+            "",
+            "`Part.read` in `freecadcmd` (FreeCAD's own OCCT 7.6.3), same lattice as above; `check(True)` is not timed "
+            "here (it costs about 19 ms per face: 164 s for fandisk).",
+            "",
+            "| mesh | faces | Part.read s | ms/face | solids | isValid |",
+            "|---|---:|---:|---:|---:|---|",
+        ]
+        for r in data["freecad"]:
+            out.append(
+                f"| {r['mesh']} | {r['faces']} | {r['read_s']:.1f} | {r['ms_per_face']:.2f} | {r['solids']} | {r['valid']} |"
+            )
     conv = {r["mesh"]: r for r in data["conversion"]}
     small, big = (
         conv.get("bunny[:5000]"),
@@ -267,11 +320,15 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=None)
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
     ap.add_argument("--large-only", action="store_true", help="redo only the large-mesh section of an existing JSON")
+    ap.add_argument("--freecad-only", action="store_true", help="redo only the FreeCAD section of an existing JSON")
     args = ap.parse_args()
     out = Path(args.out)
-    if args.large_only:
+    if args.large_only or args.freecad_only:
         data = json.loads(out.with_suffix(".json").read_text())
-        data["large"] = bench_large(["beetle-alt", "stanford-bunny"])
+        if args.large_only:
+            data["large"] = bench_large(["beetle-alt", "stanford-bunny"])
+        if args.freecad_only:
+            data["freecad"] = bench_freecad(["cow", "fandisk"])
         out.write_text(markdown(data))
         out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
         print(out)
@@ -295,6 +352,7 @@ def main() -> None:
         cases += [(f"bunny[:{n}]", subset(bunny, n) if n < bunny.polygon_count else bunny) for n in sizes]
     data["conversion"] = bench_conversion([(a, m) for a, m in cases if m is not None], conv_repeat)
     data["large"] = [] if args.quick else bench_large(["beetle-alt", "stanford-bunny"])
+    data["freecad"] = bench_freecad(["cow"] if args.quick else ["cow", "fandisk"])
     out.parent.mkdir(exist_ok=True)
     out.write_text(markdown(data))
     out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")

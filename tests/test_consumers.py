@@ -13,12 +13,17 @@ from conftest import random_lattice, shared_mesh, unit_cube
 import ffd2step
 
 FREECAD = shutil.which("freecadcmd")
-PROBE = Path(__file__).with_name("freecad_probe.py")
+PROBE = Path(__file__).resolve().parent.parent / "scripts" / "freecad_probe.py"
 
 
-def freecad_read(path: Path, timeout: float = 1200) -> dict:
+def freecad_read(path: Path, timeout: float = 1200, check: bool = True, insert: bool = False) -> dict:
     """Open a STEP file in FreeCAD in its own process (it can crash) and return what it saw."""
-    env = {**os.environ, "FFD2STEP_PROBE": str(path)}
+    env = {
+        **os.environ,
+        "FFD2STEP_PROBE": str(path),
+        "FFD2STEP_PROBE_CHECK": "1" if check else "0",
+        "FFD2STEP_PROBE_INSERT": "1" if insert else "0",
+    }
     proc = subprocess.run([FREECAD, str(PROBE)], env=env, capture_output=True, text=True, timeout=timeout)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("FFD2STEP-PROBE ")]
     assert lines, f"FreeCAD printed no result (exit {proc.returncode}): {proc.stderr[-500:]}"
@@ -79,3 +84,73 @@ def test_cadquery_boolean(samples_dir):
     box = cq.Solid.makeBox(10, 10, 10, pnt=centre)
     fused = solid.fuse(box)
     assert fused.isValid() and fused.Volume() > solid.Volume()
+
+
+needs_freecad = pytest.mark.skipif(FREECAD is None, reason="freecadcmd not installed (apt-get install freecad-python3)")
+
+
+@pytest.mark.freecad
+@needs_freecad
+def test_freecad_import_insert_labels_the_product(tmp_path, samples_dir):
+    c = ffd2step.convert(
+        ffd2step.load(samples_dir / "bracket.obj"), random_lattice(ffd2step.load(samples_dir / "bracket.obj"), seed=2)
+    )
+    path = tmp_path / "bracket.step"
+    c.write_step(path, name="Bracket 42")
+    got = freecad_read(path, check=False, insert=True)
+    assert got["objects"] == ["Bracket 42"]
+
+
+@pytest.mark.freecad
+@needs_freecad
+def test_freecad_open_mesh_is_shells_and_two_cubes_two_solids(tmp_path):
+    import trimesh
+
+    mesh = ffd2step.load(shared_mesh("beetle"))
+    c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=3))
+    c.write_step(tmp_path / "beetle.step", samples=500)
+    got = freecad_read(tmp_path / "beetle.step", check=False)
+    assert got["solids"] == 0 and got["shells"] == len(mesh.closed) and got["valid"]
+    a, b = unit_cube(), unit_cube()
+    b.apply_translation((2.0, 0.0, 0.0))
+    c = ffd2step.convert(trimesh.util.concatenate([a, b]), points=(5, 4, 4))
+    c.write_step(tmp_path / "two.step")
+    got = freecad_read(tmp_path / "two.step")
+    assert (got["solids"], got["valid"], got["check"]) == (2, True, "ok")
+    assert got["volume"] == pytest.approx(2.0, rel=1e-9)
+
+
+def test_build123d_and_cadquery_read_our_files(tmp_path, samples_dir):
+    """Each library's own STEP import gives the same counts and volume."""
+    import build123d as bd
+    import cadquery as cq
+
+    c = deformed_bracket(samples_dir)
+    path = tmp_path / "bracket.step"
+    rep = c.write_step(path)
+    b = bd.import_step(str(path))
+    assert len(b.faces()) == rep.faces and len(b.solids()) == 1
+    assert b.volume == pytest.approx(rep.volume, rel=1e-9)
+    q = cq.importers.importStep(str(path))
+    assert len(q.faces().vals()) == rep.faces and len(q.solids().vals()) == 1
+    assert q.val().Volume() == pytest.approx(rep.volume, rel=1e-9)
+
+
+def test_gmsh_meshes_our_file(tmp_path, samples_dir):
+    gmsh = pytest.importorskip("gmsh", reason="gmsh is a test extra (pip install gmsh)")
+    c = deformed_bracket(samples_dir)
+    path = tmp_path / "bracket.step"
+    rep = c.write_step(path)
+    gmsh.initialize()
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.occ.importShapes(str(path))
+        gmsh.model.occ.synchronize()
+        assert len(gmsh.model.getEntities(2)) == rep.faces
+        assert len(gmsh.model.getEntities(3)) == 1
+        gmsh.option.setNumber("Mesh.MeshSizeMax", 5.0)
+        gmsh.model.mesh.generate(2)
+        nodes = gmsh.model.mesh.getNodes()[0]
+        assert len(nodes) > rep.faces
+    finally:
+        gmsh.finalize()

@@ -22,7 +22,10 @@ def test_identity_cube_is_one_unit_solid(tmp_path):
     assert rep.free_edges == 0
 
 
-CLOSED = [("fandisk", "twist"), ("fandisk", "noise"), ("rocker-arm", "twist"), ("rocker-arm", "noise")]
+CLOSED = [
+    pytest.param(name, kind, marks=pytest.mark.xdist_group(f"closed-{name}-{kind}"))
+    for name, kind in [("fandisk", "twist"), ("fandisk", "noise"), ("rocker-arm", "twist"), ("rocker-arm", "noise")]
+]
 
 
 @pytest.fixture(scope="module")

@@ -225,7 +225,10 @@ def test_sigterm_leaves_nothing(tmp_path):
     mesh = shared_mesh("fandisk")
     out = tmp_path / "fd.step"
     proc = subprocess.Popen([*BASE, "convert", str(mesh), "-o", str(out)], stderr=subprocess.PIPE, text=True)
-    time.sleep(4)
+    # wait until writing has begun (the handler is installed long before), then terminate
+    deadline = time.time() + 120
+    while time.time() < deadline and not any(p.name.endswith(".tmp.step") for p in tmp_path.iterdir()):
+        time.sleep(0.05)
     os.kill(proc.pid, signal.SIGTERM)
     proc.communicate(timeout=300)
     assert proc.returncode in (130, 0)

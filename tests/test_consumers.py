@@ -30,12 +30,42 @@ def freecad_read(path: Path, timeout: float = 1200, check: bool = True, insert: 
     return json.loads(lines[-1].split(" ", 1)[1])
 
 
+SCALE = os.environ.get("FFD2STEP_FREECAD_SCALE") == "1"
+
+
 @pytest.mark.freecad
+@pytest.mark.slow
 @pytest.mark.skipif(FREECAD is None, reason="freecadcmd not installed (apt-get install freecad-python3)")
-def test_freecad_opens_fandisk(tmp_path):
-    mesh = ffd2step.load(shared_mesh("fandisk"))
+@pytest.mark.parametrize(
+    "name",
+    [
+        "fandisk",
+        pytest.param(
+            "cow",
+            marks=pytest.mark.skipif(
+                not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: check(True) finds BOP self-intersections (issue 5)"
+            ),
+        ),
+        pytest.param(
+            "homer",
+            marks=pytest.mark.skipif(
+                not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: FreeCAD was killed (memory) at this size"
+            ),
+        ),
+        pytest.param(
+            "rocker-arm",
+            marks=pytest.mark.skipif(not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: check(True) takes over 20 min"),
+        ),
+    ],
+)
+def test_freecad_opens_every_closed_mesh(tmp_path, name):
+    """Issue 5: every closed public mesh, twisted and with seeded noise: FreeCAD reads one
+    solid, isValid, check(True) raises nothing, and the volume is ours to 1e-9. Only
+    fandisk runs by default; the others are opt-in until issue 5 is resolved."""
+    mesh = ffd2step.load(shared_mesh(name))
+    assert mesh.closed.all()
     c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=1, twist_deg=20))
-    path = tmp_path / "fandisk.step"
+    path = tmp_path / f"{name}.step"
     rep = c.write_step(path)
     got = freecad_read(path)
     assert got["solids"] == 1 and got["shells"] == 1
@@ -106,11 +136,12 @@ def test_freecad_import_insert_labels_the_product(tmp_path, samples_dir):
 def test_freecad_open_mesh_is_shells_and_two_cubes_two_solids(tmp_path):
     import trimesh
 
-    mesh = ffd2step.load(shared_mesh("beetle"))
-    c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=3))
-    c.write_step(tmp_path / "beetle.step", samples=500)
-    got = freecad_read(tmp_path / "beetle.step", check=False)
-    assert got["solids"] == 0 and got["shells"] == len(mesh.closed) and got["valid"]
+    for name in ("beetle", "teapot"):
+        mesh = ffd2step.load(shared_mesh(name))
+        c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=3))
+        c.write_step(tmp_path / f"{name}.step", samples=500)
+        got = freecad_read(tmp_path / f"{name}.step", check=False)
+        assert got["solids"] == 0 and got["shells"] == len(mesh.closed) and got["valid"], name
     a, b = unit_cube(), unit_cube()
     b.apply_translation((2.0, 0.0, 0.0))
     c = ffd2step.convert(trimesh.util.concatenate([a, b]), points=(5, 4, 4))

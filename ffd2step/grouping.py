@@ -146,9 +146,8 @@ def chain_loops(bnd: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 def _lookup_rows(table: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Index of each row of ``rows`` in the lexicographically sorted unique ``table`` (-1 if absent)."""
-    big = np.int64(max(int(table[:, 1].max()), int(rows[:, 1].max())) + 1)
-    tk = table[:, 0].astype(np.int64) * big + table[:, 1]
-    rk = rows[:, 0].astype(np.int64) * big + rows[:, 1]
+    keys = pg.row_keys(np.concatenate([table, rows]))  # one radix for both: order kept
+    tk, rk = keys[: len(table)], keys[len(table) :]
     pos = np.clip(np.searchsorted(tk, rk), 0, len(tk) - 1)
     return np.where(tk[pos] == rk, pos, -1)
 

@@ -72,10 +72,7 @@ class PolygonMesh:
 
     def triangles(self) -> np.ndarray:
         """(t, 3) int: a fan triangulation of every polygon (they are convex)."""
-        size = pg.sizes(self.offsets)
-        first = np.repeat(self.offsets[:-1], size - 2)
-        k = np.arange(len(first)) - np.repeat(pg.offsets_from_sizes(size - 2)[:-1], size - 2)
-        return np.stack([self.indices[first], self.indices[first + k + 1], self.indices[first + k + 2]], axis=1)
+        return pg.fan_triangles(self.indices, self.offsets)[0]
 
 
 def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

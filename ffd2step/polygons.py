@@ -56,6 +56,17 @@ def from_lists(faces) -> tuple[np.ndarray, np.ndarray]:
     return flat, offsets_from_sizes(counts)
 
 
+def fan_triangles(indices: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fan triangulation of convex polygons about each first corner.
+
+    Returns (triangles (t, 3) int vertex ids, polygon (t,) int: the polygon of each)."""
+    size = sizes(offsets)
+    first = np.repeat(offsets[:-1], size - 2)
+    k = np.arange(len(first)) - np.repeat(offsets_from_sizes(size - 2)[:-1], size - 2)
+    tri = np.stack([indices[first], indices[first + k + 1], indices[first + k + 2]], axis=1)
+    return tri, np.repeat(np.arange(len(size)), size - 2)
+
+
 def select(indices: np.ndarray, offsets: np.ndarray, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Keep the polygons where ``keep`` (p,) bool is true."""
     corner_keep = np.repeat(keep, sizes(offsets))

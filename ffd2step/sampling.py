@@ -35,11 +35,7 @@ def sample_mesh(result: CoreResult, count: int, seed: int = 0, per_polygon: int 
     rng = np.random.default_rng(seed)
     cm = result.cut
     size = pg.sizes(cm.offsets)
-    # fan triangles of every (convex) sub-polygon
-    first = np.repeat(cm.offsets[:-1], size - 2)
-    k = np.arange(len(first)) - np.repeat(pg.offsets_from_sizes(size - 2)[:-1], size - 2)
-    tri = np.stack([cm.indices[first], cm.indices[first + k + 1], cm.indices[first + k + 2]], axis=1)
-    tri_poly = np.repeat(np.arange(cm.count), size - 2)
+    tri, tri_poly = pg.fan_triangles(cm.indices, cm.offsets)  # sub-polygons are convex
     v = cm.vertices
     area = 0.5 * np.linalg.norm(np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]]), axis=1)
     picks = [rng.choice(len(tri), size=count, p=area / area.sum())] if count else []

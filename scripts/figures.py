@@ -22,6 +22,7 @@ import trimesh  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
 from ffd2step import core, load  # noqa: E402
+from ffd2step import polygons as pg  # noqa: E402
 from ffd2step.deform import twist  # noqa: E402
 from ffd2step.lattice import Lattice, identity_lattice  # noqa: E402
 
@@ -45,11 +46,8 @@ def main() -> None:
     ax = fig.add_subplot(1, 2, 2, projection="3d")
     r = core.deform(mesh, lat)
     cm = r.cut
-    size = np.diff(cm.offsets)
-    first = np.repeat(cm.offsets[:-1], size - 2)
-    k = np.arange(len(first)) - np.repeat(np.concatenate([[0], np.cumsum(size - 2)])[:-1], size - 2)
-    pieces = np.stack([cm.indices[first], cm.indices[first + k + 1], cm.indices[first + k + 2]], axis=1)
-    group = np.repeat(r.sub_group, size - 2)
+    pieces, piece_poly = pg.fan_triangles(cm.indices, cm.offsets)
+    group = r.sub_group[piece_poly]
     v, f = cm.vertices, pieces
     for _ in range(4):
         (

@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from . import core as core_mod
-from . import sampling
+from . import measure, sampling
 from . import tolerances as tol
 from .atomic import match_umask, temporary_beside
+from .baselines import Method, vertex_deform
 from .errors import VerificationError
 from .facts import ShapeFacts
 from .frames import FrameKind
@@ -89,10 +90,25 @@ class Conversion:
         st["notes"] = list(self.mesh.report.notes)
         return st
 
+    def deviation(self, samples: int = 2000, seed: int = 0) -> float:
+        """The largest distance, over points sampled on the mesh, between this
+        result's image of a point and the lattice evaluated there directly (the one
+        procedure behind every method's deviation in the benchmarks, issue 6)."""
+        smp = sampling.sample_mesh(self.core, samples, seed=seed)
+        return float(sampling.patch_deviation(self.core, smp).max())
+
     def area_volume(self) -> tuple[float, float]:
+        """(area, volume) of the B-rep by Open CASCADE's default integration, as
+        FreeCAD, CadQuery and build123d measure it (see :mod:`.measure` for why that
+        is approximate on B-spline faces with interior knots)."""
         from .occ_impl.checks import area_volume
 
         return area_volume(self.shape)
+
+    def exact_area_volume(self) -> tuple[float, float]:
+        """(area, volume) of the exact deformation, integrated from the lattice
+        directly (:func:`measure.area_volume`)."""
+        return measure.area_volume(self.mesh, self.lattice)
 
     def to_build123d(self):
         from .occ_impl import to_build123d
@@ -139,6 +155,8 @@ class Conversion:
                 self.timings["reload"] = t2 - t1
                 progress("checking", 0.0)
                 report = check_shape(shape, self.core, samples=samples, expected=self)
+                if self.core.method != Method.EXACT:
+                    report.max_deviation = self.deviation(samples)
                 self.timings["checks"] = time.perf_counter() - t2
                 self.check = report
                 if not report.passed:
@@ -167,7 +185,8 @@ def check_shape(
     Validity, closedness where the mesh is closed, and sampled mesh points mapped
     through the lattice directly lying on the shape's faces within ``tolerance``
     times the diagonal; with ``expected`` also the counts, area and volume of the
-    in-memory shape.
+    in-memory shape. For a baseline (``core.method`` not "exact") everything but
+    the points: it is not meant to lie on the exact deformation.
     """
     from .occ_impl import FaceLocator, facts
 
@@ -199,6 +218,8 @@ def check_shape(
                 failures.append("the solid has a negative volume (inside out)")
     images = core.vertex_images
     diag = float(np.linalg.norm(images.max(axis=0) - images.min(axis=0)))
+    if core.method != Method.EXACT:
+        samples = 0
     smp = sampling.sample_mesh(core, samples, seed=seed)
     position = np.empty(core.face_count, dtype=np.int64)
     position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
@@ -235,6 +256,9 @@ def convert(
     degree=(2, 2, 2),
     points=(4, 4, 4),
     frames: FrameKind | str = FrameKind.SKEW,
+    patches: core_mod.PatchMode | str = core_mod.PatchMode.REGION,
+    method: Method | str = Method.EXACT,
+    levels: int = 2,
     name: str | None = None,
     progress: Progress = _quiet,
 ) -> Conversion:
@@ -243,6 +267,12 @@ def convert(
     mesh : path, trimesh.Trimesh, :class:`PolygonMesh`, or (n, 3) vertices with ``faces``
     lattice : the deformed lattice; by default the identity over the mesh's box
         with ``degree`` and ``points``
+    frames : "skew" (default) or "paper" (Table 1)
+    patches : "region" (default: one B-spline face per planar region and slab) or
+        "box" (the paper's Bézier patch per knot box)
+    method : "exact" (default), or a baseline for comparison (:mod:`.baselines`):
+        "vertex" (vertices moved, one flat face per triangle) or "uniform"
+        (``levels`` midpoint subdivisions, then "vertex")
     name : the STEP product name; by default the input file's stem
     """
     from .occ_impl import build
@@ -257,7 +287,11 @@ def convert(
     t1 = time.perf_counter()
     progress("exact deformation", 0.0)
     fold = fold_check(lattice)
-    result = core_mod.deform(pm, lattice, frames)
+    method = Method(method)
+    if method is Method.EXACT:
+        result = core_mod.deform(pm, lattice, frames, patches)
+    else:
+        result = vertex_deform(pm, lattice, levels if method is Method.UNIFORM else 0)
     t2 = time.perf_counter()
     progress("building B-rep", 0.0)
     built = build(result)

@@ -23,6 +23,8 @@ examples:
   ffd2step convert part.obj -o part.step --degree 2 2 2 --points 6 6 6 --noise 0.02:7 --report part.json
   ffd2step lattice part.stl -o lattice.json --points 5 5 5 --bend x:45 --move 2,2,4:0,0,3
   ffd2step convert part.stl -o part.step --lattice lattice.json --schema AP242 --unit m
+  ffd2step convert part.stl -o part.step --twist z:30 --patches box      # the paper's patch per knot box
+  ffd2step convert part.stl -o vertex.step --twist z:30 --method vertex  # baseline: vertices moved only
   ffd2step verify part.step --mesh part.stl --lattice lattice.json
   ffd2step info part.step --json
 """
@@ -97,6 +99,21 @@ def build_parser() -> argparse.ArgumentParser:
         default="skew",
         help="surface frames: skew (lower degree, default) or paper (Table 1)",
     )
+    p.add_argument(
+        "--patches",
+        choices=["region", "box"],
+        default="region",
+        help="region: one B-spline face per planar region and slab (default); "
+        "box: one Bezier patch per knot box, as in the paper",
+    )
+    p.add_argument(
+        "--method",
+        choices=["exact", "vertex", "uniform"],
+        default="exact",
+        help="exact (default); baselines for comparison: vertex (vertices moved, a flat face per "
+        "triangle) or uniform (midpoint subdivision --levels times, then vertex)",
+    )
+    p.add_argument("--levels", type=int, default=2, metavar="L", help="subdivisions for --method uniform (default 2)")
     p.add_argument("--schema", choices=["AP214", "AP242"], default="AP214", help="STEP schema (default AP214)")
     p.add_argument("--unit", choices=["mm", "m", "in"], default="mm", help="what the mesh's numbers mean (default mm)")
     p.add_argument("--name", help="STEP product name (default: the mesh file's name)")
@@ -124,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--tolerance", type=float, default=1e-7, metavar="REL", help="allowed distance / diagonal (default 1e-7)"
     )
     p.add_argument("--frames", choices=["skew", "paper"], default="skew")
+    p.add_argument("--patches", choices=["region", "box"], default="region", help="as given to convert")
     p.add_argument("--unit", choices=["mm", "m", "in"], default="mm")
     p.add_argument("--samples", type=int, default=2000, metavar="N")
     p.add_argument("--report", metavar="REPORT.json")
@@ -203,7 +221,16 @@ def cmd_convert(args) -> int:
     for note in mesh.report.notes:
         _say(args, f"ffd2step: note: {note}")
     lattice = _make_lattice(args, mesh)
-    result = api.convert(mesh, lattice, frames=args.frames, name=args.name or Path(args.mesh).stem, progress=progress)
+    result = api.convert(
+        mesh,
+        lattice,
+        frames=args.frames,
+        patches=args.patches,
+        method=args.method,
+        levels=args.levels,
+        name=args.name or Path(args.mesh).stem,
+        progress=progress,
+    )
     if result.folded:
         progress.done()
         _say(
@@ -301,7 +328,7 @@ def cmd_verify(args) -> int:
         _check_output_dir(args.report)
     mesh = load(args.mesh)
     lattice = read_lattice(args.lattice)
-    result = core.deform(mesh, lattice, args.frames)
+    result = core.deform(mesh, lattice, args.frames, args.patches)
     shape = read_step(args.step, args.unit)
     rep = check_shape(shape, result, samples=args.samples, tolerance=args.tolerance)
     if args.report:

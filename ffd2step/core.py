@@ -1,27 +1,45 @@
 """The exact FFD core: the paper's Fig. 1 pipeline up to Bézier patches and edges.
 
-mesh -> cutting by knot planes (:mod:`.cutting`, Sect. 3.2) -> coplanar groups per
-knot box and their loops (:mod:`.grouping`, Sect. 3.3.2) -> frames and bidegrees
-(:mod:`.frames`, Sect. 3.3.3) -> control points by interpolation and exact edge
-curves (:mod:`.interpolation`, Sect. 3.4). Pure numpy; the B-rep is built from a
-:class:`CoreResult` by :mod:`ffd2step.occ_impl`.
+mesh -> coplanar regions and their frames (:mod:`.grouping`, :mod:`.frames`,
+Sect. 3.3.2-3.3.3) -> cutting by knot planes (:mod:`.cutting`, Sect. 3.2) -> groups
+and their loops (:mod:`.grouping`) -> control points by interpolation and exact edge
+curves (:mod:`.interpolation`, Sect. 3.4; :mod:`.bspline`). Pure numpy; the B-rep is
+built from a :class:`CoreResult` by :mod:`ffd2step.occ_impl`.
+
+Two ways to make patches (:class:`PatchMode`):
+
+- ``box``, the paper's: every knot plane cuts, one Bézier patch per coplanar
+  group per knot box;
+- ``region`` (issue 8, the default): a planar region is cut only by the planes
+  that cross it obliquely (at most one axis with skew frames, none when its
+  normal has a zero component); one B-spline surface per region and slab, with
+  interior knots where the other planes cross it along iso-parameter lines.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
-from . import grouping, interpolation
+from . import bspline, grouping, interpolation
 from . import polygons as pg
 from . import tolerances as tol
-from .cutting import CutMesh, cut
+from .bspline import Knots
+from .cutting import CutMesh, cut, snap_vertices
 from .errors import GeometryError, InputError
-from .frames import FrameKind, make_frames
+from .frames import FrameKind, Frames, make_frames, oblique_axes
 from .lattice import Lattice
 from .mesh import PolygonMesh
+
+
+class PatchMode(StrEnum):
+    """How planar regions become surfaces (issue 8)."""
+
+    REGION = "region"
+    BOX = "box"
 
 
 @dataclass
@@ -32,7 +50,10 @@ class Groups:
     normal : (g, 3) unit outward normal; origin : (g, 3) a point of the plane
     a, b : (g, 3) frame vectors; to_param : (g, 2, 3) point -> (σ, τ)
     rect : (g, 4) float (σmin, σmax, τmin, τmax); bidegree : (g, 2) int
-    poles : PoleSets, ``poles[g]`` (p+1, q+1, 3) float, the Bézier control points, u along a, v along b
+    poles : PoleSets, ``poles[g]`` (p+1+extra_u, q+1+extra_v, 3) float, the control
+        points, u along a, v along b
+    u_knots, v_knots : interior knots in u and v (none: a Bézier patch)
+    box : -1 on the axes that did not cut the group (region mode)
     """
 
     box: np.ndarray
@@ -46,10 +67,22 @@ class Groups:
     rect: np.ndarray
     bidegree: np.ndarray
     poles: interpolation.PoleSets
+    u_knots: Knots
+    v_knots: Knots
 
     @property
     def count(self) -> int:
         return len(self.box)
+
+    def knot_vectors(self, g: int) -> tuple[np.ndarray, np.ndarray]:
+        """The clamped knot vectors (u, v) of group ``g``."""
+        p, q = (int(x) for x in self.bidegree[g])
+        return self.u_knots.full(g, p), self.v_knots.full(g, q)
+
+    def evaluate(self, g: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Group ``g``'s surface at parameters: u, v (s,) -> (s, 3)."""
+        ku, kv = self.knot_vectors(g)
+        return bspline.surface_eval(self.poles[g], ku, kv, tuple(self.bidegree[g]), u, v)
 
     def uv(self, group: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Surface parameters (u, v) in [0, 1]^2 of pre-image points. (n,), (n, 3) -> (n, 2)"""
@@ -60,7 +93,9 @@ class Groups:
         )
 
     def control_point_count(self) -> int:
-        return int(np.prod(self.bidegree + 1, axis=1).sum())
+        nu = self.bidegree[:, 0] + 1 + self.u_knots.extra()
+        nv = self.bidegree[:, 1] + 1 + self.v_knots.extra()
+        return int((nu * nv).sum())
 
 
 @dataclass
@@ -68,17 +103,24 @@ class Edges:
     """Boundary segments, one per pair of adjacent faces. ``e`` edges.
 
     ends : (e, 2) int vertex ids, canonical direction (curve parameter 0 -> 1)
-    component : (e,) int; degree : (e,) int; poles : PoleSets, ``poles[e]`` (d+1, 3) float
+    component : (e,) int; degree : (e,) int; poles : PoleSets, ``poles[e]`` (d+1+extra, 3) float
+    knots : interior knots where the segment crosses knot planes (none: a Bézier curve)
     """
 
     ends: np.ndarray
     component: np.ndarray
     degree: np.ndarray
     poles: interpolation.PoleSets
+    knots: Knots
 
     @property
     def count(self) -> int:
         return len(self.ends)
+
+    def evaluate(self, e: int, t: np.ndarray) -> np.ndarray:
+        """Edge ``e``'s curve at parameters t (s,) -> (s, 3)."""
+        d = int(self.degree[e])
+        return bspline.curve_eval(self.poles[e], self.knots.full(e, d), d, t)
 
 
 @dataclass
@@ -90,6 +132,7 @@ class CoreResult:
     mesh: PolygonMesh
     lattice: Lattice
     frames: FrameKind
+    patches: PatchMode
     cut: CutMesh
     sub_group: np.ndarray
     groups: Groups
@@ -101,6 +144,8 @@ class CoreResult:
     edges: Edges
     vertex_images: np.ndarray
     timings: dict = field(default_factory=dict)
+    #: "exact", or a baseline of :mod:`.baselines` ("vertex", "uniform")
+    method: str = "exact"
 
     @property
     def face_count(self) -> int:
@@ -112,14 +157,19 @@ class CoreResult:
         return np.argsort(self.groups.component[self.face_group], kind="stable")
 
     def statistics(self) -> dict:
-        """Counts as the report JSON names them (issue 4)."""
+        """Counts as the report JSON names them (issue 4). In box mode
+        ``sub_polygons`` and ``patches`` are the paper's (Table 2); in region mode
+        the pieces after oblique cutting and the B-spline surfaces."""
         big = np.sort(self.groups.bidegree, axis=1)[:, ::-1]  # larger degree first
         hist = {f"{p}x{q}": int(n) for (p, q), n in zip(*np.unique(big, axis=0, return_counts=True))}
         mx = tuple(int(x) for x in big[np.lexsort((big[:, 1], big[:, 0]))[-1]]) if len(big) else (0, 0)
         return {
             "input": {"vertices": int(len(np.unique(self.mesh.indices))), "polygons": self.mesh.polygon_count},
+            "method": str(self.method),
+            "patch_mode": str(self.patches),
             "sub_polygons": self.cut.count,
             "patches": self.groups.count,
+            "interior_knots": int(len(self.groups.u_knots.values) + len(self.groups.v_knots.values)),
             "faces": self.face_count,
             "edges": self.edges.count,
             "control_points": self.groups.control_point_count(),
@@ -151,22 +201,32 @@ def check_inside(mesh: PolygonMesh, lattice: Lattice) -> np.ndarray:
     return out
 
 
-def deform(mesh: PolygonMesh, lattice: Lattice, frames: FrameKind | str = FrameKind.SKEW) -> CoreResult:
+def deform(
+    mesh: PolygonMesh,
+    lattice: Lattice,
+    frames: FrameKind | str = FrameKind.SKEW,
+    patches: PatchMode | str = PatchMode.REGION,
+) -> CoreResult:
     """Run the core on a cleaned mesh: every stage of the paper's Fig. 1 before the B-rep."""
-    frames = FrameKind(frames)
+    frames, patches = FrameKind(frames), PatchMode(patches)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     diag = mesh.diagonal
-    vertices = check_inside(mesh, lattice)
-    cm = cut(vertices, mesh.indices, mesh.offsets, lattice, tol.snap_distance(diag))
+    snap = tol.snap_distance(diag)
+    vertices = snap_vertices(check_inside(mesh, lattice), lattice, snap)
+    regions = grouping.coplanar_regions(vertices, mesh.indices, mesh.offsets, mesh.component, diag)
+    region_mode = patches is PatchMode.REGION
+    crossings = _region_crossings(vertices, mesh, regions.region, lattice) if region_mode else None
+    fr_region = make_frames(regions.normal, lattice.degree, frames, crossings)
+    axes = oblique_axes(fr_region.a, fr_region.b)[regions.region] if region_mode else None
+    cm = cut(vertices, mesh.indices, mesh.offsets, lattice, snap, axes)
     t1 = time.perf_counter()
     timings["cutting"] = t1 - t0
 
-    regions = grouping.coplanar_regions(cm.vertices, mesh.indices, mesh.offsets, mesh.component, diag)
     sub_region = regions.region[cm.source]
     sub_group, group_region, group_box = grouping.group_sub_polygons(sub_region, cm.box)
     normal = regions.normal[group_region]
-    fr = make_frames(normal, lattice.degree, frames)
+    fr = Frames(*(x[group_region] for x in (fr_region.a, fr_region.b, fr_region.to_param, fr_region.bidegree)))
     origin = regions.point[group_region]
     component = mesh.component[_first_of_region(regions.region)][group_region]
 
@@ -206,14 +266,25 @@ def deform(mesh: PolygonMesh, lattice: Lattice, frames: FrameKind | str = FrameK
     corner = origin + rect[:, [0]] * fr.a + rect[:, [2]] * fr.b
     du = (rect[:, 1] - rect[:, 0])[:, None] * fr.a
     dv = (rect[:, 3] - rect[:, 2])[:, None] * fr.b
-    poles = interpolation.PoleSets(ngroups)
-    for bd in np.unique(fr.bidegree, axis=0):
-        sel = np.nonzero(np.all(fr.bidegree == bd, axis=1))[0]
-        poles.put(
-            sel, interpolation.interpolate_surfaces(lattice, corner[sel], du[sel], dv[sel], group_box[sel], tuple(bd))
-        )
+    if region_mode:
+        u_knots, v_knots = _surface_knots(lattice, corner, du, dv, fr.bidegree)
+    else:  # every plane cut: Bézier patches
+        u_knots, v_knots = Knots.empty(ngroups), Knots.empty(ngroups)
+    poles = _surface_poles(lattice, corner, du, dv, group_box, fr.bidegree, u_knots, v_knots)
     groups = Groups(
-        group_box, group_region, component, normal, origin, fr.a, fr.b, fr.to_param, rect, fr.bidegree, poles
+        group_box,
+        group_region,
+        component,
+        normal,
+        origin,
+        fr.a,
+        fr.b,
+        fr.to_param,
+        rect,
+        fr.bidegree,
+        poles,
+        u_knots,
+        v_knots,
     )
 
     vertex_images = lattice.evaluate(cm.vertices)
@@ -224,6 +295,7 @@ def deform(mesh: PolygonMesh, lattice: Lattice, frames: FrameKind | str = FrameK
         mesh,
         lattice,
         frames,
+        patches,
         cm,
         sub_group,
         groups,
@@ -238,6 +310,75 @@ def deform(mesh: PolygonMesh, lattice: Lattice, frames: FrameKind | str = FrameK
     )
 
 
+def _region_crossings(vertices: np.ndarray, mesh: PolygonMesh, region: np.ndarray, lattice: Lattice) -> np.ndarray:
+    """(r, 3) int: how many knot planes of each axis pass through each region's extent."""
+    nreg = int(region.max()) + 1
+    corner_region = region[pg.polygon_of_corner(mesh.offsets)]
+    p = vertices[mesh.indices]
+    lo = np.full((nreg, 3), np.inf)
+    hi = np.full((nreg, 3), -np.inf)
+    np.minimum.at(lo, corner_region, p)
+    np.maximum.at(hi, corner_region, p)
+    out = np.empty((nreg, 3), dtype=np.int64)
+    for a in range(3):
+        b = lattice.breakpoints(a)
+        out[:, a] = np.searchsorted(b, hi[:, a], side="left") - np.searchsorted(b, lo[:, a], side="right")
+    return np.maximum(out, 0)
+
+
+def _segment_knots(start, delta, degree_of_item, lattice: Lattice, select) -> Knots:
+    """Interior knots where the lines ``start + t delta``, t in (0, 1), cross the knot
+    planes of the axes ``select`` (n, 3) bool allows, with multiplicity
+    ``degree - k_axis + 1`` (C^(k_axis - 1) there; see :mod:`.bspline`)."""
+    n = len(start)
+    items, ts, mults = [], [], []
+    for a in range(3):
+        rows = np.nonzero(select[:, a] & (delta[:, a] != 0))[0]
+        end = start[rows, a] + delta[rows, a]
+        lo, hi = np.minimum(start[rows, a], end), np.maximum(start[rows, a], end)
+        item, value = bspline.crossings(lo, hi, lattice.breakpoints(a))
+        r = rows[item]
+        items.append(r)
+        ts.append((value - start[r, a]) / delta[r, a])
+        mults.append(degree_of_item[r] - lattice.degree[a] + 1)
+    return bspline.merge_knots(np.concatenate(items), np.concatenate(ts), np.concatenate(mults), n)
+
+
+def _surface_knots(lattice: Lattice, corner, du, dv, bidegree) -> tuple[Knots, Knots]:
+    """Knots in u where the planes of σ-only coordinates cross, in v of τ-only ones
+    (none for coordinates of oblique axes: those planes cut the region instead)."""
+    u_knots = _segment_knots(corner, du, bidegree[:, 0], lattice, dv == 0)
+    v_knots = _segment_knots(corner, dv, bidegree[:, 1], lattice, du == 0)
+    return u_knots, v_knots
+
+
+def _surface_poles(lattice: Lattice, corner, du, dv, group_box, bidegree, u_knots: Knots, v_knots: Knots):
+    """Bézier patches by Eq. (3)-(4) where a group has no interior knots, B-spline
+    surfaces by collocation (:mod:`.bspline`) where it has; batched per shape."""
+    ngroups = len(corner)
+    poles = interpolation.PoleSets(ngroups)
+    eu, ev = u_knots.extra(), v_knots.extra()
+    shape = np.concatenate([bidegree, eu[:, None], ev[:, None]], axis=1)
+    # the knot box of a Bézier patch: its own where cut, else the one holding its centre
+    centre = lattice.find_spans(corner + 0.5 * du + 0.5 * dv)
+    box = np.where(group_box >= 0, group_box, centre)
+    for cls in np.unique(shape, axis=0):
+        sel = np.nonzero(np.all(shape == cls, axis=1))[0]
+        p, q, xu, xv = (int(x) for x in cls)
+        if xu == 0 and xv == 0:
+            poles.put(sel, interpolation.interpolate_surfaces(lattice, corner[sel], du[sel], dv[sel], box[sel], (p, q)))
+        else:
+            ku = np.stack([u_knots.full(i, p) for i in sel.tolist()])
+            kv = np.stack([v_knots.full(i, q) for i in sel.tolist()])
+            poles.put(
+                sel,
+                bspline.interpolate_spline_surfaces(
+                    lattice, corner[sel], du[sel], dv[sel], group_box[sel], (p, q), ku, kv
+                ),
+            )
+    return poles
+
+
 def _first_of_region(region: np.ndarray) -> np.ndarray:
     """(r,) int: one input polygon of each region."""
     first = np.empty(int(region.max()) + 1, dtype=np.int64)
@@ -246,22 +387,31 @@ def _first_of_region(region: np.ndarray) -> np.ndarray:
 
 
 def _edges(cm: CutMesh, bnd, order, groups: Groups, lattice: Lattice, vertex_images):
-    """One exact curve per undirected boundary segment (note 6), shared by both faces."""
+    """One exact curve per undirected boundary segment (note 6), shared by both faces:
+    a Bézier curve in one knot box, a B-spline curve where the segment crosses knot
+    planes that cut neither face (region mode)."""
     lo = np.minimum(bnd[:, 0], bnd[:, 1])
     hi = np.maximum(bnd[:, 0], bnd[:, 1])
     comp = groups.component[bnd[:, 2]]
     key = np.stack([comp, lo, hi], axis=1)
     ukey, first, inv = pg.unique_rows(key)
     ends = ukey[:, 1:]
-    box = groups.box[bnd[first, 2]]
     a, b = cm.vertices[ends[:, 0]], cm.vertices[ends[:, 1]]
+    fixed = groups.box[bnd[first, 2]]
+    box = np.where(fixed >= 0, fixed, lattice.find_spans(0.5 * (a + b)))
     degree = ((a != b) * np.asarray(lattice.degree)).sum(axis=1)
+    knots = _segment_knots(a, b - a, degree, lattice, fixed < 0)
+    extra = knots.extra()
     poles = interpolation.PoleSets(len(ends))
-    for d in np.unique(degree):
-        sel = np.nonzero(degree == d)[0]
+    for d, x in np.unique(np.stack([degree, extra], axis=1), axis=0).tolist():
+        sel = np.nonzero((degree == d) & (extra == x))[0]
         ia, ib = vertex_images[ends[sel, 0]], vertex_images[ends[sel, 1]]
-        poles.put(sel, interpolation.interpolate_segments(lattice, a[sel], b[sel], box[sel], int(d), ia, ib))
-    edges = Edges(ends, ukey[:, 0], degree, poles)
+        if x == 0:
+            poles.put(sel, interpolation.interpolate_segments(lattice, a[sel], b[sel], box[sel], d, ia, ib))
+        else:
+            kv = np.stack([knots.full(i, d) for i in sel.tolist()])
+            poles.put(sel, bspline.interpolate_spline_segments(lattice, a[sel], b[sel], fixed[sel], d, kv, ia, ib))
+    edges = Edges(ends, ukey[:, 0], degree, poles, knots)
     loop_edge = inv[order]
     loop_forward = bnd[order, 0] == lo[order]
     return edges, loop_edge, loop_forward

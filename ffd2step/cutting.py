@@ -13,6 +13,11 @@ sub-polygon lies in one knot box. The paper walks a cycle-linked list per polygo
 3. The piece of a convex polygon in slab ``o`` (odd level) is its corners with level
    in ``[o-1, o+1]``, in cyclic order. A polygon lying in a plane goes to one side.
 
+Per polygon, ``axes`` may exempt an axis from cutting (issue 8: a planar region is
+cut only by the planes that cross its surface obliquely). An edge is still split
+where it crosses a plane of an axis that cuts either polygon on it, so both keep
+the same boundary points; an exempt polygon just gains collinear corners there.
+
 No piece is 0-area or has a 0-length edge: points closer than the snap distance to
 a plane are on it, so every new edge is at least that long along the cut axis.
 """
@@ -35,7 +40,8 @@ class CutMesh:
         Pre-image points: the input vertices (snapped onto knot planes where
         within the snap distance) followed by the intersection points.
     indices, offsets : ragged sub-polygons, winding of their source polygon
-    box : (q, 3) int, knot-span indices (i, j, k) of each sub-polygon's box
+    box : (q, 3) int, knot-span indices (i, j, k) of each sub-polygon's box;
+        -1 on the axes that did not cut it
     source : (q,) int, the input polygon each sub-polygon came from
     input_vertex_count : int, vertices [0, input_vertex_count) are input vertices
     """
@@ -58,23 +64,41 @@ def cut(
     offsets: np.ndarray,
     lattice: Lattice,
     snap: float,
+    axes: np.ndarray | None = None,
 ) -> CutMesh:
-    """Cut convex polygons by all knot planes of ``lattice``.
+    """Cut convex polygons by the knot planes of ``lattice``.
 
     vertices : (n, 3) float, inside the lattice's box
     snap : float, absolute snap distance (see :func:`tolerances.snap_distance`)
+    axes : (p, 3) bool, optional: the axes whose planes cut each polygon (all by default)
     """
     verts = np.array(vertices, dtype=float, copy=True)
-    source = np.arange(len(offsets) - 1)
-    slabs = np.zeros((len(offsets) - 1, 3), dtype=np.int64)
+    npoly = len(offsets) - 1
+    source = np.arange(npoly)
+    slabs = np.zeros((npoly, 3), dtype=np.int64)
+    axes = np.ones((npoly, 3), dtype=bool) if axes is None else np.asarray(axes, dtype=bool)
     for axis in range(3):
         breaks = lattice.breakpoints(axis)
-        verts, indices, offsets, piece_slab, parent = _cut_axis(verts, indices, offsets, axis, breaks, snap)
+        verts, indices, offsets, piece_slab, parent = _cut_axis(
+            verts, indices, offsets, axis, breaks, snap, axes[source, axis]
+        )
         source = source[parent]
         slabs = slabs[parent]
         slabs[:, axis] = piece_slab
-    box = np.stack([lattice.span_of_interval(a)[slabs[:, a]] for a in range(3)], axis=1)
+    box = np.stack(
+        [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
+        axis=1,
+    )
     return CutMesh(verts, indices, offsets, box, source, len(vertices))
+
+
+def snap_vertices(vertices: np.ndarray, lattice: Lattice, snap: float) -> np.ndarray:
+    """Vertices within ``snap`` of a knot plane put on it, on every axis, as
+    :func:`cut` does to its input. (n, 3) -> (n, 3)"""
+    out = np.array(vertices, dtype=float, copy=True)
+    for axis in range(3):
+        out[:, axis] = snap_to_planes(out[:, axis], lattice.breakpoints(axis), snap)
+    return out
 
 
 def vertex_levels(coord: np.ndarray, breaks: np.ndarray) -> np.ndarray:
@@ -95,22 +119,27 @@ def snap_to_planes(coord: np.ndarray, breaks: np.ndarray, snap: float) -> np.nda
     return np.where(np.abs(coord - nearest) <= snap, nearest, coord)
 
 
-def _cut_axis(verts, indices, offsets, axis, breaks, snap):
-    """One pass: returns (vertices, indices, offsets, slab of each piece, parent polygon)."""
+def _cut_axis(verts, indices, offsets, axis, breaks, snap, cuts):
+    """One pass: returns (vertices, indices, offsets, slab of each piece (-1: not cut),
+    parent polygon). cuts : (p,) bool, the polygons this axis cuts."""
     verts[:, axis] = snap_to_planes(verts[:, axis], breaks, snap)
     level = vertex_levels(verts[:, axis], breaks)
     nv = len(verts)
+    poly = pg.polygon_of_corner(offsets)
 
     # --- 2. intersections, once per undirected edge ----------------------------
     edges = pg.directed_edges(indices, offsets)
     keys = pg.edge_keys(edges, nv)
     ukeys, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+    inv = inv.ravel()
     a = np.minimum(edges[first, 0], edges[first, 1])
     b = np.maximum(edges[first, 0], edges[first, 1])
     la, lb = level[a], level[b]
     lo_l, hi_l = np.minimum(la, lb), np.maximum(la, lb)
     s_first, s_last = lo_l // 2 + 1, (hi_l - 1) // 2
-    ncross = np.maximum(s_last - s_first + 1, 0)
+    split = np.zeros(len(ukeys), dtype=bool)  # a polygon on the edge is cut by this axis
+    np.logical_or.at(split, inv, cuts[poly])
+    ncross = np.where(split, np.maximum(s_last - s_first + 1, 0), 0)
     start = pg.offsets_from_sizes(ncross)
     total = int(start[-1])
     e_of = np.repeat(np.arange(len(ukeys)), ncross)
@@ -126,7 +155,7 @@ def _cut_axis(verts, indices, offsets, axis, breaks, snap):
     level = np.concatenate([level, 2 * s])
 
     # --- insert the points into each polygon's corner cycle --------------------
-    e_c = inv.ravel()
+    e_c = inv
     cnt = ncross[e_c]
     forward = edges[:, 0] == a[e_c]
     new_size = 1 + cnt
@@ -137,7 +166,6 @@ def _cut_axis(verts, indices, offsets, axis, breaks, snap):
     e_r = e_c[corner_of]
     inserted = nv + start[e_r] + np.where(forward[corner_of], ins, cnt[corner_of] - 1 - ins)
     new_indices = np.where(rr == 0, indices[corner_of], inserted)
-    poly = pg.polygon_of_corner(offsets)
     new_offsets = pg.offsets_from_sizes(np.bincount(poly[corner_of], minlength=len(offsets) - 1))
 
     # --- 3. pieces: corners with level in [o-1, o+1] ---------------------------
@@ -152,8 +180,9 @@ def _cut_axis(verts, indices, offsets, axis, breaks, snap):
     in_plane = flat & (l0 % 2 == 0)
     # a polygon lying in a knot plane goes to the box above it (below at the top end)
     o_plane = np.where(l0 + 1 < top, l0 + 1, l0 - 1)
-    o_first = np.where(in_plane, o_plane, o_first)
-    o_last = np.where(in_plane, o_plane, o_last)
+    whole = in_plane | ~cuts  # one piece with every corner
+    o_first = np.where(whole, np.where(in_plane, o_plane, 1), o_first)
+    o_last = np.where(whole, o_first, o_last)
     npieces = (o_last - o_first) // 2 + 1
 
     piece_poly = np.repeat(np.arange(npoly), npieces)
@@ -167,12 +196,12 @@ def _cut_axis(verts, indices, offsets, axis, breaks, snap):
     )
     lv = lev_c[row_corner]
     o_r = piece_o[row_piece]
-    keep = (lv >= o_r - 1) & (lv <= o_r + 1) | in_plane[piece_poly][row_piece]
+    keep = (lv >= o_r - 1) & (lv <= o_r + 1) | whole[piece_poly][row_piece]
     piece_indices = new_indices[row_corner[keep]]
     piece_sizes = np.bincount(row_piece[keep], minlength=len(piece_poly))
     ok = piece_sizes >= 3
     piece_offsets = pg.offsets_from_sizes(piece_sizes)
     if not np.all(ok):
         piece_indices, piece_offsets = pg.select(piece_indices, piece_offsets, ok)
-    slab = (piece_o[ok] - 1) // 2
+    slab = np.where(cuts[piece_poly[ok]], (piece_o[ok] - 1) // 2, -1)
     return verts, piece_indices, piece_offsets, slab, piece_poly[ok]

@@ -62,8 +62,13 @@ def _cross_axis(n: np.ndarray, i: int) -> np.ndarray:
     return np.where(out == 0, 0.0, out)  # no negative zeros
 
 
-def skew_frames(normals: np.ndarray, degree) -> Frames:
-    """DESIGN note 4. normals : (g, 3) unit, cleaned; degree : (3,) int."""
+def skew_frames(normals: np.ndarray, degree, crossings: np.ndarray | None = None) -> Frames:
+    """DESIGN note 4. normals : (g, 3) unit, cleaned; degree : (3,) int.
+
+    crossings : (g, 3) int, optional: how many knot planes of each axis cross each
+    plane's region. Given, ties in control points go to the frame whose oblique axis
+    (issue 8: the one coordinate depending on both σ and τ) has the fewest crossings.
+    """
     degree = np.asarray(degree)
     g = len(normals)
     pairs = [(i, j) for i in range(3) for j in range(3) if i != j]
@@ -78,8 +83,11 @@ def skew_frames(normals: np.ndarray, degree) -> Frames:
         da, db = degree_of_direction(a, degree), degree_of_direction(b, degree)
         nl = np.abs(normals[:, l])
         ok = nl >= tol.SKEW_LIMIT
-        # fewest control points first, then the best conditioned (largest |n_l|)
-        cost[:, c] = np.where(ok, (da + 1) * (db + 1) - 0.5 * nl, np.inf)
+        # fewest control points first, then fewest oblique crossings, then the best
+        # conditioned (largest |n_l| <= 1)
+        oblique = (a[:, l] != 0) & (b[:, l] != 0)
+        cross = np.where(oblique, crossings[:, l], 0) if crossings is not None else 0
+        cost[:, c] = np.where(ok, ((da + 1) * (db + 1)) * 1e9 + cross - 0.5 * nl, np.inf)
         cands.append((i, j, a, b, da, db))
     best = np.argmin(cost, axis=1)
     a = np.empty((g, 3))
@@ -142,8 +150,18 @@ def paper_frames(normals: np.ndarray, degree) -> Frames:
     return Frames(s, t, np.stack([s, t], axis=1), bideg)
 
 
-def make_frames(normals: np.ndarray, degree, kind: FrameKind | str = FrameKind.SKEW) -> Frames:
-    """Frames for unit normals (g, 3) of groups in a lattice of the given degree."""
+def make_frames(
+    normals: np.ndarray, degree, kind: FrameKind | str = FrameKind.SKEW, crossings: np.ndarray | None = None
+) -> Frames:
+    """Frames for unit normals (g, 3) of groups in a lattice of the given degree
+    (``crossings``: see :func:`skew_frames`)."""
     kind = FrameKind(kind)
     n = clean_normals(normals)
-    return skew_frames(n, degree) if kind is FrameKind.SKEW else paper_frames(n, degree)
+    return skew_frames(n, degree, crossings) if kind is FrameKind.SKEW else paper_frames(n, degree)
+
+
+def oblique_axes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(g, 3) bool: the coordinates of ``origin + σ a + τ b`` that depend on both σ
+    and τ. Their knot planes cross the plane obliquely; the planes of the others are
+    iso-parameter lines (σ-only where ``b`` is 0, τ-only where ``a`` is 0)."""
+    return (a != 0) & (b != 0)

@@ -89,10 +89,11 @@ def coplanar_regions(vertices, indices, offsets, component, diagonal) -> Regions
 def group_sub_polygons(region_of_sub: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Step 2: group id of each sub-polygon -> (group (q,), group_region (g,), group_box (g, 3)).
 
-    Groups are numbered knot box first, so their samples reach the lattice sorted by box."""
-    key = np.concatenate([box, region_of_sub[:, None]], axis=1)
+    Groups are numbered knot box first, so their samples reach the lattice sorted by
+    box. ``box`` is -1 on axes that did not cut a sub-polygon (region mode)."""
+    key = np.concatenate([box + 1, region_of_sub[:, None]], axis=1)
     ukey, _, group = pg.unique_rows(key)
-    return group, ukey[:, 3], ukey[:, :3]
+    return group, ukey[:, 3], ukey[:, :3] - 1
 
 
 def boundary_edges(indices, offsets, group, nvert) -> np.ndarray:

@@ -44,13 +44,6 @@ def bernstein_inverse(degree: int) -> np.ndarray:
     return inv
 
 
-def surface_eval(poles: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Evaluate one Bézier surface at points. poles : (p+1, q+1, 3); u, v : (s,) -> (s, 3)"""
-    bu = bernstein_basis(poles.shape[0] - 1, u)
-    bv = bernstein_basis(poles.shape[1] - 1, v)
-    return np.einsum("sa,sb,abx->sx", bu, bv, poles)
-
-
 def interpolate_surfaces(
     lattice: Lattice,
     corner: np.ndarray,
@@ -125,6 +118,14 @@ class PoleSets:
 
     def __getitem__(self, i: int) -> np.ndarray:
         return self._arrays[self._class[i]][self._slot[i]]
+
+    def classes(self, items: np.ndarray):
+        """Split ``items`` (n,) by degree class: yields (positions in ``items``,
+        their stacked poles (k, ...)), without a loop per item."""
+        cls = self._class[items]
+        for c in np.unique(cls).tolist():
+            pos = np.nonzero(cls == c)[0]
+            yield pos, self._arrays[c][self._slot[items[pos]]]
 
     def __len__(self) -> int:
         return len(self._class)

@@ -216,18 +216,27 @@ class Lattice:
         knots[axis] = t[1:-1]
         return Lattice(tuple(degree), tuple(knots), np.ascontiguousarray(np.moveaxis(q, 0, axis)))
 
-    def jacobian_determinant(self, points: np.ndarray, spans: np.ndarray | None = None) -> np.ndarray:
-        """det(dR/dx) at points: (n, 3) float -> (n,) float."""
+    @cached_property
+    def _derivatives(self) -> tuple[Lattice, Lattice, Lattice]:
+        return tuple(self.derivative(a) for a in range(3))  # type: ignore[return-value]
+
+    def jacobian(self, points: np.ndarray, spans: np.ndarray | None = None) -> np.ndarray:
+        """dR/dx at points, the polynomial of ``spans`` as in :meth:`evaluate`:
+        (n, 3) float -> (n, 3, 3) float, ``J[n, :, a] = dR/dx_a``."""
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         if spans is None:
             spans = self.find_spans(points)
+        spans = np.broadcast_to(np.asarray(spans, dtype=np.int64), points.shape)
         cols = []
-        for a in range(3):
-            d = self.derivative(a)
+        for a, d in enumerate(self._derivatives):
             s = np.array(spans, dtype=np.int64, copy=True)
             s[..., a] -= 1  # the derivative's knot vector lost its first knot
             cols.append(d.evaluate(points, s))
-        return np.linalg.det(np.stack(cols, axis=-1))
+        return np.stack(cols, axis=-1)
+
+    def jacobian_determinant(self, points: np.ndarray, spans: np.ndarray | None = None) -> np.ndarray:
+        """det(dR/dx) at points: (n, 3) float -> (n,) float."""
+        return np.linalg.det(self.jacobian(points, spans))
 
 
 def basis_functions(knots: np.ndarray, degree: int, span: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 from . import polygons as pg
 from .core import CoreResult
 from .grouping import point_in_polygon
-from .interpolation import bernstein_basis, surface_eval
+from .interpolation import bernstein_basis
 
 
 @dataclass
@@ -88,13 +88,25 @@ def _sub_polygon_centroid_uv(result: CoreResult) -> np.ndarray:
 
 
 def patch_deviation(result: CoreResult, samples: Samples) -> np.ndarray:
-    """(s,) float: |patch(u, v) - R(x)| for every sample, through the Bézier patches."""
-    dev = np.empty(len(samples.points))
-    for g in np.unique(samples.group):
-        m = samples.group == g
-        got = surface_eval(result.groups.poles[g], samples.uv[m, 0], samples.uv[m, 1])
-        dev[m] = np.linalg.norm(got - samples.images[m], axis=1)
-    return dev
+    """(s,) float: |surface(u, v) - R(x)| for every sample, through the patches:
+    Bézier patches batched per bidegree, B-spline surfaces one by one."""
+    groups = result.groups
+    got = np.empty((len(samples.points), 3))
+    knotted = (groups.u_knots.extra() + groups.v_knots.extra())[samples.group] > 0
+    bez = np.nonzero(~knotted)[0]
+    for pos, poles in groups.poles.classes(samples.group[bez]):
+        rows = bez[pos]
+        bu = bernstein_basis(poles.shape[1] - 1, samples.uv[rows, 0])
+        bv = bernstein_basis(poles.shape[2] - 1, samples.uv[rows, 1])
+        got[rows] = np.einsum("sa,sb,sabx->sx", bu, bv, poles)
+    rest = np.nonzero(knotted)[0]
+    order = rest[np.argsort(samples.group[rest], kind="stable")]
+    gs = samples.group[order]
+    starts = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1], True]).tolist() if len(gs) else []
+    for lo, hi in zip(starts[:-1], starts[1:]):  # a loop per B-spline surface, none per sample
+        m = order[lo:hi]
+        got[m] = groups.evaluate(int(gs[lo]), samples.uv[m, 0], samples.uv[m, 1])
+    return np.linalg.norm(got - samples.images, axis=1)
 
 
 def edge_deviation(result: CoreResult, per_edge: int = 3, seed: int = 0) -> np.ndarray:
@@ -107,9 +119,13 @@ def edge_deviation(result: CoreResult, per_edge: int = 3, seed: int = 0) -> np.n
     pre = a[:, None, :] + t[..., None] * (b - a)[:, None, :]
     expect = result.lattice.evaluate(pre.reshape(-1, 3)).reshape(pre.shape)
     got = np.empty_like(expect)
+    extra = e.knots.extra()
     for d in np.unique(e.degree):
-        sel = np.nonzero(e.degree == d)[0]
-        poles = np.stack([e.poles[i] for i in sel])
-        basis = bernstein_basis(int(d), t[sel])  # (n, s, d+1)
-        got[sel] = np.einsum("nsr,nrx->nsx", basis, poles)
+        sel = np.nonzero((e.degree == d) & (extra == 0))[0]  # Bézier curves, batched
+        if len(sel):
+            poles = np.stack([e.poles[i] for i in sel])
+            basis = bernstein_basis(int(d), t[sel])  # (n, s, d+1)
+            got[sel] = np.einsum("nsr,nrx->nsx", basis, poles)
+    for i in np.nonzero(extra)[0].tolist():  # B-spline curves (region mode)
+        got[i] = e.evaluate(i, t[i])
     return np.linalg.norm(got - expect, axis=2).ravel()

@@ -38,6 +38,11 @@ UNIT_ZERO = 1e-13
 #: parallelogram's area factor is |n_l|, so smaller means long and thin.
 SKEW_LIMIT = 0.25
 
+#: Interior knots of a B-spline surface or curve (issue 8), in its [0, 1]
+#: parameter: crossings of different knot planes closer than this are one knot,
+#: and a crossing this close to an end is that end.
+KNOT_MERGE = 1e-9
+
 #: Round-trip checks (issue 3): area and volume of the reloaded shape against the
 #: in-memory one, and sampled points against the lattice (relative to diagonal).
 CHECK_MEASURE_REL = 1e-9

@@ -1,10 +1,12 @@
-"""Benchmarks (issues 2 and 3): core throughput and the cost of a conversion per face.
+"""Benchmarks (issues 2, 3, 5-8): core throughput, the cost of a conversion per face,
+patch modes, the baselines against the paper's Table 2 lattices, large meshes, FreeCAD.
 
 Writes docs/benchmarks.md and docs/benchmarks.json. Figures are medians over
 --repeat runs, measured here and now; ratios are taken side by side in one run.
 
-  python scripts/bench.py            # everything (about 15 minutes on 2 cores)
-  python scripts/bench.py --quick    # smaller meshes, fewer repeats
+  python scripts/bench.py                       # everything (about an hour on 2 cores)
+  python scripts/bench.py --quick               # smaller meshes, fewer repeats
+  python scripts/bench.py --sections patches    # redo some sections of an existing JSON
 
 Core throughput: sub-polygons per second through cutting + grouping + interpolation
 (the paper's implementation: about 2,100 per second, Table 2, Fig. 13 row, 2002).
@@ -26,8 +28,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
+
 import ffd2step  # noqa: E402
-from ffd2step import core  # noqa: E402
+from ffd2step import core, sampling  # noqa: E402
 from ffd2step.deform import noise, twist  # noqa: E402
 from ffd2step.lattice import Lattice, identity_lattice  # noqa: E402
 from ffd2step.mesh import clean  # noqa: E402
@@ -193,17 +197,24 @@ def bench_large(names) -> list[dict]:
     return rows
 
 
-def bench_freecad(names) -> list[dict]:
-    """Issue 5: what opening our files costs a FreeCAD user (Part.read, FreeCAD's own OCCT)."""
+def freecad_probe(path: Path, check: bool = False) -> dict | None:
+    """Open a STEP file in ``freecadcmd`` as a FreeCAD user would (scripts/freecad_probe.py)."""
     import os
     import shutil
     import subprocess
 
     exe = shutil.which("freecadcmd")
     if exe is None:
-        return []
+        return None
+    env = {**os.environ, "FFD2STEP_PROBE": str(path), "FFD2STEP_PROBE_CHECK": "1" if check else "0"}
+    proc = subprocess.run([exe, str(ROOT / "scripts" / "freecad_probe.py")], env=env, capture_output=True, text=True)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("FFD2STEP-PROBE ")]
+    return json.loads(lines[-1].split(" ", 1)[1]) if lines else {"error": proc.returncode}
+
+
+def bench_freecad(names) -> list[dict]:
+    """Issue 5: what opening our files costs a FreeCAD user (Part.read, FreeCAD's own OCCT)."""
     rows = []
-    probe = ROOT / "scripts" / "freecad_probe.py"
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             mesh = load(name)
@@ -212,11 +223,9 @@ def bench_freecad(names) -> list[dict]:
             path = Path(tmp) / f"{name}.step"
             c = ffd2step.convert(mesh, deformed(mesh))
             c.write_step(path)
-            env = {**os.environ, "FFD2STEP_PROBE": str(path), "FFD2STEP_PROBE_CHECK": "0"}
-            proc = subprocess.run([exe, str(probe)], env=env, capture_output=True, text=True)
-            got = json.loads(
-                [ln for ln in proc.stdout.splitlines() if ln.startswith("FFD2STEP-PROBE ")][-1].split(" ", 1)[1]
-            )
+            got = freecad_probe(path)
+            if got is None:
+                return []
             rows.append(
                 {
                     "mesh": name,
@@ -228,6 +237,137 @@ def bench_freecad(names) -> list[dict]:
                 }
             )
             print(f"freecad {name}: {rows[-1]['ms_per_face']:.2f} ms/face", file=sys.stderr)
+    return rows
+
+
+STAGES = ("core", "brep", "step_write", "reload", "checks")
+
+
+def convert_case(mesh, lat, path: Path, samples: int = 3000, **kw) -> tuple[dict, object]:
+    """One verified conversion: counts, STEP bytes, ms per face by stage, and the
+    deviation from the exact deformation by the one sampling procedure
+    (:meth:`Conversion.deviation`: the method's image of sampled mesh points against
+    the lattice evaluated there directly)."""
+    t0 = time.perf_counter()
+    c = ffd2step.convert(mesh, lat, **kw)
+    rep = c.write_step(path, samples=2000)
+    total = time.perf_counter() - t0
+    assert rep.passed, rep.failures
+    st = c.statistics()
+    faces = st["faces"]
+    row = {
+        "faces": faces,
+        "sub_polygons": st["sub_polygons"],
+        "patches": st["patches"],
+        "control_points": st["control_points"],
+        "edges": st["edges"],
+        "step_bytes": path.stat().st_size,
+        "ms_per_face": {**{k: c.timings[k] / faces * 1e3 for k in STAGES}, "total": total / faces * 1e3},
+        "total_s": total,
+        "deviation_rel": c.deviation(samples) / mesh.diagonal,
+    }
+    return row, c
+
+
+def bench_patches(cases, freecad: bool = True) -> list[dict]:
+    """Issue 8: the region mode (one B-spline face per planar region and slab) against
+    the paper's per-box mode, side by side on the same lattice."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, counts in cases:
+            mesh = load(name)
+            if mesh is None:
+                continue
+            lat = deformed(mesh, counts)
+            row = {"mesh": name, "points": list(counts), "triangles": mesh.polygon_count}
+            for mode in ("region", "box"):
+                path = Path(tmp) / f"{mode}.step"
+                r, c = convert_case(mesh, lat, path, patches=mode)
+                r["planar_regions"] = int(len(np.unique(c.core.groups.region)))
+                if freecad:
+                    got = freecad_probe(path)
+                    r["freecad_read_s"] = None if not got or "read_s" not in got else got["read_s"]
+                row[mode] = r
+            row["face_ratio"] = row["box"]["faces"] / row["region"]["faces"]
+            row["bytes_ratio"] = row["box"]["step_bytes"] / row["region"]["step_bytes"]
+            rows.append(row)
+            print(
+                f"patches {name} {counts}: faces x{row['face_ratio']:.2f}, bytes x{row['bytes_ratio']:.2f}",
+                file=sys.stderr,
+            )
+    return rows
+
+
+#: The lattices of the paper's Table 2: (degree, control points).
+TABLE2 = [
+    ((2, 2, 2), (4, 4, 4)),
+    ((2, 2, 2), (6, 8, 6)),
+    ((2, 2, 2), (6, 9, 3)),
+    ((2, 2, 2), (6, 5, 6)),
+    ((2, 2, 2), (7, 3, 6)),
+    ((2, 2, 1), (4, 4, 2)),
+    ((2, 2, 1), (5, 5, 2)),
+]
+
+
+def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
+    """Issue 6: the exact method against vertex-only FFD and uniform subdivision, on
+    the paper's Table 2 lattices. Deviations by one procedure for every method.
+
+    The uniform baseline is converted at level 1 (its STEP bytes per face measured);
+    its deviation at further levels comes from the same sampling without a B-rep,
+    and the size it needs to match the exact method is extrapolated at its measured
+    rate of error decrease per level, with faces x4 per level."""
+    from ffd2step.baselines import vertex_deform
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            mesh = load(name)
+            if mesh is None:
+                continue
+            for degree, counts in configs:
+                lat = deformed(mesh, counts, degree)
+                row = {"mesh": name, "degree": list(degree), "points": list(counts), "triangles": mesh.polygon_count}
+                row["exact"], _ = convert_case(mesh, lat, Path(tmp) / "e.step")
+                box_skew = core.deform(mesh, lat, "skew", "box")
+                box_paper = core.deform(mesh, lat, "paper", "box")
+                row["box_sub_polygons"] = box_skew.cut.count
+                row["box_patches"] = box_skew.groups.count
+                row["cp_skew"] = box_skew.groups.control_point_count()
+                row["cp_paper"] = box_paper.groups.control_point_count()
+                row["vertex"], _ = convert_case(mesh, lat, Path(tmp) / "v.step", method="vertex")
+                uni, _ = convert_case(mesh, lat, Path(tmp) / "u.step", method="uniform", levels=1)
+                dev = {1: uni["deviation_rel"]}
+                for lv in levels[1:]:
+                    r = vertex_deform(mesh, lat, lv)
+                    smp = sampling.sample_mesh(r, 3000, seed=0)
+                    dev[lv] = float(sampling.patch_deviation(r, smp).max()) / mesh.diagonal
+                rate = (dev[levels[0]] / dev[levels[-1]]) ** (1 / (levels[-1] - levels[0]))
+                per_face = uni["step_bytes"] / uni["faces"]
+
+                def level_for(target, dev=dev, rate=rate):
+                    return levels[-1] + max(0.0, np.log(dev[levels[-1]] / target) / np.log(rate))
+
+                need = level_for(max(row["exact"]["deviation_rel"], 1e-16))
+                need_tol = level_for(1e-7)  # the read-back check's tolerance
+                row["uniform"] = {
+                    **uni,
+                    "deviation_by_level": {str(k): v for k, v in dev.items()},
+                    "rate_per_level": rate,
+                    "levels_to_match_exact": need,
+                    "bytes_to_match_exact": per_face * uni["faces"] / 4 * 4.0**need,
+                    "levels_to_1e-7": need_tol,
+                    "bytes_to_1e-7": per_face * uni["faces"] / 4 * 4.0**need_tol,
+                }
+                row["uniform_size_ratio"] = row["uniform"]["bytes_to_match_exact"] / row["exact"]["step_bytes"]
+                row["uniform_size_ratio_1e-7"] = row["uniform"]["bytes_to_1e-7"] / row["exact"]["step_bytes"]
+                rows.append(row)
+                print(
+                    f"methods {name} {degree} {counts}: exact dev {row['exact']['deviation_rel']:.1e}, "
+                    f"vertex {row['vertex']['deviation_rel']:.1e}, cp skew/paper {row['cp_skew'] / row['cp_paper']:.2f}",
+                    file=sys.stderr,
+                )
     return rows
 
 
@@ -248,7 +388,7 @@ def markdown(data) -> str:
         "| mesh | polygons | sub-polygons | patches | cutting s | grouping s | interpolation s | core s | sub-polygons/s |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for r in data["core"]:
+    for r in data.get("core", []):
         out.append(
             f"| {r['mesh']} | {r['polygons']} | {r['sub_polygons']} | {r['patches']} | {r['cutting_s']:.3f} | "
             f"{r['grouping_s']:.3f} | {r['interpolation_s']:.3f} | {r['core_s']:.3f} | {r['sub_polygons_per_s']:,.0f} |"
@@ -263,7 +403,7 @@ def markdown(data) -> str:
         "| mesh | triangles | faces | core | brep | STEP write | reload | checks | total | OCCT w+r | ratio | STEP MB | max dev / diag |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for r in data["conversion"]:
+    for r in data.get("conversion", []):
         s = r["ms_per_face"]
         out.append(
             f"| {r['mesh']} | {r['triangles']} | {r['faces']} | {s['core']:.3f} | {s['brep']:.3f} | {s['step_write']:.3f} | "
@@ -300,7 +440,81 @@ def markdown(data) -> str:
             out.append(
                 f"| {r['mesh']} | {r['faces']} | {r['read_s']:.1f} | {r['ms_per_face']:.2f} | {r['solids']} | {r['valid']} |"
             )
-    conv = {r["mesh"]: r for r in data["conversion"]}
+    if data.get("patches"):
+        out += [
+            "",
+            "## Patch modes: one face per planar region against one patch per knot box (issue 8)",
+            "",
+            "The same lattice (degree 2x2x2, twist 30 + noise 0.01) through `--patches region` (default) and "
+            "`--patches box` (the paper's). `regions` is the number of planar regions of the mesh: no mode "
+            "that keeps a face planar-region-wise can have fewer faces. Times in ms per output face; FreeCAD is "
+            "`Part.read` in `freecadcmd`.",
+            "",
+            "| mesh | points | regions | mode | faces | control points | STEP MB | core | brep | write | reload "
+            "| checks | total s | FreeCAD read s | max dev / diag |",
+            "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        for r in data["patches"]:
+            for mode in ("region", "box"):
+                m = r[mode]
+                t = m["ms_per_face"]
+                fc = m.get("freecad_read_s")
+                out.append(
+                    f"| {r['mesh']} | {'x'.join(map(str, r['points']))} | {m['planar_regions']} | {mode} | {m['faces']} | "
+                    f"{m['control_points']} | {m['step_bytes'] / 1e6:.2f} | {t['core']:.3f} | {t['brep']:.3f} | "
+                    f"{t['step_write']:.3f} | {t['reload']:.3f} | {t['checks']:.3f} | {m['total_s']:.1f} | "
+                    f"{'-' if fc is None else f'{fc:.1f}'} | {m['deviation_rel']:.1e} |"
+                )
+        out += ["", "| mesh | points | faces box / region | STEP bytes box / region |", "|---|---|---:|---:|"]
+        for r in data["patches"]:
+            out.append(
+                f"| {r['mesh']} | {'x'.join(map(str, r['points']))} | {r['face_ratio']:.2f} | {r['bytes_ratio']:.2f} |"
+            )
+    if data.get("methods"):
+        out += [
+            "",
+            "## Exact against the baselines, on the paper's Table 2 lattices (issue 6)",
+            "",
+            "Each lattice is the identity over the mesh's box, twisted 30 degrees about z plus noise 0.01. "
+            "`sub-polygons` and `patches` are the paper's (per knot box); `faces` is the default region "
+            "mode's output. Control points per knot box with skew and with the paper's frames. Deviation: the "
+            "largest distance, over 3000 points sampled on the mesh, between a method's image of the point and "
+            "the lattice evaluated there directly, relative to the diagonal (one procedure for all). "
+            "Uniform: converted at level 1; `L*` is the level its measured error rate needs to match the exact "
+            "method's deviation and `STEP at L*` the size that would take (faces x4 per level at its measured "
+            "bytes per face); the same for 1e-7 of the diagonal, the read-back check's tolerance.",
+            "",
+            "| mesh | degree | points | triangles | sub-polygons | patches | faces | cp skew | cp paper | skew/paper "
+            "| exact STEP MB | exact ms/face | exact dev | vertex STEP MB | vertex dev | uniform L1 STEP MB "
+            "| uniform dev L1/L2/L3 | L* | STEP at L* / exact | L at 1e-7 | STEP at 1e-7 / exact |",
+            "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|",
+        ]
+        for r in data["methods"]:
+            e, v, u = r["exact"], r["vertex"], r["uniform"]
+            d = u["deviation_by_level"]
+            out.append(
+                f"| {r['mesh']} | {'x'.join(map(str, r['degree']))} | {'x'.join(map(str, r['points']))} | "
+                f"{r['triangles']} | {r['box_sub_polygons']} | {r['box_patches']} | {e['faces']} | {r['cp_skew']} | "
+                f"{r['cp_paper']} | {r['cp_skew'] / r['cp_paper']:.2f} | {e['step_bytes'] / 1e6:.2f} | "
+                f"{e['ms_per_face']['total']:.2f} | {e['deviation_rel']:.1e} | {v['step_bytes'] / 1e6:.2f} | "
+                f"{v['deviation_rel']:.1e} | {u['step_bytes'] / 1e6:.2f} | "
+                f"{d['1']:.1e} / {d['2']:.1e} / {d['3']:.1e} | {u['levels_to_match_exact']:.1f} | "
+                f"{r['uniform_size_ratio']:.1e} | {u['levels_to_1e-7']:.1f} | {r['uniform_size_ratio_1e-7']:.1e} |"
+            )
+        worst = max(r["exact"]["deviation_rel"] for r in data["methods"])
+        flat = ("samples/cube.stl", "samples/bracket.obj")  # axis-aligned planes: Table 1's special rows
+        curved = [r for r in data["methods"] if r["degree"] == [2, 2, 2] and r["mesh"] not in flat]
+        skew = max((r["cp_skew"] / r["cp_paper"] for r in curved), default=float("nan"))
+        size = min(r["uniform_size_ratio"] for r in data["methods"])
+        size7 = min(r["uniform_size_ratio_1e-7"] for r in data["methods"])
+        out += [
+            "",
+            f"Goals: exact deviation at most 1e-9 of the diagonal on every case: worst **{worst:.1e}**. "
+            f"Skew frames against the paper's, degree 2x2x2 on curved meshes: at most **{skew:.2f}** of the "
+            f"control points (goal: 0.75 or less). Uniform subdivision at the exact method's deviation: at least "
+            f"**{size:.1e}x** the exact STEP (goal: 100x); even at 1e-7 of the diagonal at least **{size7:.1e}x**.",
+        ]
+    conv = {r["mesh"]: r for r in data.get("conversion", [])}
     small, big = (
         conv.get("bunny[:5000]"),
         next((r for k, r in conv.items() if k.startswith("bunny[:") and r["triangles"] > 60000), None),
@@ -314,48 +528,76 @@ def markdown(data) -> str:
     return "\n".join(out) + "\n"
 
 
+SECTIONS = ("core", "conversion", "patches", "methods", "large", "freecad")
+PATCH_CASES = [(m, c) for m in ("fandisk", "rocker-arm") for c in ((6, 6, 6), (6, 8, 6))] + [
+    ("samples/bracket.obj", (6, 6, 6))
+]
+METHOD_MESHES = [
+    "samples/cube.stl",
+    "samples/bracket.obj",
+    "samples/sphere.stl",
+    "fandisk",
+    "rocker-arm",
+    "cow",
+    "homer",
+    "spot",
+    "teapot",
+    "suzanne",
+    "beetle",
+    "woody",
+]
+
+
+def run_section(name: str, quick: bool, repeat: int) -> list[dict]:
+    if name == "core":
+        names = ["samples/sphere.stl", "cow", "fandisk", "rocker-arm"]
+        return bench_core(names + ([] if quick else ["beetle-alt", "stanford-bunny"]), repeat)
+    if name == "conversion":
+        cases = [(n, load(n)) for n in (["cow", "fandisk"] if quick else ["cow", "fandisk", "rocker-arm"])]
+        bunny = load("stanford-bunny")
+        if bunny is not None:
+            sizes = [1000, 5000] if quick else [1000, 5000, 20000, bunny.polygon_count]
+            cases += [(f"bunny[:{n}]", subset(bunny, n) if n < bunny.polygon_count else bunny) for n in sizes]
+        return bench_conversion([(a, m) for a, m in cases if m is not None], 2 if quick else 3)
+    if name == "patches":
+        return bench_patches(PATCH_CASES[:1] + PATCH_CASES[-1:] if quick else PATCH_CASES)
+    if name == "methods":
+        return bench_methods(METHOD_MESHES[:4] if quick else METHOD_MESHES, TABLE2[:2] if quick else TABLE2)
+    if name == "large":
+        return [] if quick else bench_large(["beetle-alt", "stanford-bunny"])
+    if name == "freecad":
+        return bench_freecad(["cow"] if quick else ["cow", "fandisk"])
+    raise SystemExit(f"unknown section {name!r}; choose from {', '.join(SECTIONS)}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeat", type=int, default=None)
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
-    ap.add_argument("--large-only", action="store_true", help="redo only the large-mesh section of an existing JSON")
-    ap.add_argument("--freecad-only", action="store_true", help="redo only the FreeCAD section of an existing JSON")
+    ap.add_argument(
+        "--sections",
+        default=",".join(SECTIONS),
+        help=f"comma-separated sections to run ({', '.join(SECTIONS)}); others are kept from the existing JSON",
+    )
     args = ap.parse_args()
     out = Path(args.out)
-    if args.large_only or args.freecad_only:
-        data = json.loads(out.with_suffix(".json").read_text())
-        if args.large_only:
-            data["large"] = bench_large(["beetle-alt", "stanford-bunny"])
-        if args.freecad_only:
-            data["freecad"] = bench_freecad(["cow", "fandisk"])
+    repeat = args.repeat or (3 if args.quick else 5)
+    old = out.with_suffix(".json")
+    data = json.loads(old.read_text()) if old.exists() else {}
+    data.update(
+        {
+            "quick": args.quick,
+            "repeat": repeat,
+            "machine": f"{platform.machine()} {platform.python_implementation()} {platform.python_version()}",
+            "date": time.strftime("%Y-%m-%d"),
+        }
+    )
+    for name in args.sections.split(","):
+        data[name] = run_section(name.strip(), args.quick, repeat)
+        out.parent.mkdir(exist_ok=True)
         out.write_text(markdown(data))
         out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
-        print(out)
-        return
-    repeat = args.repeat or (3 if args.quick else 5)
-    core_names = ["samples/sphere.stl", "cow", "fandisk", "rocker-arm"] + (
-        [] if args.quick else ["beetle-alt", "stanford-bunny"]
-    )
-    data = {
-        "quick": args.quick,
-        "repeat": repeat,
-        "machine": f"{platform.machine()} {platform.python_implementation()} {platform.python_version()}",
-        "date": time.strftime("%Y-%m-%d"),
-    }
-    data["core"] = bench_core(core_names, repeat)
-    conv_repeat = 2 if args.quick else 3
-    cases = [(n, load(n)) for n in (["cow", "fandisk"] if args.quick else ["cow", "fandisk", "rocker-arm"])]
-    bunny = load("stanford-bunny")
-    if bunny is not None:
-        sizes = [1000, 5000] if args.quick else [1000, 5000, 20000, bunny.polygon_count]
-        cases += [(f"bunny[:{n}]", subset(bunny, n) if n < bunny.polygon_count else bunny) for n in sizes]
-    data["conversion"] = bench_conversion([(a, m) for a, m in cases if m is not None], conv_repeat)
-    data["large"] = [] if args.quick else bench_large(["beetle-alt", "stanford-bunny"])
-    data["freecad"] = bench_freecad(["cow"] if args.quick else ["cow", "fandisk"])
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(markdown(data))
-    out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
     print(out)
 
 

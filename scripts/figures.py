@@ -1,10 +1,16 @@
-"""Headless figures (PNG) for the README and docs.
+"""Headless figures (PNG) for the README and docs, recomputed from the library.
 
 ``docs/exact-vs-vertex.png``: the 12-triangle cube in a 4x4x4 degree-2 lattice,
 twisted by 60 degrees: traditional FFD moves the 8 vertices and keeps 12 flat
-triangles; ffd2step's exact image is curved. The exact panel is drawn from the
-lattice evaluated on a fine subdivision of the cut pieces, which is what the STEP
-faces are (to 1e-13).
+triangles; ffd2step's exact image is curved.
+
+``docs/panels.png``: the paper's Sect. 4.1 panels on samples/bracket.obj in a
+degree-2, 5x5x5 lattice, twisted 40 degrees about z and bent 30 degrees about x:
+(a) the mesh with the lattice, (b) vertex-only FFD, (c) uniform subdivision (2
+levels, then vertex FFD), (d) the cut pieces coloured by coplanar group (the
+paper's per-box groups), (e) the untrimmed surfaces, (f) the final trimmed faces
+(region mode, the default). Exact images are drawn from the lattice evaluated on a
+fine subdivision of the cut pieces, which is what the STEP faces are (to 1e-13).
 
 Run: python scripts/figures.py
 """
@@ -19,56 +25,168 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noqa: E402
 
 from ffd2step import core, load  # noqa: E402
 from ffd2step import polygons as pg  # noqa: E402
-from ffd2step.deform import twist  # noqa: E402
+from ffd2step.baselines import subdivide  # noqa: E402
+from ffd2step.deform import bend, twist  # noqa: E402
 from ffd2step.lattice import Lattice, identity_lattice  # noqa: E402
 
-DOCS = Path(__file__).resolve().parent.parent / "docs"
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
 
 
-def main() -> None:
+def exact_image(result, levels: int = 3):
+    """Triangles of the exact image and the group of each: the cut pieces, finely
+    subdivided, evaluated through the lattice directly."""
+    cm = result.cut
+    tri, poly = pg.fan_triangles(cm.indices, cm.offsets)
+    v, f = subdivide(cm.vertices, tri, levels)
+    group = np.tile(result.sub_group[poly], 4**levels)
+    return result.lattice.evaluate(v)[f], group
+
+
+def lattice_lines(lat: Lattice) -> np.ndarray:
+    """(s, 2, 3) segments of the control net."""
+    cp = lat.control_points
+    segs = []
+    for axis in range(3):
+        a = np.moveaxis(cp, axis, 0)
+        segs.append(np.stack([a[:-1], a[1:]], axis=-2).reshape(-1, 2, 3))
+    return np.concatenate(segs)
+
+
+ELEV, AZIM = 24, -58
+
+
+def facing(tris: np.ndarray) -> np.ndarray:
+    """(t,) bool: triangles (t, 3, 3) facing the camera (matplotlib sorts polygons by
+    depth only, so back faces would show through)."""
+    e, a = np.radians(ELEV), np.radians(AZIM)
+    eye = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    return n @ eye > 0
+
+
+def faces(tris: np.ndarray, colour, **kw) -> Poly3DCollection:
+    """The camera-facing triangles, shaded by their angle to the light."""
+    keep = facing(tris)
+    tris = tris[keep]
+    colour = np.asarray(matplotlib.colors.to_rgba_array(colour))
+    colour = colour[keep] if len(colour) == len(keep) else np.repeat(colour, len(tris), axis=0)
+    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    light = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    shade = 0.55 + 0.45 * np.clip(n @ light, 0, 1)
+    colour = colour.copy()
+    colour[:, :3] *= shade[:, None]
+    return Poly3DCollection(tris, facecolor=colour, **kw)
+
+
+def colours(ids: np.ndarray):
+    return plt.cm.tab20((ids * 7) % 20)
+
+
+def style(ax, box, title):
+    lo, hi = box
+    c, r = 0.5 * (lo + hi), 0.55 * float(np.max(hi - lo))
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.view_init(elev=ELEV, azim=AZIM)
+    ax.set_axis_off()
+    ax.set_title(title, fontsize=9)
+
+
+def cube_figure() -> Path:
     cube = trimesh.creation.box(extents=(1, 1, 1))
     cube.apply_translation((0.5, 0.5, 0.5))
     mesh = load(cube)
     lat0 = identity_lattice(mesh.bounds, (2, 2, 2), (4, 4, 4))
     lat = Lattice(lat0.degree, lat0.knots, twist(lat0.control_points, lat0.box, 2, 60.0))
-
+    box = np.array([[-0.2, -0.2, 0.0], [1.2, 1.2, 1.0]])
     fig = plt.figure(figsize=(10, 5.4), dpi=110)
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    tri = mesh.triangles()
     moved = lat.evaluate(mesh.vertices)
-    ax.add_collection3d(Poly3DCollection(moved[tri], facecolor="#9db4d6", edgecolor="#203050", linewidth=0.8))
-    ax.set_title("vertex-only FFD: 12 flat triangles")
-
+    ax.add_collection3d(faces(moved[mesh.triangles()], "#9db4d6", edgecolor="#203050", lw=0.8))
+    style(ax, box, "vertex-only FFD: 12 flat triangles")
     ax = fig.add_subplot(1, 2, 2, projection="3d")
     r = core.deform(mesh, lat)
-    cm = r.cut
-    pieces, piece_poly = pg.fan_triangles(cm.indices, cm.offsets)
-    group = r.sub_group[piece_poly]
-    v, f = cm.vertices, pieces
-    for _ in range(4):
-        (
-            v,
-            f,
-        ) = trimesh.remesh.subdivide(v, f)[:2]
-        group = np.repeat(group, 4)
-    w = lat.evaluate(v)
-    colours = plt.cm.tab20(group % 20)
-    ax.add_collection3d(Poly3DCollection(w[f], facecolor=colours, edgecolor="none"))
-    ax.set_title(f"ffd2step: exact image, {r.face_count} trimmed Bezier faces")
-    for ax in fig.axes:
-        ax.set_xlim(-0.2, 1.2)
-        ax.set_ylim(-0.2, 1.2)
-        ax.set_zlim(0, 1)
-        ax.view_init(elev=22, azim=-55)
-        ax.set_axis_off()
+    tris, group = exact_image(r, 4)
+    ax.add_collection3d(faces(tris, colours(group), edgecolor="none"))
+    style(ax, box, f"ffd2step: exact image, {r.face_count} trimmed B-spline faces")
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)
+    path = DOCS / "exact-vs-vertex.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def panels_figure() -> Path:
+    mesh = load(ROOT / "samples" / "bracket.obj")
+    lat0 = identity_lattice(mesh.bounds, (2, 2, 2), (5, 5, 5))
+    cp = bend(twist(lat0.control_points, lat0.box, 2, 40.0), lat0.box, 0, 30.0)
+    lat = Lattice(lat0.degree, lat0.knots, cp)
+    box_mode = core.deform(mesh, lat, patches="box")
+    region = core.deform(mesh, lat, patches="region")
+    images = lat.evaluate(mesh.vertices)
+    lines = lattice_lines(lat)
+    bounds = np.array([np.minimum(lines.min(axis=(0, 1)), images.min(0)), np.maximum(lines.max(axis=(0, 1)), images.max(0))])
+
+    fig = plt.figure(figsize=(13.5, 8.4), dpi=100)
+    tri = mesh.triangles()
+
+    ax = fig.add_subplot(2, 3, 1, projection="3d")
+    ax.add_collection3d(faces(mesh.vertices[tri], "#c8d3e6", edgecolor="#405070", lw=0.4))
+    ax.add_collection3d(Line3DCollection(lines, colors="#c03030", lw=0.6))
+    style(ax, bounds, f"(a) mesh, {mesh.polygon_count} polygons, and the deformed lattice")
+
+    ax = fig.add_subplot(2, 3, 2, projection="3d")
+    ax.add_collection3d(faces(images[tri], "#9db4d6", edgecolor="#203050", lw=0.4))
+    style(ax, bounds, f"(b) vertex-only FFD: {len(tri)} flat triangles")
+
+    ax = fig.add_subplot(2, 3, 3, projection="3d")
+    v2, f2 = subdivide(mesh.vertices, tri, 2)
+    ax.add_collection3d(faces(lat.evaluate(v2)[f2], "#9db4d6", edgecolor="#203050", lw=0.15))
+    style(ax, bounds, f"(c) uniform subdivision x2, then FFD: {len(f2)} triangles")
+
+    ax = fig.add_subplot(2, 3, 4, projection="3d")
+    cm = box_mode.cut
+    pieces, poly = pg.fan_triangles(cm.indices, cm.offsets)
+    edges = pg.directed_edges(cm.indices, cm.offsets)
+    ax.add_collection3d(faces(cm.vertices[pieces], colours(box_mode.sub_group[poly]), edgecolor="#202020", lw=0.3))
+    style(ax, np.array([mesh.bounds[0], mesh.bounds[1]]), f"(d) {cm.count} cut pieces, {box_mode.groups.count} groups")
+
+    ax = fig.add_subplot(2, 3, 5, projection="3d")
+    n = 12
+    u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")
+    quads = []
+    qcol = []
+    for g in range(region.groups.count):
+        p = region.groups.evaluate(g, u.ravel(), v.ravel()).reshape(n, n, 3)
+        a, b, c, d = p[:-1, :-1], p[1:, :-1], p[1:, 1:], p[:-1, 1:]
+        quads.append(np.stack([np.stack([a, b, c], 2), np.stack([a, c, d], 2)]).reshape(-1, 3, 3))
+        qcol.append(np.full(len(quads[-1]), g))
+    ax.add_collection3d(faces(np.concatenate(quads), colours(np.concatenate(qcol)), edgecolor="none"))
+    style(ax, bounds, f"(e) {region.groups.count} untrimmed B-spline surfaces")
+
+    ax = fig.add_subplot(2, 3, 6, projection="3d")
+    tris, group = exact_image(region, 3)
+    ax.add_collection3d(faces(tris, colours(group), edgecolor="none"))
+    style(ax, bounds, f"(f) exact result: {region.face_count} trimmed faces (per box: {box_mode.face_count})")
+
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.95, wspace=0, hspace=0.08)
+    path = DOCS / "panels.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def main() -> None:
     DOCS.mkdir(exist_ok=True)
-    fig.savefig(DOCS / "exact-vs-vertex.png")
-    print(DOCS / "exact-vs-vertex.png")
+    for path in (cube_figure(), panels_figure()):
+        print(path)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ from ffd2step.occ_impl import facts, product_names, read_step
 
 def test_identity_cube_is_one_unit_solid(tmp_path):
     mesh = ffd2step.load(unit_cube())
-    c = ffd2step.convert(mesh, identity_lattice(mesh.bounds, (2, 2, 2), (4, 4, 4)))
+    c = ffd2step.convert(mesh, identity_lattice(mesh.bounds, (2, 2, 2), (4, 4, 4)), patches="box")
     rep = c.write_step(tmp_path / "cube.step")
     assert rep.passed, rep.failures
     assert (rep.faces, rep.shells, rep.solids) == (24, 1, 1)
@@ -23,8 +23,9 @@ def test_identity_cube_is_one_unit_solid(tmp_path):
 
 
 CLOSED = [
-    pytest.param(name, kind, marks=pytest.mark.xdist_group(f"closed-{name}-{kind}"))
+    pytest.param(name, kind, patches, marks=pytest.mark.xdist_group(f"closed-{name}-{kind}-{patches}"))
     for name, kind in [("fandisk", "twist"), ("fandisk", "noise"), ("rocker-arm", "twist"), ("rocker-arm", "noise")]
+    for patches in ("region", "box")
 ]
 
 
@@ -33,26 +34,26 @@ def closed_results(tmp_path_factory):
     out = {}
     cache = {}
 
-    def get(name, kind):
-        if (name, kind) not in cache:
+    def get(name, kind, patches):
+        if (name, kind, patches) not in cache:
             mesh = ffd2step.load(shared_mesh(name))
             lat = random_lattice(
                 mesh, amplitude=0.02 if kind == "noise" else 0.0, twist_deg=45 if kind == "twist" else 0.0, seed=5
             )
-            c = ffd2step.convert(mesh, lat, name=name)
-            path = tmp_path_factory.mktemp(name) / f"{name}-{kind}.step"
+            c = ffd2step.convert(mesh, lat, name=name, patches=patches)
+            path = tmp_path_factory.mktemp(name) / f"{name}-{kind}-{patches}.step"
             rep = c.write_step(path, samples=3000)
-            cache[(name, kind)] = (mesh, lat, c, rep, path)
-        return cache[(name, kind)]
+            cache[(name, kind, patches)] = (mesh, lat, c, rep, path)
+        return cache[(name, kind, patches)]
 
     out["get"] = get
     return out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, kind", CLOSED)
-def test_closed_meshes_round_trip(closed_results, name, kind):
-    mesh, lat, c, rep, path = closed_results["get"](name, kind)
+@pytest.mark.parametrize("name, kind, patches", CLOSED)
+def test_closed_meshes_round_trip(closed_results, name, kind, patches):
+    mesh, lat, c, rep, path = closed_results["get"](name, kind, patches)
     assert rep.passed, rep.failures
     assert rep.valid and rep.solids == 1 and rep.shells == 1 and rep.free_edges == 0
     assert rep.faces == c.core.face_count
@@ -66,12 +67,16 @@ def test_closed_meshes_round_trip(closed_results, name, kind):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, kind", CLOSED)
-def test_volume_matches_subdivision_limit(closed_results, name, kind):
+@pytest.mark.parametrize("name, kind, patches", CLOSED)
+def test_volume_matches_subdivision_limit(closed_results, name, kind, patches):
     """Uniform subdivision's volume converges to ours at 4x per level (second order);
-    Richardson extrapolation of levels 2 and 3 lands on our value."""
-    mesh, lat, c, rep, path = closed_results["get"](name, kind)
-    exact = rep.volume
+    Richardson extrapolation of levels 2 and 3 lands on our value. Ours: the exact
+    integral from the lattice; Open CASCADE's integration of the per-box B-rep (all
+    Bézier faces, which its Gauss rule integrates exactly) agrees with it to 1e-12."""
+    mesh, lat, c, rep, path = closed_results["get"](name, kind, patches)
+    exact = c.exact_area_volume()[1]
+    if patches == "box":
+        assert rep.volume == pytest.approx(exact, rel=1e-12)
     vols = [subdivided_volume(mesh.vertices, mesh.triangles(), lat, level) for level in range(4)]
     err = [abs(v - exact) / exact for v in vols]
     ratios = [err[i] / err[i + 1] for i in range(3)]
@@ -168,11 +173,14 @@ def test_nothing_printed_to_stdout(tmp_path, capfd):
 
 
 def test_statistics_and_timings():
-    c = ffd2step.convert(ffd2step.load(unit_cube()), points=(4, 4, 4))
-    st = c.statistics()
-    assert st["sub_polygons"] == 36 and st["patches"] == 24 and st["faces"] == 24
+    cube = ffd2step.load(unit_cube())
+    st = ffd2step.convert(cube, points=(4, 4, 4), patches="box").statistics()
+    assert st["sub_polygons"] == 36 and st["patches"] == 24 and st["faces"] == 24  # the paper's Table 2
     assert st["control_points"] == 24 * 9 and st["max_bidegree"] == [2, 2]
     assert set(st["timings_s"]) >= {"cutting", "grouping", "interpolation", "brep"}
+    st = ffd2step.convert(cube, points=(4, 4, 4)).statistics()  # region mode: a knot in u and in v per face
+    assert (st["patch_mode"], st["sub_polygons"], st["patches"], st["faces"]) == ("region", 12, 6, 6)
+    assert st["control_points"] == 6 * 16 and st["interior_knots"] == 12
 
 
 @pytest.mark.parametrize("offset, touching", [((1.0, 0.0, 1.0), "edge"), ((1.0, 1.0, 1.0), "vertex")])

@@ -20,7 +20,7 @@ def run_cut(mesh, lattice):
 def test_paper_table2_fig7_cube(cube_mesh):
     """Table 2, Fig. 7 row: 12 triangles, degree 2x2x2, 4x4x4 lattice: 36 sub-polygons, 24 patches."""
     lat = random_lattice(cube_mesh, amplitude=0.05, seed=1)
-    r = core.deform(cube_mesh, lat)
+    r = core.deform(cube_mesh, lat, patches="box")
     assert r.cut.count == 36
     assert r.groups.count == 24
     assert r.face_count == 24

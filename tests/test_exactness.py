@@ -29,13 +29,14 @@ def mesh_for(name):
     return load(shared_mesh(name))
 
 
+@pytest.mark.parametrize("patches", ["region", "box"])
 @pytest.mark.parametrize("frames", ["skew", "paper"])
 @pytest.mark.parametrize("name, degree, counts", CASES)
-def test_patches_and_edges_are_exact(name, degree, counts, frames):
+def test_patches_and_edges_are_exact(name, degree, counts, frames, patches):
     mesh = mesh_for(name)
     for seed in (0, 1):
         lat = random_lattice(mesh, degree, counts, amplitude=0.04, seed=seed, twist_deg=20 * seed)
-        r = core.deform(mesh, lat, frames)
+        r = core.deform(mesh, lat, frames, patches)
         diag = mesh.diagonal
         smp = sampling.sample_mesh(r, 3000, seed=seed, per_polygon=1)
         assert smp.uv.min() >= -1e-12 and smp.uv.max() <= 1 + 1e-12
@@ -43,9 +44,10 @@ def test_patches_and_edges_are_exact(name, degree, counts, frames):
         assert sampling.edge_deviation(r, per_edge=3, seed=seed).max() <= TOL * diag
 
 
-def test_edge_ends_are_the_vertex_images(cube_mesh):
+@pytest.mark.parametrize("patches", ["region", "box"])
+def test_edge_ends_are_the_vertex_images(cube_mesh, patches):
     lat = random_lattice(cube_mesh, amplitude=0.05, seed=4)
-    r = core.deform(cube_mesh, lat)
+    r = core.deform(cube_mesh, lat, patches=patches)
     for eid in range(r.edges.count):
         a, b = r.edges.ends[eid]
         assert np.array_equal(r.edges.poles[eid][0], r.vertex_images[a])

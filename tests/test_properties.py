@@ -62,7 +62,7 @@ def test_core_invariants(case):
     mesh = prepared(hull, lattice)
     if not len(hull.faces):
         return
-    r = core.deform(mesh, lattice, "skew" if seed % 2 else "paper")
+    r = core.deform(mesh, lattice, "skew" if seed % 2 else "paper", "region" if seed // 2 % 2 else "box")
     diag = mesh.diagonal
     assert_cut_invariants(r.cut, lattice, closed=bool(mesh.closed.all()), diag=diag)
     smp = sampling.sample_mesh(r, 200, seed=seed, per_polygon=1)

@@ -1,10 +1,11 @@
 """The core's patches and edges as an Open CASCADE B-rep (issue 3, items 1-2).
 
-One ``Geom_BezierSurface`` per coplanar group; one face per outer loop, trimmed by
+One ``Geom_BezierSurface`` per coplanar group, a ``Geom_BSplineSurface`` where the
+group has interior knots (region mode, issue 8); one face per outer loop, trimmed by
 degree-1 ``Geom2d_BezierCurve`` pcurves on [0, 1] (``Geom2d_Line`` would be
 arc-length parameterized and break SameParameter); one edge per boundary segment
-carrying its exact ``Geom_BezierCurve``, shared by both faces with a pcurve on
-each; one vertex per mesh vertex. Nothing is sewn or approximated: the pcurve
+carrying its exact ``Geom_BezierCurve`` (``Geom_BSplineCurve`` across knot planes),
+shared by both faces with a pcurve on each; one vertex per mesh vertex. Nothing is sewn or approximated: the pcurve
 composed with the surface *is* the edge curve, so SameParameter holds exactly.
 
 Each component of the mesh becomes one shell, closed ones a solid.
@@ -16,10 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from OCP.BRep import BRep_Builder
-from OCP.Geom import Geom_BezierCurve, Geom_BezierSurface
+from OCP.Geom import Geom_BezierCurve, Geom_BezierSurface, Geom_BSplineCurve, Geom_BSplineSurface
 from OCP.Geom2d import Geom2d_BezierCurve
 from OCP.gp import gp_Pnt, gp_Pnt2d
 from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
+from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
 from OCP.TopAbs import TopAbs_FORWARD, TopAbs_REVERSED
 from OCP.TopoDS import (
     TopoDS_Compound,
@@ -51,21 +53,69 @@ class BuiltShape:
     solids: int
 
 
-def bezier_surface(poles: np.ndarray) -> Geom_BezierSurface:
-    """poles : (p+1, q+1, 3) float -> Geom_BezierSurface (u along the first index)."""
+def _pole_grid(poles: np.ndarray) -> TColgp_Array2OfPnt:
     n, m = poles.shape[:2]
     arr = TColgp_Array2OfPnt(1, n, 1, m)
     for (i, j), (x, y, z) in zip(np.ndindex(n, m), poles.reshape(-1, 3).tolist()):
         arr.SetValue(i + 1, j + 1, gp_Pnt(x, y, z))
-    return Geom_BezierSurface(arr)
+    return arr
+
+
+def _pole_row(poles: np.ndarray) -> TColgp_Array1OfPnt:
+    arr = TColgp_Array1OfPnt(1, len(poles))
+    for i, (x, y, z) in enumerate(poles.tolist()):
+        arr.SetValue(i + 1, gp_Pnt(x, y, z))
+    return arr
+
+
+def _knot_arrays(values: np.ndarray, mults: np.ndarray, degree: int):
+    """OCCT's distinct knots and multiplicities for a clamped vector on [0, 1]."""
+    vals = [0.0, *values.tolist(), 1.0]
+    mul = [degree + 1, *mults.tolist(), degree + 1]
+    k = TColStd_Array1OfReal(1, len(vals))
+    m = TColStd_Array1OfInteger(1, len(vals))
+    for i, (v, c) in enumerate(zip(vals, mul)):
+        k.SetValue(i + 1, v)
+        m.SetValue(i + 1, int(c))
+    return k, m
+
+
+def bezier_surface(poles: np.ndarray) -> Geom_BezierSurface:
+    """poles : (p+1, q+1, 3) float -> Geom_BezierSurface (u along the first index)."""
+    return Geom_BezierSurface(_pole_grid(poles))
+
+
+def bspline_surface(poles: np.ndarray, u_knots, v_knots, bidegree) -> Geom_BSplineSurface:
+    """poles : (nu, nv, 3) float; u_knots, v_knots : (values, mults) interior knots on [0, 1]."""
+    p, q = bidegree
+    uk, um = _knot_arrays(*u_knots, p)
+    vk, vm = _knot_arrays(*v_knots, q)
+    return Geom_BSplineSurface(_pole_grid(poles), uk, vk, um, vm, p, q)
 
 
 def bezier_curve(poles: np.ndarray) -> Geom_BezierCurve:
     """poles : (d+1, 3) float -> Geom_BezierCurve."""
-    arr = TColgp_Array1OfPnt(1, len(poles))
-    for i, (x, y, z) in enumerate(poles.tolist()):
-        arr.SetValue(i + 1, gp_Pnt(x, y, z))
-    return Geom_BezierCurve(arr)
+    return Geom_BezierCurve(_pole_row(poles))
+
+
+def bspline_curve(poles: np.ndarray, knots, degree: int) -> Geom_BSplineCurve:
+    """poles : (n, 3) float; knots : (values, mults) interior knots on [0, 1]."""
+    k, m = _knot_arrays(*knots, degree)
+    return Geom_BSplineCurve(_pole_row(poles), k, m, degree)
+
+
+def _surface(groups, g: int):
+    uk, vk = groups.u_knots.of(g), groups.v_knots.of(g)
+    if len(uk[0]) == 0 and len(vk[0]) == 0:
+        return bezier_surface(groups.poles[g])
+    return bspline_surface(groups.poles[g], uk, vk, tuple(int(x) for x in groups.bidegree[g]))
+
+
+def _curve(edges, e: int):
+    knots = edges.knots.of(e)
+    if len(knots[0]) == 0:
+        return bezier_curve(edges.poles[e])
+    return bspline_curve(edges.poles[e], knots, int(edges.degree[e]))
 
 
 def segment_2d(p0, p1) -> Geom2d_BezierCurve:
@@ -97,7 +147,7 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
         comp = int(edges.component[eid])
         a, b = (int(x) for x in edges.ends[eid])
         e = TopoDS_Edge()
-        bb.MakeEdge(e, bezier_curve(edges.poles[eid]), tolerance)
+        bb.MakeEdge(e, _curve(edges, eid), tolerance)
         va, vb = get_vertex(comp, a), get_vertex(comp, b)
         bb.Add(e, va.Oriented(TopAbs_FORWARD))
         bb.Add(e, vb.Oriented(TopAbs_REVERSED))
@@ -116,7 +166,7 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
     for lid in np.lexsort((~loops.outer, loops.face)).tolist():
         face_loops[int(loops.face[lid])].append(lid)
 
-    surfaces = [bezier_surface(p) for p in result.groups.poles]
+    surfaces = [_surface(result.groups, g) for g in range(result.groups.count)]
     faces = []
     for f, lids in enumerate(face_loops):
         g = int(result.face_group[f])

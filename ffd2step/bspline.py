@@ -1,0 +1,227 @@
+"""B-spline surfaces and curves across knot planes (issue 8; DESIGN note 4).
+
+With a skew frame ``a = n × e_i``, ``b = n × e_j`` the i-coordinate of
+``p(σ, τ) = origin + σ a + τ b`` depends on τ alone and the j-coordinate on σ
+alone, so knot planes of those axes cross a planar region along iso-parameter
+lines. Cut by the planes of the remaining (oblique) axis only, the image of the
+region is piecewise polynomial of bidegree (p, q) on a grid of σ- and τ-lines:
+a tensor-product B-spline surface. Across a plane of axis c the lattice is
+C^(k_c - 1), and so is the surface along the parameter that reads c: its knot
+there has multiplicity ``p - k_c + 1`` (``q - k_c + 1``), the true continuity,
+with no knot left to remove. Where planes of two axes meet on the same line the
+lower continuity wins. The same holds for a straight segment crossing knot
+planes: its image is a B-spline curve of degree ``Σ k_m`` (over the axes it moves
+along) with a knot at each crossing.
+
+Control points come from collocation at the Greville abscissae of the knot
+vector, where the Schoenberg-Whitney conditions hold: the image lies in the
+spline space, so collocation reproduces it exactly (up to rounding), it is not
+a fit. Parameters run over [0, 1]; interior knots are kept ragged
+(:class:`Knots`), with an empty set for a Bézier patch or curve.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import polygons as pg
+from . import tolerances as tol
+from .lattice import Lattice, basis_functions
+
+
+@dataclass
+class Knots:
+    """Interior knots in (0, 1) of many clamped B-splines, ragged.
+
+    values : (n,) float, increasing within each item; mults : (n,) int;
+    offsets : (items + 1,) int, item ``i`` has knots ``offsets[i]:offsets[i+1]``
+    """
+
+    values: np.ndarray
+    mults: np.ndarray
+    offsets: np.ndarray
+
+    @classmethod
+    def empty(cls, count: int) -> Knots:
+        return cls(np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(count + 1, dtype=np.int64))
+
+    def __len__(self) -> int:
+        return len(self.offsets) - 1
+
+    def of(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """(values, mults) of item ``i``."""
+        sl = slice(self.offsets[i], self.offsets[i + 1])
+        return self.values[sl], self.mults[sl]
+
+    def extra(self) -> np.ndarray:
+        """(items,) int: the control points the interior knots add (their total multiplicity)."""
+        out = np.zeros(len(self), dtype=np.int64)
+        np.add.at(out, pg.polygon_of_corner(self.offsets), self.mults)
+        return out
+
+    def full(self, i: int, degree: int) -> np.ndarray:
+        """The clamped knot vector of item ``i``: (degree + 1 + extra + degree + 1,) float."""
+        values, mults = self.of(i)
+        return np.concatenate([np.zeros(degree + 1), np.repeat(values, mults), np.ones(degree + 1)])
+
+
+def crossings(lo: np.ndarray, hi: np.ndarray, breaks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The breakpoints strictly inside each interval ``(lo, hi)``.
+
+    lo, hi : (n,) float; breaks : (m,) sorted. Returns (item (k,) int, value (k,) float).
+    """
+    first = np.searchsorted(breaks, lo, side="right")
+    last = np.searchsorted(breaks, hi, side="left")
+    count = np.maximum(last - first, 0)
+    item = np.repeat(np.arange(len(lo)), count)
+    rank = np.arange(len(item)) - np.repeat(pg.offsets_from_sizes(count)[:-1], count)
+    return item, breaks[first[item] + rank]
+
+
+def merge_knots(item: np.ndarray, t: np.ndarray, mult: np.ndarray, count: int) -> Knots:
+    """Interior knots from crossings: parameters within KNOT_MERGE of an end are the
+    end; crossings of one item within KNOT_MERGE of each other are one knot with
+    the larger multiplicity (the lower continuity).
+
+    item : (k,) int; t : (k,) float parameters; mult : (k,) int; count : the number of items
+    """
+    keep = (t > tol.KNOT_MERGE) & (t < 1.0 - tol.KNOT_MERGE)
+    item, t, mult = item[keep], t[keep], mult[keep]
+    order = np.lexsort((t, item))
+    item, t, mult = item[order], t[order], mult[order]
+    if len(t) == 0:
+        return Knots.empty(count)
+    new = np.r_[True, (item[1:] != item[:-1]) | (t[1:] - t[:-1] > tol.KNOT_MERGE)]
+    run = np.cumsum(new) - 1
+    values = t[new]
+    mults = np.zeros(len(values), dtype=np.int64)
+    np.maximum.at(mults, run, mult)
+    offsets = pg.offsets_from_sizes(np.bincount(item[new], minlength=count))
+    return Knots(values, mults, offsets)
+
+
+def greville_rows(knots: np.ndarray, degree: int) -> np.ndarray:
+    """Greville abscissae of clamped knot vectors: (g, m) -> (g, m - degree - 1)."""
+    n = knots.shape[1] - degree - 1
+    if degree == 0:
+        return 0.5 * (knots[:, :-1] + knots[:, 1:])
+    idx = np.arange(n)[:, None] + 1 + np.arange(degree)
+    return knots[:, idx].mean(axis=2)
+
+
+def find_span_rows(knots: np.ndarray, degree: int, x: np.ndarray) -> np.ndarray:
+    """Knot span of each parameter, per knot vector: knots (g, m), x (g, s) -> (g, s) int
+    (the last span is closed)."""
+    n = knots.shape[1] - degree - 1
+    span = np.sum(knots[:, None, :] <= x[:, :, None], axis=2) - 1
+    return np.clip(span, degree, n - 1)
+
+
+def collocation(knots: np.ndarray, degree: int, x: np.ndarray) -> np.ndarray:
+    """B-spline collocation matrices: knots (g, m), x (g, s) -> (g, s, m - degree - 1),
+    ``A[g, r, c] = N_c(x[g, r])`` (Piegl-Tiller A2.2 through :func:`basis_functions`)."""
+    g, m = knots.shape
+    n = m - degree - 1
+    span = find_span_rows(knots, degree, x)
+    flat_span = (span + m * np.arange(g)[:, None]).ravel()
+    basis = basis_functions(knots.ravel(), degree, flat_span, x.ravel()).reshape(g, x.shape[1], degree + 1)
+    out = np.zeros((g, x.shape[1], n))
+    cols = span[..., None] - degree + np.arange(degree + 1)
+    np.put_along_axis(out, cols, basis, axis=2)
+    return out
+
+
+def _spans(lattice: Lattice, points: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Knot boxes for evaluation: ``fixed`` (..., 3) int where >= 0 (the slab of an
+    oblique axis, generalized de Boor-Cox), else the box containing the point."""
+    found = lattice.find_spans(points.reshape(-1, 3)).reshape(points.shape)
+    return np.where(fixed >= 0, fixed, found)
+
+
+def interpolate_spline_surfaces(
+    lattice: Lattice,
+    corner: np.ndarray,
+    du: np.ndarray,
+    dv: np.ndarray,
+    fixed: np.ndarray,
+    bidegree: tuple[int, int],
+    knots_u: np.ndarray,
+    knots_v: np.ndarray,
+) -> np.ndarray:
+    """Control points of the images of parallelograms as B-spline surfaces.
+
+    corner, du, dv : (g, 3) float, the parallelogram (u, v over [0, 1])
+    fixed : (g, 3) int, the knot span of each axis the surface keeps (-1: follow the point)
+    knots_u : (g, mu), knots_v : (g, mv) clamped knot vectors, one length per call
+    Returns (g, mu - p - 1, mv - q - 1, 3) float.
+    """
+    p, q = bidegree
+    su, sv = greville_rows(knots_u, p), greville_rows(knots_v, q)
+    pts = (
+        corner[:, None, None, :]
+        + su[:, :, None, None] * du[:, None, None, :]
+        + sv[:, None, :, None] * dv[:, None, None, :]
+    )
+    spans = _spans(lattice, pts, np.broadcast_to(fixed[:, None, None, :], pts.shape))
+    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
+    inv_u = np.linalg.inv(collocation(knots_u, p, su))
+    inv_v = np.linalg.inv(collocation(knots_v, q, sv))
+    return np.einsum("gia,gabx,gjb->gijx", inv_u, samples, inv_v, optimize=True)
+
+
+def interpolate_spline_segments(
+    lattice: Lattice,
+    start: np.ndarray,
+    end: np.ndarray,
+    fixed: np.ndarray,
+    degree: int,
+    knots: np.ndarray,
+    start_image: np.ndarray,
+    end_image: np.ndarray,
+) -> np.ndarray:
+    """Control points of the images of segments as B-spline curves.
+
+    start, end : (e, 3) float; fixed : (e, 3) int as for surfaces; knots : (e, m) clamped
+    start_image, end_image : (e, 3) float, the vertex images, set as the end poles
+    Returns (e, m - degree - 1, 3) float.
+    """
+    t = greville_rows(knots, degree)
+    pts = start[:, None, :] + t[..., None] * (end - start)[:, None, :]
+    spans = _spans(lattice, pts, np.broadcast_to(fixed[:, None, :], pts.shape))
+    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
+    samples[:, 0], samples[:, -1] = start_image, end_image
+    poles = np.linalg.solve(collocation(knots, degree, t), samples)
+    poles[:, 0], poles[:, -1] = start_image, end_image
+    return poles
+
+
+def curve_eval(poles: np.ndarray, knots: np.ndarray, degree: int, t: np.ndarray) -> np.ndarray:
+    """One B-spline curve at parameters: poles (n, d), knots (m,), t (s,) -> (s, d)."""
+    t = np.asarray(t, dtype=float)
+    a = collocation(knots[None], degree, t[None])[0]
+    return a @ poles
+
+
+def surface_eval(
+    poles: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray, bidegree: tuple[int, int], u, v
+) -> np.ndarray:
+    """One B-spline surface at points: poles (nu, nv, 3), u, v (s,) -> (s, 3)."""
+    p, q = bidegree
+    bu = collocation(knots_u[None], p, np.asarray(u, dtype=float)[None])[0]
+    bv = collocation(knots_v[None], q, np.asarray(v, dtype=float)[None])[0]
+    return np.einsum("sa,sb,abx->sx", bu, bv, poles)
+
+
+def derivative(poles: np.ndarray, knots: np.ndarray, degree: int, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The derivative along one parameter as a B-spline of one degree less
+    (Piegl-Tiller Eq. 3.8): ``Q_i = p (P_{i+1} - P_i) / (t_{i+p+1} - t_{i+1})``.
+
+    poles : (n, ...) along ``axis``; knots : (n + degree + 1,). Returns (poles', knots').
+    """
+    p = np.moveaxis(poles, axis, 0)
+    denom = knots[degree + 1 : degree + len(p)] - knots[1 : len(p)]
+    shape = (-1,) + (1,) * (p.ndim - 1)
+    q = degree * (p[1:] - p[:-1]) / denom.reshape(shape)
+    return np.moveaxis(q, 0, axis), knots[1:-1]

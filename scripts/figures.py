@@ -132,7 +132,9 @@ def panels_figure() -> Path:
     region = core.deform(mesh, lat, patches="region")
     images = lat.evaluate(mesh.vertices)
     lines = lattice_lines(lat)
-    bounds = np.array([np.minimum(lines.min(axis=(0, 1)), images.min(0)), np.maximum(lines.max(axis=(0, 1)), images.max(0))])
+    bounds = np.array(
+        [np.minimum(lines.min(axis=(0, 1)), images.min(0)), np.maximum(lines.max(axis=(0, 1)), images.max(0))]
+    )
 
     fig = plt.figure(figsize=(13.5, 8.4), dpi=100)
     tri = mesh.triangles()
@@ -154,7 +156,6 @@ def panels_figure() -> Path:
     ax = fig.add_subplot(2, 3, 4, projection="3d")
     cm = box_mode.cut
     pieces, poly = pg.fan_triangles(cm.indices, cm.offsets)
-    edges = pg.directed_edges(cm.indices, cm.offsets)
     ax.add_collection3d(faces(cm.vertices[pieces], colours(box_mode.sub_group[poly]), edgecolor="#202020", lw=0.3))
     style(ax, np.array([mesh.bounds[0], mesh.bounds[1]]), f"(d) {cm.count} cut pieces, {box_mode.groups.count} groups")
 

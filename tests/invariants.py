@@ -12,8 +12,9 @@ def assert_cut_invariants(cm, lattice, closed: bool, diag: float) -> None:
     poly = pg.polygon_of_corner(cm.offsets)
     # every sub-polygon lies in its knot box, on the axes that cut it (box -1: not cut)
     cutting = cm.box >= 0
-    lo = np.stack([np.where(cutting[:, a], lattice.knots[a][np.maximum(cm.box[:, a], 0)], -np.inf) for a in range(3)], 1)
-    hi = np.stack([np.where(cutting[:, a], lattice.knots[a][cm.box[:, a] + 1], np.inf) for a in range(3)], 1)
+    span = np.maximum(cm.box, 0)
+    lo = np.stack([np.where(cutting[:, a], lattice.knots[a][span[:, a]], -np.inf) for a in range(3)], 1)
+    hi = np.stack([np.where(cutting[:, a], lattice.knots[a][span[:, a] + 1], np.inf) for a in range(3)], 1)
     p = v[cm.indices]
     assert np.all(p >= lo[poly] - 1e-12 * diag) and np.all(p <= hi[poly] + 1e-12 * diag), "a sub-polygon leaves its box"
     # no degenerate sub-polygon: >= 3 corners, no repeated vertex, no 0-length edge, positive area

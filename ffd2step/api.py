@@ -26,6 +26,7 @@ from .baselines import Method, vertex_deform
 from .errors import VerificationError
 from .facts import ShapeFacts
 from .frames import FrameKind
+from .intersections import self_intersections
 from .lattice import Lattice, fold_check, identity_lattice
 from .mesh import PolygonMesh, load
 
@@ -59,6 +60,8 @@ class Conversion:
     name: str
     timings: dict = field(default_factory=dict)
     fold_min_jacobian: float = 1.0
+    #: pairs of input triangles that cross each other (the result then does too)
+    input_self_intersections: int = 0
     #: the report of the last read-back check (:meth:`write_step` with verify)
     check: CheckReport | None = None
 
@@ -88,6 +91,7 @@ class Conversion:
         st["timings_s"] = dict(self.timings)
         st["mesh_repairs"] = {k: v for k, v in asdict(self.mesh.report).items() if k != "notes"}
         st["notes"] = list(self.mesh.report.notes)
+        st["input_self_intersections"] = self.input_self_intersections
         return st
 
     def deviation(self, samples: int = 2000, seed: int = 0) -> float:
@@ -284,6 +288,8 @@ def convert(
         name = Path(mesh).stem if isinstance(mesh, (str, os.PathLike)) else "ffd2step"
     if lattice is None:
         lattice = default_lattice(pm, degree, points)
+    progress("checking the input", 0.0)
+    crossing = len(self_intersections(pm.vertices, pm.triangles()))
     t1 = time.perf_counter()
     progress("exact deformation", 0.0)
     fold = fold_check(lattice)
@@ -296,5 +302,5 @@ def convert(
     progress("building B-rep", 0.0)
     built = build(result)
     t3 = time.perf_counter()
-    timings = {"read": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
-    return Conversion(result, built, name, timings, fold)
+    timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
+    return Conversion(result, built, name, timings, fold, crossing)

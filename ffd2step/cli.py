@@ -231,6 +231,13 @@ def cmd_convert(args) -> int:
         name=args.name or Path(args.mesh).stem,
         progress=progress,
     )
+    if result.input_self_intersections:
+        progress.done()
+        _say(
+            args,
+            f"ffd2step: warning: the input mesh intersects itself ({result.input_self_intersections} pairs of "
+            "triangles cross); so does the result, and CAD checks (FreeCAD's check(True)) will say so",
+        )
     if result.folded:
         progress.done()
         _say(

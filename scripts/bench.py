@@ -310,12 +310,18 @@ TABLE2 = [
 ]
 
 
+#: Meshes up to this many polygons also get their uniform level-1 result written
+#: and verified as STEP; above it its size is the vertex method's bytes per face.
+UNIFORM_STEP_MAX = 6000
+
+
 def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
     """Issue 6: the exact method against vertex-only FFD and uniform subdivision, on
     the paper's Table 2 lattices. Deviations by one procedure for every method.
 
-    The uniform baseline is converted at level 1 (its STEP bytes per face measured);
-    its deviation at further levels comes from the same sampling without a B-rep,
+    The uniform baseline is converted at level 1 where the mesh is small (its STEP
+    bytes per face measured; elsewhere those of the vertex method, the same kind of
+    face); its deviation at every level comes from the same sampling without a B-rep,
     and the size it needs to match the exact method is extrapolated at its measured
     rate of error decrease per level, with faces x4 per level."""
     from ffd2step.baselines import vertex_deform
@@ -337,14 +343,20 @@ def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
                 row["cp_skew"] = box_skew.groups.control_point_count()
                 row["cp_paper"] = box_paper.groups.control_point_count()
                 row["vertex"], _ = convert_case(mesh, lat, Path(tmp) / "v.step", method="vertex")
-                uni, _ = convert_case(mesh, lat, Path(tmp) / "u.step", method="uniform", levels=1)
-                dev = {1: uni["deviation_rel"]}
-                for lv in levels[1:]:
+                if mesh.polygon_count <= UNIFORM_STEP_MAX:
+                    uni, _ = convert_case(mesh, lat, Path(tmp) / "u.step", method="uniform", levels=1)
+                else:  # the same faces as vertex FFD's, four times as many: its bytes per face
+                    v = row["vertex"]
+                    uni = {"faces": 4 * v["faces"], "step_bytes": None, "step_bytes_per_face": None}
+                measured = uni if uni["step_bytes"] else row["vertex"]
+                per_face = measured["step_bytes"] / measured["faces"]
+                dev = {}
+                for lv in levels:
                     r = vertex_deform(mesh, lat, lv)
                     smp = sampling.sample_mesh(r, 3000, seed=0)
                     dev[lv] = float(sampling.patch_deviation(r, smp).max()) / mesh.diagonal
+                uni["deviation_rel"] = dev[1]
                 rate = (dev[levels[0]] / dev[levels[-1]]) ** (1 / (levels[-1] - levels[0]))
-                per_face = uni["step_bytes"] / uni["faces"]
 
                 def level_for(target, dev=dev, rate=rate):
                     return levels[-1] + max(0.0, np.log(dev[levels[-1]] / target) / np.log(rate))
@@ -375,9 +387,13 @@ def markdown(data) -> str:
     out = [
         "# Benchmarks",
         "",
-        f"Recorded by `python scripts/bench.py{' --quick' if data['quick'] else ''}` "
-        f"on {data['machine']}, {data['date']}; medians of {data['repeat']} runs. Lattice: degree 2x2x2, "
-        "6x6x6 control points, twisted 30 degrees about z plus noise 0.01.",
+        f"Recorded by `python scripts/bench.py` on {data['machine']}; medians of {data['repeat']} runs where "
+        "repeated. Lattice unless said otherwise: degree 2x2x2, 6x6x6 control points, twisted 30 degrees about z "
+        "plus noise 0.01; the exact method in its default region mode.",
+        "",
+        "Measured: "
+        + ", ".join(f"{k} {v}" for k, v in data.get("measured", {}).items())
+        + (f" (others {data['date']} or earlier)" if len(data.get("measured", {})) < 6 else ""),
         "",
     ]
     out += [
@@ -480,7 +496,8 @@ def markdown(data) -> str:
             "mode's output. Control points per knot box with skew and with the paper's frames. Deviation: the "
             "largest distance, over 3000 points sampled on the mesh, between a method's image of the point and "
             "the lattice evaluated there directly, relative to the diagonal (one procedure for all). "
-            "Uniform: converted at level 1; `L*` is the level its measured error rate needs to match the exact "
+            f"Uniform: converted and verified at level 1 up to {UNIFORM_STEP_MAX} polygons (`-` above: its bytes per "
+            "face are then the vertex method's, the same kind of face); `L*` is the level its measured error rate needs to match the exact "
             "method's deviation and `STEP at L*` the size that would take (faces x4 per level at its measured "
             "bytes per face); the same for 1e-7 of the diagonal, the read-back check's tolerance.",
             "",
@@ -492,12 +509,13 @@ def markdown(data) -> str:
         for r in data["methods"]:
             e, v, u = r["exact"], r["vertex"], r["uniform"]
             d = u["deviation_by_level"]
+            uni_mb = "-" if u["step_bytes"] is None else f"{u['step_bytes'] / 1e6:.2f}"
             out.append(
                 f"| {r['mesh']} | {'x'.join(map(str, r['degree']))} | {'x'.join(map(str, r['points']))} | "
                 f"{r['triangles']} | {r['box_sub_polygons']} | {r['box_patches']} | {e['faces']} | {r['cp_skew']} | "
                 f"{r['cp_paper']} | {r['cp_skew'] / r['cp_paper']:.2f} | {e['step_bytes'] / 1e6:.2f} | "
                 f"{e['ms_per_face']['total']:.2f} | {e['deviation_rel']:.1e} | {v['step_bytes'] / 1e6:.2f} | "
-                f"{v['deviation_rel']:.1e} | {u['step_bytes'] / 1e6:.2f} | "
+                f"{v['deviation_rel']:.1e} | {uni_mb} | "
                 f"{d['1']:.1e} / {d['2']:.1e} / {d['3']:.1e} | {u['levels_to_match_exact']:.1f} | "
                 f"{r['uniform_size_ratio']:.1e} | {u['levels_to_1e-7']:.1f} | {r['uniform_size_ratio_1e-7']:.1e} |"
             )
@@ -528,10 +546,53 @@ def markdown(data) -> str:
     return "\n".join(out) + "\n"
 
 
+README_MESHES = ("samples/bracket.obj", "fandisk", "rocker-arm", "cow")
+
+
+def readme_summary(data) -> str:
+    """The README's summary table: exact against the baselines at degree 2x2x2, 6x8x6."""
+    rows = [r for r in data.get("methods", []) if r["points"] == [6, 8, 6] and r["mesh"] in README_MESHES]
+    if not rows:
+        return ""
+    out = [
+        "| mesh (triangles) | method | faces | STEP MB | max deviation / diagonal |",
+        "|---|---|---:|---:|---:|",
+    ]
+    for r in sorted(rows, key=lambda r: README_MESHES.index(r["mesh"])):
+        e, v, u = r["exact"], r["vertex"], r["uniform"]
+        name = f"{Path(r['mesh']).stem} ({r['triangles']})"
+        out.append(f"| {name} | **exact** | {e['faces']} | {e['step_bytes'] / 1e6:.2f} | {e['deviation_rel']:.0e} |")
+        out.append(f"| | vertex FFD | {v['faces']} | {v['step_bytes'] / 1e6:.2f} | {v['deviation_rel']:.0e} |")
+        mb = "-" if u["step_bytes"] is None else f"{u['step_bytes'] / 1e6:.2f}"
+        out.append(f"| | uniform, 1 level | {u['faces']} | {mb} | {u['deviation_rel']:.0e} |")
+        faces7 = u["faces"] / 4 * 4.0 ** u["levels_to_1e-7"]
+        out.append(
+            f"| | uniform, {u['levels_to_1e-7']:.1f} levels (extrapolated) | {faces7:.1e} | "
+            f"{u['bytes_to_1e-7'] / 1e6:.1e} | 1e-07 |"
+        )
+    out.append("")
+    out.append(
+        "Lattice: degree 2×2×2, 6×8×6 control points (a configuration of the paper's Table 2), twisted 30° plus noise."
+    )
+    return "\n".join(out)
+
+
+def update_readme(data) -> None:
+    path = ROOT / "README.md"
+    text = path.read_text()
+    start, end = "<!-- bench:summary -->", "<!-- /bench:summary -->"
+    table = readme_summary(data)
+    if start in text and end in text and table:
+        head, rest = text.split(start, 1)
+        _, tail = rest.split(end, 1)
+        path.write_text(f"{head}{start}\n{table}\n{end}{tail}")
+
+
 SECTIONS = ("core", "conversion", "patches", "methods", "large", "freecad")
 PATCH_CASES = [(m, c) for m in ("fandisk", "rocker-arm") for c in ((6, 6, 6), (6, 8, 6))] + [
     ("samples/bracket.obj", (6, 6, 6))
 ]
+#: the samples and the public meshes (beetle-alt and stanford-bunny: see "large")
 METHOD_MESHES = [
     "samples/cube.stl",
     "samples/bracket.obj",
@@ -580,11 +641,17 @@ def main() -> None:
         default=",".join(SECTIONS),
         help=f"comma-separated sections to run ({', '.join(SECTIONS)}); others are kept from the existing JSON",
     )
+    ap.add_argument("--render", action="store_true", help="only rewrite the Markdown and README from the JSON")
     args = ap.parse_args()
     out = Path(args.out)
     repeat = args.repeat or (3 if args.quick else 5)
     old = out.with_suffix(".json")
     data = json.loads(old.read_text()) if old.exists() else {}
+    if args.render:
+        out.write_text(markdown(data))
+        update_readme(data)
+        print(out)
+        return
     data.update(
         {
             "quick": args.quick,
@@ -595,9 +662,12 @@ def main() -> None:
     )
     for name in args.sections.split(","):
         data[name] = run_section(name.strip(), args.quick, repeat)
+        data.setdefault("measured", {})[name] = f"{time.strftime('%Y-%m-%d')}{' --quick' if args.quick else ''}"
         out.parent.mkdir(exist_ok=True)
         out.write_text(markdown(data))
         out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
+    if not args.quick:
+        update_readme(data)
     print(out)
 
 

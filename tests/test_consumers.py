@@ -39,39 +39,37 @@ SCALE = os.environ.get("FFD2STEP_FREECAD_SCALE") == "1"
 @pytest.mark.parametrize(
     "name",
     [
-        "fandisk",
-        pytest.param(
-            "cow",
-            marks=pytest.mark.skipif(
-                not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: check(True) finds BOP self-intersections (issue 5)"
-            ),
-        ),
+        pytest.param("fandisk", marks=pytest.mark.xdist_group("freecad-fandisk")),
+        pytest.param("cow", marks=pytest.mark.xdist_group("freecad-cow")),
         pytest.param(
             "homer",
-            marks=pytest.mark.skipif(
-                not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: FreeCAD was killed (memory) at this size"
-            ),
+            marks=pytest.mark.skipif(not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: FreeCAD's check(True) at this size"),
         ),
         pytest.param(
             "rocker-arm",
-            marks=pytest.mark.skipif(not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: check(True) takes over 20 min"),
+            marks=pytest.mark.skipif(not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: FreeCAD's check(True) at this size"),
         ),
     ],
 )
 def test_freecad_opens_every_closed_mesh(tmp_path, name):
     """Issue 5: every closed public mesh, twisted and with seeded noise: FreeCAD reads one
-    solid, isValid, check(True) raises nothing, and the volume is ours to 1e-9. Only
-    fandisk runs by default; the others are opt-in until issue 5 is resolved."""
+    solid, isValid, and the volume is ours (both by Open CASCADE's default integration)
+    to 1e-9. check(True) raises nothing, except where the input mesh itself crosses
+    itself (the cow): then BOPAlgo reports SelfIntersect, as it does for the undeformed
+    cow, and ffd2step's own input check has said so."""
     mesh = ffd2step.load(shared_mesh(name))
     assert mesh.closed.all()
     c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=1, twist_deg=20))
     path = tmp_path / f"{name}.step"
     rep = c.write_step(path)
-    got = freecad_read(path)
+    got = freecad_read(path, timeout=3000)
     assert got["solids"] == 1 and got["shells"] == 1
     assert got["faces"] == c.core.face_count
     assert got["valid"] is True
-    assert got["check"] == "ok"
+    if c.input_self_intersections:
+        assert got["check"].startswith("BOP check found") and "SelfIntersect" in got["check"]
+    else:
+        assert got["check"] == "ok"
     assert got["volume"] == pytest.approx(rep.volume, rel=1e-9)
 
 

@@ -92,3 +92,21 @@ def test_missing_and_unknown(tmp_path):
     (tmp_path / "x.xyz").write_text("1 2 3")
     with pytest.raises(InputError, match="unknown mesh format"):
         load(tmp_path / "x.xyz")
+
+
+def test_self_intersections_of_the_input():
+    """Issue 5: the cow crosses itself (71 pairs of triangles), which is why FreeCAD's
+    check(True) reports BOPAlgo SelfIntersect for it even under the identity lattice;
+    the other closed public meshes do not."""
+    from ffd2step.intersections import self_intersections
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.2, 0.2, -0.5], [0.3, 0.2, 0.5], [0.2, 0.3, 0.5]], float)
+    assert self_intersections(v, np.array([[0, 1, 2], [3, 4, 5]])).tolist() == [[0, 1]]
+    v[3:, 2] += 0.6  # moved clear of the first triangle
+    assert len(self_intersections(v, np.array([[0, 1, 2], [3, 4, 5]]))) == 0
+    sphere = trimesh.creation.icosphere(3)
+    assert len(self_intersections(sphere.vertices, sphere.faces)) == 0
+    expected = {"cow": 71, "fandisk": 0, "homer": 0, "rocker-arm": 0}
+    for name, count in expected.items():
+        mesh = load(shared_mesh(name))
+        assert len(self_intersections(mesh.vertices, mesh.triangles())) == count, name

@@ -5,7 +5,7 @@ face but intersects itself, and FreeCAD's ``check(True)`` (BOPAlgo) says so. The
 exact deformation of a self-intersecting mesh is self-intersecting too, so this
 tells a user (and the tests) whether such a report comes from the input.
 
-Broad phase: sweep and prune on x, then bounding boxes in y and z. Narrow phase:
+Broad phase: a uniform grid of bounding boxes. Narrow phase:
 every edge of one triangle against the other triangle (Möller-Trumbore), both
 ways; pairs sharing a vertex are neighbours and are skipped. Vectorized over pairs.
 """
@@ -21,16 +21,39 @@ _CHUNK = 200_000
 
 
 def candidate_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Pairs (i < j) of boxes that overlap: lo, hi (t, 3) -> (k, 2) int."""
-    order = np.argsort(lo[:, 0], kind="stable")
-    x0 = lo[order, 0]
-    stop = np.searchsorted(x0, hi[order, 0], side="right")  # boxes starting before this one ends
-    count = stop - np.arange(len(order)) - 1
-    a = np.repeat(np.arange(len(order)), np.maximum(count, 0))
-    b = a + 1 + (np.arange(len(a)) - np.repeat(pg.offsets_from_sizes(np.maximum(count, 0))[:-1], np.maximum(count, 0)))
-    i, j = order[a], order[b]
-    ok = np.all((lo[i, 1:] <= hi[j, 1:]) & (lo[j, 1:] <= hi[i, 1:]), axis=1)
-    return np.stack([np.minimum(i[ok], j[ok]), np.maximum(i[ok], j[ok])], axis=1)
+    """Pairs (i < j) of boxes that overlap: lo, hi (t, 3) -> (k, 2) int.
+
+    Uniform grid hashing: each box is entered in the cells it touches (cell size
+    about the boxes' mean extent, so a few cells each); pairs sharing a cell are
+    deduplicated and kept where the boxes overlap."""
+    t = len(lo)
+    if t < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    h = max(float(np.mean(np.max(hi - lo, axis=1))), 1e-300)
+    c0 = np.floor((lo - lo.min(axis=0)) / h).astype(np.int64)
+    c1 = np.floor((hi - lo.min(axis=0)) / h).astype(np.int64)
+    n = c1 - c0 + 1
+    cells = np.prod(n, axis=1)
+    box = np.repeat(np.arange(t), cells)
+    r = np.arange(len(box)) - np.repeat(pg.offsets_from_sizes(cells)[:-1], cells)
+    nb = n[box]
+    cx = c0[box, 0] + r % nb[:, 0]
+    cy = c0[box, 1] + (r // nb[:, 0]) % nb[:, 1]
+    cz = c0[box, 2] + r // (nb[:, 0] * nb[:, 1])
+    key = pg.row_keys(np.stack([cx, cy, cz], axis=1))
+    order = np.argsort(key, kind="stable")
+    key, box = key[order], box[order]
+    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    size = np.diff(np.r_[start, len(key)])
+    pos = np.arange(len(key)) - np.repeat(start, size)
+    after = np.repeat(size, size) - pos - 1  # later members of the same cell
+    a = np.repeat(np.arange(len(key)), after)
+    b = a + 1 + (np.arange(len(a)) - np.repeat(pg.offsets_from_sizes(after)[:-1], after))
+    i, j = np.minimum(box[a], box[b]), np.maximum(box[a], box[b])
+    pair = np.unique(i * np.int64(t) + j)
+    i, j = pair // t, pair % t
+    ok = np.all((lo[i] <= hi[j]) & (lo[j] <= hi[i]), axis=1)
+    return np.stack([i[ok], j[ok]], axis=1)
 
 
 def _segments_hit_triangles(p: np.ndarray, q: np.ndarray, tri: np.ndarray, eps: float) -> np.ndarray:

@@ -192,9 +192,10 @@ def check_shape(
     in-memory shape. For a baseline (``core.method`` not "exact") everything but
     the points: it is not meant to lie on the exact deformation.
     """
-    from .occ_impl import FaceLocator, facts
+    from .occ_impl import FaceLocator, faces_of, facts
 
-    f = facts(shape)
+    faces = faces_of(shape)
+    f = facts(shape, faces)
     failures: list[str] = []
     if not f.valid:
         failures.append("the shape is not valid (BRepCheck)")
@@ -228,7 +229,7 @@ def check_shape(
     position = np.empty(core.face_count, dtype=np.int64)
     position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
     hint = position[smp.face]
-    dist = FaceLocator(shape).distances(smp.images, pad=tolerance * diag, hint_face=hint, hint_uv=smp.uv)
+    dist = FaceLocator(shape, faces).distances(smp.images, pad=tolerance * diag, hint_face=hint, hint_uv=smp.uv)
     max_dev = float(dist.max()) if len(dist) else 0.0
     if not max_dev <= tolerance * diag:
         far = int(np.sum(~(dist <= tolerance * diag)))

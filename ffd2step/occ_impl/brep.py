@@ -56,15 +56,17 @@ class BuiltShape:
 def _pole_grid(poles: np.ndarray) -> TColgp_Array2OfPnt:
     n, m = poles.shape[:2]
     arr = TColgp_Array2OfPnt(1, n, 1, m)
-    for (i, j), (x, y, z) in zip(np.ndindex(n, m), poles.reshape(-1, 3).tolist()):
-        arr.SetValue(i + 1, j + 1, gp_Pnt(x, y, z))
+    flat = iter(poles.reshape(-1, 3).tolist())
+    for i in range(1, n + 1):
+        for j in range(1, m + 1):
+            arr.SetValue(i, j, gp_Pnt(*next(flat)))
     return arr
 
 
 def _pole_row(poles: np.ndarray) -> TColgp_Array1OfPnt:
     arr = TColgp_Array1OfPnt(1, len(poles))
-    for i, (x, y, z) in enumerate(poles.tolist()):
-        arr.SetValue(i + 1, gp_Pnt(x, y, z))
+    for i, p in enumerate(poles.tolist(), 1):
+        arr.SetValue(i, gp_Pnt(*p))
     return arr
 
 
@@ -118,12 +120,14 @@ def _curve(edges, e: int):
     return bspline_curve(edges.poles[e], knots, int(edges.degree[e]))
 
 
+_SEGMENT = TColgp_Array1OfPnt2d(1, 2)  # Geom2d_BezierCurve copies its poles: reused
+
+
 def segment_2d(p0, p1) -> Geom2d_BezierCurve:
     """A straight pcurve on [0, 1]: a degree-1 Bézier curve."""
-    arr = TColgp_Array1OfPnt2d(1, 2)
-    arr.SetValue(1, gp_Pnt2d(*p0))
-    arr.SetValue(2, gp_Pnt2d(*p1))
-    return Geom2d_BezierCurve(arr)
+    _SEGMENT.SetValue(1, gp_Pnt2d(*p0))
+    _SEGMENT.SetValue(2, gp_Pnt2d(*p1))
+    return Geom2d_BezierCurve(_SEGMENT)
 
 
 def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:

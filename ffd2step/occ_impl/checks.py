@@ -72,10 +72,10 @@ def bounding_box(shape: TopoDS_Shape) -> list:
     return [[x0, y0, z0], [x1, y1, z1]]
 
 
-def surface_degrees(shape: TopoDS_Shape) -> dict:
+def surface_degrees(shape: TopoDS_Shape, faces: list | None = None) -> dict:
     """Histogram of 'UxV' surface degrees (larger first) over the faces."""
     hist: dict[str, int] = {}
-    for f in faces_of(shape):
+    for f in faces_of(shape) if faces is None else faces:
         s = BRep_Tool.Surface_s(f)
         try:
             du, dv = s.UDegree(), s.VDegree()
@@ -87,10 +87,12 @@ def surface_degrees(shape: TopoDS_Shape) -> dict:
     return dict(sorted(hist.items()))
 
 
-def facts(shape: TopoDS_Shape) -> ShapeFacts:
+def facts(shape: TopoDS_Shape, faces: list | None = None) -> ShapeFacts:
+    """The shape's facts; ``faces`` (its :func:`faces_of`) when already at hand."""
+    faces = faces_of(shape) if faces is None else faces
     area, volume = area_volume(shape)
     return ShapeFacts(
-        faces=len(subshapes(shape, TopAbs_FACE)),
+        faces=len(faces),
         shells=len(subshapes(shape, TopAbs_SHELL)),
         solids=len(subshapes(shape, TopAbs_SOLID)),
         valid=is_valid(shape),
@@ -98,7 +100,7 @@ def facts(shape: TopoDS_Shape) -> ShapeFacts:
         area=area,
         volume=volume,
         bbox=bounding_box(shape),
-        degrees=surface_degrees(shape),
+        degrees=surface_degrees(shape, faces),
     )
 
 
@@ -107,16 +109,23 @@ class FaceLocator:
     candidate face's surface (candidates by bounding box), kept if the foot lies
     inside the face's trim."""
 
-    def __init__(self, shape: TopoDS_Shape):
-        self.faces = faces_of(shape)
-        boxes = np.empty((len(self.faces), 2, 3))
-        for i, f in enumerate(self.faces):
-            box = Bnd_Box()
-            BRepBndLib.Add_s(f, box, False)
-            x0, y0, z0, x1, y1, z1 = box.Get()
-            boxes[i] = [[x0, y0, z0], [x1, y1, z1]]
-        self.boxes = boxes
+    def __init__(self, shape: TopoDS_Shape, faces: list | None = None):
+        self.faces = faces_of(shape) if faces is None else faces
         self.surfaces = [BRep_Tool.Surface_s(f) for f in self.faces]
+        self._boxes: np.ndarray | None = None
+
+    @property
+    def boxes(self) -> np.ndarray:
+        """(f, 2, 3) float bounding boxes of the faces, made when a search first needs them."""
+        if self._boxes is None:
+            boxes = np.empty((len(self.faces), 2, 3))
+            for i, f in enumerate(self.faces):
+                box = Bnd_Box()
+                BRepBndLib.Add_s(f, box, False)
+                x0, y0, z0, x1, y1, z1 = box.Get()
+                boxes[i] = [[x0, y0, z0], [x1, y1, z1]]
+            self._boxes = boxes
+        return self._boxes
 
     def distances(
         self,
@@ -135,6 +144,8 @@ class FaceLocator:
         todo = np.arange(len(points))
         if hint_face is not None and hint_uv is not None:
             todo = self._try_hints(points, pad, hint_face, hint_uv, out)
+        if not len(todo):
+            return out
         lo, hi = self.boxes[:, 0] - pad, self.boxes[:, 1] + pad
         for k in todo.tolist():  # one OCCT projection per point and candidate
             p = points[k].tolist()

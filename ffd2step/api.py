@@ -30,7 +30,24 @@ from .intersections import self_intersections
 from .lattice import Lattice, fold_check, identity_lattice
 from .mesh import PolygonMesh, load
 
+#: progress(stage, fraction): called as each stage starts, with the share (0 to 1)
+#: of the whole job's stages done by then.
 Progress = Callable[[str, float], None]
+
+#: The stages of a conversion and its STEP write, in order.
+STAGES = (
+    "reading mesh",
+    "checking the input",
+    "exact deformation",
+    "building B-rep",
+    "writing STEP",
+    "reading back",
+    "checking",
+)
+
+
+def _stage(progress: Progress, stage: str) -> None:
+    progress(stage, STAGES.index(stage) / len(STAGES))
 
 
 def _quiet(stage: str, fraction: float) -> None:
@@ -147,17 +164,17 @@ class Conversion:
         path = Path(path)
         with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
-            progress("writing STEP", 0.0)
+            _stage(progress, "writing STEP")
             write_step(self.shape, tmp, name or self.name, schema, unit, file_name=path.name)
             t1 = time.perf_counter()
             self.timings["step_write"] = t1 - t0
             report = None
             if verify:
-                progress("reading back", 0.0)
+                _stage(progress, "reading back")
                 shape = read_step(tmp, unit)
                 t2 = time.perf_counter()
                 self.timings["reload"] = t2 - t1
-                progress("checking", 0.0)
+                _stage(progress, "checking")
                 report = check_shape(shape, self.core, samples=samples, expected=self)
                 if self.core.method != Method.EXACT:
                     report.max_deviation = self.deviation(samples)
@@ -283,16 +300,16 @@ def convert(
     from .occ_impl import build
 
     t0 = time.perf_counter()
-    progress("reading mesh", 0.0)
+    _stage(progress, "reading mesh")
     pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh, faces)
     if name is None:
         name = Path(mesh).stem if isinstance(mesh, (str, os.PathLike)) else "ffd2step"
     if lattice is None:
         lattice = default_lattice(pm, degree, points)
-    progress("checking the input", 0.0)
+    _stage(progress, "checking the input")
     crossing = len(self_intersections(pm.vertices, pm.triangles()))
     t1 = time.perf_counter()
-    progress("exact deformation", 0.0)
+    _stage(progress, "exact deformation")
     fold = fold_check(lattice)
     method = Method(method)
     if method is Method.EXACT:
@@ -300,7 +317,7 @@ def convert(
     else:
         result = vertex_deform(pm, lattice, levels if method is Method.UNIFORM else 0)
     t2 = time.perf_counter()
-    progress("building B-rep", 0.0)
+    _stage(progress, "building B-rep")
     built = build(result)
     t3 = time.perf_counter()
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}

@@ -160,14 +160,13 @@ class Progress:
     def __init__(self, enabled: bool):
         self.enabled = enabled and sys.stderr.isatty()
         self.start = time.perf_counter()
-        self.stage = 0
 
     def __call__(self, stage: str, fraction: float) -> None:
         if not self.enabled:
             return
-        self.stage += 1
         elapsed = time.perf_counter() - self.start
-        bar = "#" * min(self.stage, 8) + "." * max(0, 8 - self.stage)
+        done = min(8, round(8 * fraction))
+        bar = "#" * done + "." * (8 - done)
         sys.stderr.write(f"\r[{bar}] {stage:<20} {elapsed:6.1f}s")
         sys.stderr.flush()
 
@@ -216,7 +215,7 @@ def cmd_convert(args) -> int:
         _check_output_dir(args.report)
     t0 = time.perf_counter()
     progress = Progress(not args.quiet)
-    progress("reading mesh", 0.0)
+    progress("reading mesh", 0.0)  # before the library's own first stage
     mesh = load(args.mesh)
     for note in mesh.report.notes:
         _say(args, f"ffd2step: note: {note}")

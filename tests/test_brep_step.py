@@ -216,3 +216,14 @@ def test_region_touching_itself_at_a_vertex(tmp_path):
     assert c.core.groups.count == 1
     rep = c.write_step(tmp_path / "pinch.step")
     assert rep.passed and rep.valid and rep.faces == c.core.face_count
+
+
+def test_progress_reports_each_stage_in_order(tmp_path):
+    from ffd2step.api import STAGES
+
+    calls = []
+    c = ffd2step.convert(ffd2step.load(unit_cube()), progress=lambda s, f: calls.append((s, f)))
+    c.write_step(tmp_path / "c.step", progress=lambda s, f: calls.append((s, f)))
+    assert [s for s, _ in calls] == list(STAGES)
+    fractions = [f for _, f in calls]
+    assert fractions[0] == 0.0 and all(b > a for a, b in zip(fractions, fractions[1:])) and fractions[-1] < 1.0

@@ -58,33 +58,39 @@ def subset(mesh, count: int):
 
 
 def bench_core(names, repeat) -> list[dict]:
+    """Core throughput in the paper's terms (per-box mode: its sub-polygons per
+    second), and the region mode's core time on the same lattice next to it."""
     rows = []
     for name in names:
         mesh = load(name)
         if mesh is None:
             continue
         lat = deformed(mesh)
-        times, stages = [], []
-        for _ in range(repeat):
-            t = time.perf_counter()
-            r = core.deform(mesh, lat)
-            times.append(time.perf_counter() - t)
-            stages.append(r.timings)
-        med = statistics.median(times)
-        rows.append(
-            {
-                "mesh": name,
-                "polygons": mesh.polygon_count,
-                "sub_polygons": r.cut.count,
-                "patches": r.groups.count,
-                "core_s": med,
-                "cutting_s": statistics.median(s["cutting"] for s in stages),
-                "grouping_s": statistics.median(s["grouping"] for s in stages),
-                "interpolation_s": statistics.median(s["interpolation"] for s in stages),
-                "sub_polygons_per_s": r.cut.count / med,
-            }
-        )
-        print(f"core {name}: {rows[-1]['sub_polygons_per_s']:.0f} sub-polygons/s", file=sys.stderr)
+        row = {"mesh": name, "polygons": mesh.polygon_count}
+        for mode in ("box", "region"):
+            times, stages = [], []
+            for _ in range(repeat):
+                t = time.perf_counter()
+                r = core.deform(mesh, lat, patches=mode)
+                times.append(time.perf_counter() - t)
+                stages.append(r.timings)
+            med = statistics.median(times)
+            if mode == "box":
+                row.update(
+                    {
+                        "sub_polygons": r.cut.count,
+                        "patches": r.groups.count,
+                        "core_s": med,
+                        "cutting_s": statistics.median(s["cutting"] for s in stages),
+                        "grouping_s": statistics.median(s["grouping"] for s in stages),
+                        "interpolation_s": statistics.median(s["interpolation"] for s in stages),
+                        "sub_polygons_per_s": r.cut.count / med,
+                    }
+                )
+            else:
+                row.update({"region_core_s": med, "region_faces": r.face_count})
+        rows.append(row)
+        print(f"core {name}: {row['sub_polygons_per_s']:.0f} sub-polygons/s", file=sys.stderr)
     return rows
 
 
@@ -399,15 +405,18 @@ def markdown(data) -> str:
     out += [
         "## Core throughput (issue 2)",
         "",
-        "Cutting + grouping + interpolation, in sub-polygons per second (goal: 100,000; the paper: ~2,100 in 2002).",
+        "Cutting + grouping + interpolation in the paper's per-box mode, in sub-polygons per second (goal: "
+        "100,000; the paper: ~2,100 in 2002); the region mode's core on the same lattice next to it.",
         "",
-        "| mesh | polygons | sub-polygons | patches | cutting s | grouping s | interpolation s | core s | sub-polygons/s |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| mesh | polygons | sub-polygons | patches | cutting s | grouping s | interpolation s | core s "
+        "| sub-polygons/s | region core s | region faces |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in data.get("core", []):
         out.append(
             f"| {r['mesh']} | {r['polygons']} | {r['sub_polygons']} | {r['patches']} | {r['cutting_s']:.3f} | "
-            f"{r['grouping_s']:.3f} | {r['interpolation_s']:.3f} | {r['core_s']:.3f} | {r['sub_polygons_per_s']:,.0f} |"
+            f"{r['grouping_s']:.3f} | {r['interpolation_s']:.3f} | {r['core_s']:.3f} | {r['sub_polygons_per_s']:,.0f} | "
+            f"{r.get('region_core_s', float('nan')):.3f} | {r.get('region_faces', '-')} |"
         )
     out += [
         "",

@@ -528,6 +528,25 @@ def markdown(data) -> str:
                 f"{d['1']:.1e} / {d['2']:.1e} / {d['3']:.1e} | {u['levels_to_match_exact']:.1f} | "
                 f"{r['uniform_size_ratio']:.1e} | {u['levels_to_1e-7']:.1f} | {r['uniform_size_ratio_1e-7']:.1e} |"
             )
+        out += [
+            "",
+            "Time per stage, ms per output face, degree 2x2x2 with 6x8x6 points (`uniform` where it was converted):",
+            "",
+            "| mesh | method | faces | core | brep | STEP write | reload | checks | total |",
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        for r in data["methods"]:
+            if r["points"] != [6, 8, 6]:
+                continue
+            for method in ("exact", "vertex", "uniform"):
+                m = r[method]
+                if "ms_per_face" not in m:
+                    continue
+                t = m["ms_per_face"]
+                out.append(
+                    f"| {r['mesh']} | {method} | {m['faces']} | {t['core']:.3f} | {t['brep']:.3f} | "
+                    f"{t['step_write']:.3f} | {t['reload']:.3f} | {t['checks']:.3f} | {t['total']:.3f} |"
+                )
         worst = max(r["exact"]["deviation_rel"] for r in data["methods"])
         flat = ("samples/cube.stl", "samples/bracket.obj")  # axis-aligned planes: Table 1's special rows
         curved = [r for r in data["methods"] if r["degree"] == [2, 2, 2] and r["mesh"] not in flat]

@@ -389,6 +389,23 @@ def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
     return rows
 
 
+def table(columns: str, rows: list[list]) -> list[str]:
+    """A Markdown table: ``columns`` is "name|name|..." with a trailing ">" on the
+    names of right-aligned (numeric) columns; rows are lists of cells."""
+    names = columns.split("|")
+    head = "| " + " | ".join(n.rstrip(">") for n in names) + " |"
+    rule = "|" + "|".join("---:" if n.endswith(">") else "---" for n in names) + "|"
+    return [head, rule] + ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+
+
+def points(r) -> str:
+    return "x".join(map(str, r["points"]))
+
+
+def stage_cells(t: dict) -> list[str]:
+    return [f"{t[k]:.3f}" for k in (*STAGES, "total") if k in t]
+
+
 def markdown(data) -> str:
     out = [
         "# Benchmarks",
@@ -399,42 +416,57 @@ def markdown(data) -> str:
         "",
         "Measured: "
         + ", ".join(f"{k} {v}" for k, v in data.get("measured", {}).items())
-        + (f" (others {data['date']} or earlier)" if len(data.get("measured", {})) < 6 else ""),
-        "",
+        + (f" (others {data['date']} or earlier)" if len(data.get("measured", {})) < len(SECTIONS) else ""),
     ]
-    out += [
-        "## Core throughput (issue 2)",
-        "",
-        "Cutting + grouping + interpolation in the paper's per-box mode, in sub-polygons per second (goal: "
-        "100,000; the paper: ~2,100 in 2002); the region mode's core on the same lattice next to it.",
-        "",
-        "| mesh | polygons | sub-polygons | patches | cutting s | grouping s | interpolation s | core s "
-        "| sub-polygons/s | region core s | region faces |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for r in data.get("core", []):
-        out.append(
-            f"| {r['mesh']} | {r['polygons']} | {r['sub_polygons']} | {r['patches']} | {r['cutting_s']:.3f} | "
-            f"{r['grouping_s']:.3f} | {r['interpolation_s']:.3f} | {r['core_s']:.3f} | {r['sub_polygons_per_s']:,.0f} | "
-            f"{r.get('region_core_s', float('nan')):.3f} | {r.get('region_faces', '-')} |"
-        )
-    out += [
-        "",
-        "## Conversion cost per face (issue 3)",
-        "",
-        "Milliseconds per output face by stage; `OCCT w+r` is Open CASCADE's own STEP write + read of the same shape "
-        "in the same run; `ratio` is the whole conversion (reload and checks included) over that.",
-        "",
-        "| mesh | triangles | faces | core | brep | STEP write | reload | checks | total | OCCT w+r | ratio | STEP MB | max dev / diag |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for r in data.get("conversion", []):
-        s = r["ms_per_face"]
-        out.append(
-            f"| {r['mesh']} | {r['triangles']} | {r['faces']} | {s['core']:.3f} | {s['brep']:.3f} | {s['step_write']:.3f} | "
-            f"{s['reload']:.3f} | {s['checks']:.3f} | {s['total']:.3f} | {r['occ_write_read_ms_per_face']:.3f} | "
-            f"{r['ratio_total_to_occ']:.2f} | {r['step_bytes'] / 1e6:.1f} | {r['max_deviation_rel']:.1e} |"
-        )
+    if data.get("core"):
+        out += [
+            "",
+            "## Core throughput (issue 2)",
+            "",
+            "Cutting + grouping + interpolation in the paper's per-box mode, in sub-polygons per second (goal: "
+            "100,000; the paper: ~2,100 in 2002); the region mode's core on the same lattice next to it.",
+            "",
+        ]
+        out += table(
+            "mesh|polygons>|sub-polygons>|patches>|cutting s>|grouping s>|interpolation s>|core s>|sub-polygons/s>"
+            "|region core s>|region faces>",
+            [
+                [r["mesh"], r["polygons"], r["sub_polygons"], r["patches"], f"{r['cutting_s']:.3f}",
+                 f"{r['grouping_s']:.3f}", f"{r['interpolation_s']:.3f}", f"{r['core_s']:.3f}",
+                 f"{r['sub_polygons_per_s']:,.0f}", f"{r.get('region_core_s', float('nan')):.3f}",
+                 r.get("region_faces", "-")]
+                for r in data["core"]
+            ],
+        )  # fmt: skip
+    if data.get("conversion"):
+        out += [
+            "",
+            "## Conversion cost per face (issue 3)",
+            "",
+            "Milliseconds per output face by stage; `OCCT w+r` is Open CASCADE's own STEP write + read of the same "
+            "shape in the same run; `ratio` is the whole conversion (reload and checks included) over that.",
+            "",
+        ]
+        out += table(
+            "mesh|triangles>|faces>|core>|brep>|STEP write>|reload>|checks>|total>|OCCT w+r>|ratio>|STEP MB>"
+            "|max dev / diag>",
+            [
+                [r["mesh"], r["triangles"], r["faces"], *stage_cells(r["ms_per_face"]),
+                 f"{r['occ_write_read_ms_per_face']:.3f}", f"{r['ratio_total_to_occ']:.2f}",
+                 f"{r['step_bytes'] / 1e6:.1f}", f"{r['max_deviation_rel']:.1e}"]
+                for r in data["conversion"]
+            ],
+        )  # fmt: skip
+        conv = {r["mesh"]: r for r in data["conversion"]}
+        small = conv.get("bunny[:5000]")
+        big = next((r for k, r in conv.items() if k.startswith("bunny[:") and r["triangles"] > 60000), None)
+        if small and big:
+            ratio = big["ms_per_face"]["total"] / small["ms_per_face"]["total"]
+            out += [
+                "",
+                f"Time per face, stanford-bunny at {big['triangles']} triangles against 5,000: **{ratio:.2f}x** "
+                "(goal: within 1.5x).",
+            ]
     if data.get("large"):
         out += [
             "",
@@ -442,29 +474,30 @@ def markdown(data) -> str:
             "",
             "`ffd2step convert MESH --points 6 6 6 --twist z:30 --noise 0.01:1`, verification included, one process each.",
             "",
-            "| mesh | triangles | faces | exit | wall s | ms/face | peak RSS MB | STEP MB | verified |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---|",
         ]
-        for r in data["large"]:
-            out.append(
-                f"| {r['mesh']} | {r['triangles']} | {r['faces']} | {r['rc']} | {r['wall_s']:.1f} | {r['ms_per_face']:.2f} | "
-                f"{r['peak_rss_mb']:.0f} | {r['step_mb']:.0f} | {r['verified']} |"
-            )
+        out += table(
+            "mesh|triangles>|faces>|exit>|wall s>|ms/face>|peak RSS MB>|STEP MB>|verified",
+            [
+                [r["mesh"], r["triangles"], r["faces"], r["rc"], f"{r['wall_s']:.1f}", f"{r['ms_per_face']:.2f}",
+                 f"{r['peak_rss_mb']:.0f}", f"{r['step_mb']:.0f}", r["verified"]]
+                for r in data["large"]
+            ],
+        )  # fmt: skip
     if data.get("freecad"):
         out += [
             "",
             "## FreeCAD 0.20 reading the files (issue 5)",
             "",
-            "`Part.read` in `freecadcmd` (FreeCAD's own OCCT 7.6.3), same lattice as above; `check(True)` is not timed "
-            "here (it costs about 19 ms per face: 164 s for fandisk).",
+            "`Part.read` in `freecadcmd` (FreeCAD's own OCCT 7.6.3), same lattice as above (`check(True)` not timed).",
             "",
-            "| mesh | faces | Part.read s | ms/face | solids | isValid |",
-            "|---|---:|---:|---:|---:|---|",
         ]
-        for r in data["freecad"]:
-            out.append(
-                f"| {r['mesh']} | {r['faces']} | {r['read_s']:.1f} | {r['ms_per_face']:.2f} | {r['solids']} | {r['valid']} |"
-            )
+        out += table(
+            "mesh|faces>|Part.read s>|ms/face>|solids>|isValid",
+            [
+                [r["mesh"], r["faces"], f"{r['read_s']:.1f}", f"{r['ms_per_face']:.2f}", r["solids"], r["valid"]]
+                for r in data["freecad"]
+            ],
+        )
     if data.get("patches"):
         out += [
             "",
@@ -475,103 +508,89 @@ def markdown(data) -> str:
             "that keeps a face planar-region-wise can have fewer faces. Times in ms per output face; FreeCAD is "
             "`Part.read` in `freecadcmd`.",
             "",
-            "| mesh | points | regions | mode | faces | control points | STEP MB | core | brep | write | reload "
-            "| checks | total s | FreeCAD read s | max dev / diag |",
-            "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
+        rows = []
         for r in data["patches"]:
             for mode in ("region", "box"):
                 m = r[mode]
-                t = m["ms_per_face"]
                 fc = m.get("freecad_read_s")
-                out.append(
-                    f"| {r['mesh']} | {'x'.join(map(str, r['points']))} | {m['planar_regions']} | {mode} | {m['faces']} | "
-                    f"{m['control_points']} | {m['step_bytes'] / 1e6:.2f} | {t['core']:.3f} | {t['brep']:.3f} | "
-                    f"{t['step_write']:.3f} | {t['reload']:.3f} | {t['checks']:.3f} | {m['total_s']:.1f} | "
-                    f"{'-' if fc is None else f'{fc:.1f}'} | {m['deviation_rel']:.1e} |"
-                )
-        out += ["", "| mesh | points | faces box / region | STEP bytes box / region |", "|---|---|---:|---:|"]
-        for r in data["patches"]:
-            out.append(
-                f"| {r['mesh']} | {'x'.join(map(str, r['points']))} | {r['face_ratio']:.2f} | {r['bytes_ratio']:.2f} |"
-            )
+                rows.append(
+                    [r["mesh"], points(r), m["planar_regions"], mode, m["faces"], m["control_points"],
+                     f"{m['step_bytes'] / 1e6:.2f}", *stage_cells(m["ms_per_face"]), f"{m['total_s']:.1f}",
+                     "-" if fc is None else f"{fc:.1f}", f"{m['deviation_rel']:.1e}"]
+                )  # fmt: skip
+        out += table(
+            "mesh|points|regions>|mode|faces>|control points>|STEP MB>|core>|brep>|write>|reload>|checks>"
+            "|total ms>|total s>|FreeCAD read s>|max dev / diag>",
+            rows,
+        )
+        out += [""] + table(
+            "mesh|points|faces box / region>|STEP bytes box / region>",
+            [[r["mesh"], points(r), f"{r['face_ratio']:.2f}", f"{r['bytes_ratio']:.2f}"] for r in data["patches"]],
+        )
     if data.get("methods"):
-        out += [
-            "",
-            "## Exact against the baselines, on the paper's Table 2 lattices (issue 6)",
-            "",
-            "Each lattice is the identity over the mesh's box, twisted 30 degrees about z plus noise 0.01. "
-            "`sub-polygons` and `patches` are the paper's (per knot box); `faces` is the default region "
-            "mode's output. Control points per knot box with skew and with the paper's frames. Deviation: the "
-            "largest distance, over 3000 points sampled on the mesh, between a method's image of the point and "
-            "the lattice evaluated there directly, relative to the diagonal (one procedure for all). "
-            f"Uniform: converted and verified at level 1 up to {UNIFORM_STEP_MAX} polygons (`-` above: its bytes per "
-            "face are then the vertex method's, the same kind of face); `L*` is the level its measured error rate needs to match the exact "
-            "method's deviation and `STEP at L*` the size that would take (faces x4 per level at its measured "
-            "bytes per face); the same for 1e-7 of the diagonal, the read-back check's tolerance.",
-            "",
-            "| mesh | degree | points | triangles | sub-polygons | patches | faces | cp skew | cp paper | skew/paper "
-            "| exact STEP MB | exact ms/face | exact dev | vertex STEP MB | vertex dev | uniform L1 STEP MB "
-            "| uniform dev L1/L2/L3 | L* | STEP at L* / exact | L at 1e-7 | STEP at 1e-7 / exact |",
-            "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|",
-        ]
-        for r in data["methods"]:
-            e, v, u = r["exact"], r["vertex"], r["uniform"]
-            d = u["deviation_by_level"]
-            uni_mb = "-" if u["step_bytes"] is None else f"{u['step_bytes'] / 1e6:.2f}"
-            out.append(
-                f"| {r['mesh']} | {'x'.join(map(str, r['degree']))} | {'x'.join(map(str, r['points']))} | "
-                f"{r['triangles']} | {r['box_sub_polygons']} | {r['box_patches']} | {e['faces']} | {r['cp_skew']} | "
-                f"{r['cp_paper']} | {r['cp_skew'] / r['cp_paper']:.2f} | {e['step_bytes'] / 1e6:.2f} | "
-                f"{e['ms_per_face']['total']:.2f} | {e['deviation_rel']:.1e} | {v['step_bytes'] / 1e6:.2f} | "
-                f"{v['deviation_rel']:.1e} | {uni_mb} | "
-                f"{d['1']:.1e} / {d['2']:.1e} / {d['3']:.1e} | {u['levels_to_match_exact']:.1f} | "
-                f"{r['uniform_size_ratio']:.1e} | {u['levels_to_1e-7']:.1f} | {r['uniform_size_ratio_1e-7']:.1e} |"
-            )
-        out += [
-            "",
-            "Time per stage, ms per output face, degree 2x2x2 with 6x8x6 points (`uniform` where it was converted):",
-            "",
-            "| mesh | method | faces | core | brep | STEP write | reload | checks | total |",
-            "|---|---|---:|---:|---:|---:|---:|---:|---:|",
-        ]
-        for r in data["methods"]:
-            if r["points"] != [6, 8, 6]:
-                continue
-            for method in ("exact", "vertex", "uniform"):
-                m = r[method]
-                if "ms_per_face" not in m:
-                    continue
-                t = m["ms_per_face"]
-                out.append(
-                    f"| {r['mesh']} | {method} | {m['faces']} | {t['core']:.3f} | {t['brep']:.3f} | "
-                    f"{t['step_write']:.3f} | {t['reload']:.3f} | {t['checks']:.3f} | {t['total']:.3f} |"
-                )
-        worst = max(r["exact"]["deviation_rel"] for r in data["methods"])
-        flat = ("samples/cube.stl", "samples/bracket.obj")  # axis-aligned planes: Table 1's special rows
-        curved = [r for r in data["methods"] if r["degree"] == [2, 2, 2] and r["mesh"] not in flat]
-        skew = max((r["cp_skew"] / r["cp_paper"] for r in curved), default=float("nan"))
-        size = min(r["uniform_size_ratio"] for r in data["methods"])
-        size7 = min(r["uniform_size_ratio_1e-7"] for r in data["methods"])
-        out += [
-            "",
-            f"Goals: exact deviation at most 1e-9 of the diagonal on every case: worst **{worst:.1e}**. "
-            f"Skew frames against the paper's, degree 2x2x2 on curved meshes: at most **{skew:.2f}** of the "
-            f"control points (goal: 0.75 or less). Uniform subdivision at the exact method's deviation: at least "
-            f"**{size:.1e}x** the exact STEP (goal: 100x); even at 1e-7 of the diagonal at least **{size7:.1e}x**.",
-        ]
-    conv = {r["mesh"]: r for r in data.get("conversion", [])}
-    small, big = (
-        conv.get("bunny[:5000]"),
-        next((r for k, r in conv.items() if k.startswith("bunny[:") and r["triangles"] > 60000), None),
-    )
-    if small and big:
-        ratio = big["ms_per_face"]["total"] / small["ms_per_face"]["total"]
-        out += [
-            "",
-            f"Time per face, stanford-bunny at {big['triangles']} triangles against 5,000: **{ratio:.2f}x** (goal: within 1.5x).",
-        ]
+        out += methods_markdown(data["methods"])
     return "\n".join(out) + "\n"
+
+
+def methods_markdown(methods: list[dict]) -> list[str]:
+    out = [
+        "",
+        "## Exact against the baselines, on the paper's Table 2 lattices (issue 6)",
+        "",
+        "Each lattice is the identity over the mesh's box, twisted 30 degrees about z plus noise 0.01. "
+        "`sub-polygons` and `patches` are the paper's (per knot box); `faces` is the default region "
+        "mode's output. Control points per knot box with skew and with the paper's frames. Deviation: the "
+        "largest distance, over 3000 points sampled on the mesh, between a method's image of the point and "
+        "the lattice evaluated there directly, relative to the diagonal (one procedure for all). "
+        f"Uniform: converted and verified at level 1 up to {UNIFORM_STEP_MAX} polygons (`-` above: its bytes per "
+        "face are then the vertex method's, the same kind of face); `L*` is the level its measured error rate "
+        "needs to match the exact method's deviation and `STEP at L*` the size that would take (faces x4 per "
+        "level at its measured bytes per face); the same for 1e-7 of the diagonal, the read-back check's tolerance.",
+        "",
+    ]
+    rows = []
+    for r in methods:
+        e, v, u = r["exact"], r["vertex"], r["uniform"]
+        d = u["deviation_by_level"]
+        rows.append(
+            [r["mesh"], "x".join(map(str, r["degree"])), points(r), r["triangles"], r["box_sub_polygons"],
+             r["box_patches"], e["faces"], r["cp_skew"], r["cp_paper"], f"{r['cp_skew'] / r['cp_paper']:.3f}",
+             f"{e['step_bytes'] / 1e6:.2f}", f"{e['ms_per_face']['total']:.2f}", f"{e['deviation_rel']:.1e}",
+             f"{v['step_bytes'] / 1e6:.2f}", f"{v['deviation_rel']:.1e}",
+             "-" if u["step_bytes"] is None else f"{u['step_bytes'] / 1e6:.2f}",
+             f"{d['1']:.1e} / {d['2']:.1e} / {d['3']:.1e}", f"{u['levels_to_match_exact']:.1f}",
+             f"{r['uniform_size_ratio']:.1e}", f"{u['levels_to_1e-7']:.1f}", f"{r['uniform_size_ratio_1e-7']:.1e}"]
+        )  # fmt: skip
+    out += table(
+        "mesh|degree|points|triangles>|sub-polygons>|patches>|faces>|cp skew>|cp paper>|skew/paper>"
+        "|exact STEP MB>|exact ms/face>|exact dev>|vertex STEP MB>|vertex dev>|uniform L1 STEP MB>"
+        "|uniform dev L1/L2/L3|L*>|STEP at L* / exact>|L at 1e-7>|STEP at 1e-7 / exact>",
+        rows,
+    )
+    out += ["", "Time per stage, ms per output face, degree 2x2x2 with 6x8x6 points (`uniform` where converted):", ""]
+    rows = [
+        [r["mesh"], method, r[method]["faces"], *stage_cells(r[method]["ms_per_face"])]
+        for r in methods
+        if r["points"] == [6, 8, 6]
+        for method in ("exact", "vertex", "uniform")
+        if "ms_per_face" in r[method]
+    ]
+    out += table("mesh|method|faces>|core>|brep>|STEP write>|reload>|checks>|total>", rows)
+    worst = max(r["exact"]["deviation_rel"] for r in methods)
+    flat = ("samples/cube.stl", "samples/bracket.obj")  # axis-aligned planes: Table 1's special rows
+    curved = [r for r in methods if r["degree"] == [2, 2, 2] and r["mesh"] not in flat]
+    skew = max((r["cp_skew"] / r["cp_paper"] for r in curved), default=float("nan"))
+    size = min(r["uniform_size_ratio"] for r in methods)
+    size7 = min(r["uniform_size_ratio_1e-7"] for r in methods)
+    out += [
+        "",
+        f"Goals: exact deviation at most 1e-9 of the diagonal on every case: worst **{worst:.1e}**. "
+        f"Skew frames against the paper's, degree 2x2x2 on curved meshes: at most **{skew:.3f}** of the "
+        f"control points (goal: 0.75 or less). Uniform subdivision at the exact method's deviation: at least "
+        f"**{size:.1e}x** the exact STEP (goal: 100x); even at 1e-7 of the diagonal at least **{size7:.1e}x**.",
+    ]
+    return out
 
 
 README_MESHES = ("samples/bracket.obj", "fandisk", "rocker-arm", "cow")

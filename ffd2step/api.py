@@ -81,6 +81,7 @@ class Conversion:
     input_self_intersections: int = 0
     #: the report of the last read-back check (:meth:`write_step` with verify)
     check: CheckReport | None = None
+    _area_volume: tuple[float, float] | None = field(default=None, repr=False)
 
     @property
     def shape(self):
@@ -124,7 +125,9 @@ class Conversion:
         is approximate on B-spline faces with interior knots)."""
         from .occ_impl.checks import area_volume
 
-        return area_volume(self.shape)
+        if self._area_volume is None:
+            self._area_volume = area_volume(self.shape)
+        return self._area_volume
 
     def exact_area_volume(self) -> tuple[float, float]:
         """(area, volume) of the exact deformation, integrated from the lattice
@@ -159,9 +162,21 @@ class Conversion:
         failed check keeps the file as ``NAME.invalid.step`` and raises
         :class:`VerificationError`. Returns the check report (None without verify).
         """
-        from .occ_impl import read_step, write_step
+        from .occ_impl.checks import area_volume
+        from .occ_impl.parallel import Background
 
         path = Path(path)
+        # the check's reference measures of the in-memory shape, on another core meanwhile
+        reference = Background(lambda: area_volume(self.shape)) if verify and self._area_volume is None else None
+        try:
+            return self._write_step(path, name, schema, unit, verify, samples, progress, reference)
+        finally:
+            if reference is not None:
+                reference.cancel()
+
+    def _write_step(self, path: Path, name, schema, unit, verify, samples, progress, reference) -> CheckReport | None:
+        from .occ_impl import read_step, write_step
+
         with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
@@ -175,6 +190,8 @@ class Conversion:
                 t2 = time.perf_counter()
                 self.timings["reload"] = t2 - t1
                 _stage(progress, "checking")
+                if reference is not None:
+                    self._area_volume = reference.result()
                 report = check_shape(shape, self.core, samples=samples, expected=self)
                 if self.core.method != Method.EXACT:
                     report.max_deviation = self.deviation(samples)

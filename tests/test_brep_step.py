@@ -107,9 +107,10 @@ def test_two_components_make_a_compound_of_solids(tmp_path):
     b.apply_translation((2.0, 0.3, 0.1))
     both = trimesh.util.concatenate([a, b])
     c = ffd2step.convert(both, points=(5, 4, 4))
-    rep = c.write_step(tmp_path / "two.step")
+    rep = c.write_step(tmp_path / "two.step", name="pair")
     assert rep.passed and rep.solids == 2 and rep.shells == 2
     assert rep.volume == pytest.approx(2.0, rel=1e-12)
+    assert product_names(tmp_path / "two.step") == ["pair"] * 3  # each part and the assembly
 
 
 @pytest.mark.parametrize("schema", ["AP214", "AP242"])

@@ -19,7 +19,8 @@ from OCP.Interface import Interface_Static
 from OCP.Message import Message, Message_Gravity
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Controller, STEPControl_Reader, STEPControl_Writer
 from OCP.TCollection import TCollection_HAsciiString
-from OCP.TopoDS import TopoDS_Shape
+from OCP.TopAbs import TopAbs_COMPOUND
+from OCP.TopoDS import TopoDS_Iterator, TopoDS_Shape
 
 from .. import __version__
 from ..errors import InputError, OccError
@@ -96,6 +97,9 @@ def write_step(
         raise OccError(f"STEP transfer failed ({status.name})")
     model = writer.Model()
     name = TCollection_HAsciiString(product_name)
+    # one product per part, and one for the assembly of a compound's parts; each comes
+    # before its part's geometry, so the scan stops at the last one
+    expected = 1 + _children(shape) if shape.ShapeType() == TopAbs_COMPOUND else 1
     named = 0
     for i in range(1, model.NbEntities() + 1):
         ent = model.Value(i)
@@ -103,6 +107,8 @@ def write_step(
             ent.SetName(name)
             ent.SetId(name)
             named += 1
+            if named == expected:
+                break
     if named == 0:
         raise OccError("the STEP model has no product to name")
     header = APIHeaderSection_MakeHeader(model)
@@ -115,6 +121,14 @@ def write_step(
     status = writer.Write(str(path))
     if status != IFSelect_RetDone:
         raise OccError(f"writing {path} failed ({status.name})")
+
+
+def _children(shape: TopoDS_Shape) -> int:
+    it, n = TopoDS_Iterator(shape), 0
+    while it.More():
+        n += 1
+        it.Next()
+    return n
 
 
 def read_step(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> TopoDS_Shape:

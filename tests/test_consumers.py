@@ -41,10 +41,8 @@ SCALE = os.environ.get("FFD2STEP_FREECAD_SCALE") == "1"
     [
         pytest.param("fandisk", marks=pytest.mark.xdist_group("freecad-fandisk")),
         pytest.param("cow", marks=pytest.mark.xdist_group("freecad-cow")),
-        pytest.param(
-            "homer",
-            marks=pytest.mark.skipif(not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: FreeCAD's check(True) at this size"),
-        ),
+        # FreeCAD's check(True) on homer's 12,015 faces: about 6 minutes and 13 GB
+        pytest.param("homer", marks=pytest.mark.xdist_group("freecad-homer")),
         pytest.param(
             "rocker-arm",
             marks=pytest.mark.skipif(not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: FreeCAD's check(True) at this size"),

@@ -138,7 +138,7 @@ def _cut_axis(verts, indices, offsets, axis, breaks, snap, cuts):
     lo_l, hi_l = np.minimum(la, lb), np.maximum(la, lb)
     s_first, s_last = lo_l // 2 + 1, (hi_l - 1) // 2
     split = np.zeros(len(ukeys), dtype=bool)  # a polygon on the edge is cut by this axis
-    np.logical_or.at(split, inv, cuts[poly])
+    split[inv[cuts[poly]]] = True
     ncross = np.where(split, np.maximum(s_last - s_first + 1, 0), 0)
     start = pg.offsets_from_sizes(ncross)
     total = int(start[-1])

@@ -69,7 +69,10 @@ def interpolate_surfaces(
     )
     spans = np.broadcast_to(box[:, None, None, :], pts.shape)
     samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
-    return np.einsum("ia,gabx,jb->gijx", bernstein_inverse(p), samples, bernstein_inverse(q), optimize=True)
+    # B_p^-1 S B_q^-T per group (Eq. 3 then Eq. 4), as two tensor contractions
+    t = np.tensordot(samples, bernstein_inverse(p), axes=([1], [1]))  # (g, b, x, i)
+    t = np.tensordot(t, bernstein_inverse(q), axes=([1], [1]))  # (g, x, i, j)
+    return np.ascontiguousarray(t.transpose(0, 2, 3, 1))
 
 
 def interpolate_segments(

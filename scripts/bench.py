@@ -321,6 +321,17 @@ TABLE2 = [
 UNIFORM_STEP_MAX = 6000
 
 
+def general_plane_share(mesh) -> float:
+    """The share of a mesh's planar regions whose normal has no zero component: the
+    planes where skew frames can lower the degree (axis-parallel ones are Table 1's
+    special rows, the same in both frames). A mesh is "curved" when most are general."""
+    from ffd2step import grouping
+    from ffd2step.frames import clean_normals
+
+    regions = grouping.coplanar_regions(mesh.vertices, mesh.indices, mesh.offsets, mesh.component, mesh.diagonal)
+    return float(np.mean(np.all(clean_normals(regions.normal) != 0, axis=1)))
+
+
 def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
     """Issue 6: the exact method against vertex-only FFD and uniform subdivision, on
     the paper's Table 2 lattices. Deviations by one procedure for every method.
@@ -341,6 +352,7 @@ def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
             for degree, counts in configs:
                 lat = deformed(mesh, counts, degree)
                 row = {"mesh": name, "degree": list(degree), "points": list(counts), "triangles": mesh.polygon_count}
+                row["general_plane_share"] = general_plane_share(mesh)
                 row["exact"], _ = convert_case(mesh, lat, Path(tmp) / "e.step")
                 box_skew = core.deform(mesh, lat, "skew", "box")
                 box_paper = core.deform(mesh, lat, "paper", "box")
@@ -578,15 +590,15 @@ def methods_markdown(methods: list[dict]) -> list[str]:
     ]
     out += table("mesh|method|faces>|core>|brep>|STEP write>|reload>|checks>|total>", rows)
     worst = max(r["exact"]["deviation_rel"] for r in methods)
-    flat = ("samples/cube.stl", "samples/bracket.obj")  # axis-aligned planes: Table 1's special rows
-    curved = [r for r in methods if r["degree"] == [2, 2, 2] and r["mesh"] not in flat]
+    curved = [r for r in methods if r["degree"] == [2, 2, 2] and r["general_plane_share"] > 0.5]
     skew = max((r["cp_skew"] / r["cp_paper"] for r in curved), default=float("nan"))
     size = min(r["uniform_size_ratio"] for r in methods)
     size7 = min(r["uniform_size_ratio_1e-7"] for r in methods)
     out += [
         "",
         f"Goals: exact deviation at most 1e-9 of the diagonal on every case: worst **{worst:.1e}**. "
-        f"Skew frames against the paper's, degree 2x2x2 on curved meshes: at most **{skew:.3f}** of the "
+        f"Skew frames against the paper's, degree 2x2x2 on curved meshes (most planes general, not "
+        f"axis-parallel: {', '.join(sorted({r['mesh'] for r in curved}))}): at most **{skew:.3f}** of the "
         f"control points (goal: 0.75 or less). Uniform subdivision at the exact method's deviation: at least "
         f"**{size:.1e}x** the exact STEP (goal: 100x); even at 1e-7 of the diagonal at least **{size7:.1e}x**.",
     ]

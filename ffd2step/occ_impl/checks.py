@@ -57,9 +57,13 @@ def free_edge_count(shape: TopoDS_Shape) -> int:
 
 
 def area_volume(shape: TopoDS_Shape) -> tuple[float, float]:
+    """(area, volume) by Open CASCADE's default integration; the volume is 0 for a
+    shape without solids (an open shell encloses nothing), and not integrated."""
     props = GProp_GProps()
     BRepGProp.SurfaceProperties_s(shape, props)
     area = props.Mass()
+    if not TopExp_Explorer(shape, TopAbs_SOLID).More():
+        return area, 0.0
     props = GProp_GProps()
     BRepGProp.VolumeProperties_s(shape, props)
     return area, props.Mass()

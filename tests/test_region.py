@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import random_lattice, shared_mesh, unit_cube
 
-from ffd2step import convert, core, load, measure, sampling
+from ffd2step import bspline, convert, core, load, measure, sampling
 from ffd2step.frames import oblique_axes
 from ffd2step.lattice import basis_functions, identity_lattice
 
@@ -43,11 +43,6 @@ def _one_sided(poles, knots, degree, u0, side, v_basis):
     b = basis_functions(knots, degree, np.array([span]), np.array([u0]))[0]
     rows = poles[span - degree : span + 1]
     return np.einsum("r,rvx,v->x", b, rows, v_basis)
-
-
-def _derivative_u(poles, knots, degree):
-    denom = knots[degree + 1 : degree + len(poles)] - knots[1 : len(poles)]
-    return degree * (poles[1:] - poles[:-1]) / denom[:, None, None], knots[1:-1], degree - 1
 
 
 @pytest.mark.parametrize("degree, counts", [((2, 2, 2), (6, 6, 6)), ((3, 2, 3), (6, 7, 6)), ((1, 2, 3), (5, 6, 7))])
@@ -93,7 +88,8 @@ def test_surfaces_are_smooth_to_the_lattice_order_across_interior_knots(degree, 
                     jumps = []
                     for order in range(cont + 2):
                         if order:
-                            pp, kk, dd = _derivative_u(pp, kk, dd)
+                            pp, kk = bspline.derivative(pp, kk, dd, axis=0)
+                            dd -= 1
                         left = _one_sided(pp, kk, dd, u0, -1, bv)
                         right = _one_sided(pp, kk, dd, u0, +1, bv)
                         jumps.append(np.linalg.norm(left - right))

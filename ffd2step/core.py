@@ -230,7 +230,7 @@ def deform(
     origin = regions.point[group_region]
     component = mesh.component[_first_of_region(regions.region)][group_region]
 
-    bnd = grouping.boundary_edges(cm.indices, cm.offsets, sub_group, len(cm.vertices))
+    bnd = grouping.boundary_edges(cm.indices, cm.offsets, sub_group)
     g = bnd[:, 2]
     st_from = np.einsum("nij,nj->ni", fr.to_param[g], cm.vertices[bnd[:, 0]] - origin[g])
     st_to = np.einsum("nij,nj->ni", fr.to_param[g], cm.vertices[bnd[:, 1]] - origin[g])

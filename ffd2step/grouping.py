@@ -96,13 +96,11 @@ def group_sub_polygons(region_of_sub: np.ndarray, box: np.ndarray) -> tuple[np.n
     return group, ukey[:, 3], ukey[:, :3] - 1
 
 
-def boundary_edges(indices, offsets, group, nvert) -> np.ndarray:
+def boundary_edges(indices, offsets, group) -> np.ndarray:
     """Step 3a: (e, 3) int rows (from, to, group) of edges on group boundaries."""
     edges = pg.directed_edges(indices, offsets)
     g = group[pg.polygon_of_corner(offsets)]
-    n = np.int64(nvert)
-    fwd = (g.astype(np.int64) * n + edges[:, 0]) * n + edges[:, 1]
-    rev = (g.astype(np.int64) * n + edges[:, 1]) * n + edges[:, 0]
+    fwd, rev = pg.directed_edge_keys(edges, g)
     srt = np.sort(fwd)
     pos = np.clip(np.searchsorted(srt, rev), 0, len(srt) - 1)
     interior = srt[pos] == rev

@@ -296,15 +296,13 @@ def _edge_pairs(nvert, indices, offsets):
     return pairs, same_dir, ~manifold
 
 
-def _closed_components(nvert, indices, offsets, corner_component, ncomp) -> np.ndarray:
+def _closed_components(indices, offsets, corner_component, ncomp) -> np.ndarray:
     """(c,) bool: within each component, every edge is used exactly once in each
     direction. Judged per component, so two closed parts touching along an edge
     (an edge of four faces overall) are both closed."""
     edges = pg.directed_edges(indices, offsets)
-    nv = np.int64(nvert)
     comp = corner_component.astype(np.int64)
-    fwd = (comp * nv + edges[:, 0]) * nv + edges[:, 1]
-    rev = (comp * nv + edges[:, 1]) * nv + edges[:, 0]
+    fwd, rev = pg.directed_edge_keys(edges, comp)
     srt = np.sort(fwd)
     once = np.ones(len(fwd), dtype=bool)
     dup = srt[1:] == srt[:-1]
@@ -333,7 +331,7 @@ def _orient(vertices, indices, offsets, report):
     poly = pg.polygon_of_corner(offsets)
 
     ncomp = int(component.max()) + 1
-    closed = _closed_components(nv, indices, offsets, component[poly], ncomp)
+    closed = _closed_components(indices, offsets, component[poly], ncomp)
 
     # outward: signed volume of each closed component must be positive
     tri_first = np.repeat(indices[offsets[:-1]], pg.sizes(offsets))

@@ -145,6 +145,17 @@ def row_keys(rows: np.ndarray) -> np.ndarray:
     return key
 
 
+def directed_edge_keys(edges: np.ndarray, label: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Keys of the directed edges (label, from, to) and of their reverses (label, to,
+    from), on one radix so the two compare. edges : (m, 2) int; label : (m,) int ->
+    ((m,) int64, (m,) int64)."""
+    label = np.asarray(label, dtype=np.int64)
+    fwd = np.stack([label, edges[:, 0], edges[:, 1]], axis=1)
+    rev = np.stack([label, edges[:, 1], edges[:, 0]], axis=1)
+    keys = row_keys(np.concatenate([fwd, rev]))
+    return keys[: len(edges)], keys[len(edges) :]
+
+
 def unique_rows(rows: np.ndarray):
     """``np.unique(rows, axis=0, return_index=True, return_inverse=True)`` through 1-D keys.
 

@@ -43,9 +43,12 @@ SCALE = os.environ.get("FFD2STEP_FREECAD_SCALE") == "1"
         pytest.param("cow", marks=pytest.mark.xdist_group("freecad-cow")),
         # FreeCAD's check(True) on homer's 12,015 faces: about 6 minutes and 13 GB
         pytest.param("homer", marks=pytest.mark.xdist_group("freecad-homer")),
+        # measured alone: check(True) ok in 395 s, but 22 GB peak: not beside another worker on 24 GB
         pytest.param(
             "rocker-arm",
-            marks=pytest.mark.skipif(not SCALE, reason="FFD2STEP_FREECAD_SCALE=1: FreeCAD's check(True) at this size"),
+            marks=pytest.mark.skipif(
+                not SCALE, reason="FFD2STEP_FREECAD_SCALE=1 (run alone): FreeCAD's check(True) peaks at 22 GB here"
+            ),
         ),
     ],
 )

@@ -133,11 +133,17 @@ def collocation(knots: np.ndarray, degree: int, x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _spans(lattice: Lattice, points: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+def spans_where_free(lattice: Lattice, points: np.ndarray, fixed: np.ndarray) -> np.ndarray:
     """Knot boxes for evaluation: ``fixed`` (..., 3) int where >= 0 (the slab of an
-    oblique axis, generalized de Boor-Cox), else the box containing the point."""
-    found = lattice.find_spans(points.reshape(-1, 3)).reshape(points.shape)
-    return np.where(fixed >= 0, fixed, found)
+    oblique axis, generalized de Boor-Cox), else the box containing the point; the
+    lookup runs only for rows with an uncut axis. points : (..., 3) float."""
+    shape = fixed.shape
+    fixed, points = fixed.reshape(-1, 3), points.reshape(-1, 3)
+    out = fixed.copy()
+    free = np.any(fixed < 0, axis=1)
+    if np.any(free):
+        out[free] = np.where(fixed[free] >= 0, fixed[free], lattice.find_spans(points[free]))
+    return out.reshape(shape)
 
 
 def interpolate_spline_surfaces(
@@ -164,7 +170,7 @@ def interpolate_spline_surfaces(
         + su[:, :, None, None] * du[:, None, None, :]
         + sv[:, None, :, None] * dv[:, None, None, :]
     )
-    spans = _spans(lattice, pts, np.broadcast_to(fixed[:, None, None, :], pts.shape))
+    spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, None, :], pts.shape))
     samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
     inv_u = np.linalg.inv(collocation(knots_u, p, su))
     inv_v = np.linalg.inv(collocation(knots_v, q, sv))
@@ -189,7 +195,7 @@ def interpolate_spline_segments(
     """
     t = greville_rows(knots, degree)
     pts = start[:, None, :] + t[..., None] * (end - start)[:, None, :]
-    spans = _spans(lattice, pts, np.broadcast_to(fixed[:, None, :], pts.shape))
+    spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, :], pts.shape))
     samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
     samples[:, 0], samples[:, -1] = start_image, end_image
     poles = np.linalg.solve(collocation(knots, degree, t), samples)

@@ -360,11 +360,7 @@ def _surface_poles(lattice: Lattice, corner, du, dv, group_box, bidegree, u_knot
     eu, ev = u_knots.extra(), v_knots.extra()
     shape = np.concatenate([bidegree, eu[:, None], ev[:, None]], axis=1)
     # the knot box of a Bézier patch: its own where cut, else the one holding its centre
-    box = group_box.copy()
-    free = np.any(group_box < 0, axis=1)
-    if np.any(free):
-        centre = lattice.find_spans(corner[free] + 0.5 * du[free] + 0.5 * dv[free])
-        box[free] = np.where(group_box[free] >= 0, group_box[free], centre)
+    box = bspline.spans_where_free(lattice, corner + 0.5 * du + 0.5 * dv, group_box)
     for cls in np.unique(shape, axis=0):
         sel = np.nonzero(np.all(shape == cls, axis=1))[0]
         p, q, xu, xv = (int(x) for x in cls)
@@ -401,10 +397,7 @@ def _edges(cm: CutMesh, bnd, order, groups: Groups, lattice: Lattice, vertex_ima
     ends = ukey[:, 1:]
     a, b = cm.vertices[ends[:, 0]], cm.vertices[ends[:, 1]]
     fixed = groups.box[bnd[first, 2]]
-    box = fixed.copy()
-    free = np.any(fixed < 0, axis=1)
-    if np.any(free):  # region mode: the box holding the segment's midpoint on uncut axes
-        box[free] = np.where(fixed[free] >= 0, fixed[free], lattice.find_spans(0.5 * (a[free] + b[free])))
+    box = bspline.spans_where_free(lattice, 0.5 * (a + b), fixed)  # uncut axes: the midpoint's box
     degree = ((a != b) * np.asarray(lattice.degree)).sum(axis=1)
     knots = _segment_knots(a, b - a, degree, lattice, fixed < 0)
     extra = knots.extra()

@@ -401,6 +401,11 @@ def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
     return rows
 
 
+def section(title: str, intro: str) -> list[str]:
+    """A second-level heading and its introductory paragraph."""
+    return ["", f"## {title}", "", intro, ""]
+
+
 def table(columns: str, rows: list[list]) -> list[str]:
     """A Markdown table: ``columns`` is "name|name|..." with a trailing ">" on the
     names of right-aligned (numeric) columns; rows are lists of cells."""
@@ -431,14 +436,11 @@ def markdown(data) -> str:
         + (f" (others {data['date']} or earlier)" if len(data.get("measured", {})) < len(SECTIONS) else ""),
     ]
     if data.get("core"):
-        out += [
-            "",
-            "## Core throughput (issue 2)",
-            "",
+        out += section(
+            "Core throughput (issue 2)",
             "Cutting + grouping + interpolation in the paper's per-box mode, in sub-polygons per second (goal: "
             "100,000; the paper: ~2,100 in 2002); the region mode's core on the same lattice next to it.",
-            "",
-        ]
+        )
         out += table(
             "mesh|polygons>|sub-polygons>|patches>|cutting s>|grouping s>|interpolation s>|core s>|sub-polygons/s>"
             "|region core s>|region faces>",
@@ -451,14 +453,11 @@ def markdown(data) -> str:
             ],
         )  # fmt: skip
     if data.get("conversion"):
-        out += [
-            "",
-            "## Conversion cost per face (issue 3)",
-            "",
+        out += section(
+            "Conversion cost per face (issue 3)",
             "Milliseconds per output face by stage; `OCCT w+r` is Open CASCADE's own STEP write + read of the same "
             "shape in the same run; `ratio` is the whole conversion (reload and checks included) over that.",
-            "",
-        ]
+        )
         out += table(
             "mesh|triangles>|faces>|core>|brep>|STEP write>|reload>|checks>|total>|OCCT w+r>|ratio>|STEP MB>"
             "|max dev / diag>",
@@ -480,13 +479,10 @@ def markdown(data) -> str:
                 "(goal: within 1.5x).",
             ]
     if data.get("large"):
-        out += [
-            "",
-            "## Large meshes end to end (issue 7)",
-            "",
+        out += section(
+            "Large meshes end to end (issue 7)",
             "`ffd2step convert MESH --points 6 6 6 --twist z:30 --noise 0.01:1`, verification included, one process each.",
-            "",
-        ]
+        )
         out += table(
             "mesh|triangles>|faces>|exit>|wall s>|ms/face>|peak RSS MB>|STEP MB>|verified",
             [
@@ -496,13 +492,10 @@ def markdown(data) -> str:
             ],
         )  # fmt: skip
     if data.get("freecad"):
-        out += [
-            "",
-            "## FreeCAD 0.20 reading the files (issue 5)",
-            "",
+        out += section(
+            "FreeCAD 0.20 reading the files (issue 5)",
             "`Part.read` in `freecadcmd` (FreeCAD's own OCCT 7.6.3), same lattice as above (`check(True)` not timed).",
-            "",
-        ]
+        )
         out += table(
             "mesh|faces>|Part.read s>|ms/face>|solids>|isValid",
             [
@@ -511,16 +504,13 @@ def markdown(data) -> str:
             ],
         )
     if data.get("patches"):
-        out += [
-            "",
-            "## Patch modes: one face per planar region against one patch per knot box (issue 8)",
-            "",
+        out += section(
+            "Patch modes: one face per planar region against one patch per knot box (issue 8)",
             "The same lattice (degree 2x2x2, twist 30 + noise 0.01) through `--patches region` (default) and "
             "`--patches box` (the paper's). `regions` is the number of planar regions of the mesh: no mode "
             "that keeps a face planar-region-wise can have fewer faces. Times in ms per output face; FreeCAD is "
             "`Part.read` in `freecadcmd`.",
-            "",
-        ]
+        )
         rows = []
         for r in data["patches"]:
             for mode in ("region", "box"):
@@ -546,10 +536,8 @@ def markdown(data) -> str:
 
 
 def methods_markdown(methods: list[dict]) -> list[str]:
-    out = [
-        "",
-        "## Exact against the baselines, on the paper's Table 2 lattices (issue 6)",
-        "",
+    out = section(
+        "Exact against the baselines, on the paper's Table 2 lattices (issue 6)",
         "Each lattice is the identity over the mesh's box, twisted 30 degrees about z plus noise 0.01. "
         "`sub-polygons` and `patches` are the paper's (per knot box); `faces` is the default region "
         "mode's output. Control points per knot box with skew and with the paper's frames. Deviation: the "
@@ -559,8 +547,7 @@ def methods_markdown(methods: list[dict]) -> list[str]:
         "face are then the vertex method's, the same kind of face); `L*` is the level its measured error rate "
         "needs to match the exact method's deviation and `STEP at L*` the size that would take (faces x4 per "
         "level at its measured bytes per face); the same for 1e-7 of the diagonal, the read-back check's tolerance.",
-        "",
-    ]
+    )
     rows = []
     for r in methods:
         e, v, u = r["exact"], r["vertex"], r["uniform"]

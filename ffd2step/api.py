@@ -226,10 +226,28 @@ def check_shape(
     in-memory shape. For a baseline (``core.method`` not "exact") everything but
     the points: it is not meant to lie on the exact deformation.
     """
-    from .occ_impl import FaceLocator, faces_of, facts
+    from .occ_impl import FaceLocator, area_volume, faces_of, facts, is_valid
+    from .occ_impl.parallel import Background
 
+    images = core.vertex_images
+    diag = float(np.linalg.norm(images.max(axis=0) - images.min(axis=0)))
+    pad = tolerance * diag
+    smp = sampling.sample_mesh(core, samples if core.method == Method.EXACT else 0, seed=seed)
+    position = np.empty(core.face_count, dtype=np.int64)
+    position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
     faces = faces_of(shape)
-    f = facts(shape, faces)
+
+    def measure():  # Open CASCADE's integration and the point projections
+        locator = FaceLocator(shape, faces)
+        return area_volume(shape), locator.distances(smp.images, pad, hint_face=position[smp.face], hint_uv=smp.uv)
+
+    beside = Background(measure)  # on the other core, while BRepCheck runs here
+    try:
+        valid = is_valid(shape)
+        measures, dist = beside.result()
+    finally:
+        beside.cancel()
+    f = facts(shape, faces, measures, valid)
     failures: list[str] = []
     if not f.valid:
         failures.append("the shape is not valid (BRepCheck)")
@@ -255,21 +273,10 @@ def check_shape(
                 failures.append(f"volume differs by {vol_err:.2e} (relative)")
             if f.volume <= 0:
                 failures.append("the solid has a negative volume (inside out)")
-    images = core.vertex_images
-    diag = float(np.linalg.norm(images.max(axis=0) - images.min(axis=0)))
-    if core.method != Method.EXACT:
-        samples = 0
-    smp = sampling.sample_mesh(core, samples, seed=seed)
-    position = np.empty(core.face_count, dtype=np.int64)
-    position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
-    hint = position[smp.face]
-    dist = FaceLocator(shape, faces).distances(smp.images, pad=tolerance * diag, hint_face=hint, hint_uv=smp.uv)
     max_dev = float(dist.max()) if len(dist) else 0.0
-    if not max_dev <= tolerance * diag:
-        far = int(np.sum(~(dist <= tolerance * diag)))
-        failures.append(
-            f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {tolerance * diag:.3g})"
-        )
+    if not max_dev <= pad:
+        far = int(np.sum(~(dist <= pad)))
+        failures.append(f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {pad:.3g})")
     return CheckReport(
         **f.as_dict(),
         passed=not failures,

@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 import ffd2step  # noqa: E402
-from ffd2step import core, sampling  # noqa: E402
+from ffd2step import core, polygons, sampling  # noqa: E402
 from ffd2step.deform import noise, twist  # noqa: E402
 from ffd2step.lattice import Lattice, identity_lattice  # noqa: E402
 from ffd2step.mesh import clean  # noqa: E402
@@ -52,9 +52,28 @@ def load(name: str):
 
 
 def subset(mesh, count: int):
-    """The first ``count`` polygons of a mesh (an open patch), for size scaling on one geometry."""
-    m = mesh.offsets[count]
-    return clean(mesh.vertices, mesh.indices[:m], mesh.offsets[: count + 1], where="subset")
+    """A connected open patch of ``count`` polygons of a mesh, for size scaling on one
+    geometry: rings of edge neighbours grown from polygon 0 (the first ``count`` in
+    file order would be hundreds of scattered pieces, each its own shell and STEP product)."""
+    keys = polygons.edge_keys(polygons.directed_edges(mesh.indices, mesh.offsets), len(mesh.vertices))
+    owner = polygons.polygon_of_corner(mesh.offsets)
+    order = np.argsort(keys, kind="stable")
+    same = keys[order[1:]] == keys[order[:-1]]
+    pairs = np.stack([owner[order[:-1]][same], owner[order[1:]][same]], axis=1)
+    pairs = np.concatenate([pairs, pairs[:, ::-1]])
+    taken = np.zeros(mesh.polygon_count, dtype=bool)
+    taken[0] = True
+    rings = [np.array([0])]
+    while taken.sum() < count:
+        ring = np.unique(pairs[taken[pairs[:, 0]] & ~taken[pairs[:, 1]], 1])
+        if not len(ring):
+            raise ValueError(f"the component of polygon 0 has fewer than {count} polygons")
+        taken[ring] = True
+        rings.append(ring)
+    keep = np.zeros(mesh.polygon_count, dtype=bool)
+    keep[np.concatenate(rings)[:count]] = True
+    indices, offsets = polygons.select(mesh.indices, mesh.offsets, keep)
+    return clean(mesh.vertices, indices, offsets, where="subset")
 
 
 def bench_core(names, repeat) -> list[dict]:

@@ -16,43 +16,48 @@ FREECAD = shutil.which("freecadcmd")
 PROBE = Path(__file__).resolve().parent.parent / "scripts" / "freecad_probe.py"
 
 
-def freecad_read(path: Path, timeout: float = 1200, check: bool = True, insert: bool = False) -> dict:
-    """Open a STEP file in FreeCAD in its own process (it can crash) and return what it saw."""
+def freecad_read(
+    path: Path, timeout: float = 1200, check: bool = True, insert: bool = False, one_cpu: bool = False
+) -> dict:
+    """Open a STEP file in FreeCAD in its own process (it can crash) and return what it saw.
+
+    ``one_cpu`` pins FreeCAD to one core: its OCCT (TBB) then runs the BOP check in one
+    thread, which holds about 0.6 instead of 1.1 MB per face (measured: 1797 faces,
+    1.2 against 2.1 GB peak) at some 1.4x the time. The check itself is the same.
+    """
     env = {
         **os.environ,
         "FFD2STEP_PROBE": str(path),
         "FFD2STEP_PROBE_CHECK": "1" if check else "0",
         "FFD2STEP_PROBE_INSERT": "1" if insert else "0",
     }
-    proc = subprocess.run([FREECAD, str(PROBE)], env=env, capture_output=True, text=True, timeout=timeout)
+    cpu = min(os.sched_getaffinity(0))
+    pin = (lambda: os.sched_setaffinity(0, {cpu})) if one_cpu else None
+    proc = subprocess.run(
+        [FREECAD, str(PROBE)], env=env, capture_output=True, text=True, timeout=timeout, preexec_fn=pin
+    )
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("FFD2STEP-PROBE ")]
     assert lines, f"FreeCAD printed no result (exit {proc.returncode}): {proc.stderr[-500:]}"
     return json.loads(lines[-1].split(" ", 1)[1])
-
-
-SCALE = os.environ.get("FFD2STEP_FREECAD_SCALE") == "1"
 
 
 @pytest.mark.freecad
 @pytest.mark.slow
 @pytest.mark.skipif(FREECAD is None, reason="freecadcmd not installed (apt-get install freecad-python3)")
 @pytest.mark.parametrize(
-    "name",
+    ("name", "one_cpu"),
     [
-        pytest.param("fandisk", marks=pytest.mark.xdist_group("freecad-fandisk")),
-        pytest.param("cow", marks=pytest.mark.xdist_group("freecad-cow")),
-        # FreeCAD's check(True) on homer's 12,015 faces: about 6 minutes and 13 GB
-        pytest.param("homer", marks=pytest.mark.xdist_group("freecad-homer")),
-        # measured alone: check(True) ok in 395 s, but 22 GB peak: not beside another worker on 24 GB
-        pytest.param(
-            "rocker-arm",
-            marks=pytest.mark.skipif(
-                not SCALE, reason="FFD2STEP_FREECAD_SCALE=1 (run alone): FreeCAD's check(True) peaks at 22 GB here"
-            ),
-        ),
+        # Peak memory of FreeCAD's check(True), measured alone here (24 GB, 2 cores), all
+        # cores / pinned to one: cow (5,804 faces) 6.5 / -, fandisk (8,340) 9.2 / 5.2,
+        # homer (12,015) 13.2 / -, rocker-arm (20,101) 22 / 12.6 GB (check 395 / 658 s).
+        # homer and rocker-arm share a worker; pinned, any two that can run at once fit.
+        pytest.param("fandisk", True, marks=pytest.mark.xdist_group("freecad-fandisk")),
+        pytest.param("cow", True, marks=pytest.mark.xdist_group("freecad-cow")),
+        pytest.param("homer", False, marks=pytest.mark.xdist_group("freecad-large")),
+        pytest.param("rocker-arm", True, marks=pytest.mark.xdist_group("freecad-large")),
     ],
 )
-def test_freecad_opens_every_closed_mesh(tmp_path, name):
+def test_freecad_opens_every_closed_mesh(tmp_path, name, one_cpu):
     """Issue 5: every closed public mesh, twisted and with seeded noise: FreeCAD reads one
     solid, isValid, and the volume is ours (both by Open CASCADE's default integration)
     to 1e-9. check(True) raises nothing, except where the input mesh itself crosses
@@ -63,7 +68,7 @@ def test_freecad_opens_every_closed_mesh(tmp_path, name):
     c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=1, twist_deg=20))
     path = tmp_path / f"{name}.step"
     rep = c.write_step(path)
-    got = freecad_read(path, timeout=3000)
+    got = freecad_read(path, timeout=3000, one_cpu=one_cpu)
     assert got["solids"] == 1 and got["shells"] == 1
     assert got["faces"] == c.core.face_count
     assert got["valid"] is True

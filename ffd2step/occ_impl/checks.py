@@ -91,15 +91,21 @@ def surface_degrees(shape: TopoDS_Shape, faces: list | None = None) -> dict:
     return dict(sorted(hist.items()))
 
 
-def facts(shape: TopoDS_Shape, faces: list | None = None) -> ShapeFacts:
-    """The shape's facts; ``faces`` (its :func:`faces_of`) when already at hand."""
+def facts(
+    shape: TopoDS_Shape,
+    faces: list | None = None,
+    measures: tuple[float, float] | None = None,
+    valid: bool | None = None,
+) -> ShapeFacts:
+    """The shape's facts; ``faces`` (its :func:`faces_of`), ``measures`` (its
+    :func:`area_volume`) and ``valid`` (its :func:`is_valid`) when already at hand."""
     faces = faces_of(shape) if faces is None else faces
-    area, volume = area_volume(shape)
+    area, volume = area_volume(shape) if measures is None else measures
     return ShapeFacts(
         faces=len(faces),
         shells=len(subshapes(shape, TopAbs_SHELL)),
         solids=len(subshapes(shape, TopAbs_SOLID)),
-        valid=is_valid(shape),
+        valid=is_valid(shape) if valid is None else valid,
         free_edges=free_edge_count(shape),
         area=area,
         volume=volume,

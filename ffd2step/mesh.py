@@ -281,7 +281,7 @@ def _in_triangle(q, tri) -> bool:
     return all(x >= 0 for x in s)
 
 
-def _edge_pairs(nvert, indices, offsets):
+def edge_pairs(nvert: int, indices: np.ndarray, offsets: np.ndarray):
     """Manifold edges as polygon pairs: (pairs (k, 2), same direction (k,) bool, non-manifold corners (m,) bool)."""
     edges = pg.directed_edges(indices, offsets)
     key = pg.edge_keys(edges, nvert)
@@ -318,7 +318,7 @@ def _closed_components(indices, offsets, corner_component, ncomp) -> np.ndarray:
 def _orient(vertices, indices, offsets, report):
     """Components through manifold edges, consistent winding, outward for closed ones."""
     nv = len(vertices)
-    pairs, same_dir, non_manifold = _edge_pairs(nv, indices, offsets)
+    pairs, same_dir, non_manifold = edge_pairs(nv, indices, offsets)
     npoly = len(offsets) - 1
     component = pg.connected_components(npoly, pairs)
 
@@ -327,7 +327,7 @@ def _orient(vertices, indices, offsets, report):
         report.repaired_winding = flipped
         if flipped:
             report.notes.append(f"inconsistent winding repaired: {flipped} polygons flipped")
-        pairs, same_dir, non_manifold = _edge_pairs(nv, indices, offsets)
+        pairs, same_dir, non_manifold = edge_pairs(nv, indices, offsets)
     poly = pg.polygon_of_corner(offsets)
 
     ncomp = int(component.max()) + 1

@@ -34,7 +34,7 @@ import ffd2step  # noqa: E402
 from ffd2step import core, polygons, sampling  # noqa: E402
 from ffd2step.deform import noise, twist  # noqa: E402
 from ffd2step.lattice import Lattice, identity_lattice  # noqa: E402
-from ffd2step.mesh import clean  # noqa: E402
+from ffd2step.mesh import clean, edge_pairs  # noqa: E402
 from ffd2step.occ_impl import plain_round_trip  # noqa: E402
 
 MESHES = ROOT.parent / "shared" / "meshes"
@@ -55,11 +55,7 @@ def subset(mesh, count: int):
     """A connected open patch of ``count`` polygons of a mesh, for size scaling on one
     geometry: rings of edge neighbours grown from polygon 0 (the first ``count`` in
     file order would be hundreds of scattered pieces, each its own shell and STEP product)."""
-    keys = polygons.edge_keys(polygons.directed_edges(mesh.indices, mesh.offsets), len(mesh.vertices))
-    owner = polygons.polygon_of_corner(mesh.offsets)
-    order = np.argsort(keys, kind="stable")
-    same = keys[order[1:]] == keys[order[:-1]]
-    pairs = np.stack([owner[order[:-1]][same], owner[order[1:]][same]], axis=1)
+    pairs = edge_pairs(len(mesh.vertices), mesh.indices, mesh.offsets)[0]
     pairs = np.concatenate([pairs, pairs[:, ::-1]])
     taken = np.zeros(mesh.polygon_count, dtype=bool)
     taken[0] = True
@@ -475,7 +471,9 @@ def markdown(data) -> str:
         out += section(
             "Conversion cost per face (issue 3)",
             "Milliseconds per output face by stage; `OCCT w+r` is Open CASCADE's own STEP write + read of the same "
-            "shape in the same run; `ratio` is the whole conversion (reload and checks included) over that.",
+            "shape in the same run (each until its writer or reader is released, as in the conversion); `ratio` is "
+            "the whole conversion (reload and checks included) over that, the median of the runs' ratios. The bunny "
+            "rows are connected patches grown from its first triangle.",
         )
         out += table(
             "mesh|triangles>|faces>|core>|brep>|STEP write>|reload>|checks>|total>|OCCT w+r>|ratio>|STEP MB>"
@@ -488,14 +486,13 @@ def markdown(data) -> str:
             ],
         )  # fmt: skip
         conv = {r["mesh"]: r for r in data["conversion"]}
-        small = conv.get("bunny[:5000]")
-        big = next((r for k, r in conv.items() if k.startswith("bunny[:") and r["triangles"] > 60000), None)
-        if small and big:
-            ratio = big["ms_per_face"]["total"] / small["ms_per_face"]["total"]
+        bunny = sorted((r for k, r in conv.items() if k.startswith("bunny[:")), key=lambda r: r["triangles"])
+        if len(bunny) > 1:
+            per_face = [r["ms_per_face"]["total"] for r in bunny]
             out += [
                 "",
-                f"Time per face, stanford-bunny at {big['triangles']} triangles against 5,000: **{ratio:.2f}x** "
-                "(goal: within 1.5x).",
+                f"Time per face on stanford-bunny from {bunny[0]['triangles']:,} to {bunny[-1]['triangles']:,} "
+                f"triangles: the largest over the smallest **{max(per_face) / min(per_face):.2f}x** (goal: within 1.5x).",
             ]
     if data.get("large"):
         out += section(

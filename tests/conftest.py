@@ -18,6 +18,21 @@ SAMPLES = ROOT / "samples"
 SHARED_MESHES = ROOT.parent / "shared" / "meshes"
 
 
+#: The xdist group of FreeCAD's checks on the large closed meshes: one after another
+#: (each takes a third to a half of the machine's memory), about 25 minutes in all.
+FREECAD_SCALE = "freecad-scale"
+
+
+def pytest_collection_modifyitems(config, items):
+    """Longest first: the FreeCAD group starts at once, the rest fills the other worker."""
+
+    def first(item) -> bool:
+        mark = item.get_closest_marker("xdist_group")
+        return mark is not None and mark.args[:1] == (FREECAD_SCALE,)
+
+    items.sort(key=lambda item: not first(item))
+
+
 def shared_mesh(name: str) -> Path:
     path = SHARED_MESHES / f"{name}.obj"
     if not path.exists():

@@ -8,9 +8,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import random_lattice, shared_mesh, unit_cube
+from conftest import FREECAD_SCALE, random_lattice, shared_mesh, unit_cube
 
 import ffd2step
+from ffd2step.occ_impl.parallel import Background
 
 FREECAD = shutil.which("freecadcmd")
 PROBE = Path(__file__).resolve().parent.parent / "scripts" / "freecad_probe.py"
@@ -47,14 +48,16 @@ def freecad_read(
 @pytest.mark.parametrize(
     ("name", "one_cpu"),
     [
-        # Peak memory of FreeCAD's check(True), measured alone here (24 GB, 2 cores), all
-        # cores / pinned to one: cow (5,804 faces) 6.5 / -, fandisk (8,340) 9.2 / 5.2,
-        # homer (12,015) 13.2 / -, rocker-arm (20,101) 22 / 12.6 GB (check 395 / 658 s).
-        # homer and rocker-arm share a worker; pinned, any two that can run at once fit.
-        pytest.param("fandisk", True, marks=pytest.mark.xdist_group("freecad-fandisk")),
-        pytest.param("cow", True, marks=pytest.mark.xdist_group("freecad-cow")),
-        pytest.param("homer", False, marks=pytest.mark.xdist_group("freecad-large")),
-        pytest.param("rocker-arm", True, marks=pytest.mark.xdist_group("freecad-large")),
+        # Peak memory of FreeCAD's check(True), measured alone here (24 GB, 2 cores), on
+        # all cores / pinned to one: cow (5,804 faces) 6.5 / -, fandisk (8,340) 9.2 / 5.2,
+        # homer (12,015) 13.6 / -, rocker-arm (20,101) 22 / 12.6 GB (check 395 / 658 s).
+        # With the two workers (about 3 GB each) no two of them fit at once: homer beside
+        # a pinned fandisk was killed for memory. So they are one group, run in turn on one
+        # worker and first of all (conftest), and the rocker arm's FreeCAD is pinned.
+        pytest.param("fandisk", False, marks=pytest.mark.xdist_group(FREECAD_SCALE)),
+        pytest.param("cow", False, marks=pytest.mark.xdist_group(FREECAD_SCALE)),
+        pytest.param("homer", False, marks=pytest.mark.xdist_group(FREECAD_SCALE)),
+        pytest.param("rocker-arm", True, marks=pytest.mark.xdist_group(FREECAD_SCALE)),
     ],
 )
 def test_freecad_opens_every_closed_mesh(tmp_path, name, one_cpu):
@@ -63,20 +66,25 @@ def test_freecad_opens_every_closed_mesh(tmp_path, name, one_cpu):
     to 1e-9. check(True) raises nothing, except where the input mesh itself crosses
     itself (the cow): then BOPAlgo reports SelfIntersect, as it does for the undeformed
     cow, and ffd2step's own input check has said so."""
-    mesh = ffd2step.load(shared_mesh(name))
-    assert mesh.closed.all()
-    c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=1, twist_deg=20))
-    path = tmp_path / f"{name}.step"
-    rep = c.write_step(path)
+    source, path = shared_mesh(name), tmp_path / f"{name}.step"
+
+    def convert():  # in a forked child: the worker keeps none of it while FreeCAD runs
+        mesh = ffd2step.load(source)
+        assert mesh.closed.all()
+        c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=1, twist_deg=20))
+        rep = c.write_step(path)
+        return c.core.face_count, rep.volume, c.input_self_intersections
+
+    faces, volume, crossing = Background(convert).result()
     got = freecad_read(path, timeout=3000, one_cpu=one_cpu)
     assert got["solids"] == 1 and got["shells"] == 1
-    assert got["faces"] == c.core.face_count
+    assert got["faces"] == faces
     assert got["valid"] is True
-    if c.input_self_intersections:
+    if crossing:
         assert got["check"].startswith("BOP check found") and "SelfIntersect" in got["check"]
     else:
         assert got["check"] == "ok"
-    assert got["volume"] == pytest.approx(rep.volume, rel=1e-9)
+    assert got["volume"] == pytest.approx(volume, rel=1e-9)
 
 
 @pytest.mark.freecad

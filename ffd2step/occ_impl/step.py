@@ -165,7 +165,8 @@ def product_names(path: str | os.PathLike) -> list[str]:
 def plain_round_trip(shape: TopoDS_Shape, path: str | os.PathLike, unit: Unit | str = Unit.MM) -> tuple[float, float]:
     """Open CASCADE alone: write ``shape`` with the same settings and read it back,
     no naming, header edits or checks. Returns (write seconds, read seconds); the
-    benchmark's yardstick for the cost of a conversion."""
+    benchmark's yardstick for the cost of a conversion. Each includes releasing the
+    writer or reader (their STEP models), as a conversion's write and reload do."""
     import time
 
     unit = Unit(unit)
@@ -177,10 +178,12 @@ def plain_round_trip(shape: TopoDS_Shape, path: str | os.PathLike, unit: Unit | 
     writer = STEPControl_Writer()
     if writer.Transfer(shape, STEPControl_AsIs) != IFSelect_RetDone or writer.Write(str(path)) != IFSelect_RetDone:
         raise OccError("plain STEP write failed")
+    del writer
     t1 = time.perf_counter()
     reader = STEPControl_Reader()
     if reader.ReadFile(str(path)) != IFSelect_RetDone:
         raise OccError("plain STEP read failed")
     reader.TransferRoots()
-    reader.OneShape()
+    read = reader.OneShape()
+    del reader, read
     return t1 - t0, time.perf_counter() - t1

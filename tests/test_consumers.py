@@ -24,7 +24,8 @@ def freecad_read(
 
     ``one_cpu`` pins FreeCAD to one core: its OCCT (TBB) then runs the BOP check in one
     thread, which holds about 0.6 instead of 1.1 MB per face (measured: 1797 faces,
-    1.2 against 2.1 GB peak) at some 1.4x the time. The check itself is the same.
+    1.2 against 2.1 GB peak; rocker-arm 12.6 against 22) at 1.4-1.7x the time. The check
+    itself is the same.
     """
     env = {
         **os.environ,

@@ -689,7 +689,7 @@ def run_section(name: str, quick: bool, repeat: int) -> list[dict]:
     if name == "large":
         return [] if quick else bench_large(["beetle-alt", "stanford-bunny"])
     if name == "freecad":
-        return bench_freecad(["cow"] if quick else ["cow", "fandisk"])
+        return bench_freecad(["cow"] if quick else ["cow", "fandisk", "homer", "rocker-arm"])
     raise SystemExit(f"unknown section {name!r}; choose from {', '.join(SECTIONS)}")
 
 

@@ -229,8 +229,7 @@ def check_shape(
     from .occ_impl import FaceLocator, area_volume, faces_of, facts, is_valid
     from .occ_impl.parallel import Background
 
-    images = core.vertex_images
-    diag = float(np.linalg.norm(images.max(axis=0) - images.min(axis=0)))
+    diag = core.image_diagonal
     pad = tolerance * diag
     smp = sampling.sample_mesh(core, samples if core.method == Method.EXACT else 0, seed=seed)
     position = np.empty(core.face_count, dtype=np.int64)

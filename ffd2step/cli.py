@@ -266,7 +266,7 @@ def cmd_convert(args) -> int:
         **stats,
         "valid": None if check is None else check.valid,
         "max_deviation": None if check is None else check.max_deviation,
-        "bbox_diagonal": float(_diag(result.core.vertex_images)),
+        "bbox_diagonal": result.core.image_diagonal,
         "step_bytes": written.stat().st_size if written.exists() else None,
         "checks": None if check is None else check.as_dict(),
         "verified": failure is None and check is not None,
@@ -298,12 +298,6 @@ def cmd_convert(args) -> int:
 
 def _deviation(check) -> str:
     return f"{check.max_deviation:.2g} ({check.max_deviation / check.bbox_diagonal:.1e} of diagonal)"
-
-
-def _diag(points) -> float:
-    import numpy as np
-
-    return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
 
 
 def cmd_lattice(args) -> int:

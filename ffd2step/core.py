@@ -151,6 +151,12 @@ class CoreResult:
     def face_count(self) -> int:
         return len(self.face_group)
 
+    @property
+    def image_diagonal(self) -> float:
+        """The diagonal of the deformed vertices' bounding box: the scale of every
+        relative tolerance and deviation of the output."""
+        return float(np.linalg.norm(self.vertex_images.max(axis=0) - self.vertex_images.min(axis=0)))
+
     def shape_face_order(self) -> np.ndarray:
         """(f,) int: core face ids in the order the B-rep holds them: component by
         component (one shell each), core order within a component."""

@@ -16,19 +16,18 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from . import core as core_mod
 from . import measure, sampling
-from . import tolerances as tol
 from .atomic import match_umask, temporary_beside
 from .baselines import Method, vertex_deform
-from .errors import VerificationError
-from .facts import ShapeFacts
+from .core import check_inside
+from .errors import GeometryError, VerificationError
+from .folds import ImageHealth, image_health
 from .frames import FrameKind
 from .intersections import self_intersections
-from .lattice import Lattice, fold_check, identity_lattice
+from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
+from .verify import CheckReport, check_shape
 
 #: progress(stage, fraction): called as each stage starts, with the share (0 to 1)
 #: of the whole job's stages done by then.
@@ -55,20 +54,6 @@ def _quiet(stage: str, fraction: float) -> None:
 
 
 @dataclass
-class CheckReport(ShapeFacts):
-    """The outcome of reading a STEP file back and checking it (issue 3, item 4):
-    the reloaded shape's facts and how they compare."""
-
-    passed: bool
-    failures: list[str]
-    area_rel_error: float | None
-    volume_rel_error: float | None
-    max_deviation: float
-    bbox_diagonal: float
-    samples: int
-
-
-@dataclass
 class Conversion:
     """An exact conversion: the core's patches and edges and the B-rep built from them."""
 
@@ -76,7 +61,8 @@ class Conversion:
     built: object  # occ_impl.BuiltShape
     name: str
     timings: dict = field(default_factory=dict)
-    fold_min_jacobian: float = 1.0
+    #: det J and the area element of the lattice on the mesh (:mod:`.folds`)
+    health: ImageHealth | None = None
     #: pairs of input triangles that cross each other (the result then does too)
     input_self_intersections: int = 0
     #: the report of the last read-back check (:meth:`write_step` with verify)
@@ -98,9 +84,13 @@ class Conversion:
 
     @property
     def folded(self) -> bool:
-        """True when the lattice folds over somewhere (negative Jacobian): the result
-        then intersects itself (DESIGN note 9)."""
-        return self.fold_min_jacobian <= 0
+        """True when the lattice folds the mesh over (det J < 0 at a point of it):
+        the result then intersects itself."""
+        return self.health is not None and self.health.folded
+
+    @property
+    def fold_min_jacobian(self) -> float:
+        return 1.0 if self.health is None else self.health.min_jacobian
 
     def statistics(self) -> dict:
         st = self.core.statistics()
@@ -153,30 +143,20 @@ class Conversion:
         unit: str = "mm",
         verify: bool = True,
         samples: int = 2000,
+        allow_folded: bool = False,
         progress: Progress = _quiet,
     ) -> CheckReport | None:
         """Write the STEP file; with ``verify`` read it back and check it first.
 
         The file is written under a temporary name beside ``path`` and renamed
         only when complete (and verified): ``path`` is never left partial. A
-        failed check keeps the file as ``NAME.invalid.step`` and raises
-        :class:`VerificationError`. Returns the check report (None without verify).
+        failed check (a fold counts as one unless ``allow_folded``) keeps the file
+        as ``NAME.invalid.step`` and raises :class:`VerificationError`. Returns the
+        check report (None without verify).
         """
-        from .occ_impl.checks import area_volume
-        from .occ_impl.parallel import Background
-
-        path = Path(path)
-        # the check's reference measures of the in-memory shape, on another core meanwhile
-        reference = Background(lambda: area_volume(self.shape)) if verify and self._area_volume is None else None
-        try:
-            return self._write_step(path, name, schema, unit, verify, samples, progress, reference)
-        finally:
-            if reference is not None:
-                reference.cancel()
-
-    def _write_step(self, path: Path, name, schema, unit, verify, samples, progress, reference) -> CheckReport | None:
         from .occ_impl import read_step, write_step
 
+        path = Path(path)
         with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
@@ -190,9 +170,14 @@ class Conversion:
                 t2 = time.perf_counter()
                 self.timings["reload"] = t2 - t1
                 _stage(progress, "checking")
-                if reference is not None:
-                    self._area_volume = reference.result()
-                report = check_shape(shape, self.core, samples=samples, expected=self)
+                report = check_shape(
+                    shape,
+                    self.core,
+                    samples=samples,
+                    expected=self,
+                    health=self.health,
+                    allow_folded=allow_folded,
+                )
                 if self.core.method != Method.EXACT:
                     report.max_deviation = self.deviation(samples)
                 self.timings["checks"] = time.perf_counter() - t2
@@ -208,84 +193,6 @@ class Conversion:
             match_umask(tmp)
             os.replace(tmp, path)
             return report
-
-
-def check_shape(
-    shape,
-    core: core_mod.CoreResult,
-    samples: int = 2000,
-    expected: Conversion | None = None,
-    tolerance: float = tol.CHECK_POINT_REL,
-    seed: int = 0,
-) -> CheckReport:
-    """Check a (reloaded) shape against the exact deformation of the mesh.
-
-    Validity, closedness where the mesh is closed, and sampled mesh points mapped
-    through the lattice directly lying on the shape's faces within ``tolerance``
-    times the diagonal; with ``expected`` also the counts, area and volume of the
-    in-memory shape. For a baseline (``core.method`` not "exact") everything but
-    the points: it is not meant to lie on the exact deformation.
-    """
-    from .occ_impl import FaceLocator, area_volume, faces_of, facts, is_valid
-    from .occ_impl.parallel import Background
-
-    diag = core.image_diagonal
-    pad = tolerance * diag
-    smp = sampling.sample_mesh(core, samples if core.method == Method.EXACT else 0, seed=seed)
-    position = np.empty(core.face_count, dtype=np.int64)
-    position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
-    faces = faces_of(shape)
-
-    def measure():  # Open CASCADE's integration and the point projections
-        locator = FaceLocator(shape, faces)
-        return area_volume(shape), locator.distances(smp.images, pad, hint_face=position[smp.face], hint_uv=smp.uv)
-
-    beside = Background(measure)  # on the other core, while BRepCheck runs here
-    try:
-        valid = is_valid(shape)
-        measures, dist = beside.result()
-    finally:
-        beside.cancel()
-    f = facts(shape, faces, measures, valid)
-    failures: list[str] = []
-    if not f.valid:
-        failures.append("the shape is not valid (BRepCheck)")
-    closed = core.mesh.closed
-    if np.all(closed) and f.free_edges:
-        failures.append(f"{f.free_edges} free edges in a closed model")
-    if f.solids < int(closed.sum()):
-        failures.append(f"{f.solids} solids for {int(closed.sum())} closed components")
-    area_err = vol_err = None
-    if expected is not None:
-        built = expected.built
-        if f.faces != core.face_count:
-            failures.append(f"{f.faces} faces read back, {core.face_count} written")
-        if f.shells != built.shells or f.solids != built.solids:
-            failures.append(f"{f.shells} shells / {f.solids} solids read back, {built.shells} / {built.solids} written")
-        area0, vol0 = expected.area_volume()
-        area_err = abs(f.area - area0) / abs(area0)
-        if area_err > tol.CHECK_MEASURE_REL:
-            failures.append(f"area differs by {area_err:.2e} (relative)")
-        if built.solids:
-            vol_err = abs(f.volume - vol0) / abs(vol0)
-            if vol_err > tol.CHECK_MEASURE_REL:
-                failures.append(f"volume differs by {vol_err:.2e} (relative)")
-            if f.volume <= 0:
-                failures.append("the solid has a negative volume (inside out)")
-    max_dev = float(dist.max()) if len(dist) else 0.0
-    if not max_dev <= pad:
-        far = int(np.sum(~(dist <= pad)))
-        failures.append(f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {pad:.3g})")
-    return CheckReport(
-        **f.as_dict(),
-        passed=not failures,
-        failures=failures,
-        area_rel_error=area_err,
-        volume_rel_error=vol_err,
-        max_deviation=max_dev,
-        bbox_diagonal=diag,
-        samples=len(dist),
-    )
 
 
 def default_lattice(mesh: PolygonMesh, degree=(2, 2, 2), points=(4, 4, 4), margin: float = 0.0) -> Lattice:
@@ -333,7 +240,13 @@ def convert(
     crossing = len(self_intersections(pm.vertices, pm.triangles()))
     t1 = time.perf_counter()
     _stage(progress, "exact deformation")
-    fold = fold_check(lattice)
+    health = image_health(pm, lattice, check_inside(pm, lattice))
+    if health.collapsed:
+        x, y, z = health.collapse_point.tolist()
+        raise GeometryError(
+            f"the lattice collapses input polygon {health.collapse_polygon} near ({x:.6g}, {y:.6g}, {z:.6g}): "
+            f"its image has no area there (area ratio {health.min_stretch:.1e}); move the control points apart"
+        )
     method = Method(method)
     if method is Method.EXACT:
         result = core_mod.deform(pm, lattice, frames, patches)
@@ -344,4 +257,4 @@ def convert(
     built = build(result)
     t3 = time.perf_counter()
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
-    return Conversion(result, built, name, timings, fold, crossing)
+    return Conversion(result, built, name, timings, health, crossing)

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from . import __version__
-from .errors import Ffd2stepError, InputError, VerificationError
+from .errors import Ffd2stepError, InputError, InternalError, VerificationError
 
 EXAMPLES = """\
 examples:
@@ -119,6 +119,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", help="STEP product name (default: the mesh file's name)")
     p.add_argument("--report", metavar="REPORT.json", help="write counts, checks and timings as JSON")
     p.add_argument("--no-verify", action="store_true", help="skip reading the file back and checking it")
+    p.add_argument(
+        "--allow-folded",
+        action="store_true",
+        help="accept a lattice that folds the mesh over (the result then intersects itself); by default a failure",
+    )
     p.add_argument("--samples", type=int, default=2000, metavar="N", help="points sampled for the check (default 2000)")
     p.add_argument("--quiet", action="store_true", help="no progress, warnings or summary")
 
@@ -144,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--patches", choices=["region", "box"], default="region", help="as given to convert")
     p.add_argument("--unit", choices=["mm", "m", "in"], default="mm")
     p.add_argument("--samples", type=int, default=2000, metavar="N")
+    p.add_argument("--allow-folded", action="store_true", help="accept a lattice that folds the mesh over")
     p.add_argument("--report", metavar="REPORT.json")
     p.add_argument("--quiet", action="store_true")
 
@@ -237,11 +243,11 @@ def cmd_convert(args) -> int:
             f"ffd2step: warning: the input mesh intersects itself ({result.input_self_intersections} pairs of "
             "triangles cross); so does the result, and CAD checks (FreeCAD's check(True)) will say so",
         )
-    if result.folded:
+    if result.folded and (args.allow_folded or args.no_verify):
         progress.done()
         _say(
             args,
-            f"ffd2step: warning: the lattice folds over (Jacobian determinant down to "
+            f"ffd2step: warning: the lattice folds the mesh over (Jacobian determinant down to "
             f"{result.fold_min_jacobian:.3g}); the result intersects itself",
         )
     failure = None
@@ -252,6 +258,7 @@ def cmd_convert(args) -> int:
             unit=args.unit,
             verify=not args.no_verify,
             samples=args.samples,
+            allow_folded=args.allow_folded,
             progress=progress,
         )
     except VerificationError as exc:
@@ -277,6 +284,7 @@ def cmd_convert(args) -> int:
             "degree": list(result.lattice.degree),
             "points": list(result.lattice.counts),
             "folded": result.folded,
+            "on_the_mesh": None if result.health is None else result.health.as_dict(),
         },
     }
     if args.report:
@@ -318,19 +326,30 @@ def cmd_lattice(args) -> int:
 
 def cmd_verify(args) -> int:
     from . import core
-    from .api import check_shape
     from .atomic import atomic_write_text
+    from .folds import image_health
     from .lattice_file import read_lattice
     from .mesh import load
     from .occ_impl import read_step
+    from .verify import check_shape
 
     if args.report:
         _check_output_dir(args.report)
     mesh = load(args.mesh)
     lattice = read_lattice(args.lattice)
+    health = image_health(mesh, lattice, core.check_inside(mesh, lattice))
+    if health.collapsed:
+        raise InputError(f"the lattice collapses input polygon {health.collapse_polygon}: its image has no area")
     result = core.deform(mesh, lattice, args.frames, args.patches)
     shape = read_step(args.step, args.unit)
-    rep = check_shape(shape, result, samples=args.samples, tolerance=args.tolerance)
+    rep = check_shape(
+        shape,
+        result,
+        samples=args.samples,
+        tolerance=args.tolerance,
+        health=health,
+        allow_folded=args.allow_folded,
+    )
     if args.report:
         atomic_write_text(args.report, json.dumps(rep.as_dict(), indent=1) + "\n")
     if rep.passed:
@@ -377,6 +396,11 @@ def main(argv: list[str] | None = None) -> int:
     except VerificationError as exc:
         print(f"ffd2step: verification failed: {exc}", file=sys.stderr)
         return 1
+    except InternalError as exc:
+        if args.debug:
+            raise
+        print(f"ffd2step: internal error: {exc} (a bug in ffd2step: please report it with the input)", file=sys.stderr)
+        return 3
     except Ffd2stepError as exc:
         if args.debug:
             raise

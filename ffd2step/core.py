@@ -29,7 +29,7 @@ from . import polygons as pg
 from . import tolerances as tol
 from .bspline import Knots
 from .cutting import CutMesh, cut, snap_vertices
-from .errors import GeometryError, InputError
+from .errors import InputError, InternalError
 from .frames import FrameKind, Frames, make_frames, oblique_axes
 from .lattice import Lattice
 from .mesh import PolygonMesh
@@ -92,6 +92,14 @@ class Groups:
             [(st[:, 0] - r[:, 0]) / (r[:, 1] - r[:, 0]), (st[:, 1] - r[:, 2]) / (r[:, 3] - r[:, 2])], axis=1
         )
 
+    def parameter_area(self) -> np.ndarray:
+        """(g,) float: the pre-image area of the unit (u, v) square of each group,
+        |du x dv| with du = (σmax - σmin) a, dv = (τmax - τmin) b. The map from (u, v)
+        to the group's plane is affine, so a trimming loop enclosing area A in
+        (u, v) encloses A times this in the plane."""
+        r = self.rect
+        return (r[:, 1] - r[:, 0]) * (r[:, 3] - r[:, 2]) * np.linalg.norm(np.cross(self.a, self.b), axis=1)
+
     def control_point_count(self) -> int:
         nu = self.bidegree[:, 0] + 1 + self.u_knots.extra()
         nv = self.bidegree[:, 1] + 1 + self.v_knots.extra()
@@ -146,6 +154,8 @@ class CoreResult:
     timings: dict = field(default_factory=dict)
     #: "exact", or a baseline of :mod:`.baselines` ("vertex", "uniform")
     method: str = "exact"
+    #: (p,) int: the planar region of each mesh polygon (None for the baselines)
+    polygon_region: np.ndarray | None = None
 
     @property
     def face_count(self) -> int:
@@ -251,7 +261,7 @@ def deform(
     np.minimum.at(rect[:, 2], g, st_from[:, 1])
     np.maximum.at(rect[:, 3], g, st_from[:, 1])
     if np.any(rect[:, 1] <= rect[:, 0]) or np.any(rect[:, 3] <= rect[:, 2]):
-        raise GeometryError("a coplanar group has an empty parameter rectangle")
+        raise InternalError("a coplanar group has an empty parameter rectangle")
 
     ob = order
     lg = g[ob]
@@ -313,6 +323,7 @@ def deform(
         edges,
         vertex_images,
         timings,
+        polygon_region=regions.region,
     )
 
 

@@ -20,6 +20,10 @@ class GeometryError(Ffd2stepError):
     """The core met a configuration it cannot turn into exact geometry."""
 
 
+class InternalError(Ffd2stepError):
+    """An inconsistency inside ffd2step (a bug, never the user's input): exit 3."""
+
+
 class OccError(Ffd2stepError):
     """Open CASCADE refused an operation (status codes become this)."""
 

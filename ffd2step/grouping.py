@@ -18,7 +18,7 @@ import numpy as np
 
 from . import polygons as pg
 from . import tolerances as tol
-from .errors import GeometryError
+from .errors import InternalError
 
 
 @dataclass
@@ -128,14 +128,14 @@ def chain_loops(bnd: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray
     # where does each edge end: find (group, to) among start keys
     end_idx = _lookup_rows(ukey, end_key)
     if np.any(end_idx < 0):
-        raise GeometryError("a group boundary does not close (the cut mesh is not conforming)")
+        raise InternalError("a group boundary does not close (the cut mesh is not conforming)")
     succ = first_out[end_idx]
     pinched = cnt[end_idx] > 1
     if np.any(pinched):
         succ = succ.copy()
         _resolve_pinches(bnd, uv, inv, cnt, end_idx, succ, np.nonzero(pinched)[0])
     if not np.array_equal(np.sort(succ), np.arange(e)):
-        raise GeometryError("group boundary edges do not form simple cycles")
+        raise InternalError("group boundary edges do not form simple cycles")
     label, dist = _cycles(succ)
     order = np.lexsort((-dist, label))
     lab_sorted = label[order]
@@ -225,7 +225,7 @@ def assign_faces(
         for h in holes:  # a loop per hole; holes are few next to faces
             cands = per_group.get(int(loop_group[h]), [])
             if not cands:
-                raise GeometryError("a hole without an outer loop in its group")
+                raise InternalError("a hole without an outer loop in its group")
             if len(cands) == 1:
                 face[h] = face[cands[0]]
                 continue

@@ -38,6 +38,22 @@ class MeshReport:
     notes: list[str] = field(default_factory=list)
 
 
+@dataclass(frozen=True, kw_only=True)
+class InputPolygons:
+    """What the input's polygons measure, taken before any cleaning or triangulation:
+    the root of the verification's input invariant (``docs/design.md``, "Verification").
+
+    area : (s,) float, Newell area of each input polygon
+    perimeter : (s,) float
+    planar : (s,) bool, all corners within ``tol.PLANAR_REL`` of the polygon's plane
+        (the area of a non-planar polygon depends on how it is triangulated)
+    """
+
+    area: np.ndarray
+    perimeter: np.ndarray
+    planar: np.ndarray
+
+
 @dataclass
 class PolygonMesh:
     """Vertices and convex planar polygons.
@@ -46,6 +62,8 @@ class PolygonMesh:
     indices, offsets : ragged polygons (see :mod:`ffd2step.polygons`)
     component : (p,) int, connected component of each polygon (through manifold edges)
     closed : (c,) bool, whether each component is a closed 2-manifold
+    source : (p,) int, the input polygon each polygon is (or is a triangle of)
+    input : the input polygons' own measures, indexed like ``source``
     """
 
     vertices: np.ndarray
@@ -54,6 +72,8 @@ class PolygonMesh:
     component: np.ndarray
     closed: np.ndarray
     report: MeshReport
+    source: np.ndarray
+    input: InputPolygons
 
     @property
     def polygon_count(self) -> int:
@@ -172,6 +192,9 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
         v = int(np.nonzero(bad)[0][0])
         raise InputError(f"{where}: vertex {v} has a NaN or infinite coordinate")
 
+    measured = _measure_input(vertices, indices, offsets)
+    source = np.arange(len(offsets) - 1)
+
     # Merge duplicate vertices (exact copies: STL repeats each vertex per triangle).
     uniq, inverse = np.unique(vertices, axis=0, return_inverse=True)
     report.merged_vertices = int(len(np.unique(indices)) - len(np.unique(inverse.ravel()[indices])))
@@ -188,13 +211,16 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
     ok = pg.sizes(offsets) >= 3
     report.dropped_degenerate += int((~ok).sum())
     indices, offsets = pg.select(indices, offsets, ok)
+    source = source[ok]
 
-    indices, offsets, report.split_polygons = _split_unfit(vertices, indices, offsets, diag)
+    indices, offsets, report.split_polygons, order = _split_unfit(vertices, indices, offsets, diag)
+    source = source[order]
 
     area = 0.5 * np.linalg.norm(pg.newell_normals(vertices, indices, offsets), axis=1)
     ok = area > tol.AREA_REL * diag * diag
     report.dropped_degenerate += int((~ok).sum())
     indices, offsets = pg.select(indices, offsets, ok)
+    source = source[ok]
 
     # Duplicate faces: the same vertex set (either winding) counts once.
     size = pg.sizes(offsets)
@@ -208,22 +234,46 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
     ok[first] = True
     report.dropped_duplicate = int((~ok).sum())
     indices, offsets = pg.select(indices, offsets, ok)
+    source = source[ok]
     if len(offsets) < 2:
         raise InputError(f"{where}: no face with a non-zero area")
 
     indices, offsets, component, closed = _orient(vertices, indices, offsets, report)
-    return PolygonMesh(vertices, indices, offsets, component, closed, report)
+    return PolygonMesh(vertices, indices, offsets, component, closed, report, source, measured)
+
+
+def _measure_input(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> InputPolygons:
+    """Newell area, perimeter and planarity of every input polygon, as given."""
+    count = len(offsets) - 1
+    poly = pg.polygon_of_corner(offsets)
+    p, q = vertices[indices], vertices[indices[pg.next_corner(offsets)]]
+    cross = np.cross(p, q)  # Newell: the area vector is half the sum of p_i x p_(i+1)
+    normal = np.stack([np.bincount(poly, weights=cross[:, a], minlength=count) for a in range(3)], axis=1)
+    twice = np.linalg.norm(normal, axis=1)
+    perimeter = np.bincount(poly, weights=np.linalg.norm(q - p, axis=1), minlength=count)
+    diag = float(np.linalg.norm(np.ptp(p, axis=0))) if len(p) else 0.0
+    unit = normal / np.maximum(twice, 1e-300)[:, None]
+    centre = np.stack([np.bincount(poly, weights=p[:, a], minlength=count) for a in range(3)], axis=1)
+    centre /= np.maximum(pg.sizes(offsets), 1)[:, None]
+    off = np.zeros(count)
+    np.maximum.at(off, poly, np.abs(np.einsum("ij,ij->i", p - centre[poly], unit[poly])))
+    return InputPolygons(area=0.5 * twice, perimeter=perimeter, planar=off <= tol.PLANAR_REL * diag)
 
 
 def _split_unfit(vertices, indices, offsets, diag):
-    """Triangulate polygons (more than 3 corners) that are not planar or not convex."""
+    """Triangulate polygons (more than 3 corners) that are not planar or not convex.
+
+    Returns (indices, offsets, split count, order (p',) int): ``order`` is, for each
+    polygon out, the polygon in it came from (kept ones first, then the triangles).
+    """
     size = pg.sizes(offsets)
     big = np.nonzero(size > 3)[0]
     if len(big) == 0:
-        return indices, offsets, 0
+        return indices, offsets, 0, np.arange(len(size))
     normals = pg.newell_normals(vertices, indices, offsets)
     unit = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-    out: list[list[int]] = []
+    out: list[np.ndarray] = []
+    origin: list[int] = []
     bad = np.zeros(len(size), dtype=bool)
     for f in big:  # only n-gons reach this loop (rare in practice, never triangles)
         ids = indices[offsets[f] : offsets[f + 1]]
@@ -235,50 +285,71 @@ def _split_unfit(vertices, indices, offsets, diag):
         if planar and convex and not np.all(turn <= 0):
             continue
         bad[f] = True
-        out.extend(_ear_clip(p, n, ids))
+        tri = triangulate(p, n)
+        out.append(ids[tri])
+        origin.extend([int(f)] * len(tri))
     keep_i, keep_o = pg.select(indices, offsets, ~bad)
-    tri_i, tri_o = pg.from_triangles(np.array(out, dtype=np.int64).reshape(-1, 3))
+    tri_i, tri_o = pg.from_triangles(np.concatenate(out).reshape(-1, 3))
+    order = np.concatenate([np.nonzero(~bad)[0], np.array(origin, dtype=np.int64)])
     return (
         np.concatenate([keep_i, tri_i]),
         np.concatenate([keep_o, tri_o[1:] + keep_o[-1]]),
         int(bad.sum()),
+        order,
     )
 
 
-def _ear_clip(p: np.ndarray, n: np.ndarray, ids: np.ndarray) -> list[list[int]]:
-    """Triangulate one simple polygon by ear clipping in its best-fit plane."""
-    axis = int(np.argmax(np.abs(n)))
-    uv = np.delete(p, axis, axis=1)
-    if n[axis] < 0:
-        uv = uv[:, ::-1]
-    order = list(range(len(p)))
-    tris = []
-    guard = 0
-    while len(order) > 3 and guard < 10 * len(p):
-        guard += 1
-        m = len(order)
-        for k in range(m):
-            a, b, c = order[k - 1], order[k], order[(k + 1) % m]
-            e1, e2 = uv[b] - uv[a], uv[c] - uv[b]
-            if e1[0] * e2[1] - e1[1] * e2[0] <= 0:
-                continue
-            tri = uv[[a, b, c]]
-            if any(_in_triangle(uv[o], tri) for o in order if o not in (a, b, c)):
-                continue
-            tris.append([ids[a], ids[b], ids[c]])
-            order.pop(k)
-            break
-        else:  # no ear: degenerate input, fall back to a fan
-            break
-    for k in range(1, len(order) - 1):
-        tris.append([ids[order[0]], ids[order[k]], ids[order[k + 1]]])
-    return tris
+def triangulate(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Triangulate one simple polygon, convex or not, with mapbox_earcut (the
+    triangulator trimesh uses), in the right-handed frame of its own plane.
+
+    points : (k, 3) float corners, counter-clockwise about ``normal`` (3,) unit.
+    Returns (k - 2, 3) int corner indices, each triangle counter-clockwise about
+    ``normal`` (earcut does not promise an orientation: it is fixed here).
+    """
+    import mapbox_earcut
+
+    uv = points @ pg.plane_frames(normal)[0].T
+    uv = uv - uv.mean(axis=0)
+    tri = mapbox_earcut.triangulate_float64(uv, np.array([len(uv)], dtype=np.uint32)).astype(np.int64)
+    tri = tri.reshape(-1, 3)
+    a, b, c = uv[tri[:, 0]], uv[tri[:, 1]], uv[tri[:, 2]]
+    cw = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) < 0
+    tri[cw] = tri[cw][:, ::-1]
+    tri = _restore_dropped_corners(tri, len(points))
+    if len(tri) != len(points) - 2:  # earcut gives up on self-crossing or degenerate rings
+        raise InputError(
+            f"a polygon with {len(points)} corners cannot be triangulated (it crosses itself or is degenerate)"
+        )
+    return tri
 
 
-def _in_triangle(q, tri) -> bool:
-    d = [(tri[(i + 1) % 3] - tri[i]) for i in range(3)]
-    s = [d[i][0] * (q[1] - tri[i][1]) - d[i][1] * (q[0] - tri[i][0]) for i in range(3)]
-    return all(x >= 0 for x in s)
+def _restore_dropped_corners(tri: np.ndarray, k: int) -> np.ndarray:
+    """Put back the corners earcut drops because they are collinear with their
+    neighbours (a neighbouring polygon may share them: leaving them out would open
+    a crack). A run of dropped corners j1..jm between kept corners i and l lies on
+    the boundary edge i -> l of exactly one triangle (i, l, x); that triangle is
+    fanned into (i, j1, x), (j1, j2, x), ..., (jm, l, x)."""
+    used = np.zeros(k, dtype=bool)
+    used[tri.ravel()] = True
+    if used.all() or not used.any():
+        return tri
+    kept = np.nonzero(used)[0]
+    out = [t for t in tri.tolist()]
+    for n, i in enumerate(kept.tolist()):
+        nxt = int(kept[(n + 1) % len(kept)])
+        run = [(i + s) % k for s in range(1, (nxt - i) % k)]
+        if not run:
+            continue
+        for t, (a, b, c) in enumerate(out):
+            rot = [(a, b, c), (b, c, a), (c, a, b)]
+            hit = next((r for r in rot if r[0] == i and r[1] == nxt), None)
+            if hit is None:
+                continue
+            chain = [i, *run, nxt]
+            out[t : t + 1] = [[chain[m], chain[m + 1], hit[2]] for m in range(len(chain) - 1)]
+            break
+    return np.array(out, dtype=np.int64).reshape(-1, 3)
 
 
 def edge_pairs(nvert: int, indices: np.ndarray, offsets: np.ndarray):

@@ -88,6 +88,17 @@ def newell_normals(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarra
     return np.add.reduceat(cross, offsets[:-1], axis=0) if len(offsets) > 1 else np.zeros((0, 3))
 
 
+def plane_frames(normals: np.ndarray) -> np.ndarray:
+    """Right-handed frames of planes: (n, 3) unit normals -> (n, 2, 3) orthonormal
+    (e1, e2) with e1 x e2 = normal, so counter-clockwise about the normal stays
+    counter-clockwise in (x . e1, x . e2)."""
+    normals = np.asarray(normals, dtype=float).reshape(-1, 3)
+    helper = np.eye(3)[np.argmin(np.abs(normals), axis=1)]
+    e1 = np.cross(helper, normals)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    return np.stack([e1, np.cross(normals, e1)], axis=1)
+
+
 def directed_edges(indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """(m, 2) int: the edge leaving each corner, (this vertex, next vertex)."""
     return np.stack([indices, indices[next_corner(offsets)]], axis=1)

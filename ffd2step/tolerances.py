@@ -48,6 +48,21 @@ KNOT_MERGE = 1e-9
 CHECK_MEASURE_REL = 1e-9
 CHECK_POINT_REL = 1e-7
 
+#: The input area invariant: the area a planar region's faces enclose in its plane
+#: may differ from its input polygons' Newell area by this (relative), beyond what
+#: snapping onto knot planes can change (perimeter times the snap distance).
+INPUT_AREA_REL = 1e-9
+
+#: The point check's search, for points not on the face the core put them on: at
+#: most this many surface projections per sampled point, so that no shape (however
+#: degenerate) makes the check run without end; points left over count as off.
+CHECK_PROJECTIONS_PER_POINT = 20
+
+#: A face collapses where the lattice shrinks its area element below this fraction of
+#: the median over the mesh (a taper to 0, coincident control points): no B-rep face
+#: can carry a surface without area there (``docs/design.md``, "Folds and collapses").
+COLLAPSE_REL = 1e-9
+
 #: A mesh vertex may stick out of the lattice's parameter box by this (relative)
 #: and is then clamped onto it; further out is an error.
 BOX_SLACK_REL = 1e-12

@@ -1,8 +1,11 @@
-"""Shared fixtures: the sample meshes, the public meshes in ../shared/meshes
-(skipped with a reason where absent), and seeded random lattices."""
+"""Shared fixtures: the sample meshes, the public meshes in ../shared/meshes and
+FreeCAD (skipped with a reason where absent, failed under CI=true), and seeded
+random lattices."""
 
 from __future__ import annotations
 
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -33,11 +36,27 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: not first(item))
 
 
+def missing(reason: str):
+    """Skip a test whose resource is absent; under CI=true fail it instead, so that a
+    green CI cannot hide a test that did not run."""
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(f"CI=true and {reason}", pytrace=False)
+    pytest.skip(reason)
+
+
 def shared_mesh(name: str) -> Path:
     path = SHARED_MESHES / f"{name}.obj"
     if not path.exists():
-        pytest.skip(f"{path} is absent (the public test meshes live in ../shared/meshes)")
+        missing(f"{path} is absent (the public test meshes live in ../shared/meshes)")
     return path
+
+
+def freecad() -> str:
+    """The freecadcmd executable (Debian freecad-python3)."""
+    exe = shutil.which("freecadcmd")
+    if exe is None:
+        missing("freecadcmd is not installed (apt-get install freecad-python3)")
+    return exe
 
 
 def unit_cube() -> trimesh.Trimesh:

@@ -84,23 +84,24 @@ def test_faces_in_knot_planes(tmp_path):
     assert report["solids"] == 1
 
 
-def test_folded_lattice_warns_and_carries_on(tmp_path):
-    """A lattice that folds over: warned about, converted, and the file says what it is."""
+def test_folded_lattice_is_a_failure_kept_as_invalid(tmp_path):
+    """A lattice that folds the mesh over (a control point of the face x = 0 pushed
+    through the opposite face): exit 1, the file kept as .invalid.step, the report
+    says why (--allow-folded accepts it: tests/test_verification.py). Moving an inner
+    control point instead folds only the inside of the box: the surface, which
+    depends on the outer control points alone, does not fold (not a failure)."""
     lat = tmp_path / "fold.json"
-    assert run("lattice", SAMPLES / "cube.stl", "-o", lat, "--move", "1,1,1:3,0,0").returncode == 0
+    assert run("lattice", SAMPLES / "cube.stl", "-o", lat, "--move", "0,1,1:3,0,0").returncode == 0
     out = tmp_path / "out.step"
     r = run("convert", SAMPLES / "cube.stl", "-o", out, "--lattice", lat, "--report", tmp_path / "r.json")
-    assert "folds over" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 1 and "folds the mesh over" in r.stderr and "Traceback" not in r.stderr
     report = json.loads((tmp_path / "r.json").read_text())
     assert report["lattice"]["folded"] is True
-    # either the checks pass (exit 0) or they fail with the file kept as .invalid.step (exit 1)
-    assert r.returncode in (0, 1), r.stderr
-    assert files(tmp_path) in (["fold.json", "out.step", "r.json"], ["fold.json", "out.invalid.step", "r.json"])
+    assert files(tmp_path) == ["fold.json", "out.invalid.step", "r.json"]
 
 
 def test_failure_at_any_stage_leaves_nothing(tmp_path, monkeypatch):
     """A failure while writing (here: the STEP writer raising half-way) leaves no file."""
-    from ffd2step import api
     from ffd2step.occ_impl import step
 
     original = step.write_step
@@ -115,4 +116,3 @@ def test_failure_at_any_stage_leaves_nothing(tmp_path, monkeypatch):
     with pytest.raises(ffd2step.OccError):
         c.write_step(tmp_path / "x.step")
     assert files(tmp_path) == []
-    assert api  # the API module imported the patched function at call time

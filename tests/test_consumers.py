@@ -3,17 +3,16 @@ and cadquery using the result in a boolean."""
 
 import json
 import os
-import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
-from conftest import FREECAD_SCALE, random_lattice, shared_mesh, unit_cube
+from conftest import FREECAD_SCALE, freecad, random_lattice, shared_mesh, unit_cube
 
 import ffd2step
-from ffd2step.occ_impl.parallel import Background
+from ffd2step.lattice_file import write_lattice
 
-FREECAD = shutil.which("freecadcmd")
 PROBE = Path(__file__).resolve().parent.parent / "scripts" / "freecad_probe.py"
 
 
@@ -36,7 +35,7 @@ def freecad_read(
     cpu = min(os.sched_getaffinity(0))
     pin = (lambda: os.sched_setaffinity(0, {cpu})) if one_cpu else None
     proc = subprocess.run(
-        [FREECAD, str(PROBE)], env=env, capture_output=True, text=True, timeout=timeout, preexec_fn=pin
+        [freecad(), str(PROBE)], env=env, capture_output=True, text=True, timeout=timeout, preexec_fn=pin
     )
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("FFD2STEP-PROBE ")]
     assert lines, f"FreeCAD printed no result (exit {proc.returncode}): {proc.stderr[-500:]}"
@@ -45,7 +44,6 @@ def freecad_read(
 
 @pytest.mark.freecad
 @pytest.mark.slow
-@pytest.mark.skipif(FREECAD is None, reason="freecadcmd not installed (apt-get install freecad-python3)")
 @pytest.mark.parametrize(
     ("name", "one_cpu"),
     [
@@ -68,15 +66,17 @@ def test_freecad_opens_every_closed_mesh(tmp_path, name, one_cpu):
     itself (the cow): then BOPAlgo reports SelfIntersect, as it does for the undeformed
     cow, and ffd2step's own input check has said so."""
     source, path = shared_mesh(name), tmp_path / f"{name}.step"
-
-    def convert():  # in a forked child: the worker keeps none of it while FreeCAD runs
-        mesh = ffd2step.load(source)
-        assert mesh.closed.all()
-        c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.01, seed=1, twist_deg=20))
-        rep = c.write_step(path)
-        return c.core.face_count, rep.volume, c.input_self_intersections
-
-    faces, volume, crossing = Background(convert).result()
+    freecad()
+    mesh = ffd2step.load(source)
+    assert mesh.closed.all()
+    write_lattice(random_lattice(mesh, amplitude=0.01, seed=1, twist_deg=20), tmp_path / "lattice.json")
+    del mesh
+    # the conversion in a process of its own: the worker keeps none of it while FreeCAD runs
+    cmd = [sys.executable, "-m", "ffd2step", "convert", str(source), "-o", str(path)]
+    cmd += ["--lattice", str(tmp_path / "lattice.json"), "--report", str(tmp_path / "r.json"), "--quiet"]
+    subprocess.run(cmd, check=True, timeout=3000)
+    report = json.loads((tmp_path / "r.json").read_text())
+    faces, volume, crossing = report["faces"], report["checks"]["volume"], report["input_self_intersections"]
     got = freecad_read(path, timeout=3000, one_cpu=one_cpu)
     assert got["solids"] == 1 and got["shells"] == 1
     assert got["faces"] == faces
@@ -89,7 +89,6 @@ def test_freecad_opens_every_closed_mesh(tmp_path, name, one_cpu):
 
 
 @pytest.mark.freecad
-@pytest.mark.skipif(FREECAD is None, reason="freecadcmd not installed (apt-get install freecad-python3)")
 def test_freecad_opens_the_cube(tmp_path):
     c = ffd2step.convert(ffd2step.load(unit_cube()))
     path = tmp_path / "cube.step"
@@ -129,11 +128,7 @@ def test_cadquery_boolean(samples_dir):
     assert fused.isValid() and fused.Volume() > solid.Volume()
 
 
-needs_freecad = pytest.mark.skipif(FREECAD is None, reason="freecadcmd not installed (apt-get install freecad-python3)")
-
-
 @pytest.mark.freecad
-@needs_freecad
 def test_freecad_import_insert_labels_the_product(tmp_path, samples_dir):
     c = ffd2step.convert(
         ffd2step.load(samples_dir / "bracket.obj"), random_lattice(ffd2step.load(samples_dir / "bracket.obj"), seed=2)
@@ -145,7 +140,6 @@ def test_freecad_import_insert_labels_the_product(tmp_path, samples_dir):
 
 
 @pytest.mark.freecad
-@needs_freecad
 def test_freecad_open_mesh_is_shells_and_two_cubes_two_solids(tmp_path):
     import trimesh
 

@@ -2,7 +2,7 @@
 the rest of ffd2step speaks Python and numpy."""
 
 from .brep import BuiltShape, build
-from .checks import FaceLocator, ShapeFacts, area_volume, faces_of, facts, is_valid
+from .checks import FaceLocator, ShapeFacts, area_volume, face_uv_areas, faces_of, facts, is_valid
 from .step import Schema, Unit, plain_round_trip, product_names, read_step, write_step
 
 
@@ -26,6 +26,7 @@ __all__ = [
     "FaceLocator",
     "ShapeFacts",
     "area_volume",
+    "face_uv_areas",
     "faces_of",
     "facts",
     "is_valid",

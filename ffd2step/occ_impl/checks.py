@@ -10,19 +10,22 @@ from __future__ import annotations
 import numpy as np
 from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve2d
 from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepCheck import BRepCheck_Analyzer, BRepCheck_NoError, BRepCheck_Shell
 from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepGProp import BRepGProp
+from OCP.GeomAbs import GeomAbs_BezierCurve, GeomAbs_BSplineCurve, GeomAbs_Line
 from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
-from OCP.gp import gp_Pnt, gp_Pnt2d
+from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec2d
 from OCP.GProp import GProp_GProps
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_SHELL, TopAbs_SOLID
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID
 from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
 
 from ..facts import ShapeFacts
+from ..tolerances import CHECK_PROJECTIONS_PER_POINT
 
 
 def subshapes(shape: TopoDS_Shape, kind) -> list:
@@ -67,6 +70,46 @@ def area_volume(shape: TopoDS_Shape) -> tuple[float, float]:
     props = GProp_GProps()
     BRepGProp.VolumeProperties_s(shape, props)
     return area, props.Mass()
+
+
+#: Gauss-Legendre nodes and weights on [0, 1] for pcurves that are not straight.
+_GAUSS = (
+    tuple(0.5 * (x + 1.0) for x in np.polynomial.legendre.leggauss(8)[0]),
+    tuple(0.5 * w for w in np.polynomial.legendre.leggauss(8)[1]),
+)
+
+
+def face_uv_areas(faces: list) -> np.ndarray:
+    """(f,) float: the signed area each face's wires enclose in its surface's (u, v)
+    plane, read from the pcurves alone: 1/2 of the loop integral of u dv - v du
+    (Green), counter-clockwise outer wires positive, holes negative, negated for a
+    reversed face. A straight pcurve (a line, or a degree-1 Bézier or B-spline)
+    contributes its end points' cross product exactly; any other is integrated
+    by an 8-point Gauss rule per span."""
+    out = np.zeros(len(faces))
+    nodes, weights = _GAUSS
+    for i, face in enumerate(faces):
+        total = 0.0
+        exp = TopExp_Explorer(face, TopAbs_EDGE)
+        while exp.More():
+            edge = TopoDS.Edge_s(exp.Current())
+            c = BRepAdaptor_Curve2d(edge, face)
+            t0, t1 = c.FirstParameter(), c.LastParameter()
+            kind = c.GetType()
+            straight = kind == GeomAbs_Line or (kind in (GeomAbs_BezierCurve, GeomAbs_BSplineCurve) and c.Degree() == 1)
+            if straight:
+                p, q = c.Value(t0), c.Value(t1)
+                part = p.X() * q.Y() - p.Y() * q.X()
+            else:
+                part = 0.0
+                for x, w in zip(nodes, weights):
+                    pnt, vec = gp_Pnt2d(), gp_Vec2d()
+                    c.D1(t0 + x * (t1 - t0), pnt, vec)
+                    part += w * (pnt.X() * vec.Y() - pnt.Y() * vec.X()) * (t1 - t0)
+            total += -part if edge.Orientation() == TopAbs_REVERSED else part
+            exp.Next()
+        out[i] = 0.5 * (-total if face.Orientation() == TopAbs_REVERSED else total)
+    return out
 
 
 def bounding_box(shape: TopoDS_Shape) -> list:
@@ -157,10 +200,14 @@ class FaceLocator:
         if not len(todo):
             return out
         lo, hi = self.boxes[:, 0] - pad, self.boxes[:, 1] + pad
+        budget = CHECK_PROJECTIONS_PER_POINT * len(points)  # bounded work, whatever the shape
         for k in todo.tolist():  # one OCCT projection per point and candidate
             p = points[k].tolist()
             cand = np.nonzero(np.all((lo <= p) & (p <= hi), axis=1))[0]
             pnt = gp_Pnt(*p)
+            if len(cand) > budget:
+                break  # the rest stay at inf: off the faces
+            budget -= len(cand)
             for c in cand.tolist():
                 proj = GeomAPI_ProjectPointOnSurf(pnt, self.surfaces[c])
                 if proj.NbPoints() == 0:

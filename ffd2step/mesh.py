@@ -317,6 +317,7 @@ def triangulate(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
     cw = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) < 0
     tri[cw] = tri[cw][:, ::-1]
     tri = _restore_dropped_corners(tri, len(points))
+    tri = _split_flat_triangles(tri, uv)
     if len(tri) != len(points) - 2:  # earcut gives up on self-crossing or degenerate rings
         raise InputError(
             f"a polygon with {len(points)} corners cannot be triangulated (it crosses itself or is degenerate)"
@@ -350,6 +351,38 @@ def _restore_dropped_corners(tri: np.ndarray, k: int) -> np.ndarray:
             out[t : t + 1] = [[chain[m], chain[m + 1], hit[2]] for m in range(len(chain) - 1)]
             break
     return np.array(out, dtype=np.int64).reshape(-1, 3)
+
+
+def _split_flat_triangles(tri: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Remove the zero-area triangles earcut may give where three corners of a polygon
+    are collinear without being consecutive (a comb's tooth bases). Such a triangle
+    (a, m, c), m between a and c, lies along the edge a-c of one other triangle
+    (a, c, x) (or (c, a, x)); that one is split at m into two, and the flat one
+    dropped: the same corners, the same count, no crack."""
+    tri = tri.tolist()
+    scale = float(np.ptp(uv, axis=0).max()) ** 2
+    for _ in range(len(tri)):
+        flat = None
+        for t, (a, b, c) in enumerate(tri):
+            e1, e2 = uv[b] - uv[a], uv[c] - uv[a]
+            if abs(e1[0] * e2[1] - e1[1] * e2[0]) <= tol.AREA_REL * scale:
+                flat = t
+                break
+        if flat is None:
+            break
+        corners = tri.pop(flat)
+        # the middle corner: the one farthest from neither end, i.e. not an end of the longest side
+        sides = [(corners[i], corners[(i + 1) % 3], corners[(i + 2) % 3]) for i in range(3)]
+        a, c, m = max(sides, key=lambda s: float(np.linalg.norm(uv[s[1]] - uv[s[0]])))
+        for t, (p, q, x) in enumerate(tri):
+            rot = [(p, q, x), (q, x, p), (x, p, q)]
+            hit = next((r for r in rot if {r[0], r[1]} == {a, c}), None)
+            if hit is not None:
+                tri[t : t + 1] = [[hit[0], m, hit[2]], [m, hit[1], hit[2]]]
+                break
+        else:
+            raise InputError("a polygon cannot be triangulated without a zero-area triangle (collinear corners)")
+    return np.array(tri, dtype=np.int64).reshape(-1, 3)
 
 
 def edge_pairs(nvert: int, indices: np.ndarray, offsets: np.ndarray):

@@ -59,16 +59,23 @@ def free_edge_count(shape: TopoDS_Shape) -> int:
     return sum(1 for i in range(1, amap.Extent() + 1) if amap.FindFromIndex(i).Size() == 1)
 
 
-def area_volume(shape: TopoDS_Shape) -> tuple[float, float]:
-    """(area, volume) by Open CASCADE's default integration; the volume is 0 for a
-    shape without solids (an open shell encloses nothing), and not integrated."""
+def area_volume(shape: TopoDS_Shape, eps: float | None = None) -> tuple[float, float]:
+    """(area, volume) by Open CASCADE's default integration, or with ``eps`` its
+    adaptive one to that relative error (slow: tens of ms per face); the volume is 0
+    for a shape without solids (an open shell encloses nothing), and not integrated."""
     props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(shape, props)
+    if eps is None:
+        BRepGProp.SurfaceProperties_s(shape, props)
+    else:
+        BRepGProp.SurfaceProperties_s(shape, props, eps)
     area = props.Mass()
     if not TopExp_Explorer(shape, TopAbs_SOLID).More():
         return area, 0.0
     props = GProp_GProps()
-    BRepGProp.VolumeProperties_s(shape, props)
+    if eps is None:
+        BRepGProp.VolumeProperties_s(shape, props)
+    else:
+        BRepGProp.VolumeProperties_s(shape, props, eps)
     return area, props.Mass()
 
 

@@ -85,11 +85,48 @@ def cut(
         source = source[parent]
         slabs = slabs[parent]
         slabs[:, axis] = piece_slab
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice, snap)
+    source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
         axis=1,
     )
     return CutMesh(verts, indices, offsets, box, source, len(vertices))
+
+
+def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, lattice: Lattice, snap: float):
+    """Merge the two ends of every edge shorter than ``snap``.
+
+    Snapping, pass by pass, can bring two cut points together: two crossings of one
+    plane that differed only along another axis both land on that axis's plane, a
+    hair apart (measured: 1e-11 on a hull with vertices 1e-6 of the diagonal off knot
+    planes), and Open CASCADE collapses such an edge when it reads the file. Each
+    cluster of points so joined becomes its lowest-numbered point, put on every knot
+    plane any point of the cluster lies on; repeated corners are dropped, and pieces
+    left with fewer than three. Returns (vertices, indices, offsets, kept (q,) int)."""
+    edges = pg.directed_edges(indices, offsets)
+    short = np.linalg.norm(verts[edges[:, 1]] - verts[edges[:, 0]], axis=1) < snap
+    if not np.any(short):
+        return verts, indices, offsets, np.arange(len(offsets) - 1)
+    label = pg.connected_components(len(verts), edges[short])
+    rep = np.full(int(label.max()) + 1, len(verts))
+    np.minimum.at(rep, label, np.arange(len(verts)))
+    verts = verts.copy()
+    for axis in range(3):
+        breaks = lattice.breakpoints(axis)
+        on = vertex_levels(verts[:, axis], breaks) % 2 == 0
+        plane = np.full(len(rep), np.nan)
+        plane[label[on]] = verts[on, axis]
+        has = ~np.isnan(plane)
+        verts[rep[has], axis] = plane[has]
+    indices = rep[label[indices]]
+    keep = indices != indices[pg.next_corner(offsets)]
+    poly = pg.polygon_of_corner(offsets)
+    indices = indices[keep]
+    offsets = pg.offsets_from_sizes(np.bincount(poly[keep], minlength=len(offsets) - 1))
+    kept = np.nonzero(pg.sizes(offsets) >= 3)[0]
+    indices, offsets = pg.select(indices, offsets, pg.sizes(offsets) >= 3)
+    return verts, indices, offsets, kept
 
 
 def snap_vertices(vertices: np.ndarray, lattice: Lattice, snap: float) -> np.ndarray:

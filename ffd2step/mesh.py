@@ -288,6 +288,8 @@ def _split_unfit(vertices, indices, offsets, diag):
         tri = triangulate(p, n)
         out.append(ids[tri])
         origin.extend([int(f)] * len(tri))
+    if not out:
+        return indices, offsets, 0, np.arange(len(size))
     keep_i, keep_o = pg.select(indices, offsets, ~bad)
     tri_i, tri_o = pg.from_triangles(np.concatenate(out).reshape(-1, 3))
     order = np.concatenate([np.nonzero(~bad)[0], np.array(origin, dtype=np.int64)])

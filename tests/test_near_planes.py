@@ -1,0 +1,73 @@
+"""Vertices, edges and faces on knot planes and a hair (1e-12 to 1e-6 of the diagonal)
+off them always give a valid closed exact solid, never an internal error (property
+tests on convex hulls)."""
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import ffd2step
+from ffd2step.deform import noise
+from ffd2step.lattice import Lattice, identity_lattice
+
+SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+BOX = np.array([[0.0, 0.0, 0.0], [1.0, 1.3, 0.7]])
+DIAG = float(np.linalg.norm(BOX[1] - BOX[0]))
+
+
+@st.composite
+def near_plane_hulls(draw):
+    seed = draw(st.integers(0, 2**31 - 1))
+    exponent = draw(st.sampled_from([7, 8, 9, 10, 11, 12, None]))  # None: exactly on the plane
+    return seed, exponent, "region" if seed % 2 else "box"
+
+
+def hull_near_planes(seed: int, exponent: int | None):
+    """A convex hull in a random lattice, about half its coordinates put 10^-exponent
+    of the diagonal (times 1 to 10) to either side of an interior knot plane."""
+    rng = np.random.default_rng(seed)
+    degree = tuple(int(x) for x in rng.integers(1, 4, 3))
+    counts = tuple(k + 1 + int(rng.integers(1, 4)) for k in degree)
+    lat0 = identity_lattice(BOX, degree, counts)
+    pts = rng.uniform(BOX[0], BOX[1], size=(int(rng.integers(8, 30)), 3))
+    near = rng.random(pts.shape) < 0.5
+    for a in range(3):
+        b = lat0.breakpoints(a)[1:-1]  # interior knot planes (the box faces bound the hull)
+        if len(b) == 0:
+            continue
+        k = int(near[:, a].sum())
+        offset = (
+            0.0 if exponent is None else rng.choice([-1, 1], k) * DIAG * 10.0 ** -rng.uniform(exponent, exponent + 1, k)
+        )
+        pts[near[:, a], a] = b[rng.integers(0, len(b), k)] + offset
+    hull = trimesh.convex.convex_hull(pts)
+    cp = noise(lat0.control_points, lat0.box, 0.03, int(rng.integers(0, 1000)))
+    return hull, Lattice(lat0.degree, lat0.knots, cp)
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(near_plane_hulls())
+def test_near_knot_planes_always_a_valid_closed_exact_solid(tmp_path_factory, case):
+    seed, exponent, patches = case
+    convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent), patches)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=ffd2step.VerificationError,
+    reason="known limit (docs/design.md, Tolerances): in box mode, vertices 1e-7 to 1e-6 of the diagonal "
+    "off knot planes leave slivers whose read-back area differs by 1e-8; verification refuses the file",
+)
+def test_box_mode_slivers_a_micron_wide_are_refused_not_passed(tmp_path_factory):
+    convert_and_check(tmp_path_factory, *hull_near_planes(3, 6), "box")
+
+
+def convert_and_check(tmp_path_factory, hull, lattice, patches):
+    mesh = ffd2step.load(hull)
+    c = ffd2step.convert(mesh, lattice, patches=patches)
+    rep = c.write_step(tmp_path_factory.mktemp("near") / "hull.step", samples=300)
+    assert rep.passed, rep.failures
+    assert rep.solids == 1 and rep.valid and rep.free_edges == 0
+    assert rep.max_deviation <= 1e-7 * rep.bbox_diagonal  # the round-trip check's own bound

@@ -261,6 +261,53 @@ def bench_freecad(names) -> list[dict]:
     return rows
 
 
+MEASURE_MESHES = ("samples/bracket.obj", "fandisk", "rocker-arm", "cow")
+#: strong deformations of a degree 2x2x2, 4x5x4 lattice: every control point moved up to
+#: 0.05 of the diagonal, or a quarter turn about z
+MEASURE_DEFORMATIONS = {
+    "noise 0.05": lambda cp, box: noise(cp, box, 0.05, 1),
+    "twist 90": lambda cp, box: twist(cp, box, 2, 90.0),
+}
+
+
+def bench_measures(names, patches: str = "region") -> list[dict]:
+    """Area and volume of default ``convert`` files as their users measure them: Open
+    CASCADE's default integration of the file read back (what CadQuery's ``Volume()`` and
+    build123d's ``volume`` use), FreeCAD 0.20's ``Area`` and ``Volume`` (its own OCCT
+    7.6.3), against the exact values integrated from the lattice directly."""
+    from ffd2step.occ_impl import area_volume, read_step
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            mesh = load(name)
+            if mesh is None:
+                continue
+            lat0 = identity_lattice(mesh.bounds, (2, 2, 2), (4, 5, 4))
+            for label, move in MEASURE_DEFORMATIONS.items():
+                lat = Lattice(lat0.degree, lat0.knots, move(lat0.control_points, lat0.box))
+                path = Path(tmp) / f"{Path(name).stem}.step"
+                c = ffd2step.convert(mesh, lat, patches=patches)
+                c.write_step(path, allow_folded=True)
+                occ = area_volume(read_step(path))
+                area, volume = c.exact_area_volume()
+                fc = freecad_probe(path) or {}
+                row = {
+                    "mesh": name,
+                    "deformation": label,
+                    "faces": c.core.face_count,
+                    "folded": c.folded,
+                    "exact": [area, volume],
+                    "occt": list(occ),
+                    "freecad": [fc.get("area"), fc.get("volume")],
+                }
+                errs = [abs(g - e) / abs(e) for g, e in zip(occ + tuple(row["freecad"]), (area, volume) * 2) if g]
+                row["worst_rel"] = max(errs)
+                rows.append(row)
+                print(f"measures {name} {label}: worst {row['worst_rel']:.1e}", file=sys.stderr)
+    return rows
+
+
 STAGES = ("core", "brep", "step_write", "reload", "checks")
 
 
@@ -519,6 +566,28 @@ def markdown(data) -> str:
                 for r in data["freecad"]
             ],
         )
+    if data.get("measures"):
+        out += section(
+            "Area and volume as consumers measure them",
+            "Default `convert` files (region mode) under strong deformations of a degree 2x2x2, 4x5x4 lattice. "
+            "OCCT: its default `BRepGProp` integration of the file read back (CadQuery's `Volume()`, build123d's "
+            "`volume`); FreeCAD: `Shape.Area` and `Shape.Volume` in FreeCAD 0.20 (OCCT 7.6.3); exact: integrated "
+            "from the lattice directly (`Conversion.exact_area_volume`). Relative errors.",
+        )
+        rows = []
+        for r in data["measures"]:
+            (ea, ev), (oa, ov), (fa, fv) = r["exact"], r["occt"], r["freecad"]
+
+            def rel(got, want):
+                return "-" if got is None else f"{abs(got - want) / abs(want):.1e}"
+
+            rows.append(
+                [Path(r["mesh"]).stem, r["deformation"], r["faces"], f"{ev:.9g}", rel(ov, ev), rel(fv, ev),
+                 f"{ea:.9g}", rel(oa, ea), rel(fa, ea)]
+            )  # fmt: skip
+        out += table("mesh|deformation|faces>|exact volume>|OCCT>|FreeCAD>|exact area>|OCCT>|FreeCAD>", rows)
+        worst = max(r["worst_rel"] for r in data["measures"])
+        out += ["", f"Worst relative error over every row and consumer: **{worst:.1e}** (goal: 1e-9)."]
     if data.get("patches"):
         out += section(
             "Patch modes: one face per planar region against one patch per knot box (issue 8)",
@@ -650,7 +719,7 @@ def update_readme(data) -> None:
         path.write_text(f"{head}{start}\n{table}\n{end}{tail}")
 
 
-SECTIONS = ("core", "conversion", "patches", "methods", "large", "freecad")
+SECTIONS = ("core", "conversion", "patches", "methods", "large", "freecad", "measures")
 PATCH_CASES = [(m, c) for m in ("fandisk", "rocker-arm") for c in ((6, 6, 6), (6, 8, 6))] + [
     ("samples/bracket.obj", (6, 6, 6))
 ]
@@ -690,6 +759,8 @@ def run_section(name: str, quick: bool, repeat: int) -> list[dict]:
         return [] if quick else bench_large(["beetle-alt", "stanford-bunny"])
     if name == "freecad":
         return bench_freecad(["cow"] if quick else ["cow", "fandisk", "homer", "rocker-arm"])
+    if name == "measures":
+        return bench_measures(MEASURE_MESHES[:2] if quick else MEASURE_MESHES)
     raise SystemExit(f"unknown section {name!r}; choose from {', '.join(SECTIONS)}")
 
 

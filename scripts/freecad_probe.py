@@ -19,6 +19,7 @@ out = {
     "faces": len(shape.Faces),
     "valid": shape.isValid(),
     "volume": shape.Volume,
+    "area": shape.Area,
 }
 if os.environ.get("FFD2STEP_PROBE_CHECK", "1") == "1":
     try:

@@ -10,10 +10,11 @@ Two ways to make patches (:class:`PatchMode`):
 
 - ``box``, the paper's: every knot plane cuts, one Bézier patch per coplanar
   group per knot box;
-- ``region`` (issue 8, the default): a planar region is cut only by the planes
-  that cross it obliquely (at most one axis with skew frames, none when its
-  normal has a zero component); one B-spline surface per region and slab, with
-  interior knots where the other planes cross it along iso-parameter lines.
+- ``region`` (issue 8, the default): a planar region is cut by the planes that
+  cross it obliquely (at most one axis with skew frames, none when its normal has
+  a zero component) and by those of the axis that crosses it along u-lines (of
+  the two iso-line axes, the one with fewer crossings); one B-spline surface per
+  region and slab, with interior v-knots where the remaining planes cross it.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from . import tolerances as tol
 from .bspline import Knots
 from .cutting import CutMesh, cut, snap_vertices
 from .errors import InputError, InternalError
-from .frames import FrameKind, Frames, make_frames, oblique_axes
+from .frames import FrameKind, Frames, make_frames
 from .lattice import Lattice
 from .mesh import PolygonMesh
 
@@ -234,7 +235,11 @@ def deform(
     region_mode = patches is PatchMode.REGION
     crossings = _region_crossings(vertices, mesh, regions.region, lattice) if region_mode else None
     fr_region = make_frames(regions.normal, lattice.degree, frames, crossings)
-    axes = oblique_axes(fr_region.a, fr_region.b)[regions.region] if region_mode else None
+    # region mode: cut by the planes of every axis read off σ (the oblique ones and the
+    # σ-only one), so that no face has interior u-knots: Open CASCADE's default
+    # integration runs one Gauss rule over u from the face's u-minimum (see
+    # occ_impl.brep); the τ-only planes stay interior v-knots
+    axes = (fr_region.a != 0)[regions.region] if region_mode else None
     cm = cut(vertices, mesh.indices, mesh.offsets, lattice, snap, axes)
     t1 = time.perf_counter()
     timings["cutting"] = t1 - t0

@@ -66,8 +66,9 @@ def skew_frames(normals: np.ndarray, degree, crossings: np.ndarray | None = None
     """DESIGN note 4. normals : (g, 3) unit, cleaned; degree : (3,) int.
 
     crossings : (g, 3) int, optional: how many knot planes of each axis cross each
-    plane's region. Given, ties in control points go to the frame whose oblique axis
-    (issue 8: the one coordinate depending on both σ and τ) has the fewest crossings.
+    plane's region. Given, ties in control points go to the frame whose axes read off
+    σ (issue 8: the oblique one, depending on both σ and τ, and the σ-only one; the
+    region mode cuts the region by their planes) have the fewest crossings.
     """
     degree = np.asarray(degree)
     g = len(normals)
@@ -83,10 +84,10 @@ def skew_frames(normals: np.ndarray, degree, crossings: np.ndarray | None = None
         da, db = degree_of_direction(a, degree), degree_of_direction(b, degree)
         nl = np.abs(normals[:, l])
         ok = nl >= tol.SKEW_LIMIT
-        # fewest control points first, then fewest oblique crossings, then the best
-        # conditioned (largest |n_l| <= 1)
-        oblique = (a[:, l] != 0) & (b[:, l] != 0)
-        cross = np.where(oblique, crossings[:, l], 0) if crossings is not None else 0
+        # fewest control points first, then fewest planes cutting the region (those of
+        # the axes read off σ: the oblique one and the σ-only one, see core.deform),
+        # then the best conditioned (largest |n_l| <= 1)
+        cross = np.where(a != 0, crossings, 0).sum(axis=1) if crossings is not None else 0
         cost[:, c] = np.where(ok, ((da + 1) * (db + 1)) * 1e9 + cross - 0.5 * nl, np.inf)
         cands.append((i, j, a, b, da, db))
     best = np.argmin(cost, axis=1)

@@ -69,14 +69,24 @@ def from_dict(data, where: str = "lattice") -> Lattice:
 
 def read_lattice(path: str | os.PathLike) -> Lattice:
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise LatticeError(f"{path}: no such file")
+    if path.is_dir():
+        raise LatticeError(f"{path}: a directory, not a lattice file")
     try:
-        data = json.loads(path.read_text())
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise LatticeError(f"{path}: cannot read the lattice file ({exc.strerror})") from None
+    if not raw.strip():
+        raise LatticeError(f"{path}: not a lattice file (empty)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise LatticeError(f"{path}: not a lattice file (binary data, not JSON text)") from None
+    try:
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise LatticeError(f"{path}:{exc.lineno}:{exc.colno}: malformed JSON ({exc.msg})") from None
-    except UnicodeDecodeError:
-        raise LatticeError(f"{path}: not a text file") from None
     return from_dict(data, str(path))
 
 

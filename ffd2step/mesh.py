@@ -109,10 +109,39 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarr
     suffix = path.suffix.lower()
     if suffix not in MESH_SUFFIXES:
         raise InputError(f"{path}: unknown mesh format '{suffix}' (use one of {', '.join(MESH_SUFFIXES)})")
-    if path.stat().st_size == 0:
+    size = path.stat().st_size
+    if size == 0:
         raise InputError(f"{path}: the file is empty")
     if suffix == ".obj":
         return _read_obj(path)
+
+    def looks_like(head: bytes) -> str:
+        """What the start of a file that is not what its name says looks like."""
+        try:
+            text = head.decode("utf-8")
+        except UnicodeDecodeError as exc:  # a character cut at the end of the head is still text
+            text = head[: exc.start].decode("utf-8") if exc.start >= len(head) - 3 and b"\0" not in head else None
+        if text is None or "\0" in text:
+            if head.startswith(b"glTF"):
+                return "looks like a binary glTF (GLB)"
+            return "binary data that is not an STL"
+        lines = [ln.split() for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+        first = {ln[0] for ln in lines}
+        if first & {"v", "f"}:  # vertex or face lines (faces may start past the first 4 kB)
+            return "looks like OBJ text"
+        start = text.lstrip()[:12].lower()
+        for magic, name in (("ply", "PLY"), ("off", "OFF"), ("iso-10303-21", "STEP"), ("{", "JSON (glTF?)")):
+            if start.startswith(magic):
+                return f"looks like {name} text"
+        return "text that is not an STL"
+
+    if suffix == ".stl":
+        with path.open("rb") as fh:
+            head = fh.read(4096)
+        promised = int.from_bytes(head[80:84], "little") if len(head) >= 84 else -1
+        binary = size == 84 + 50 * promised
+        if not binary and not head.lstrip().lower().startswith(b"solid"):
+            raise InputError(f"{path}: not an STL file ({looks_like(head)})")
     import trimesh
 
     try:

@@ -179,9 +179,10 @@ def test_statistics_and_timings():
     assert st["sub_polygons"] == 36 and st["patches"] == 24 and st["faces"] == 24  # the paper's Table 2
     assert st["control_points"] == 24 * 9 and st["max_bidegree"] == [2, 2]
     assert set(st["timings_s"]) >= {"cutting", "grouping", "interpolation", "brep"}
-    st = ffd2step.convert(cube, points=(4, 4, 4)).statistics()  # region mode: a knot in u and in v per face
-    assert (st["patch_mode"], st["sub_polygons"], st["patches"], st["faces"]) == ("region", 12, 6, 6)
-    assert st["control_points"] == 6 * 16 and st["interior_knots"] == 12
+    # region mode: each cube face cut by its σ axis's plane, the τ axis's plane a v-knot of each half
+    st = ffd2step.convert(cube, points=(4, 4, 4)).statistics()
+    assert (st["patch_mode"], st["sub_polygons"], st["patches"], st["faces"]) == ("region", 24, 12, 12)
+    assert st["control_points"] == 12 * 3 * 4 and st["interior_knots"] == 12
 
 
 @pytest.mark.parametrize("offset, touching", [((1.0, 0.0, 1.0), "edge"), ((1.0, 1.0, 1.0), "vertex")])

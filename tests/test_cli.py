@@ -67,7 +67,8 @@ def test_convert_each_deformation(tmp_path, deformation):
     ):
         assert key in report, key
     assert report["input"] == {"vertices": 8, "polygons": 12}
-    assert report["sub_polygons"] == 12 and report["patches"] == 6 and report["solids"] == 1
+    # each cube face (2 triangles) is cut by the one knot plane of its σ axis (docs/design.md, "Region mode")
+    assert report["sub_polygons"] == 24 and report["patches"] == 12 and report["solids"] == 1
     assert report["patch_mode"] == "region" and report["method"] == "exact"
     assert report["valid"] is True and report["max_deviation"] <= 1e-7 * report["bbox_diagonal"]
     assert report["step_bytes"] == out.stat().st_size
@@ -131,10 +132,10 @@ def test_info(tmp_path):
     out = tmp_path / "c.step"
     assert run("convert", CUBE, "-o", out, "--quiet").returncode == 0
     r = run("info", out)
-    assert r.returncode == 0 and "faces 6" in r.stdout and "valid yes" in r.stdout
+    assert r.returncode == 0 and "faces 12" in r.stdout and "valid yes" in r.stdout
     data = json.loads(run("info", out, "--json").stdout)
-    assert data["faces"] == 6 and data["solids"] == 1 and data["volume"] == pytest.approx(1.0)
-    assert data["degrees"] == {"2x2": 6}
+    assert data["faces"] == 12 and data["solids"] == 1 and data["volume"] == pytest.approx(1.0)
+    assert data["degrees"] == {"2x2": 12}
 
 
 def test_schema_unit_name(tmp_path):

@@ -1,8 +1,12 @@
-"""One face per planar region (issue 8): B-spline surfaces across knot planes.
+"""Few faces per planar region: B-spline surfaces across knot planes (docs/design.md,
+"Region mode").
 
-The region mode cuts a planar region only by the knot planes that cross it
-obliquely; the others cross it along iso-parameter lines and become interior
-knots of multiplicity p - k + 1 (C^(k-1), the lattice's continuity there).
+The region mode cuts a planar region by the knot planes of the axes read off σ (the
+oblique one and the σ-only one); the planes of the τ-only axis cross it along
+v-iso-parameter lines and become interior v-knots of multiplicity q - k + 1
+(C^(k-1), the lattice's continuity there). No face has interior u-knots, and every
+edge is split where it crosses a knot line, so Open CASCADE's default integration
+(what FreeCAD, CadQuery and build123d report) is exact on the faces.
 """
 
 import numpy as np
@@ -10,30 +14,36 @@ import pytest
 from conftest import random_lattice, shared_mesh, unit_cube
 
 from ffd2step import bspline, convert, core, load, measure, sampling
-from ffd2step.frames import oblique_axes
 from ffd2step.lattice import basis_functions, identity_lattice
 
 TOL = 1e-10
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_cube_gives_six_faces_and_one_exact_solid(tmp_path, seed):
+def test_cube_gives_one_exact_solid_that_consumers_measure_exactly(tmp_path, seed):
     cube = load(unit_cube())
     lat = random_lattice(cube, (2, 2, 2), (4, 4, 4), amplitude=0.05, seed=seed, twist_deg=25 * seed)
     res = convert(cube, lat, patches="region")
     st = res.statistics()
-    assert (st["faces"], st["solids"], st["shells"], st["edges"]) == (6, 1, 1, 12)
+    # each cube face is cut once, by the one knot plane of its σ axis
+    assert (st["faces"], st["solids"], st["shells"]) == (12, 1, 1)
+    assert len(res.core.groups.u_knots.values) == 0 and len(res.core.groups.v_knots.values) == 12
     smp = sampling.sample_mesh(res.core, 2000, seed=seed, per_polygon=2)
     assert sampling.patch_deviation(res.core, smp).max() <= TOL * cube.diagonal
     assert sampling.edge_deviation(res.core, per_edge=5, seed=seed).max() <= TOL * cube.diagonal
     rep = res.write_step(tmp_path / "cube.step")
-    assert rep.passed and rep.valid and rep.faces == 6 and rep.free_edges == 0
+    assert rep.passed and rep.valid and rep.faces == 12 and rep.free_edges == 0
     # the same solid as the paper's 24 Bézier patches, whose OCCT volume is exact
     box = convert(cube, lat, patches="box")
     assert box.statistics()["faces"] == 24
     exact = measure.area_volume(cube, lat)
     assert box.area_volume()[1] == pytest.approx(exact[1], rel=1e-12)
     assert res.exact_area_volume() == pytest.approx(exact, rel=1e-12)
+    # and Open CASCADE's default integration of the region-mode file is exact too for the
+    # volume (a polynomial integrand); the area's |R_s x R_t| is not a polynomial, and a
+    # Gauss rule over a cube face twisted by 50 degrees gets it to 2.6e-9
+    assert rep.volume == pytest.approx(exact[1], rel=1e-12)
+    assert rep.area == pytest.approx(exact[0], rel=1e-8)
 
 
 def _one_sided(poles, knots, degree, u0, side, v_basis):
@@ -100,14 +110,15 @@ def test_surfaces_are_smooth_to_the_lattice_order_across_interior_knots(degree, 
     assert checked >= 6
 
 
-def test_edges_split_only_at_oblique_planes_and_carry_knots_at_the_others():
-    """Each boundary segment is cut where a plane oblique for a face on it crosses it,
-    and only there; the planes of other axes crossing it are knots of its curve."""
+def test_edges_split_only_at_cutting_planes_and_carry_knots_at_the_others():
+    """Each boundary segment is cut where a plane cutting a face on it (an axis read
+    off σ) crosses it, and only there; the planes of other axes crossing it are knots
+    of its curve."""
     mesh = load(shared_mesh("fandisk"))
     lat = random_lattice(mesh, (2, 2, 2), (6, 6, 6), amplitude=0.03, seed=5)
     r = core.deform(mesh, lat, patches="region")
     cm, g = r.cut, r.groups
-    obl = oblique_axes(g.a, g.b)
+    obl = g.a != 0  # the axes whose planes cut each group
     # the groups on each edge: its loop corners
     pair_obl = np.zeros((r.edges.count, 3), dtype=bool)
     corner_loop = np.repeat(np.arange(r.loops.count), np.diff(r.loops.offsets))
@@ -121,7 +132,7 @@ def test_edges_split_only_at_oblique_planes_and_carry_knots_at_the_others():
         lo, hi = np.minimum(a[:, axis], b[:, axis]), np.maximum(a[:, axis], b[:, axis])
         inside = (br[None, :] > lo[:, None]) & (br[None, :] < hi[:, None])
         n = inside.sum(axis=1)
-        assert not np.any(n[pair_obl[:, axis]]), "an oblique plane crosses an edge's interior"
+        assert not np.any(n[pair_obl[:, axis]]), "a cutting plane crosses an edge's interior"
         for e in np.nonzero(n)[0].tolist():
             crossing_t[e].extend(((br[inside[e]] - a[e, axis]) / (b[e, axis] - a[e, axis])).tolist())
     for e, ts in enumerate(crossing_t):
@@ -143,13 +154,15 @@ def test_region_mode_has_fewer_faces_and_the_same_solid(tmp_path):
     assert reg.statistics()["patch_mode"] == "region" and box.statistics()["patch_mode"] == "box"
 
 
-def test_planes_with_a_zero_normal_component_are_one_surface():
-    """A region whose normal has a zero component has no oblique planes at all."""
+def test_planes_with_a_zero_normal_component_are_slabs_of_one_axis():
+    """A region whose normal has a zero component has no oblique planes: its faces are
+    the slabs of its σ axis (5 spans of 7 degree-2 points), each with the other
+    axis's 4 planes as interior v-knots."""
     v = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.8], [0.0, 1.0, 0.8]])
     mesh = load(v, [[0, 1, 2], [0, 2, 3]])
     lat = random_lattice(mesh, (2, 2, 2), (7, 7, 7), amplitude=0.03, seed=1)
     r = core.deform(mesh, lat, patches="region")
-    assert r.groups.count == 1 and r.face_count == 1
-    assert len(r.groups.u_knots.values) + len(r.groups.v_knots.values) > 4
+    assert r.groups.count == 5 and r.face_count == 5
+    assert len(r.groups.u_knots.values) == 0 and len(r.groups.v_knots.values) == 5 * 4
     smp = sampling.sample_mesh(r, 1000, per_polygon=2)
     assert sampling.patch_deviation(r, smp).max() <= TOL * mesh.diagonal

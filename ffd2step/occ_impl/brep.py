@@ -4,21 +4,33 @@ One ``Geom_BezierSurface`` per coplanar group, a ``Geom_BSplineSurface`` where t
 group has interior knots (region mode, issue 8); one face per outer loop, trimmed by
 degree-1 ``Geom2d_BezierCurve`` pcurves on [0, 1] (``Geom2d_Line`` would be
 arc-length parameterized and break SameParameter); one edge per boundary segment
-carrying its exact ``Geom_BezierCurve`` (``Geom_BSplineCurve`` across knot planes),
-shared by both faces with a pcurve on each; one vertex per mesh vertex. Nothing is sewn or approximated: the pcurve
-composed with the surface *is* the edge curve, so SameParameter holds exactly.
+carrying its exact ``Geom_BezierCurve``, shared by both faces with a pcurve on each;
+one vertex per mesh vertex. Nothing is sewn or approximated: the pcurve composed
+with the surface *is* the edge curve, so SameParameter holds exactly.
+
+A segment that crosses knot planes (region mode) is several edges, split where it
+crosses them and where its line crosses an interior knot line of either face: each
+edge is then one Bézier piece, polynomial on both faces. Open CASCADE's default
+integration (``BRepGProp::VolumeProperties``/``SurfaceProperties``, what FreeCAD,
+CadQuery and build123d report; ``BRepGProp_Gauss::Compute`` without an epsilon)
+integrates each edge of a face with one Gauss rule over the whole edge parameter and,
+at each of its points, one rule over u from the face's u-minimum, splitting at no
+knot: it is exact only where both integrands are polynomial, so no edge may cross a
+knot line, and no face may hold an interior u-knot (the core cuts the regions there).
 
 Each component of the mesh becomes one shell, closed ones a solid.
 """
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
 from OCP.BRep import BRep_Builder
 from OCP.Geom import Geom_BezierCurve, Geom_BezierSurface, Geom_BSplineCurve, Geom_BSplineSurface
 from OCP.Geom2d import Geom2d_BezierCurve
+from OCP.GeomConvert import GeomConvert_BSplineCurveToBezierCurve
 from OCP.gp import gp_Pnt, gp_Pnt2d
 from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
 from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
@@ -35,7 +47,8 @@ from OCP.TopoDS import (
 )
 
 from ..core import CoreResult
-from ..tolerances import OCC_CONFUSION
+from ..errors import InternalError
+from ..tolerances import KNOT_MERGE, OCC_CONFUSION, SNAP_ABS_FACTOR
 
 
 @dataclass
@@ -130,10 +143,67 @@ def segment_2d(p0, p1) -> Geom2d_BezierCurve:
     return Geom2d_BezierCurve(_SEGMENT)
 
 
+def _knot_line_crossings(p0, p1, u_knots: np.ndarray, v_knots: np.ndarray) -> np.ndarray:
+    """Parameters t in (0, 1) where the segment p0 -> p1 (in a face's (u, v)) crosses
+    the face's interior knot lines u = u_knots or v = v_knots."""
+    out = []
+    for c, ks in ((0, u_knots), (1, v_knots)):
+        d = p1[c] - p0[c]
+        if len(ks) and d != 0:
+            out.append((ks - p0[c]) / d)
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def _split_parameters(knots: np.ndarray, extra: np.ndarray, curve, min_length: float) -> list[float]:
+    """The edge's split parameters: its curve's knots, then the other crossings at
+    least KNOT_MERGE (parameter) and ``min_length`` (chord) from every split and end."""
+    ts = [0.0, *knots.tolist(), 1.0]
+    for t in np.sort(extra).tolist():
+        i = bisect.bisect(ts, t)
+        if i == 0 or i == len(ts) or t - ts[i - 1] <= KNOT_MERGE or ts[i] - t <= KNOT_MERGE:
+            continue
+        p = curve.Value(t)
+        if p.Distance(curve.Value(ts[i - 1])) < min_length or p.Distance(curve.Value(ts[i])) < min_length:
+            continue
+        ts.insert(i, t)
+    return ts
+
+
+def _bezier_pieces(curve, knots: np.ndarray, ts: list[float]) -> list:
+    """The edge curve (with interior ``knots``) on [ts[k], ts[k+1]] as Bézier curves on
+    [0, 1] (``ts`` holds the knots, so every piece is one polynomial)."""
+    if len(knots) == 0:
+        arcs, bounds = [curve], [0.0, 1.0]
+    else:
+        conv = GeomConvert_BSplineCurveToBezierCurve(curve)  # works on a copy
+        arcs = [conv.Arc(i) for i in range(1, conv.NbArcs() + 1)]
+        bounds = [0.0, *knots.tolist(), 1.0]
+        if len(arcs) != len(bounds) - 1:
+            raise InternalError(f"an edge curve has {len(arcs)} Bézier arcs for {len(knots)} interior knots")
+    out = []
+    k = 0
+    for arc, a0, a1 in zip(arcs, bounds[:-1], bounds[1:]):
+        while k + 1 < len(ts) and ts[k + 1] <= a1:
+            t0, t1 = ts[k], ts[k + 1]
+            if t0 == a0 and t1 == a1:
+                out.append(arc)
+            else:
+                poles = TColgp_Array1OfPnt(1, arc.NbPoles())
+                arc.Poles(poles)
+                piece = Geom_BezierCurve(poles)
+                piece.Segment((t0 - a0) / (a1 - a0), (t1 - a0) / (a1 - a0))
+                out.append(piece)
+            k += 1
+    if len(out) != len(ts) - 1:
+        raise InternalError("an edge's split parameters do not hold its curve's knots")
+    return out
+
+
 def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
     """Build the B-rep of a core result: shared vertices, shared exact edges, faces, shells, solids."""
     bb = BRep_Builder()
     edges = result.edges
+    groups = result.groups
     images = result.vertex_images
 
     vertex: dict[tuple[int, int], TopoDS_Vertex] = {}  # (component, vertex id)
@@ -146,20 +216,6 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
             vertex[(comp, vid)] = v
         return v
 
-    occ_edges = []
-    for eid in range(edges.count):
-        comp = int(edges.component[eid])
-        a, b = (int(x) for x in edges.ends[eid])
-        e = TopoDS_Edge()
-        bb.MakeEdge(e, _curve(edges, eid), tolerance)
-        va, vb = get_vertex(comp, a), get_vertex(comp, b)
-        bb.Add(e, va.Oriented(TopAbs_FORWARD))
-        bb.Add(e, vb.Oriented(TopAbs_REVERSED))
-        bb.UpdateVertex(va, 0.0, e, tolerance)
-        bb.UpdateVertex(vb, 1.0, e, tolerance)
-        bb.Range(e, 0.0, 1.0)
-        occ_edges.append(e)
-
     loops = result.loops
     uv = result.loop_uv.tolist()
     loop_edge = result.loop_edge.tolist()
@@ -170,7 +226,54 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
     for lid in np.lexsort((~loops.outer, loops.face)).tolist():
         face_loops[int(loops.face[lid])].append(lid)
 
-    surfaces = [_surface(result.groups, g) for g in range(result.groups.count)]
+    # where each segment's line crosses an interior knot line of a face on it
+    crossings: list[list[np.ndarray]] = [[] for _ in range(edges.count)]
+    for f, lids in enumerate(face_loops):
+        g = int(result.face_group[f])
+        uk, vk = groups.u_knots.of(g)[0], groups.v_knots.of(g)[0]
+        if len(uk) == 0 and len(vk) == 0:
+            continue
+        for lid in lids:
+            lo, hi = offs[lid], offs[lid + 1]
+            for c in range(lo, hi):
+                nxt = c + 1 if c + 1 < hi else lo
+                a, b = (uv[c], uv[nxt]) if loop_fwd[c] else (uv[nxt], uv[c])  # curve direction
+                crossings[loop_edge[c]].append(_knot_line_crossings(a, b, uk, vk))
+
+    # occ_edges[e]: the pieces of segment e, (edge, t0, t1) in curve direction
+    min_length = SNAP_ABS_FACTOR * tolerance
+    occ_edges = []
+    for eid in range(edges.count):
+        comp = int(edges.component[eid])
+        a, b = (int(x) for x in edges.ends[eid])
+        knots = edges.knots.of(eid)[0]
+        curve = _curve(edges, eid)
+        if len(knots) == 0 and not crossings[eid]:
+            ts, curves = [0.0, 1.0], [curve]
+        else:
+            extra = np.concatenate(crossings[eid]) if crossings[eid] else np.zeros(0)
+            ts = _split_parameters(knots, extra, curve, min_length)
+            curves = _bezier_pieces(curve, knots, ts)
+        verts = [get_vertex(comp, a)]
+        for cv in curves[:-1]:
+            v = TopoDS_Vertex()
+            bb.MakeVertex(v, cv.EndPoint(), tolerance)
+            verts.append(v)
+        verts.append(get_vertex(comp, b))
+        pieces = []
+        for k, cv in enumerate(curves):
+            e = TopoDS_Edge()
+            bb.MakeEdge(e, cv, tolerance)
+            va, vb = verts[k], verts[k + 1]
+            bb.Add(e, va.Oriented(TopAbs_FORWARD))
+            bb.Add(e, vb.Oriented(TopAbs_REVERSED))
+            bb.UpdateVertex(va, 0.0, e, tolerance)
+            bb.UpdateVertex(vb, 1.0, e, tolerance)
+            bb.Range(e, 0.0, 1.0)
+            pieces.append((e, ts[k], ts[k + 1]))
+        occ_edges.append(pieces)
+
+    surfaces = [_surface(groups, g) for g in range(groups.count)]
     faces = []
     for f, lids in enumerate(face_loops):
         g = int(result.face_group[f])
@@ -182,13 +285,18 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
             lo, hi = offs[lid], offs[lid + 1]
             for c in range(lo, hi):
                 nxt = c + 1 if c + 1 < hi else lo
-                e = occ_edges[loop_edge[c]]
-                if loop_fwd[c]:
-                    bb.UpdateEdge(e, segment_2d(uv[c], uv[nxt]), face, tolerance)
-                    bb.Add(wire, e.Oriented(TopAbs_FORWARD))
+                pieces = occ_edges[loop_edge[c]]
+                fwd = loop_fwd[c]
+                p0, p1 = (uv[c], uv[nxt]) if fwd else (uv[nxt], uv[c])  # curve direction
+                if len(pieces) == 1:
+                    bb.UpdateEdge(pieces[0][0], segment_2d(p0, p1), face, tolerance)
                 else:
-                    bb.UpdateEdge(e, segment_2d(uv[nxt], uv[c]), face, tolerance)
-                    bb.Add(wire, e.Oriented(TopAbs_REVERSED))
+                    d = (p1[0] - p0[0], p1[1] - p0[1])
+                    at = [p0, *((p0[0] + t * d[0], p0[1] + t * d[1]) for _, _, t in pieces[:-1]), p1]
+                    for k, (e, _, _) in enumerate(pieces):
+                        bb.UpdateEdge(e, segment_2d(at[k], at[k + 1]), face, tolerance)
+                for e, _, _ in pieces if fwd else pieces[::-1]:
+                    bb.Add(wire, e.Oriented(TopAbs_FORWARD if fwd else TopAbs_REVERSED))
             wire.Closed(True)
             bb.Add(face, wire)
         faces.append(face)

@@ -53,10 +53,23 @@ def is_valid(shape: TopoDS_Shape) -> bool:
 
 
 def free_edge_count(shape: TopoDS_Shape) -> int:
-    """Edges bounding exactly one face (none for a closed shell)."""
+    """Edges bounding exactly one face (none for a closed shell). A seam (an edge
+    the one face uses twice, as a sphere's or cylinder's) and a degenerate edge (a
+    sphere's pole, a point with a pcurve) are not free."""
     amap = TopTools_IndexedDataMapOfShapeListOfShape()
     TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, amap)
-    return sum(1 for i in range(1, amap.Extent() + 1) if amap.FindFromIndex(i).Size() == 1)
+    free = 0
+    for i in range(1, amap.Extent() + 1):
+        edge = TopoDS.Edge_s(amap.FindKey(i))
+        if BRep_Tool.Degenerated_s(edge):
+            continue
+        uses = list(amap.FindFromIndex(i))
+        first = uses[0] if uses else None
+        if first is None or any(not f.IsSame(first) for f in uses):
+            continue  # shared by two or more faces (or by none: not a face's edge)
+        if len(uses) == 1 and not BRep_Tool.IsClosed_s(edge, TopoDS.Face_s(first)):
+            free += 1
+    return free
 
 
 def area_volume(shape: TopoDS_Shape, eps: float | None = None) -> tuple[float, float]:

@@ -5,20 +5,28 @@ silently return False before ``STEPControl_Controller.Init_s()`` and refuse bad
 values. The product name is set on the model's ``StepBasic_Product`` entities
 (``write.step.product.name`` would get a counter appended), and the header gets a
 fixed timestamp so that the same input gives a byte-identical file.
+
+Open CASCADE's messages (its default printer writes them to stdout, in colour) are
+captured while a file is read or written (:func:`occ_messages`) and summarized in
+the error they explain; nothing reaches the terminal.
 """
 
 from __future__ import annotations
 
 import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
 
 from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.Interface import Interface_Static
-from OCP.Message import Message, Message_Gravity
+from OCP.Message import Message, Message_Gravity, Message_PrinterOStream
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Controller, STEPControl_Reader, STEPControl_Writer
 from OCP.TCollection import TCollection_HAsciiString
+from OCP.TColStd import TColStd_SequenceOfAsciiString
 from OCP.TopAbs import TopAbs_COMPOUND
 from OCP.TopoDS import TopoDS_Iterator, TopoDS_Shape
 
@@ -49,6 +57,20 @@ class Unit(StrEnum):
         return {"mm": "MM", "m": "M", "in": "INCH"}[self.value]
 
 
+#: The length unit names ``STEPControl_Reader.FileUnits`` gives (lower-cased): SI
+#: units by prefix and "metre", conversion-based ones by the name in the file.
+FILE_UNIT_NAMES = {
+    "millimetre": Unit.MM,
+    "millimeter": Unit.MM,
+    "mm": Unit.MM,
+    "metre": Unit.M,
+    "meter": Unit.M,
+    "m": Unit.M,
+    "inch": Unit.IN,
+    "in": Unit.IN,
+}
+
+
 #: The header timestamp of every file: fixed, so output is reproducible.
 TIMESTAMP = "2000-01-01T00:00:00"
 
@@ -62,6 +84,53 @@ def _init() -> None:
         for printer in Message.DefaultMessenger_s().Printers():
             printer.SetTraceLevel(Message_Gravity.Message_Fail)
         _initialised = True
+
+
+class MessageLog:
+    """The Open CASCADE failure messages of one :func:`occ_messages` block, filled on exit."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def summary(self, fallback: str) -> str:
+        """The first message, cleaned of OCCT's stars, with a count of the others."""
+        if not self.lines:
+            return fallback
+        first = self.lines[0]
+        more = len(self.lines) - 1
+        return first + (f" (and {more} more message{'s' if more > 1 else ''})" if more else "")
+
+
+@contextmanager
+def occ_messages() -> Iterator[MessageLog]:
+    """Send Open CASCADE's messages to a temporary file instead of its printers (the
+    default one writes to stdout with colour codes) for the duration of the block;
+    the yielded log holds the failure messages, one line each, after it."""
+    _init()
+    messenger = Message.DefaultMessenger_s()
+    saved = list(messenger.Printers())
+    fd, name = tempfile.mkstemp(prefix="ffd2step-occ-", suffix=".log")
+    os.close(fd)
+    log = MessageLog()
+    printer = Message_PrinterOStream(name, False, Message_Gravity.Message_Fail)
+    printer.SetToColorize(False)
+    messenger.ChangePrinters().Clear()
+    messenger.AddPrinter(printer)
+    try:
+        yield log
+    finally:
+        printer.Close()
+        messenger.RemovePrinter(printer)
+        for p in saved:
+            messenger.AddPrinter(p)
+        try:
+            text = Path(name).read_text(errors="replace")
+        finally:
+            os.unlink(name)
+        for line in text.splitlines():
+            line = " ".join(line.strip().strip("*").split())
+            if line:
+                log.lines.append(line)
 
 
 def set_static(name: str, value: str | int) -> None:
@@ -92,9 +161,10 @@ def write_step(
     set_static("write.surfacecurve.mode", 1)  # keep pcurves (DESIGN: FreeCAD needs them)
     set_static("write.precision.mode", 0)
     writer = STEPControl_Writer()
-    status = writer.Transfer(shape, STEPControl_AsIs)
+    with occ_messages() as log:
+        status = writer.Transfer(shape, STEPControl_AsIs)
     if status != IFSelect_RetDone:
-        raise OccError(f"STEP transfer failed ({status.name})")
+        raise OccError(f"STEP transfer failed ({log.summary(status.name)})")
     model = writer.Model()
     name = TCollection_HAsciiString(product_name)
     # one product per part, and one for the assembly of a compound's parts; each comes
@@ -118,9 +188,10 @@ def write_step(
     header.SetTimeStamp(TCollection_HAsciiString(TIMESTAMP))
     header.SetOriginatingSystem(TCollection_HAsciiString(f"ffd2step {__version__}"))
     header.SetAuthorValue(1, TCollection_HAsciiString(""))
-    status = writer.Write(str(path))
+    with occ_messages() as log:
+        status = writer.Write(str(path))
     if status != IFSelect_RetDone:
-        raise OccError(f"writing {path} failed ({status.name})")
+        raise OccError(f"writing {path} failed ({log.summary(status.name)})")
 
 
 def _children(shape: TopoDS_Shape) -> int:
@@ -133,26 +204,59 @@ def _children(shape: TopoDS_Shape) -> int:
 
 def read_step(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> TopoDS_Shape:
     """Read a STEP file; coordinates come back in ``unit``."""
-    unit = Unit(unit)
+    return read_step_as(path, unit)[0]
+
+
+def read_step_as(path: str | os.PathLike, unit: Unit | str | None = None) -> tuple[TopoDS_Shape, Unit]:
+    """Read a STEP file -> (shape, the unit of its coordinates).
+
+    ``unit`` None reads it in the unit the file declares; another unit scales the
+    shape into that one on transfer (OCCT's ``xstep.cascade.unit``).
+    """
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise InputError(f"{path}: no such file")
-    set_static("xstep.cascade.unit", unit.occ_name)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a STEP file")
+    _init()
     reader = STEPControl_Reader()
-    status = reader.ReadFile(str(path))
+    with occ_messages() as log:
+        status = reader.ReadFile(str(path))
     if status != IFSelect_RetDone:
-        raise InputError(f"{path}: not a readable STEP file ({status.name})")
-    if reader.TransferRoots() == 0:
-        raise InputError(f"{path}: the STEP file holds no shape")
-    return reader.OneShape()
+        raise InputError(f"{path}: not a readable STEP file ({log.summary(status.name)})")
+    unit = file_unit(reader, path) if unit is None else Unit(unit)
+    set_static("xstep.cascade.unit", unit.occ_name)
+    with occ_messages() as log:
+        roots = reader.TransferRoots()
+    if roots == 0:
+        raise InputError(f"{path}: the STEP file holds no shape ({log.summary('nothing transferred')})")
+    return reader.OneShape(), unit
+
+
+def file_unit(reader: STEPControl_Reader, path: str | os.PathLike) -> Unit:
+    """The length unit a read (not yet transferred) STEP file declares; mm if none."""
+    lengths, angles, solid_angles = (TColStd_SequenceOfAsciiString() for _ in range(3))
+    reader.FileUnits(lengths, angles, solid_angles)
+    names = list(dict.fromkeys(lengths.Value(i).ToCString() for i in range(1, lengths.Length() + 1)))
+    if not names:
+        return Unit.MM
+    known = [FILE_UNIT_NAMES.get(n.strip().lower()) for n in names]
+    if None in known:
+        bad = names[known.index(None)]
+        raise InputError(f"{path}: the file's length unit '{bad}' is none of mm, m, in: name one to read it in")
+    if len(set(known)) > 1:
+        raise InputError(f"{path}: the file declares several length units ({', '.join(names)}): name one to read it in")
+    return known[0]  # type: ignore[return-value]
 
 
 def product_names(path: str | os.PathLike) -> list[str]:
     """The names of the products in a STEP file."""
     _init()
     reader = STEPControl_Reader()
-    if reader.ReadFile(str(path)) != IFSelect_RetDone:
-        raise InputError(f"{path}: not a readable STEP file")
+    with occ_messages() as log:
+        status = reader.ReadFile(str(path))
+    if status != IFSelect_RetDone:
+        raise InputError(f"{path}: not a readable STEP file ({log.summary(status.name)})")
     model = reader.StepModel()
     out = []
     for i in range(1, model.NbEntities() + 1):

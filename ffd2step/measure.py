@@ -9,11 +9,11 @@ sub-polygons cut by every knot plane (the paper's Sect. 3.2), each inside one bo
 The area integrand ``|R_s × R_t|`` is smooth inside a box, and the same rule with a
 few more points gets it to rounding.
 
-Why not Open CASCADE: its default integration (``BRepGProp.VolumeProperties``, which
-FreeCAD's ``Volume`` and CadQuery's and build123d's ``volume`` use) applies one Gauss
-rule across a B-spline face's interior knots, so the region mode's faces (issue 8)
-are measured only to about 1e-5 there; the adaptive variant is exact but some
-20 ms per face.
+Why not Open CASCADE: it measures the B-rep, which this must check; and its default
+integration (``BRepGProp.VolumeProperties``, which FreeCAD's ``Volume`` and CadQuery's
+and build123d's ``volume`` use) splits at no knot, so it is exact only on faces and
+edges built to be polynomial pieces for it (``docs/design.md``, "Open CASCADE facts");
+the adaptive variant is exact on any face but some 20 ms per face.
 """
 
 from __future__ import annotations

@@ -29,8 +29,10 @@ from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
 from .verify import CheckReport, check_shape
 
-#: progress(stage, fraction): called as each stage starts, with the share (0 to 1)
-#: of the whole job's stages done by then.
+#: progress(stage, fraction): called as each stage starts, and again within a stage
+#: as parts of it end (the end of building the B-rep, each Open CASCADE step of
+#: writing and reading STEP), with the share (0 to 1) of the whole job done by then
+#: (:func:`fraction_at`: the stages weighted by :data:`STAGE_WEIGHTS`).
 Progress = Callable[[str, float], None]
 
 #: The stages of a conversion and its STEP write, in order.
@@ -45,8 +47,35 @@ STAGES = (
 )
 
 
-def _stage(progress: Progress, stage: str) -> None:
-    progress(stage, STAGES.index(stage) / len(STAGES))
+#: Each stage's typical share of a conversion's time: ms per output face, the
+#: median over cow, fandisk and rocker-arm in ``docs/benchmarks.md`` ("Conversion
+#: cost per face"; reading the mesh and its check: the rest of the total). Only
+#: the ratios matter: they make the progress percentage and its estimate of the
+#: time left track the clock (writing and reading STEP are four fifths of it).
+STAGE_WEIGHTS = {
+    "reading mesh": 0.02,
+    "checking the input": 0.02,
+    "exact deformation": 0.03,
+    "building B-rep": 0.09,
+    "writing STEP": 0.41,
+    "reading back": 1.01,
+    "checking": 0.29,
+}
+
+
+def fraction_at(stage: str, within: float = 0.0) -> float:
+    """The share of the whole job done once ``within`` (0 to 1) of ``stage`` is."""
+    before = sum(STAGE_WEIGHTS[s] for s in STAGES[: STAGES.index(stage)])
+    return (before + within * STAGE_WEIGHTS[stage]) / sum(STAGE_WEIGHTS.values())
+
+
+def _stage(progress: Progress, stage: str, within: float = 0.0) -> None:
+    progress(stage, fraction_at(stage, within))
+
+
+def _within(progress: Progress, stage: str) -> Callable[[float], None]:
+    """The callback for the share done within ``stage`` (:mod:`.occ_impl.step`)."""
+    return lambda share: _stage(progress, stage, share)
 
 
 def _quiet(stage: str, fraction: float) -> None:
@@ -160,13 +189,21 @@ class Conversion:
         with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
-            write_step(self.shape, tmp, name or self.name, schema, unit, file_name=path.name)
+            write_step(
+                self.shape,
+                tmp,
+                name or self.name,
+                schema,
+                unit,
+                file_name=path.name,
+                progress=_within(progress, "writing STEP"),
+            )
             t1 = time.perf_counter()
             self.timings["step_write"] = t1 - t0
             report = None
             if verify:
                 _stage(progress, "reading back")
-                shape = read_step(tmp, unit)
+                shape = read_step(tmp, unit, _within(progress, "reading back"))
                 t2 = time.perf_counter()
                 self.timings["reload"] = t2 - t1
                 _stage(progress, "checking")
@@ -255,6 +292,7 @@ def convert(
     t2 = time.perf_counter()
     _stage(progress, "building B-rep")
     built = build(result)
+    _stage(progress, "building B-rep", 1.0)
     t3 = time.perf_counter()
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
     return Conversion(result, built, name, timings, health, crossing)

@@ -23,6 +23,7 @@ import traceback
 from pathlib import Path
 
 from . import __version__
+from .batch import MESH_SUFFIXES
 from .errors import Ffd2stepError, InputError, InternalError, VerificationError
 
 EXAMPLES = """\
@@ -49,6 +50,8 @@ examples:
   ffd2step convert part.stl -o vertex.step --twist z:30 --method vertex     # baseline: vertices moved only
   ffd2step convert part.stl -o fine.step --method uniform --levels 3        # baseline: 3 subdivisions first
   ffd2step convert part.obj -o part.step --bend x:30 --require-solid        # exit 1 unless all closed solids
+  ffd2step convert meshes/ extra.stl -o out/ -j 2 --twist z:30 --report x   # out/<stem>.step and .json each
+  ffd2step convert a.stl b.obj -o out/ --json                               # one JSON line per mesh on stdout
 """
 
 LATTICE_EXAMPLES = """\
@@ -82,14 +85,10 @@ DEFORMATION_HELP = {
     "noise": ("AMPLITUDE[:SEED]", "move every control point at random, up to AMPLITUDE x box diagonal per coordinate"),
 }
 
-#: The new lattice's shape when neither a lattice file nor the option gives it.
-DEFAULT_DEGREE = (2, 2, 2)
-DEFAULT_POINTS = (4, 4, 4)
-DEFAULT_MARGIN = 0.0
-#: Subdivisions for ``--method uniform`` when ``--levels`` is not given.
-DEFAULT_LEVELS = 2
-#: At most this many open components are named one by one in the notes.
-LISTED_OPEN_COMPONENTS = 5
+#: Progress shows an estimate of the time left once this share of the job is done.
+ETA_AFTER = 0.05
+#: The progress bar's width in characters.
+BAR = 8
 #: Exit code for a closed stdout, as a shell reports a process killed by SIGPIPE.
 EXIT_PIPE = 128 + int(getattr(signal, "SIGPIPE", 13))
 
@@ -185,13 +184,34 @@ def build_parser() -> argparse.ArgumentParser:
         )
 
     p = command("convert", "deform a mesh exactly and write STEP", CONVERT_EXAMPLES)
-    p.add_argument("mesh", metavar="MESH", help="the mesh: an STL, OBJ, PLY, OFF or GLB file")
+    p.add_argument(
+        "mesh",
+        metavar="MESH",
+        nargs="+",
+        help="the mesh: an STL, OBJ, PLY, OFF or GLB file; several, or a directory (its mesh files: "
+        f"{', '.join(MESH_SUFFIXES)}), convert each into OUTDIR",
+    )
     p.add_argument(
         "-o",
         "--output",
         required=True,
-        metavar="OUT.step",
-        help="the STEP file to write (whole or not at all; NAME.invalid.step if a check fails)",
+        metavar="OUT.step|OUTDIR",
+        help="the STEP file to write (whole or not at all; NAME.invalid.step if a check fails); with several "
+        "meshes or a directory (or OUTDIR/ with a trailing slash), an existing directory that gets "
+        "OUTDIR/<stem>.step per mesh",
+    )
+    p.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="with several meshes: convert N at once, each in its own process (default: the number of cores)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="with several meshes: one JSON line per mesh on stdout (mesh, output, status, faces, solids, "
+        "seconds, error) instead of the summary on stderr",
     )
     _add_lattice_options(p, "--lattice")
     p.add_argument(
@@ -226,7 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--report",
         metavar="REPORT.json",
-        help="also write counts, notes, checks and timings as JSON (together with the STEP file, or neither)",
+        help="also write counts, notes, checks and timings as JSON (together with the STEP file, or neither); "
+        "with several meshes OUTDIR/<stem>.json per mesh instead (the value is then not used)",
     )
     p.add_argument("--no-verify", action="store_true", help="skip reading the file back and checking it")
     p.add_argument(
@@ -288,25 +309,36 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class Progress:
-    """A one-line stage display on stderr, only on a terminal and without --quiet."""
+    """A one-line display on stderr of the stage, the share of the whole job done
+    and, once more than :data:`ETA_AFTER` of it is, the time left at the pace so
+    far: only on a terminal and without --quiet."""
 
     def __init__(self, enabled: bool):
         self.enabled = enabled and sys.stderr.isatty()
         self.start = time.perf_counter()
+        self.fraction = 0.0
+        self.width = 0
 
     def __call__(self, stage: str, fraction: float) -> None:
         if not self.enabled:
             return
+        self.fraction = max(self.fraction, min(1.0, fraction))  # never backwards
         elapsed = time.perf_counter() - self.start
-        done = min(8, round(8 * fraction))
-        bar = "#" * done + "." * (8 - done)
-        sys.stderr.write(f"\r[{bar}] {stage:<20} {elapsed:6.1f}s")
+        done = min(BAR, int(BAR * self.fraction))
+        bar = "#" * done + "." * (BAR - done)
+        left = ""
+        if ETA_AFTER < self.fraction < 1.0:
+            left = f", about {elapsed * (1.0 - self.fraction) / self.fraction:.0f}s left"
+        line = f"[{bar}] {int(100 * self.fraction):3d}% {stage:<20} {elapsed:5.1f}s{left}"
+        sys.stderr.write("\r" + line.ljust(self.width))
         sys.stderr.flush()
+        self.width = max(self.width, len(line))
 
     def done(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\r" + " " * 44 + "\r")
+        if self.enabled and self.width:
+            sys.stderr.write("\r" + " " * self.width + "\r")
             sys.stderr.flush()
+            self.width = 0
 
 
 def _say(args, text: str) -> None:
@@ -317,38 +349,17 @@ def _say(args, text: str) -> None:
 def _make_lattice(args, mesh):
     """The lattice a command's options describe: a lattice file's (``--lattice`` as
     it is, ``--from`` then DEFORMATIONS) or a new one over ``mesh``'s box."""
-    from .deform import apply_all, parse
+    from .batch import make_lattice
 
-    deformations = [parse(kind, text) for kind, text in (getattr(args, "deformations", None) or [])]
-    fixed, source = getattr(args, "lattice", None), getattr(args, "source", None)
-    shaped = [f"--{name}" for name in ("degree", "points", "margin") if getattr(args, name, None) is not None]
-    if fixed or source:
-        if shaped:
-            many = len(shaped) > 1
-            raise InputError(
-                f"{' and '.join(shaped)} {'describe' if many else 'describes'} a new lattice: "
-                f"{'they' if many else 'it'} cannot be combined with {'--lattice' if fixed else '--from'}, "
-                "which gives the lattice"
-            )
-        from .lattice_file import read_lattice
-
-        if fixed:
-            if deformations:
-                raise InputError(
-                    "--lattice cannot be combined with deformation options (deform the file's lattice first: "
-                    "ffd2step lattice --from LATTICE.json -o NEW.json DEFORMATIONS)"
-                )
-            return read_lattice(fixed)
-        return apply_all(read_lattice(source), deformations)
-    from .api import default_lattice
-
-    lat = default_lattice(
+    return make_lattice(
         mesh,
-        tuple(args.degree or DEFAULT_DEGREE),
-        tuple(args.points or DEFAULT_POINTS),
-        DEFAULT_MARGIN if args.margin is None else args.margin,
+        fixed=getattr(args, "lattice", None),
+        source=getattr(args, "source", None),
+        degree=args.degree,
+        points=args.points,
+        margin=args.margin,
+        deformations=getattr(args, "deformations", None) or [],
     )
-    return apply_all(lat, deformations)
 
 
 def _check_paths(inputs: list[tuple[str, str | None]], outputs: list[tuple[str, str | None]]) -> None:
@@ -374,169 +385,162 @@ def _check_samples(args) -> None:
         raise InputError(f"--samples must be at least 1, not {args.samples}")
 
 
-def _topology_notes(mesh) -> tuple[list[str], list[str]]:
-    """What the mesh's open components and its non-manifold edges become: (notes on
-    open components, notes on edges shared by more than two polygons)."""
-    import numpy as np
+def _convert_options(args):
+    from .batch import ConvertOptions
 
-    from . import polygons as pg
+    return ConvertOptions(
+        lattice=args.lattice,
+        degree=None if args.degree is None else tuple(args.degree),
+        points=None if args.points is None else tuple(args.points),
+        margin=args.margin,
+        deformations=tuple(getattr(args, "deformations", None) or ()),
+        frames=args.frames,
+        patches=args.patches,
+        method=args.method,
+        levels=args.levels,
+        schema=args.schema,
+        unit=args.unit,
+        name=args.name,
+        verify=not args.no_verify,
+        allow_folded=args.allow_folded,
+        require_solid=args.require_solid,
+        samples=args.samples,
+    )
 
-    edges = pg.directed_edges(mesh.indices, mesh.offsets)
-    _, inverse, count = np.unique(pg.edge_keys(edges, len(mesh.vertices)), return_inverse=True, return_counts=True)
-    uses = count[inverse.ravel()]  # per corner: how many polygons its edge has
-    component = mesh.component[pg.polygon_of_corner(mesh.offsets)]
-    boundary = np.bincount(component[uses == 1], minlength=mesh.closed.size)
-    notes: list[str] = []
-    open_components = np.nonzero(~mesh.closed)[0].tolist()
-    for c in open_components[:LISTED_OPEN_COMPONENTS]:
-        b = int(boundary[c])
-        if b:
-            why = f"{b} boundary edge{'s' if b != 1 else ''}"
-        else:
-            why = "no boundary edge, but not every edge joins two of its polygons in opposite directions"
-        notes.append(f"component {c} is open: {why}, it becomes a shell, not a solid")
-    rest = open_components[LISTED_OPEN_COMPONENTS:]
-    if rest:
-        notes.append(
-            f"{len(rest)} more components are open ({int(boundary[rest].sum())} boundary edges): "
-            "each becomes a shell, not a solid"
-        )
-    shared = int((count > 2).sum())
-    if not shared:
-        return notes, []
-    return notes, [
-        f"{shared} edge{'s are' if shared != 1 else ' is'} shared by more than two polygons (non-manifold): "
-        "the components meeting there stay separate"
-    ]
+
+def _is_batch(args) -> bool:
+    """Several meshes, a directory of them, or an output directory written as one
+    (``-o OUTDIR/``; one mesh with ``-o`` an existing directory is refused, as before)."""
+    return len(args.mesh) > 1 or Path(args.mesh[0]).is_dir() or args.output.endswith(("/", os.sep))
 
 
 def cmd_convert(args) -> int:
-    from . import api
-    from .atomic import OutputSet
-    from .mesh import load
-
     _check_samples(args)
     if args.levels is not None and args.method != "uniform":
         raise InputError(f"--levels only applies to --method uniform (the method is {args.method})")
     if args.levels is not None and args.levels < 0:
         raise InputError(f"--levels must be 0 or more, not {args.levels}")
+    if _is_batch(args):
+        return _convert_batch(args)
+    if args.jobs is not None or args.json:
+        given = " and ".join(o for o, v in (("-j", args.jobs is not None), ("--json", args.json)) if v)
+        raise InputError(f"{given} apply to several meshes, converted into a directory (-o OUTDIR)")
+    from .batch import convert_file
+
+    mesh = args.mesh[0]
     _check_paths(
-        [("mesh", args.mesh), ("--lattice file", args.lattice)],
+        [("mesh", mesh), ("--lattice file", args.lattice)],
         [("-o", args.output), ("--report", args.report)],
     )
-    t0 = time.perf_counter()
     progress = Progress(not args.quiet)
-    progress("reading mesh", 0.0)  # before the library's own first stage
-    mesh = load(args.mesh)
-    open_notes, shared_notes = _topology_notes(mesh)
-    mesh.report.notes.extend(open_notes + shared_notes)  # so that the report's notes hold them too
-    lattice = _make_lattice(args, mesh)
-    result = api.convert(
-        mesh,
-        lattice,
-        frames=args.frames,
-        patches=args.patches,
-        method=args.method,
-        levels=DEFAULT_LEVELS if args.levels is None else args.levels,
-        name=args.name or Path(args.mesh).stem,
-        progress=progress,
-    )
-    if mesh.report.notes:  # once the input is known to convert: a refused input gets its one error line only
+
+    def notify(kind: str, text: str) -> None:
         progress.done()
-    for note in mesh.report.notes:
-        _say(args, f"ffd2step: note: {note}")
-    if result.input_self_intersections:
-        progress.done()
-        _say(
-            args,
-            f"ffd2step: warning: the input mesh intersects itself ({result.input_self_intersections} pairs of "
-            "triangles cross); so does the result, and CAD checks (FreeCAD's check(True)) will say so",
+        _say(args, f"ffd2step: {kind}: {text}")
+
+    try:
+        outcome = convert_file(
+            mesh, args.output, _convert_options(args), report_path=args.report, progress=progress, notify=notify
         )
-    if result.folded and (args.allow_folded or args.no_verify):
+    finally:
         progress.done()
-        _say(
-            args,
-            f"ffd2step: warning: the lattice folds the mesh over (Jacobian determinant down to "
-            f"{result.fold_min_jacobian:.3g}); the result intersects itself",
-        )
-    out = Path(args.output)
-    invalid = out.with_name(out.stem + ".invalid.step")
-    failure = None
-    with OutputSet() as outputs:
-        # the library writes, checks and names the file inside a temporary directory
-        # beside the target; it and the report are renamed together at the end
-        step = outputs.directory(out, ".tmp.step") / out.name
-        try:
-            check = result.write_step(
-                step,
-                schema=args.schema,
-                unit=args.unit,
-                verify=not args.no_verify,
-                samples=args.samples,
-                allow_folded=args.allow_folded,
-                progress=progress,
-            )
-        except VerificationError as exc:
-            check = result.check
-            failure = f"verification failed: {out}: the read-back check failed ({'; '.join(exc.failures)})"
-            step = step.with_name(step.stem + ".invalid.step")
-        progress.done()
-        stats = result.statistics()
-        solid_each = bool(mesh.closed.all()) and stats["solids"] == mesh.closed.size
-        if failure is None and args.require_solid and not solid_each:
-            why = "; ".join(open_notes) or f"{stats['solids']} solids for {mesh.closed.size} components"
-            failure = f"--require-solid: {out}: not one closed solid per component ({why})"
-        total = time.perf_counter() - t0
-        stats["timings_s"]["total"] = total
-        step_bytes = step.stat().st_size if step.exists() else None
-        report = {
-            **stats,
-            "valid": None if check is None else check.valid,
-            "max_deviation": None if check is None else check.max_deviation,
-            "bbox_diagonal": result.core.image_diagonal,
-            "step_bytes": step_bytes,
-            "checks": None if check is None else check.as_dict(),
-            "verified": failure is None and check is not None,
-            "solid_per_component": solid_each,
-            "frames": args.frames,
-            "schema": args.schema,
-            "unit": args.unit,
-            "lattice": {
-                "degree": list(result.lattice.degree),
-                "points": list(result.lattice.counts),
-                "folded": result.folded,
-                "on_the_mesh": None if result.health is None else result.health.as_dict(),
-            },
-        }
-        if step.exists():
-            outputs.move(step, out if failure is None else invalid)
-        if args.report:
-            try:
-                outputs.file(args.report).write_text(json.dumps(report, indent=1) + "\n")
-            except OSError as exc:
-                raise InputError(
-                    f"{args.report}: cannot write the report ({exc.strerror}); {out} is not written either"
-                ) from None
-        outputs.commit()
-    if failure is not None:
-        kept = f"; kept as {invalid}" if step_bytes is not None else ""
-        print(f"ffd2step: {failure}{kept}", file=sys.stderr)
-        return 1
+    if outcome.code:
+        print(f"ffd2step: {outcome.error}", file=sys.stderr)
+        return outcome.code
     if not args.quiet:
-        dev = "not checked" if check is None else f"max deviation {_deviation(check)}"
-        valid = "unchecked" if check is None else ("valid" if check.valid else "INVALID")
+        report = outcome.report or {}
+        checks = report.get("checks")
+        dev = "not checked" if checks is None else f"max deviation {_deviation_of(checks)}"
+        valid = "unchecked" if checks is None else ("valid" if report["valid"] else "INVALID")
         print(
-            f"wrote {args.output}: {stats['faces']} faces on {stats['patches']} patches, "
-            f"{stats['solids']} solid(s), {stats['shells']} shell(s), {valid}, {dev}, "
-            f"{(step_bytes or 0) / 1e3:.1f} kB in {total:.1f} s",
+            f"wrote {args.output}: {report['faces']} faces on {report['patches']} patches, "
+            f"{report['solids']} solid(s), {report['shells']} shell(s), {valid}, {dev}, "
+            f"{(report['step_bytes'] or 0) / 1e3:.1f} kB in {outcome.seconds:.1f} s",
             file=sys.stderr,
         )
     return 0
 
 
+def _outcome_line(outcome) -> str:
+    """One mesh's line as it finishes: ``ok NAME.step: ...`` or ``FAILED MESH: why``."""
+    if outcome.code:
+        return f"FAILED {Path(outcome.mesh).name}: {outcome.error}"
+    report = outcome.report or {}
+    valid = "unchecked" if report.get("checks") is None else ("valid" if report.get("valid") else "INVALID")
+    solids = f"{outcome.solids} solid{'' if outcome.solids == 1 else 's'}"
+    return f"ok {Path(outcome.output or '').name}: {outcome.faces} faces, {solids}, {valid}, {outcome.seconds:.1f} s"
+
+
+def _outcome_table(outcomes, seconds: float) -> list[str]:
+    """The final table, one row per mesh, and a line with the totals."""
+    rows = [("mesh", "faces", "solids", "seconds", "status")]
+    for o in outcomes:
+        rows.append(
+            (
+                Path(o.mesh).name,
+                "-" if o.faces is None else str(o.faces),
+                "-" if o.solids is None else str(o.solids),
+                f"{o.seconds:.1f}",
+                o.status,
+            )
+        )
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    lines = [
+        "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))) for row in rows
+    ]
+    ok = sum(1 for o in outcomes if o.code == 0)
+    rate = f", {60 * len(outcomes) / seconds:.2f} meshes per minute" if seconds > 0 else ""
+    lines.append(f"{ok} of {len(outcomes)} meshes converted in {seconds:.1f} s{rate}")
+    return lines
+
+
+def _convert_batch(args) -> int:
+    from .batch import convert_many, mesh_files, plan
+
+    if args.name:
+        raise InputError("--name names one mesh's product: it cannot be given with several meshes")
+    meshes = mesh_files(args.mesh)
+    jobs = plan(meshes, args.output, reports=bool(args.report))
+    _check_paths(
+        [("mesh", str(m)) for m in meshes] + [("--lattice file", args.lattice)],
+        [("-o", str(out)) for _, out, _ in jobs] + [("--report", str(rep)) for _, _, rep in jobs if rep],
+    )
+    progress = Progress(not args.quiet and not args.json)
+    done: list = []
+    t0 = time.perf_counter()
+    progress(f"0/{len(jobs)} meshes", 0.0)
+
+    def finished(outcome) -> None:
+        done.append(outcome)
+        progress.done()
+        if args.json:
+            print(json.dumps(outcome.as_dict()), flush=True)
+        elif outcome.code or not args.quiet:
+            print(_outcome_line(outcome), file=sys.stderr, flush=True)
+        progress(f"{len(done)}/{len(jobs)} meshes", len(done) / len(jobs))
+
+    try:
+        outcomes = convert_many(jobs, _convert_options(args), workers=args.jobs, on_done=finished)
+    except KeyboardInterrupt:
+        progress.done()
+        written = sum(1 for o in done if o.output)
+        print(f"ffd2step: interrupted; {written} of {len(jobs)} meshes written", file=sys.stderr)
+        return 130
+    progress.done()
+    if not args.json and not args.quiet:
+        for line in _outcome_table(outcomes, time.perf_counter() - t0):
+            print(line, file=sys.stderr)
+    return max((o.code for o in outcomes), default=0)
+
+
 def _deviation(check, unit: str = "") -> str:
     unit = f" {unit}" if unit else ""
     return f"{check.max_deviation:.2g}{unit} ({check.max_deviation / check.bbox_diagonal:.1e} of diagonal)"
+
+
+def _deviation_of(checks: dict) -> str:
+    """:func:`_deviation` of a check report's dictionary (a report's ``checks``)."""
+    return f"{checks['max_deviation']:.2g} ({checks['max_deviation'] / checks['bbox_diagonal']:.1e} of diagonal)"
 
 
 def cmd_lattice(args) -> int:
@@ -575,21 +579,29 @@ def cmd_verify(args) -> int:
         [("STEP file", args.step), ("mesh", args.mesh), ("lattice file", args.lattice)],
         [("--report", args.report)],
     )
-    mesh = load(args.mesh)
-    lattice = read_lattice(args.lattice)
-    health = image_health(mesh, lattice, core.check_inside(mesh, lattice))
-    if health.collapsed:
-        raise InputError(f"the lattice collapses input polygon {health.collapse_polygon}: its image has no area")
-    result = core.deform(mesh, lattice, args.frames, args.patches)
-    shape, unit = read_step_as(args.step, args.unit)
-    rep = check_shape(
-        shape,
-        result,
-        samples=args.samples,
-        tolerance=args.tolerance,
-        health=health,
-        allow_folded=args.allow_folded,
-    )
+    progress = Progress(not args.quiet)
+    try:
+        progress("reading mesh", 0.0)
+        mesh = load(args.mesh)
+        lattice = read_lattice(args.lattice)
+        progress("exact deformation", 1 / 4)
+        health = image_health(mesh, lattice, core.check_inside(mesh, lattice))
+        if health.collapsed:
+            raise InputError(f"the lattice collapses input polygon {health.collapse_polygon}: its image has no area")
+        result = core.deform(mesh, lattice, args.frames, args.patches)
+        progress("reading the file", 2 / 4)
+        shape, unit = read_step_as(args.step, args.unit, lambda share: progress("reading the file", (2 + share) / 4))
+        progress("checking", 3 / 4)
+        rep = check_shape(
+            shape,
+            result,
+            samples=args.samples,
+            tolerance=args.tolerance,
+            health=health,
+            allow_folded=args.allow_folded,
+        )
+    finally:
+        progress.done()
     if args.report:
         atomic_write_text(args.report, json.dumps({**rep.as_dict(), "unit": unit.value}, indent=1) + "\n")
     if rep.passed:
@@ -608,8 +620,14 @@ def cmd_info(args) -> int:
     from .occ_impl import facts
     from .occ_impl.step import read_step_as
 
-    shape, unit = read_step_as(args.step, args.unit)
-    f = facts(shape)
+    progress = Progress(True)
+    try:
+        progress("reading the file", 0.0)
+        shape, unit = read_step_as(args.step, args.unit, lambda share: progress("reading the file", share / 2))
+        progress("checking", 1 / 2)
+        f = facts(shape)
+    finally:
+        progress.done()
     u = unit.value
     if args.json:
         print(json.dumps({**f.as_dict(), "unit": u}, indent=1))

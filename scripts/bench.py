@@ -775,6 +775,11 @@ def main() -> None:
         help=f"comma-separated sections to run ({', '.join(SECTIONS)}); others are kept from the existing JSON",
     )
     ap.add_argument("--render", action="store_true", help="only rewrite the Markdown and README from the JSON")
+    ap.add_argument(
+        "--readme-rows",
+        action="store_true",
+        help="re-measure only the README summary's rows (methods on its meshes at 6x8x6), keeping the others",
+    )
     args = ap.parse_args()
     out = Path(args.out)
     repeat = args.repeat or (3 if args.quick else 5)
@@ -782,6 +787,16 @@ def main() -> None:
     data = json.loads(old.read_text()) if old.exists() else {}
     if args.render:
         out.write_text(markdown(data))
+        update_readme(data)
+        print(out)
+        return
+    if args.readme_rows:
+        fresh = bench_methods(README_MESHES, [((2, 2, 2), (6, 8, 6))])
+        keys = {(r["mesh"], tuple(r["points"])) for r in fresh}
+        data["methods"] = [r for r in data.get("methods", []) if (r["mesh"], tuple(r["points"])) not in keys] + fresh
+        data.setdefault("measured", {})["methods"] = f"{data['measured'].get('methods', '')}; README rows {time.strftime('%Y-%m-%d')}"
+        out.write_text(markdown(data))
+        out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
         update_readme(data)
         print(out)
         return

@@ -9,13 +9,18 @@ fixed timestamp so that the same input gives a byte-identical file.
 Open CASCADE's messages (its default printer writes them to stdout, in colour) are
 captured while a file is read or written (:func:`occ_messages`) and summarized in
 the error they explain; nothing reaches the terminal.
+
+Progress: OCP binds ``Message_ProgressIndicator`` without a constructor (``TypeError:
+No constructor defined`` on a Python subclass), so OCCT's own progress ranges cannot
+reach Python. Writing and reading report instead after each of their Open CASCADE
+steps (transfer, file; file, transfer) to an optional ``progress(fraction)`` callback.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
@@ -70,6 +75,13 @@ FILE_UNIT_NAMES = {
     "in": Unit.IN,
 }
 
+
+#: progress(fraction): the share (0 to 1) of a write or read done so far.
+StepProgress = Callable[[float], None]
+
+#: The share of a write that its transfer to a STEP model is, and of a read that
+#: parsing the file is (the rest: writing the file, transferring the shapes).
+FIRST_STEP_SHARE = 0.5
 
 #: The header timestamp of every file: fixed, so output is reproducible.
 TIMESTAMP = "2000-01-01T00:00:00"
@@ -151,9 +163,11 @@ def write_step(
     schema: Schema | str = Schema.AP214,
     unit: Unit | str = Unit.MM,
     file_name: str | None = None,
+    progress: StepProgress | None = None,
 ) -> None:
     """Write ``shape`` to ``path`` (the caller handles temporary names and renames);
-    ``file_name`` is the name recorded in the header (default: ``path``'s)."""
+    ``file_name`` is the name recorded in the header (default: ``path``'s);
+    ``progress`` hears after the transfer and after the file is written."""
     schema, unit = Schema(schema), Unit(unit)
     set_static("write.step.schema", schema.occ_name)
     set_static("write.step.unit", unit.occ_name)
@@ -165,6 +179,8 @@ def write_step(
         status = writer.Transfer(shape, STEPControl_AsIs)
     if status != IFSelect_RetDone:
         raise OccError(f"STEP transfer failed ({log.summary(status.name)})")
+    if progress is not None:
+        progress(FIRST_STEP_SHARE)
     model = writer.Model()
     name = TCollection_HAsciiString(product_name)
     # one product per part, and one for the assembly of a compound's parts; each comes
@@ -192,6 +208,8 @@ def write_step(
         status = writer.Write(str(path))
     if status != IFSelect_RetDone:
         raise OccError(f"writing {path} failed ({log.summary(status.name)})")
+    if progress is not None:
+        progress(1.0)
 
 
 def _children(shape: TopoDS_Shape) -> int:
@@ -202,16 +220,21 @@ def _children(shape: TopoDS_Shape) -> int:
     return n
 
 
-def read_step(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> TopoDS_Shape:
+def read_step(
+    path: str | os.PathLike, unit: Unit | str = Unit.MM, progress: StepProgress | None = None
+) -> TopoDS_Shape:
     """Read a STEP file; coordinates come back in ``unit``."""
-    return read_step_as(path, unit)[0]
+    return read_step_as(path, unit, progress)[0]
 
 
-def read_step_as(path: str | os.PathLike, unit: Unit | str | None = None) -> tuple[TopoDS_Shape, Unit]:
+def read_step_as(
+    path: str | os.PathLike, unit: Unit | str | None = None, progress: StepProgress | None = None
+) -> tuple[TopoDS_Shape, Unit]:
     """Read a STEP file -> (shape, the unit of its coordinates).
 
     ``unit`` None reads it in the unit the file declares; another unit scales the
-    shape into that one on transfer (OCCT's ``xstep.cascade.unit``).
+    shape into that one on transfer (OCCT's ``xstep.cascade.unit``). ``progress``
+    hears after the file is parsed and after its shapes are transferred.
     """
     path = Path(path)
     if not path.exists():
@@ -224,12 +247,16 @@ def read_step_as(path: str | os.PathLike, unit: Unit | str | None = None) -> tup
         status = reader.ReadFile(str(path))
     if status != IFSelect_RetDone:
         raise InputError(f"{path}: not a readable STEP file ({log.summary(status.name)})")
+    if progress is not None:
+        progress(FIRST_STEP_SHARE)
     unit = file_unit(reader, path) if unit is None else Unit(unit)
     set_static("xstep.cascade.unit", unit.occ_name)
     with occ_messages() as log:
         roots = reader.TransferRoots()
     if roots == 0:
         raise InputError(f"{path}: the STEP file holds no shape ({log.summary('nothing transferred')})")
+    if progress is not None:
+        progress(1.0)
     return reader.OneShape(), unit
 
 

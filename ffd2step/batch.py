@@ -1,0 +1,479 @@
+"""Converting meshes: one file (:func:`convert_file`, what ``ffd2step convert MESH -o
+OUT.step`` does) or many at once in worker processes (:func:`convert_many`).
+
+The library never prints: notes and warnings go to a callback, each finished mesh
+of a batch to another. Workers are started with the "spawn" method (a forked child
+would inherit Open CASCADE's thread pool in an unusable state) and, on Linux, die
+with their parent, even when it is killed with SIGKILL.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import Ffd2stepError, InputError, InternalError, VerificationError
+from .mesh import MESH_SUFFIXES
+
+#: The new lattice's shape when neither a lattice file nor the option gives it.
+DEFAULT_DEGREE = (2, 2, 2)
+DEFAULT_POINTS = (4, 4, 4)
+DEFAULT_MARGIN = 0.0
+#: Subdivisions for ``--method uniform`` when ``--levels`` is not given.
+DEFAULT_LEVELS = 2
+#: At most this many open components are named one by one in the notes.
+LISTED_OPEN_COMPONENTS = 5
+#: prctl's option that sends the process a signal when its parent dies (linux/prctl.h).
+PR_SET_PDEATHSIG = 1
+
+#: Exit codes of a mesh's outcome, as the command line uses them.
+OK, FAILED, BAD_INPUT, INTERNAL = 0, 1, 2, 3
+STATUS = {OK: "ok", FAILED: "failed", BAD_INPUT: "bad input", INTERNAL: "internal error"}
+
+#: notify(kind, text): a note or warning about a mesh ("note" or "warning", one line).
+Notify = Callable[[str, str], None]
+
+
+def _quiet_progress(stage: str, fraction: float) -> None:
+    """The default progress callback: says nothing."""
+
+
+def _quiet_notify(kind: str, text: str) -> None:
+    """The default notes callback: says nothing."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConvertOptions:
+    """The options of ``convert`` that apply to every mesh.
+
+    lattice : a lattice file used as it is, or None for a new lattice over each
+        mesh's box (``degree``, ``points``, ``margin``; None: the defaults), then
+        ``deformations``, pairs (kind, text) as :func:`.deform.parse` takes them
+    """
+
+    lattice: str | None = None
+    degree: tuple[int, int, int] | None = None
+    points: tuple[int, int, int] | None = None
+    margin: float | None = None
+    deformations: tuple[tuple[str, str], ...] = ()
+    frames: str = "skew"
+    patches: str = "region"
+    method: str = "exact"
+    levels: int | None = None
+    schema: str = "AP214"
+    unit: str = "mm"
+    name: str | None = None
+    verify: bool = True
+    allow_folded: bool = False
+    require_solid: bool = False
+    samples: int = 2000
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeshOutcome:
+    """What became of one mesh.
+
+    code : 0 written and checked, 1 a check failed (the file kept as
+        ``NAME.invalid.step`` where it was written), 2 bad input, 3 internal error
+    output : the file written (the ``.invalid.step`` one on a failed check), or None
+    error : the one-line reason when ``code`` is not 0
+    report : the ``--report`` contents, None where the conversion did not get so far
+    """
+
+    mesh: str
+    output: str | None
+    code: int
+    faces: int | None = None
+    solids: int | None = None
+    seconds: float = 0.0
+    error: str | None = None
+    report: dict | None = None
+
+    @property
+    def status(self) -> str:
+        return STATUS[self.code]
+
+    def as_dict(self) -> dict:
+        """The JSON line of ``convert --json``."""
+        return {
+            "mesh": self.mesh,
+            "output": self.output,
+            "status": self.status,
+            "faces": self.faces,
+            "solids": self.solids,
+            "seconds": round(self.seconds, 3),
+            "error": self.error,
+        }
+
+
+def make_lattice(
+    mesh,
+    *,
+    fixed: str | None = None,
+    source: str | None = None,
+    degree: Sequence[int] | None = None,
+    points: Sequence[int] | None = None,
+    margin: float | None = None,
+    deformations: Iterable[tuple[str, str]] = (),
+):
+    """The lattice the options describe: a lattice file's (``fixed`` as it is,
+    ``source`` then the deformations) or a new one over ``mesh``'s box."""
+    from .deform import apply_all, parse
+
+    steps = [parse(kind, text) for kind, text in deformations]
+    shaped = [
+        f"--{name}" for name, value in (("degree", degree), ("points", points), ("margin", margin)) if value is not None
+    ]
+    if fixed or source:
+        if shaped:
+            many = len(shaped) > 1
+            raise InputError(
+                f"{' and '.join(shaped)} {'describe' if many else 'describes'} a new lattice: "
+                f"{'they' if many else 'it'} cannot be combined with {'--lattice' if fixed else '--from'}, "
+                "which gives the lattice"
+            )
+        from .lattice_file import read_lattice
+
+        if fixed:
+            if steps:
+                raise InputError(
+                    "--lattice cannot be combined with deformation options (deform the file's lattice first: "
+                    "ffd2step lattice --from LATTICE.json -o NEW.json DEFORMATIONS)"
+                )
+            return read_lattice(fixed)
+        return apply_all(read_lattice(source), steps)
+    from .api import default_lattice
+
+    lat = default_lattice(
+        mesh,
+        tuple(degree or DEFAULT_DEGREE),
+        tuple(points or DEFAULT_POINTS),
+        DEFAULT_MARGIN if margin is None else margin,
+    )
+    return apply_all(lat, steps)
+
+
+def topology_notes(mesh) -> tuple[list[str], list[str]]:
+    """What the mesh's open components and its non-manifold edges become: (notes on
+    open components, notes on edges shared by more than two polygons)."""
+    import numpy as np
+
+    from . import polygons as pg
+
+    edges = pg.directed_edges(mesh.indices, mesh.offsets)
+    _, inverse, count = np.unique(pg.edge_keys(edges, len(mesh.vertices)), return_inverse=True, return_counts=True)
+    uses = count[inverse.ravel()]  # per corner: how many polygons its edge has
+    component = mesh.component[pg.polygon_of_corner(mesh.offsets)]
+    boundary = np.bincount(component[uses == 1], minlength=mesh.closed.size)
+    notes: list[str] = []
+    open_components = np.nonzero(~mesh.closed)[0].tolist()
+    for c in open_components[:LISTED_OPEN_COMPONENTS]:
+        b = int(boundary[c])
+        if b:
+            why = f"{b} boundary edge{'s' if b != 1 else ''}"
+        else:
+            why = "no boundary edge, but not every edge joins two of its polygons in opposite directions"
+        notes.append(f"component {c} is open: {why}, it becomes a shell, not a solid")
+    rest = open_components[LISTED_OPEN_COMPONENTS:]
+    if rest:
+        notes.append(
+            f"{len(rest)} more components are open ({int(boundary[rest].sum())} boundary edges): "
+            "each becomes a shell, not a solid"
+        )
+    shared = int((count > 2).sum())
+    if not shared:
+        return notes, []
+    return notes, [
+        f"{shared} edge{'s are' if shared != 1 else ' is'} shared by more than two polygons (non-manifold): "
+        "the components meeting there stay separate"
+    ]
+
+
+def convert_file(
+    mesh_path: str | os.PathLike,
+    output: str | os.PathLike,
+    options: ConvertOptions,
+    *,
+    report_path: str | os.PathLike | None = None,
+    progress: Callable[[str, float], None] = _quiet_progress,
+    notify: Notify = _quiet_notify,
+) -> MeshOutcome:
+    """Convert one mesh file to ``output`` (and its report to ``report_path``, both
+    or neither), as ``ffd2step convert`` does. A failed check or ``require_solid``
+    returns code 1 (the file kept as ``NAME.invalid.step``); bad input raises.
+    The caller has checked the paths (:func:`.atomic.check_writable`)."""
+    from . import api
+    from .atomic import OutputSet
+    from .mesh import load
+
+    t0 = time.perf_counter()
+    progress("reading mesh", 0.0)  # before the library's own first stage
+    mesh = load(mesh_path)
+    open_notes, shared_notes = topology_notes(mesh)
+    mesh.report.notes.extend(open_notes + shared_notes)  # so that the report's notes hold them too
+    lattice = make_lattice(
+        mesh,
+        fixed=options.lattice,
+        degree=options.degree,
+        points=options.points,
+        margin=options.margin,
+        deformations=options.deformations,
+    )
+    result = api.convert(
+        mesh,
+        lattice,
+        frames=options.frames,
+        patches=options.patches,
+        method=options.method,
+        levels=DEFAULT_LEVELS if options.levels is None else options.levels,
+        name=options.name or Path(mesh_path).stem,
+        progress=progress,
+    )
+    for note in mesh.report.notes:  # once the input is known to convert: a refused input gets its error only
+        notify("note", note)
+    if result.input_self_intersections:
+        notify(
+            "warning",
+            f"the input mesh intersects itself ({result.input_self_intersections} pairs of "
+            "triangles cross); so does the result, and CAD checks (FreeCAD's check(True)) will say so",
+        )
+    if result.folded and (options.allow_folded or not options.verify):
+        notify(
+            "warning",
+            f"the lattice folds the mesh over (Jacobian determinant down to "
+            f"{result.fold_min_jacobian:.3g}); the result intersects itself",
+        )
+    out = Path(output)
+    invalid = out.with_name(out.stem + ".invalid.step")
+    failure = None
+    with OutputSet() as outputs:
+        # the library writes, checks and names the file inside a temporary directory
+        # beside the target; it and the report are renamed together at the end
+        step = outputs.directory(out, ".tmp.step") / out.name
+        try:
+            check = result.write_step(
+                step,
+                schema=options.schema,
+                unit=options.unit,
+                verify=options.verify,
+                samples=options.samples,
+                allow_folded=options.allow_folded,
+                progress=progress,
+            )
+        except VerificationError as exc:
+            check = result.check
+            failure = f"verification failed: {out}: the read-back check failed ({'; '.join(exc.failures)})"
+            step = step.with_name(step.stem + ".invalid.step")
+        stats = result.statistics()
+        solid_each = bool(mesh.closed.all()) and stats["solids"] == mesh.closed.size
+        if failure is None and options.require_solid and not solid_each:
+            why = "; ".join(open_notes) or f"{stats['solids']} solids for {mesh.closed.size} components"
+            failure = f"--require-solid: {out}: not one closed solid per component ({why})"
+        total = time.perf_counter() - t0
+        stats["timings_s"]["total"] = total
+        step_bytes = step.stat().st_size if step.exists() else None
+        report = {
+            **stats,
+            "valid": None if check is None else check.valid,
+            "max_deviation": None if check is None else check.max_deviation,
+            "bbox_diagonal": result.core.image_diagonal,
+            "step_bytes": step_bytes,
+            "checks": None if check is None else check.as_dict(),
+            "verified": failure is None and check is not None,
+            "solid_per_component": solid_each,
+            "frames": options.frames,
+            "schema": options.schema,
+            "unit": options.unit,
+            "lattice": {
+                "degree": list(result.lattice.degree),
+                "points": list(result.lattice.counts),
+                "folded": result.folded,
+                "on_the_mesh": None if result.health is None else result.health.as_dict(),
+            },
+        }
+        written = None
+        if step.exists():
+            written = out if failure is None else invalid
+            outputs.move(step, written)
+        if report_path:
+            try:
+                outputs.file(report_path).write_text(json.dumps(report, indent=1) + "\n")
+            except OSError as exc:
+                raise InputError(
+                    f"{report_path}: cannot write the report ({exc.strerror}); {out} is not written either"
+                ) from None
+        outputs.commit()
+    if failure is not None and written is not None:
+        failure += f"; kept as {invalid}"
+    return MeshOutcome(
+        mesh=str(mesh_path),
+        output=None if written is None else str(written),
+        code=OK if failure is None else FAILED,
+        faces=stats["faces"],
+        solids=stats["solids"],
+        seconds=total,
+        error=failure,
+        report=report,
+    )
+
+
+def failure_of(exc: BaseException) -> tuple[int, str]:
+    """The code and the one line for an exception a conversion raised."""
+    if isinstance(exc, VerificationError):
+        return FAILED, f"verification failed: {exc}"
+    if isinstance(exc, InternalError):
+        return INTERNAL, f"internal error: {exc} (a bug in ffd2step: please report it with the input)"
+    if isinstance(exc, Ffd2stepError):
+        return BAD_INPUT, str(exc)
+    if isinstance(exc, OSError) and exc.strerror:  # the system refused (disk full, permissions): not a bug
+        where = f"{exc.filename}: " if exc.filename else ""
+        return BAD_INPUT, f"{where}{exc.strerror}"
+    return INTERNAL, f"internal error: {type(exc).__name__}: {exc}"
+
+
+#: True in a worker while it converts a mesh (:func:`_terminated`).
+_busy = False
+
+
+def _terminated(signum, frame):
+    """SIGTERM in a worker: interrupt a conversion (its temporaries are removed on the
+    way out, then the worker ends); an idle worker ends at once, quietly."""
+    if _busy:
+        raise KeyboardInterrupt
+    os._exit(128 + signum)
+
+
+def _worker_init(parent: int) -> None:
+    """In each worker: die with the parent (even on its SIGKILL); leave Ctrl-C to the
+    parent, which stops the workers with SIGTERM (:func:`_terminated`).
+
+    A parent that died before the prctl sends no signal, and the worker would wait
+    for work for ever (its siblings hold the queue open): it ends at once instead."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        if os.getppid() != parent:
+            os._exit(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _terminated)
+
+
+def _convert_job(job: tuple[str, str, str | None, ConvertOptions]) -> MeshOutcome:
+    """One mesh of a batch, in a worker: every failure becomes the outcome."""
+    global _busy
+    mesh, output, report, options = job
+    t0 = time.perf_counter()
+    _busy = True
+    try:
+        return convert_file(mesh, output, options, report_path=report)
+    except KeyboardInterrupt:  # the parent stopped the batch: the temporaries are gone by now
+        os._exit(128 + signal.SIGTERM)
+    except Exception as exc:
+        code, line = failure_of(exc)
+        return MeshOutcome(mesh=mesh, output=None, code=code, seconds=time.perf_counter() - t0, error=line)
+    finally:
+        _busy = False
+
+
+def default_jobs() -> int:
+    """The number of cores this process may run on."""
+    count = getattr(os, "process_cpu_count", None)
+    if count is not None:
+        return count() or 1
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def mesh_files(paths: Iterable[str | os.PathLike]) -> list[Path]:
+    """The meshes the arguments name: a file as it is, a directory's mesh files (by
+    their suffix, :data:`.mesh.MESH_SUFFIXES`), sorted by name."""
+    out: list[Path] = []
+    for given in paths:
+        path = Path(given)
+        if path.is_dir():
+            found = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in MESH_SUFFIXES)
+            if not found:
+                raise InputError(f"{path}: the directory holds no mesh file ({', '.join(MESH_SUFFIXES)})")
+            out.extend(found)
+        else:
+            out.append(path)
+    return out
+
+
+def plan(
+    meshes: Sequence[Path], out_dir: str | os.PathLike, *, reports: bool = False
+) -> list[tuple[Path, Path, Path | None]]:
+    """(mesh, OUT_DIR/<stem>.step, OUT_DIR/<stem>.json or None) per mesh; refuses an
+    output directory that is not one and two meshes of one stem."""
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        raise InputError(f"{out_dir}: -o must name an existing directory when converting several meshes")
+    if not os.access(out_dir, os.W_OK | os.X_OK):
+        raise InputError(f"{out_dir}: the output directory is not writable")
+    seen: dict[str, Path] = {}
+    for mesh in meshes:
+        if mesh.stem in seen:
+            raise InputError(
+                f"{seen[mesh.stem]} and {mesh}: both would be written to {out_dir / (mesh.stem + '.step')}"
+            )
+        seen[mesh.stem] = mesh
+    return [(m, out_dir / f"{m.stem}.step", out_dir / f"{m.stem}.json" if reports else None) for m in meshes]
+
+
+def convert_many(
+    jobs: Sequence[tuple[Path, Path, Path | None]],
+    options: ConvertOptions,
+    *,
+    workers: int | None = None,
+    on_done: Callable[[MeshOutcome], None] | None = None,
+) -> list[MeshOutcome]:
+    """Convert each (mesh, output, report or None) of ``jobs`` (:func:`plan`) in up to
+    ``workers`` processes at once (default: :func:`default_jobs`); ``on_done`` hears
+    of each mesh as it finishes. Returns the outcomes in the order of ``jobs``. An
+    interrupt stops every worker (each removes its temporaries) and is raised again."""
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from multiprocessing import get_context
+
+    if workers is not None and workers < 1:
+        raise InputError(f"-j must be at least 1, not {workers}")
+    count = max(1, min(workers or default_jobs(), len(jobs)))
+    outcomes: list[MeshOutcome | None] = [None] * len(jobs)
+    pool = ProcessPoolExecutor(
+        max_workers=count, mp_context=get_context("spawn"), initializer=_worker_init, initargs=(os.getpid(),)
+    )
+    try:
+        pending = {
+            pool.submit(_convert_job, (str(mesh), str(out), None if rep is None else str(rep), options)): n
+            for n, (mesh, out, rep) in enumerate(jobs)
+        }
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                n = pending.pop(future)
+                try:
+                    outcome = future.result()
+                except Exception as exc:  # the worker died (out of memory, killed)
+                    outcome = MeshOutcome(
+                        mesh=str(jobs[n][0]), output=None, code=INTERNAL, error=f"the worker process ended: {exc}"
+                    )
+                outcomes[n] = outcome
+                if on_done is not None:
+                    on_done(outcome)
+    except BaseException:
+        # pool._processes: the worker processes this pool started (no public handle)
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            if proc.is_alive():
+                proc.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    return [o for o in outcomes if o is not None]

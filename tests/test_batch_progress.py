@@ -1,0 +1,241 @@
+"""Many meshes at once (``convert A B DIR -o OUTDIR``) and progress on a terminal."""
+
+from __future__ import annotations
+
+import json
+import os
+import pty
+import re
+import select
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import SAMPLES
+
+from ffd2step import cli
+from ffd2step.api import STAGE_WEIGHTS, STAGES, fraction_at
+from ffd2step.batch import MeshOutcome, default_jobs, mesh_files, plan
+from ffd2step.errors import InputError
+
+BASE = [sys.executable, "-m", "ffd2step"]
+
+
+def run(*args, timeout=600):
+    return subprocess.run([*BASE, *map(str, args)], capture_output=True, text=True, timeout=timeout)
+
+
+def on_terminal(*args, timeout=600) -> tuple[int, str]:
+    """Run with stderr on a pseudo-terminal: (exit code, everything it showed)."""
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([*BASE, *map(str, args)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    seen = b""
+    deadline = time.monotonic() + timeout
+    try:
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([master], [], [], 1.0)
+            if ready:
+                try:
+                    chunk = os.read(master, 4096)
+                except OSError:  # the terminal's other end closed: the process ended
+                    break
+                if not chunk:
+                    break
+                seen += chunk
+            elif proc.poll() is not None:
+                break
+    finally:
+        os.close(master)
+    return proc.wait(timeout=60), seen.decode(errors="replace")
+
+
+def percents(text: str) -> list[int]:
+    return [int(p) for p in re.findall(r"\] +(\d+)% ", text)]
+
+
+@pytest.fixture
+def meshes(tmp_path) -> Path:
+    d = tmp_path / "in"
+    d.mkdir()
+    shutil.copy(SAMPLES / "cube.stl", d)
+    shutil.copy(SAMPLES / "bracket.obj", d)
+    (d / "notes.txt").write_text("not a mesh\n")
+    return d
+
+
+def test_batch_of_a_directory_and_a_file_as_json(tmp_path, meshes):
+    out = tmp_path / "out"
+    out.mkdir()
+    r = run(
+        "convert", meshes, SAMPLES / "sphere.stl", "-o", out, "-j", "2", "--json", "--twist", "z:20", "--report", "x"
+    )
+    assert r.returncode == 0, r.stderr
+    lines = [json.loads(line) for line in r.stdout.splitlines()]
+    assert sorted(Path(d["mesh"]).name for d in lines) == ["bracket.obj", "cube.stl", "sphere.stl"]
+    for d in lines:
+        assert set(d) == {"mesh", "output", "status", "faces", "solids", "seconds", "error"}
+        assert d["status"] == "ok" and d["error"] is None and d["solids"] == 1 and d["faces"] > 0
+    expected = [f"{s}.{e}" for s in ("bracket", "cube", "sphere") for e in ("json", "step")]
+    assert sorted(p.name for p in out.iterdir()) == expected
+    assert json.loads((out / "cube.json").read_text())["faces"] == 12
+    assert r.stderr == ""  # --json instead of the summary
+
+
+def test_batch_summary_lines_table_and_a_bad_mesh(tmp_path, meshes):
+    (meshes / "broken.obj").write_text("v 0 0 0\nf 1 2 3\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    r = run("convert", meshes, "-o", out, "-j", "1", "--no-verify")
+    assert r.returncode == 2, r.stderr
+    assert re.search(r"^ok cube\.step: 12 faces, 1 solid, unchecked, [\d.]+ s$", r.stderr, re.M), r.stderr
+    assert re.search(r"^FAILED broken\.obj: \S.*$", r.stderr, re.M), r.stderr
+    assert re.search(r"^mesh +faces +solids +seconds +status$", r.stderr, re.M), r.stderr
+    assert re.search(r"^broken\.obj +- +- +[\d.]+ +bad input$", r.stderr, re.M), r.stderr
+    assert "2 of 3 meshes converted" in r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["bracket.step", "cube.step"]
+
+
+def test_batch_refuses_before_any_work(tmp_path, meshes):
+    out = tmp_path / "out"
+    out.mkdir()
+    (tmp_path / "cube.obj").write_text((SAMPLES / "bracket.obj").read_text())
+    r = run("convert", meshes, tmp_path / "cube.obj", "-o", out)
+    assert r.returncode == 2 and "cube" in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
+    r = run("convert", SAMPLES / "cube.stl", SAMPLES / "bracket.obj", "-o", tmp_path / "absent")
+    assert r.returncode == 2 and "existing directory" in r.stderr, r.stderr
+    r = run("convert", SAMPLES / "cube.stl", "-o", tmp_path / "c.step", "--json")
+    assert r.returncode == 2 and "--json" in r.stderr, r.stderr
+    assert list(out.iterdir()) == [] and not (tmp_path / "c.step").exists()
+    r = run("convert", SAMPLES / "cube.stl", "-o", out)  # one mesh: a directory is refused, as before
+    assert r.returncode == 2 and "is a directory" in r.stderr, r.stderr
+    r = run("convert", SAMPLES / "cube.stl", "-o", f"{out}{os.sep}", "--no-verify", "--quiet")
+    assert r.returncode == 0 and r.stderr == "" and [p.name for p in out.iterdir()] == ["cube.step"], r.stderr
+
+
+def test_stage_weights_cover_the_stages_in_order():
+    assert list(STAGE_WEIGHTS) == list(STAGES)
+    shares = [fraction_at(s) for s in STAGES] + [fraction_at(STAGES[-1], 1.0)]
+    assert shares[0] == 0 and shares == sorted(shares) and shares[-1] == pytest.approx(1.0)
+
+
+def test_batch_helpers(tmp_path, meshes):
+    assert [p.name for p in mesh_files([meshes])] == ["bracket.obj", "cube.stl"]
+    assert default_jobs() >= 1
+    with pytest.raises(InputError, match="existing directory"):
+        plan(mesh_files([meshes]), tmp_path / "nowhere")
+    jobs = plan(mesh_files([meshes]), tmp_path, reports=True)
+    assert [(o.name, r.name) for _, o, r in jobs] == [("bracket.step", "bracket.json"), ("cube.step", "cube.json")]
+    o = MeshOutcome(mesh="m.obj", output=None, code=1, error="x")
+    assert o.status == "failed" and o.as_dict()["error"] == "x"
+
+
+def test_batch_exit_code_is_the_worst(monkeypatch, tmp_path, meshes):
+    import ffd2step.batch as batch
+
+    def fake(jobs, options, *, workers=None, on_done=None):
+        outs = [MeshOutcome(mesh=str(m), output=None, code=c, error="e") for (m, _, _), c in zip(jobs, (1, 2))]
+        for o in outs:
+            on_done(o)
+        return outs
+
+    monkeypatch.setattr(batch, "convert_many", fake)
+    assert cli.main(["convert", str(meshes), "-o", str(tmp_path), "--quiet"]) == 2
+
+
+def _group(pgid: int) -> list[int]:
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                if os.getpgid(int(entry)) == pgid:
+                    out.append(int(entry))
+            except ProcessLookupError:
+                pass
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")
+def test_workers_die_with_their_parent_on_sigkill(tmp_path, meshes):
+    out = tmp_path / "out"
+    out.mkdir()
+    proc = subprocess.Popen(
+        [*BASE, "convert", meshes, SAMPLES / "sphere.stl", "-o", out, "-j", "2", "--points", "6", "6", "6"],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 120
+    while len(_group(proc.pid)) < 3 and time.monotonic() < deadline:  # the parent and two workers
+        time.sleep(0.2)
+    assert len(_group(proc.pid)) >= 3
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 30
+    while _group(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _group(proc.pid) == []
+
+
+def test_progress_on_a_terminal_rises_within_stages(tmp_path):
+    code, seen = on_terminal("convert", SAMPLES / "sphere.stl", "-o", tmp_path / "s.step", "--twist", "z:20")
+    assert code == 0, seen
+    shown = percents(seen)
+    assert shown == sorted(shown) and shown[0] == 0, shown
+    within = {int(100 * fraction_at(s, 0.5)) for s in ("writing STEP", "reading back")}
+    assert within <= set(shown), (within, shown)  # parts of a stage, not only its start
+    assert "reading back" in seen and "checking" in seen and "about" in seen and "s left" in seen
+    assert "wrote " in seen
+
+
+def test_info_and_verify_show_progress_on_a_terminal(tmp_path):
+    step, lat = tmp_path / "c.step", tmp_path / "lat.json"
+    assert run("lattice", SAMPLES / "cube.stl", "-o", lat, "--twist", "z:20").returncode == 0
+    assert run("convert", SAMPLES / "cube.stl", "-o", step, "--lattice", lat).returncode == 0
+    code, seen = on_terminal("info", step)
+    assert code == 0 and "reading the file" in seen and 25 in percents(seen), seen
+    code, seen = on_terminal("verify", step, "--mesh", SAMPLES / "cube.stl", "--lattice", lat)
+    assert code == 0 and "checking" in seen and 62 in percents(seen), seen
+
+
+def test_nothing_of_progress_when_piped_or_quiet(tmp_path):
+    r = run("convert", SAMPLES / "cube.stl", "-o", tmp_path / "c.step", "--twist", "z:20")
+    assert r.returncode == 0 and "%" not in r.stderr and "\r" not in r.stderr, r.stderr
+    code, seen = on_terminal("convert", SAMPLES / "cube.stl", "-o", tmp_path / "d.step", "--quiet")
+    assert code == 0 and seen == "", seen
+    r = run("info", tmp_path / "c.step")
+    assert r.returncode == 0 and r.stderr == "" and "%" not in r.stdout
+
+
+def test_an_interrupted_batch_stops_every_worker_and_leaves_no_temporary(tmp_path):
+    from conftest import shared_mesh
+
+    out = tmp_path / "out"
+    out.mkdir()
+    proc = subprocess.Popen(
+        [*BASE, "convert", SAMPLES / "cube.stl", shared_mesh("cow"), "-o", out, "-j", "2"],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 300
+    while not (out / "cube.step").exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert (out / "cube.step").exists()
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.splitlines()[-1] == "ffd2step: interrupted; 1 of 2 meshes written", err
+    assert "Traceback" not in err
+    assert [p.name for p in out.iterdir()] == ["cube.step"]
+    deadline = time.monotonic() + 30
+    while _group(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _group(proc.pid) == []

@@ -794,7 +794,9 @@ def main() -> None:
         fresh = bench_methods(README_MESHES, [((2, 2, 2), (6, 8, 6))])
         keys = {(r["mesh"], tuple(r["points"])) for r in fresh}
         data["methods"] = [r for r in data.get("methods", []) if (r["mesh"], tuple(r["points"])) not in keys] + fresh
-        data.setdefault("measured", {})["methods"] = f"{data['measured'].get('methods', '')}; README rows {time.strftime('%Y-%m-%d')}"
+        data.setdefault("measured", {})["methods"] = (
+            f"{data['measured'].get('methods', '')}; README rows {time.strftime('%Y-%m-%d')}"
+        )
         out.write_text(markdown(data))
         out.with_suffix(".json").write_text(json.dumps(data, indent=1) + "\n")
         update_readme(data)

@@ -291,7 +291,7 @@ def convert(
         result = vertex_deform(pm, lattice, levels if method is Method.UNIFORM else 0)
     t2 = time.perf_counter()
     _stage(progress, "building B-rep")
-    built = build(result)
+    built = build(result, progress=_within(progress, "building B-rep"))
     _stage(progress, "building B-rep", 1.0)
     t3 = time.perf_counter()
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}

@@ -229,3 +229,14 @@ def test_progress_reports_each_stage_in_order(tmp_path):
     assert [s for s, _ in calls] == list(STAGES)
     fractions = [f for _, f in calls]
     assert fractions[0] == 0.0 and all(b > a for a, b in zip(fractions, fractions[1:])) and fractions[-1] < 1.0
+
+
+def test_progress_within_building_the_brep(samples_dir):
+    """Faces built are reported as they go, between the stage's start and end."""
+    from ffd2step.api import fraction_at
+
+    seen = []
+    ffd2step.convert(samples_dir / "sphere.stl", progress=lambda stage, f: seen.append((stage, f)))
+    inside = [f for s, f in seen if s == "building B-rep"]
+    lo, hi = fraction_at("building B-rep"), fraction_at("building B-rep", 1.0)
+    assert any(lo < f < hi for f in inside) and inside == sorted(inside)

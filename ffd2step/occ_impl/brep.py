@@ -199,8 +199,15 @@ def _bezier_pieces(curve, knots: np.ndarray, ts: list[float]) -> list:
     return out
 
 
-def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
-    """Build the B-rep of a core result: shared vertices, shared exact edges, faces, shells, solids."""
+#: Faces built between two progress reports.
+_PROGRESS_EVERY = 500
+
+
+def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -> BuiltShape:
+    """Build the B-rep of a core result: shared vertices, shared exact edges, faces, shells, solids.
+
+    progress : optional callable(share done, 0 to 1), called as edges and faces are made."""
+    report = progress or (lambda share: None)
     bb = BRep_Builder()
     edges = result.edges
     groups = result.groups
@@ -243,7 +250,10 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
     # occ_edges[e]: the pieces of segment e, (edge, t0, t1) in curve direction
     min_length = SNAP_ABS_FACTOR * tolerance
     occ_edges = []
+    total = edges.count + result.face_count
     for eid in range(edges.count):
+        if eid % _PROGRESS_EVERY == 0:
+            report(eid / total)
         comp = int(edges.component[eid])
         a, b = (int(x) for x in edges.ends[eid])
         knots = edges.knots.of(eid)[0]
@@ -276,6 +286,8 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION) -> BuiltShape:
     surfaces = [_surface(groups, g) for g in range(groups.count)]
     faces = []
     for f, lids in enumerate(face_loops):
+        if f % _PROGRESS_EVERY == 0:
+            report((edges.count + f) / total)
         g = int(result.face_group[f])
         face = TopoDS_Face()
         bb.MakeFace(face, surfaces[g], tolerance)

@@ -226,9 +226,12 @@ def test_progress_reports_each_stage_in_order(tmp_path):
     calls = []
     c = ffd2step.convert(ffd2step.load(unit_cube()), progress=lambda s, f: calls.append((s, f)))
     c.write_step(tmp_path / "c.step", progress=lambda s, f: calls.append((s, f)))
-    assert [s for s, _ in calls] == list(STAGES)
+    stages = [s for k, (s, _) in enumerate(calls) if k == 0 or calls[k - 1][0] != s]  # reports within a stage repeat it
+    assert stages == list(STAGES)
     fractions = [f for _, f in calls]
-    assert fractions[0] == 0.0 and all(b > a for a, b in zip(fractions, fractions[1:])) and fractions[-1] < 1.0
+    assert fractions[0] == 0.0 and all(b >= a for a, b in zip(fractions, fractions[1:])) and fractions[-1] < 1.0
+    starts = [f for k, (s, f) in enumerate(calls) if k == 0 or calls[k - 1][0] != s]
+    assert all(b > a for a, b in zip(starts, starts[1:]))
 
 
 def test_progress_within_building_the_brep(samples_dir):

@@ -304,6 +304,12 @@ def _split_unfit(vertices, indices, offsets, diag):
     out: list[np.ndarray] = []
     origin: list[int] = []
     bad = np.zeros(len(size), dtype=bool)
+    owners: dict[int, set] = {}  # edge key -> the polygons on it
+    for key, poly in zip(
+        pg.edge_keys(pg.directed_edges(indices, offsets), len(vertices)).tolist(),
+        pg.polygon_of_corner(offsets).tolist(),
+    ):
+        owners.setdefault(key, set()).add(poly)
     for f in big:  # only n-gons reach this loop (rare in practice, never triangles)
         ids = indices[offsets[f] : offsets[f + 1]]
         p = vertices[ids]
@@ -315,6 +321,8 @@ def _split_unfit(vertices, indices, offsets, diag):
             continue
         bad[f] = True
         tri = triangulate(p, n)
+        if len(ids) == 4 and not planar:
+            tri = _quad_around_shared_path(tri, ids, owners, int(f), len(vertices))
         out.append(ids[tri])
         origin.extend([int(f)] * len(tri))
     if not out:
@@ -328,6 +336,19 @@ def _split_unfit(vertices, indices, offsets, diag):
         int(bad.sum()),
         order,
     )
+
+
+def _quad_around_shared_path(tri: np.ndarray, ids: np.ndarray, owners: dict, me: int, nvert: int) -> np.ndarray:
+    """A non-planar quad has two triangulations. Where two of its consecutive edges
+    a-b-c are both shared with one other polygon (a folded pair, as in suzanne), the
+    diagonal a-c would be that polygon's diagonal too and make two coincident
+    triangles: the diagonal must leave from b."""
+    keys = pg.edge_keys(np.stack([ids, np.roll(ids, -1)], axis=1), nvert).tolist()  # edge k: corner k -> k+1
+    for k in range(4):
+        before, after = owners.get(keys[k - 1], set()) - {me}, owners.get(keys[k], set()) - {me}
+        if before & after:
+            return np.array([[k, (k + 1) % 4, (k + 2) % 4], [k, (k + 2) % 4, (k + 3) % 4]])
+    return tri
 
 
 def triangulate(points: np.ndarray, normal: np.ndarray) -> np.ndarray:

@@ -39,11 +39,15 @@ def run(tree: Path, mesh: Path, out: Path) -> dict:
     proc = subprocess.run(
         [sys.executable, "-c", ONE_RUN, str(mesh), str(out)],
         env={"PYTHONPATH": str(tree), "PATH": "/usr/bin:/bin"},
+        cwd=out.parent,  # not the checkout: "python -c" puts the working directory first on sys.path
         capture_output=True,
         text=True,
         check=True,
     )
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    row = json.loads(proc.stdout.strip().splitlines()[-1])
+    if not row["package"].startswith(str(tree)):
+        raise SystemExit(f"measured {row['package']}, not the tree {tree}")
+    return row
 
 
 def main() -> None:

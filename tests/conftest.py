@@ -94,3 +94,16 @@ def subdivided_volume(vertices: np.ndarray, triangles: np.ndarray, lattice: Latt
         v, f = trimesh.remesh.subdivide(v, f)
     w = lattice.evaluate(v)
     return float(np.einsum("ij,ij->i", w[f[:, 0]], np.cross(w[f[:, 1]], w[f[:, 2]])).sum() / 6.0)
+
+
+def processes_in_group(pgid: int) -> list[int]:
+    """The live processes of a process group (a conversion started in a session of its own)."""
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                if os.getpgid(int(entry)) == pgid:
+                    out.append(int(entry))
+            except ProcessLookupError:
+                pass
+    return out

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import SAMPLES
+from conftest import SAMPLES, processes_in_group
 
 from ffd2step import cli
 from ffd2step.api import STAGE_WEIGHTS, STAGES, fraction_at
@@ -147,18 +147,6 @@ def test_batch_exit_code_is_the_worst(monkeypatch, tmp_path, meshes):
     assert cli.main(["convert", str(meshes), "-o", str(tmp_path), "--quiet"]) == 2
 
 
-def _group(pgid: int) -> list[int]:
-    out = []
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                if os.getpgid(int(entry)) == pgid:
-                    out.append(int(entry))
-            except ProcessLookupError:
-                pass
-    return out
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")
 def test_workers_die_with_their_parent_on_sigkill(tmp_path, meshes):
     out = tmp_path / "out"
@@ -171,15 +159,15 @@ def test_workers_die_with_their_parent_on_sigkill(tmp_path, meshes):
         start_new_session=True,
     )
     deadline = time.monotonic() + 120
-    while len(_group(proc.pid)) < 3 and time.monotonic() < deadline:  # the parent and two workers
+    while len(processes_in_group(proc.pid)) < 3 and time.monotonic() < deadline:  # the parent and two workers
         time.sleep(0.2)
-    assert len(_group(proc.pid)) >= 3
+    assert len(processes_in_group(proc.pid)) >= 3
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
     deadline = time.monotonic() + 30
-    while _group(proc.pid) and time.monotonic() < deadline:
+    while processes_in_group(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert _group(proc.pid) == []
+    assert processes_in_group(proc.pid) == []
 
 
 def test_progress_on_a_terminal_rises_within_stages(tmp_path):
@@ -236,6 +224,6 @@ def test_an_interrupted_batch_stops_every_worker_and_leaves_no_temporary(tmp_pat
     assert "Traceback" not in err
     assert [p.name for p in out.iterdir()] == ["cube.step"]
     deadline = time.monotonic() + 30
-    while _group(proc.pid) and time.monotonic() < deadline:
+    while processes_in_group(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert _group(proc.pid) == []
+    assert processes_in_group(proc.pid) == []

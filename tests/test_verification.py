@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import SAMPLES, shared_mesh
+from conftest import SAMPLES, processes_in_group, shared_mesh
 
 import ffd2step
 from ffd2step import cli
@@ -140,18 +140,6 @@ def test_a_fold_away_from_the_mesh_is_no_fold(tmp_path):
     assert c.write_step(tmp_path / "ok.step").passed
 
 
-def _processes_in_group(pgid: int) -> list[int]:
-    out = []
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                if os.getpgid(int(entry)) == pgid:
-                    out.append(int(entry))
-            except ProcessLookupError:
-                pass
-    return out
-
-
 def test_sigkill_mid_check_leaves_no_process(tmp_path):
     """A CI timeout kills with SIGKILL: nothing of the conversion may keep running."""
     source = shared_mesh("fandisk")
@@ -176,7 +164,7 @@ def test_sigkill_mid_check_leaves_no_process(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
     time.sleep(1.0)
-    assert _processes_in_group(proc.pid) == []
+    assert processes_in_group(proc.pid) == []
 
 
 def test_areas_of_the_input_polygons_are_taken_before_triangulation():

@@ -29,7 +29,7 @@ from . import bspline, grouping, interpolation
 from . import polygons as pg
 from . import tolerances as tol
 from .bspline import Knots
-from .cutting import CutMesh, cut, snap_vertices
+from .cutting import CutMesh, cut
 from .errors import InputError, InternalError
 from .frames import FrameKind, Frames, make_frames
 from .lattice import Lattice
@@ -230,10 +230,10 @@ def deform(
     t0 = time.perf_counter()
     diag = mesh.diagonal
     snap = tol.snap_distance(diag)
-    vertices = snap_vertices(check_inside(mesh, lattice), lattice, snap)
+    vertices = check_inside(mesh, lattice)
     regions = grouping.coplanar_regions(vertices, mesh.indices, mesh.offsets, mesh.component, diag)
     region_mode = patches is PatchMode.REGION
-    crossings = _region_crossings(vertices, mesh, regions.region, lattice) if region_mode else None
+    crossings = _region_crossings(vertices, mesh, regions.region, lattice, snap) if region_mode else None
     fr_region = make_frames(regions.normal, lattice.degree, frames, crossings)
     # region mode: cut by the planes of every axis read off σ (the oblique ones and the
     # σ-only one), so that no face has interior u-knots: Open CASCADE's default
@@ -288,7 +288,7 @@ def deform(
     du = (rect[:, 1] - rect[:, 0])[:, None] * fr.a
     dv = (rect[:, 3] - rect[:, 2])[:, None] * fr.b
     if region_mode:
-        u_knots, v_knots = _surface_knots(lattice, corner, du, dv, fr.bidegree)
+        u_knots, v_knots = _surface_knots(lattice, corner, du, dv, fr.bidegree, snap)
     else:  # every plane cut: Bézier patches
         u_knots, v_knots = Knots.empty(ngroups), Knots.empty(ngroups)
     poles = _surface_poles(lattice, corner, du, dv, group_box, fr.bidegree, u_knots, v_knots)
@@ -309,7 +309,7 @@ def deform(
     )
 
     vertex_images = lattice.evaluate(cm.vertices)
-    edges, loop_edge, loop_forward = _edges(cm, bnd, ob, groups, lattice, vertex_images)
+    edges, loop_edge, loop_forward = _edges(cm, bnd, ob, groups, lattice, vertex_images, snap)
     t3 = time.perf_counter()
     timings["interpolation"] = t3 - t2
     return CoreResult(
@@ -332,8 +332,11 @@ def deform(
     )
 
 
-def _region_crossings(vertices: np.ndarray, mesh: PolygonMesh, region: np.ndarray, lattice: Lattice) -> np.ndarray:
-    """(r, 3) int: how many knot planes of each axis pass through each region's extent."""
+def _region_crossings(
+    vertices: np.ndarray, mesh: PolygonMesh, region: np.ndarray, lattice: Lattice, snap: float
+) -> np.ndarray:
+    """(r, 3) int: how many knot planes of each axis pass through each region's extent
+    (farther than ``snap`` inside it)."""
     nreg = int(region.max()) + 1
     corner_region = region[pg.polygon_of_corner(mesh.offsets)]
     p = vertices[mesh.indices]
@@ -344,33 +347,38 @@ def _region_crossings(vertices: np.ndarray, mesh: PolygonMesh, region: np.ndarra
     out = np.empty((nreg, 3), dtype=np.int64)
     for a in range(3):
         b = lattice.breakpoints(a)
-        out[:, a] = np.searchsorted(b, hi[:, a], side="left") - np.searchsorted(b, lo[:, a], side="right")
+        out[:, a] = np.searchsorted(b, hi[:, a] - snap, side="left") - np.searchsorted(b, lo[:, a] + snap, side="right")
     return np.maximum(out, 0)
 
 
-def _segment_knots(start, delta, degree_of_item, lattice: Lattice, select) -> Knots:
+def _segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: float) -> Knots:
     """Interior knots where the lines ``start + t delta``, t in (0, 1), cross the knot
     planes of the axes ``select`` (n, 3) bool allows, with multiplicity
-    ``degree - k_axis + 1`` (C^(k_axis - 1) there; see :mod:`.bspline`)."""
+    ``degree - k_axis + 1`` (C^(k_axis - 1) there; see :mod:`.bspline`). A plane
+    within ``snap`` of an end along its axis, or crossed closer than
+    ``CROSSING_FACTOR`` snap distances to an end, is not crossed: the cut counts that
+    end as on the plane (:mod:`.cutting`)."""
     n = len(start)
     items, ts, mults = [], [], []
     for a in range(3):
         rows = np.nonzero(select[:, a] & (delta[:, a] != 0))[0]
         end = start[rows, a] + delta[rows, a]
         lo, hi = np.minimum(start[rows, a], end), np.maximum(start[rows, a], end)
-        item, value = bspline.crossings(lo, hi, lattice.breakpoints(a))
+        item, value = bspline.crossings(lo + snap, hi - snap, lattice.breakpoints(a))
         r = rows[item]
-        items.append(r)
-        ts.append((value - start[r, a]) / delta[r, a])
-        mults.append(degree_of_item[r] - lattice.degree[a] + 1)
+        t = (value - start[r, a]) / delta[r, a]
+        keep = np.minimum(t, 1.0 - t) * np.linalg.norm(delta[r], axis=1) >= tol.CROSSING_FACTOR * snap
+        items.append(r[keep])
+        ts.append(t[keep])
+        mults.append(degree_of_item[r[keep]] - lattice.degree[a] + 1)
     return bspline.merge_knots(np.concatenate(items), np.concatenate(ts), np.concatenate(mults), n)
 
 
-def _surface_knots(lattice: Lattice, corner, du, dv, bidegree) -> tuple[Knots, Knots]:
+def _surface_knots(lattice: Lattice, corner, du, dv, bidegree, snap: float) -> tuple[Knots, Knots]:
     """Knots in u where the planes of σ-only coordinates cross, in v of τ-only ones
     (none for coordinates of oblique axes: those planes cut the region instead)."""
-    u_knots = _segment_knots(corner, du, bidegree[:, 0], lattice, dv == 0)
-    v_knots = _segment_knots(corner, dv, bidegree[:, 1], lattice, du == 0)
+    u_knots = _segment_knots(corner, du, bidegree[:, 0], lattice, dv == 0, snap)
+    v_knots = _segment_knots(corner, dv, bidegree[:, 1], lattice, du == 0, snap)
     return u_knots, v_knots
 
 
@@ -407,7 +415,7 @@ def _first_of_region(region: np.ndarray) -> np.ndarray:
     return first
 
 
-def _edges(cm: CutMesh, bnd, order, groups: Groups, lattice: Lattice, vertex_images):
+def _edges(cm: CutMesh, bnd, order, groups: Groups, lattice: Lattice, vertex_images, snap: float):
     """One exact curve per undirected boundary segment (note 6), shared by both faces:
     a Bézier curve in one knot box, a B-spline curve where the segment crosses knot
     planes that cut neither face (region mode)."""
@@ -421,7 +429,7 @@ def _edges(cm: CutMesh, bnd, order, groups: Groups, lattice: Lattice, vertex_ima
     fixed = groups.box[bnd[first, 2]]
     box = bspline.spans_where_free(lattice, 0.5 * (a + b), fixed)  # uncut axes: the midpoint's box
     degree = ((a != b) * np.asarray(lattice.degree)).sum(axis=1)
-    knots = _segment_knots(a, b - a, degree, lattice, fixed < 0)
+    knots = _segment_knots(a, b - a, degree, lattice, fixed < 0, snap)
     extra = knots.extra()
     poles = interpolation.PoleSets(len(ends))
     for d, x in np.unique(np.stack([degree, extra], axis=1), axis=0).tolist():

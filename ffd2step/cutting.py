@@ -6,7 +6,11 @@ sub-polygon lies in one knot box. The paper walks a cycle-linked list per polygo
 
 1. Every vertex gets a *level* along the axis: ``2s`` on breakpoint ``s``, ``2s+1``
    strictly between breakpoints ``s`` and ``s+1``. A vertex within the snap distance
-   of a plane is put on it (the singular cases of Fig. 4b and Fig. 5).
+   of a plane counts as on it (the singular cases of Fig. 4b and Fig. 5) but is not
+   moved: moving it along the axis would take it off its polygon's plane. The pieces
+   beside it take it as a corner, and the polynomial of their knot box is evaluated
+   a hair outside the box there (generalized de Boor-Cox, Sect. 3.4.2): off the true
+   image by O(d^k) for a distance d and degree k, where moving the point was O(d).
 2. Each undirected mesh edge is intersected with the planes strictly between its
    end levels *once*, from its lower-indexed end, so both polygons that share the
    edge get bit-identical points (one shared vertex): the cut mesh stays conforming.
@@ -19,7 +23,7 @@ where it crosses a plane of an axis that cuts either polygon on it, so both keep
 the same boundary points; an exempt polygon just gains collinear corners there.
 
 No piece is 0-area or has a 0-length edge: points closer than the snap distance to
-a plane are on it, so every new edge is at least that long along the cut axis.
+a plane count as on it, so every new edge is more than that long along the cut axis.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import polygons as pg
+from . import tolerances as tol
 from .lattice import Lattice
 
 
@@ -85,7 +90,7 @@ def cut(
         source = source[parent]
         slabs = slabs[parent]
         slabs[:, axis] = piece_slab
-    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice, snap)
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, snap)
     source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
@@ -94,16 +99,16 @@ def cut(
     return CutMesh(verts, indices, offsets, box, source, len(vertices))
 
 
-def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, lattice: Lattice, snap: float):
+def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, snap: float):
     """Merge the two ends of every edge shorter than ``snap``.
 
-    Snapping, pass by pass, can bring two cut points together: two crossings of one
-    plane that differed only along another axis both land on that axis's plane, a
-    hair apart (measured: 1e-11 on a hull with vertices 1e-6 of the diagonal off knot
-    planes), and Open CASCADE collapses such an edge when it reads the file. Each
-    cluster of points so joined becomes its lowest-numbered point, put on every knot
-    plane any point of the cluster lies on; repeated corners are dropped, and pieces
-    left with fewer than three. Returns (vertices, indices, offsets, kept (q,) int)."""
+    A safety net: with points near a plane counted as on it and none moved, cutting
+    makes no edge shorter than ``snap`` along its cut axis, but two cut points of one
+    plane, on different edges, can still come closer than that where a polygon is
+    thinner than ``snap``, and Open CASCADE collapses such an edge when it reads the
+    file. Each cluster of points so joined becomes its lowest-numbered point (not
+    moved); repeated corners are dropped, and pieces left with fewer than three.
+    Returns (vertices, indices, offsets, kept (q,) int)."""
     edges = pg.directed_edges(indices, offsets)
     short = np.linalg.norm(verts[edges[:, 1]] - verts[edges[:, 0]], axis=1) < snap
     if not np.any(short):
@@ -111,14 +116,6 @@ def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray
     label = pg.connected_components(len(verts), edges[short])
     rep = np.full(int(label.max()) + 1, len(verts))
     np.minimum.at(rep, label, np.arange(len(verts)))
-    verts = verts.copy()
-    for axis in range(3):
-        breaks = lattice.breakpoints(axis)
-        on = vertex_levels(verts[:, axis], breaks) % 2 == 0
-        plane = np.full(len(rep), np.nan)
-        plane[label[on]] = verts[on, axis]
-        has = ~np.isnan(plane)
-        verts[rep[has], axis] = plane[has]
     indices = rep[label[indices]]
     keep = indices != indices[pg.next_corner(offsets)]
     poly = pg.polygon_of_corner(offsets)
@@ -129,38 +126,46 @@ def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray
     return verts, indices, offsets, kept
 
 
-def snap_vertices(vertices: np.ndarray, lattice: Lattice, snap: float) -> np.ndarray:
-    """Vertices within ``snap`` of a knot plane put on it, on every axis, as
-    :func:`cut` does to its input. (n, 3) -> (n, 3)"""
-    out = np.array(vertices, dtype=float, copy=True)
-    for axis in range(3):
-        out[:, axis] = snap_to_planes(out[:, axis], lattice.breakpoints(axis), snap)
-    return out
+def vertex_levels(coord: np.ndarray, breaks: np.ndarray, snap: float = 0.0) -> np.ndarray:
+    """Level of each coordinate: 2s on breakpoint s (within ``snap`` of it), 2s+1
+    strictly between s and s+1 (farther than ``snap`` from both).
 
-
-def vertex_levels(coord: np.ndarray, breaks: np.ndarray) -> np.ndarray:
-    """Level of each coordinate: 2s on breakpoint s, 2s+1 between s and s+1 (exact test).
-
-    coord : (n,) float, already snapped; breaks : (m,) float sorted  ->  (n,) int
+    coord : (n,) float; breaks : (m,) float sorted, gaps wider than 2 snap  ->  (n,) int
     """
-    idx = np.searchsorted(breaks, coord, side="left")
-    on = (idx < len(breaks)) & (breaks[np.minimum(idx, len(breaks) - 1)] == coord)
-    return np.where(on, 2 * idx, 2 * idx - 1)
-
-
-def snap_to_planes(coord: np.ndarray, breaks: np.ndarray, snap: float) -> np.ndarray:
-    """Put coordinates within ``snap`` of a breakpoint exactly on it. (n,) -> (n,)"""
     idx = np.clip(np.searchsorted(breaks, coord), 1, len(breaks) - 1)
     lo, hi = breaks[idx - 1], breaks[idx]
-    nearest = np.where(coord - lo <= hi - coord, lo, hi)
-    return np.where(np.abs(coord - nearest) <= snap, nearest, coord)
+    near_lo = coord - lo <= hi - coord
+    nearest = np.where(near_lo, idx - 1, idx)
+    on = np.abs(coord - breaks[nearest]) <= snap
+    between = np.where(coord < lo, 2 * idx - 3, np.where(coord > hi, 2 * idx + 1, 2 * idx - 1))
+    return np.where(on, 2 * nearest, between)
+
+
+def _edge_crossings(verts, a, b, level, axis, breaks, split):
+    """Where the undirected edges (a, b) cross the planes strictly between their end
+    levels, for the edges ``split`` marks: (count per edge (e,), offsets (e+1,),
+    edge of each crossing (c,), plane index (c,), points (c, 3)), ordered from a to b."""
+    la, lb = level[a], level[b]
+    lo_l, hi_l = np.minimum(la, lb), np.maximum(la, lb)
+    s_first, s_last = lo_l // 2 + 1, (hi_l - 1) // 2
+    ncross = np.where(split, np.maximum(s_last - s_first + 1, 0), 0)
+    start = pg.offsets_from_sizes(ncross)
+    e_of = np.repeat(np.arange(len(a)), ncross)
+    r = np.arange(int(start[-1])) - start[e_of]
+    ascending = la[e_of] < lb[e_of]
+    s = np.where(ascending, s_first[e_of] + r, s_last[e_of] - r)
+    ca, cb = verts[a[e_of], axis], verts[b[e_of], axis]
+    t = (breaks[s] - ca) / (cb - ca)
+    pa, pb = verts[a[e_of]], verts[b[e_of]]
+    new_pts = pa + t[:, None] * (pb - pa)
+    new_pts[:, axis] = breaks[s]
+    return ncross, start, e_of, s, new_pts
 
 
 def _cut_axis(verts, indices, offsets, axis, breaks, snap, cuts):
     """One pass: returns (vertices, indices, offsets, slab of each piece (-1: not cut),
     parent polygon). cuts : (p,) bool, the polygons this axis cuts."""
-    verts[:, axis] = snap_to_planes(verts[:, axis], breaks, snap)
-    level = vertex_levels(verts[:, axis], breaks)
+    level = vertex_levels(verts[:, axis], breaks, snap)
     nv = len(verts)
     poly = pg.polygon_of_corner(offsets)
 
@@ -171,23 +176,19 @@ def _cut_axis(verts, indices, offsets, axis, breaks, snap, cuts):
     inv = inv.ravel()
     a = np.minimum(edges[first, 0], edges[first, 1])
     b = np.maximum(edges[first, 0], edges[first, 1])
-    la, lb = level[a], level[b]
-    lo_l, hi_l = np.minimum(la, lb), np.maximum(la, lb)
-    s_first, s_last = lo_l // 2 + 1, (hi_l - 1) // 2
     split = np.zeros(len(ukeys), dtype=bool)  # a polygon on the edge is cut by this axis
     split[inv[cuts[poly]]] = True
-    ncross = np.where(split, np.maximum(s_last - s_first + 1, 0), 0)
-    start = pg.offsets_from_sizes(ncross)
-    total = int(start[-1])
-    e_of = np.repeat(np.arange(len(ukeys)), ncross)
-    r = np.arange(total) - start[e_of]
-    ascending = la[e_of] < lb[e_of]
-    s = np.where(ascending, s_first[e_of] + r, s_last[e_of] - r)  # ordered from a to b
-    ca, cb = verts[a[e_of], axis], verts[b[e_of], axis]
-    t = (breaks[s] - ca) / (cb - ca)
-    pa, pb = verts[a[e_of]], verts[b[e_of]]
-    new_pts = pa + t[:, None] * (pb - pa)
-    new_pts[:, axis] = breaks[s]
+    ncross, start, e_of, s, new_pts = _edge_crossings(verts, a, b, level, axis, breaks, split)
+    # an end closer than the crossing distance to where its edge crosses a plane is on
+    # that plane: the points an edge fan would have there (a ring around a vertex a
+    # hair off the plane) would be closer to each other than Open CASCADE holds apart
+    near_a = np.linalg.norm(new_pts - verts[a[e_of]], axis=1) < tol.CROSSING_FACTOR * snap
+    near_b = np.linalg.norm(new_pts - verts[b[e_of]], axis=1) < tol.CROSSING_FACTOR * snap
+    if np.any(near_a | near_b):
+        level = level.copy()
+        level[a[e_of[near_a]]] = 2 * s[near_a]
+        level[b[e_of[near_b]]] = 2 * s[near_b]
+        ncross, start, e_of, s, new_pts = _edge_crossings(verts, a, b, level, axis, breaks, split)
     verts = np.concatenate([verts, new_pts])
     level = np.concatenate([level, 2 * s])
 

@@ -68,7 +68,7 @@ class ImageHealth:
 def image_health(mesh: PolygonMesh, lattice: Lattice, vertices: np.ndarray, per_polygon: int = 2, seed: int = 0):
     """det J and the area element at every polygon corner and ``per_polygon`` random
     points in each polygon of ``mesh`` (its vertices replaced by ``vertices`` (n, 3),
-    the ones the core deforms: clamped into the box and snapped onto knot planes).
+    the ones the core deforms: clamped into the box).
     Returns :class:`ImageHealth`."""
     normal = pg.newell_normals(vertices, mesh.indices, mesh.offsets)
     normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)

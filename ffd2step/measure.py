@@ -22,7 +22,7 @@ import numpy as np
 
 from . import polygons as pg
 from . import tolerances as tol
-from .cutting import cut, snap_vertices
+from .cutting import cut
 from .lattice import Lattice
 from .mesh import PolygonMesh
 
@@ -51,7 +51,7 @@ def area_volume(mesh: PolygonMesh, lattice: Lattice, extra_points: int = 4) -> t
     from .core import check_inside
 
     snap = tol.snap_distance(mesh.diagonal)
-    vertices = snap_vertices(check_inside(mesh, lattice), lattice, snap)
+    vertices = check_inside(mesh, lattice)
     cm = cut(vertices, mesh.indices, mesh.offsets, lattice, snap)
     tri, poly = pg.fan_triangles(cm.indices, cm.offsets)
     box = cm.box[poly]

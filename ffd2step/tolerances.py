@@ -17,6 +17,10 @@ SNAP_REL = 1e-9
 #: shorter than OCCT can hold.
 SNAP_ABS_FACTOR = 10.0
 
+#: ... and so is an edge's end closer than this many snap distances (in space) to
+#: where the edge crosses a plane (the cut would put points that close together).
+CROSSING_FACTOR = 3.0
+
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14
 

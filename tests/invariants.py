@@ -5,18 +5,33 @@ from __future__ import annotations
 import numpy as np
 
 from ffd2step import polygons as pg
+from ffd2step import tolerances as tol
 
 
-def assert_cut_invariants(cm, lattice, closed: bool, diag: float) -> None:
+def assert_cut_invariants(cm, lattice, closed: bool, diag: float, mesh=None) -> None:
+    """The cut's guarantees; with ``mesh`` (the cleaned input that was cut) also that
+    it moved nothing: input vertices where they were, every corner of a piece in its
+    input polygon's plane."""
     v = cm.vertices
     poly = pg.polygon_of_corner(cm.offsets)
-    # every sub-polygon lies in its knot box, on the axes that cut it (box -1: not cut)
+    if mesh is not None:
+        used = np.unique(mesh.indices)
+        assert np.array_equal(v[used], mesh.vertices[used]), "the cut moved an input vertex"
+        n = pg.newell_normals(mesh.vertices, mesh.indices, mesh.offsets)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        src = cm.source[poly]
+        origin = mesh.vertices[mesh.indices[mesh.offsets[:-1]]]
+        off = np.abs(np.einsum("ij,ij->i", v[cm.indices] - origin[src], n[src]))
+        assert off.max() <= (tol.PLANAR_REL + 1e-12) * diag, f"a corner {off.max():.3g} off its polygon's plane"
+    # every sub-polygon lies in its knot box, on the axes that cut it (box -1: not cut),
+    # but for corners that count as on a knot plane a hair away (cutting, step 1)
+    band = tol.CROSSING_FACTOR * tol.snap_distance(diag) + 1e-12 * diag
     cutting = cm.box >= 0
     span = np.maximum(cm.box, 0)
     lo = np.stack([np.where(cutting[:, a], lattice.knots[a][span[:, a]], -np.inf) for a in range(3)], 1)
     hi = np.stack([np.where(cutting[:, a], lattice.knots[a][span[:, a] + 1], np.inf) for a in range(3)], 1)
     p = v[cm.indices]
-    assert np.all(p >= lo[poly] - 1e-12 * diag) and np.all(p <= hi[poly] + 1e-12 * diag), "a sub-polygon leaves its box"
+    assert np.all(p >= lo[poly] - band) and np.all(p <= hi[poly] + band), "a sub-polygon leaves its box"
     # no degenerate sub-polygon: >= 3 corners, no repeated vertex, no 0-length edge, positive area
     assert np.all(pg.sizes(cm.offsets) >= 3)
     e = pg.directed_edges(cm.indices, cm.offsets)

@@ -24,7 +24,7 @@ def test_paper_table2_fig7_cube(cube_mesh):
     assert r.cut.count == 36
     assert r.groups.count == 24
     assert r.face_count == 24
-    assert_cut_invariants(r.cut, lat, closed=True, diag=cube_mesh.diagonal)
+    assert_cut_invariants(r.cut, lat, closed=True, diag=cube_mesh.diagonal, mesh=cube_mesh)
 
 
 def test_area_is_preserved(cube_mesh):
@@ -47,7 +47,7 @@ def test_vertices_edges_faces_on_knot_planes():
     lat = identity_lattice(mesh.bounds, (2, 2, 2), (4, 4, 4))  # knots at 0, 1, 2
     assert np.isin(mesh.vertices, [0.0, 0.5, 1.0, 1.5, 2.0]).all()
     cm = run_cut(mesh, lat)
-    assert_cut_invariants(cm, lat, closed=True, diag=mesh.diagonal)
+    assert_cut_invariants(cm, lat, closed=True, diag=mesh.diagonal, mesh=mesh)
     # nothing to cut: the knot planes only run along existing edges
     assert cm.count == mesh.polygon_count
 
@@ -60,7 +60,7 @@ def test_faces_inside_knot_plane_go_to_one_box():
     cm = run_cut(mesh, lat)
     assert cm.count == 4  # cut by the x and y mid-planes only
     assert len(np.unique(cm.box[:, 2])) == 1
-    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal)
+    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal, mesh=mesh)
 
 
 def test_vertex_a_hair_off_a_knot_plane_is_snapped():
@@ -69,7 +69,7 @@ def test_vertex_a_hair_off_a_knot_plane_is_snapped():
     mesh = load(v, [[0, 1, 2]])
     lat = identity_lattice(np.array([[0, 0, -1], [1, 1, 1]]), (2, 2, 2), (4, 4, 4))
     cm = run_cut(mesh, lat)
-    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal)
+    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal, mesh=mesh)
     e = pg.directed_edges(cm.indices, cm.offsets)
     length = np.linalg.norm(cm.vertices[e[:, 1]] - cm.vertices[e[:, 0]], axis=1)
     assert length.min() > 1e-6
@@ -84,7 +84,7 @@ def test_slivers():
     mesh = load(np.clip(v, 0, 1), f)
     lat = identity_lattice(mesh.bounds, (3, 2, 2), (9, 8, 7))
     cm = run_cut(mesh, lat)
-    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal)
+    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal, mesh=mesh)
 
 
 @pytest.mark.parametrize("name", ["fandisk", "rocker-arm", "suzanne", "cow", "teapot"])
@@ -92,7 +92,7 @@ def test_shared_meshes_through_the_core(name):
     mesh = load(shared_mesh(name))
     lat = random_lattice(mesh, counts=(6, 6, 6), amplitude=0.02, seed=2)
     r = core.deform(mesh, lat)
-    assert_cut_invariants(r.cut, lat, closed=bool(mesh.closed.all()), diag=mesh.diagonal)
+    assert_cut_invariants(r.cut, lat, closed=bool(mesh.closed.all()), diag=mesh.diagonal, mesh=mesh)
     st = r.statistics()
     assert st["sub_polygons"] >= mesh.polygon_count
     assert st["faces"] >= st["patches"] > 0

@@ -1,6 +1,10 @@
 """Vertices, edges and faces on knot planes and a hair (1e-12 to 1e-6 of the diagonal)
 off them always give a valid closed exact solid, never an internal error (property
-tests on convex hulls)."""
+tests on convex hulls). Degree-1 axes have a stated limit (docs/design.md,
+Tolerances): a vertex d off a plane counts as on it, and the faces beside it are then
+off by d times the jump of the lattice's gradient across the plane, which a degree-1
+lattice has; from about 1e-7 of the diagonal that exceeds what Open CASCADE holds
+together, and verification refuses the file."""
 
 import numpy as np
 import pytest
@@ -21,14 +25,16 @@ DIAG = float(np.linalg.norm(BOX[1] - BOX[0]))
 def near_plane_hulls(draw):
     seed = draw(st.integers(0, 2**31 - 1))
     exponent = draw(st.sampled_from([7, 8, 9, 10, 11, 12, None]))  # None: exactly on the plane
-    return seed, exponent, "region" if seed % 2 else "box"
+    # degree 1 only where d times the gradient jump stays below Open CASCADE's confusion
+    min_degree = 2 if exponent is not None and exponent < 9 else 1
+    return seed, exponent, min_degree, "region" if seed % 2 else "box"
 
 
-def hull_near_planes(seed: int, exponent: int | None):
+def hull_near_planes(seed: int, exponent: int | None, min_degree: int = 1):
     """A convex hull in a random lattice, about half its coordinates put 10^-exponent
     of the diagonal (times 1 to 10) to either side of an interior knot plane."""
     rng = np.random.default_rng(seed)
-    degree = tuple(int(x) for x in rng.integers(1, 4, 3))
+    degree = tuple(int(x) for x in rng.integers(min_degree, 4, 3))
     counts = tuple(k + 1 + int(rng.integers(1, 4)) for k in degree)
     lat0 = identity_lattice(BOX, degree, counts)
     pts = rng.uniform(BOX[0], BOX[1], size=(int(rng.integers(8, 30)), 3))
@@ -50,18 +56,20 @@ def hull_near_planes(seed: int, exponent: int | None):
 @settings(max_examples=40, **SETTINGS)
 @given(near_plane_hulls())
 def test_near_knot_planes_always_a_valid_closed_exact_solid(tmp_path_factory, case):
-    seed, exponent, patches = case
-    convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent), patches)
+    seed, exponent, min_degree, patches = case
+    convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent, min_degree), patches)
 
 
 @pytest.mark.xfail(
     strict=True,
     raises=ffd2step.VerificationError,
-    reason="known limit (docs/design.md, Tolerances): in box mode, vertices 1e-7 to 1e-6 of the diagonal "
-    "off knot planes leave slivers whose read-back area differs by 1e-8; verification refuses the file",
+    reason="known limit (docs/design.md, Tolerances): on degree-1 axes, vertices 1e-7 to 1e-6 of the diagonal "
+    "off knot planes put faces off by more than Open CASCADE's confusion; verification refuses the file",
 )
-def test_box_mode_slivers_a_micron_wide_are_refused_not_passed(tmp_path_factory):
-    convert_and_check(tmp_path_factory, *hull_near_planes(3, 6), "box")
+def test_degree_one_a_micron_off_a_plane_is_refused_not_passed(tmp_path_factory):
+    hull, lattice = hull_near_planes(34, 7)
+    assert lattice.degree == (1, 1, 1)
+    convert_and_check(tmp_path_factory, hull, lattice, "box")
 
 
 def convert_and_check(tmp_path_factory, hull, lattice, patches):

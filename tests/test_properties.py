@@ -64,7 +64,7 @@ def test_core_invariants(case):
         return
     r = core.deform(mesh, lattice, "skew" if seed % 2 else "paper", "region" if seed // 2 % 2 else "box")
     diag = mesh.diagonal
-    assert_cut_invariants(r.cut, lattice, closed=bool(mesh.closed.all()), diag=diag)
+    assert_cut_invariants(r.cut, lattice, closed=bool(mesh.closed.all()), diag=diag, mesh=mesh)
     smp = sampling.sample_mesh(r, 200, seed=seed, per_polygon=1)
     assert sampling.patch_deviation(r, smp).max() <= 1e-10 * diag
     assert sampling.edge_deviation(r, per_edge=2, seed=seed).max() <= 1e-10 * diag

@@ -20,13 +20,14 @@ from . import core as core_mod
 from . import measure, sampling
 from .atomic import match_umask, temporary_beside
 from .baselines import Method, vertex_deform
-from .core import check_inside
+from .box import clamp_to_box, lattice_over
 from .errors import GeometryError, VerificationError
 from .folds import ImageHealth, image_health
 from .frames import FrameKind
 from .intersections import self_intersections
 from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
+from .options import CHECK_SAMPLES, Unit
 from .verify import CheckReport, check_shape
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
@@ -96,6 +97,8 @@ class Conversion:
     input_self_intersections: int = 0
     #: the report of the last read-back check (:meth:`write_step` with verify)
     check: CheckReport | None = None
+    #: {box face: r} for each face of the lattice's box the mesh crosses: C^r there
+    continuity: dict = field(default_factory=dict)
     _area_volume: tuple[float, float] | None = field(default=None, repr=False)
 
     @property
@@ -129,12 +132,14 @@ class Conversion:
         st["mesh_repairs"] = {k: v for k, v in asdict(self.mesh.report).items() if k != "notes"}
         st["notes"] = list(self.mesh.report.notes)
         st["input_self_intersections"] = self.input_self_intersections
+        if self.continuity:
+            st["box_faces_crossed"] = {face: f"C^{r}" for face, r in self.continuity.items()}
         return st
 
-    def deviation(self, samples: int = 2000, seed: int = 0) -> float:
+    def deviation(self, samples: int = CHECK_SAMPLES, seed: int = 0) -> float:
         """The largest distance, over points sampled on the mesh, between this
         result's image of a point and the lattice evaluated there directly (the one
-        procedure behind every method's deviation in the benchmarks, issue 6)."""
+        procedure behind every method's deviation in the benchmarks)."""
         smp = sampling.sample_mesh(self.core, samples, seed=seed)
         return float(sampling.patch_deviation(self.core, smp).max())
 
@@ -169,9 +174,9 @@ class Conversion:
         *,
         name: str | None = None,
         schema: str = "AP214",
-        unit: str = "mm",
+        unit: str = Unit.MM,
         verify: bool = True,
-        samples: int = 2000,
+        samples: int = CHECK_SAMPLES,
         allow_folded: bool = False,
         progress: Progress = _quiet,
     ) -> CheckReport | None:
@@ -273,11 +278,13 @@ def convert(
         name = Path(mesh).stem if isinstance(mesh, (str, os.PathLike)) else "ffd2step"
     if lattice is None:
         lattice = default_lattice(pm, degree, points)
+    over = lattice_over(pm, lattice)  # the identity where the mesh leaves the box
+    lattice = over.lattice
     _stage(progress, "checking the input")
     crossing = len(self_intersections(pm.vertices, pm.triangles()))
     t1 = time.perf_counter()
     _stage(progress, "exact deformation")
-    health = image_health(pm, lattice, check_inside(pm, lattice))
+    health = image_health(pm, lattice, clamp_to_box(pm, lattice))
     if health.collapsed:
         x, y, z = health.collapse_point.tolist()
         raise GeometryError(
@@ -295,4 +302,4 @@ def convert(
     _stage(progress, "building B-rep", 1.0)
     t3 = time.perf_counter()
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
-    return Conversion(result, built, name, timings, health, crossing)
+    return Conversion(result, built, name, timings, health, crossing, continuity=over.continuity)

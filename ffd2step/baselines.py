@@ -1,4 +1,4 @@
-"""What users would do instead (issue 6): traditional FFD and uniform subdivision.
+"""What users would do instead: traditional FFD and uniform subdivision.
 
 - ``vertex``: move only the vertices (Blender's lattice, PyGeM, every mesh
   converter). A moved n-gon is no longer planar, so every polygon is
@@ -21,15 +21,15 @@ from enum import StrEnum
 import numpy as np
 
 from . import polygons as pg
-from .bspline import Knots
-from .core import CoreResult, Edges, Groups, PatchMode, check_inside
+from .box import clamp_to_box
+from .core import CoreResult, PatchMode
 from .cutting import CutMesh
+from .edges import Edges
 from .errors import InputError
-from .frames import FrameKind
-from .grouping import Loops
-from .interpolation import PoleSets
+from .faces import Faces, Groups
 from .lattice import Lattice
 from .mesh import PolygonMesh
+from .surfaces import Surfaces
 
 
 class Method(StrEnum):
@@ -65,68 +65,54 @@ def subdivide(vertices: np.ndarray, triangles: np.ndarray, levels: int) -> tuple
 
 
 def vertex_deform(mesh: PolygonMesh, lattice: Lattice, levels: int = 0) -> CoreResult:
-    """The vertex-only FFD of the mesh, after ``levels`` midpoint subdivisions."""
+    """The vertex-only FFD of the mesh, after ``levels`` midpoint subdivisions: no
+    cut, no regions, no frames; one flat bilinear patch per moved triangle, trimmed
+    by it, and straight edges."""
     if levels < 0:
         raise InputError(f"levels must not be negative, got {levels}")
     tri, tri_poly = pg.fan_triangles(mesh.indices, mesh.offsets)
-    verts, tri = subdivide(check_inside(mesh, lattice), tri, levels)
+    verts, tri = subdivide(clamp_to_box(mesh, lattice), tri, levels)
     tri_poly = np.tile(tri_poly, 4**levels)
     n = len(tri)
     indices, offsets = pg.from_triangles(tri)
     component = mesh.component[tri_poly]
     images = lattice.evaluate(verts)
 
-    w0, w1, w2 = images[tri[:, 0]], images[tri[:, 1]], images[tri[:, 2]]
-    poles = PoleSets(n)
-    poles.put(np.arange(n), np.stack([np.stack([w0, w2], axis=1), np.stack([w1, w1 + w2 - w0], axis=1)], axis=1))
     p0 = verts[tri[:, 0]]
     e1, e2 = verts[tri[:, 1]] - p0, verts[tri[:, 2]] - p0
-    frame = np.stack([e1, e2], axis=2)  # (n, 3, 2)
-    to_param = np.linalg.pinv(frame)  # barycentric (λ1, λ2) of a point of the plane
     normal = np.cross(e1, e2)
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    rect = np.tile([0.0, 1.0, 0.0, 1.0], (n, 1))
     groups = Groups(
-        np.full((n, 3), -1),
-        np.arange(n),
-        component,
-        normal,
-        p0,
-        e1,
-        e2,
-        to_param,
-        rect,
-        np.ones((n, 2), dtype=np.int64),
-        poles,
-        Knots.empty(n),
-        Knots.empty(n),
+        box=np.full((n, 3), -1),
+        region=np.arange(n),
+        component=component,
+        normal=normal,
+        origin=p0,
+        a=e1,
+        b=e2,
+        to_param=np.linalg.pinv(np.stack([e1, e2], axis=2)),  # barycentric (λ1, λ2) of a point of the plane
+        rect=np.tile([0.0, 1.0, 0.0, 1.0], (n, 1)),
+        bidegree=np.ones((n, 2), dtype=np.int64),
     )
+    w0, w1, w2 = images[tri[:, 0]], images[tri[:, 1]], images[tri[:, 2]]
+    surfaces = Surfaces.bilinear(np.stack([np.stack([w0, w2], axis=1), np.stack([w1, w1 + w2 - w0], axis=1)], axis=1))
+    loop_uv = np.tile([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], (n, 1))
+    faces = Faces.one_per_polygon(groups, indices, offsets, loop_uv)
 
     directed = pg.directed_edges(indices, offsets)
     lo, hi = np.minimum(directed[:, 0], directed[:, 1]), np.maximum(directed[:, 0], directed[:, 1])
     ukey, _, inv = pg.unique_rows(np.stack([component[pg.polygon_of_corner(offsets)], lo, hi], axis=1))
-    ends = ukey[:, 1:]
-    edge_poles = PoleSets(len(ends))
-    edge_poles.put(np.arange(len(ends)), np.stack([images[ends[:, 0]], images[ends[:, 1]]], axis=1))
-    edges = Edges(ends, ukey[:, 0], np.ones(len(ends), dtype=np.int64), edge_poles, Knots.empty(len(ends)))
-
-    cm = CutMesh(verts, indices, offsets, np.full((n, 3), -1), np.arange(n), len(verts))
-    loops = Loops(indices, offsets, np.arange(n), np.arange(n), np.ones(n, dtype=bool))
-    loop_uv = np.tile([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], (n, 1))
+    edges = Edges.straight(ukey[:, 1:], ukey[:, 0], images, inv, directed[:, 0] == lo)
     return CoreResult(
-        mesh,
-        lattice,
-        FrameKind.SKEW,
-        PatchMode.BOX,
-        cm,
-        np.arange(n),
-        groups,
-        loops,
-        inv,
-        directed[:, 0] == lo,
-        loop_uv,
-        np.arange(n),
-        edges,
-        images,
+        mesh=mesh,
+        lattice=lattice,
+        frames=None,
+        patches=PatchMode.NONE,
         method=Method.UNIFORM if levels else Method.VERTEX,
+        polygon_region=None,
+        cut=CutMesh.uncut(verts, indices, offsets),
+        faces=faces,
+        surfaces=surfaces,
+        edges=edges,
+        vertex_images=images,
     )

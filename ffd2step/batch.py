@@ -20,6 +20,7 @@ from pathlib import Path
 
 from .errors import Ffd2stepError, InputError, InternalError, VerificationError
 from .mesh import MESH_SUFFIXES
+from .options import CHECK_SAMPLES, Unit
 
 #: The new lattice's shape when neither a lattice file nor the option gives it.
 DEFAULT_DEGREE = (2, 2, 2)
@@ -67,12 +68,12 @@ class ConvertOptions:
     method: str = "exact"
     levels: int | None = None
     schema: str = "AP214"
-    unit: str = "mm"
+    unit: str = Unit.MM
     name: str | None = None
     verify: bool = True
     allow_folded: bool = False
     require_solid: bool = False
-    samples: int = 2000
+    samples: int = CHECK_SAMPLES
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -121,15 +122,19 @@ def make_lattice(
     points: Sequence[int] | None = None,
     margin: float | None = None,
     deformations: Iterable[tuple[str, str]] = (),
+    rotate: Sequence[float] | None = None,
+    box: tuple[Sequence[float], Sequence[float]] | None = None,
 ):
     """The lattice the options describe: a lattice file's (``fixed`` as it is,
-    ``source`` then the deformations) or a new one over ``mesh``'s box."""
+    ``source`` then the deformations; JSON, or PyGeM's ``.prm`` by the suffix) or a
+    new one over ``mesh``'s box, or over ``box`` = (origin (3,), lengths (3,)) if given
+    (``mesh`` may then be None), rotated by ``rotate`` (PyGeM's angles in degrees
+    about x, y, z, about the box's origin corner: :func:`.frame.rotated_box`)."""
     from .deform import apply_all, parse
 
     steps = [parse(kind, text) for kind, text in deformations]
-    shaped = [
-        f"--{name}" for name, value in (("degree", degree), ("points", points), ("margin", margin)) if value is not None
-    ]
+    given = {"degree": degree, "points": points, "margin": margin, "rotate": rotate, "box": box}
+    shaped = [f"--{name}" for name, value in given.items() if value is not None]
     if fixed or source:
         if shaped:
             many = len(shaped) > 1
@@ -148,15 +153,23 @@ def make_lattice(
                 )
             return read_lattice(fixed)
         return apply_all(read_lattice(source), steps)
-    from .api import default_lattice
-
-    lat = default_lattice(
-        mesh,
+    shape = (
         tuple(degree or DEFAULT_DEGREE),
         tuple(points or DEFAULT_POINTS),
         DEFAULT_MARGIN if margin is None else margin,
     )
-    return apply_all(lat, steps)
+    if rotate is None and box is None:
+        from .api import default_lattice
+
+        return apply_all(default_lattice(mesh, *shape), steps)
+    import numpy as np
+
+    from .frame import rotated_box
+    from .lattice import identity_lattice
+
+    used = None if box is not None else mesh.vertices[np.unique(mesh.indices)]
+    frame, bounds = rotated_box((0.0, 0.0, 0.0) if rotate is None else rotate, points=used, box=box)
+    return apply_all(identity_lattice(bounds, *shape, frame=frame), steps)
 
 
 def topology_notes(mesh) -> tuple[list[str], list[str]]:

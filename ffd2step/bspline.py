@@ -1,4 +1,4 @@
-"""B-spline surfaces and curves across knot planes (issue 8; DESIGN note 4).
+"""B-spline surfaces and curves across knot planes (docs/design.md, Region mode).
 
 With a skew frame ``a = n × e_i``, ``b = n × e_j`` the i-coordinate of
 ``p(σ, τ) = origin + σ a + τ b`` depends on τ alone and the j-coordinate on σ
@@ -28,7 +28,8 @@ import numpy as np
 
 from . import polygons as pg
 from . import tolerances as tol
-from .lattice import Lattice, basis_functions
+from .lattice import Lattice
+from .spline import collocation, greville
 
 
 @dataclass
@@ -102,35 +103,34 @@ def merge_knots(item: np.ndarray, t: np.ndarray, mult: np.ndarray, count: int) -
     return Knots(values, mults, offsets)
 
 
-def greville_rows(knots: np.ndarray, degree: int) -> np.ndarray:
-    """Greville abscissae of clamped knot vectors: (g, m) -> (g, m - degree - 1)."""
-    n = knots.shape[1] - degree - 1
-    if degree == 0:
-        return 0.5 * (knots[:, :-1] + knots[:, 1:])
-    idx = np.arange(n)[:, None] + 1 + np.arange(degree)
-    return knots[:, idx].mean(axis=2)
+def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: float) -> Knots:
+    """Interior knots where the lines ``start + t delta``, t in (0, 1), cross the knot
+    planes of the axes ``select`` (n, 3) bool allows, with multiplicity
+    ``degree - k_axis + m`` for a lattice knot of multiplicity m (C^(k_axis - m)
+    there, see above). A plane within
+    ``snap`` of an end along its axis, or crossed closer than ``CROSSING_FACTOR``
+    snap distances to an end, is not crossed: the cut counts that end as on the
+    plane (:mod:`.cutting`).
 
-
-def find_span_rows(knots: np.ndarray, degree: int, x: np.ndarray) -> np.ndarray:
-    """Knot span of each parameter, per knot vector: knots (g, m), x (g, s) -> (g, s) int
-    (the last span is closed)."""
-    n = knots.shape[1] - degree - 1
-    span = np.sum(knots[:, None, :] <= x[:, :, None], axis=2) - 1
-    return np.clip(span, degree, n - 1)
-
-
-def collocation(knots: np.ndarray, degree: int, x: np.ndarray) -> np.ndarray:
-    """B-spline collocation matrices: knots (g, m), x (g, s) -> (g, s, m - degree - 1),
-    ``A[g, r, c] = N_c(x[g, r])`` (Piegl-Tiller A2.2 through :func:`basis_functions`)."""
-    g, m = knots.shape
-    n = m - degree - 1
-    span = find_span_rows(knots, degree, x)
-    flat_span = (span + m * np.arange(g)[:, None]).ravel()
-    basis = basis_functions(knots.ravel(), degree, flat_span, x.ravel()).reshape(g, x.shape[1], degree + 1)
-    out = np.zeros((g, x.shape[1], n))
-    cols = span[..., None] - degree + np.arange(degree + 1)
-    np.put_along_axis(out, cols, basis, axis=2)
-    return out
+    start, delta : (n, 3) float; degree_of_item : (n,) int; select : (n, 3) bool
+    """
+    n = len(start)
+    items, ts, mults = [], [], []
+    for a in range(3):
+        rows = np.nonzero(select[:, a] & (delta[:, a] != 0))[0]
+        end = start[rows, a] + delta[rows, a]
+        lo, hi = np.minimum(start[rows, a], end), np.maximum(start[rows, a], end)
+        breaks = lattice.breakpoints(a)
+        item, value = crossings(lo + snap, hi - snap, breaks)
+        r = rows[item]
+        t = (value - start[r, a]) / delta[r, a]
+        keep = np.minimum(t, 1.0 - t) * np.linalg.norm(delta[r], axis=1) >= tol.CROSSING_FACTOR * snap
+        # a knot of multiplicity m leaves the lattice C^(k - m) there
+        knot_mult = np.searchsorted(lattice.knots[a], value, "right") - np.searchsorted(lattice.knots[a], value, "left")
+        items.append(r[keep])
+        ts.append(t[keep])
+        mults.append(degree_of_item[r[keep]] - lattice.degree[a] + knot_mult[keep])
+    return merge_knots(np.concatenate(items), np.concatenate(ts), np.concatenate(mults), n)
 
 
 def spans_where_free(lattice: Lattice, points: np.ndarray, fixed: np.ndarray) -> np.ndarray:
@@ -164,7 +164,7 @@ def interpolate_spline_surfaces(
     Returns (g, mu - p - 1, mv - q - 1, 3) float.
     """
     p, q = bidegree
-    su, sv = greville_rows(knots_u, p), greville_rows(knots_v, q)
+    su, sv = greville(knots_u, p), greville(knots_v, q)
     pts = (
         corner[:, None, None, :]
         + su[:, :, None, None] * du[:, None, None, :]
@@ -193,7 +193,7 @@ def interpolate_spline_segments(
     start_image, end_image : (e, 3) float, the vertex images, set as the end poles
     Returns (e, m - degree - 1, 3) float.
     """
-    t = greville_rows(knots, degree)
+    t = greville(knots, degree)
     pts = start[:, None, :] + t[..., None] * (end - start)[:, None, :]
     spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, :], pts.shape))
     samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
@@ -218,16 +218,3 @@ def surface_eval(
     bu = collocation(knots_u[None], p, np.asarray(u, dtype=float)[None])[0]
     bv = collocation(knots_v[None], q, np.asarray(v, dtype=float)[None])[0]
     return np.einsum("sa,sb,abx->sx", bu, bv, poles)
-
-
-def derivative(poles: np.ndarray, knots: np.ndarray, degree: int, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """The derivative along one parameter as a B-spline of one degree less
-    (Piegl-Tiller Eq. 3.8): ``Q_i = p (P_{i+1} - P_i) / (t_{i+p+1} - t_{i+1})``.
-
-    poles : (n, ...) along ``axis``; knots : (n + degree + 1,). Returns (poles', knots').
-    """
-    p = np.moveaxis(poles, axis, 0)
-    denom = knots[degree + 1 : degree + len(p)] - knots[1 : len(p)]
-    shape = (-1,) + (1,) * (p.ndim - 1)
-    q = degree * (p[1:] - p[:-1]) / denom.reshape(shape)
-    return np.moveaxis(q, 0, axis), knots[1:-1]

@@ -23,8 +23,22 @@ import traceback
 from pathlib import Path
 
 from . import __version__
+from .baselines import Method
 from .batch import MESH_SUFFIXES
+from .core import PatchMode
 from .errors import Ffd2stepError, InputError, InternalError, VerificationError
+from .frames import FrameKind
+from .options import CHECK_SAMPLES, Schema, Unit
+from .tolerances import CHECK_POINT_REL
+
+#: The patch modes a user may ask for ("none" is the baselines' own).
+PATCH_MODES = (PatchMode.REGION, PatchMode.BOX)
+
+
+def _values(choices) -> list[str]:
+    """The values of enum members, as argparse's choices."""
+    return [c.value for c in choices]
+
 
 EXAMPLES = """\
 examples:
@@ -32,7 +46,9 @@ examples:
   ffd2step convert part.obj -o part.step --degree 2 2 2 --points 6 6 6 --noise 0.02:7 --report part.json
   ffd2step lattice part.stl -o lattice.json --points 5 5 5 --bend x:45 --move 2,2,4:0,0,3
   ffd2step lattice --from lattice.json -o twisted.json --twist z:30
+  ffd2step lattice part.stl -o rotated.json --rotate 0,10,15 --twist z:30
   ffd2step convert part.stl -o part.step --lattice lattice.json --schema AP242 --unit m
+  ffd2step convert part.stl -o part.step --lattice ffd.prm               # a PyGeM FFD parameter file
   ffd2step convert part.stl -o part.step --twist z:30 --patches box      # the paper's patch per knot box
   ffd2step convert part.stl -o vertex.step --twist z:30 --method vertex  # baseline: vertices moved only
   ffd2step verify part.step --mesh part.stl --lattice lattice.json
@@ -46,6 +62,7 @@ examples:
   ffd2step convert part.stl -o part.step --twist z:30
   ffd2step convert part.obj -o part.step --points 6 6 6 --noise 0.02:7 --report part.json
   ffd2step convert part.stl -o part.step --lattice lattice.json --schema AP242 --unit m
+  ffd2step convert part.stl -o part.step --lattice ffd.prm                  # a PyGeM FFD parameter file
   ffd2step convert part.stl -o part.step --twist z:30 --patches box         # the paper's patch per knot box
   ffd2step convert part.stl -o vertex.step --twist z:30 --method vertex     # baseline: vertices moved only
   ffd2step convert part.stl -o fine.step --method uniform --levels 3        # baseline: 3 subdivisions first
@@ -59,6 +76,10 @@ examples:
   ffd2step lattice part.stl -o lattice.json --points 5 5 5 --bend x:45 --move 2,2,4:0,0,3
   ffd2step lattice part.stl -o lattice.json --degree 3 3 3 --points 6 6 6 --margin 0.05
   ffd2step lattice --from lattice.json -o twisted.json --twist z:30         # deform an existing lattice file
+  ffd2step lattice part.stl -o rotated.json --rotate 0,10,15 --twist z:30   # a rotated box, twisted about its own z
+  ffd2step lattice -o box.json --box 0,0,0:10,20,5 --rotate 0,0,30 --points 5 5 5   # a given box, no mesh
+  ffd2step lattice --from ffd.prm -o ffd.json                               # a PyGeM FFD parameter file as JSON
+  ffd2step lattice part.stl -o ffd.prm --points 3 3 3 --bend x:20           # write PyGeM's .prm (Bezier: degree 2)
   ffd2step convert part.stl -o part.step --lattice twisted.json
 """
 
@@ -66,6 +87,7 @@ VERIFY_EXAMPLES = """\
 examples:
   ffd2step verify part.step --mesh part.stl --lattice lattice.json
   ffd2step verify part.step --mesh part.stl --lattice lattice.json --report check.json
+  ffd2step verify part.step --mesh part.stl --lattice ffd.prm               # converted with a PyGeM file
   ffd2step verify part.step --mesh part.stl --lattice lattice.json --patches box --tolerance 1e-9
   ffd2step verify part.step --mesh part-mm.stl --lattice lattice.json --unit mm   # the mesh is in mm
 """
@@ -81,9 +103,15 @@ DEFORMATION_HELP = {
     "twist": ("AXIS:DEGREES", "rotate about AXIS through the box centre, 0 at its minimum to DEGREES at its maximum"),
     "taper": ("AXIS:FACTOR", "scale the other two coordinates about AXIS, 1 at its minimum to FACTOR at its maximum"),
     "bend": ("AXIS:DEGREES", "curl AXIS into an arc of DEGREES (x and y towards z, z towards x)"),
-    "move": ("I,J,K:DX,DY,DZ", "move control point [I][J][K] by (DX, DY, DZ) in model units"),
+    "move": ("I,J,K:DX,DY,DZ", "move control point [I][J][K] by (DX, DY, DZ) along the lattice's axes, model units"),
     "noise": ("AMPLITUDE[:SEED]", "move every control point at random, up to AMPLITUDE x box diagonal per coordinate"),
 }
+
+LATTICE_AXES = """\
+DEFORMATIONS act in the lattice's own frame: AXIS x, y, z are its local axes (those
+of --rotate, of a PyGeM box or of a lattice file's frame; the world axes for an
+axis-aligned lattice), centres are its box's centre and --move offsets are along
+its axes ("--twist z:30" twists about the box's own z axis, through its centre)."""
 
 #: Progress shows an estimate of the time left once this share of the job is done.
 ETA_AFTER = 0.05
@@ -108,19 +136,21 @@ def _add_lattice_options(p: argparse.ArgumentParser, source: str) -> None:
         title = "lattice (the identity over the mesh's bounding box, then DEFORMATIONS in order)"
     else:
         title = "lattice (the identity over MESH's bounding box, or the --from file's lattice; then DEFORMATIONS)"
-    g = p.add_argument_group(title)
+    g = p.add_argument_group(title, LATTICE_AXES)
     if source == "--lattice":
         g.add_argument(
             "--lattice",
-            metavar="LATTICE.json",
-            help="use this lattice file as it is (no --degree, --points, --margin or DEFORMATIONS with it)",
+            metavar="LATTICE.json|.prm",
+            help="use this lattice file as it is (no --degree, --points, --margin or DEFORMATIONS with it): "
+            "JSON, or a PyGeM FFD parameter file if it ends in .prm",
         )
     else:
         g.add_argument(
             "--from",
             dest="source",
-            metavar="LATTICE.json",
-            help="deform this lattice file's lattice instead of making one for a MESH",
+            metavar="LATTICE.json|.prm",
+            help="deform this lattice file's lattice instead of making one for a MESH (JSON, or a PyGeM FFD "
+            "parameter file if it ends in .prm)",
         )
     g.add_argument(
         "--degree",
@@ -142,6 +172,21 @@ def _add_lattice_options(p: argparse.ArgumentParser, source: str) -> None:
         metavar="F",
         help="enlarge a new lattice's box by F x its size on each side (default 0)",
     )
+    if source != "--lattice":
+        g.add_argument(
+            "--rotate",
+            metavar="X,Y,Z",
+            help="rotate a new lattice's box by these angles in degrees about x, y and z (PyGeM's convention: "
+            "R = Rx Ry Rz, counter-clockwise), about its origin corner; without --box the box is the mesh's "
+            "bounding box in the rotated axes (--rotate=-10,0,0 for a negative first angle)",
+        )
+        g.add_argument(
+            "--box",
+            metavar="X,Y,Z:LX,LY,LZ",
+            help="a new lattice's box: its origin corner (world coordinates) and its lengths along its own "
+            "(with --rotate, the rotated) axes, instead of the mesh's bounding box; no MESH is needed "
+            "(--box=-1,0,0:2,2,2 for a negative first coordinate)",
+        )
     for kind, (metavar, text) in DEFORMATION_HELP.items():
         g.add_argument(f"--{kind}", dest=kind, action=_Ordered, metavar=metavar, help=text + " (repeatable)")
 
@@ -216,30 +261,30 @@ def build_parser() -> argparse.ArgumentParser:
     _add_lattice_options(p, "--lattice")
     p.add_argument(
         "--frames",
-        choices=["skew", "paper"],
-        default="skew",
+        choices=_values(FrameKind),
+        default=FrameKind.SKEW.value,
         help="surface frames: skew (lower degree, default) or paper (Table 1)",
     )
     p.add_argument(
         "--patches",
-        choices=["region", "box"],
-        default="region",
+        choices=_values(PATCH_MODES),
+        default=PatchMode.REGION.value,
         help="region: one B-spline face per planar region and slab (default); "
         "box: one Bezier patch per knot box, as in the paper",
     )
     p.add_argument(
         "--method",
-        choices=["exact", "vertex", "uniform"],
-        default="exact",
+        choices=_values(Method),
+        default=Method.EXACT.value,
         help="exact (default); baselines for comparison: vertex (vertices moved, a flat face per "
         "triangle) or uniform (midpoint subdivision --levels times, then vertex)",
     )
     p.add_argument("--levels", type=int, metavar="L", help="subdivisions, with --method uniform only (default 2)")
-    p.add_argument("--schema", choices=["AP214", "AP242"], default="AP214", help="STEP schema (default AP214)")
+    p.add_argument("--schema", choices=_values(Schema), default=Schema.AP214.value, help="STEP schema (default AP214)")
     p.add_argument(
         "--unit",
-        choices=["mm", "m", "in"],
-        default="mm",
+        choices=_values(Unit),
+        default=Unit.MM.value,
         help="what the mesh's numbers mean, and the file's unit (default mm)",
     )
     p.add_argument("--name", help="STEP product name (default: the mesh file's name)")
@@ -262,36 +307,68 @@ def build_parser() -> argparse.ArgumentParser:
         "and becomes one solid",
     )
     p.add_argument(
-        "--samples", type=int, default=2000, metavar="N", help="points sampled for the check, at least 1 (default 2000)"
+        "--samples",
+        type=int,
+        default=CHECK_SAMPLES,
+        metavar="N",
+        help=f"points sampled for the check, at least 1 (default {CHECK_SAMPLES})",
     )
     p.add_argument("--quiet", action="store_true", help="no progress, notes, warnings or summary")
 
     p = command("lattice", "write a lattice file for a mesh, or deform a lattice file", LATTICE_EXAMPLES)
     p.add_argument(
-        "mesh", metavar="MESH", nargs="?", help="the mesh whose bounding box a new lattice spans (or give --from)"
+        "mesh",
+        metavar="MESH",
+        nargs="?",
+        help="the mesh whose bounding box a new lattice spans (or give --from, or --box)",
     )
-    p.add_argument("-o", "--output", required=True, metavar="LATTICE.json", help="the lattice file to write (JSON)")
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="LATTICE.json|.prm",
+        help="the lattice file to write: JSON, or a PyGeM FFD parameter file if it ends in .prm (a Bezier "
+        "lattice only: --points one more than --degree on every axis, and an axis-aligned or rotated box)",
+    )
     _add_lattice_options(p, "--from")
     p.add_argument("--quiet", action="store_true", help="no summary line")
 
     p = command("verify", "check a STEP file against the exact deformation of a mesh", VERIFY_EXAMPLES)
     p.add_argument("step", metavar="OUT.step", help="the STEP file to check")
     p.add_argument("--mesh", required=True, metavar="MESH", help="the mesh it was converted from")
-    p.add_argument("--lattice", required=True, metavar="LATTICE.json", help="the lattice file it was converted with")
     p.add_argument(
-        "--tolerance", type=float, default=1e-7, metavar="REL", help="allowed distance / diagonal (default 1e-7)"
+        "--lattice",
+        required=True,
+        metavar="LATTICE.json|.prm",
+        help="the lattice file it was converted with (JSON, or a PyGeM FFD parameter file if it ends in .prm)",
     )
-    p.add_argument("--frames", choices=["skew", "paper"], default="skew", help="as given to convert (default skew)")
     p.add_argument(
-        "--patches", choices=["region", "box"], default="region", help="as given to convert (default region)"
+        "--tolerance",
+        type=float,
+        default=CHECK_POINT_REL,
+        metavar="REL",
+        help=f"allowed distance / diagonal (default {CHECK_POINT_REL:g})",
+    )
+    p.add_argument(
+        "--frames", choices=_values(FrameKind), default=FrameKind.SKEW.value, help="as given to convert (default skew)"
+    )
+    p.add_argument(
+        "--patches",
+        choices=_values(PATCH_MODES),
+        default=PatchMode.REGION.value,
+        help="as given to convert (default region)",
     )
     p.add_argument(
         "--unit",
-        choices=["mm", "m", "in"],
+        choices=_values(Unit),
         help="what the mesh's numbers mean: the file is read in this unit (default: the unit the file declares)",
     )
     p.add_argument(
-        "--samples", type=int, default=2000, metavar="N", help="points sampled on the mesh, at least 1 (default 2000)"
+        "--samples",
+        type=int,
+        default=CHECK_SAMPLES,
+        metavar="N",
+        help=f"points sampled on the mesh, at least 1 (default {CHECK_SAMPLES})",
     )
     p.add_argument("--allow-folded", action="store_true", help="accept a lattice that folds the mesh over")
     p.add_argument("--report", metavar="REPORT.json", help="write the check report as JSON")
@@ -302,7 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--unit",
-        choices=["mm", "m", "in"],
+        choices=_values(Unit),
         help="report lengths in this unit (default: the unit the file declares)",
     )
     return parser
@@ -350,7 +427,9 @@ def _make_lattice(args, mesh):
     """The lattice a command's options describe: a lattice file's (``--lattice`` as
     it is, ``--from`` then DEFORMATIONS) or a new one over ``mesh``'s box."""
     from .batch import make_lattice
+    from .frame import parse_box, parse_triple
 
+    rotate, box = getattr(args, "rotate", None), getattr(args, "box", None)
     return make_lattice(
         mesh,
         fixed=getattr(args, "lattice", None),
@@ -359,6 +438,8 @@ def _make_lattice(args, mesh):
         points=args.points,
         margin=args.margin,
         deformations=getattr(args, "deformations", None) or [],
+        rotate=None if rotate is None else parse_triple("--rotate", rotate, what="X,Y,Z (degrees)"),
+        box=None if box is None else parse_box(box),
     )
 
 
@@ -549,8 +630,11 @@ def cmd_lattice(args) -> int:
 
     if args.mesh and args.source:
         raise InputError("give a MESH (for a new lattice) or --from LATTICE.json (to deform), not both")
-    if not args.mesh and not args.source:
-        raise InputError("give a MESH to make a lattice for, or --from LATTICE.json to deform a lattice file")
+    if not args.mesh and not args.source and not args.box:
+        raise InputError(
+            "give a MESH to make a lattice for, --box for a lattice over a given box, or --from LATTICE.json "
+            "to deform a lattice file"
+        )
     _check_paths([("mesh", args.mesh), ("--from file", args.source)], [("-o", args.output)])
     mesh = load(args.mesh) if args.mesh else None
     lattice = _make_lattice(args, mesh)
@@ -566,6 +650,7 @@ def cmd_lattice(args) -> int:
 def cmd_verify(args) -> int:
     from . import core
     from .atomic import atomic_write_text
+    from .box import clamp_to_box, lattice_over
     from .folds import image_health
     from .lattice_file import read_lattice
     from .mesh import load
@@ -583,9 +668,9 @@ def cmd_verify(args) -> int:
     try:
         progress("reading mesh", 0.0)
         mesh = load(args.mesh)
-        lattice = read_lattice(args.lattice)
+        lattice = lattice_over(mesh, read_lattice(args.lattice)).lattice
         progress("exact deformation", 1 / 4)
-        health = image_health(mesh, lattice, core.check_inside(mesh, lattice))
+        health = image_health(mesh, lattice, clamp_to_box(mesh, lattice))
         if health.collapsed:
             raise InputError(f"the lattice collapses input polygon {health.collapse_polygon}: its image has no area")
         result = core.deform(mesh, lattice, args.frames, args.patches)

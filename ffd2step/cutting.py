@@ -1,4 +1,4 @@
-"""Cutting polygons by knot planes (paper Sect. 3.2; DESIGN note 7).
+"""Cutting polygons by knot planes (paper Sect. 3.2; snapping: docs/design.md, Tolerances).
 
 Every convex polygon is cut by the knot planes of u, then v, then w, so that each
 sub-polygon lies in one knot box. The paper walks a cycle-linked list per polygon
@@ -17,8 +17,8 @@ sub-polygon lies in one knot box. The paper walks a cycle-linked list per polygo
 3. The piece of a convex polygon in slab ``o`` (odd level) is its corners with level
    in ``[o-1, o+1]``, in cyclic order. A polygon lying in a plane goes to one side.
 
-Per polygon, ``axes`` may exempt an axis from cutting (issue 8: a planar region is
-cut only by the planes that cross its surface obliquely). An edge is still split
+Per polygon, ``axes`` may exempt an axis from cutting (region mode, docs/design.md:
+a planar region is cut only by the planes that cross its surface obliquely). An edge is still split
 where it crosses a plane of an axis that cuts either polygon on it, so both keep
 the same boundary points; an exempt polygon just gains collinear corners there.
 
@@ -37,13 +37,12 @@ from . import tolerances as tol
 from .lattice import Lattice
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class CutMesh:
     """The sub-polygons, each inside one knot box.
 
     vertices : (n, 3) float
-        Pre-image points: the input vertices (snapped onto knot planes where
-        within the snap distance) followed by the intersection points.
+        Pre-image points: the input vertices followed by the intersection points.
     indices, offsets : ragged sub-polygons, winding of their source polygon
     box : (q, 3) int, knot-span indices (i, j, k) of each sub-polygon's box;
         -1 on the axes that did not cut it
@@ -57,6 +56,19 @@ class CutMesh:
     box: np.ndarray
     source: np.ndarray
     input_vertex_count: int
+
+    @classmethod
+    def uncut(cls, vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> CutMesh:
+        """Polygons no knot plane cut (the baselines): each its own source, no box."""
+        n = len(offsets) - 1
+        return cls(
+            vertices=vertices,
+            indices=indices,
+            offsets=offsets,
+            box=np.full((n, 3), -1),
+            source=np.arange(n),
+            input_vertex_count=len(vertices),
+        )
 
     @property
     def count(self) -> int:
@@ -96,7 +108,9 @@ def cut(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
         axis=1,
     )
-    return CutMesh(verts, indices, offsets, box, source, len(vertices))
+    return CutMesh(
+        vertices=verts, indices=indices, offsets=offsets, box=box, source=source, input_vertex_count=len(vertices)
+    )
 
 
 def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, snap: float):

@@ -1,9 +1,15 @@
-"""Deformations of a lattice's control points (issue 4: ``--twist``, ``--taper``,
+"""Deformations of a lattice's control points (``--twist``, ``--taper``,
 ``--bend``, ``--move``, ``--noise``), applied in the order given.
 
 Each is a free function ``(control_points (nu, nv, nw, 3), box (2, 3)) -> control
 points`` where ``box`` is the lattice's parameter box; positions along an axis are
 measured as the fraction ``s`` in [0, 1] of that box.
+
+They act in the lattice's local coordinates (:func:`apply_all` maps the control
+points there through the lattice's frame and back): the axes x, y, z are the
+lattice's own u, v, w axes, centres are its box's centre, and ``--move`` offsets
+are along its axes in local units (model units for a rotated box). For an
+axis-aligned lattice (the identity frame) local coordinates are world coordinates.
 """
 
 from __future__ import annotations
@@ -102,12 +108,17 @@ _KINDS = {"twist": twist, "taper": taper, "bend": bend, "move": move, "noise": n
 
 
 def apply_all(lattice: Lattice, deformations) -> Lattice:
-    """A new lattice with the deformations applied to its control points in order."""
-    cp = lattice.control_points
+    """A new lattice with the deformations applied to its control points in order,
+    in the lattice's local coordinates (its frame kept)."""
+    frame = lattice.frame
+    deformations = list(deformations)
+    if not deformations:  # as it is, bit for bit (no round trip through local coordinates)
+        return Lattice(lattice.degree, lattice.knots, lattice.control_points, frame=frame)
+    cp = frame.to_local(lattice.control_points)
     box = lattice.box
     for d in deformations:
         cp = d.apply(cp, box)
-    return Lattice(lattice.degree, lattice.knots, np.ascontiguousarray(cp))
+    return Lattice(lattice.degree, lattice.knots, frame.to_world(cp), frame=frame)
 
 
 def parse(kind: str, text: str) -> Deformation:

@@ -1,18 +1,19 @@
-"""Frames and bidegrees of coplanar groups (paper Sect. 3.3.3, Table 1; DESIGN notes 3-4, 9).
+"""Frames and bidegrees of coplanar groups (paper Sect. 3.3.3, Table 1; docs/design.md, Skew frames).
 
 A group's plane is parameterized affinely, ``p(σ, τ) = origin + σ a + τ b``. Its
 image under a knot box's polynomial has degree ``Σ k_m`` over the axes ``m`` where
-``a`` has a non-zero component in σ, and likewise for ``b`` in τ (note 3).
+``a`` has a non-zero component in σ, and likewise for ``b`` in τ (docs/design.md,
+The method).
 
 - ``frames="paper"``: Table 1 exactly, an orthonormal (s, t) per normal pattern.
-- ``frames="skew"`` (default, note 4): ``a = n × e_i``, ``b = n × e_j`` with
+- ``frames="skew"`` (default, docs/design.md, Skew frames): ``a = n × e_i``, ``b = n × e_j`` with
   ``i ≠ j``, giving ``(K - k_i) × (K - k_j)`` for a general plane, ``K = Σ k``.
   ``a`` and ``b`` are independent iff ``n_l ≠ 0`` (l the third axis); among the
   admissible pairs (``|n_l| ≥ SKEW_LIMIT``) the one with fewest control points
   wins, then the largest ``|n_l|``.
 
 Either way ``a × b`` points along the outward normal, so outer loops run
-counter-clockwise in (σ, τ) (note 9). ``to_param`` maps a point of the plane back
+counter-clockwise in (σ, τ). ``to_param`` maps a point of the plane back
 to (σ, τ): for skew frames it reads σ off coordinate j and τ off coordinate i
 alone, so knot planes of those axes are exactly iso-parameter lines.
 """
@@ -50,7 +51,7 @@ def clean_normals(normals: np.ndarray) -> np.ndarray:
 
 
 def degree_of_direction(vectors: np.ndarray, degree: np.ndarray) -> np.ndarray:
-    """Σ k_m over the non-zero components m (note 3). (g, 3) -> (g,) int"""
+    """Σ k_m over the non-zero components m. (g, 3) -> (g,) int"""
     return ((vectors != 0) * np.asarray(degree)).sum(axis=1)
 
 
@@ -63,11 +64,11 @@ def _cross_axis(n: np.ndarray, i: int) -> np.ndarray:
 
 
 def skew_frames(normals: np.ndarray, degree, crossings: np.ndarray | None = None) -> Frames:
-    """DESIGN note 4. normals : (g, 3) unit, cleaned; degree : (3,) int.
+    """docs/design.md, Skew frames. normals : (g, 3) unit, cleaned; degree : (3,) int.
 
     crossings : (g, 3) int, optional: how many knot planes of each axis cross each
     plane's region. Given, ties in control points go to the frame whose axes read off
-    σ (issue 8: the oblique one, depending on both σ and τ, and the σ-only one; the
+    σ (region mode: the oblique one, depending on both σ and τ, and the σ-only one; the
     region mode cuts the region by their planes) have the fewest crossings.
     """
     degree = np.asarray(degree)
@@ -142,7 +143,7 @@ def paper_frames(normals: np.ndarray, degree) -> Frames:
         sv = sv / np.linalg.norm(sv, axis=1, keepdims=True)
     s[m] = sv[m]
     t[m] = np.cross(n[m], s[m])
-    # Table 1's row (n_x, 0, n_z) gives s × t = -n: turn t so that s × t = n (note 9)
+    # Table 1's row (n_x, 0, n_z) gives s × t = -n: turn t so that s × t = n (outer loops counter-clockwise)
     flip = np.einsum("ij,ij->i", np.cross(s, t), n) < 0
     t[flip] *= -1.0
     s = np.where(s == 0, 0.0, s)

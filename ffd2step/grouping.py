@@ -1,13 +1,11 @@
-"""Coplanar groups per knot box and their boundary loops (paper Sect. 3.3.2; DESIGN notes 8, 10).
+"""Grouping the cut pieces and chaining their boundary loops (paper Sect. 3.3.2),
+the algorithms behind the faces stage (:mod:`.faces`).
 
-1. *Regions*: input polygons joined across shared edges when coplanar, judged by
-   angle (``|n1 × n2|``) and offset relative to the diagonal (note 10) instead of
-   the paper's ``|n1·n2 - 1| < 2.2e-8``, which admits normals 2e-4 rad apart.
-2. *Groups*: the sub-polygons of one region in one knot box: one surface each.
-3. *Loops*: directed sub-polygon edges whose reverse is not in the same group are
-   the group's boundary; they chain into cycles. Counter-clockwise cycles in
-   (σ, τ) are outer loops, clockwise ones holes; each outer loop with its holes is
-   one face (a connected region of the group).
+1. *Groups*: the pieces of one region in one knot box: one surface each.
+2. *Loops*: directed piece edges whose reverse is not in the same group are the
+   group's boundary; they chain into cycles. Counter-clockwise cycles in (σ, τ)
+   are outer loops, clockwise ones holes; each outer loop with its holes is one
+   face (a connected region of the group).
 """
 
 from __future__ import annotations
@@ -17,20 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import polygons as pg
-from . import tolerances as tol
 from .errors import InternalError
 
 
-@dataclass
-class Regions:
-    """region : (p,) int per input polygon; normal : (r, 3) unit; point : (r, 3) on the plane."""
-
-    region: np.ndarray
-    normal: np.ndarray
-    point: np.ndarray
-
-
-@dataclass
+@dataclass(frozen=True)
 class Loops:
     """Boundary loops of all groups.
 
@@ -50,44 +38,8 @@ class Loops:
         return len(self.offsets) - 1
 
 
-def coplanar_regions(vertices, indices, offsets, component, diagonal) -> Regions:
-    """Step 1: connected coplanar regions of the input polygons."""
-    area_vec = pg.newell_normals(vertices, indices, offsets)
-    unit = area_vec / np.linalg.norm(area_vec, axis=1, keepdims=True)
-    size = pg.sizes(offsets)
-    centroid = np.add.reduceat(vertices[indices], offsets[:-1], axis=0) / size[:, None]
-
-    edges = pg.directed_edges(indices, offsets)
-    key = pg.edge_keys(edges, len(vertices))
-    poly = pg.polygon_of_corner(offsets)
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    # adjacent pairs: consecutive equal keys (manifold edges give exactly one pair)
-    same = np.nonzero(ks[1:] == ks[:-1])[0]
-    p, q = poly[order[same]], poly[order[same + 1]]
-    cross = np.linalg.norm(np.cross(unit[p], unit[q]), axis=1)
-    dot = np.einsum("ij,ij->i", unit[p], unit[q])
-    off_pq = np.abs(np.einsum("ij,ij->i", unit[p], centroid[q] - centroid[p]))
-    off_qp = np.abs(np.einsum("ij,ij->i", unit[q], centroid[p] - centroid[q]))
-    lim = tol.COPLANAR_OFFSET_REL * diagonal
-    joined = (cross < tol.COPLANAR_ANGLE) & (dot > 0) & (off_pq < lim) & (off_qp < lim) & (component[p] == component[q])
-    region = pg.connected_components(len(size), np.stack([p[joined], q[joined]], axis=1))
-    nreg = int(region.max()) + 1
-    nsum = np.zeros((nreg, 3))
-    np.add.at(nsum, region, area_vec)
-    area = np.linalg.norm(area_vec, axis=1)
-    csum = np.zeros((nreg, 3))
-    np.add.at(csum, region, centroid * area[:, None])
-    asum = np.bincount(region, weights=area, minlength=nreg)
-    normal = nsum / np.linalg.norm(nsum, axis=1, keepdims=True)
-    # a single polygon's own normal is best conditioned (slivers, note 10)
-    single = np.bincount(region, minlength=nreg) == 1
-    normal[region[single[region]]] = unit[single[region]]
-    return Regions(region, normal, csum / asum[:, None])
-
-
 def group_sub_polygons(region_of_sub: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Step 2: group id of each sub-polygon -> (group (q,), group_region (g,), group_box (g, 3)).
+    """Step 1: group id of each sub-polygon -> (group (q,), group_region (g,), group_box (g, 3)).
 
     Groups are numbered knot box first, so their samples reach the lattice sorted by
     box. ``box`` is -1 on axes that did not cut a sub-polygon (region mode)."""
@@ -97,7 +49,7 @@ def group_sub_polygons(region_of_sub: np.ndarray, box: np.ndarray) -> tuple[np.n
 
 
 def boundary_edges(indices, offsets, group) -> np.ndarray:
-    """Step 3a: (e, 3) int rows (from, to, group) of edges on group boundaries."""
+    """Step 2a: (e, 3) int rows (from, to, group) of edges on group boundaries."""
     edges = pg.directed_edges(indices, offsets)
     g = group[pg.polygon_of_corner(offsets)]
     fwd, rev = pg.directed_edge_keys(edges, g)
@@ -108,7 +60,7 @@ def boundary_edges(indices, offsets, group) -> np.ndarray:
 
 
 def chain_loops(bnd: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Step 3b: chain boundary edges into cycles.
+    """Step 2b: chain boundary edges into cycles.
 
     bnd : (e, 3) int (from, to, group); uv : (e, 2, 2) float, (σ, τ) of both ends
     in the group's frame (for the rare pinch vertex where a region touches itself).
@@ -202,7 +154,7 @@ def _rank_from_start(succ: np.ndarray, label: np.ndarray) -> np.ndarray:
 def assign_faces(
     loop_uv_area: np.ndarray, loop_group: np.ndarray, uv: np.ndarray, loop_offsets: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Step 3c: outer loops (positive area) are faces; each hole joins the outer loop
+    """Step 2c: outer loops (positive area) are faces; each hole joins the outer loop
     of its group that contains it.
 
     loop_uv_area : (L,) signed areas; loop_group : (L,); uv, loop_offsets : ragged

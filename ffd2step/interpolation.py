@@ -1,4 +1,4 @@
-"""Bézier control points by sampling and interpolation (paper Sect. 3.4, Eq. 3 and 4; DESIGN notes 5-6).
+"""Bézier control points by sampling and interpolation (paper Sect. 3.4, Eq. 3 and 4).
 
 A tensor-product Bézier surface of bidegree (p, q) is fixed by its values at the
 equispaced samples ``(i/p, j/q)``. The paper solves Eq. (3) along one direction
@@ -7,7 +7,7 @@ both stages together are one ``einsum``, batched over every group of one bidegre
 Samples are evaluated with the *group's* knot box (generalized de Boor-Cox,
 Sect. 3.4.2), since a group's bounding rectangle may stick out of its box.
 
-Edges (note 6): the image of a segment ``(1-t) A + t B`` in one knot box is a
+Edges: the image of a segment ``(1-t) A + t B`` in one knot box is a
 Bézier curve of degree ``Σ k_m`` over the axes where ``B - A`` is non-zero; its end
 control points are set to the vertex images, so curves and vertices agree bit for bit.
 """
@@ -84,7 +84,7 @@ def interpolate_segments(
     start_image: np.ndarray,
     end_image: np.ndarray,
 ) -> np.ndarray:
-    """Control points of the images of segments of one degree (note 6).
+    """Control points of the images of segments of one degree (see the module docstring).
 
     start, end : (e, 3) float pre-image end points; box : (e, 3) int
     start_image, end_image : (e, 3) float, the vertex images: the end samples,

@@ -1,4 +1,4 @@
-"""Self-intersections of a triangle mesh: an input diagnostic (issue 5).
+"""Self-intersections of a triangle mesh: an input diagnostic.
 
 A mesh whose triangles pass through each other gives a B-rep that is valid face by
 face but intersects itself, and FreeCAD's ``check(True)`` (BOPAlgo) says so. The

@@ -1,24 +1,35 @@
-"""The trivariate B-spline lattice (paper Sect. 3.1, Eq. 1 and 2; DESIGN notes 1-2).
+"""The trivariate B-spline lattice (paper Sect. 3.1, Eq. 1 and 2).
 
 A :class:`Lattice` is a B-spline volume ``R(u, v, w)`` with per-axis degree and
-control-point count and clamped knot vectors in world coordinates. The identity
-construction (:func:`identity_lattice`) puts the control points at the Greville
-abscissae of uniform clamped knots, so ``R(x) = x``: local coordinates are world
-coordinates and the Jacobian is the identity (paper Sect. 3.1.3, Eq. 2).
+control-point count and clamped knot vectors in its local (parameter) coordinates,
+and a :class:`~ffd2step.frame.Frame` relating those to world coordinates (by default
+the identity: local coordinates are world coordinates, an axis-aligned box). The
+control points are world points, so :meth:`Lattice.evaluate` maps local coordinates
+to world points and :meth:`Lattice.deform` world points to world points. The
+identity construction (:func:`identity_lattice`) puts the control points at the
+world images of the Greville abscissae of uniform clamped knots, so ``R(u) =
+to_world(u)``: ``deform(x) = x`` and, with the identity frame, the Jacobian is the
+identity (paper Sect. 3.1.3, Eq. 2).
 
 Inside one knot box the volume is a polynomial (a Bézier volume). Evaluating with
 a fixed box (``spans=``) evaluates that polynomial anywhere, inside or outside the
 box: the paper's "generalized de Boor-Cox" (Sect. 3.4.2).
+
+A lattice's arrays are read-only copies, so the cached polynomials cannot go stale:
+a deformed lattice is a new :class:`Lattice`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
+from . import spline
 from .errors import LatticeError
+from .frame import IDENTITY, Frame
+from .spline import clamped_uniform_knots, greville
 
 #: Points evaluated per chunk, bounding temporary memory (~300 bytes per point at 2x2x2).
 _CHUNK = 262144
@@ -31,19 +42,46 @@ class Lattice:
     Attributes
     ----------
     degree : (3,) int
-        Degrees (ku, kv, kw).
+        Degrees (ku, kv, kw), at least 1.
     knots : tuple of three (n_a + k_a + 1,) float
-        Clamped, non-decreasing knot vectors in world coordinates.
+        Clamped, non-decreasing knot vectors in local coordinates; an interior knot
+        repeats at most k_a times. Read-only copies of the arrays given.
     control_points : (nu, nv, nw, 3) float
-        Control points, index order [i][j][k].
+        Control points in world coordinates, index order [i][j][k]. A read-only copy.
+    frame : Frame, keyword only
+        Local coordinates to world coordinates; by default the identity.
+
+    Raises :class:`LatticeError` naming the first fault (:func:`validate`).
     """
 
     degree: tuple[int, int, int]
     knots: tuple[np.ndarray, np.ndarray, np.ndarray]
     control_points: np.ndarray
+    frame: Frame = field(default=IDENTITY, kw_only=True)
 
     def __post_init__(self) -> None:
-        validate(self.degree, self.knots, self.control_points, min_degree=0)
+        if not isinstance(self.frame, Frame):
+            raise LatticeError(f"a lattice's frame must be a Frame, got {type(self.frame).__name__}")
+        try:
+            knots = tuple(np.asarray(t, dtype=float) for t in self.knots)
+            cp = np.asarray(self.control_points, dtype=float)
+        except (TypeError, ValueError):
+            raise LatticeError("knots and control points must hold numbers only") from None
+        validate(self.degree, knots, cp)
+        self._store(self.degree, knots, cp)
+
+    def _store(self, degree, knots, cp) -> None:
+        object.__setattr__(self, "degree", tuple(int(k) for k in degree))
+        object.__setattr__(self, "knots", tuple(_read_only(t) for t in knots))
+        object.__setattr__(self, "control_points", _read_only(cp))
+
+    @classmethod
+    def _unchecked(cls, degree, knots, control_points, frame: Frame = IDENTITY) -> Lattice:
+        """A volume built internally (derivatives: degree 0 allowed), without the user checks."""
+        lat = object.__new__(cls)
+        object.__setattr__(lat, "frame", frame)
+        lat._store(degree, knots, control_points)
+        return lat
 
     @property
     def counts(self) -> tuple[int, int, int]:
@@ -74,12 +112,7 @@ class Lattice:
         points = np.asarray(points, dtype=float)
         out = np.empty(points.shape, dtype=np.int64)
         for a in range(3):
-            t, k = self.knots[a], self.degree[a]
-            n = len(t) - k - 1
-            s = np.searchsorted(t, points[:, a], side="right") - 1
-            out[:, a] = np.clip(s, k, n - 1)
-            # Repeated knots: searchsorted lands on the last of equal knots, which is
-            # the non-empty span; clipping keeps the right end in the last span.
+            out[:, a] = spline.find_spans(self.knots[a], self.degree[a], points[:, a])
         return out
 
     def evaluate(self, points: np.ndarray, spans: np.ndarray | None = None) -> np.ndarray:
@@ -99,6 +132,20 @@ class Lattice:
         for lo in range(0, len(points), _CHUNK):
             sl = slice(lo, lo + _CHUNK)
             out[sl] = self._evaluate_chunk(points[sl], spans[sl])
+        return out
+
+    def deform(self, points: np.ndarray) -> np.ndarray:
+        """World points to world points: ``R(to_local(x))`` for points inside the
+        lattice's box (ends included) and ``x`` itself outside it, PyGeM's rule.
+
+        points : (n, 3) float  ->  (n, 3) float
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        local = self.frame.to_local(points)
+        box = self.box
+        inside = np.all((local >= box[0]) & (local <= box[1]), axis=1)
+        out = points.copy()
+        out[inside] = self.evaluate(local[inside])
         return out
 
     def _evaluate_chunk(self, points: np.ndarray, spans: np.ndarray) -> np.ndarray:
@@ -205,16 +252,13 @@ class Lattice:
         k = self.degree[axis]
         if k == 0:
             raise LatticeError("cannot differentiate a degree-0 axis")
-        t = self.knots[axis]
-        p = np.moveaxis(self.control_points, axis, 0)
-        denom = (t[k + 1 : len(t) - 1] - t[1 : len(t) - k - 1]).reshape((-1,) + (1,) * 3)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q = np.where(denom > 0, k * (p[1:] - p[:-1]) / np.where(denom > 0, denom, 1), 0.0)
+        q, t = spline.derivative(self.control_points, self.knots[axis], k, axis)
         degree = list(self.degree)
         degree[axis] = k - 1
         knots = list(self.knots)
-        knots[axis] = t[1:-1]
-        return Lattice(tuple(degree), tuple(knots), np.ascontiguousarray(np.moveaxis(q, 0, axis)))
+        knots[axis] = t
+        # degree 0 is allowed here, and an interior knot may now repeat more than the degree
+        return Lattice._unchecked(tuple(degree), tuple(knots), q, self.frame)
 
     @cached_property
     def _derivatives(self) -> tuple[Lattice, Lattice, Lattice]:
@@ -239,45 +283,11 @@ class Lattice:
         return np.linalg.det(self.jacobian(points, spans))
 
 
-def basis_functions(knots: np.ndarray, degree: int, span: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """The degree+1 non-zero B-spline basis functions of ``span`` at ``x`` (Cox-de Boor).
-
-    The Piegl-Tiller algorithm A2.2, vectorized over points. With ``x`` outside
-    the span it evaluates that span's polynomial pieces there (generalized de Boor-Cox).
-
-    knots : (m,) float; span : (n,) int; x : (n,) float  ->  (n, degree+1) float
-    """
-    n = len(x)
-    basis = np.zeros((n, degree + 1))
-    basis[:, 0] = 1.0
-    left = np.zeros((n, degree + 1))
-    right = np.zeros((n, degree + 1))
-    for j in range(1, degree + 1):
-        left[:, j] = x - knots[span + 1 - j]
-        right[:, j] = knots[span + j] - x
-        saved = np.zeros(n)
-        for r in range(j):
-            temp = basis[:, r] / (right[:, r + 1] + left[:, j - r])
-            basis[:, r] = saved + right[:, r + 1] * temp
-            saved = left[:, j - r] * temp
-        basis[:, j] = saved
-    return basis
-
-
-def clamped_uniform_knots(lo: float, hi: float, count: int, degree: int) -> np.ndarray:
-    """DESIGN note 1: k+1 copies of lo, lo + j*h (j = 1..n-k-1), k+1 copies of hi."""
-    h = (hi - lo) / (count - degree)
-    interior = lo + h * np.arange(1, count - degree)
-    return np.concatenate([np.full(degree + 1, lo), interior, np.full(degree + 1, hi)])
-
-
-def greville(knots: np.ndarray, degree: int) -> np.ndarray:
-    """Greville abscissae g_i = mean(t[i+1 .. i+k]); for degree 0 the span midpoints."""
-    count = len(knots) - degree - 1
-    if degree == 0:
-        return 0.5 * (knots[:-1] + knots[1:])
-    idx = np.arange(count)[:, None] + 1 + np.arange(degree)
-    return knots[idx].mean(axis=1)
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only, C-contiguous float copy."""
+    out = np.array(a, dtype=float, order="C", copy=True)
+    out.setflags(write=False)
+    return out
 
 
 def identity_lattice(
@@ -285,14 +295,19 @@ def identity_lattice(
     degree: tuple[int, int, int] = (2, 2, 2),
     counts: tuple[int, int, int] = (4, 4, 4),
     margin: float = 0.0,
+    frame: Frame | None = None,
 ) -> Lattice:
-    """The end-interpolating identity lattice over a box (paper Sect. 3.1.3, DESIGN note 1).
+    """The end-interpolating identity lattice over a box (paper Sect. 3.1.3), its
+    control points at the Greville abscissae.
 
     bounds : (2, 3) float
-        Box corners [min, max]. An axis of zero extent gets a small one so the
-        knot vector is valid (a flat mesh).
+        Box corners [min, max] in the frame's local coordinates. An axis of zero
+        extent gets a small one so the knot vector is valid (a flat mesh).
     margin : float
         Enlarge the box by this fraction of each axis' extent on every side.
+    frame : Frame, optional
+        The lattice's frame (default: the identity). The control points are the
+        world images of the Greville grid, so ``deform(x) == x`` for every x.
     """
     degree = tuple(int(k) for k in degree)
     counts = tuple(int(n) for n in counts)
@@ -314,17 +329,18 @@ def identity_lattice(
     lo, hi = lo - pad, hi + pad
     knots = tuple(clamped_uniform_knots(lo[a], hi[a], counts[a], degree[a]) for a in range(3))
     g = [greville(knots[a], degree[a]) for a in range(3)]
-    cp = np.stack(np.meshgrid(*g, indexing="ij"), axis=-1)
-    validate(degree, knots, cp)
-    return Lattice(degree, knots, cp)  # type: ignore[arg-type]
+    frame = IDENTITY if frame is None else frame
+    cp = frame.to_world(np.stack(np.meshgrid(*g, indexing="ij"), axis=-1))
+    return Lattice(degree, knots, cp, frame=frame)  # type: ignore[arg-type]
 
 
 def validate(degree, knots, control_points, min_degree: int = 1) -> None:
     """Raise :class:`LatticeError` naming the first fault of a lattice definition.
 
-    User lattices need degree >= 1 and interior knots of multiplicity <= degree
-    (so the volume is continuous and faces meet across knot planes); derivative
-    volumes built internally pass ``min_degree=0``.
+    User lattices (every :class:`Lattice`) need degree >= 1 and interior knots of
+    multiplicity <= degree, so the volume is continuous and faces meet across knot
+    planes. ``min_degree=0`` checks the rest only (volumes of degree 0 exist only as
+    :meth:`Lattice.derivative`, which does not check).
     """
     if len(degree) != 3 or len(knots) != 3:
         raise LatticeError("a lattice needs three degrees and three knot vectors")
@@ -359,8 +375,8 @@ def validate(degree, knots, control_points, min_degree: int = 1) -> None:
 
 def fold_check(lattice: Lattice, samples_per_box: int = 3) -> float:
     """The smallest Jacobian determinant over a grid in every knot box, relative to the
-    identity's (1). Negative means the lattice folds over (DESIGN note 9): the
-    deformed mesh intersects itself there.
+    identity's (1). Negative means the lattice folds over (docs/design.md, "Folds
+    and collapses"): the deformed mesh intersects itself there.
     """
     axes = []
     for a in range(3):

@@ -22,6 +22,7 @@ import numpy as np
 
 from . import polygons as pg
 from . import tolerances as tol
+from .box import clamp_to_box
 from .cutting import cut
 from .lattice import Lattice
 from .mesh import PolygonMesh
@@ -48,10 +49,8 @@ def area_volume(mesh: PolygonMesh, lattice: Lattice, extra_points: int = 4) -> t
     The volume is meaningful for closed meshes (outward normals give it positive).
     ``extra_points`` per direction beyond what the volume needs refine the area.
     """
-    from .core import check_inside
-
     snap = tol.snap_distance(mesh.diagonal)
-    vertices = check_inside(mesh, lattice)
+    vertices = clamp_to_box(mesh, lattice)
     cm = cut(vertices, mesh.indices, mesh.offsets, lattice, snap)
     tri, poly = pg.fan_triangles(cm.indices, cm.offsets)
     box = cm.box[poly]

@@ -1,4 +1,4 @@
-"""Polygons in: reading a mesh and making it fit for cutting (issue 2, item 2).
+"""Polygons in: reading a mesh and making it fit for cutting.
 
 The result is a :class:`PolygonMesh`: a shared vertex table and convex planar
 polygons with consistent outward winding. Triangles and planar convex polygons

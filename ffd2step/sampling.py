@@ -14,7 +14,6 @@ import numpy as np
 
 from . import polygons as pg
 from .core import CoreResult
-from .grouping import point_in_polygon
 from .interpolation import bernstein_basis
 
 
@@ -53,48 +52,19 @@ def sample_mesh(result: CoreResult, count: int, seed: int = 0, per_polygon: int 
     r1, r2 = np.where(flip, 1 - r1, r1), np.where(flip, 1 - r2, r2)
     p = v[tri[t, 0]] + r1[:, None] * (v[tri[t, 1]] - v[tri[t, 0]]) + r2[:, None] * (v[tri[t, 2]] - v[tri[t, 0]])
     sub = tri_poly[t]
-    group = result.sub_group[sub]
-    face = _face_of_sub_polygons(result)[sub]
-    return Samples(p, result.lattice.evaluate(p), group, face, result.groups.uv(group, p))
-
-
-def _face_of_sub_polygons(result: CoreResult) -> np.ndarray:
-    """(q,) int: the face each sub-polygon lies in (the outer loop enclosing it)."""
-    loops = result.loops
-    face = np.full(result.cut.count, -1)
-    group_faces = np.bincount(loops.group[loops.outer], minlength=result.groups.count)
-    single = group_faces[result.sub_group] == 1
-    face_of_group = np.full(result.groups.count, -1)
-    face_of_group[loops.group[loops.outer]] = loops.face[loops.outer]
-    face[single] = face_of_group[result.sub_group[single]]
-    if np.any(~single):
-        # groups with several faces: find the face whose outer loop holds the centroid
-        uv_c = _sub_polygon_centroid_uv(result)
-        outer_ids = np.nonzero(loops.outer)[0]
-        for s in np.nonzero(~single)[0]:
-            g = result.sub_group[s]
-            for lid in outer_ids[loops.group[outer_ids] == g]:
-                if point_in_polygon(uv_c[s], result.loop_uv[loops.offsets[lid] : loops.offsets[lid + 1]]):
-                    face[s] = loops.face[lid]
-                    break
-    return face
-
-
-def _sub_polygon_centroid_uv(result: CoreResult) -> np.ndarray:
-    cm = result.cut
-    size = pg.sizes(cm.offsets)
-    cen = np.add.reduceat(cm.vertices[cm.indices], cm.offsets[:-1], axis=0) / size[:, None]
-    return result.groups.uv(result.sub_group, cen)
+    group = result.faces.sub_group[sub]
+    face = result.faces.sub_face[sub]
+    return Samples(p, result.lattice.evaluate(p), group, face, result.faces.groups.uv(group, p))
 
 
 def patch_deviation(result: CoreResult, samples: Samples) -> np.ndarray:
     """(s,) float: |surface(u, v) - R(x)| for every sample, through the patches:
     Bézier patches batched per bidegree, B-spline surfaces one by one."""
-    groups = result.groups
+    surfaces = result.surfaces
     got = np.empty((len(samples.points), 3))
-    knotted = (groups.u_knots.extra() + groups.v_knots.extra())[samples.group] > 0
+    knotted = (surfaces.u_knots.extra() + surfaces.v_knots.extra())[samples.group] > 0
     bez = np.nonzero(~knotted)[0]
-    for pos, poles in groups.poles.classes(samples.group[bez]):
+    for pos, poles in surfaces.poles.classes(samples.group[bez]):
         rows = bez[pos]
         bu = bernstein_basis(poles.shape[1] - 1, samples.uv[rows, 0])
         bv = bernstein_basis(poles.shape[2] - 1, samples.uv[rows, 1])
@@ -105,7 +75,7 @@ def patch_deviation(result: CoreResult, samples: Samples) -> np.ndarray:
     starts = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1], True]).tolist() if len(gs) else []
     for lo, hi in zip(starts[:-1], starts[1:]):  # a loop per B-spline surface, none per sample
         m = order[lo:hi]
-        got[m] = groups.evaluate(int(gs[lo]), samples.uv[m, 0], samples.uv[m, 1])
+        got[m] = surfaces.evaluate(int(gs[lo]), samples.uv[m, 0], samples.uv[m, 1])
     return np.linalg.norm(got - samples.images, axis=1)
 
 

@@ -1,8 +1,8 @@
 """Every tolerance ffd2step uses, in one place.
 
 Relative tolerances are fractions of the mesh bounding-box diagonal unless said
-otherwise; absolute ones are in model units. See DESIGN notes 7 and 10 and the
-"Open CASCADE" section for where the numbers come from.
+otherwise; absolute ones are in model units. See docs/design.md, sections
+"Tolerances" and "Open CASCADE facts", for where the numbers come from.
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from __future__ import annotations
 #: tells apart. Edges shorter than a safe multiple of it collapse on STEP reload.
 OCC_CONFUSION = 1e-7
 
-#: A vertex closer than this (relative) to a knot plane is put on it (DESIGN note 7).
+#: A vertex closer than this (relative) to a knot plane counts as on it
+#: (docs/design.md, Tolerances).
 SNAP_REL = 1e-9
 #: ... and never closer than this many OCC_CONFUSION, so no edge the cutting makes is
 #: shorter than OCCT can hold.
@@ -24,7 +25,7 @@ CROSSING_FACTOR = 3.0
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14
 
-#: Coplanarity of two polygons (DESIGN note 10, replacing the paper's Sect. 3.3.2
+#: Coplanarity of two polygons (docs/design.md, Tolerances; replacing the paper's Sect. 3.3.2
 #: thresholds eps_n = 2.2e-8 on n1.n2 - 1 and eps_d = 1.1e-6): normals compared by
 #: angle, |n1 x n2| below this ...
 COPLANAR_ANGLE = 1e-9
@@ -38,16 +39,16 @@ PLANAR_REL = 1e-9
 #: Components of unit vectors below this are exactly zero (frames, Table 1 rows).
 UNIT_ZERO = 1e-13
 
-#: Skew frames (DESIGN note 4) are used only while |n_l| is at least this; the
+#: Skew frames (docs/design.md, Skew frames) are used only while |n_l| is at least this; the
 #: parallelogram's area factor is |n_l|, so smaller means long and thin.
 SKEW_LIMIT = 0.25
 
-#: Interior knots of a B-spline surface or curve (issue 8), in its [0, 1]
+#: Interior knots of a B-spline surface or curve (region mode), in its [0, 1]
 #: parameter: crossings of different knot planes closer than this are one knot,
 #: and a crossing this close to an end is that end.
 KNOT_MERGE = 1e-9
 
-#: Round-trip checks (issue 3): area and volume of the reloaded shape against the
+#: Round-trip checks (docs/design.md, Verification): area and volume of the reloaded shape against the
 #: in-memory one, and sampled points against the lattice (relative to diagonal).
 CHECK_MEASURE_REL = 1e-9
 CHECK_POINT_REL = 1e-7
@@ -75,3 +76,21 @@ BOX_SLACK_REL = 1e-12
 def snap_distance(diagonal: float) -> float:
     """The knot-plane snap distance for a mesh of the given bounding-box diagonal."""
     return max(SNAP_REL * diagonal, SNAP_ABS_FACTOR * OCC_CONFUSION)
+
+
+#: A lattice frame's axes (3, 3) are singular when their smallest singular value is
+#: below this fraction of their largest (``ffd2step/frame.py``).
+FRAME_SINGULAR_REL = 1e-12
+
+#: A frame's axes count as orthonormal (a rotated box, writable as PyGeM's rotation
+#: angles) while max |A A^T - I| is at most this.
+FRAME_ORTHONORMAL = 1e-10
+
+#: A PyGeM displacement (a fraction of its box length) below this is written as 0: the
+#: rounding of a control point at its undisplaced place (``ffd2step/pygem.py``).
+PRM_DISPLACEMENT_ZERO = 1e-14
+
+#: A control point is at its identity place (where the identity lattice of the same
+#: knots puts it) within this fraction of the box diagonal: a box face the mesh
+#: crosses must have its whole layer there, or the model would tear.
+BOX_FACE_IDENTITY_REL = 1e-12

@@ -26,9 +26,11 @@ from . import polygons as pg
 from . import sampling
 from . import tolerances as tol
 from .baselines import Method
+from .box import area_factor
 from .core import CoreResult
 from .facts import ShapeFacts
 from .folds import ImageHealth
+from .options import CHECK_SAMPLES
 
 
 @dataclass
@@ -89,8 +91,10 @@ def input_area_check(core: CoreResult, face_uv_area: np.ndarray) -> InputAreaChe
     polygons = np.bincount(src_cluster, minlength=ncl)
     unplanar = np.bincount(src_cluster, weights=~inp.planar[src], minlength=ncl) > 0
 
-    face_area = face_uv_area * core.groups.parameter_area()[core.face_group]
-    got = np.bincount(cluster[core.groups.region[core.face_group]], weights=face_area, minlength=ncl)
+    groups, face_group = core.faces.groups, core.faces.face_group
+    # the faces' pre-image areas are in the lattice's local coordinates; the input's in world ones
+    face_area = face_uv_area * (groups.parameter_area() * area_factor(core.lattice, groups.normal))[face_group]
+    got = np.bincount(cluster[groups.region[face_group]], weights=face_area, minlength=ncl)
     diag = mesh.diagonal
     allowed = (
         perimeter * tol.snap_distance(diag) + tol.INPUT_AREA_REL * expected + polygons * tol.AREA_REL * diag * diag
@@ -130,7 +134,7 @@ def fold_failures(health: ImageHealth | None, allow_folded: bool) -> list[str]:
 def check_shape(
     shape,
     core: CoreResult,
-    samples: int = 2000,
+    samples: int = CHECK_SAMPLES,
     expected=None,
     tolerance: float = tol.CHECK_POINT_REL,
     seed: int = 0,

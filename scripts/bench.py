@@ -1,4 +1,4 @@
-"""Benchmarks (issues 2, 3, 5-8): core throughput, the cost of a conversion per face,
+"""Benchmarks: core throughput, the cost of a conversion per face,
 patch modes, the baselines against the paper's Table 2 lattices, large meshes, FreeCAD.
 
 Writes docs/benchmarks.md and docs/benchmarks.json. Figures are medians over
@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
+from freecad_runner import FreeCADError, freecad_read, freecadcmd  # noqa: E402
 
 import ffd2step  # noqa: E402
 from ffd2step import core, polygons, sampling  # noqa: E402
@@ -94,7 +95,7 @@ def bench_core(names, repeat) -> list[dict]:
                 row.update(
                     {
                         "sub_polygons": r.cut.count,
-                        "patches": r.groups.count,
+                        "patches": r.surfaces.count,
                         "core_s": med,
                         "cutting_s": statistics.median(s["cutting"] for s in stages),
                         "grouping_s": statistics.median(s["grouping"] for s in stages),
@@ -167,7 +168,7 @@ print(json.dumps({"rc": rc, "wall_s": time.perf_counter() - t, "peak_rss_mb": hw
 
 
 def bench_large(names) -> list[dict]:
-    """Issue 7: large meshes end to end through the command line, each in its own
+    """Large meshes end to end through the command line, each in its own
     process so that its peak memory is its own."""
     import subprocess
 
@@ -219,22 +220,18 @@ def bench_large(names) -> list[dict]:
 
 
 def freecad_probe(path: Path, check: bool = False) -> dict | None:
-    """Open a STEP file in ``freecadcmd`` as a FreeCAD user would (scripts/freecad_probe.py)."""
-    import os
-    import shutil
-    import subprocess
-
-    exe = shutil.which("freecadcmd")
-    if exe is None:
+    """Open a STEP file in ``freecadcmd`` as a FreeCAD user would (scripts/freecad_runner.py):
+    None where FreeCAD is absent, ``{"error": ...}`` where it printed no result."""
+    if freecadcmd() is None:
         return None
-    env = {**os.environ, "FFD2STEP_PROBE": str(path), "FFD2STEP_PROBE_CHECK": "1" if check else "0"}
-    proc = subprocess.run([exe, str(ROOT / "scripts" / "freecad_probe.py")], env=env, capture_output=True, text=True)
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("FFD2STEP-PROBE ")]
-    return json.loads(lines[-1].split(" ", 1)[1]) if lines else {"error": proc.returncode}
+    try:
+        return freecad_read(path, check=check)
+    except FreeCADError as exc:
+        return {"error": str(exc)}
 
 
 def bench_freecad(names) -> list[dict]:
-    """Issue 5: what opening our files costs a FreeCAD user (Part.read, FreeCAD's own OCCT)."""
+    """What opening our files costs a FreeCAD user (Part.read, FreeCAD's own OCCT)."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
@@ -338,7 +335,7 @@ def convert_case(mesh, lat, path: Path, samples: int = 3000, **kw) -> tuple[dict
 
 
 def bench_patches(cases, freecad: bool = True) -> list[dict]:
-    """Issue 8: the region mode (one B-spline face per planar region and slab) against
+    """The region mode (one B-spline face per planar region and slab) against
     the paper's per-box mode, side by side on the same lattice."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -351,7 +348,7 @@ def bench_patches(cases, freecad: bool = True) -> list[dict]:
             for mode in ("region", "box"):
                 path = Path(tmp) / f"{mode}.step"
                 r, c = convert_case(mesh, lat, path, patches=mode)
-                r["planar_regions"] = int(len(np.unique(c.core.groups.region)))
+                r["planar_regions"] = int(len(np.unique(c.core.faces.groups.region)))
                 if freecad:
                     got = freecad_probe(path)
                     r["freecad_read_s"] = None if not got or "read_s" not in got else got["read_s"]
@@ -387,15 +384,15 @@ def general_plane_share(mesh) -> float:
     """The share of a mesh's planar regions whose normal has no zero component: the
     planes where skew frames can lower the degree (axis-parallel ones are Table 1's
     special rows, the same in both frames). A mesh is "curved" when most are general."""
-    from ffd2step import grouping
+    from ffd2step import regions as regions_mod
     from ffd2step.frames import clean_normals
 
-    regions = grouping.coplanar_regions(mesh.vertices, mesh.indices, mesh.offsets, mesh.component, mesh.diagonal)
+    regions = regions_mod.coplanar_regions(mesh.vertices, mesh.indices, mesh.offsets, mesh.component, mesh.diagonal)
     return float(np.mean(np.all(clean_normals(regions.normal) != 0, axis=1)))
 
 
 def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
-    """Issue 6: the exact method against vertex-only FFD and uniform subdivision, on
+    """The exact method against vertex-only FFD and uniform subdivision, on
     the paper's Table 2 lattices. Deviations by one procedure for every method.
 
     The uniform baseline is converted at level 1 where the mesh is small (its STEP
@@ -419,9 +416,9 @@ def bench_methods(names, configs=TABLE2, levels=(1, 2, 3)) -> list[dict]:
                 box_skew = core.deform(mesh, lat, "skew", "box")
                 box_paper = core.deform(mesh, lat, "paper", "box")
                 row["box_sub_polygons"] = box_skew.cut.count
-                row["box_patches"] = box_skew.groups.count
-                row["cp_skew"] = box_skew.groups.control_point_count()
-                row["cp_paper"] = box_paper.groups.control_point_count()
+                row["box_patches"] = box_skew.surfaces.count
+                row["cp_skew"] = box_skew.surfaces.control_point_count()
+                row["cp_paper"] = box_paper.surfaces.control_point_count()
                 row["vertex"], _ = convert_case(mesh, lat, Path(tmp) / "v.step", method="vertex")
                 if mesh.polygon_count <= UNIFORM_STEP_MAX:
                     uni, _ = convert_case(mesh, lat, Path(tmp) / "u.step", method="uniform", levels=1)
@@ -499,7 +496,7 @@ def markdown(data) -> str:
     ]
     if data.get("core"):
         out += section(
-            "Core throughput (issue 2)",
+            "Core throughput",
             "Cutting + grouping + interpolation in the paper's per-box mode, in sub-polygons per second (goal: "
             "100,000; the paper: ~2,100 in 2002); the region mode's core on the same lattice next to it.",
         )
@@ -516,7 +513,7 @@ def markdown(data) -> str:
         )  # fmt: skip
     if data.get("conversion"):
         out += section(
-            "Conversion cost per face (issue 3)",
+            "Conversion cost per face",
             "Milliseconds per output face by stage; `OCCT w+r` is Open CASCADE's own STEP write + read of the same "
             "shape in the same run (each until its writer or reader is released, as in the conversion); `ratio` is "
             "the whole conversion (reload and checks included) over that, the median of the runs' ratios. The bunny "
@@ -543,7 +540,7 @@ def markdown(data) -> str:
             ]
     if data.get("large"):
         out += section(
-            "Large meshes end to end (issue 7)",
+            "Large meshes end to end",
             "`ffd2step convert MESH --points 6 6 6 --twist z:30 --noise 0.01:1`, verification included, one process each.",
         )
         out += table(
@@ -556,7 +553,7 @@ def markdown(data) -> str:
         )  # fmt: skip
     if data.get("freecad"):
         out += section(
-            "FreeCAD 0.20 reading the files (issue 5)",
+            "FreeCAD 0.20 reading the files",
             "`Part.read` in `freecadcmd` (FreeCAD's own OCCT 7.6.3), same lattice as above (`check(True)` not timed).",
         )
         out += table(
@@ -590,7 +587,7 @@ def markdown(data) -> str:
         out += ["", f"Worst relative error over every row and consumer: **{worst:.1e}** (goal: 1e-9)."]
     if data.get("patches"):
         out += section(
-            "Patch modes: one face per planar region against one patch per knot box (issue 8)",
+            "Patch modes: one face per planar region against one patch per knot box",
             "The same lattice (degree 2x2x2, twist 30 + noise 0.01) through `--patches region` (default) and "
             "`--patches box` (the paper's). `regions` is the number of planar regions of the mesh: no mode "
             "that keeps a face planar-region-wise can have fewer faces. Times in ms per output face; FreeCAD is "
@@ -622,7 +619,7 @@ def markdown(data) -> str:
 
 def methods_markdown(methods: list[dict]) -> list[str]:
     out = section(
-        "Exact against the baselines, on the paper's Table 2 lattices (issue 6)",
+        "Exact against the baselines, on the paper's Table 2 lattices",
         "Each lattice is the identity over the mesh's box, twisted 30 degrees about z plus noise 0.01. "
         "`sub-polygons` and `patches` are the paper's (per knot box); `faces` is the default region "
         "mode's output. Control points per knot box with skew and with the paper's frames. Deviation: the "

@@ -43,7 +43,7 @@ def exact_image(result, levels: int = 3):
     cm = result.cut
     tri, poly = pg.fan_triangles(cm.indices, cm.offsets)
     v, f = subdivide(cm.vertices, tri, levels)
-    group = np.tile(result.sub_group[poly], 4**levels)
+    group = np.tile(result.faces.sub_group[poly], 4**levels)
     return result.lattice.evaluate(v)[f], group
 
 
@@ -156,21 +156,25 @@ def panels_figure() -> Path:
     ax = fig.add_subplot(2, 3, 4, projection="3d")
     cm = box_mode.cut
     pieces, poly = pg.fan_triangles(cm.indices, cm.offsets)
-    ax.add_collection3d(faces(cm.vertices[pieces], colours(box_mode.sub_group[poly]), edgecolor="#202020", lw=0.3))
-    style(ax, np.array([mesh.bounds[0], mesh.bounds[1]]), f"(d) {cm.count} cut pieces, {box_mode.groups.count} groups")
+    ax.add_collection3d(
+        faces(cm.vertices[pieces], colours(box_mode.faces.sub_group[poly]), edgecolor="#202020", lw=0.3)
+    )
+    style(
+        ax, np.array([mesh.bounds[0], mesh.bounds[1]]), f"(d) {cm.count} cut pieces, {box_mode.surfaces.count} groups"
+    )
 
     ax = fig.add_subplot(2, 3, 5, projection="3d")
     n = 12
     u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")
     quads = []
     qcol = []
-    for g in range(region.groups.count):
-        p = region.groups.evaluate(g, u.ravel(), v.ravel()).reshape(n, n, 3)
+    for g in range(region.surfaces.count):
+        p = region.surfaces.evaluate(g, u.ravel(), v.ravel()).reshape(n, n, 3)
         a, b, c, d = p[:-1, :-1], p[1:, :-1], p[1:, 1:], p[:-1, 1:]
         quads.append(np.stack([np.stack([a, b, c], 2), np.stack([a, c, d], 2)]).reshape(-1, 3, 3))
         qcol.append(np.full(len(quads[-1]), g))
     ax.add_collection3d(faces(np.concatenate(quads), colours(np.concatenate(qcol)), edgecolor="none"))
-    style(ax, bounds, f"(e) {region.groups.count} untrimmed B-spline surfaces")
+    style(ax, bounds, f"(e) {region.surfaces.count} untrimmed B-spline surfaces")
 
     ax = fig.add_subplot(2, 3, 6, projection="3d")
     tris, group = exact_image(region, 3)

@@ -1,6 +1,10 @@
 """Run by ``freecadcmd`` (FreeCAD's own OCCT): open a STEP file as a FreeCAD user would
 and print one JSON line. Environment: FFD2STEP_PROBE (the file), FFD2STEP_PROBE_CHECK
-("0" skips check(True)), FFD2STEP_PROBE_INSERT ("1" also runs Import.insert into a document)."""
+("0" skips check(True)), FFD2STEP_PROBE_INSERT ("1" also runs Import.insert into a document).
+
+The FreeCAD side only: run it through ``freecad_runner.freecad_read`` (next to this
+file), which owns the protocol and is what the tests and the benchmarks call. It runs
+in FreeCAD's interpreter, so it imports nothing but FreeCAD and the standard library."""
 
 import json
 import os

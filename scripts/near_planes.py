@@ -1,6 +1,6 @@
 """How often near-plane hulls fail verification, by degree class.
 
-The hulls of ``tests/test_near_planes.py``: vertices 10^-e to 10^-(e-1) of the
+The hulls of ``tests/test_near_planes.py`` (``tests/hulls.py``): vertices 10^-e to 10^-(e-1) of the
 diagonal off interior knot planes, random degrees 1 to 3, both patch modes. Prints
 one row per (exponent, class): runs, failures, and the failures' reasons.
 
@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from test_near_planes import hull_near_planes  # noqa: E402
+from hulls import hull_near_planes  # noqa: E402
 
 import ffd2step  # noqa: E402
 

@@ -1,11 +1,14 @@
-"""Shared fixtures: the sample meshes, the public meshes in ../shared/meshes and
-FreeCAD (skipped with a reason where absent, failed under CI=true), and seeded
-random lattices."""
+"""Shared fixtures and helpers: the sample meshes, the public meshes in
+../shared/meshes and FreeCAD (skipped with a reason where absent, failed under
+CI=true), seeded random lattices, and the command line run as a user runs it."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +60,42 @@ def freecad() -> str:
     if exe is None:
         missing("freecadcmd is not installed (apt-get install freecad-python3)")
     return exe
+
+
+def _script_module(name: str):
+    """A module of scripts/ (not a package), imported by path: sys.path stays as it is."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_freecad_runner = _script_module("freecad_runner")
+
+
+def freecad_read(
+    path: Path, timeout: float = 1200, check: bool = True, insert: bool = False, one_cpu: bool = False
+) -> dict:
+    """What FreeCAD 0.20 sees in a STEP file (scripts/freecad_runner.py, the one probe
+    the benchmarks use too); skipped or, under CI=true, failed where FreeCAD is absent."""
+    return _freecad_runner.freecad_read(
+        path, check=check, insert=insert, timeout=timeout, one_cpu=one_cpu, exe=freecad()
+    )
+
+
+#: The command line as installed (the console script), else through ``python -m``.
+EXE = shutil.which("ffd2step")
+BASE = [EXE] if EXE else [sys.executable, "-m", "ffd2step"]
+
+
+def run(*args, cwd=None, timeout=600):
+    """``ffd2step ARGS`` in a process of its own: the CompletedProcess, output as text."""
+    return subprocess.run([*BASE, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=timeout)
+
+
+def files(d: Path) -> list[str]:
+    """The sorted names in a directory."""
+    return sorted(p.name for p in d.iterdir())
 
 
 def unit_cube() -> trimesh.Trimesh:

@@ -1,4 +1,4 @@
-"""Awkward meshes (issue 7): each converts to a valid, exact STEP file or is refused
+"""Awkward meshes: each converts to a valid, exact STEP file or is refused
 with exit 2 and one line, never a traceback; failures leave no file behind."""
 
 import json
@@ -6,8 +6,7 @@ import json
 import numpy as np
 import pytest
 import trimesh
-from conftest import SAMPLES, unit_cube
-from test_cli import files, run
+from conftest import SAMPLES, files, run, unit_cube
 
 import ffd2step
 
@@ -87,9 +86,7 @@ def test_faces_in_knot_planes(tmp_path):
 def test_folded_lattice_is_a_failure_kept_as_invalid(tmp_path):
     """A lattice that folds the mesh over (a control point of the face x = 0 pushed
     through the opposite face): exit 1, the file kept as .invalid.step, the report
-    says why (--allow-folded accepts it: tests/test_verification.py). Moving an inner
-    control point instead folds only the inside of the box: the surface, which
-    depends on the outer control points alone, does not fold (not a failure)."""
+    says why (--allow-folded accepts it: tests/test_verification.py)."""
     lat = tmp_path / "fold.json"
     assert run("lattice", SAMPLES / "cube.stl", "-o", lat, "--move", "0,1,1:3,0,0").returncode == 0
     out = tmp_path / "out.step"
@@ -100,19 +97,47 @@ def test_folded_lattice_is_a_failure_kept_as_invalid(tmp_path):
     assert files(tmp_path) == ["fold.json", "out.invalid.step", "r.json"]
 
 
-def test_failure_at_any_stage_leaves_nothing(tmp_path, monkeypatch):
-    """A failure while writing (here: the STEP writer raising half-way) leaves no file."""
-    from ffd2step.occ_impl import step
+def test_inner_control_point_folds_only_the_inside_not_a_failure(tmp_path):
+    """An inner control point pushed through the box folds only the inside of the
+    box: the surface depends on the outer control points alone, so the cube's image
+    is the cube itself, not folded, and the conversion succeeds (exit 0)."""
+    lat = tmp_path / "inner.json"
+    assert run("lattice", SAMPLES / "cube.stl", "-o", lat, "--move", "1,1,1:3,0,0").returncode == 0
+    out = tmp_path / "out.step"
+    r = run("convert", SAMPLES / "cube.stl", "-o", out, "--lattice", lat, "--report", tmp_path / "r.json")
+    assert r.returncode == 0, r.stderr
+    assert "folds the mesh over" not in r.stderr and "Traceback" not in r.stderr
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert report["lattice"]["folded"] is False and report["verified"] is True
+    assert report["checks"]["volume"] == pytest.approx(1.0, rel=1e-12)
+    assert files(tmp_path) == ["inner.json", "out.step", "r.json"]
 
-    original = step.write_step
 
-    def broken(shape, path, *a, **k):
+@pytest.mark.parametrize("stage", ["writing", "reading back", "checking"])
+def test_failure_at_any_stage_leaves_nothing(tmp_path, monkeypatch, stage):
+    """A failure in any stage of ``write_step`` after the temporary file is on disk
+    (the STEP writer raising half-way, the reader, the checks) leaves no file."""
+    from ffd2step import api, occ_impl
+
+    reached = []
+    original = occ_impl.write_step
+
+    def fail(*a, **k):
+        reached.append(stage)
+        raise ffd2step.OccError(f"simulated failure {stage}")
+
+    def write_then_fail(shape, path, *a, **k):
         original(shape, path, *a, **k)  # the temporary file is complete on disk ...
-        raise ffd2step.OccError("simulated failure")  # ... and then the stage fails
+        fail()  # ... and then the stage fails
 
-    monkeypatch.setattr(step, "write_step", broken)
-    monkeypatch.setattr("ffd2step.occ_impl.write_step", broken)
+    if stage == "writing":
+        monkeypatch.setattr(occ_impl, "write_step", write_then_fail)
+    elif stage == "reading back":
+        monkeypatch.setattr(occ_impl, "read_step", fail)
+    else:
+        monkeypatch.setattr(api, "check_shape", fail)
     c = ffd2step.convert(ffd2step.load(unit_cube()))
-    with pytest.raises(ffd2step.OccError):
+    with pytest.raises(ffd2step.OccError, match=f"simulated failure {stage}"):
         c.write_step(tmp_path / "x.step")
+    assert reached == [stage]
     assert files(tmp_path) == []

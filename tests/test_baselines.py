@@ -1,4 +1,4 @@
-"""Baselines (issue 6): vertex-only FFD and uniform subdivision, written as valid,
+"""Baselines: vertex-only FFD and uniform subdivision, written as valid,
 watertight STEP like the exact method, and measured by the same sampling."""
 
 import numpy as np

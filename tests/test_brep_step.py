@@ -1,4 +1,4 @@
-"""B-rep and STEP (issue 3): solids, shells, read-back checks, determinism, names, units."""
+"""B-rep and STEP: solids, shells, read-back checks, determinism, names, units."""
 
 import os
 
@@ -215,7 +215,7 @@ def test_region_touching_itself_at_a_vertex(tmp_path):
     rng = np.random.default_rng(0)
     lat = Lattice(lat.degree, lat.knots, lat.control_points + rng.normal(scale=0.1, size=lat.control_points.shape))
     c = ffd2step.convert(mesh, lat)
-    assert c.core.groups.count == 1
+    assert c.core.surfaces.count == 1
     rep = c.write_step(tmp_path / "pinch.step")
     assert rep.passed and rep.valid and rep.faces == c.core.face_count
 

@@ -1,29 +1,17 @@
-"""The command line end to end through its real entry point (issue 4)."""
+"""The command line end to end through its real entry point."""
 
 import json
 import os
-import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SAMPLES, shared_mesh
+from conftest import BASE, SAMPLES, files, run, shared_mesh
 
-EXE = shutil.which("ffd2step")
-BASE = [EXE] if EXE else [sys.executable, "-m", "ffd2step"]
 CUBE = str(SAMPLES / "cube.stl")
-
-
-def run(*args, cwd=None, timeout=600):
-    return subprocess.run([*BASE, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=timeout)
-
-
-def files(d: Path) -> list[str]:
-    return sorted(p.name for p in d.iterdir())
 
 
 def test_help_has_examples():

@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SAMPLES
-from test_cli import BASE, files, run
+from conftest import BASE, SAMPLES, files, run
 
 CUBE = SAMPLES / "cube.stl"
 BRACKET = SAMPLES / "bracket.obj"

@@ -1,45 +1,15 @@
-"""Real consumers of the output (issue 3): FreeCAD 0.20 reading the file, build123d
+"""Real consumers of the output: FreeCAD 0.20 reading the file, build123d
 and cadquery using the result in a boolean."""
 
 import json
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
-from conftest import FREECAD_SCALE, freecad, random_lattice, shared_mesh, unit_cube
+from conftest import FREECAD_SCALE, freecad, freecad_read, random_lattice, shared_mesh, unit_cube
 
 import ffd2step
 from ffd2step.lattice_file import write_lattice
-
-PROBE = Path(__file__).resolve().parent.parent / "scripts" / "freecad_probe.py"
-
-
-def freecad_read(
-    path: Path, timeout: float = 1200, check: bool = True, insert: bool = False, one_cpu: bool = False
-) -> dict:
-    """Open a STEP file in FreeCAD in its own process (it can crash) and return what it saw.
-
-    ``one_cpu`` pins FreeCAD to one core: its OCCT (TBB) then runs the BOP check in one
-    thread, which holds about 0.6 instead of 1.1 MB per face (measured: 1797 faces,
-    1.2 against 2.1 GB peak; rocker-arm 12.6 against 22) at 1.4-1.7x the time. The check
-    itself is the same.
-    """
-    env = {
-        **os.environ,
-        "FFD2STEP_PROBE": str(path),
-        "FFD2STEP_PROBE_CHECK": "1" if check else "0",
-        "FFD2STEP_PROBE_INSERT": "1" if insert else "0",
-    }
-    cpu = min(os.sched_getaffinity(0))
-    pin = (lambda: os.sched_setaffinity(0, {cpu})) if one_cpu else None
-    proc = subprocess.run(
-        [freecad(), str(PROBE)], env=env, capture_output=True, text=True, timeout=timeout, preexec_fn=pin
-    )
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("FFD2STEP-PROBE ")]
-    assert lines, f"FreeCAD printed no result (exit {proc.returncode}): {proc.stderr[-500:]}"
-    return json.loads(lines[-1].split(" ", 1)[1])
 
 
 @pytest.mark.freecad
@@ -60,7 +30,7 @@ def freecad_read(
     ],
 )
 def test_freecad_opens_every_closed_mesh(tmp_path, name, one_cpu):
-    """Issue 5: every closed public mesh, twisted and with seeded noise: FreeCAD reads one
+    """Every closed public mesh, twisted and with seeded noise: FreeCAD reads one
     solid, isValid, and the volume is ours (both by Open CASCADE's default integration)
     to 1e-9. check(True) raises nothing, except where the input mesh itself crosses
     itself (the cow): then BOPAlgo reports SelfIntersect, as it does for the undeformed

@@ -22,7 +22,7 @@ def test_paper_table2_fig7_cube(cube_mesh):
     lat = random_lattice(cube_mesh, amplitude=0.05, seed=1)
     r = core.deform(cube_mesh, lat, patches="box")
     assert r.cut.count == 36
-    assert r.groups.count == 24
+    assert r.faces.groups.count == 24
     assert r.face_count == 24
     assert_cut_invariants(r.cut, lat, closed=True, diag=cube_mesh.diagonal, mesh=cube_mesh)
 
@@ -102,15 +102,15 @@ def test_shared_meshes_through_the_core(name):
 
 def test_groups_drop_interior_edges_and_keep_holes(samples_dir):
     """The bracket's base has a hole: with one knot box (a Bezier lattice) its top is
-    one face with one outer loop and one hole (DESIGN note 8)."""
+    one face with one outer loop and one hole (a clockwise loop in (σ, τ))."""
     mesh = load(samples_dir / "bracket.obj")
     lat = identity_lattice(mesh.bounds, (2, 2, 2), (3, 3, 3))
     r = core.deform(mesh, lat)
-    holes = ~r.loops.outer
+    holes = ~r.faces.loops.outer
     assert holes.sum() == 2  # top and bottom of the base
     # every group is one face here, and every loop has no interior (shared) edge
-    assert r.face_count == r.groups.count
-    key = r.loop_edge
+    assert r.face_count == r.faces.groups.count
+    key = r.edges.loop_edge
     assert len(np.unique(key)) * 2 == len(key)  # each edge on two faces' loops, closed solid
 
 
@@ -118,4 +118,4 @@ def test_cube_faces_in_single_box_are_single_faces():
     mesh = load(unit_cube())
     lat = identity_lattice(mesh.bounds, (2, 2, 2), (3, 3, 3))
     r = core.deform(mesh, lat)
-    assert r.cut.count == 12 and r.groups.count == 6 and r.face_count == 6
+    assert r.cut.count == 12 and r.faces.groups.count == 6 and r.face_count == 6

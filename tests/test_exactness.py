@@ -1,4 +1,4 @@
-"""Exactness (issue 2): every patch and every edge curve equals the lattice evaluated
+"""Exactness: every patch and every edge curve equals the lattice evaluated
 directly at the pre-image, on seeded random lattices."""
 
 import numpy as np

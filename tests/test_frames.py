@@ -1,4 +1,4 @@
-"""Frames and bidegrees (paper Sect. 3.3.3, Table 1; DESIGN note 4)."""
+"""Frames and bidegrees (paper Sect. 3.3.3, Table 1; docs/design.md, Skew frames)."""
 
 import numpy as np
 import pytest
@@ -60,7 +60,7 @@ def test_frames_orientation_and_inverse(kind):
     n[50:80, 1:] = 0
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     f = make_frames(n, (2, 3, 1), kind)
-    # a x b along the outward normal (note 9); a, b in the plane
+    # a x b along the outward normal (so outer loops run counter-clockwise); a, b in the plane
     assert np.all(np.einsum("ij,ij->i", np.cross(f.a, f.b), n) > 0)
     assert np.abs(np.einsum("ij,ij->i", f.a, n)).max() < 1e-15
     assert np.abs(np.einsum("ij,ij->i", f.b, n)).max() < 1e-15

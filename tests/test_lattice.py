@@ -88,7 +88,7 @@ def test_points_must_exceed_degree():
 def test_box_monomials_agree_with_cox_de_boor(seed):
     """The per-box monomial evaluation equals the textbook Cox-de Boor sum, on random
     non-uniform knots with repeated interior knots, inside and outside the boxes."""
-    from ffd2step.lattice import basis_functions
+    from ffd2step.spline import basis_functions
 
     rng = np.random.default_rng(seed)
     degree = tuple(int(k) for k in rng.integers(1, 5, 3))
@@ -113,3 +113,49 @@ def test_box_monomials_agree_with_cox_de_boor(seed):
                 idx = (spans[:, 0] - degree[0] + i, spans[:, 1] - degree[1] + j, spans[:, 2] - degree[2] + k)
                 want += w[:, None] * cp[idx]
     assert np.abs(got - want).max() < 1e-10 * np.abs(want).max()
+
+
+def test_constructor_applies_the_user_checks():
+    lat = identity_lattice(BOX, (2, 2, 2), (4, 4, 4))
+    with pytest.raises(LatticeError, match="at least 1"):
+        Lattice((0, 2, 2), (lat.knots[0][1:-1], lat.knots[1], lat.knots[2]), lat.control_points)
+    t = np.array([0, 0, 0, 0.5, 0.5, 0.5, 1, 1, 1.0])  # interior knot 3 times at degree 2
+    with pytest.raises(LatticeError, match="repeats more than degree 2"):
+        Lattice((2, 2, 2), (t, lat.knots[1], lat.knots[2]), np.zeros((6, 4, 4, 3)))
+    with pytest.raises(LatticeError, match="Frame"):
+        Lattice(lat.degree, lat.knots, lat.control_points, frame="not a frame")
+
+
+def test_arrays_are_read_only_copies():
+    lat = identity_lattice(BOX, (2, 2, 2), (4, 4, 4))
+    cp = lat.control_points.copy()
+    knots = tuple(t.copy() for t in lat.knots)
+    mine = Lattice(lat.degree, knots, cp)
+    before = mine.evaluate(BOX.mean(axis=0)[None])
+    cp[...] = 0.0  # the caller's arrays are not the lattice's
+    knots[0][:] = 0.0
+    assert np.array_equal(mine.evaluate(BOX.mean(axis=0)[None]), before)
+    for a in (mine.control_points, *mine.knots):
+        assert not a.flags.writeable
+        with pytest.raises(ValueError):
+            a[...] = 1.0
+    assert isinstance(mine.degree, tuple) and all(type(k) is int for k in mine.degree)
+
+
+def test_derivatives_of_degree_1_and_double_knots_skip_the_user_checks():
+    """dR/du of a degree-1 axis has degree 0; of a double knot at degree 2, a knot of
+    multiplicity 2 at degree 1: neither is a user lattice, both are built internally."""
+    t = np.array([0, 0, 0, 0.4, 0.4, 1, 1, 1.0])
+    u = np.array([0, 0, 0.5, 1, 1.0])
+    rng = np.random.default_rng(2)
+    lat = Lattice((2, 1, 2), (t, u, t), rng.normal(size=(5, 3, 5, 3)))
+    assert lat.derivative(1).degree == (2, 0, 2) and lat.derivative(0).degree == (1, 1, 2)
+    pts = rng.uniform(0, 1, size=(200, 3))
+    h = 1e-6
+    for a in range(3):
+        e = np.zeros(3)
+        e[a] = h
+        lo, hi = np.clip(pts - e, 0, 1), np.clip(pts + e, 0, 1)
+        spans = lat.find_spans(pts)
+        fd = (lat.evaluate(hi, spans) - lat.evaluate(lo, spans)) / (hi - lo)[:, a : a + 1]
+        assert np.abs(lat.jacobian(pts)[:, :, a] - fd).max() < 1e-5

@@ -1,4 +1,4 @@
-"""Polygons in (issue 2, item 2): formats, polygons kept or split, repairs counted."""
+"""Polygons in: formats, polygons kept or split, repairs counted."""
 
 import numpy as np
 import pytest
@@ -95,7 +95,7 @@ def test_missing_and_unknown(tmp_path):
 
 
 def test_self_intersections_of_the_input():
-    """Issue 5: the cow crosses itself (71 pairs of triangles), which is why FreeCAD's
+    """The cow crosses itself (71 pairs of triangles), which is why FreeCAD's
     check(True) reports BOPAlgo SelfIntersect for it even under the identity lattice;
     the other closed public meshes do not."""
     from ffd2step.intersections import self_intersections

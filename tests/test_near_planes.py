@@ -6,19 +6,14 @@ off by d times the jump of the lattice's gradient across the plane, which a degr
 lattice has; from about 1e-7 of the diagonal that exceeds what Open CASCADE holds
 together, and verification refuses the file."""
 
-import numpy as np
 import pytest
-import trimesh
+from hulls import hull_near_planes
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ffd2step
-from ffd2step.deform import noise
-from ffd2step.lattice import Lattice, identity_lattice
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
-BOX = np.array([[0.0, 0.0, 0.0], [1.0, 1.3, 0.7]])
-DIAG = float(np.linalg.norm(BOX[1] - BOX[0]))
 
 
 @st.composite
@@ -28,29 +23,6 @@ def near_plane_hulls(draw):
     # degree 1 only where d times the gradient jump stays below Open CASCADE's confusion
     min_degree = 2 if exponent is not None and exponent < 9 else 1
     return seed, exponent, min_degree, "region" if seed % 2 else "box"
-
-
-def hull_near_planes(seed: int, exponent: int | None, min_degree: int = 1):
-    """A convex hull in a random lattice, about half its coordinates put 10^-exponent
-    of the diagonal (times 1 to 10) to either side of an interior knot plane."""
-    rng = np.random.default_rng(seed)
-    degree = tuple(int(x) for x in rng.integers(min_degree, 4, 3))
-    counts = tuple(k + 1 + int(rng.integers(1, 4)) for k in degree)
-    lat0 = identity_lattice(BOX, degree, counts)
-    pts = rng.uniform(BOX[0], BOX[1], size=(int(rng.integers(8, 30)), 3))
-    near = rng.random(pts.shape) < 0.5
-    for a in range(3):
-        b = lat0.breakpoints(a)[1:-1]  # interior knot planes (the box faces bound the hull)
-        if len(b) == 0:
-            continue
-        k = int(near[:, a].sum())
-        offset = (
-            0.0 if exponent is None else rng.choice([-1, 1], k) * DIAG * 10.0 ** -rng.uniform(exponent, exponent + 1, k)
-        )
-        pts[near[:, a], a] = b[rng.integers(0, len(b), k)] + offset
-    hull = trimesh.convex.convex_hull(pts)
-    cp = noise(lat0.control_points, lat0.box, 0.03, int(rng.integers(0, 1000)))
-    return hull, Lattice(lat0.degree, lat0.knots, cp)
 
 
 @settings(max_examples=40, **SETTINGS)

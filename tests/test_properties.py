@@ -1,10 +1,9 @@
-"""Property-based tests (issue 7): random meshes with coordinates snapped onto knot
+"""Property-based tests: random meshes with coordinates snapped onto knot
 planes, random lattices and deformations; the core's invariants must hold."""
 
 import numpy as np
-import pytest
 import trimesh
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from invariants import assert_cut_invariants
 
@@ -31,7 +30,12 @@ def cases(draw):
     for a in range(3):
         b = lat0.breakpoints(a)
         pts[snap[:, a], a] = b[rng.integers(0, len(b), snap[:, a].sum())]
+    # snapped points can all lie in one plane (or on a line): no solid, nothing to test
+    # (and qhull fails on them). Such draws are rejected here, before the hull, so no
+    # example of either test passes vacuously.
+    assume(np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)[-1] > 1e-6)
     hull = trimesh.convex.convex_hull(pts)
+    assume(hull.is_volume)
     kinds = draw(st.lists(st.sampled_from(["twist", "taper", "bend", "noise"]), min_size=0, max_size=3))
     cp = lat0.control_points
     for kind in kinds:
@@ -50,8 +54,9 @@ def cases(draw):
 def prepared(hull, lattice):
     mesh = ffd2step.load(hull)
     lo, hi = lattice.box
-    if np.any(mesh.bounds[0] < lo) or np.any(mesh.bounds[1] > hi):
-        pytest.skip("hull outside the box")  # cannot happen: points are drawn inside
+    # points are drawn inside the box: a hull outside it is a broken strategy, not a skip
+    assert np.all(mesh.bounds[0] >= lo) and np.all(mesh.bounds[1] <= hi), "hull outside the box"
+    assert mesh.polygon_count >= 4 and mesh.closed.all()
     return mesh
 
 
@@ -60,8 +65,6 @@ def prepared(hull, lattice):
 def test_core_invariants(case):
     hull, lattice, seed = case
     mesh = prepared(hull, lattice)
-    if not len(hull.faces):
-        return
     r = core.deform(mesh, lattice, "skew" if seed % 2 else "paper", "region" if seed // 2 % 2 else "box")
     diag = mesh.diagonal
     assert_cut_invariants(r.cut, lattice, closed=bool(mesh.closed.all()), diag=diag, mesh=mesh)

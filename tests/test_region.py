@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 from conftest import random_lattice, shared_mesh, unit_cube
 
-from ffd2step import bspline, convert, core, load, measure, sampling
-from ffd2step.lattice import basis_functions, identity_lattice
+from ffd2step import convert, core, load, measure, sampling, spline
+from ffd2step.lattice import identity_lattice
+from ffd2step.spline import basis_functions
 
 TOL = 1e-10
 
@@ -27,7 +28,7 @@ def test_cube_gives_one_exact_solid_that_consumers_measure_exactly(tmp_path, see
     st = res.statistics()
     # each cube face is cut once, by the one knot plane of its σ axis
     assert (st["faces"], st["solids"], st["shells"]) == (12, 1, 1)
-    assert len(res.core.groups.u_knots.values) == 0 and len(res.core.groups.v_knots.values) == 12
+    assert len(res.core.surfaces.u_knots.values) == 0 and len(res.core.surfaces.v_knots.values) == 12
     smp = sampling.sample_mesh(res.core, 2000, seed=seed, per_polygon=2)
     assert sampling.patch_deviation(res.core, smp).max() <= TOL * cube.diagonal
     assert sampling.edge_deviation(res.core, per_edge=5, seed=seed).max() <= TOL * cube.diagonal
@@ -68,7 +69,7 @@ def test_surfaces_are_smooth_to_the_lattice_order_across_interior_knots(degree, 
     cp = lat0.control_points + rng.normal(scale=0.03, size=lat0.control_points.shape)
     lat = type(lat0)(lat0.degree, lat0.knots, cp)
     r = core.deform(mesh, lat, patches="region")
-    g = r.groups
+    g, fg = r.surfaces, r.faces.groups
     checked = 0
     for gid in range(g.count):
         for direction in (0, 1):
@@ -82,8 +83,8 @@ def test_surfaces_are_smooth_to_the_lattice_order_across_interior_knots(degree, 
                 ku, kv = kv, ku
             p, q = (int(x) for x in (g.bidegree[gid] if direction == 0 else g.bidegree[gid][::-1]))
             # the coordinate read along this parameter: the axis whose knot planes these are
-            vec = g.a[gid] if direction == 0 else g.b[gid]
-            other = g.b[gid] if direction == 0 else g.a[gid]
+            vec = fg.a[gid] if direction == 0 else fg.b[gid]
+            other = fg.b[gid] if direction == 0 else fg.a[gid]
             axes = np.nonzero((vec != 0) & (other == 0))[0]
             scale = np.abs(poles).max()
             for u0, m in zip(values.tolist(), mults.tolist()):
@@ -98,7 +99,7 @@ def test_surfaces_are_smooth_to_the_lattice_order_across_interior_knots(degree, 
                     jumps = []
                     for order in range(cont + 2):
                         if order:
-                            pp, kk = bspline.derivative(pp, kk, dd, axis=0)
+                            pp, kk = spline.derivative(pp, kk, dd, axis=0)
                             dd -= 1
                         left = _one_sided(pp, kk, dd, u0, -1, bv)
                         right = _one_sided(pp, kk, dd, u0, +1, bv)
@@ -117,12 +118,12 @@ def test_edges_split_only_at_cutting_planes_and_carry_knots_at_the_others():
     mesh = load(shared_mesh("fandisk"))
     lat = random_lattice(mesh, (2, 2, 2), (6, 6, 6), amplitude=0.03, seed=5)
     r = core.deform(mesh, lat, patches="region")
-    cm, g = r.cut, r.groups
+    cm, g = r.cut, r.faces.groups
     obl = g.a != 0  # the axes whose planes cut each group
     # the groups on each edge: its loop corners
     pair_obl = np.zeros((r.edges.count, 3), dtype=bool)
-    corner_loop = np.repeat(np.arange(r.loops.count), np.diff(r.loops.offsets))
-    np.logical_or.at(pair_obl, r.loop_edge, obl[r.loops.group[corner_loop]])
+    corner_loop = np.repeat(np.arange(r.faces.loops.count), np.diff(r.faces.loops.offsets))
+    np.logical_or.at(pair_obl, r.edges.loop_edge, obl[r.faces.loops.group[corner_loop]])
     a, b = cm.vertices[r.edges.ends[:, 0]], cm.vertices[r.edges.ends[:, 1]]
     knots_found = np.diff(r.edges.knots.offsets)
     expected = np.zeros(r.edges.count, dtype=np.int64)
@@ -148,7 +149,7 @@ def test_region_mode_has_fewer_faces_and_the_same_solid(tmp_path):
     reg = convert(mesh, lat, patches="region")
     box = convert(mesh, lat, patches="box")
     # never more faces than per box, and no fewer than the planar regions
-    nreg = len(np.unique(reg.core.groups.region))
+    nreg = len(np.unique(reg.core.faces.groups.region))
     assert nreg <= reg.core.face_count < box.core.face_count
     assert box.area_volume()[1] == pytest.approx(reg.exact_area_volume()[1], rel=1e-12)
     assert reg.statistics()["patch_mode"] == "region" and box.statistics()["patch_mode"] == "box"
@@ -162,7 +163,7 @@ def test_planes_with_a_zero_normal_component_are_slabs_of_one_axis():
     mesh = load(v, [[0, 1, 2], [0, 2, 3]])
     lat = random_lattice(mesh, (2, 2, 2), (7, 7, 7), amplitude=0.03, seed=1)
     r = core.deform(mesh, lat, patches="region")
-    assert r.groups.count == 5 and r.face_count == 5
-    assert len(r.groups.u_knots.values) == 0 and len(r.groups.v_knots.values) == 5 * 4
+    assert r.surfaces.count == 5 and r.face_count == 5
+    assert len(r.surfaces.u_knots.values) == 0 and len(r.surfaces.v_knots.values) == 5 * 4
     smp = sampling.sample_mesh(r, 1000, per_polygon=2)
     assert sampling.patch_deviation(r, smp).max() <= TOL * mesh.diagonal

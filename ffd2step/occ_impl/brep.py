@@ -1,7 +1,7 @@
-"""The core's patches and edges as an Open CASCADE B-rep (issue 3, items 1-2).
+"""The core's patches and edges as an Open CASCADE B-rep.
 
 One ``Geom_BezierSurface`` per coplanar group, a ``Geom_BSplineSurface`` where the
-group has interior knots (region mode, issue 8); one face per outer loop, trimmed by
+group has interior knots (region mode, docs/design.md); one face per outer loop, trimmed by
 degree-1 ``Geom2d_BezierCurve`` pcurves on [0, 1] (``Geom2d_Line`` would be
 arc-length parameterized and break SameParameter); one edge per boundary segment
 carrying its exact ``Geom_BezierCurve``, shared by both faces with a pcurve on each;
@@ -119,11 +119,11 @@ def bspline_curve(poles: np.ndarray, knots, degree: int) -> Geom_BSplineCurve:
     return Geom_BSplineCurve(_pole_row(poles), k, m, degree)
 
 
-def _surface(groups, g: int):
-    uk, vk = groups.u_knots.of(g), groups.v_knots.of(g)
+def _surface(surfaces, g: int):
+    uk, vk = surfaces.u_knots.of(g), surfaces.v_knots.of(g)
     if len(uk[0]) == 0 and len(vk[0]) == 0:
-        return bezier_surface(groups.poles[g])
-    return bspline_surface(groups.poles[g], uk, vk, tuple(int(x) for x in groups.bidegree[g]))
+        return bezier_surface(surfaces.poles[g])
+    return bspline_surface(surfaces.poles[g], uk, vk, tuple(int(x) for x in surfaces.bidegree[g]))
 
 
 def _curve(edges, e: int):
@@ -210,7 +210,7 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
     report = progress or (lambda share: None)
     bb = BRep_Builder()
     edges = result.edges
-    groups = result.groups
+    faces, surfaces = result.faces, result.surfaces
     images = result.vertex_images
 
     vertex: dict[tuple[int, int], TopoDS_Vertex] = {}  # (component, vertex id)
@@ -223,10 +223,10 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
             vertex[(comp, vid)] = v
         return v
 
-    loops = result.loops
-    uv = result.loop_uv.tolist()
-    loop_edge = result.loop_edge.tolist()
-    loop_fwd = result.loop_forward.tolist()
+    loops = faces.loops
+    uv = faces.loop_uv.tolist()
+    loop_edge = edges.loop_edge.tolist()
+    loop_fwd = edges.loop_forward.tolist()
     offs = loops.offsets.tolist()
     # loops of each face: the outer one first, then holes
     face_loops: list[list[int]] = [[] for _ in range(result.face_count)]
@@ -236,8 +236,8 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
     # where each segment's line crosses an interior knot line of a face on it
     crossings: list[list[np.ndarray]] = [[] for _ in range(edges.count)]
     for f, lids in enumerate(face_loops):
-        g = int(result.face_group[f])
-        uk, vk = groups.u_knots.of(g)[0], groups.v_knots.of(g)[0]
+        g = int(faces.face_group[f])
+        uk, vk = surfaces.u_knots.of(g)[0], surfaces.v_knots.of(g)[0]
         if len(uk) == 0 and len(vk) == 0:
             continue
         for lid in lids:
@@ -283,14 +283,14 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
             pieces.append((e, ts[k], ts[k + 1]))
         occ_edges.append(pieces)
 
-    surfaces = [_surface(groups, g) for g in range(groups.count)]
-    faces = []
+    occ_surfaces = [_surface(surfaces, g) for g in range(surfaces.count)]
+    occ_faces = []
     for f, lids in enumerate(face_loops):
         if f % _PROGRESS_EVERY == 0:
             report((edges.count + f) / total)
-        g = int(result.face_group[f])
+        g = int(faces.face_group[f])
         face = TopoDS_Face()
-        bb.MakeFace(face, surfaces[g], tolerance)
+        bb.MakeFace(face, occ_surfaces[g], tolerance)
         for lid in lids:
             wire = TopoDS_Wire()
             bb.MakeWire(wire)
@@ -311,15 +311,15 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
                     bb.Add(wire, e.Oriented(TopAbs_FORWARD if fwd else TopAbs_REVERSED))
             wire.Closed(True)
             bb.Add(face, wire)
-        faces.append(face)
+        occ_faces.append(face)
 
-    return _assemble(bb, result, faces)
+    return _assemble(bb, result, occ_faces)
 
 
 def _assemble(bb: BRep_Builder, result: CoreResult, faces: list) -> BuiltShape:
     """One shell per component, a solid where it is closed; a compound of several."""
     order = result.shape_face_order()
-    comp_of_face = result.groups.component[result.face_group][order]
+    comp_of_face = result.faces.groups.component[result.faces.face_group][order]
     parts = []
     solids = 0
     starts = np.flatnonzero(np.r_[True, comp_of_face[1:] != comp_of_face[:-1], True]).tolist()

@@ -1,4 +1,4 @@
-"""Shape inspection for the read-back checks (issue 3, item 4) and ``ffd2step info``.
+"""Shape inspection for the read-back checks (docs/design.md, Verification) and ``ffd2step info``.
 
 Counts, validity (``BRepCheck_Analyzer`` plus ``BRepCheck_Shell`` orientation,
 which the analyzer misses inside a free shell), free edges, area and volume, the

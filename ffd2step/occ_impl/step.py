@@ -1,4 +1,4 @@
-"""STEP writing and reading (issue 3, item 3; DESIGN notes "Open CASCADE").
+"""STEP writing and reading (docs/design.md, Open CASCADE facts).
 
 Every ``Interface_Static`` setting is asserted to have taken effect: they
 silently return False before ``STEPControl_Controller.Init_s()`` and refuse bad
@@ -22,7 +22,6 @@ import os
 import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from enum import StrEnum
 from pathlib import Path
 
 from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
@@ -37,30 +36,7 @@ from OCP.TopoDS import TopoDS_Iterator, TopoDS_Shape
 
 from .. import __version__
 from ..errors import InputError, OccError
-
-
-class Schema(StrEnum):
-    """STEP application protocols, by the name users give and the one OCCT takes."""
-
-    AP214 = "AP214"
-    AP242 = "AP242"
-
-    @property
-    def occ_name(self) -> str:
-        return {"AP214": "AP214IS", "AP242": "AP242DIS"}[self.value]
-
-
-class Unit(StrEnum):
-    """Length units: what the mesh's numbers mean, written as the file's unit."""
-
-    MM = "mm"
-    M = "m"
-    IN = "in"
-
-    @property
-    def occ_name(self) -> str:
-        return {"mm": "MM", "m": "M", "in": "INCH"}[self.value]
-
+from ..options import Schema, Unit
 
 #: The length unit names ``STEPControl_Reader.FileUnits`` gives (lower-cased): SI
 #: units by prefix and "metre", conversion-based ones by the name in the file.
@@ -172,7 +148,7 @@ def write_step(
     set_static("write.step.schema", schema.occ_name)
     set_static("write.step.unit", unit.occ_name)
     set_static("xstep.cascade.unit", unit.occ_name)  # the shape's numbers are in this unit: no scaling
-    set_static("write.surfacecurve.mode", 1)  # keep pcurves (DESIGN: FreeCAD needs them)
+    set_static("write.surfacecurve.mode", 1)  # keep pcurves (FreeCAD needs them)
     set_static("write.precision.mode", 0)
     writer = STEPControl_Writer()
     with occ_messages() as log:

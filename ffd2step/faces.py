@@ -1,0 +1,197 @@
+"""Stage 4: faces. The cut pieces of each region in each knot box form a group (one
+surface); its boundary chains into loops; each outer loop with its holes is a face
+(paper Sect. 3.3.2-3.3.3).
+
+A group's plane is parametrized by its region's frame (:mod:`.frames`):
+``x = origin + σ a + τ b``, and its surface by (u, v) in [0, 1]^2 over the group's
+parameter rectangle ``[σmin, σmax] × [τmin, τmax]``. This stage fixes those
+rectangles, the loops' corners in (u, v), and which face each piece lies in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import grouping
+from . import polygons as pg
+from .cutting import CutMesh
+from .errors import InternalError
+from .frames import Frames
+from .grouping import Loops
+from .regions import Regions
+
+
+@dataclass(frozen=True, kw_only=True)
+class Groups:
+    """``g`` coplanar groups, one surface each.
+
+    box : (g, 3) int knot box, -1 on the axes that did not cut the group (region mode)
+    region, component : (g,) int
+    normal : (g, 3) unit outward normal; origin : (g, 3) a point of the plane
+    a, b : (g, 3) frame vectors; to_param : (g, 2, 3) point -> (σ, τ)
+    rect : (g, 4) float (σmin, σmax, τmin, τmax); bidegree : (g, 2) int, u along a, v along b
+    """
+
+    box: np.ndarray
+    region: np.ndarray
+    component: np.ndarray
+    normal: np.ndarray
+    origin: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    to_param: np.ndarray
+    rect: np.ndarray
+    bidegree: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.box)
+
+    def sides(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The parameter rectangles in space: (corner, du, dv), each (g, 3), with
+        surface point (u, v) at ``corner + u du + v dv``."""
+        r = self.rect
+        corner = self.origin + r[:, [0]] * self.a + r[:, [2]] * self.b
+        return corner, (r[:, 1] - r[:, 0])[:, None] * self.a, (r[:, 3] - r[:, 2])[:, None] * self.b
+
+    def uv(self, group: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Surface parameters (u, v) of pre-image points: group (n,), points (n, 3) -> (n, 2)."""
+        st = np.einsum("nij,nj->ni", self.to_param[group], points - self.origin[group])
+        r = self.rect[group]
+        return np.stack(
+            [(st[:, 0] - r[:, 0]) / (r[:, 1] - r[:, 0]), (st[:, 1] - r[:, 2]) / (r[:, 3] - r[:, 2])], axis=1
+        )
+
+    def parameter_area(self) -> np.ndarray:
+        """(g,) float: the pre-image area of the unit (u, v) square of each group,
+        |du x dv|. The map from (u, v) to the group's plane is affine, so a trimming
+        loop enclosing area A in (u, v) encloses A times this in the plane."""
+        r = self.rect
+        return (r[:, 1] - r[:, 0]) * (r[:, 3] - r[:, 2]) * np.linalg.norm(np.cross(self.a, self.b), axis=1)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Faces:
+    """The groups, their loops and faces. ``q`` pieces, ``b`` boundary segments.
+
+    sub_group : (q,) int, the group of each cut piece; sub_face : (q,) int, its face
+    boundary : (b, 3) int rows (from, to, group): piece edges on a group's boundary
+    loop_order : (b,) int, ``boundary[loop_order]`` runs along the loops, corner by corner
+    loops : the loops (:class:`grouping.Loops`, corners in ``loop_order``)
+    loop_uv : (b, 2) float, each loop corner's surface parameters in its group
+    face_group : (f,) int, the group of each face
+    """
+
+    groups: Groups
+    sub_group: np.ndarray
+    sub_face: np.ndarray
+    boundary: np.ndarray
+    loop_order: np.ndarray
+    loops: Loops
+    loop_uv: np.ndarray
+    face_group: np.ndarray
+
+    @classmethod
+    def one_per_polygon(cls, groups: Groups, indices: np.ndarray, offsets: np.ndarray, loop_uv) -> Faces:
+        """Each polygon its own group, outer loop and face (the baselines): no
+        holes, every polygon edge on a boundary. loop_uv : (m, 2) per corner."""
+        n = len(offsets) - 1
+        ids = np.arange(n)
+        edges = pg.directed_edges(indices, offsets)
+        return cls(
+            groups=groups,
+            sub_group=ids,
+            sub_face=ids,
+            boundary=np.stack([edges[:, 0], edges[:, 1], pg.polygon_of_corner(offsets)], axis=1),
+            loop_order=np.arange(len(indices)),
+            loops=Loops(indices, offsets, ids, ids, np.ones(n, dtype=bool)),
+            loop_uv=loop_uv,
+            face_group=ids,
+        )
+
+    @property
+    def count(self) -> int:
+        return len(self.face_group)
+
+
+def make_faces(cut: CutMesh, regions: Regions, frames: Frames) -> Faces:
+    """Group the cut pieces, fix each group's parameter rectangle, chain the loops
+    and assign them to faces. ``frames`` : one per region."""
+    sub_group, group_region, group_box = grouping.group_sub_polygons(regions.region[cut.source], cut.box)
+    origin = regions.point[group_region]
+    to_param = frames.to_param[group_region]
+
+    bnd = grouping.boundary_edges(cut.indices, cut.offsets, sub_group)
+    g = bnd[:, 2]
+    st_from = np.einsum("nij,nj->ni", to_param[g], cut.vertices[bnd[:, 0]] - origin[g])
+    st_to = np.einsum("nij,nj->ni", to_param[g], cut.vertices[bnd[:, 1]] - origin[g])
+    order, loop_offsets, loop_group = grouping.chain_loops(bnd, np.stack([st_from, st_to], axis=1))
+
+    rect = np.empty((len(group_box), 4))
+    rect[:, 0] = rect[:, 2] = np.inf
+    rect[:, 1] = rect[:, 3] = -np.inf
+    np.minimum.at(rect[:, 0], g, st_from[:, 0])
+    np.maximum.at(rect[:, 1], g, st_from[:, 0])
+    np.minimum.at(rect[:, 2], g, st_from[:, 1])
+    np.maximum.at(rect[:, 3], g, st_from[:, 1])
+    if np.any(rect[:, 1] <= rect[:, 0]) or np.any(rect[:, 3] <= rect[:, 2]):
+        raise InternalError("a coplanar group has an empty parameter rectangle")
+    groups = Groups(
+        box=group_box,
+        region=group_region,
+        component=regions.component[group_region],
+        normal=regions.normal[group_region],
+        origin=origin,
+        a=frames.a[group_region],
+        b=frames.b[group_region],
+        to_param=to_param,
+        rect=rect,
+        bidegree=frames.bidegree[group_region],
+    )
+
+    lg, st = g[order], st_from[order]
+    loop_uv = np.stack(
+        [
+            (st[:, 0] - rect[lg, 0]) / (rect[lg, 1] - rect[lg, 0]),
+            (st[:, 1] - rect[lg, 2]) / (rect[lg, 3] - rect[lg, 2]),
+        ],
+        axis=1,
+    )
+    area = grouping.polygon_areas(loop_uv, loop_offsets)
+    face, outer = grouping.assign_faces(area, loop_group, loop_uv, loop_offsets)
+    loops = Loops(bnd[order, 0], loop_offsets, loop_group, face, outer)
+    return Faces(
+        groups=groups,
+        sub_group=sub_group,
+        sub_face=face_of_pieces(cut, groups, sub_group, loops, loop_uv),
+        boundary=bnd,
+        loop_order=order,
+        loops=loops,
+        loop_uv=loop_uv,
+        face_group=loop_group[outer],
+    )
+
+
+def face_of_pieces(cut: CutMesh, groups: Groups, sub_group: np.ndarray, loops: Loops, loop_uv) -> np.ndarray:
+    """(q,) int: the face each cut piece lies in: its group's face where the group
+    has one, else the face whose outer loop holds the piece's centroid (a loop per
+    piece of such groups, which are few)."""
+    face = np.full(cut.count, -1)
+    group_faces = np.bincount(loops.group[loops.outer], minlength=groups.count)
+    single = group_faces[sub_group] == 1
+    face_of_group = np.full(groups.count, -1)
+    face_of_group[loops.group[loops.outer]] = loops.face[loops.outer]
+    face[single] = face_of_group[sub_group[single]]
+    if np.any(~single):
+        size = pg.sizes(cut.offsets)
+        centroid = np.add.reduceat(cut.vertices[cut.indices], cut.offsets[:-1], axis=0) / size[:, None]
+        uv_c = groups.uv(sub_group, centroid)
+        outer_ids = np.nonzero(loops.outer)[0]
+        for s in np.nonzero(~single)[0]:
+            for lid in outer_ids[loops.group[outer_ids] == sub_group[s]]:
+                if grouping.point_in_polygon(uv_c[s], loop_uv[loops.offsets[lid] : loops.offsets[lid + 1]]):
+                    face[s] = loops.face[lid]
+                    break
+    return face

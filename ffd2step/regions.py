@@ -1,0 +1,96 @@
+"""Stage 1: coplanar regions of the input polygons (paper Sect. 3.3.2).
+
+Input polygons are joined across shared edges when coplanar, judged by angle
+(``|n1 × n2|``) and offset relative to the diagonal instead of the paper's
+``|n1·n2 - 1| < 2.2e-8``, which admits normals 2e-4 rad apart (docs/design.md,
+Tolerances). Each region gets one frame (:mod:`.frames`) and, in region mode, one
+surface per slab.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import polygons as pg
+from . import tolerances as tol
+from .lattice import Lattice
+
+
+@dataclass(frozen=True, kw_only=True)
+class Regions:
+    """``r`` regions of ``p`` input polygons.
+
+    region : (p,) int, the region of each input polygon
+    normal : (r, 3) float unit normal; point : (r, 3) float, a point of the plane
+    component : (r,) int, the mesh component each region belongs to
+    """
+
+    region: np.ndarray
+    normal: np.ndarray
+    point: np.ndarray
+    component: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.normal)
+
+
+def coplanar_regions(vertices, indices, offsets, component, diagonal) -> Regions:
+    """Connected coplanar regions of ragged polygons.
+
+    vertices : (n, 3) float; indices, offsets : ragged polygons; component : (p,) int
+    """
+    area_vec = pg.newell_normals(vertices, indices, offsets)
+    unit = area_vec / np.linalg.norm(area_vec, axis=1, keepdims=True)
+    size = pg.sizes(offsets)
+    centroid = np.add.reduceat(vertices[indices], offsets[:-1], axis=0) / size[:, None]
+
+    edges = pg.directed_edges(indices, offsets)
+    key = pg.edge_keys(edges, len(vertices))
+    poly = pg.polygon_of_corner(offsets)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    # adjacent pairs: consecutive equal keys (manifold edges give exactly one pair)
+    same = np.nonzero(ks[1:] == ks[:-1])[0]
+    p, q = poly[order[same]], poly[order[same + 1]]
+    cross = np.linalg.norm(np.cross(unit[p], unit[q]), axis=1)
+    dot = np.einsum("ij,ij->i", unit[p], unit[q])
+    off_pq = np.abs(np.einsum("ij,ij->i", unit[p], centroid[q] - centroid[p]))
+    off_qp = np.abs(np.einsum("ij,ij->i", unit[q], centroid[p] - centroid[q]))
+    lim = tol.COPLANAR_OFFSET_REL * diagonal
+    joined = (cross < tol.COPLANAR_ANGLE) & (dot > 0) & (off_pq < lim) & (off_qp < lim) & (component[p] == component[q])
+    region = pg.connected_components(len(size), np.stack([p[joined], q[joined]], axis=1))
+    nreg = int(region.max()) + 1
+    nsum = np.zeros((nreg, 3))
+    np.add.at(nsum, region, area_vec)
+    area = np.linalg.norm(area_vec, axis=1)
+    csum = np.zeros((nreg, 3))
+    np.add.at(csum, region, centroid * area[:, None])
+    asum = np.bincount(region, weights=area, minlength=nreg)
+    normal = nsum / np.linalg.norm(nsum, axis=1, keepdims=True)
+    # a region of one polygon keeps that polygon's own unit normal, bit for bit
+    # (summing and renormalizing only adds rounding, which matters for slivers)
+    single = np.bincount(region, minlength=nreg) == 1
+    normal[region[single[region]]] = unit[single[region]]
+    first = np.empty(nreg, dtype=np.int64)  # one input polygon of each region
+    first[region[::-1]] = np.arange(len(region))[::-1]
+    return Regions(region=region, normal=normal, point=csum / asum[:, None], component=component[first])
+
+
+def plane_crossings(vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, snap: float):
+    """(r, 3) int: how many knot planes of each axis pass through each region's
+    extent, farther than ``snap`` inside it (the frames' choice of axes in region
+    mode, docs/design.md "Region mode")."""
+    corner_region = regions.region[pg.polygon_of_corner(offsets)]
+    p = vertices[indices]
+    lo = np.full((regions.count, 3), np.inf)
+    hi = np.full((regions.count, 3), -np.inf)
+    np.minimum.at(lo, corner_region, p)
+    np.maximum.at(hi, corner_region, p)
+    out = np.empty((regions.count, 3), dtype=np.int64)
+    for a in range(3):
+        b = lattice.breakpoints(a)
+        out[:, a] = np.searchsorted(b, hi[:, a] - snap, side="left") - np.searchsorted(b, lo[:, a] + snap, side="right")
+    return np.maximum(out, 0)

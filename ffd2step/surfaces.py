@@ -1,0 +1,94 @@
+"""Stage 5: one surface per group, the exact image of its parameter rectangle.
+
+A Bézier patch of the group's bidegree by interpolation (paper Sect. 3.4, Eq. (3)
+and (4)) where no knot plane crosses the group, a B-spline surface by collocation
+(:mod:`.bspline`) where the planes of σ-only or τ-only axes cross it (region mode:
+docs/design.md, "Region mode"). Batched per shape class, no loop per surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import bspline, interpolation
+from .bspline import Knots
+from .faces import Groups
+from .interpolation import PoleSets
+from .lattice import Lattice
+
+
+@dataclass(frozen=True, kw_only=True)
+class Surfaces:
+    """The surfaces of ``g`` groups, over (u, v) in [0, 1]^2.
+
+    bidegree : (g, 2) int
+    poles : ``poles[g]`` (p+1+extra_u, q+1+extra_v, 3) float, u along the frame's a, v along b
+    u_knots, v_knots : interior knots in u and v (none: a Bézier patch)
+    """
+
+    bidegree: np.ndarray
+    poles: PoleSets
+    u_knots: Knots
+    v_knots: Knots
+
+    @classmethod
+    def bilinear(cls, poles: np.ndarray) -> Surfaces:
+        """Flat (1, 1) Bézier patches, no knots: poles (g, 2, 2, 3)."""
+        n = len(poles)
+        sets = PoleSets(n)
+        sets.put(np.arange(n), poles)
+        return cls(bidegree=np.ones((n, 2), dtype=np.int64), poles=sets, u_knots=Knots.empty(n), v_knots=Knots.empty(n))
+
+    @property
+    def count(self) -> int:
+        return len(self.bidegree)
+
+    def knot_vectors(self, g: int) -> tuple[np.ndarray, np.ndarray]:
+        """The clamped knot vectors (u, v) of surface ``g``."""
+        p, q = (int(x) for x in self.bidegree[g])
+        return self.u_knots.full(g, p), self.v_knots.full(g, q)
+
+    def evaluate(self, g: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Surface ``g`` at parameters: u, v (s,) -> (s, 3)."""
+        ku, kv = self.knot_vectors(g)
+        return bspline.surface_eval(self.poles[g], ku, kv, tuple(self.bidegree[g]), u, v)
+
+    def control_point_count(self) -> int:
+        nu = self.bidegree[:, 0] + 1 + self.u_knots.extra()
+        nv = self.bidegree[:, 1] + 1 + self.v_knots.extra()
+        return int((nu * nv).sum())
+
+
+def make_surfaces(lattice: Lattice, groups: Groups, knotted: bool, snap: float) -> Surfaces:
+    """The groups' surfaces. ``knotted``: knot planes that do not cut a group become
+    interior knots of its surface (region mode); otherwise every plane cut it and
+    each surface is a Bézier patch."""
+    corner, du, dv = groups.sides()
+    n, bidegree = groups.count, groups.bidegree
+    if knotted:  # σ-only planes cross along u, τ-only ones along v; oblique ones cut
+        u_knots = bspline.segment_knots(corner, du, bidegree[:, 0], lattice, dv == 0, snap)
+        v_knots = bspline.segment_knots(corner, dv, bidegree[:, 1], lattice, du == 0, snap)
+    else:
+        u_knots, v_knots = Knots.empty(n), Knots.empty(n)
+    poles = PoleSets(n)
+    eu, ev = u_knots.extra(), v_knots.extra()
+    shape = np.concatenate([bidegree, eu[:, None], ev[:, None]], axis=1)
+    # the knot box of a Bézier patch: its own where cut, else the one holding its centre
+    box = bspline.spans_where_free(lattice, corner + 0.5 * du + 0.5 * dv, groups.box)
+    for cls in np.unique(shape, axis=0):
+        sel = np.nonzero(np.all(shape == cls, axis=1))[0]
+        p, q, xu, xv = (int(x) for x in cls)
+        if xu == 0 and xv == 0:
+            poles.put(sel, interpolation.interpolate_surfaces(lattice, corner[sel], du[sel], dv[sel], box[sel], (p, q)))
+        else:
+            ku = np.stack([u_knots.full(i, p) for i in sel.tolist()])
+            kv = np.stack([v_knots.full(i, q) for i in sel.tolist()])
+            poles.put(
+                sel,
+                bspline.interpolate_spline_surfaces(
+                    lattice, corner[sel], du[sel], dv[sel], groups.box[sel], (p, q), ku, kv
+                ),
+            )
+    return Surfaces(bidegree=bidegree, poles=poles, u_knots=u_knots, v_knots=v_knots)

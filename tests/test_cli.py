@@ -145,6 +145,14 @@ def lattice_json(**change):
     return json.dumps(d)
 
 
+def torn_lattice_json():
+    """The identity lattice over the unit cube with control point [3][1][1], on its
+    x = 1 face, moved."""
+    cp = np.array(json.loads(lattice_json())["control_points"])
+    cp[3, 1, 1] += [0.1, 0.0, 0.0]
+    return lattice_json(control_points=cp.tolist())
+
+
 BAD = {
     "missing file": (lambda d: ["convert", d / "nope.stl", "-o", d / "o.step"], "no such file"),
     "empty mesh": (lambda d: ["convert", _write(d / "e.obj", "# nothing\n"), "-o", d / "o.step"], "no faces"),
@@ -161,9 +169,11 @@ BAD = {
         "exceed",
     ),
     "output directory missing": (lambda d: ["convert", CUBE, "-o", d / "no" / "o.step"], "does not exist"),
-    "mesh outside the box": (
-        lambda d: _with_lattice(d, lattice_json(), mesh=_write(d / "big.obj", "v 0 0 0\nv 3 0 0\nv 0 3 0\nf 1 2 3\n")),
-        "outside the lattice",
+    "mesh across a moved box face": (  # a mesh may reach outside the box, but not tear there
+        lambda d: _with_lattice(
+            d, torn_lattice_json(), mesh=_write(d / "big.obj", "v 0 0 0\nv 3 0 0\nv 0 3 0\nf 1 2 3\n")
+        ),
+        "would tear",
     ),
     "bad deformation": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--twist", "q:30"], "axis"),
 }

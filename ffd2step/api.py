@@ -237,6 +237,23 @@ class Conversion:
             return report
 
 
+def write_control_net(lattice: Lattice, path: str | os.PathLike, *, unit: str = Unit.MM) -> int:
+    """Write the lattice's control net as a STEP wireframe (one straight edge between
+    every two adjacent control points), to open next to the result; whole or not at
+    all. Returns the number of edges."""
+    from .net import control_net_segments
+    from .occ_impl import wireframe, write_step
+
+    segments = control_net_segments(lattice)
+    shape = wireframe(segments)
+    path = Path(path)
+    with temporary_beside(path, ".tmp.step") as tmp:
+        write_step(shape, tmp, "control net", unit=unit, file_name=path.name)
+        match_umask(tmp)
+        os.replace(tmp, path)
+    return len(segments)
+
+
 def default_lattice(mesh: PolygonMesh, degree=(2, 2, 2), points=(4, 4, 4), margin: float = 0.0) -> Lattice:
     """The identity lattice over the mesh's bounding box."""
     return identity_lattice(mesh.bounds, degree, points, margin)

@@ -78,6 +78,7 @@ examples:
   ffd2step lattice --from lattice.json -o twisted.json --twist z:30         # deform an existing lattice file
   ffd2step lattice part.stl -o rotated.json --rotate 0,10,15 --twist z:30   # a rotated box, twisted about its own z
   ffd2step lattice -o box.json --box 0,0,0:10,20,5 --rotate 0,0,30 --points 5 5 5   # a given box, no mesh
+  ffd2step lattice part.stl -o l.json --twist z:30 --control-net net.step    # the net, to open in FreeCAD
   ffd2step lattice --from ffd.prm -o ffd.json                               # a PyGeM FFD parameter file as JSON
   ffd2step lattice part.stl -o ffd.prm --points 3 3 3 --bend x:20           # write PyGeM's .prm (Bezier: degree 2)
   ffd2step convert part.stl -o part.step --lattice twisted.json
@@ -331,6 +332,12 @@ def build_parser() -> argparse.ArgumentParser:
         "lattice only: --points one more than --degree on every axis, and an axis-aligned or rotated box)",
     )
     _add_lattice_options(p, "--from")
+    p.add_argument(
+        "--control-net",
+        metavar="NET.step",
+        help="also write the lattice's control net as a STEP wireframe, to open next to the result "
+        "(needs Open CASCADE)",
+    )
     p.add_argument("--quiet", action="store_true", help="no summary line")
 
     p = command("verify", "check a STEP file against the exact deformation of a mesh", VERIFY_EXAMPLES)
@@ -635,7 +642,9 @@ def cmd_lattice(args) -> int:
             "give a MESH to make a lattice for, --box for a lattice over a given box, or --from LATTICE.json "
             "to deform a lattice file"
         )
-    _check_paths([("mesh", args.mesh), ("--from file", args.source)], [("-o", args.output)])
+    _check_paths(
+        [("mesh", args.mesh), ("--from file", args.source)], [("-o", args.output), ("--control-net", args.control_net)]
+    )
     mesh = load(args.mesh) if args.mesh else None
     lattice = _make_lattice(args, mesh)
     write_lattice(lattice, args.output)
@@ -644,6 +653,11 @@ def cmd_lattice(args) -> int:
         f"wrote {args.output}: degree {' '.join(map(str, lattice.degree))}, "
         f"{'x'.join(map(str, lattice.counts))} control points",
     )
+    if args.control_net:
+        from .api import write_control_net
+
+        edges = write_control_net(lattice, args.control_net)
+        _say(args, f"wrote {args.control_net}: the control net, {edges} edges")
     return 0
 
 

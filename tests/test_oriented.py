@@ -205,3 +205,40 @@ def test_a_moved_control_point_on_a_crossed_box_face_is_refused(tmp_path):
     assert "box face w+" in r.stderr and "[2][2][4]" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_the_control_net_is_written_as_a_step_wireframe(tmp_path):
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_VERTEX
+    from OCP.TopoDS import TopoDS
+
+    from ffd2step.occ_impl.checks import subshapes
+
+    lat, net = tmp_path / "l.json", tmp_path / "net.step"
+    r = run(
+        "lattice",
+        SAMPLES / "cube.stl",
+        "-o",
+        lat,
+        "--points",
+        "3",
+        "4",
+        "5",
+        "--rotate",
+        "0,0,20",
+        "--twist",
+        "z:30",
+        "--control-net",
+        net,
+    )
+    assert r.returncode == 0, r.stderr
+    lattice = read_lattice(lat)
+    shape = read_step(net)
+    assert len(subshapes(shape, TopAbs_EDGE)) == 2 * 4 * 5 + 3 * 3 * 5 + 3 * 4 * 4
+    pts = np.array([BRep_Tool.Pnt_s(TopoDS.Vertex_s(v)).Coord() for v in subshapes(shape, TopAbs_VERTEX)])
+    cp = lattice.control_points.reshape(-1, 3)
+    nearest = np.linalg.norm(pts[:, None, :] - cp[None, :, :], axis=2).min(axis=1)
+    assert nearest.max() <= 1e-12 and len(np.unique(np.round(pts, 9), axis=0)) == len(cp)
+    # an existing file is not overwritten by a failing run
+    r = run("lattice", SAMPLES / "cube.stl", "-o", lat, "--control-net", lat)
+    assert r.returncode == 2 and read_lattice(lat).counts == (3, 4, 5)

@@ -1,7 +1,7 @@
 """Everything that talks to Open CASCADE (through OCP) lives in this subpackage;
 the rest of ffd2step speaks Python and numpy."""
 
-from .brep import BuiltShape, build
+from .brep import BuiltShape, build, wireframe
 from .checks import FaceLocator, ShapeFacts, area_volume, face_uv_areas, faces_of, facts, is_valid
 from .step import Schema, Unit, plain_round_trip, product_names, read_step, write_step
 
@@ -23,6 +23,7 @@ def to_cadquery(shape):
 __all__ = [
     "BuiltShape",
     "build",
+    "wireframe",
     "FaceLocator",
     "ShapeFacts",
     "area_volume",

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from OCP.BRep import BRep_Builder
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
 from OCP.Geom import Geom_BezierCurve, Geom_BezierSurface, Geom_BSplineCurve, Geom_BSplineSurface
 from OCP.Geom2d import Geom2d_BezierCurve
 from OCP.GeomConvert import GeomConvert_BSplineCurveToBezierCurve
@@ -47,7 +48,7 @@ from OCP.TopoDS import (
 )
 
 from ..core import CoreResult
-from ..errors import InternalError
+from ..errors import InternalError, OccError
 from ..tolerances import KNOT_MERGE, OCC_CONFUSION, SNAP_ABS_FACTOR
 
 
@@ -346,3 +347,25 @@ def _assemble(bb: BRep_Builder, result: CoreResult, faces: list) -> BuiltShape:
         for p in parts:
             bb.Add(top, p)
     return BuiltShape(top, faces, len(parts), solids)
+
+
+def wireframe(segments: np.ndarray, tolerance: float = OCC_CONFUSION) -> TopoDS_Compound:
+    """A compound of straight edges, one per segment (s, 2, 3), sharing a vertex
+    where segments share an end point exactly."""
+    bb = BRep_Builder()
+    out = TopoDS_Compound()
+    bb.MakeCompound(out)
+    points, inverse = np.unique(segments.reshape(-1, 3), axis=0, return_inverse=True)
+    vertices = []
+    for p in points.tolist():
+        v = TopoDS_Vertex()
+        bb.MakeVertex(v, gp_Pnt(*p), tolerance)
+        vertices.append(v)
+    for a, b in inverse.reshape(-1, 2).tolist():
+        if a == b:
+            continue  # two control points in one place: no segment to draw
+        edge = BRepBuilderAPI_MakeEdge(vertices[a], vertices[b])
+        if not edge.IsDone():
+            raise OccError("Open CASCADE could not make a control-net edge")
+        bb.Add(out, edge.Edge())
+    return out

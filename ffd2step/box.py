@@ -37,7 +37,7 @@ def clamp_to_box(mesh: PolygonMesh, lattice: Lattice) -> np.ndarray:
         raise InputError(
             f"the mesh lies outside the lattice's box: vertex {used[i]} has "
             f"{_axis_name(lattice, a)} = {v[i, a]:.9g}, the box spans [{box[0, a]:.9g}, {box[1, a]:.9g}] "
-            "(the lattice must hold the whole mesh)"
+            "(this lattice must hold the whole mesh)"
         )
     out = local.copy()
     out[used] = np.clip(v, box[0], box[1])

@@ -7,7 +7,8 @@ lines. Cut by the planes of the remaining (oblique) axis only, the image of the
 region is piecewise polynomial of bidegree (p, q) on a grid of σ- and τ-lines:
 a tensor-product B-spline surface. Across a plane of axis c the lattice is
 C^(k_c - 1), and so is the surface along the parameter that reads c: its knot
-there has multiplicity ``p - k_c + 1`` (``q - k_c + 1``), the true continuity,
+there has multiplicity ``p - k_c + m`` (``q - k_c + m``) for a lattice knot of
+multiplicity m (C^(k_c - m)), the true continuity,
 with no knot left to remove. Where planes of two axes meet on the same line the
 lower continuity wins. The same holds for a straight segment crossing knot
 planes: its image is a B-spline curve of degree ``Σ k_m`` (over the axes it moves
@@ -108,9 +109,8 @@ def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: 
     planes of the axes ``select`` (n, 3) bool allows, with multiplicity
     ``degree - k_axis + m`` for a lattice knot of multiplicity m (C^(k_axis - m)
     there, see above). A plane within
-    ``snap`` of an end along its axis, or crossed closer than ``CROSSING_FACTOR``
-    snap distances to an end, is not crossed: the cut counts that end as on the
-    plane (:mod:`.cutting`).
+    ``PLANE_BAND_FACTOR`` snap distances of an end along its axis is not crossed:
+    the cut counts that end as on the plane (:mod:`.cutting`).
 
     start, delta : (n, 3) float; degree_of_item : (n,) int; select : (n, 3) bool
     """
@@ -121,10 +121,11 @@ def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: 
         end = start[rows, a] + delta[rows, a]
         lo, hi = np.minimum(start[rows, a], end), np.maximum(start[rows, a], end)
         breaks = lattice.breakpoints(a)
-        item, value = crossings(lo + snap, hi - snap, breaks)
+        band = tol.PLANE_BAND_FACTOR * snap
+        item, value = crossings(lo + band, hi - band, breaks)
         r = rows[item]
         t = (value - start[r, a]) / delta[r, a]
-        keep = np.minimum(t, 1.0 - t) * np.linalg.norm(delta[r], axis=1) >= tol.CROSSING_FACTOR * snap
+        keep = np.ones(len(t), dtype=bool)
         # a knot of multiplicity m leaves the lattice C^(k - m) there
         knot_mult = np.searchsorted(lattice.knots[a], value, "right") - np.searchsorted(lattice.knots[a], value, "left")
         items.append(r[keep])

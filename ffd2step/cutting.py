@@ -5,12 +5,13 @@ sub-polygon lies in one knot box. The paper walks a cycle-linked list per polygo
 (Sect. 3.2.2); here the same result comes from arrays:
 
 1. Every vertex gets a *level* along the axis: ``2s`` on breakpoint ``s``, ``2s+1``
-   strictly between breakpoints ``s`` and ``s+1``. A vertex within the snap distance
-   of a plane counts as on it (the singular cases of Fig. 4b and Fig. 5) but is not
-   moved: moving it along the axis would take it off its polygon's plane. The pieces
-   beside it take it as a corner, and the polynomial of their knot box is evaluated
-   a hair outside the box there (generalized de Boor-Cox, Sect. 3.4.2): off the true
-   image by O(d^k) for a distance d and degree k, where moving the point was O(d).
+   strictly between breakpoints ``s`` and ``s+1``. A vertex within the plane band
+   (``PLANE_BAND_FACTOR`` snap distances, along the axis) of a plane counts as on
+   it (the singular cases of Fig. 4b and Fig. 5) but is not moved: moving it along
+   the axis would take it off its polygon's plane. The pieces beside it take it as
+   a corner, and the polynomial of their knot box is evaluated a hair outside the
+   box there (generalized de Boor-Cox, Sect. 3.4.2): off the true image by O(d^k)
+   for a distance d and degree k, where moving the point was O(d).
 2. Each undirected mesh edge is intersected with the planes strictly between its
    end levels *once*, from its lower-indexed end, so both polygons that share the
    edge get bit-identical points (one shared vertex): the cut mesh stays conforming.
@@ -179,7 +180,11 @@ def _edge_crossings(verts, a, b, level, axis, breaks, split):
 def _cut_axis(verts, indices, offsets, axis, breaks, snap, cuts):
     """One pass: returns (vertices, indices, offsets, slab of each piece (-1: not cut),
     parent polygon). cuts : (p,) bool, the polygons this axis cuts."""
-    level = vertex_levels(verts[:, axis], breaks, snap)
+    # the band is wider than the snap distance, so that the points an edge fan has
+    # where it crosses a plane (a ring around a vertex a hair off it) are not closer
+    # to the vertex, nor to each other, than Open CASCADE holds apart; one threshold
+    # on the axis distance keeps the levels monotone in the coordinate
+    level = vertex_levels(verts[:, axis], breaks, tol.PLANE_BAND_FACTOR * snap)
     nv = len(verts)
     poly = pg.polygon_of_corner(offsets)
 
@@ -193,16 +198,6 @@ def _cut_axis(verts, indices, offsets, axis, breaks, snap, cuts):
     split = np.zeros(len(ukeys), dtype=bool)  # a polygon on the edge is cut by this axis
     split[inv[cuts[poly]]] = True
     ncross, start, e_of, s, new_pts = _edge_crossings(verts, a, b, level, axis, breaks, split)
-    # an end closer than the crossing distance to where its edge crosses a plane is on
-    # that plane: the points an edge fan would have there (a ring around a vertex a
-    # hair off the plane) would be closer to each other than Open CASCADE holds apart
-    near_a = np.linalg.norm(new_pts - verts[a[e_of]], axis=1) < tol.CROSSING_FACTOR * snap
-    near_b = np.linalg.norm(new_pts - verts[b[e_of]], axis=1) < tol.CROSSING_FACTOR * snap
-    if np.any(near_a | near_b):
-        level = level.copy()
-        level[a[e_of[near_a]]] = 2 * s[near_a]
-        level[b[e_of[near_b]]] = 2 * s[near_b]
-        ncross, start, e_of, s, new_pts = _edge_crossings(verts, a, b, level, axis, breaks, split)
     verts = np.concatenate([verts, new_pts])
     level = np.concatenate([level, 2 * s])
 

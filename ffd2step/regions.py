@@ -81,7 +81,7 @@ def coplanar_regions(vertices, indices, offsets, component, diagonal) -> Regions
 
 def plane_crossings(vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, snap: float):
     """(r, 3) int: how many knot planes of each axis pass through each region's
-    extent, farther than ``snap`` inside it (the frames' choice of axes in region
+    extent, farther than the plane band inside it (the frames' choice of axes in region
     mode, docs/design.md "Region mode")."""
     corner_region = regions.region[pg.polygon_of_corner(offsets)]
     p = vertices[indices]
@@ -92,5 +92,6 @@ def plane_crossings(vertices: np.ndarray, indices, offsets, regions: Regions, la
     out = np.empty((regions.count, 3), dtype=np.int64)
     for a in range(3):
         b = lattice.breakpoints(a)
-        out[:, a] = np.searchsorted(b, hi[:, a] - snap, side="left") - np.searchsorted(b, lo[:, a] + snap, side="right")
+        band = tol.PLANE_BAND_FACTOR * snap
+        out[:, a] = np.searchsorted(b, hi[:, a] - band, side="left") - np.searchsorted(b, lo[:, a] + band, side="right")
     return np.maximum(out, 0)

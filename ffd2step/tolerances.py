@@ -18,9 +18,10 @@ SNAP_REL = 1e-9
 #: shorter than OCCT can hold.
 SNAP_ABS_FACTOR = 10.0
 
-#: ... and so is an edge's end closer than this many snap distances (in space) to
-#: where the edge crosses a plane (the cut would put points that close together).
-CROSSING_FACTOR = 3.0
+#: A point within this many snap distances of a knot plane (along its axis) counts as
+#: on it, unmoved: wider than the snap distance, so that no crossing point of an edge
+#: from it lies closer to it than that (docs/design.md, "Tolerances").
+PLANE_BAND_FACTOR = 3.0
 
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14
@@ -55,7 +56,7 @@ CHECK_POINT_REL = 1e-7
 
 #: The input area invariant: the area a planar region's faces enclose in its plane
 #: may differ from its input polygons' Newell area by this (relative), beyond what
-#: snapping onto knot planes can change (perimeter times the snap distance).
+#: welding points closer than the snap distance can change (perimeter times it).
 INPUT_AREA_REL = 1e-9
 
 #: The point check's search, for points not on the face the core put them on: at

@@ -25,7 +25,7 @@ def assert_cut_invariants(cm, lattice, closed: bool, diag: float, mesh=None) -> 
         assert off.max() <= (tol.PLANAR_REL + 1e-12) * diag, f"a corner {off.max():.3g} off its polygon's plane"
     # every sub-polygon lies in its knot box, on the axes that cut it (box -1: not cut),
     # but for corners that count as on a knot plane a hair away (cutting, step 1)
-    band = tol.CROSSING_FACTOR * tol.snap_distance(diag) + 1e-12 * diag
+    band = tol.PLANE_BAND_FACTOR * tol.snap_distance(diag) + 1e-12 * diag
     cutting = cm.box >= 0
     span = np.maximum(cm.box, 0)
     lo = np.stack([np.where(cutting[:, a], lattice.knots[a][span[:, a]], -np.inf) for a in range(3)], 1)

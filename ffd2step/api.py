@@ -99,6 +99,9 @@ class Conversion:
     check: CheckReport | None = None
     #: {box face: r} for each face of the lattice's box the mesh crosses: C^r there
     continuity: dict = field(default_factory=dict)
+    #: the lattice as the user gave it (``core.lattice`` is extended over the whole
+    #: mesh where it reaches outside the box)
+    user_lattice: Lattice | None = None
     _area_volume: tuple[float, float] | None = field(default=None, repr=False)
 
     @property
@@ -319,4 +322,6 @@ def convert(
     _stage(progress, "building B-rep", 1.0)
     t3 = time.perf_counter()
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
-    return Conversion(result, built, name, timings, health, crossing, continuity=over.continuity)
+    return Conversion(
+        result, built, name, timings, health, crossing, continuity=over.continuity, user_lattice=over.given
+    )

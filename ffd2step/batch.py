@@ -304,8 +304,8 @@ def convert_file(
             "schema": options.schema,
             "unit": options.unit,
             "lattice": {
-                "degree": list(result.lattice.degree),
-                "points": list(result.lattice.counts),
+                "degree": list((result.user_lattice or result.lattice).degree),
+                "points": list((result.user_lattice or result.lattice).counts),
                 "folded": result.folded,
                 "on_the_mesh": None if result.health is None else result.health.as_dict(),
             },

@@ -66,11 +66,13 @@ class OverMesh:
     """A lattice extended over the whole mesh (:func:`lattice_over`).
 
     lattice : the extended lattice (the given one where the mesh lies inside its box)
+    given : the lattice as given
     continuity : {face name: r} for each box face the mesh crosses: the deformation
         is C^r across it (r + 1 layers of control points at their identity place)
     """
 
     lattice: Lattice
+    given: Lattice
     continuity: dict
 
 
@@ -90,7 +92,7 @@ def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
     slack = tol.BOX_SLACK_REL * mesh.diagonal
     below, above = local.min(axis=0) < box[0] - slack, local.max(axis=0) > box[1] + slack
     if not np.any(below | above):
-        return OverMesh(lattice=lattice, continuity={})
+        return OverMesh(lattice=lattice, given=lattice, continuity={})
     identity = identity_net(lattice)
     diag = float(np.linalg.norm(lattice.frame.to_world(box[1]) - lattice.frame.to_world(box[0])))
     at_home = np.linalg.norm(lattice.control_points - identity, axis=3) <= tol.BOX_FACE_IDENTITY_REL * diag
@@ -129,7 +131,9 @@ def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
     start = [degree[a] if below[a] else 0 for a in range(3)]
     inner = tuple(slice(s, s + n) for s, n in zip(start, lattice.counts))
     extended[inner] = cp
-    return OverMesh(lattice=Lattice(degree, tuple(knots), extended, frame=lattice.frame), continuity=continuity)
+    return OverMesh(
+        lattice=Lattice(degree, tuple(knots), extended, frame=lattice.frame), given=lattice, continuity=continuity
+    )
 
 
 def identity_net(lattice: Lattice) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Stage 6: one exact curve per boundary segment, shared by the two faces on it.
+"""Stage 7: one exact curve per boundary segment, shared by the two faces on it.
 
 The image of a straight segment inside one knot box is a Bézier curve of degree
 ``Σ k_m`` over the axes it moves along (paper Sect. 3.4.2); where it crosses knot

@@ -1,4 +1,4 @@
-"""Stage 4: faces. The cut pieces of each region in each knot box form a group (one
+"""Stage 5: faces. The cut pieces of each region in each knot box form a group (one
 surface); its boundary chains into loops; each outer loop with its holes is a face
 (paper Sect. 3.3.2-3.3.3).
 

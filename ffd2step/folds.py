@@ -84,16 +84,17 @@ def image_health(mesh: PolygonMesh, lattice: Lattice, vertices: np.ndarray, per_
     n = normal[poly]
 
     jac = lattice.jacobian(points)
-    det = np.linalg.det(jac)
+    # d(image)/d(local) times d(local)/d(world): a left-handed frame is no fold
+    det = np.linalg.det(jac) / np.linalg.det(lattice.frame.axes)
     e1, e2 = pg.plane_frames(n).transpose(1, 0, 2)
     stretch = np.linalg.norm(np.cross(np.einsum("nij,nj->ni", jac, e1), np.einsum("nij,nj->ni", jac, e2)), axis=1)
     scale = float(np.median(stretch)) or 1.0
     f, s = int(np.argmin(det)), int(np.argmin(stretch))
     return ImageHealth(
         min_jacobian=float(det[f]),
-        fold_point=points[f],
+        fold_point=lattice.frame.to_world(points[f]),
         min_stretch=float(stretch[s] / scale),
-        collapse_point=points[s],
+        collapse_point=lattice.frame.to_world(points[s]),
         collapse_polygon=int(mesh.source[poly[s]]),
         points=len(points),
     )

@@ -1,4 +1,4 @@
-"""Stage 1: coplanar regions of the input polygons (paper Sect. 3.3.2).
+"""Stage 2: coplanar regions of the input polygons (paper Sect. 3.3.2).
 
 Input polygons are joined across shared edges when coplanar, judged by angle
 (``|n1 × n2|``) and offset relative to the diagonal instead of the paper's

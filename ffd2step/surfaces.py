@@ -1,4 +1,4 @@
-"""Stage 5: one surface per group, the exact image of its parameter rectangle.
+"""Stage 6: one surface per group, the exact image of its parameter rectangle.
 
 A Bézier patch of the group's bidegree by interpolation (paper Sect. 3.4, Eq. (3)
 and (4)) where no knot plane crosses the group, a B-spline surface by collocation

@@ -242,3 +242,15 @@ def test_the_control_net_is_written_as_a_step_wireframe(tmp_path):
     # an existing file is not overwritten by a failing run
     r = run("lattice", SAMPLES / "cube.stl", "-o", lat, "--control-net", lat)
     assert r.returncode == 2 and read_lattice(lat).counts == (3, 4, 5)
+
+
+def test_a_left_handed_frame_is_no_fold(tmp_path):
+    """A reflected box (axes of determinant -1): the lattice's identity is the
+    identity, not a fold, and the conversion gives the input back."""
+    mesh = ffd2step.load(SAMPLES / "cube.stl")
+    frame = Frame(origin=np.zeros(3), axes=np.diag([1.0, 1.0, -1.0]))
+    local = frame.to_local(mesh.vertices)
+    lattice = identity_lattice(np.array([local.min(axis=0), local.max(axis=0)]), (2, 2, 2), (3, 3, 3), frame=frame)
+    c, _ = convert_checked(tmp_path, mesh, lattice)
+    assert not c.folded and c.fold_min_jacobian == pytest.approx(1.0)
+    assert c.area_volume() == pytest.approx((6.0, 1.0), rel=1e-12)

@@ -108,29 +108,27 @@ def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: 
     """Interior knots where the lines ``start + t delta``, t in (0, 1), cross the knot
     planes of the axes ``select`` (n, 3) bool allows, with multiplicity
     ``degree - k_axis + m`` for a lattice knot of multiplicity m (C^(k_axis - m)
-    there, see above). A plane within
-    ``PLANE_BAND_FACTOR`` snap distances of an end along its axis is not crossed:
-    the cut counts that end as on the plane (:mod:`.cutting`).
+    there, see above). A plane within ``PLANE_BAND_FACTOR`` snap distances of an
+    end along its axis is not crossed: the cut counts that end as on the plane
+    (:mod:`.cutting`).
 
     start, delta : (n, 3) float; degree_of_item : (n,) int; select : (n, 3) bool
     """
     n = len(start)
+    band = tol.PLANE_BAND_FACTOR * snap
     items, ts, mults = [], [], []
     for a in range(3):
         rows = np.nonzero(select[:, a] & (delta[:, a] != 0))[0]
         end = start[rows, a] + delta[rows, a]
         lo, hi = np.minimum(start[rows, a], end), np.maximum(start[rows, a], end)
-        breaks = lattice.breakpoints(a)
-        band = tol.PLANE_BAND_FACTOR * snap
-        item, value = crossings(lo + band, hi - band, breaks)
+        item, value = crossings(lo + band, hi - band, lattice.breakpoints(a))
         r = rows[item]
-        t = (value - start[r, a]) / delta[r, a]
-        keep = np.ones(len(t), dtype=bool)
         # a knot of multiplicity m leaves the lattice C^(k - m) there
-        knot_mult = np.searchsorted(lattice.knots[a], value, "right") - np.searchsorted(lattice.knots[a], value, "left")
-        items.append(r[keep])
-        ts.append(t[keep])
-        mults.append(degree_of_item[r[keep]] - lattice.degree[a] + knot_mult[keep])
+        t_a = lattice.knots[a]
+        knot_mult = np.searchsorted(t_a, value, "right") - np.searchsorted(t_a, value, "left")
+        items.append(r)
+        ts.append((value - start[r, a]) / delta[r, a])
+        mults.append(degree_of_item[r] - lattice.degree[a] + knot_mult)
     return merge_knots(np.concatenate(items), np.concatenate(ts), np.concatenate(mults), n)
 
 

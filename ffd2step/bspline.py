@@ -29,6 +29,7 @@ import numpy as np
 
 from . import polygons as pg
 from . import tolerances as tol
+from .cutting import plane_bands
 from .lattice import Lattice
 from .spline import collocation, greville
 
@@ -82,6 +83,15 @@ def crossings(lo: np.ndarray, hi: np.ndarray, breaks: np.ndarray) -> tuple[np.nd
     return item, breaks[first[item] + rank]
 
 
+def crossings_outside_band(lo: np.ndarray, hi: np.ndarray, breaks: np.ndarray, band: np.ndarray):
+    """The breakpoints strictly inside each interval ``(lo, hi)`` and farther than their
+    band (m,) from both ends. Returns (item (k,) int, value (k,) float, band (k,) float)."""
+    item, value = crossings(lo, hi, breaks)
+    width = band[np.searchsorted(breaks, value)]
+    keep = (value - width > lo[item]) & (value + width < hi[item])
+    return item[keep], value[keep], width[keep]
+
+
 def merge_knots(item: np.ndarray, t: np.ndarray, mult: np.ndarray, count: int) -> Knots:
     """Interior knots from crossings: parameters within KNOT_MERGE of an end are the
     end; crossings of one item within KNOT_MERGE of each other are one knot with
@@ -115,13 +125,13 @@ def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: 
     start, delta : (n, 3) float; degree_of_item : (n,) int; select : (n, 3) bool
     """
     n = len(start)
-    band = tol.PLANE_BAND_FACTOR * snap
+    bands = plane_bands(lattice, snap)
     items, ts, mults = [], [], []
     for a in range(3):
         rows = np.nonzero(select[:, a] & (delta[:, a] != 0))[0]
         end = start[rows, a] + delta[rows, a]
         lo, hi = np.minimum(start[rows, a], end), np.maximum(start[rows, a], end)
-        item, value = crossings(lo + band, hi - band, lattice.breakpoints(a))
+        item, value, width = crossings_outside_band(lo, hi, lattice.breakpoints(a), bands[a])
         r = rows[item]
         # a knot of multiplicity m leaves the lattice C^(k - m) there
         t_a = lattice.knots[a]

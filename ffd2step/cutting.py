@@ -95,15 +95,16 @@ def cut(
     source = np.arange(npoly)
     slabs = np.zeros((npoly, 3), dtype=np.int64)
     axes = np.ones((npoly, 3), dtype=bool) if axes is None else np.asarray(axes, dtype=bool)
+    bands = plane_bands(lattice, snap)
     for axis in range(3):
         breaks = lattice.breakpoints(axis)
         verts, indices, offsets, piece_slab, parent = _cut_axis(
-            verts, indices, offsets, axis, breaks, snap, axes[source, axis]
+            verts, indices, offsets, axis, breaks, bands[axis], axes[source, axis]
         )
         source = source[parent]
         slabs = slabs[parent]
         slabs[:, axis] = piece_slab
-    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, snap)
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, weld_distance(snap, bands))
     source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
@@ -112,6 +113,14 @@ def cut(
     return CutMesh(
         vertices=verts, indices=indices, offsets=offsets, box=box, source=source, input_vertex_count=len(vertices)
     )
+
+
+def weld_distance(snap: float, bands: tuple[np.ndarray, ...]) -> float:
+    """How short an edge the weld joins: the snap distance, or, where a plane's band is
+    narrower (a C^0 knot, :func:`plane_bands`), that band, but never less than
+    ``WELD_FLOOR_FACTOR`` times Open CASCADE's confusion."""
+    narrowest = min((float(b.min()) for b in bands if len(b)), default=snap)
+    return min(snap, max(tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION, narrowest))
 
 
 def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, snap: float):
@@ -141,6 +150,37 @@ def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray
     return verts, indices, offsets, kept
 
 
+def plane_bands(lattice: Lattice, snap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per axis, (m,) float: how far from each breakpoint a point counts as on its
+    knot plane (docs/design.md, "Tolerances").
+
+    ``PLANE_BAND_FACTOR`` snap distances, except at a knot where the lattice is only
+    C^0 (multiplicity = degree: every knot of a degree-1 axis, the box faces of a
+    lattice over part of a model): there the polynomials on the two sides differ in
+    their gradient, by ``jump`` (world length per local length, the largest over the
+    plane, bounded by the derivative's control points), and a point d off the plane
+    taken as on it is off its true image by up to d * jump. The band there is
+    ``KINK_ERROR / jump`` when that is narrower; nearer points are cut as slivers.
+    """
+    out = []
+    for a in range(3):
+        b = lattice.breakpoints(a)
+        band = np.full(len(b), tol.PLANE_BAND_FACTOR * snap)
+        t, k = lattice.knots[a], lattice.degree[a]
+        mult = np.searchsorted(t, b, "right") - np.searchsorted(t, b, "left")
+        kinks = np.nonzero(mult[1:-1] >= k)[0] + 1
+        if len(kinks):
+            d = np.moveaxis(lattice.derivative(a).control_points, a, 0)
+            t1 = t[1:-1]
+            left = np.searchsorted(t1, b[kinks], "left") - 1  # Q[left] at tau-, Q[left + 1] at tau+
+            jump = np.linalg.norm(d[left + 1] - d[left], axis=-1).reshape(len(kinks), -1).max(axis=1)
+            with np.errstate(divide="ignore"):
+                narrow = np.maximum(tol.KINK_ERROR / jump, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION)
+            band[kinks] = np.minimum(band[kinks], narrow)
+        out.append(band)
+    return tuple(out)  # type: ignore[return-value]
+
+
 def vertex_levels(coord: np.ndarray, breaks: np.ndarray, snap: float = 0.0) -> np.ndarray:
     """Level of each coordinate: 2s on breakpoint s (within ``snap`` of it), 2s+1
     strictly between s and s+1 (farther than ``snap`` from both).
@@ -151,7 +191,7 @@ def vertex_levels(coord: np.ndarray, breaks: np.ndarray, snap: float = 0.0) -> n
     lo, hi = breaks[idx - 1], breaks[idx]
     near_lo = coord - lo <= hi - coord
     nearest = np.where(near_lo, idx - 1, idx)
-    on = np.abs(coord - breaks[nearest]) <= snap
+    on = np.abs(coord - breaks[nearest]) <= (snap[nearest] if np.ndim(snap) else snap)
     between = np.where(coord < lo, 2 * idx - 3, np.where(coord > hi, 2 * idx + 1, 2 * idx - 1))
     return np.where(on, 2 * nearest, between)
 
@@ -177,14 +217,14 @@ def _edge_crossings(verts, a, b, level, axis, breaks, split):
     return ncross, start, e_of, s, new_pts
 
 
-def _cut_axis(verts, indices, offsets, axis, breaks, snap, cuts):
+def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     """One pass: returns (vertices, indices, offsets, slab of each piece (-1: not cut),
     parent polygon). cuts : (p,) bool, the polygons this axis cuts."""
     # the band is wider than the snap distance, so that the points an edge fan has
     # where it crosses a plane (a ring around a vertex a hair off it) are not closer
     # to the vertex, nor to each other, than Open CASCADE holds apart; one threshold
     # on the axis distance keeps the levels monotone in the coordinate
-    level = vertex_levels(verts[:, axis], breaks, tol.PLANE_BAND_FACTOR * snap)
+    level = vertex_levels(verts[:, axis], breaks, band)
     nv = len(verts)
     poly = pg.polygon_of_corner(offsets)
 

@@ -15,6 +15,8 @@ import numpy as np
 
 from . import polygons as pg
 from . import tolerances as tol
+from .bspline import crossings_outside_band
+from .cutting import plane_bands
 from .lattice import Lattice
 
 
@@ -89,9 +91,9 @@ def plane_crossings(vertices: np.ndarray, indices, offsets, regions: Regions, la
     hi = np.full((regions.count, 3), -np.inf)
     np.minimum.at(lo, corner_region, p)
     np.maximum.at(hi, corner_region, p)
-    out = np.empty((regions.count, 3), dtype=np.int64)
+    out = np.zeros((regions.count, 3), dtype=np.int64)
+    bands = plane_bands(lattice, snap)
     for a in range(3):
-        b = lattice.breakpoints(a)
-        band = tol.PLANE_BAND_FACTOR * snap
-        out[:, a] = np.searchsorted(b, hi[:, a] - band, side="left") - np.searchsorted(b, lo[:, a] + band, side="right")
-    return np.maximum(out, 0)
+        item, _, _ = crossings_outside_band(lo[:, a], hi[:, a], lattice.breakpoints(a), bands[a])
+        out[:, a] = np.bincount(item, minlength=regions.count)
+    return out

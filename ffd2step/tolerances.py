@@ -22,6 +22,13 @@ SNAP_ABS_FACTOR = 10.0
 #: on it, unmoved: wider than the snap distance, so that no crossing point of an edge
 #: from it lies closer to it than that (docs/design.md, "Tolerances").
 PLANE_BAND_FACTOR = 3.0
+#: ... but at a C^0 knot plane only as far as puts a point off its true image by at
+#: most this (model units; docs/design.md, "Tolerances").
+KINK_ERROR = 0.5 * OCC_CONFUSION
+#: Where such a band is narrower than the snap distance, the weld of short edges
+#: (``cutting.weld_short_edges``) joins only points closer than the band, and never
+#: fewer than this many OCC_CONFUSION apart: Open CASCADE collapses shorter edges.
+WELD_FLOOR_FACTOR = 3.0
 
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14

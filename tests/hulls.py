@@ -15,7 +15,7 @@ DIAG = float(np.linalg.norm(BOX[1] - BOX[0]))
 
 def hull_near_planes(seed: int, exponent: int | None, min_degree: int = 1):
     """A convex hull in a random lattice, about half its coordinates put 10^-exponent
-    of the diagonal (times 1 to 10) to either side of an interior knot plane
+    of the diagonal (times 0.1 to 1) to either side of an interior knot plane
     (``exponent`` None: exactly on it). Returns (trimesh.Trimesh, Lattice)."""
     rng = np.random.default_rng(seed)
     degree = tuple(int(x) for x in rng.integers(min_degree, 4, 3))

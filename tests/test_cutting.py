@@ -75,6 +75,46 @@ def test_vertex_a_hair_off_a_knot_plane_is_snapped():
     assert length.min() > 1e-6
 
 
+def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
+    """At a C^0 knot plane a point counted as on it is off its image by d times the
+    jump of the gradient: the band there is KINK_ERROR / jump (floored), elsewhere the
+    full band; a kink of known size (a degree-1 x axis bent at x = 0.5) gives it."""
+    from ffd2step import tolerances as tol
+    from ffd2step.cutting import plane_bands, weld_distance
+    from ffd2step.lattice import Lattice
+
+    box = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
+    snap = 1e-6
+    full = tol.PLANE_BAND_FACTOR * snap
+    for degree in [(2, 2, 2), (1, 1, 1)]:
+        lat = identity_lattice(box, degree, tuple(k + 2 for k in degree))
+        assert all(np.all(b == full) for b in plane_bands(lat, snap))  # no jump, no narrowing
+        assert weld_distance(snap, plane_bands(lat, snap)) == snap
+    lat = identity_lattice(box, (1, 2, 2), (3, 4, 4))
+    cp = np.array(lat.control_points)
+    jump = 2.0  # y moves by 1 over the second half of x: dF/dx jumps by (0, 2, 0) at x = 0.5
+    cp[2, :, :, 1] += 0.5 * jump * 0.5 * 2
+    bent = Lattice(lat.degree, lat.knots, cp)
+    bands = plane_bands(bent, snap)
+    assert bands[0][1] == pytest.approx(max(tol.KINK_ERROR / jump, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION))
+    assert bands[0][1] < full and bands[0][0] == full and bands[0][2] == full
+    assert np.all(bands[1] == full) and np.all(bands[2] == full)
+    assert weld_distance(snap, bands) == pytest.approx(bands[0][1])
+    # a vertex beyond the narrow band is cut off as a sliver, not counted as on the plane
+    d = 2 * bands[0][1]
+    v = np.array([[0.5 - d, 0.1, 0.1], [0.9, 0.2, 0.1], [0.1, 0.4, 0.1]], float)  # inside y, z < 0.5
+    mesh = load(v, [[0, 1, 2]])
+    cm = cut(mesh.vertices, mesh.indices, mesh.offsets, bent, snap)
+    assert_cut_invariants(cm, bent, closed=False, diag=mesh.diagonal, mesh=mesh)
+    straight = cut(mesh.vertices, mesh.indices, mesh.offsets, lat, snap)
+
+    def on_plane(c):
+        return int(np.count_nonzero(c.vertices[c.input_vertex_count :, 0] == 0.5))
+
+    assert on_plane(cm) == 2  # both edges from the vertex cross x = 0.5, d from it and beyond
+    assert on_plane(straight) == 1  # without the kink it counts as on the plane: one crossing
+
+
 def test_slivers():
     """Long thin triangles crossing many knot planes."""
     rng = np.random.default_rng(5)

@@ -1,10 +1,10 @@
 """Vertices, edges and faces on knot planes and a hair (1e-12 to 1e-6 of the diagonal)
 off them always give a valid closed exact solid, never an internal error (property
 tests on convex hulls). Degree-1 axes have a stated limit (docs/design.md,
-Tolerances): a vertex d off a plane counts as on it, and the faces beside it are then
-off by d times the jump of the lattice's gradient across the plane, which a degree-1
-lattice has; from about 1e-7 of the diagonal that exceeds what Open CASCADE holds
-together, and verification refuses the file."""
+Tolerances): across their knot planes the lattice's gradient jumps, and a vertex d
+off such a plane either counts as on it (the faces beside it then off by d times the
+jump) or is cut off as a sliver about d wide; from about 1e-8 of the diagonal (unit
+size) neither always holds in Open CASCADE, and verification refuses the file."""
 
 import pytest
 from hulls import hull_near_planes
@@ -21,7 +21,8 @@ def near_plane_hulls(draw):
     seed = draw(st.integers(0, 2**31 - 1))
     exponent = draw(st.sampled_from([7, 8, 9, 10, 11, 12, None]))  # None: exactly on the plane
     # degree 1 only where d times the gradient jump stays below Open CASCADE's confusion
-    min_degree = 2 if exponent is not None and exponent < 9 else 1
+    # (exponent e: 10^-(e+1) to 10^-e of the diagonal)
+    min_degree = 2 if exponent is not None and exponent < 8 else 1
     return seed, exponent, min_degree, "region" if seed % 2 else "box"
 
 
@@ -35,7 +36,7 @@ def test_near_knot_planes_always_a_valid_closed_exact_solid(tmp_path_factory, ca
 @pytest.mark.xfail(
     strict=True,
     raises=ffd2step.VerificationError,
-    reason="known limit (docs/design.md, Tolerances): on degree-1 axes, vertices 1e-7 to 1e-6 of the diagonal "
+    reason="known limit (docs/design.md, Tolerances): on degree-1 axes, vertices 1e-8 to 1e-7 of the diagonal "
     "off knot planes put faces off by more than Open CASCADE's confusion; verification refuses the file",
 )
 def test_degree_one_a_micron_off_a_plane_is_refused_not_passed(tmp_path_factory):

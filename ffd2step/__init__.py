@@ -6,6 +6,7 @@ from .api import CheckReport, Conversion, check_shape, convert, default_lattice
 from .errors import Ffd2stepError, GeometryError, InputError, LatticeError, OccError, VerificationError
 from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
+from .preview import write_preview
 
 __all__ = [
     "CheckReport",
@@ -23,4 +24,5 @@ __all__ = [
     "identity_lattice",
     "PolygonMesh",
     "load",
+    "write_preview",
 ]

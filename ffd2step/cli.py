@@ -67,6 +67,7 @@ examples:
   ffd2step convert part.stl -o vertex.step --twist z:30 --method vertex     # baseline: vertices moved only
   ffd2step convert part.stl -o fine.step --method uniform --levels 3        # baseline: 3 subdivisions first
   ffd2step convert part.obj -o part.step --bend x:30 --require-solid        # exit 1 unless all closed solids
+  ffd2step convert part.stl -o part.step --twist z:30 --preview part.png    # a picture first, then the STEP
   ffd2step convert meshes/ extra.stl -o out/ -j 2 --twist z:30 --report x   # out/<stem>.step and .json each
   ffd2step convert a.stl b.obj -o out/ --json                               # one JSON line per mesh on stdout
 """
@@ -79,6 +80,7 @@ examples:
   ffd2step lattice part.stl -o rotated.json --rotate 0,10,15 --twist z:30   # a rotated box, twisted about its own z
   ffd2step lattice -o box.json --box 0,0,0:10,20,5 --rotate 0,0,30 --points 5 5 5   # a given box, no mesh
   ffd2step lattice part.stl -o l.json --twist z:30 --control-net net.step    # the net, to open in FreeCAD
+  ffd2step lattice part.stl -o l.json --twist z:30 --preview l.png          # a picture: before and after
   ffd2step lattice --from ffd.prm -o ffd.json                               # a PyGeM FFD parameter file as JSON
   ffd2step lattice part.stl -o ffd.prm --points 3 3 3 --bend x:20           # write PyGeM's .prm (Bezier: degree 2)
   ffd2step convert part.stl -o part.step --lattice twisted.json
@@ -295,6 +297,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write counts, notes, checks and timings as JSON (together with the STEP file, or neither); "
         "with several meshes OUTDIR/<stem>.json per mesh instead (the value is then not used)",
     )
+    p.add_argument(
+        "--preview",
+        metavar="PREVIEW.png",
+        help="first draw the mesh and the lattice's control net, before and after, as a PNG, written before the "
+        'conversion starts (one MESH only; needs matplotlib: pip install "ffd2step[preview]")',
+    )
     p.add_argument("--no-verify", action="store_true", help="skip reading the file back and checking it")
     p.add_argument(
         "--allow-folded",
@@ -337,6 +345,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NET.step",
         help="also write the lattice's control net as a STEP wireframe, to open next to the result "
         "(needs Open CASCADE)",
+    )
+    p.add_argument(
+        "--preview",
+        metavar="PREVIEW.png",
+        help="also draw MESH (if given) and the lattice's control net, before and after, as a PNG "
+        '(needs matplotlib: pip install "ffd2step[preview]")',
     )
     p.add_argument("--quiet", action="store_true", help="no summary line")
 
@@ -508,6 +522,11 @@ def cmd_convert(args) -> int:
         raise InputError(f"--levels only applies to --method uniform (the method is {args.method})")
     if args.levels is not None and args.levels < 0:
         raise InputError(f"--levels must be 0 or more, not {args.levels}")
+    if args.preview and _is_batch(args):
+        raise InputError(
+            "--preview draws one mesh: give one MESH and -o OUT.step (or run ffd2step lattice MESH -o L.json "
+            "--preview P.png for each mesh)"
+        )
     if _is_batch(args):
         return _convert_batch(args)
     if args.jobs is not None or args.json:
@@ -518,8 +537,15 @@ def cmd_convert(args) -> int:
     mesh = args.mesh[0]
     _check_paths(
         [("mesh", mesh), ("--lattice file", args.lattice)],
-        [("-o", args.output), ("--report", args.report)],
+        [("-o", args.output), ("--report", args.report), ("--preview", args.preview)],
     )
+    if args.preview:  # before the long conversion, so that the user sees it early
+        from .mesh import load
+        from .preview import check_available
+
+        check_available()
+        polygons = load(mesh)
+        _write_preview(args, polygons, _make_lattice(args, polygons))
     progress = Progress(not args.quiet)
 
     def notify(kind: str, text: str) -> None:
@@ -643,8 +669,13 @@ def cmd_lattice(args) -> int:
             "to deform a lattice file"
         )
     _check_paths(
-        [("mesh", args.mesh), ("--from file", args.source)], [("-o", args.output), ("--control-net", args.control_net)]
+        [("mesh", args.mesh), ("--from file", args.source)],
+        [("-o", args.output), ("--control-net", args.control_net), ("--preview", args.preview)],
     )
+    if args.preview:
+        from .preview import check_available
+
+        check_available()  # before anything is written
     mesh = load(args.mesh) if args.mesh else None
     lattice = _make_lattice(args, mesh)
     write_lattice(lattice, args.output)
@@ -658,7 +689,17 @@ def cmd_lattice(args) -> int:
 
         edges = write_control_net(lattice, args.control_net)
         _say(args, f"wrote {args.control_net}: the control net, {edges} edges")
+    if args.preview:
+        _write_preview(args, mesh, lattice)
     return 0
+
+
+def _write_preview(args, mesh, lattice) -> None:
+    """``--preview``: the mesh (or None) and the lattice's control net, before and after."""
+    from .preview import write_preview
+
+    write_preview(mesh, lattice, args.preview)
+    _say(args, f"wrote {args.preview}: the preview, before and after")
 
 
 def cmd_verify(args) -> int:

@@ -2,7 +2,7 @@
 
 The one place that runs ``freecadcmd`` on ``scripts/freecad_probe.py`` (the side that
 runs inside FreeCAD, with FreeCAD's own Open CASCADE) and reads back what it saw.
-The tests (``tests/conftest.py``) and ``scripts/bench.py`` both call
+The tests (``tests/conftest.py``) and ``scripts/bench/`` both call
 :func:`freecad_read`. It imports nothing from ffd2step, the tests or the other
 scripts, so both can import it.
 

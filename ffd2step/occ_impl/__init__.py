@@ -3,7 +3,7 @@ the rest of ffd2step speaks Python and numpy."""
 
 from .brep import BuiltShape, build, wireframe
 from .checks import FaceLocator, ShapeFacts, area_volume, face_uv_areas, faces_of, facts, is_valid
-from .step import Schema, Unit, plain_round_trip, product_names, read_step, write_step
+from .step import Schema, Unit, product_names, read_step, write_step
 
 
 def to_build123d(shape):
@@ -33,7 +33,6 @@ __all__ = [
     "is_valid",
     "Schema",
     "Unit",
-    "plain_round_trip",
     "product_names",
     "read_step",
     "write_step",

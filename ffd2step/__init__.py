@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 
-from .api import CheckReport, Conversion, check_shape, convert, default_lattice
+from .api import CheckReport, Conversion, check_shape, convert, default_lattice, verify_file
 from .errors import Ffd2stepError, GeometryError, InputError, LatticeError, OccError, VerificationError
 from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
@@ -14,6 +14,7 @@ __all__ = [
     "check_shape",
     "convert",
     "default_lattice",
+    "verify_file",
     "Ffd2stepError",
     "GeometryError",
     "InputError",

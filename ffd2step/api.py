@@ -18,9 +18,10 @@ from pathlib import Path
 
 from . import core as core_mod
 from . import measure, sampling
-from .atomic import match_umask, temporary_beside
+from . import tolerances as tol
+from .atomic import atomic_write, publish, temporary_beside
 from .baselines import Method, vertex_deform
-from .box import clamp_to_box, lattice_over
+from .box import OverMesh, clamp_to_box, lattice_over
 from .errors import GeometryError, VerificationError
 from .folds import ImageHealth, image_health
 from .frames import FrameKind
@@ -28,7 +29,7 @@ from .intersections import self_intersections
 from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
 from .options import CHECK_SAMPLES, Unit
-from .verify import CheckReport, check_shape
+from .verify import CheckReport, check_shape, failure_text, invalid_path
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
 #: as parts of it end (the end of building the B-rep, each Open CASCADE step of
@@ -228,15 +229,10 @@ class Conversion:
                 self.timings["checks"] = time.perf_counter() - t2
                 self.check = report
                 if not report.passed:
-                    bad = path.with_name(path.stem + ".invalid.step")
-                    match_umask(tmp)
-                    os.replace(tmp, bad)
-                    raise VerificationError(
-                        f"{path}: the read-back check failed ({'; '.join(report.failures)}); kept as {bad}",
-                        report.failures,
-                    )
-            match_umask(tmp)
-            os.replace(tmp, path)
+                    bad = invalid_path(path)
+                    publish(tmp, bad)
+                    raise VerificationError(f"{failure_text(path, report.failures)}; kept as {bad}", report.failures)
+            publish(tmp, path)
             return report
 
 
@@ -250,16 +246,64 @@ def write_control_net(lattice: Lattice, path: str | os.PathLike, *, unit: str = 
     segments = control_net_segments(lattice)
     shape = wireframe(segments)
     path = Path(path)
-    with temporary_beside(path, ".tmp.step") as tmp:
-        write_step(shape, tmp, "control net", unit=unit, file_name=path.name)
-        match_umask(tmp)
-        os.replace(tmp, path)
+    atomic_write(path, lambda tmp: write_step(shape, tmp, "control net", unit=unit, file_name=path.name), ".tmp.step")
     return len(segments)
 
 
 def default_lattice(mesh: PolygonMesh, degree=(2, 2, 2), points=(4, 4, 4), margin: float = 0.0) -> Lattice:
     """The identity lattice over the mesh's bounding box."""
     return identity_lattice(mesh.bounds, degree, points, margin)
+
+
+def lattice_on_mesh(mesh: PolygonMesh, lattice: Lattice) -> tuple[OverMesh, ImageHealth]:
+    """The lattice as it acts on the mesh, before the core runs: extended by the
+    identity where the mesh leaves its box (:func:`.box.lattice_over`, which refuses a
+    tear), and the health of its image on the mesh (:func:`.folds.image_health`).
+
+    Raises :class:`GeometryError` naming the polygon where the lattice collapses the
+    mesh (its image has no area there: no face can carry it)."""
+    over = lattice_over(mesh, lattice)
+    health = image_health(mesh, over.lattice, clamp_to_box(mesh, over.lattice))
+    if health.collapsed:
+        x, y, z = health.collapse_point.tolist()
+        raise GeometryError(
+            f"the lattice collapses input polygon {health.collapse_polygon} near ({x:.6g}, {y:.6g}, {z:.6g}): "
+            f"its image has no area there (area ratio {health.min_stretch:.1e}); move the control points apart"
+        )
+    return over, health
+
+
+def verify_file(
+    step: str | os.PathLike,
+    mesh,
+    lattice: Lattice,
+    *,
+    frames: FrameKind | str = FrameKind.SKEW,
+    patches: core_mod.PatchMode | str = core_mod.PatchMode.REGION,
+    unit: str | None = None,
+    samples: int = CHECK_SAMPLES,
+    tolerance: float = tol.CHECK_POINT_REL,
+    allow_folded: bool = False,
+    progress: Progress = _quiet,
+) -> tuple[CheckReport, Unit]:
+    """Check an existing STEP file against the exact deformation of ``mesh`` by
+    ``lattice`` (what ``ffd2step verify`` does): the same checks as after
+    :meth:`Conversion.write_step`, from the input and the file alone.
+
+    unit : the file's length unit, by default the one it declares; tolerance : the
+    point check's bound, relative to the diagonal. Returns (the report, the unit the file was read in)."""
+    from .occ_impl.step import read_step_as
+
+    progress("reading mesh", 0.0)  # four stages, a quarter each
+    pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh)
+    progress("exact deformation", 1 / 4)
+    over, health = lattice_on_mesh(pm, lattice)
+    result = core_mod.deform(pm, over.lattice, frames, patches)
+    progress("reading the file", 2 / 4)
+    shape, unit = read_step_as(step, unit, lambda share: progress("reading the file", (2 + share) / 4))
+    progress("checking", 3 / 4)
+    report = check_shape(shape, result, samples=samples, tolerance=tolerance, health=health, allow_folded=allow_folded)
+    return report, unit
 
 
 def convert(
@@ -298,19 +342,12 @@ def convert(
         name = Path(mesh).stem if isinstance(mesh, (str, os.PathLike)) else "ffd2step"
     if lattice is None:
         lattice = default_lattice(pm, degree, points)
-    over = lattice_over(pm, lattice)  # the identity where the mesh leaves the box
-    lattice = over.lattice
     _stage(progress, "checking the input")
     crossing = len(self_intersections(pm.vertices, pm.triangles()))
     t1 = time.perf_counter()
     _stage(progress, "exact deformation")
-    health = image_health(pm, lattice, clamp_to_box(pm, lattice))
-    if health.collapsed:
-        x, y, z = health.collapse_point.tolist()
-        raise GeometryError(
-            f"the lattice collapses input polygon {health.collapse_polygon} near ({x:.6g}, {y:.6g}, {z:.6g}): "
-            f"its image has no area there (area ratio {health.min_stretch:.1e}); move the control points apart"
-        )
+    over, health = lattice_on_mesh(pm, lattice)
+    lattice = over.lattice
     method = Method(method)
     if method is Method.EXACT:
         result = core_mod.deform(pm, lattice, frames, patches)

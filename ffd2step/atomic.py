@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -36,11 +37,22 @@ def temporary_beside(path: str | os.PathLike, suffix: str):
             tmp.unlink()
 
 
+def publish(tmp: str | os.PathLike, path: str | os.PathLike) -> None:
+    """Rename a complete temporary file to its target, with a new file's mode."""
+    match_umask(tmp)
+    os.replace(tmp, path)
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[Path], object], suffix: str = ".tmp") -> None:
+    """``write(tmp)`` a temporary file beside ``path``, then rename it to ``path``:
+    the target is whole or untouched (a failing ``write`` leaves no file)."""
+    with temporary_beside(path, suffix) as tmp:
+        write(tmp)
+        publish(tmp, path)
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    with temporary_beside(path, ".tmp") as tmp:
-        tmp.write_text(text)
-        match_umask(tmp)
-        os.replace(tmp, path)
+    atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
 def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:

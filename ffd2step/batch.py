@@ -224,6 +224,7 @@ def convert_file(
     from . import api
     from .atomic import OutputSet
     from .mesh import load
+    from .verify import failure_text, invalid_path
 
     t0 = time.perf_counter()
     progress("reading mesh", 0.0)  # before the library's own first stage
@@ -263,7 +264,7 @@ def convert_file(
             f"{result.fold_min_jacobian:.3g}); the result intersects itself",
         )
     out = Path(output)
-    invalid = out.with_name(out.stem + ".invalid.step")
+    invalid = invalid_path(out)
     failure = None
     with OutputSet() as outputs:
         # the library writes, checks and names the file inside a temporary directory
@@ -281,8 +282,8 @@ def convert_file(
             )
         except VerificationError as exc:
             check = result.check
-            failure = f"verification failed: {out}: the read-back check failed ({'; '.join(exc.failures)})"
-            step = step.with_name(step.stem + ".invalid.step")
+            failure = f"verification failed: {failure_text(out, exc.failures)}"
+            step = invalid_path(step)
         stats = result.statistics()
         solid_each = bool(mesh.closed.all()) and stats["solids"] == mesh.closed.size
         if failure is None and options.require_solid and not solid_each:

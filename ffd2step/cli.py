@@ -703,14 +703,9 @@ def _write_preview(args, mesh, lattice) -> None:
 
 
 def cmd_verify(args) -> int:
-    from . import core
+    from .api import verify_file
     from .atomic import atomic_write_text
-    from .box import clamp_to_box, lattice_over
-    from .folds import image_health
     from .lattice_file import read_lattice
-    from .mesh import load
-    from .occ_impl.step import read_step_as
-    from .verify import check_shape
 
     _check_samples(args)
     if not args.tolerance > 0:
@@ -721,24 +716,17 @@ def cmd_verify(args) -> int:
     )
     progress = Progress(not args.quiet)
     try:
-        progress("reading mesh", 0.0)
-        mesh = load(args.mesh)
-        lattice = lattice_over(mesh, read_lattice(args.lattice)).lattice
-        progress("exact deformation", 1 / 4)
-        health = image_health(mesh, lattice, clamp_to_box(mesh, lattice))
-        if health.collapsed:
-            raise InputError(f"the lattice collapses input polygon {health.collapse_polygon}: its image has no area")
-        result = core.deform(mesh, lattice, args.frames, args.patches)
-        progress("reading the file", 2 / 4)
-        shape, unit = read_step_as(args.step, args.unit, lambda share: progress("reading the file", (2 + share) / 4))
-        progress("checking", 3 / 4)
-        rep = check_shape(
-            shape,
-            result,
+        rep, unit = verify_file(
+            args.step,
+            args.mesh,
+            read_lattice(args.lattice),
+            frames=args.frames,
+            patches=args.patches,
+            unit=args.unit,
             samples=args.samples,
             tolerance=args.tolerance,
-            health=health,
             allow_folded=args.allow_folded,
+            progress=progress,
         )
     finally:
         progress.done()

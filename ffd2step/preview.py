@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import tolerances as tol
-from .atomic import check_writable, match_umask, temporary_beside
+from .atomic import atomic_write, check_writable
 from .baselines import subdivide
 from .box import identity_net
 from .errors import InputError
@@ -257,10 +257,7 @@ def write_preview(
     fig.legend(
         handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.955), ncols=len(handles), frameon=False, fontsize=8
     )
-    with temporary_beside(path, ".tmp.png") as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None})
-        match_umask(tmp)
-        os.replace(tmp, path)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None}), ".tmp.png")
     return path
 
 

@@ -18,7 +18,9 @@ the step it checks (``docs/design.md``, "Verification"):
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +33,18 @@ from .core import CoreResult
 from .facts import ShapeFacts
 from .folds import ImageHealth
 from .options import CHECK_SAMPLES
+
+
+def invalid_path(path: str | os.PathLike) -> Path:
+    """Where a file that failed its checks is kept: ``NAME.invalid.step`` beside
+    ``NAME.step``, so that no file under the asked name is ever a wrong one."""
+    path = Path(path)
+    return path.with_name(path.stem + ".invalid.step")
+
+
+def failure_text(path: str | os.PathLike, failures: list[str]) -> str:
+    """The one line that says why ``path`` failed its read-back check."""
+    return f"{path}: the read-back check failed ({'; '.join(failures)})"
 
 
 @dataclass

@@ -165,6 +165,21 @@ def test_a_lattice_over_part_of_a_model_is_one_exact_solid(tmp_path, patches, fi
     assert FaceLocator(shape).distances(outside, pad=1e-6).max() <= 1e-10 * mesh.diagonal
 
 
+@pytest.mark.parametrize("hair", [1e-6, 5e-6])
+def test_a_mesh_a_hair_past_a_box_face_is_one_exact_solid(tmp_path, hair):
+    """The top of the bracket a hair (a few snap distances, model units) above the
+    box's top face, whose layer alone is fixed (C^0 there): the added span is that
+    thin and the face a C^0 knot plane with a gradient jump; still exact and closed."""
+    mesh = ffd2step.load(SAMPLES / "bracket.obj")
+    b = mesh.bounds.copy()
+    b[1, 2] -= hair
+    lat0 = identity_lattice(b, (2, 2, 2), (5, 5, 5))
+    cp = lat0.control_points.copy()
+    cp[:, :, :4] += np.random.default_rng(0).uniform(-1, 1, cp[:, :, :4].shape) * 0.03 * mesh.diagonal
+    c, _ = convert_checked(tmp_path, mesh, Lattice(lat0.degree, lat0.knots, cp))
+    assert c.continuity == {"w+": 0}  # the face names are the lattice's own axes u, v, w
+
+
 @pytest.mark.parametrize("fixed_layers", [1, 2])
 def test_continuity_across_the_box_face_is_measured(fixed_layers):
     """C^0 with the outer layer fixed (values agree, first derivatives do not), C^1

@@ -19,6 +19,13 @@ from .lattice import Lattice, greville
 from .mesh import PolygonMesh
 
 
+def local_snap(mesh: PolygonMesh, lattice: Lattice) -> float:
+    """The snap distance (:func:`.tolerances.snap_distance`) in the lattice's local
+    coordinates, where the core cuts: no local length above it is shorter than the
+    world snap distance (``Frame.min_scale``)."""
+    return tol.snap_distance(mesh.diagonal) / lattice.frame.min_scale
+
+
 def clamp_to_box(mesh: PolygonMesh, lattice: Lattice) -> np.ndarray:
     """(n, 3) float: the mesh's vertices in the lattice's local coordinates, the used
     ones clamped onto the lattice's box where they stick out by at most
@@ -27,7 +34,7 @@ def clamp_to_box(mesh: PolygonMesh, lattice: Lattice) -> np.ndarray:
     Raises :class:`InputError` naming the first vertex farther out.
     """
     box = lattice.box
-    slack = tol.BOX_SLACK_REL * mesh.diagonal
+    slack = tol.BOX_SLACK_REL * mesh.diagonal / lattice.frame.min_scale
     used = np.unique(mesh.indices)
     local = lattice.frame.to_local(mesh.vertices)
     v = local[used]
@@ -89,13 +96,11 @@ def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
     """
     local = lattice.frame.to_local(mesh.vertices[np.unique(mesh.indices)])
     box = lattice.box
-    slack = tol.BOX_SLACK_REL * mesh.diagonal
+    slack = tol.BOX_SLACK_REL * mesh.diagonal / lattice.frame.min_scale
     below, above = local.min(axis=0) < box[0] - slack, local.max(axis=0) > box[1] + slack
     if not np.any(below | above):
         return OverMesh(lattice=lattice, given=lattice, continuity={})
-    identity = identity_net(lattice)
-    diag = float(np.linalg.norm(lattice.frame.to_world(box[1]) - lattice.frame.to_world(box[0])))
-    at_home = np.linalg.norm(lattice.control_points - identity, axis=3) <= tol.BOX_FACE_IDENTITY_REL * diag
+    at_home = ~moved_control_points(lattice)
     continuity = {}
     for a in range(3):
         for side, crossed in ((0, below[a]), (1, above[a])):
@@ -134,6 +139,14 @@ def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
     return OverMesh(
         lattice=Lattice(degree, tuple(knots), extended, frame=lattice.frame), given=lattice, continuity=continuity
     )
+
+
+def moved_control_points(lattice: Lattice) -> np.ndarray:
+    """(nu, nv, nw) bool: the control points away from their identity place (by more
+    than ``BOX_FACE_IDENTITY_REL`` of the box diagonal)."""
+    box = lattice.box
+    diag = float(np.linalg.norm(lattice.frame.to_world(box[1]) - lattice.frame.to_world(box[0])))
+    return np.linalg.norm(lattice.control_points - identity_net(lattice), axis=3) > tol.BOX_FACE_IDENTITY_REL * diag
 
 
 def identity_net(lattice: Lattice) -> np.ndarray:

@@ -6,7 +6,9 @@ edges. Pure numpy; :mod:`ffd2step.occ_impl` builds the B-rep from a
 
 1. :func:`.box.clamp_to_box`: the vertices, inside the lattice's box;
 2. :func:`.regions.coplanar_regions`: coplanar regions of the input polygons;
-3. :func:`.frames.make_frames`: one frame and bidegree per region (Table 1, skew frames);
+3. :func:`.frames.make_frames`: one frame and bidegree per region (Table 1, skew frames;
+   bidegree (1, 1) for the regions :func:`.regions.identity_regions` finds, where the
+   lattice is the identity: region mode keeps them whole and planar);
 4. :func:`.cutting.cut`: pieces inside one knot box (Sect. 3.2);
 5. :func:`.faces.make_faces`: groups, parameter rectangles, loops and faces;
 6. :func:`.surfaces.make_surfaces`: one Bézier or B-spline surface per group (Sect. 3.4);
@@ -27,15 +29,14 @@ from enum import StrEnum
 
 import numpy as np
 
-from . import tolerances as tol
-from .box import clamp_to_box
+from .box import clamp_to_box, local_snap
 from .cutting import CutMesh, cut
 from .edges import Edges, make_edges
 from .faces import Faces, make_faces
 from .frames import FrameKind, make_frames
 from .lattice import Lattice
 from .mesh import PolygonMesh
-from .regions import coplanar_regions, plane_crossings
+from .regions import coplanar_regions, identity_regions, plane_crossings
 from .surfaces import Surfaces, make_surfaces
 
 
@@ -119,22 +120,28 @@ def deform(
     """Run the core on a cleaned mesh: every stage of the paper's Fig. 1 before the B-rep."""
     frames, patches = FrameKind(frames), PatchMode(patches)
     region_mode = patches is PatchMode.REGION
-    snap = tol.snap_distance(mesh.diagonal)
+    snap = local_snap(mesh, lattice)  # every length below is in the lattice's local coordinates
     t0 = time.perf_counter()
     vertices = clamp_to_box(mesh, lattice)
-    regions = coplanar_regions(vertices, mesh.indices, mesh.offsets, mesh.component, mesh.diagonal)
+    local_diagonal = mesh.diagonal / lattice.frame.min_scale
+    regions = coplanar_regions(vertices, mesh.indices, mesh.offsets, mesh.component, local_diagonal)
     crossings = plane_crossings(vertices, mesh.indices, mesh.offsets, regions, lattice, snap) if region_mode else None
-    region_frames = make_frames(regions.normal, lattice.degree, frames, crossings)
+    # region mode: where the lattice is the identity over a region (outside the box of
+    # a lattice over part of a model) the region keeps its plane, uncut
+    flat = np.zeros(regions.count, dtype=bool)
+    if region_mode:
+        flat = identity_regions(vertices, mesh.indices, mesh.offsets, regions, lattice, snap)
+    region_frames = make_frames(regions.normal, lattice.degree, frames, crossings, flat)
     # region mode cuts by the planes of every axis σ reads (the oblique ones and the
     # σ-only one), so that no face has interior u-knots: Open CASCADE's default
     # integration runs one Gauss rule over u (docs/design.md, "Open CASCADE facts");
     # the τ-only planes stay interior v-knots
-    axes = (region_frames.a != 0)[regions.region] if region_mode else None
+    axes = ((region_frames.a != 0) & ~flat[:, None])[regions.region] if region_mode else None
     pieces = cut(vertices, mesh.indices, mesh.offsets, lattice, snap, axes)
     t1 = time.perf_counter()
     faces = make_faces(pieces, regions, region_frames)
     t2 = time.perf_counter()
-    surfaces = make_surfaces(lattice, faces.groups, region_mode, snap)
+    surfaces = make_surfaces(lattice, faces.groups, region_mode & ~flat[faces.groups.region], snap)
     vertex_images = lattice.evaluate(pieces.vertices)
     edges = make_edges(pieces, faces, lattice, vertex_images, snap)
     t3 = time.perf_counter()

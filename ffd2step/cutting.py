@@ -87,7 +87,7 @@ def cut(
     """Cut convex polygons by the knot planes of ``lattice``.
 
     vertices : (n, 3) float, inside the lattice's box
-    snap : float, absolute snap distance (see :func:`tolerances.snap_distance`)
+    snap : float, the snap distance in local coordinates (:func:`.box.local_snap`)
     axes : (p, 3) bool, optional: the axes whose planes cut each polygon (all by default)
     """
     verts = np.array(vertices, dtype=float, copy=True)
@@ -104,7 +104,9 @@ def cut(
         source = source[parent]
         slabs = slabs[parent]
         slabs[:, axis] = piece_slab
-    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, weld_distance(snap, bands))
+    verts, indices, offsets, kept = weld_short_edges(
+        verts, indices, offsets, weld_distance(snap, bands, lattice.frame.min_scale)
+    )
     source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
@@ -115,12 +117,13 @@ def cut(
     )
 
 
-def weld_distance(snap: float, bands: tuple[np.ndarray, ...]) -> float:
+def weld_distance(snap: float, bands: tuple[np.ndarray, ...], scale: float = 1.0) -> float:
     """How short an edge the weld joins: the snap distance, or, where a plane's band is
     narrower (a C^0 knot, :func:`plane_bands`), that band, but never less than
-    ``WELD_FLOOR_FACTOR`` times Open CASCADE's confusion."""
+    ``WELD_FLOOR_FACTOR`` times Open CASCADE's confusion (divided by ``scale``, the
+    frame's ``min_scale``, in local coordinates)."""
     narrowest = min((float(b.min()) for b in bands if len(b)), default=snap)
-    return min(snap, max(tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION, narrowest))
+    return min(snap, max(tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION / scale, narrowest))
 
 
 def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, snap: float):
@@ -150,34 +153,48 @@ def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray
     return verts, indices, offsets, kept
 
 
-def plane_bands(lattice: Lattice, snap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per axis, (m,) float: how far from each breakpoint a point counts as on its
-    knot plane (docs/design.md, "Tolerances").
-
-    ``PLANE_BAND_FACTOR`` snap distances, except at a knot where the lattice is only
-    C^0 (multiplicity = degree: every knot of a degree-1 axis, the box faces of a
-    lattice over part of a model): there the polynomials on the two sides differ in
-    their gradient, by ``jump`` (world length per local length, the largest over the
-    plane, bounded by the derivative's control points), and a point d off the plane
-    taken as on it is off its true image by up to d * jump. The band there is
-    ``KINK_ERROR / jump`` when that is narrower; nearer points are cut as slivers.
-    """
+def gradient_jumps(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per axis, (m,) float: how much the lattice's derivative along the axis jumps
+    across each breakpoint's knot plane (world length per local length, the largest
+    over the plane), at the knots where the lattice is only C^0 (multiplicity =
+    degree); 0 elsewhere and at the ends. A tensor-product derivative on either side
+    of the plane is a combination of its control points with the same weights (the
+    other axes' basis), so the largest difference of those bounds the jump."""
     out = []
     for a in range(3):
         b = lattice.breakpoints(a)
-        band = np.full(len(b), tol.PLANE_BAND_FACTOR * snap)
+        jump = np.zeros(len(b))
         t, k = lattice.knots[a], lattice.degree[a]
         mult = np.searchsorted(t, b, "right") - np.searchsorted(t, b, "left")
         kinks = np.nonzero(mult[1:-1] >= k)[0] + 1
         if len(kinks):
             d = np.moveaxis(lattice.derivative(a).control_points, a, 0)
-            t1 = t[1:-1]
-            left = np.searchsorted(t1, b[kinks], "left") - 1  # Q[left] at tau-, Q[left + 1] at tau+
-            jump = np.linalg.norm(d[left + 1] - d[left], axis=-1).reshape(len(kinks), -1).max(axis=1)
-            with np.errstate(divide="ignore"):
-                narrow = np.maximum(tol.KINK_ERROR / jump, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION)
-            band[kinks] = np.minimum(band[kinks], narrow)
-        out.append(band)
+            left = np.searchsorted(t[1:-1], b[kinks], "left") - 1  # Q[left] at tau-, Q[left + 1] at tau+
+            jump[kinks] = np.linalg.norm(d[left + 1] - d[left], axis=-1).reshape(len(kinks), -1).max(axis=1)
+        out.append(jump)
+    return tuple(out)  # type: ignore[return-value]
+
+
+def plane_bands(lattice: Lattice, snap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per axis, (m,) float: how far from each breakpoint a point counts as on its
+    knot plane (docs/design.md, "Tolerances").
+
+    ``PLANE_BAND_FACTOR`` snap distances, except at a knot where the lattice is only
+    C^0 (every knot of a degree-1 axis, the box faces of a lattice over part of a
+    model): there the polynomials on the two sides differ in their gradient, by
+    ``jump`` (:func:`gradient_jumps`), and a point d off the plane taken as on it is
+    off its true image by up to d * jump. The band there is ``KINK_ERROR / jump``
+    when that is narrower, but not narrower than ``WELD_FLOOR_FACTOR`` confusions
+    (in local lengths: divided by the frame's ``min_scale``); points farther off
+    are cut as slivers.
+    """
+    scale = lattice.frame.min_scale  # world lengths into local ones
+    floor = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION / scale
+    out = []
+    for jump in gradient_jumps(lattice):
+        with np.errstate(divide="ignore"):
+            narrow = np.maximum(tol.KINK_ERROR / jump, floor)
+        out.append(np.minimum(tol.PLANE_BAND_FACTOR * snap, narrow))
     return tuple(out)  # type: ignore[return-value]
 
 

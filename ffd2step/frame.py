@@ -48,6 +48,15 @@ class Frame:
         object.__setattr__(self, "_identity", bool(np.all(origin == 0.0) and np.array_equal(axes, np.eye(3))))
 
     @property
+    def min_scale(self) -> float:
+        """The shortest world length of a unit local vector (the axes' smallest
+        singular value; 1 for a rotated box): a world tolerance t is t / min_scale in
+        local coordinates, so that no local length above it is shorter in the world."""
+        if self.is_orthonormal:
+            return 1.0
+        return float(np.linalg.svd(self.axes, compute_uv=False)[-1])
+
+    @property
     def is_identity(self) -> bool:
         """Local coordinates are world coordinates (origin 0, axes the identity, exactly)."""
         return self._identity  # type: ignore[attr-defined]

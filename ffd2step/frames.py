@@ -153,13 +153,21 @@ def paper_frames(normals: np.ndarray, degree) -> Frames:
 
 
 def make_frames(
-    normals: np.ndarray, degree, kind: FrameKind | str = FrameKind.SKEW, crossings: np.ndarray | None = None
+    normals: np.ndarray,
+    degree,
+    kind: FrameKind | str = FrameKind.SKEW,
+    crossings: np.ndarray | None = None,
+    flat: np.ndarray | None = None,
 ) -> Frames:
     """Frames for unit normals (g, 3) of groups in a lattice of the given degree
-    (``crossings``: see :func:`skew_frames`)."""
+    (``crossings``: see :func:`skew_frames`). ``flat`` (g,) bool: the groups whose
+    image is their own plane (the lattice is the identity there): bidegree (1, 1)."""
     kind = FrameKind(kind)
     n = clean_normals(normals)
-    return skew_frames(n, degree, crossings) if kind is FrameKind.SKEW else paper_frames(n, degree)
+    out = skew_frames(n, degree, crossings) if kind is FrameKind.SKEW else paper_frames(n, degree)
+    if flat is not None and np.any(flat):
+        out.bidegree[flat] = 1
+    return out
 
 
 def oblique_axes(a: np.ndarray, b: np.ndarray) -> np.ndarray:

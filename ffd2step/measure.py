@@ -21,8 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import polygons as pg
-from . import tolerances as tol
-from .box import clamp_to_box
+from .box import clamp_to_box, local_snap
 from .cutting import cut
 from .lattice import Lattice
 from .mesh import PolygonMesh
@@ -49,7 +48,7 @@ def area_volume(mesh: PolygonMesh, lattice: Lattice, extra_points: int = 4) -> t
     The volume is meaningful for closed meshes (outward normals give it positive).
     ``extra_points`` per direction beyond what the volume needs refine the area.
     """
-    snap = tol.snap_distance(mesh.diagonal)
+    snap = local_snap(mesh, lattice)
     vertices = clamp_to_box(mesh, lattice)
     cm = cut(vertices, mesh.indices, mesh.offsets, lattice, snap)
     tri, poly = pg.fan_triangles(cm.indices, cm.offsets)

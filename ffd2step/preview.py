@@ -25,7 +25,7 @@ import numpy as np
 from . import tolerances as tol
 from .atomic import atomic_write, check_writable
 from .baselines import subdivide
-from .box import identity_net
+from .box import identity_net, moved_control_points
 from .errors import InputError
 from .lattice import Lattice
 from .mesh import PolygonMesh, load
@@ -77,16 +77,8 @@ def check_available() -> None:
     _matplotlib()
 
 
-def moved_control_points(lattice: Lattice) -> np.ndarray:
-    """(nu, nv, nw) bool: the control points farther than ``BOX_FACE_IDENTITY_REL``
-    of the box diagonal from their place in the identity lattice of the same knots
-    and frame (:func:`.box.identity_net`)."""
-    distance = np.linalg.norm(lattice.control_points - identity_net(lattice), axis=3)
-    return distance > tol.BOX_FACE_IDENTITY_REL * _diagonal(lattice)
-
-
 def _diagonal(lattice: Lattice) -> float:
-    """The box's diagonal in world coordinates (as :func:`.box.lattice_over` measures it)."""
+    """The box's diagonal in world coordinates (as :func:`.box.moved_control_points` measures it)."""
     box = lattice.box
     return float(np.linalg.norm(lattice.frame.to_world(box[1]) - lattice.frame.to_world(box[0])))
 

@@ -81,19 +81,75 @@ def coplanar_regions(vertices, indices, offsets, component, diagonal) -> Regions
     return Regions(region=region, normal=normal, point=csum / asum[:, None], component=component[first])
 
 
-def plane_crossings(vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, snap: float):
-    """(r, 3) int: how many knot planes of each axis pass through each region's
-    extent, farther than the plane band inside it (the frames' choice of axes in region
-    mode, docs/design.md "Region mode")."""
+def region_extents(vertices: np.ndarray, indices, offsets, regions: Regions) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) : (r, 3) float, each region's bounding box (in the coordinates given)."""
     corner_region = regions.region[pg.polygon_of_corner(offsets)]
     p = vertices[indices]
     lo = np.full((regions.count, 3), np.inf)
     hi = np.full((regions.count, 3), -np.inf)
     np.minimum.at(lo, corner_region, p)
     np.maximum.at(hi, corner_region, p)
+    return lo, hi
+
+
+def plane_crossings(vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, snap: float):
+    """(r, 3) int: how many knot planes of each axis pass through each region's
+    extent, farther than the plane band inside it (the frames' choice of axes in region
+    mode, docs/design.md "Region mode")."""
+    lo, hi = region_extents(vertices, indices, offsets, regions)
     out = np.zeros((regions.count, 3), dtype=np.int64)
     bands = plane_bands(lattice, snap)
     for a in range(3):
         item, _, _ = crossings_outside_band(lo[:, a], hi[:, a], lattice.breakpoints(a), bands[a])
         out[:, a] = np.bincount(item, minlength=regions.count)
     return out
+
+
+def identity_regions(vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, snap: float):
+    """(r,) bool: the regions over which the lattice is the identity (every control
+    point acting on the knot boxes their extent enters at its identity place: the
+    added spans of a lattice over part of a model, docs/design.md "Lattices over part
+    of a model"). Their image is themselves: one planar face each, no cut.
+
+    vertices : (n, 3) float, in the lattice's local coordinates
+    """
+    from .box import moved_control_points
+
+    lo, hi = region_extents(vertices, indices, offsets, regions)
+    moved = moved_control_points(lattice)
+    if not np.any(moved):
+        return np.ones(regions.count, dtype=bool)
+    if np.all(moved):
+        return np.zeros(regions.count, dtype=bool)
+    bands = plane_bands(lattice, snap)
+    first, last, spans = [], [], []
+    for a in range(3):
+        b, band = lattice.breakpoints(a), bands[a]
+        # the intervals [b_s, b_s+1] the extent enters farther than the bands
+        f = np.searchsorted(b[1:] - band[1:], lo[:, a], side="right")
+        e = np.searchsorted(b[:-1] + band[:-1], hi[:, a], side="left") - 1
+        first.append(np.clip(f, 0, len(b) - 2))
+        last.append(np.clip(np.maximum(e, f), 0, len(b) - 2))
+        spans.append(lattice.span_of_interval(a))
+    # a box is the identity where no control point acting on it moved: control points
+    # span - k .. span per axis; summed-area tables answer each region's range of boxes
+    k = lattice.degree
+    table = np.pad(np.cumsum(np.cumsum(np.cumsum(moved, 0), 1), 2), ((1, 0), (1, 0), (1, 0)))
+
+    def moved_in(lo3, hi3):  # control points [lo3, hi3) per axis, (r, 3) int each
+        x0, y0, z0 = lo3.T
+        x1, y1, z1 = hi3.T
+        return (
+            table[x1, y1, z1]
+            - table[x0, y1, z1]
+            - table[x1, y0, z1]
+            - table[x1, y1, z0]
+            + table[x0, y0, z1]
+            + table[x0, y1, z0]
+            + table[x1, y0, z0]
+            - table[x0, y0, z0]
+        )
+
+    lo_cp = np.stack([spans[a][first[a]] - k[a] for a in range(3)], axis=1)
+    hi_cp = np.stack([spans[a][last[a]] + 1 for a in range(3)], axis=1)
+    return moved_in(lo_cp, hi_cp) == 0

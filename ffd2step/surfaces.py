@@ -61,15 +61,17 @@ class Surfaces:
         return int((nu * nv).sum())
 
 
-def make_surfaces(lattice: Lattice, groups: Groups, knotted: bool, snap: float) -> Surfaces:
-    """The groups' surfaces. ``knotted``: knot planes that do not cut a group become
-    interior knots of its surface (region mode); otherwise every plane cut it and
-    each surface is a Bézier patch."""
+def make_surfaces(lattice: Lattice, groups: Groups, knotted: bool | np.ndarray, snap: float) -> Surfaces:
+    """The groups' surfaces. ``knotted`` (bool, or (g,) bool per group): knot planes
+    that do not cut a group become interior knots of its surface (region mode);
+    otherwise every plane cut it (or the lattice is the identity over it) and each
+    surface is a Bézier patch."""
     corner, du, dv = groups.sides()
     n, bidegree = groups.count, groups.bidegree
-    if knotted:  # σ-only planes cross along u, τ-only ones along v; oblique ones cut
-        u_knots = bspline.segment_knots(corner, du, bidegree[:, 0], lattice, dv == 0, snap)
-        v_knots = bspline.segment_knots(corner, dv, bidegree[:, 1], lattice, du == 0, snap)
+    knotted = np.broadcast_to(np.asarray(knotted, dtype=bool), (n,))[:, None]
+    if np.any(knotted):  # σ-only planes cross along u, τ-only ones along v; oblique ones cut
+        u_knots = bspline.segment_knots(corner, du, bidegree[:, 0], lattice, (dv == 0) & knotted, snap)
+        v_knots = bspline.segment_knots(corner, dv, bidegree[:, 1], lattice, (du == 0) & knotted, snap)
     else:
         u_knots, v_knots = Knots.empty(n), Knots.empty(n)
     poles = PoleSets(n)

@@ -4,8 +4,9 @@ For each mesh: a 6x6x6 degree-2 lattice in a box rotated by (10, -15, 20) degree
 over the lower half of the part (in the box's own w), control points moved at
 random by 0.02 of the diagonal but the two layers on the face the part crosses
 (so C^1 there); and the axis-aligned 6x6x6 identity lattice over the whole part,
-moved the same way. Faces, and the median time of ``--repeat`` verified
-conversions (convert + write_step), side by side in one run.
+moved the same way. Faces (and how many are planar: bidegree 1x1), the STEP size,
+and the median time of ``--repeat`` verified conversions (convert + write_step),
+the two lattices alternating in one run.
 
     python scripts/bench_oriented.py --meshes fandisk rocker-arm --repeat 3
 """
@@ -54,25 +55,31 @@ def main() -> None:
     ap.add_argument("--meshes", nargs="+", default=["fandisk", "rocker-arm"])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print("| mesh | lattice | faces | crossed faces | time (s, median) | time / axis-aligned |")
-    print("|---|---|---|---|---|---|")
+    print("| mesh | lattice | faces | planar faces | STEP (MB) | crossed faces | time (s, median) | time / axis-aligned |")
+    print("|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.meshes:
             mesh = ffd2step.load(SHARED / f"{name}.obj")
+            lats = lattices(mesh)
+            times: dict[str, list[float]] = {label: [] for label in lats}
             rows = {}
-            for label, lat in lattices(mesh).items():
-                times = []
-                for _ in range(args.repeat):
+            for r in range(args.repeat):
+                # the two lattices alternate, so that a slow spell of the machine hits both
+                for label in list(lats)[:: 1 if r % 2 == 0 else -1]:
+                    step = Path(tmp) / f"{name}.step"
                     t0 = time.perf_counter()
-                    c = ffd2step.convert(mesh, lat)
-                    c.write_step(Path(tmp) / f"{name}.step")
-                    times.append(time.perf_counter() - t0)
-                rows[label] = (c.core.face_count, c.statistics().get("box_faces_crossed", {}), statistics.median(times))
-                print(f"  {name} {label}: {times}", file=sys.stderr)
-            base = rows["axis-aligned, whole part"][2]
-            for label, (faces, crossed, t) in rows.items():
-                print(f"| {name} | {label} | {faces} | {crossed or '-'} | {t:.1f} | {t / base:.2f} |")
-
+                    c = ffd2step.convert(mesh, lats[label])
+                    c.write_step(step)
+                    times[label].append(time.perf_counter() - t0)
+                    stats = c.statistics()
+                    planar = stats["bidegrees"].get("1x1", 0)
+                    rows[label] = (stats["faces"], planar, step.stat().st_size / 1e6, stats.get("box_faces_crossed", {}))
+            for label in lats:
+                print(f"  {name} {label}: {times[label]}", file=sys.stderr)
+            base = statistics.median(times["axis-aligned, whole part"])
+            for label, (faces, planar, mb, crossed) in rows.items():
+                t = statistics.median(times[label])
+                print(f"| {name} | {label} | {faces:,} | {planar:,} | {mb:.1f} | {crossed or '-'} | {t:.1f} | {t / base:.2f} |")
 
 if __name__ == "__main__":
     main()

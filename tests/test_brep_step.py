@@ -180,9 +180,13 @@ def test_statistics_and_timings():
     assert st["control_points"] == 24 * 9 and st["max_bidegree"] == [2, 2]
     assert set(st["timings_s"]) >= {"cutting", "grouping", "interpolation", "brep"}
     # region mode: each cube face cut by its σ axis's plane, the τ axis's plane a v-knot of each half
-    st = ffd2step.convert(cube, points=(4, 4, 4)).statistics()
+    st = ffd2step.convert(cube, random_lattice(cube, amplitude=0.05, seed=1)).statistics()
     assert (st["patch_mode"], st["sub_polygons"], st["patches"], st["faces"]) == ("region", 24, 12, 12)
     assert st["control_points"] == 12 * 3 * 4 and st["interior_knots"] == 12
+    # ... but where the lattice is the identity a region stays whole and planar: the input back
+    st = ffd2step.convert(cube, points=(4, 4, 4)).statistics()
+    assert (st["sub_polygons"], st["patches"], st["faces"]) == (12, 6, 6)
+    assert st["bidegrees"] == {"1x1": 6} and st["control_points"] == 6 * 4 and st["interior_knots"] == 0
 
 
 @pytest.mark.parametrize("offset, touching", [((1.0, 0.0, 1.0), "edge"), ((1.0, 1.0, 1.0), "vertex")])

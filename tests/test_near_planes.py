@@ -6,6 +6,7 @@ off such a plane either counts as on it (the faces beside it then off by d times
 jump) or is cut off as a sliver about d wide; from about 1e-8 of the diagonal (unit
 size) neither always holds in Open CASCADE, and verification refuses the file."""
 
+import numpy as np
 import pytest
 from hulls import hull_near_planes
 from hypothesis import HealthCheck, given, settings
@@ -52,3 +53,21 @@ def convert_and_check(tmp_path_factory, hull, lattice, patches):
     assert rep.passed, rep.failures
     assert rep.solids == 1 and rep.valid and rep.free_edges == 0
     assert rep.max_deviation <= 1e-7 * rep.bbox_diagonal  # the round-trip check's own bound
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1e3])
+def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
+    """The same world lattice in a frame whose axes are ``scale`` times the world's
+    (local = world / scale): the core cuts in local coordinates, so its snap distance
+    and floors are world lengths divided by the frame's smallest scale. Before that,
+    3 of 20 (1e-3) and 8 of 20 (1e3) of these failed verification."""
+    from ffd2step.frame import Frame
+    from ffd2step.lattice import Lattice
+
+    for seed in range(10):
+        hull, lat = hull_near_planes(seed, 6, 2)
+        frame = Frame(origin=np.zeros(3), axes=scale * np.eye(3))
+        scaled = Lattice(lat.degree, tuple(np.asarray(t) / scale for t in lat.knots), lat.control_points, frame=frame)
+        assert frame.min_scale == pytest.approx(scale)
+        for patches in ("box", "region"):
+            convert_and_check(tmp_path_factory, hull, scaled, patches)

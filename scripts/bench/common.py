@@ -4,6 +4,7 @@ verified conversion measured, FreeCAD's view of a file, progress lines."""
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,14 @@ def load(name: str) -> PolygonMesh | None:
     """The mesh of that name, None where its file is absent."""
     path = mesh_path(name)
     return ffd2step.load(path) if path.exists() else None
+
+
+def loaded(names) -> Iterator[tuple[str, PolygonMesh]]:
+    """(name, mesh) for each named mesh whose file exists, in order; absent ones are skipped."""
+    for name in names:
+        mesh = load(name)
+        if mesh is not None:
+            yield name, mesh
 
 
 def present(name: str) -> str:

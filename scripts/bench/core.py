@@ -9,7 +9,7 @@ from ffd2step.lattice import Lattice
 from ffd2step.mesh import PolygonMesh
 
 from .cases import CoreCases
-from .common import load, present, progress, runs
+from .common import loaded, present, progress, runs
 from .markdown import lines, section, table
 from .schema import CoreRow
 from .timing import Medians, median_of_runs, stopwatch
@@ -35,10 +35,7 @@ def core_times(mesh: PolygonMesh, lat: Lattice, mode: str, repeat: int) -> Media
 
 def run(cases: CoreCases, repeat: int) -> list[CoreRow]:
     rows = []
-    for name in cases.meshes:
-        mesh = load(name)
-        if mesh is None:
-            continue
+    for name, mesh in loaded(cases.meshes):
         lat = cases.lattice.build(mesh)
         box = core_times(mesh, lat, "box", cases.repeat or repeat)
         region = core_times(mesh, lat, "region", cases.repeat or repeat)

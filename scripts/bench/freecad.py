@@ -9,7 +9,7 @@ from pathlib import Path
 import ffd2step
 
 from .cases import FreeCADCases
-from .common import freecad_probe, load, present, progress, runs
+from .common import freecad_probe, loaded, present, progress, runs
 from .markdown import lines, section, table
 from .schema import FreeCADRow
 from .timing import median_of_runs
@@ -22,10 +22,7 @@ def plan(cases: FreeCADCases, repeat: int) -> list[str]:
 def run(cases: FreeCADCases, repeat: int) -> list[FreeCADRow]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name in cases.meshes:
-            mesh = load(name)
-            if mesh is None:
-                continue
+        for name, mesh in loaded(cases.meshes):
             path = Path(tmp) / f"{Path(name).name}.step"
             ffd2step.convert(mesh, cases.lattice.build(mesh)).write_step(path)
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import ffd2step
 
 from .cases import FULL, MeasureCases, x
-from .common import freecad_probe, load, present, progress
+from .common import freecad_probe, loaded, present, progress
 from .markdown import lines, section, table
 from .schema import MeasureRow
 
@@ -30,10 +30,7 @@ def run(cases: MeasureCases, repeat: int) -> list[MeasureRow]:
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name in cases.meshes:
-            mesh = load(name)
-            if mesh is None:
-                continue
+        for name, mesh in loaded(cases.meshes):
             for spec in cases.lattices():
                 path = Path(tmp) / f"{Path(name).stem}.step"
                 c = ffd2step.convert(mesh, spec.build(mesh), patches=cases.patches)

@@ -20,7 +20,7 @@ from ffd2step.lattice import Lattice
 from ffd2step.mesh import PolygonMesh
 
 from .cases import FULL, README_MESHES, SUMMARY_CONFIG, LatticeCase, MethodCases, x
-from .common import convert_case, load, present, progress, runs
+from .common import convert_case, loaded, present, progress, runs
 from .markdown import lines, section, table
 from .schema import ConvertRow, MethodRow, UniformRow
 
@@ -121,10 +121,7 @@ def measure(mesh: PolygonMesh, name: str, spec: LatticeCase, cases: MethodCases,
 def run(cases: MethodCases, repeat: int) -> list[MethodRow]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name in cases.meshes:
-            mesh = load(name)
-            if mesh is None:
-                continue
+        for name, mesh in loaded(cases.meshes):
             for spec in cases.lattices():
                 r = measure(mesh, name, spec, cases, Path(tmp))
                 rows.append(r)

@@ -55,7 +55,9 @@ def main() -> None:
     ap.add_argument("--meshes", nargs="+", default=["fandisk", "rocker-arm"])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print("| mesh | lattice | faces | planar faces | STEP (MB) | crossed faces | time (s, median) | time / axis-aligned |")
+    print(
+        "| mesh | lattice | faces | planar faces | STEP (MB) | crossed faces | time (s, median) | time / axis-aligned |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.meshes:
@@ -73,13 +75,21 @@ def main() -> None:
                     times[label].append(time.perf_counter() - t0)
                     stats = c.statistics()
                     planar = stats["bidegrees"].get("1x1", 0)
-                    rows[label] = (stats["faces"], planar, step.stat().st_size / 1e6, stats.get("box_faces_crossed", {}))
+                    rows[label] = (
+                        stats["faces"],
+                        planar,
+                        step.stat().st_size / 1e6,
+                        stats.get("box_faces_crossed", {}),
+                    )
             for label in lats:
                 print(f"  {name} {label}: {times[label]}", file=sys.stderr)
             base = statistics.median(times["axis-aligned, whole part"])
             for label, (faces, planar, mb, crossed) in rows.items():
                 t = statistics.median(times[label])
-                print(f"| {name} | {label} | {faces:,} | {planar:,} | {mb:.1f} | {crossed or '-'} | {t:.1f} | {t / base:.2f} |")
+                print(
+                    f"| {name} | {label} | {faces:,} | {planar:,} | {mb:.1f} | {crossed or '-'} | {t:.1f} | {t / base:.2f} |"
+                )
+
 
 if __name__ == "__main__":
     main()

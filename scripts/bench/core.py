@@ -59,12 +59,15 @@ def run(cases: CoreCases, repeat: int) -> list[CoreRow]:
     return rows
 
 
+TITLE = "Core throughput"
+INTRO = (
+    "Cutting + grouping + interpolation in the paper's per-box mode, in sub-polygons per second (goal: "
+    "100,000; the paper: ~2,100 in 2002); the region mode's core on the same lattice next to it."
+)
+
+
 def render(rows: list[CoreRow]) -> str:
-    out = section(
-        "Core throughput",
-        "Cutting + grouping + interpolation in the paper's per-box mode, in sub-polygons per second (goal: "
-        "100,000; the paper: ~2,100 in 2002); the region mode's core on the same lattice next to it.",
-    )
+    out = section(TITLE, INTRO)
     out += table(
         "mesh|polygons>|sub-polygons>|patches>|cutting s>|grouping s>|interpolation s>|core s>|sub-polygons/s>"
         "|region core s>|region faces>",

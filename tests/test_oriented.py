@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import SAMPLES, run
+from conftest import SAMPLES, run, shared_mesh
 
 import ffd2step
 from ffd2step import polygons as pg
@@ -163,6 +163,35 @@ def test_a_lattice_over_part_of_a_model_is_one_exact_solid(tmp_path, patches, fi
     np.testing.assert_array_equal(lattice.deform(outside), outside)  # points outside stay
     shape = read_step(tmp_path / f"oriented-{patches}.step")
     assert FaceLocator(shape).distances(outside, pad=1e-6).max() <= 1e-10 * mesh.diagonal
+
+
+def test_regions_outside_the_box_keep_one_planar_face():
+    """Region mode: a planar region wholly outside the box (where the extended lattice
+    is the identity) is one face, bidegree 1x1, uncut; one the box face crosses or
+    inside it is not (docs/design.md, "Lattices over part of a model")."""
+    from ffd2step import core
+    from ffd2step.box import lattice_over
+
+    mesh = ffd2step.load(shared_mesh("fandisk"))
+    user = half_box_lattice(mesh, 1)
+    r = core.deform(mesh, lattice_over(mesh, user).lattice)
+    top = user.box[1, 2]
+    w = user.frame.to_local(mesh.vertices)[:, 2]
+    region = r.polygon_region
+    corner_w = w[mesh.indices]
+    poly = np.repeat(np.arange(mesh.polygon_count), np.diff(mesh.offsets))
+    lowest = np.full(region.max() + 1, np.inf)
+    np.minimum.at(lowest, region[poly], corner_w)
+    outside = lowest > top + 1e-9 * mesh.diagonal
+    inside = np.full(region.max() + 1, -np.inf)
+    np.maximum.at(inside, region[poly], corner_w)
+    assert outside.sum() > 1000 and (inside < top).sum() > 1000
+    groups = r.faces.groups
+    face_region = groups.region[r.faces.face_group]
+    per_region = np.bincount(face_region, minlength=len(outside))
+    assert np.all(per_region[outside] == 1)  # one face each
+    assert np.all(groups.bidegree[np.isin(groups.region, np.nonzero(outside)[0])] == 1)  # planar
+    assert np.all(groups.bidegree[np.isin(groups.region, np.nonzero(inside < top)[0])] > 1)  # deformed
 
 
 @pytest.mark.parametrize("hair", [1e-6, 5e-6])

@@ -342,12 +342,12 @@ def convert(
         name = Path(mesh).stem if isinstance(mesh, (str, os.PathLike)) else "ffd2step"
     if lattice is None:
         lattice = default_lattice(pm, degree, points)
+    over, health = lattice_on_mesh(pm, lattice)  # a tear or a collapse is refused before any long work
+    lattice = over.lattice
     _stage(progress, "checking the input")
     crossing = len(self_intersections(pm.vertices, pm.triangles()))
     t1 = time.perf_counter()
     _stage(progress, "exact deformation")
-    over, health = lattice_on_mesh(pm, lattice)
-    lattice = over.lattice
     method = Method(method)
     if method is Method.EXACT:
         result = core_mod.deform(pm, lattice, frames, patches)

@@ -706,6 +706,7 @@ def cmd_verify(args) -> int:
     from .api import verify_file
     from .atomic import atomic_write_text
     from .lattice_file import read_lattice
+    from .mesh import load
 
     _check_samples(args)
     if not args.tolerance > 0:
@@ -716,9 +717,11 @@ def cmd_verify(args) -> int:
     )
     progress = Progress(not args.quiet)
     try:
+        progress("reading mesh", 0.0)
+        mesh = load(args.mesh)  # the mesh first, as convert reads it
         rep, unit = verify_file(
             args.step,
-            args.mesh,
+            mesh,
             read_lattice(args.lattice),
             frames=args.frames,
             patches=args.patches,

@@ -141,7 +141,7 @@ def deform(
     t1 = time.perf_counter()
     faces = make_faces(pieces, regions, region_frames)
     t2 = time.perf_counter()
-    surfaces = make_surfaces(lattice, faces.groups, region_mode & ~flat[faces.groups.region], snap)
+    surfaces = make_surfaces(lattice, faces.groups, region_mode, snap, identity=flat[faces.groups.region])
     vertex_images = lattice.evaluate(pieces.vertices)
     edges = make_edges(pieces, faces, lattice, vertex_images, snap)
     t3 = time.perf_counter()

@@ -125,9 +125,12 @@ def identity_regions(vertices: np.ndarray, indices, offsets, regions: Regions, l
     first, last, spans = [], [], []
     for a in range(3):
         b, band = lattice.breakpoints(a), bands[a]
-        # the intervals [b_s, b_s+1] the extent enters farther than the bands
-        f = np.searchsorted(b[1:] - band[1:], lo[:, a], side="right")
-        e = np.searchsorted(b[:-1] + band[:-1], hi[:, a], side="left") - 1
+        # the intervals [b_s, b_s+1] the extent enters farther than the bands; a band
+        # can be wider than the interval below it (the thin span a lattice over part of
+        # a model adds past a box face), so the shifted breakpoints are made monotone
+        # without changing the first (last) interval found
+        f = np.searchsorted(np.maximum.accumulate(b[1:] - band[1:]), lo[:, a], side="right")
+        e = np.searchsorted(np.minimum.accumulate((b[:-1] + band[:-1])[::-1])[::-1], hi[:, a], side="left") - 1
         first.append(np.clip(f, 0, len(b) - 2))
         last.append(np.clip(np.maximum(e, f), 0, len(b) - 2))
         spans.append(lattice.span_of_interval(a))

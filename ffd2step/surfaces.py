@@ -61,14 +61,18 @@ class Surfaces:
         return int((nu * nv).sum())
 
 
-def make_surfaces(lattice: Lattice, groups: Groups, knotted: bool | np.ndarray, snap: float) -> Surfaces:
-    """The groups' surfaces. ``knotted`` (bool, or (g,) bool per group): knot planes
-    that do not cut a group become interior knots of its surface (region mode);
-    otherwise every plane cut it (or the lattice is the identity over it) and each
-    surface is a Bézier patch."""
+def make_surfaces(
+    lattice: Lattice, groups: Groups, knotted: bool, snap: float, identity: np.ndarray | None = None
+) -> Surfaces:
+    """The groups' surfaces. ``knotted``: knot planes that do not cut a group become
+    interior knots of its surface (region mode); otherwise every plane cut it and
+    each surface is a Bézier patch. ``identity`` (g,) bool: the groups over which the
+    lattice is the identity (:func:`.regions.identity_regions`, bidegree 1x1): their
+    surface is their own parallelogram in world coordinates, no knots."""
     corner, du, dv = groups.sides()
     n, bidegree = groups.count, groups.bidegree
-    knotted = np.broadcast_to(np.asarray(knotted, dtype=bool), (n,))[:, None]
+    identity = np.zeros(n, dtype=bool) if identity is None else np.asarray(identity, dtype=bool)
+    knotted = (np.asarray(knotted, dtype=bool) & ~identity)[:, None]
     if np.any(knotted):  # σ-only planes cross along u, τ-only ones along v; oblique ones cut
         u_knots = bspline.segment_knots(corner, du, bidegree[:, 0], lattice, (dv == 0) & knotted, snap)
         v_knots = bspline.segment_knots(corner, dv, bidegree[:, 1], lattice, (du == 0) & knotted, snap)
@@ -79,8 +83,13 @@ def make_surfaces(lattice: Lattice, groups: Groups, knotted: bool | np.ndarray, 
     shape = np.concatenate([bidegree, eu[:, None], ev[:, None]], axis=1)
     # the knot box of a Bézier patch: its own where cut, else the one holding its centre
     box = bspline.spans_where_free(lattice, corner + 0.5 * du + 0.5 * dv, groups.box)
-    for cls in np.unique(shape, axis=0):
-        sel = np.nonzero(np.all(shape == cls, axis=1))[0]
+    if np.any(identity):
+        sel = np.nonzero(identity)[0]
+        local = corner[sel, None, None] + np.array([0.0, 1.0])[:, None, None] * du[sel, None, None]
+        local = local + np.array([0.0, 1.0])[None, :, None] * dv[sel, None, None]
+        poles.put(sel, lattice.frame.to_world(local))  # (s, 2, 2, 3): the identity, exactly
+    for cls in np.unique(shape[~identity], axis=0):
+        sel = np.nonzero(np.all(shape == cls, axis=1) & ~identity)[0]
         p, q, xu, xv = (int(x) for x in cls)
         if xu == 0 and xv == 0:
             poles.put(sel, interpolation.interpolate_surfaces(lattice, corner[sel], du[sel], dv[sel], box[sel], (p, q)))

@@ -194,6 +194,36 @@ def test_regions_outside_the_box_keep_one_planar_face():
     assert np.all(groups.bidegree[np.isin(groups.region, np.nonzero(inside < top)[0])] > 1)  # deformed
 
 
+def test_a_region_reaching_past_a_thin_band_into_the_moved_box_is_not_kept_planar():
+    """A mesh a hair (1e-6) past the top face of a box whose face layer alone is fixed:
+    the added span is thinner than the band of its outer end, wider than the narrow
+    band of the C^0 face. A triangle 1e-6 above the face is the identity's (planar);
+    a vertical one reaching 1e-6 below the face into the moved box is not."""
+    from ffd2step import core
+    from ffd2step.box import lattice_over
+
+    h = 1e-6
+    v = np.array(
+        [
+            [0.2, 0.2, 1 + h],
+            [0.8, 0.2, 1 + h],
+            [0.2, 0.8, 1 + h],
+            [0.3, 0.5, 1 - h],
+            [0.7, 0.5, 1 - h],
+            [0.5, 0.5, 1 + h],
+        ]
+    )
+    mesh = ffd2step.load(v, [[0, 1, 2], [3, 4, 5]])
+    lat0 = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (2, 2, 2), (4, 4, 6))
+    cp = lat0.control_points.copy()
+    cp[:, :, :5] += np.random.default_rng(0).uniform(-1, 1, cp[:, :, :5].shape) * 0.03
+    r = core.deform(mesh, lattice_over(mesh, Lattice(lat0.degree, lat0.knots, cp)).lattice)
+    groups = r.faces.groups
+    top, vertical = r.polygon_region[0], r.polygon_region[1]
+    assert np.all(groups.bidegree[groups.region == top] == 1)
+    assert np.all(groups.bidegree[groups.region == vertical] > 1)
+
+
 @pytest.mark.parametrize("hair", [1e-6, 5e-6])
 def test_a_mesh_a_hair_past_a_box_face_is_one_exact_solid(tmp_path, hair):
     """The top of the bracket a hair (a few snap distances, model units) above the

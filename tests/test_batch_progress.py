@@ -92,7 +92,8 @@ def test_batch_summary_lines_table_and_a_bad_mesh(tmp_path, meshes):
     out.mkdir()
     r = run("convert", meshes, "-o", out, "-j", "1", "--no-verify")
     assert r.returncode == 2, r.stderr
-    assert re.search(r"^ok cube\.step: 12 faces, 1 solid, unchecked, [\d.]+ s$", r.stderr, re.M), r.stderr
+    # no deformation: the identity lattice gives the cube's 6 planar faces back
+    assert re.search(r"^ok cube\.step: 6 faces, 1 solid, unchecked, [\d.]+ s$", r.stderr, re.M), r.stderr
     assert re.search(r"^FAILED broken\.obj: \S.*$", r.stderr, re.M), r.stderr
     assert re.search(r"^mesh +faces +solids +seconds +status$", r.stderr, re.M), r.stderr
     assert re.search(r"^broken\.obj +- +- +[\d.]+ +bad input$", r.stderr, re.M), r.stderr

@@ -120,10 +120,11 @@ def test_info(tmp_path):
     out = tmp_path / "c.step"
     assert run("convert", CUBE, "-o", out, "--quiet").returncode == 0
     r = run("info", out)
-    assert r.returncode == 0 and "faces 12" in r.stdout and "valid yes" in r.stdout
+    # no deformation: the identity lattice gives the cube's 6 planar faces back (1x1)
+    assert r.returncode == 0 and "faces 6" in r.stdout and "valid yes" in r.stdout
     data = json.loads(run("info", out, "--json").stdout)
-    assert data["faces"] == 12 and data["solids"] == 1 and data["volume"] == pytest.approx(1.0)
-    assert data["degrees"] == {"2x2": 12}
+    assert data["faces"] == 6 and data["solids"] == 1 and data["volume"] == pytest.approx(1.0)
+    assert data["degrees"] == {"1x1": 6}
 
 
 def test_schema_unit_name(tmp_path):

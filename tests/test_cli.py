@@ -55,8 +55,14 @@ def test_convert_each_deformation(tmp_path, deformation):
     ):
         assert key in report, key
     assert report["input"] == {"vertices": 8, "polygons": 12}
-    # each cube face (2 triangles) is cut by the one knot plane of its σ axis (docs/design.md, "Region mode")
-    assert report["sub_polygons"] == 24 and report["patches"] == 12 and report["solids"] == 1
+    # each cube face (2 triangles) is cut by the one knot plane of its σ axis (docs/design.md, "Region mode"),
+    # but for a face where the lattice stays the identity: --move shifts one control point of the top layer
+    # (z index 3), which leaves the bottom face (z = 0, control points z 0..2) one planar face
+    if deformation[0] == "--move":
+        assert report["sub_polygons"] == 22 and report["patches"] == 11 and report["bidegrees"] == {"1x1": 1, "2x2": 10}
+    else:
+        assert report["sub_polygons"] == 24 and report["patches"] == 12 and report["bidegrees"] == {"2x2": 12}
+    assert report["solids"] == 1
     assert report["patch_mode"] == "region" and report["method"] == "exact"
     assert report["valid"] is True and report["max_deviation"] <= 1e-7 * report["bbox_diagonal"]
     assert report["step_bytes"] == out.stat().st_size

@@ -64,7 +64,8 @@ def test_freecad_opens_the_cube(tmp_path):
     path = tmp_path / "cube.step"
     c.write_step(path)
     got = freecad_read(path)
-    assert (got["solids"], got["faces"], got["valid"], got["check"]) == (1, 12, True, "ok")  # faces cut once
+    # the identity lattice: the cube's own 6 planar faces
+    assert (got["solids"], got["faces"], got["valid"], got["check"]) == (1, 6, True, "ok")
     assert got["volume"] == pytest.approx(1.0, rel=1e-9)
 
 

@@ -141,12 +141,17 @@ def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
     )
 
 
+def box_diagonal(lattice: Lattice) -> float:
+    """The diagonal of the lattice's box, in world coordinates."""
+    box = lattice.box
+    return float(np.linalg.norm(lattice.frame.to_world(box[1]) - lattice.frame.to_world(box[0])))
+
+
 def moved_control_points(lattice: Lattice) -> np.ndarray:
     """(nu, nv, nw) bool: the control points away from their identity place (by more
     than ``BOX_FACE_IDENTITY_REL`` of the box diagonal)."""
-    box = lattice.box
-    diag = float(np.linalg.norm(lattice.frame.to_world(box[1]) - lattice.frame.to_world(box[0])))
-    return np.linalg.norm(lattice.control_points - identity_net(lattice), axis=3) > tol.BOX_FACE_IDENTITY_REL * diag
+    distance = np.linalg.norm(lattice.control_points - identity_net(lattice), axis=3)
+    return distance > tol.BOX_FACE_IDENTITY_REL * box_diagonal(lattice)
 
 
 def identity_net(lattice: Lattice) -> np.ndarray:

@@ -83,13 +83,15 @@ def crossings(lo: np.ndarray, hi: np.ndarray, breaks: np.ndarray) -> tuple[np.nd
     return item, breaks[first[item] + rank]
 
 
-def crossings_outside_band(lo: np.ndarray, hi: np.ndarray, breaks: np.ndarray, band: np.ndarray):
+def crossings_outside_band(
+    lo: np.ndarray, hi: np.ndarray, breaks: np.ndarray, band: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The breakpoints strictly inside each interval ``(lo, hi)`` and farther than their
-    band (m,) from both ends. Returns (item (k,) int, value (k,) float, band (k,) float)."""
+    band (m,) from both ends. Returns (item (k,) int, value (k,) float)."""
     item, value = crossings(lo, hi, breaks)
     width = band[np.searchsorted(breaks, value)]
     keep = (value - width > lo[item]) & (value + width < hi[item])
-    return item[keep], value[keep], width[keep]
+    return item[keep], value[keep]
 
 
 def merge_knots(item: np.ndarray, t: np.ndarray, mult: np.ndarray, count: int) -> Knots:
@@ -131,7 +133,7 @@ def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: 
         rows = np.nonzero(select[:, a] & (delta[:, a] != 0))[0]
         end = start[rows, a] + delta[rows, a]
         lo, hi = np.minimum(start[rows, a], end), np.maximum(start[rows, a], end)
-        item, value, width = crossings_outside_band(lo, hi, lattice.breakpoints(a), bands[a])
+        item, value = crossings_outside_band(lo, hi, lattice.breakpoints(a), bands[a])
         r = rows[item]
         # a knot of multiplicity m leaves the lattice C^(k - m) there
         t_a = lattice.knots[a]

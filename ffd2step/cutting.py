@@ -104,9 +104,7 @@ def cut(
         source = source[parent]
         slabs = slabs[parent]
         slabs[:, axis] = piece_slab
-    verts, indices, offsets, kept = weld_short_edges(
-        verts, indices, offsets, weld_distance(snap, bands, lattice.frame.min_scale)
-    )
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, weld_distance(snap, bands))
     source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
@@ -117,13 +115,11 @@ def cut(
     )
 
 
-def weld_distance(snap: float, bands: tuple[np.ndarray, ...], scale: float = 1.0) -> float:
+def weld_distance(snap: float, bands: tuple[np.ndarray, ...]) -> float:
     """How short an edge the weld joins: the snap distance, or, where a plane's band is
-    narrower (a C^0 knot, :func:`plane_bands`), that band, but never less than
-    ``WELD_FLOOR_FACTOR`` times Open CASCADE's confusion (divided by ``scale``, the
-    frame's ``min_scale``, in local coordinates)."""
-    narrowest = min((float(b.min()) for b in bands if len(b)), default=snap)
-    return min(snap, max(tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION / scale, narrowest))
+    narrower (a C^0 knot), that band, which :func:`plane_bands` never makes narrower
+    than ``WELD_FLOOR_FACTOR`` times Open CASCADE's confusion."""
+    return min([snap] + [float(b.min()) for b in bands if len(b)])
 
 
 def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, snap: float):
@@ -198,7 +194,7 @@ def plane_bands(lattice: Lattice, snap: float) -> tuple[np.ndarray, np.ndarray, 
     return tuple(out)  # type: ignore[return-value]
 
 
-def vertex_levels(coord: np.ndarray, breaks: np.ndarray, snap: float = 0.0) -> np.ndarray:
+def vertex_levels(coord: np.ndarray, breaks: np.ndarray, band: float | np.ndarray = 0.0) -> np.ndarray:
     """Level of each coordinate: 2s on breakpoint s (within ``snap`` of it), 2s+1
     strictly between s and s+1 (farther than ``snap`` from both).
 
@@ -208,7 +204,7 @@ def vertex_levels(coord: np.ndarray, breaks: np.ndarray, snap: float = 0.0) -> n
     lo, hi = breaks[idx - 1], breaks[idx]
     near_lo = coord - lo <= hi - coord
     nearest = np.where(near_lo, idx - 1, idx)
-    on = np.abs(coord - breaks[nearest]) <= (snap[nearest] if np.ndim(snap) else snap)
+    on = np.abs(coord - breaks[nearest]) <= np.broadcast_to(band, breaks.shape)[nearest]
     between = np.where(coord < lo, 2 * idx - 3, np.where(coord > hi, 2 * idx + 1, 2 * idx - 1))
     return np.where(on, 2 * nearest, between)
 

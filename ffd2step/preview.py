@@ -25,7 +25,7 @@ import numpy as np
 from . import tolerances as tol
 from .atomic import atomic_write, check_writable
 from .baselines import subdivide
-from .box import identity_net, moved_control_points
+from .box import box_diagonal, identity_net, moved_control_points
 from .errors import InputError
 from .lattice import Lattice
 from .mesh import PolygonMesh, load
@@ -75,12 +75,6 @@ def check_available() -> None:
     """Raise the one-line :class:`InputError` of a missing matplotlib now, before any
     other work (the command line calls it before it writes anything)."""
     _matplotlib()
-
-
-def _diagonal(lattice: Lattice) -> float:
-    """The box's diagonal in world coordinates (as :func:`.box.moved_control_points` measures it)."""
-    box = lattice.box
-    return float(np.linalg.norm(lattice.frame.to_world(box[1]) - lattice.frame.to_world(box[0])))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,7 +176,7 @@ def write_preview(
         mesh = load(mesh)
     home = identity_net(lattice)
     moved = moved_control_points(lattice)
-    diag = _diagonal(lattice)
+    diag = box_diagonal(lattice)
     # what moves less than the tolerance is drawn where it is: an identity lattice
     # draws its two panels alike, to the pixel
     after = np.where(moved[..., None], lattice.control_points, home)

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import polygons as pg
 from . import tolerances as tol
+from .box import moved_control_points
 from .bspline import crossings_outside_band
 from .cutting import plane_bands
 from .lattice import Lattice
@@ -100,7 +101,7 @@ def plane_crossings(vertices: np.ndarray, indices, offsets, regions: Regions, la
     out = np.zeros((regions.count, 3), dtype=np.int64)
     bands = plane_bands(lattice, snap)
     for a in range(3):
-        item, _, _ = crossings_outside_band(lo[:, a], hi[:, a], lattice.breakpoints(a), bands[a])
+        item, _ = crossings_outside_band(lo[:, a], hi[:, a], lattice.breakpoints(a), bands[a])
         out[:, a] = np.bincount(item, minlength=regions.count)
     return out
 
@@ -113,8 +114,6 @@ def identity_regions(vertices: np.ndarray, indices, offsets, regions: Regions, l
 
     vertices : (n, 3) float, in the lattice's local coordinates
     """
-    from .box import moved_control_points
-
     lo, hi = region_extents(vertices, indices, offsets, regions)
     moved = moved_control_points(lattice)
     if not np.any(moved):

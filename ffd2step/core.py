@@ -29,6 +29,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from . import polygons as pg
 from .box import clamp_to_box, local_snap
 from .cutting import CutMesh, cut
 from .edges import Edges, make_edges
@@ -83,8 +84,18 @@ class CoreResult:
 
     def shape_face_order(self) -> np.ndarray:
         """(f,) int: core face ids in the order the B-rep holds them: component by
-        component (one shell each), core order within a component."""
-        return np.argsort(self.faces.groups.component[self.faces.face_group], kind="stable")
+        component (one shell each); in each, the face of largest image area first,
+        then core order. Open CASCADE's STEP reader orients a solid by classifying
+        from its shell's first face, and from a sliver it can turn the solid inside
+        out (docs/design.md, "Open CASCADE facts")."""
+        faces = self.faces
+        comp = faces.groups.component[faces.face_group]
+        piece_area = np.linalg.norm(pg.newell_normals(self.vertex_images, self.cut.indices, self.cut.offsets), axis=1)
+        area = np.bincount(faces.sub_face, weights=piece_area, minlength=faces.count)
+        biggest = np.lexsort((-area, comp))
+        first = np.zeros(faces.count, dtype=bool)
+        first[biggest[np.r_[True, comp[biggest[1:]] != comp[biggest[:-1]]]]] = True
+        return np.lexsort((np.arange(faces.count), ~first, comp))
 
     def statistics(self) -> dict:
         """Counts as the report JSON names them. In box mode ``sub_polygons`` and

@@ -17,6 +17,10 @@ sub-polygon lies in one knot box. The paper walks a cycle-linked list per polygo
    edge get bit-identical points (one shared vertex): the cut mesh stays conforming.
 3. The piece of a convex polygon in slab ``o`` (odd level) is its corners with level
    in ``[o-1, o+1]``, in cyclic order. A polygon lying in a plane goes to one side.
+   Where a crossing runs through several corners on the plane (a vertex counted
+   as on it, then a cut point a hair from it), the edges between them go to the
+   piece above: the piece below keeps only the corners next to one below the
+   plane, so that the two split the polygon along one chord.
 
 Per polygon, ``axes`` may exempt an axis from cutting (region mode, docs/design.md:
 a planar region is cut only by the planes that cross its surface obliquely). An edge is still split
@@ -296,7 +300,21 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     )
     lv = lev_c[row_corner]
     o_r = piece_o[row_piece]
-    keep = (lv >= o_r - 1) & (lv <= o_r + 1) | whole[piece_poly][row_piece]
+    keep = (lv >= o_r - 1) & (lv <= o_r + 1)
+    # Where a polygon crosses a plane, the corners on it are the ends of the chord
+    # that splits it; but with points a hair off the plane counted as on it, one
+    # crossing may run through several corners on the plane (a vertex, then a cut
+    # point a hair from it). The edges between them go to the piece above only: the
+    # piece below keeps, of the corners on its top plane, those next to a corner
+    # below it, so the two pieces split the polygon along one chord and no edge is
+    # in both.
+    nxt = pg.next_corner(new_offsets)
+    prv = np.empty_like(nxt)
+    prv[nxt] = np.arange(len(nxt))
+    lowest_neighbour = np.minimum(lev_c[prv], lev_c[nxt])[row_corner]
+    above_top = l1[piece_poly][row_piece] > o_r + 1
+    keep &= ~((lv == o_r + 1) & above_top & (lowest_neighbour >= lv))
+    keep |= whole[piece_poly][row_piece]
     piece_indices = new_indices[row_corner[keep]]
     piece_sizes = np.bincount(row_piece[keep], minlength=len(piece_poly))
     ok = piece_sizes >= 3

@@ -28,7 +28,7 @@ KINK_ERROR = 0.5 * OCC_CONFUSION
 #: Where such a band is narrower than the snap distance, the weld of short edges
 #: (``cutting.weld_short_edges``) joins only points closer than the band, and never
 #: fewer than this many OCC_CONFUSION apart: Open CASCADE collapses shorter edges.
-WELD_FLOOR_FACTOR = 3.0
+WELD_FLOOR_FACTOR = 1.5
 
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14

@@ -75,6 +75,23 @@ def test_vertex_a_hair_off_a_knot_plane_is_snapped():
     assert length.min() > 1e-6
 
 
+def test_a_crossing_through_two_corners_a_hair_apart_splits_along_one_chord():
+    """A convex polygon whose crossing of a plane runs through two neighbouring
+    corners a hair to either side of it (both counted as on it) and a cut point on
+    another edge: the edge between the two corners goes to one piece only. It went
+    to both pieces (a directed edge twice in the cut mesh: an open seam in the solid,
+    found on the near-plane hulls)."""
+    h = 1e-6  # inside the plane's band (3 snap distances)
+    v = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5 + h, 1.0, 0.0], [0.5 - h, 1.0, 0.0]])
+    mesh = load(v, [[0, 1, 2, 3]])
+    lat = identity_lattice(np.array([[0, 0, -1], [1, 1, 1]]), (2, 2, 2), (4, 3, 3))  # one interior plane, x = 0.5
+    cm = run_cut(mesh, lat)
+    assert cm.count == 2
+    assert_cut_invariants(cm, lat, closed=False, diag=mesh.diagonal, mesh=mesh)
+    area = 0.5 * np.linalg.norm(pg.newell_normals(cm.vertices, cm.indices, cm.offsets), axis=1)
+    assert area.sum() == pytest.approx(0.5 * (1.0 + 2 * h), rel=1e-12)
+
+
 def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     """At a C^0 knot plane a point counted as on it is off its image by d times the
     jump of the gradient: the band there is KINK_ERROR / jump (floored), elsewhere the

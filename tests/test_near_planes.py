@@ -71,3 +71,38 @@ def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
         assert frame.min_scale == pytest.approx(scale)
         for patches in ("box", "region"):
             convert_and_check(tmp_path_factory, hull, scaled, patches)
+
+
+@pytest.mark.parametrize(
+    "seed, exponent, patches",
+    [
+        (14, 6, "box"),  # a crossing through two corners a hair to either side of a plane: an open seam
+        (27, 6, "region"),  # a sliver first in the shell: the reader turned the solid inside out
+    ],
+)
+def test_near_plane_regressions(tmp_path_factory, seed, exponent, patches):
+    """Hulls that failed verification for a fault of ffd2step, not a limit of Open
+    CASCADE: (14) the cut gave both pieces of a polygon the edge between two corners
+    counted as on one plane (cutting, step 3); (27) the shell's first face was a
+    sliver, from which Open CASCADE's STEP reader orients a solid (``CoreResult.
+    shape_face_order`` now puts the largest face first)."""
+    convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent), patches)
+
+
+def test_each_shell_starts_with_a_large_face():
+    """The first face is the largest by the core's measure (its corners' images), so
+    about the largest, never a sliver (it was one of 2e-13 here)."""
+    hull, lattice = hull_near_planes(27, 6)
+    c = ffd2step.convert(ffd2step.load(hull), lattice, patches="region")
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    from ffd2step.occ_impl import faces_of
+
+    def area(face):
+        props = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(face, props)
+        return props.Mass()
+
+    areas = [area(f) for f in faces_of(c.shape)]
+    assert areas[0] >= 0.5 * max(areas)

@@ -108,7 +108,8 @@ def cut(
         source = source[parent]
         slabs = slabs[parent]
         slabs[:, axis] = piece_slab
-    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, weld_distance(snap, bands))
+    weld = weld_distance(snap, lattice)
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, weld, len(vertices))
     source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
@@ -119,31 +120,31 @@ def cut(
     )
 
 
-def weld_distance(snap: float, bands: tuple[np.ndarray, ...]) -> float:
-    """How short an edge the weld joins: the snap distance, or, where a plane's band is
-    narrower (a C^0 knot), that band, which :func:`plane_bands` never makes narrower
-    than ``WELD_FLOOR_FACTOR`` times Open CASCADE's confusion."""
-    return min([snap] + [float(b.min()) for b in bands if len(b)])
+def weld_distance(snap: float, lattice: Lattice) -> float:
+    """How short an edge the weld joins: ``WELD_FLOOR_FACTOR`` confusions (in local
+    lengths), the shortest edge Open CASCADE's reader keeps, with a margin; never
+    more than the snap distance."""
+    return min(snap, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION / lattice.frame.min_scale)
 
 
-def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, snap: float):
-    """Merge the two ends of every edge shorter than ``snap``.
+def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, distance: float, inputs: int):
+    """Merge the two ends of every edge shorter than ``distance``.
 
-    A safety net: with points near a plane counted as on it and none moved, cutting
-    makes no edge shorter than ``snap`` along its cut axis, but two cut points of one
+    A safety net: with points near a plane counted as on it, cutting makes no edge
+    shorter than the snap distance along its cut axis, but two cut points of one
     plane, on different edges, can still come closer than that where a polygon is
-    thinner than ``snap``, and Open CASCADE collapses such an edge when it reads the
-    file. Each cluster of points so joined becomes its lowest-numbered point (not
-    moved); repeated corners are dropped, and pieces left with fewer than three.
+    thinner than that (a vertex just outside a C^0 plane's narrow band, a needle),
+    and Open CASCADE collapses an edge shorter than ``distance`` when it reads the
+    file. Each cluster of points so joined becomes one point
+    (:func:`.polygons.join_short_edges`): its input vertex if it has one (points
+    ``[0, inputs)`` are input vertices, which never move), else the centroid of its
+    cut points, on the planes they all lie on; the centroid halves how far a corner
+    moves off the plane of a polygon it was on. Repeated corners are dropped, and
+    pieces left with fewer than three.
     Returns (vertices, indices, offsets, kept (q,) int)."""
-    edges = pg.directed_edges(indices, offsets)
-    short = np.linalg.norm(verts[edges[:, 1]] - verts[edges[:, 0]], axis=1) < snap
-    if not np.any(short):
+    verts, indices, joined = pg.join_short_edges(verts, indices, offsets, distance, fixed=inputs)
+    if not joined:
         return verts, indices, offsets, np.arange(len(offsets) - 1)
-    label = pg.connected_components(len(verts), edges[short])
-    rep = np.full(int(label.max()) + 1, len(verts))
-    np.minimum.at(rep, label, np.arange(len(verts)))
-    indices = rep[label[indices]]
     keep = indices != indices[pg.next_corner(offsets)]
     poly = pg.polygon_of_corner(offsets)
     indices = indices[keep]

@@ -3,7 +3,8 @@
 The result is a :class:`PolygonMesh`: a shared vertex table and convex planar
 polygons with consistent outward winding. Triangles and planar convex polygons
 are kept whole; other polygons are triangulated. Duplicate vertices are merged,
-zero-area and duplicate faces dropped, and every such repair is counted in a
+and the ends of edges shorter than Open CASCADE holds apart, zero-area and
+duplicate faces dropped, and every such repair is counted in a
 :class:`MeshReport`.
 """
 
@@ -231,6 +232,12 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
     diag = float(np.linalg.norm(np.ptp(vertices[indices], axis=0)))
     if diag == 0:
         raise InputError(f"{where}: all vertices coincide")
+    # Join the ends of edges shorter than Open CASCADE holds apart (its reader
+    # collapses them): each cluster becomes its centroid, a move of less than that.
+    vertices, indices, joined = pg.join_short_edges(
+        vertices, indices, offsets, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    )
+    report.merged_vertices += joined
 
     # Drop repeated consecutive corners, then polygons with fewer than 3 corners.
     keep_corner = indices != indices[pg.next_corner(offsets)]

@@ -140,6 +140,37 @@ def connected_components(count: int, pairs: np.ndarray) -> np.ndarray:
     return compact
 
 
+def join_short_edges(
+    vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, distance: float, fixed: int = 0
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Join the two ends of every edge shorter than ``distance`` into one vertex.
+
+    Each cluster so joined (edges chain) becomes its lowest-numbered vertex: left
+    where it is if it is one of the first ``fixed`` vertices, else moved to the
+    cluster's centroid, keeping exactly the coordinates its vertices all share (the
+    planes they lie on). vertices : (n, 3) float. Returns (vertices, with the
+    moved ones, indices renumbered, the number of vertices joined into another);
+    the caller drops the repeated corners.
+    """
+    edges = directed_edges(indices, offsets)
+    short = np.linalg.norm(vertices[edges[:, 1]] - vertices[edges[:, 0]], axis=1) < distance
+    if not np.any(short):
+        return vertices, indices, 0
+    label = connected_components(len(vertices), edges[short])
+    clusters = int(label.max()) + 1
+    rep = np.full(clusters, len(vertices))
+    np.minimum.at(rep, label, np.arange(len(vertices)))
+    size = np.bincount(label, minlength=clusters)
+    lo, hi, total = np.full((clusters, 3), np.inf), np.full((clusters, 3), -np.inf), np.zeros((clusters, 3))
+    np.minimum.at(lo, label, vertices)
+    np.maximum.at(hi, label, vertices)
+    np.add.at(total, label, vertices)
+    moved = (rep >= fixed) & (size > 1)
+    vertices = vertices.copy()
+    vertices[rep[moved]] = np.where(lo == hi, lo, total / size[:, None])[moved]
+    return vertices, rep[label[indices]], int(len(vertices) - clusters)
+
+
 def row_keys(rows: np.ndarray) -> np.ndarray:
     """(n, c) non-negative int rows -> (n,) int64 keys, one per distinct row, ordered
     like the rows lexicographically (mixed radix). Sorting 1-D keys is far faster

@@ -85,8 +85,9 @@ def input_area_check(core: CoreResult, face_uv_area: np.ndarray) -> InputAreaChe
 
     face_uv_area : (f,) float, the signed (u, v) area of each face's wires, in the
     core's face order (read from the file: :func:`occ_impl.checks.face_uv_areas`).
-    The cut moves no point but where it welds two closer than the snap distance
-    (:func:`cutting.weld_short_edges`), so a region's area may change by at most its
+    Neither cleaning nor the cut moves a point but where they join the ends of an
+    edge shorter than Open CASCADE holds apart (:func:`polygons.join_short_edges`),
+    less than the snap distance, so a region's area may change by at most its
     perimeter times that; beyond it (and rounding) is a failure.
     """
     mesh = core.mesh

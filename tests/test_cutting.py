@@ -95,7 +95,8 @@ def test_a_crossing_through_two_corners_a_hair_apart_splits_along_one_chord():
 def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     """At a C^0 knot plane a point counted as on it is off its image by d times the
     jump of the gradient: the band there is KINK_ERROR / jump (floored), elsewhere the
-    full band; a kink of known size (a degree-1 x axis bent at x = 0.5) gives it."""
+    full band; a kink of known size (a degree-1 x axis bent at x = 0.5) gives it. The
+    weld joins only edges shorter than the floor."""
     from ffd2step import tolerances as tol
     from ffd2step.cutting import plane_bands, weld_distance
     from ffd2step.lattice import Lattice
@@ -106,7 +107,8 @@ def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     for degree in [(2, 2, 2), (1, 1, 1)]:
         lat = identity_lattice(box, degree, tuple(k + 2 for k in degree))
         assert all(np.all(b == full) for b in plane_bands(lat, snap))  # no jump, no narrowing
-        assert weld_distance(snap, plane_bands(lat, snap)) == snap
+        # the weld joins only edges the reader would collapse, whatever the bands
+        assert weld_distance(snap, lat) == pytest.approx(tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION)
     lat = identity_lattice(box, (1, 2, 2), (3, 4, 4))
     cp = np.array(lat.control_points)
     jump = 2.0  # y moves by 1 over the second half of x: dF/dx jumps by (0, 2, 0) at x = 0.5
@@ -116,7 +118,7 @@ def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     assert bands[0][1] == pytest.approx(max(tol.KINK_ERROR / jump, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION))
     assert bands[0][1] < full and bands[0][0] == full and bands[0][2] == full
     assert np.all(bands[1] == full) and np.all(bands[2] == full)
-    assert weld_distance(snap, bands) == pytest.approx(bands[0][1])
+    assert weld_distance(snap, bent) <= bands[0][1]  # it does not undo the slivers
     # a vertex beyond the narrow band is cut off as a sliver, not counted as on the plane
     d = 2 * bands[0][1]
     v = np.array([[0.5 - d, 0.1, 0.1], [0.9, 0.2, 0.1], [0.1, 0.4, 0.1]], float)  # inside y, z < 0.5

@@ -110,3 +110,43 @@ def test_self_intersections_of_the_input():
     for name, count in expected.items():
         mesh = load(shared_mesh(name))
         assert len(self_intersections(mesh.vertices, mesh.triangles())) == count, name
+
+
+def test_edges_shorter_than_open_cascade_holds_are_joined():
+    """A cube with a vertex 5e-8 from a corner on one of its edges, splitting the two
+    triangles beside that edge (an edge Open CASCADE's reader would collapse):
+    cleaning joins the two into their centroid, counts it, and drops the two
+    triangles it flattens; the cube is closed with its 8 corners again."""
+    cube = unit_cube()
+    faces = [list(f) for f in cube.faces]
+    i1 = next(i for i, f in enumerate(faces) if 0 in f)
+    f1 = np.roll(faces[i1], -faces[i1].index(0)).tolist()  # (0, a, b)
+    a, b = f1[1], f1[2]
+    i2 = next(i for i, f in enumerate(faces) if a in f and 0 in f and i != i1)
+    f2 = np.roll(faces[i2], -faces[i2].index(a)).tolist()  # (a, 0, c)
+    c = f2[2]
+    d = cube.vertices[a] - cube.vertices[0]
+    v = np.vstack([cube.vertices, cube.vertices[0] + 5e-8 * d / np.linalg.norm(d)])
+    p = len(v) - 1
+    rest = [f for i, f in enumerate(faces) if i not in (i1, i2)]
+    m = load(v, rest + [[0, p, b], [p, a, b], [a, p, c], [p, 0, c]])
+    assert m.report.merged_vertices == 1 and m.report.dropped_degenerate == 2
+    assert m.polygon_count == 12 and m.closed.all()
+    used = np.unique(m.indices)
+    assert len(used) == 8
+    joined = m.vertices[used][np.argmin(np.linalg.norm(m.vertices[used] - cube.vertices[0], axis=1))]
+    assert np.linalg.norm(joined - cube.vertices[0]) == pytest.approx(2.5e-8, rel=1e-6)
+    assert np.sum(joined == cube.vertices[0]) == 2  # the coordinates the two share stay exact
+
+
+def test_join_short_edges_keeps_fixed_vertices_and_shared_coordinates():
+    from ffd2step import polygons as pg
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1e-9, 0], [1, 1e-9, 1e-9], [0, 1, 0]], float)
+    idx, off = pg.from_lists([[0, 1, 2, 3, 4]])
+    out, idx2, joined = pg.join_short_edges(v, idx, off, 1e-8)
+    assert joined == 2 and np.all(idx2[1:4] == 1)
+    assert out[1][0] == 1.0  # all share x = 1: kept exactly
+    assert out[1][1] == pytest.approx(2e-9 / 3) and out[1][2] == pytest.approx(1e-9 / 3)
+    out, idx2, joined = pg.join_short_edges(v, idx, off, 1e-8, fixed=2)
+    assert joined == 2 and np.array_equal(out[1], v[1])  # vertex 1 is fixed: the cluster stays there

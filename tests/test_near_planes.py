@@ -74,19 +74,26 @@ def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
 
 
 @pytest.mark.parametrize(
-    "seed, exponent, patches",
+    "seed, exponent, min_degree, patches",
     [
-        (14, 6, "box"),  # a crossing through two corners a hair to either side of a plane: an open seam
-        (27, 6, "region"),  # a sliver first in the shell: the reader turned the solid inside out
+        (14, 6, 1, "box"),  # a crossing through two corners a hair to either side of a plane: an open seam
+        (27, 6, 1, "region"),  # a sliver first in the shell: the reader turned the solid inside out
+        (29, 6, 1, "box"),  # two cut points 9e-8 apart welded into one of them: a corner off its plane
+        (20, 6, 2, "box"),  # the same at 4e-7, welded (then up to 10 confusions): a corner 2e-7 off its plane
+        (17, 7, 1, "box"),  # two input vertices 1.3e-7 apart: an edge Open CASCADE collapses
     ],
 )
-def test_near_plane_regressions(tmp_path_factory, seed, exponent, patches):
+def test_near_plane_regressions(tmp_path_factory, seed, exponent, min_degree, patches):
     """Hulls that failed verification for a fault of ffd2step, not a limit of Open
     CASCADE: (14) the cut gave both pieces of a polygon the edge between two corners
     counted as on one plane (cutting, step 3); (27) the shell's first face was a
     sliver, from which Open CASCADE's STEP reader orients a solid (``CoreResult.
-    shape_face_order`` now puts the largest face first)."""
-    convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent), patches)
+    shape_face_order`` now puts the largest face first); (29, 20) the weld joined
+    points up to 10 confusions apart into one of them, moving the corners of the
+    polygons the others were on off their planes (it now joins only what the reader
+    would collapse, into their centroid); (17) the input itself had an edge shorter
+    than the reader keeps (cleaning now joins its ends)."""
+    convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent, min_degree), patches)
 
 
 def test_each_shell_starts_with_a_large_face():

@@ -224,11 +224,12 @@ def test_a_region_reaching_past_a_thin_band_into_the_moved_box_is_not_kept_plana
     assert np.all(groups.bidegree[groups.region == vertical] > 1)
 
 
-@pytest.mark.parametrize("hair", [1e-6, 5e-6])
+@pytest.mark.parametrize("hair", [1e-9, 5e-8, 1.5e-7, 3e-7, 1e-6, 5e-6])
 def test_a_mesh_a_hair_past_a_box_face_is_one_exact_solid(tmp_path, hair):
-    """The top of the bracket a hair (a few snap distances, model units) above the
-    box's top face, whose layer alone is fixed (C^0 there): the added span is that
-    thin and the face a C^0 knot plane with a gradient jump; still exact and closed."""
+    """The top of the bracket a hair (1e-9 to 5e-6 model units) above the box's top
+    face, whose layer alone is fixed (C^0 there): the added span is that thin and the
+    face a C^0 knot plane with a gradient jump; still exact and closed (3e-7 failed
+    while the C^0 band's floor was 3 confusions)."""
     mesh = ffd2step.load(SAMPLES / "bracket.obj")
     b = mesh.bounds.copy()
     b[1, 2] -= hair

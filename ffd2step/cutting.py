@@ -39,6 +39,7 @@ import numpy as np
 
 from . import polygons as pg
 from . import tolerances as tol
+from .errors import InternalError
 from .lattice import Lattice
 
 
@@ -95,6 +96,7 @@ def cut(
     axes : (p, 3) bool, optional: the axes whose planes cut each polygon (all by default)
     """
     verts = np.array(vertices, dtype=float, copy=True)
+    input_indices, input_offsets = indices, offsets
     npoly = len(offsets) - 1
     source = np.arange(npoly)
     slabs = np.zeros((npoly, 3), dtype=np.int64)
@@ -111,6 +113,10 @@ def cut(
     weld = weld_distance(snap, lattice)
     verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, weld, len(vertices))
     source, slabs = source[kept], slabs[kept]
+    if _directed_edges_unique(vertices, input_indices, input_offsets) and not _directed_edges_unique(
+        verts, indices, offsets
+    ):
+        raise InternalError("the cut gave two pieces the same directed edge (the cut mesh is not conforming)")
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
         axis=1,
@@ -118,6 +124,13 @@ def cut(
     return CutMesh(
         vertices=verts, indices=indices, offsets=offsets, box=box, source=source, input_vertex_count=len(vertices)
     )
+
+
+def _directed_edges_unique(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> bool:
+    """Whether no directed edge is in two polygons (a conforming, consistently wound mesh)."""
+    e = pg.directed_edges(indices, offsets).astype(np.int64)
+    keys = e[:, 0] * np.int64(len(vertices)) + e[:, 1]
+    return len(np.unique(keys)) == len(keys)
 
 
 def weld_distance(snap: float, lattice: Lattice) -> float:

@@ -178,3 +178,22 @@ def test_cube_faces_in_single_box_are_single_faces():
     lat = identity_lattice(mesh.bounds, (2, 2, 2), (3, 3, 3))
     r = core.deform(mesh, lat)
     assert r.cut.count == 12 and r.faces.groups.count == 6 and r.face_count == 6
+
+
+def test_a_cut_mesh_that_is_not_conforming_is_an_internal_error(monkeypatch, cube_mesh):
+    """The cut's guarantee is checked as it runs: a directed edge in two pieces (as the
+    crossing through two corners on a plane once made) is a bug, exit 3, not a file
+    that verification refuses later."""
+    from ffd2step import cutting
+    from ffd2step.errors import InternalError
+
+    real = cutting.weld_short_edges
+
+    def doubled(verts, indices, offsets, distance, inputs):
+        verts, indices, offsets, kept = real(verts, indices, offsets, distance, inputs)
+        first = indices[offsets[0] : offsets[1]]
+        return verts, np.concatenate([indices, first]), np.append(offsets, offsets[-1] + len(first)), np.append(kept, 0)
+
+    monkeypatch.setattr(cutting, "weld_short_edges", doubled)
+    with pytest.raises(InternalError, match="not conforming"):
+        run_cut(cube_mesh, random_lattice(cube_mesh, amplitude=0.05, seed=1))

@@ -91,7 +91,8 @@ class CoreResult:
         faces = self.faces
         comp = faces.groups.component[faces.face_group]
         piece_area = np.linalg.norm(pg.newell_normals(self.vertex_images, self.cut.indices, self.cut.offsets), axis=1)
-        area = np.bincount(faces.sub_face, weights=piece_area, minlength=faces.count)
+        placed = faces.sub_face >= 0  # a piece face_of_pieces could not place has -1
+        area = np.bincount(faces.sub_face[placed], weights=piece_area[placed], minlength=faces.count)
         biggest = np.lexsort((-area, comp))
         first = np.zeros(faces.count, dtype=bool)
         first[biggest[np.r_[True, comp[biggest[1:]] != comp[biggest[:-1]]]]] = True

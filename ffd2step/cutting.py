@@ -27,8 +27,11 @@ a planar region is cut only by the planes that cross its surface obliquely). An 
 where it crosses a plane of an axis that cuts either polygon on it, so both keep
 the same boundary points; an exempt polygon just gains collinear corners there.
 
-No piece is 0-area or has a 0-length edge: points closer than the snap distance to
-a plane count as on it, so every new edge is more than that long along the cut axis.
+No piece has an edge shorter than Open CASCADE's reader keeps: points within a
+plane's band count as on it, so every new edge is longer than the band along the
+cut axis, and the weld joins the ends of the shorter ones a polygon thinner than
+that still makes (:func:`weld_short_edges`). The cut checks as it runs that no
+directed edge is in two pieces.
 """
 
 from __future__ import annotations
@@ -110,13 +113,12 @@ def cut(
         source = source[parent]
         slabs = slabs[parent]
         slabs[:, axis] = piece_slab
-    weld = weld_distance(snap, lattice)
-    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, weld, len(vertices))
-    source, slabs = source[kept], slabs[kept]
     if _directed_edges_unique(vertices, input_indices, input_offsets) and not _directed_edges_unique(
         verts, indices, offsets
     ):
         raise InternalError("the cut gave two pieces the same directed edge (the cut mesh is not conforming)")
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice.frame.axes, len(vertices))
+    source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
         axis=1,
@@ -133,29 +135,24 @@ def _directed_edges_unique(vertices: np.ndarray, indices: np.ndarray, offsets: n
     return len(np.unique(keys)) == len(keys)
 
 
-def weld_distance(snap: float, lattice: Lattice) -> float:
-    """How short an edge the weld joins: ``WELD_FLOOR_FACTOR`` confusions (in local
-    lengths), the shortest edge Open CASCADE's reader keeps, with a margin; never
-    more than the snap distance."""
-    return min(snap, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION / lattice.frame.min_scale)
-
-
-def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, distance: float, inputs: int):
-    """Merge the two ends of every edge shorter than ``distance``.
+def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, axes: np.ndarray, inputs: int):
+    """Merge the two ends of every edge shorter than ``WELD_FLOOR_FACTOR`` confusions
+    in the world (the lattice frame's ``axes`` (3, 3) map local lengths to world).
 
     A safety net: with points near a plane counted as on it, cutting makes no edge
     shorter than the snap distance along its cut axis, but two cut points of one
     plane, on different edges, can still come closer than that where a polygon is
-    thinner than that (a vertex just outside a C^0 plane's narrow band, a needle),
-    and Open CASCADE collapses an edge shorter than ``distance`` when it reads the
-    file. Each cluster of points so joined becomes one point
-    (:func:`.polygons.join_short_edges`): its input vertex if it has one (points
-    ``[0, inputs)`` are input vertices, which never move), else the centroid of its
-    cut points, on the planes they all lie on; the centroid halves how far a corner
-    moves off the plane of a polygon it was on. Repeated corners are dropped, and
-    pieces left with fewer than three.
+    thinner there (a vertex just outside a C^0 plane's narrow band, a needle), and
+    Open CASCADE's reader collapses an edge shorter than about its confusion. Each
+    cluster of points so joined becomes one point
+    (:func:`.polygons.join_short_edges`): its lowest-numbered input vertex if it has
+    one (points ``[0, inputs)`` are input vertices, which stay where they are), else
+    the centroid of its cut points, on the planes they all lie on; the centroid
+    halves how far a corner moves off the plane of a polygon it was on. Repeated
+    corners are dropped, and pieces left with fewer than three.
     Returns (vertices, indices, offsets, kept (q,) int)."""
-    verts, indices, joined = pg.join_short_edges(verts, indices, offsets, distance, fixed=inputs)
+    distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    verts, indices, joined = pg.join_short_edges(verts, indices, offsets, distance, fixed=inputs, metric=axes)
     if not joined:
         return verts, indices, offsets, np.arange(len(offsets) - 1)
     keep = indices != indices[pg.next_corner(offsets)]

@@ -233,7 +233,7 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
     if diag == 0:
         raise InputError(f"{where}: all vertices coincide")
     # Join the ends of edges shorter than Open CASCADE holds apart (its reader
-    # collapses them): each cluster becomes its centroid, a move of less than that.
+    # collapses them): each cluster becomes its centroid, a move of up to its extent.
     vertices, indices, joined = pg.join_short_edges(
         vertices, indices, offsets, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
     )

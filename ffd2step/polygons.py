@@ -141,34 +141,52 @@ def connected_components(count: int, pairs: np.ndarray) -> np.ndarray:
 
 
 def join_short_edges(
-    vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, distance: float, fixed: int = 0
+    vertices: np.ndarray,
+    indices: np.ndarray,
+    offsets: np.ndarray,
+    distance: float,
+    fixed: int = 0,
+    metric: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Join the two ends of every edge shorter than ``distance`` into one vertex.
 
     Each cluster so joined (edges chain) becomes its lowest-numbered vertex: left
     where it is if it is one of the first ``fixed`` vertices, else moved to the
     cluster's centroid, keeping exactly the coordinates its vertices all share (the
-    planes they lie on). vertices : (n, 3) float. Returns (vertices, with the
-    moved ones, indices renumbered, the number of vertices joined into another);
-    the caller drops the repeated corners.
+    planes they lie on); a vertex moves by up to the cluster's extent. Repeated
+    until no edge is that short (a centroid can come that close to a neighbour).
+    vertices : (n, 3) float; metric : (3, 3) float, optional: edges are measured
+    as ``(b - a) @ metric`` (a frame's axes: local coordinates, world lengths).
+    Returns (vertices, with the moved ones, indices renumbered, the number of
+    vertices joined into another); the caller drops the repeated corners.
     """
+    joined = 0
     edges = directed_edges(indices, offsets)
-    short = np.linalg.norm(vertices[edges[:, 1]] - vertices[edges[:, 0]], axis=1) < distance
-    if not np.any(short):
-        return vertices, indices, 0
-    label = connected_components(len(vertices), edges[short])
-    clusters = int(label.max()) + 1
-    rep = np.full(clusters, len(vertices))
-    np.minimum.at(rep, label, np.arange(len(vertices)))
-    size = np.bincount(label, minlength=clusters)
-    lo, hi, total = np.full((clusters, 3), np.inf), np.full((clusters, 3), -np.inf), np.zeros((clusters, 3))
-    np.minimum.at(lo, label, vertices)
-    np.maximum.at(hi, label, vertices)
-    np.add.at(total, label, vertices)
-    moved = (rep >= fixed) & (size > 1)
-    vertices = vertices.copy()
-    vertices[rep[moved]] = np.where(lo == hi, lo, total / size[:, None])[moved]
-    return vertices, rep[label[indices]], int(len(vertices) - clusters)
+    for _ in range(_JOIN_PASSES):
+        d = vertices[edges[:, 1]] - vertices[edges[:, 0]]
+        short = (edges[:, 0] != edges[:, 1]) & (np.linalg.norm(d if metric is None else d @ metric, axis=1) < distance)
+        if not np.any(short):
+            break
+        label = connected_components(len(vertices), edges[short])
+        clusters = int(label.max()) + 1
+        rep = np.full(clusters, len(vertices))
+        np.minimum.at(rep, label, np.arange(len(vertices)))
+        size = np.bincount(label, minlength=clusters)
+        lo, hi, total = np.full((clusters, 3), np.inf), np.full((clusters, 3), -np.inf), np.zeros((clusters, 3))
+        np.minimum.at(lo, label, vertices)
+        np.maximum.at(hi, label, vertices)
+        np.add.at(total, label, vertices)
+        moved = (rep >= fixed) & (size > 1)
+        vertices = vertices.copy()
+        vertices[rep[moved]] = np.where(lo == hi, lo, total / size[:, None])[moved]
+        indices, edges = rep[label[indices]], rep[label[edges]]
+        joined += int(len(vertices) - clusters)
+    return vertices, indices, joined
+
+
+#: Passes of :func:`join_short_edges`: each joins the clusters the last one's
+#: centroids brought too close; a few suffice (a bound, so no input loops).
+_JOIN_PASSES = 8
 
 
 def row_keys(rows: np.ndarray) -> np.ndarray:

@@ -25,9 +25,10 @@ PLANE_BAND_FACTOR = 3.0
 #: ... but at a C^0 knot plane only as far as puts a point off its true image by at
 #: most this (model units; docs/design.md, "Tolerances").
 KINK_ERROR = 0.5 * OCC_CONFUSION
-#: Where such a band is narrower than the snap distance, the weld of short edges
-#: (``cutting.weld_short_edges``) joins only points closer than the band, and never
-#: fewer than this many OCC_CONFUSION apart: Open CASCADE collapses shorter edges.
+#: The shortest edge (world) the cut and cleaning leave, in OCC_CONFUSION: Open
+#: CASCADE's reader collapses edges under about one confusion, so the ends of
+#: shorter ones are joined (``polygons.join_short_edges``); no C^0 plane's band is
+#: narrower (docs/design.md, "Tolerances", where the value is measured).
 WELD_FLOOR_FACTOR = 1.5
 
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
@@ -63,7 +64,7 @@ CHECK_POINT_REL = 1e-7
 
 #: The input area invariant: the area a planar region's faces enclose in its plane
 #: may differ from its input polygons' Newell area by this (relative), beyond what
-#: welding points closer than the snap distance can change (perimeter times it).
+#: joining the ends of short edges can change (perimeter times the snap distance).
 INPUT_AREA_REL = 1e-9
 
 #: The point check's search, for points not on the face the core put them on: at

@@ -85,10 +85,12 @@ def input_area_check(core: CoreResult, face_uv_area: np.ndarray) -> InputAreaChe
 
     face_uv_area : (f,) float, the signed (u, v) area of each face's wires, in the
     core's face order (read from the file: :func:`occ_impl.checks.face_uv_areas`).
-    Neither cleaning nor the cut moves a point but where they join the ends of an
-    edge shorter than Open CASCADE holds apart (:func:`polygons.join_short_edges`),
-    less than the snap distance, so a region's area may change by at most its
-    perimeter times that; beyond it (and rounding) is a failure.
+    Neither cleaning nor the cut moves a point but where they join the ends of
+    edges shorter than Open CASCADE holds apart (:func:`polygons.join_short_edges`,
+    a move of up to the cluster's extent: a few of those lengths, far under the snap
+    distance but for long chains of them), so a region's area may change by its
+    perimeter times the snap distance; beyond it (and rounding) is a failure, and a
+    chain long enough to move a point farther is refused by this check.
     """
     mesh = core.mesh
     region = core.polygon_region

@@ -95,10 +95,9 @@ def test_a_crossing_through_two_corners_a_hair_apart_splits_along_one_chord():
 def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     """At a C^0 knot plane a point counted as on it is off its image by d times the
     jump of the gradient: the band there is KINK_ERROR / jump (floored), elsewhere the
-    full band; a kink of known size (a degree-1 x axis bent at x = 0.5) gives it. The
-    weld joins only edges shorter than the floor."""
+    full band; a kink of known size (a degree-1 x axis bent at x = 0.5) gives it."""
     from ffd2step import tolerances as tol
-    from ffd2step.cutting import plane_bands, weld_distance
+    from ffd2step.cutting import plane_bands
     from ffd2step.lattice import Lattice
 
     box = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
@@ -107,8 +106,6 @@ def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     for degree in [(2, 2, 2), (1, 1, 1)]:
         lat = identity_lattice(box, degree, tuple(k + 2 for k in degree))
         assert all(np.all(b == full) for b in plane_bands(lat, snap))  # no jump, no narrowing
-        # the weld joins only edges the reader would collapse, whatever the bands
-        assert weld_distance(snap, lat) == pytest.approx(tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION)
     lat = identity_lattice(box, (1, 2, 2), (3, 4, 4))
     cp = np.array(lat.control_points)
     jump = 2.0  # y moves by 1 over the second half of x: dF/dx jumps by (0, 2, 0) at x = 0.5
@@ -118,7 +115,7 @@ def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     assert bands[0][1] == pytest.approx(max(tol.KINK_ERROR / jump, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION))
     assert bands[0][1] < full and bands[0][0] == full and bands[0][2] == full
     assert np.all(bands[1] == full) and np.all(bands[2] == full)
-    assert weld_distance(snap, bent) <= bands[0][1]  # it does not undo the slivers
+    assert tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION <= bands[0][1]  # the weld does not undo the slivers
     # a vertex beyond the narrow band is cut off as a sliver, not counted as on the plane
     d = 2 * bands[0][1]
     v = np.array([[0.5 - d, 0.1, 0.1], [0.9, 0.2, 0.1], [0.1, 0.4, 0.1]], float)  # inside y, z < 0.5
@@ -187,13 +184,34 @@ def test_a_cut_mesh_that_is_not_conforming_is_an_internal_error(monkeypatch, cub
     from ffd2step import cutting
     from ffd2step.errors import InternalError
 
-    real = cutting.weld_short_edges
+    real = cutting._cut_axis
 
-    def doubled(verts, indices, offsets, distance, inputs):
-        verts, indices, offsets, kept = real(verts, indices, offsets, distance, inputs)
+    def doubled(*args):
+        verts, indices, offsets, slab, parent = real(*args)
         first = indices[offsets[0] : offsets[1]]
-        return verts, np.concatenate([indices, first]), np.append(offsets, offsets[-1] + len(first)), np.append(kept, 0)
+        offsets = np.append(offsets, offsets[-1] + len(first))
+        return verts, np.concatenate([indices, first]), offsets, np.append(slab, slab[0]), np.append(parent, parent[0])
 
-    monkeypatch.setattr(cutting, "weld_short_edges", doubled)
+    monkeypatch.setattr(cutting, "_cut_axis", doubled)
     with pytest.raises(InternalError, match="not conforming"):
         run_cut(cube_mesh, random_lattice(cube_mesh, amplitude=0.05, seed=1))
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1.0, 1e3])
+def test_the_weld_joins_edges_by_their_world_length(scale):
+    """Edges under 1.5 confusions in the world are joined, longer ones kept, whatever
+    the frame's scale (local lengths times ``axes``); cut points go to the centroid,
+    an input vertex stays."""
+    from ffd2step import tolerances as tol
+    from ffd2step.cutting import weld_short_edges
+
+    floor = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 0.5, 0], [1, 0.5 + 0.9 * floor, 0], [0, 1, 0]]) / scale
+    v = np.vstack([v, v[3] + [0, 1.2 * floor / scale, 0]])  # 1.2 floor from point 3: kept
+    idx, off = pg.from_lists([[0, 1, 2, 3, 5, 4]])
+    axes = scale * np.eye(3)
+    verts, indices, offsets, kept = weld_short_edges(v, idx, off, axes, inputs=2)
+    assert indices.tolist() == [0, 1, 2, 5, 4] and kept.tolist() == [0]
+    assert verts[2, 0] == v[2, 0] and verts[2, 1] == pytest.approx(0.5 * (v[2, 1] + v[3, 1]), rel=1e-15)
+    verts, indices, offsets, kept = weld_short_edges(v, idx, off, axes, inputs=3)  # point 2 an input vertex
+    assert indices.tolist() == [0, 1, 2, 5, 4] and np.array_equal(verts[2], v[2])

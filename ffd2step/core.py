@@ -32,7 +32,7 @@ import numpy as np
 from . import polygons as pg
 from .box import clamp_to_box, local_snap
 from .cutting import CutMesh, cut
-from .edges import Edges, make_edges
+from .edges import Edges, make_edges, point_images
 from .faces import Faces, make_faces
 from .frames import FrameKind, make_frames
 from .lattice import Lattice
@@ -154,8 +154,8 @@ def deform(
     faces = make_faces(pieces, regions, region_frames)
     t2 = time.perf_counter()
     surfaces = make_surfaces(lattice, faces.groups, region_mode, snap, identity=flat[faces.groups.region])
-    vertex_images = lattice.evaluate(pieces.vertices)
-    edges = make_edges(pieces, faces, lattice, vertex_images, snap)
+    vertex_images, split = point_images(pieces, lattice, mesh.diagonal)
+    edges = make_edges(pieces, faces, lattice, vertex_images, snap, split)
     t3 = time.perf_counter()
     return CoreResult(
         mesh=mesh,

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import bspline, interpolation
 from . import polygons as pg
+from . import tolerances as tol
 from .bspline import Knots
 from .cutting import CutMesh
 from .faces import Faces
@@ -67,10 +68,35 @@ class Edges:
         return bspline.curve_eval(self.poles[e], self.knots.full(e, d), d, t)
 
 
-def make_edges(cut: CutMesh, faces: Faces, lattice: Lattice, vertex_images: np.ndarray, snap: float) -> Edges:
+def point_images(cut: CutMesh, lattice: Lattice, diagonal: float) -> tuple[np.ndarray, np.ndarray]:
+    """The image of every point of the cut, where its B-rep vertex goes: (n, 3)
+    float, and (n,) bool where it is a compromise.
+
+    The lattice at the point, but where the pieces on a point lie in knot boxes
+    whose polynomials differ there by more than rounding (a point counted as on a
+    C^0 knot plane a hair off it: they differ by its distance times the gradient's
+    jump), the middle of the box of their values, so that every face on it passes
+    within half their spread (docs/design.md, "Tolerances")."""
+    images = lattice.evaluate(cut.vertices)
+    corner_piece = pg.polygon_of_corner(cut.offsets)
+    pts = cut.vertices[cut.indices]
+    per_corner = lattice.evaluate(pts, bspline.spans_where_free(lattice, pts, cut.box[corner_piece]))
+    lo, hi = np.full_like(images, np.inf), np.full_like(images, -np.inf)
+    np.minimum.at(lo, cut.indices, per_corner)
+    np.maximum.at(hi, cut.indices, per_corner)
+    split = np.all(np.isfinite(lo), axis=1) & (np.linalg.norm(hi - lo, axis=1) > tol.IMAGE_SPREAD_REL * diagonal)
+    images[split] = 0.5 * (lo[split] + hi[split])
+    return images, split
+
+
+def make_edges(
+    cut: CutMesh, faces: Faces, lattice: Lattice, vertex_images: np.ndarray, snap: float, split: np.ndarray
+) -> Edges:
     """One curve per undirected boundary segment of a mesh component. Each curve
     uses the knot box of the first face listed on it on the axes that cut that face,
-    and the box holding the segment's midpoint on the others."""
+    and the box holding the segment's midpoint on the others; at a point whose image
+    is a compromise (``split``, :func:`point_images`) the curve is the mean of the
+    two faces' (their polynomials differ there)."""
     bnd, groups = faces.boundary, faces.groups
     lo = np.minimum(bnd[:, 0], bnd[:, 1])
     hi = np.maximum(bnd[:, 0], bnd[:, 1])
@@ -79,7 +105,10 @@ def make_edges(cut: CutMesh, faces: Faces, lattice: Lattice, vertex_images: np.n
     ends = ukey[:, 1:]
     a, b = cut.vertices[ends[:, 0]], cut.vertices[ends[:, 1]]
     fixed = groups.box[bnd[first, 2]]
-    box = bspline.spans_where_free(lattice, 0.5 * (a + b), fixed)
+    last = np.empty(len(ukey), dtype=np.int64)
+    last[inv] = np.arange(len(inv))  # the other face's segment on each edge
+    other = groups.box[bnd[last, 2]]
+    mean = (split[ends[:, 0]] | split[ends[:, 1]]) & np.any(other != fixed, axis=1)
     degree = ((a != b) * np.asarray(lattice.degree)).sum(axis=1)
     knots = bspline.segment_knots(a, b - a, degree, lattice, fixed < 0, snap)
     extra = knots.extra()
@@ -87,11 +116,14 @@ def make_edges(cut: CutMesh, faces: Faces, lattice: Lattice, vertex_images: np.n
     for d, x in np.unique(np.stack([degree, extra], axis=1), axis=0).tolist():
         sel = np.nonzero((degree == d) & (extra == x))[0]
         ia, ib = vertex_images[ends[sel, 0]], vertex_images[ends[sel, 1]]
-        if x == 0:
-            poles.put(sel, interpolation.interpolate_segments(lattice, a[sel], b[sel], box[sel], d, ia, ib))
-        else:
-            kv = np.stack([knots.full(i, d) for i in sel.tolist()])
-            poles.put(sel, bspline.interpolate_spline_segments(lattice, a[sel], b[sel], fixed[sel], d, kv, ia, ib))
+        kv = None if x == 0 else np.stack([knots.full(i, d) for i in sel.tolist()])
+        p = _segment_poles(lattice, a[sel], b[sel], fixed[sel], d, kv, ia, ib)
+        m = np.nonzero(mean[sel])[0]
+        if len(m):
+            rows = sel[m]
+            km = None if kv is None else kv[m]
+            p[m] = 0.5 * (p[m] + _segment_poles(lattice, a[rows], b[rows], other[rows], d, km, ia[m], ib[m]))
+        poles.put(sel, p)
     order = faces.loop_order
     return Edges(
         ends=ends,
@@ -102,3 +134,13 @@ def make_edges(cut: CutMesh, faces: Faces, lattice: Lattice, vertex_images: np.n
         loop_edge=inv[order],
         loop_forward=bnd[order, 0] == lo[order],
     )
+
+
+def _segment_poles(lattice, a, b, fixed, degree, knots, ia, ib) -> np.ndarray:
+    """Poles (e, n, 3) of the images of segments a -> b (e, 3) with end images ia, ib:
+    Bézier curves (``knots`` None) in the box ``fixed`` gives (the midpoint's on its
+    -1 axes), else B-spline curves of knot vectors ``knots`` (e, k)."""
+    if knots is None:
+        box = bspline.spans_where_free(lattice, 0.5 * (a + b), fixed)
+        return interpolation.interpolate_segments(lattice, a, b, box, degree, ia, ib)
+    return bspline.interpolate_spline_segments(lattice, a, b, fixed, degree, knots, ia, ib)

@@ -31,6 +31,10 @@ KINK_ERROR = 0.5 * OCC_CONFUSION
 #: narrower (docs/design.md, "Tolerances", where the value is measured).
 WELD_FLOOR_FACTOR = 1.5
 
+#: Where the knot boxes of the pieces on a point give images farther apart than this
+#: (relative), the point's B-rep vertex goes between them (``edges.point_images``).
+IMAGE_SPREAD_REL = 1e-12
+
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14
 

@@ -61,3 +61,31 @@ def test_identity_lattice_leaves_the_mesh_in_place(cube_mesh):
     assert np.abs(r.vertex_images - r.cut.vertices).max() < 1e-14
     smp = sampling.sample_mesh(r, 500)
     assert np.abs(smp.images - smp.points).max() < 1e-14
+
+
+def test_a_point_counted_on_a_c0_plane_goes_between_the_two_sides():
+    """A vertex 1e-7 off a C^0 knot plane (x = 0.5 of a degree-1 axis whose gradient
+    jumps by 2 there), inside the plane's band, so counted as on it: the two knot
+    boxes' polynomials differ there by d x 2. Its B-rep vertex goes halfway, so that
+    the faces of both sides pass within d x 1 of it (Open CASCADE's reader
+    re-projects a face from about its confusion), and the edges on both sides of the
+    plane are the mean of the two faces' curves."""
+    from ffd2step import tolerances as tol
+    from ffd2step.cutting import plane_bands
+    from ffd2step.lattice import Lattice, identity_lattice
+
+    lat = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (1, 2, 2), (3, 4, 4))
+    cp = np.array(lat.control_points)
+    cp[2, :, :, 1] += 1.0  # y rises by 1 over the second half of x: dF/dx jumps by 2 at x = 0.5
+    bent = Lattice(lat.degree, lat.knots, cp)
+    d = 1e-7
+    assert d < plane_bands(bent, 1e-6)[0][1]
+    v = np.array([[0.5 - d, 0.3, 0.2], [0.9, 0.2, 0.2], [0.9, 0.6, 0.2], [0.1, 0.5, 0.2], [0.1, 0.1, 0.2]])
+    mesh = load(v, [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]])
+    r = core.deform(mesh, bent, patches="box")
+    left = bent.evaluate(v[:1], bent.find_spans(np.array([[0.25, 0.3, 0.2]])))[0]
+    right = bent.evaluate(v[:1], bent.find_spans(np.array([[0.75, 0.3, 0.2]])))[0]
+    assert np.linalg.norm(right - left) == pytest.approx(2 * d, rel=1e-6)
+    i = int(np.nonzero(np.all(r.cut.vertices == v[0], axis=1))[0][0])
+    np.testing.assert_allclose(r.vertex_images[i], 0.5 * (left + right), rtol=0, atol=1e-15)
+    assert tol.IMAGE_SPREAD_REL * mesh.diagonal < d

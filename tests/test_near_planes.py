@@ -37,12 +37,12 @@ def test_near_knot_planes_always_a_valid_closed_exact_solid(tmp_path_factory, ca
 @pytest.mark.xfail(
     strict=True,
     raises=ffd2step.VerificationError,
-    reason="known limit (docs/design.md, Tolerances): on degree-1 axes, vertices 1e-8 to 1e-7 of the diagonal "
-    "off knot planes put faces off by more than Open CASCADE's confusion; verification refuses the file",
+    reason="known limit (docs/design.md, Tolerances): at C^0 knot planes, points 1e-8 to 1e-7 off them or apart "
+    "put faces off their edges by about Open CASCADE's confusion; verification refuses the file",
 )
-def test_degree_one_a_micron_off_a_plane_is_refused_not_passed(tmp_path_factory):
-    hull, lattice = hull_near_planes(34, 7)
-    assert lattice.degree == (1, 1, 1)
+def test_a_known_limit_case_is_refused_not_passed(tmp_path_factory):
+    hull, lattice = hull_near_planes(20, 7)
+    assert min(lattice.degree) == 1
     convert_and_check(tmp_path_factory, hull, lattice, "box")
 
 
@@ -81,6 +81,7 @@ def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
         (29, 6, 1, "box"),  # two cut points 9e-8 apart welded into one of them: a corner off its plane
         (20, 6, 2, "box"),  # the same at 4e-7, welded (then up to 10 confusions): a corner 2e-7 off its plane
         (17, 7, 1, "box"),  # two input vertices 1.3e-7 apart: an edge Open CASCADE collapses
+        (34, 7, 1, "box"),  # a vertex 1.1e-7 off a C^0 plane counted as on it: faces 1e-7 off the vertex
     ],
 )
 def test_near_plane_regressions(tmp_path_factory, seed, exponent, min_degree, patches):
@@ -92,7 +93,9 @@ def test_near_plane_regressions(tmp_path_factory, seed, exponent, min_degree, pa
     points up to 10 confusions apart into one of them, moving the corners of the
     polygons the others were on off their planes (it now joins only what the reader
     would collapse, into their centroid); (17) the input itself had an edge shorter
-    than the reader keeps (cleaning now joins its ends)."""
+    than the reader keeps (cleaning now joins its ends); (34) the B-rep vertex of a
+    point counted as on a C^0 plane was the lattice there, 1e-7 off the faces of the
+    other side (it now goes halfway, ``edges.point_images``)."""
     convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent, min_degree), patches)
 
 

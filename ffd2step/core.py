@@ -154,7 +154,7 @@ def deform(
     faces = make_faces(pieces, regions, region_frames)
     t2 = time.perf_counter()
     surfaces = make_surfaces(lattice, faces.groups, region_mode, snap, identity=flat[faces.groups.region])
-    vertex_images, split = point_images(pieces, lattice, mesh.diagonal)
+    vertex_images, split = point_images(pieces, lattice, mesh.diagonal, snap)
     edges = make_edges(pieces, faces, lattice, vertex_images, snap, split)
     t3 = time.perf_counter()
     return CoreResult(

@@ -68,7 +68,7 @@ class Edges:
         return bspline.curve_eval(self.poles[e], self.knots.full(e, d), d, t)
 
 
-def point_images(cut: CutMesh, lattice: Lattice, diagonal: float) -> tuple[np.ndarray, np.ndarray]:
+def point_images(cut: CutMesh, lattice: Lattice, diagonal: float, snap: float) -> tuple[np.ndarray, np.ndarray]:
     """The image of every point of the cut, where its B-rep vertex goes: (n, 3)
     float, and (n,) bool where it is a compromise.
 
@@ -76,15 +76,27 @@ def point_images(cut: CutMesh, lattice: Lattice, diagonal: float) -> tuple[np.nd
     whose polynomials differ there by more than rounding (a point counted as on a
     C^0 knot plane a hair off it: they differ by its distance times the gradient's
     jump), the middle of the box of their values, so that every face on it passes
-    within half their spread (docs/design.md, "Tolerances")."""
+    within half their spread (docs/design.md, "Tolerances"). Only points within a
+    plane band (``snap``, local) of a knot plane but not on it can be such."""
     images = lattice.evaluate(cut.vertices)
-    corner_piece = pg.polygon_of_corner(cut.offsets)
-    pts = cut.vertices[cut.indices]
-    per_corner = lattice.evaluate(pts, bspline.spans_where_free(lattice, pts, cut.box[corner_piece]))
+    near = np.zeros(len(images), dtype=bool)
+    for a in range(3):
+        b, x = lattice.breakpoints(a), cut.vertices[:, a]
+        i = np.clip(np.searchsorted(b, x), 1, len(b) - 1)
+        off = np.minimum(np.abs(x - b[i - 1]), np.abs(b[i] - x))
+        near |= (off > 0) & (off <= tol.PLANE_BAND_FACTOR * snap)
+    corners = np.nonzero(near[cut.indices])[0]
+    split = np.zeros(len(images), dtype=bool)
+    if len(corners) == 0:
+        return images, split
+    vid = cut.indices[corners]
+    pts = cut.vertices[vid]
+    fixed = cut.box[pg.polygon_of_corner(cut.offsets)[corners]]
+    per_corner = lattice.evaluate(pts, bspline.spans_where_free(lattice, pts, fixed))
     lo, hi = np.full_like(images, np.inf), np.full_like(images, -np.inf)
-    np.minimum.at(lo, cut.indices, per_corner)
-    np.maximum.at(hi, cut.indices, per_corner)
-    split = np.all(np.isfinite(lo), axis=1) & (np.linalg.norm(hi - lo, axis=1) > tol.IMAGE_SPREAD_REL * diagonal)
+    np.minimum.at(lo, vid, per_corner)
+    np.maximum.at(hi, vid, per_corner)
+    split[vid] = np.linalg.norm(hi[vid] - lo[vid], axis=1) > tol.IMAGE_SPREAD_REL * diagonal
     images[split] = 0.5 * (lo[split] + hi[split])
     return images, split
 

@@ -55,7 +55,8 @@ class CoreResult:
     """All the core computes, stage by stage.
 
     polygon_region : (p,) int, the planar region of each input polygon (None for a baseline)
-    vertex_images : (n, 3) float, the lattice at every vertex of ``cut``
+    vertex_images : (n, 3) float, where the B-rep vertex of every point of ``cut`` goes:
+        the lattice there, or between its faces' values (:func:`.edges.point_images`)
     method : "exact", or a baseline of :mod:`.baselines` ("vertex", "uniform")
     """
 

@@ -72,12 +72,14 @@ def point_images(cut: CutMesh, lattice: Lattice, diagonal: float, snap: float) -
     """The image of every point of the cut, where its B-rep vertex goes: (n, 3)
     float, and (n,) bool where it is a compromise.
 
-    The lattice at the point, but where the pieces on a point lie in knot boxes
-    whose polynomials differ there by more than rounding (a point counted as on a
-    C^0 knot plane a hair off it: they differ by its distance times the gradient's
-    jump), the middle of the box of their values, so that every face on it passes
-    within half their spread (docs/design.md, "Tolerances"). Only points within a
-    plane band (``snap``, local) of a knot plane but not on it can be such."""
+    The lattice at the point; but a point within a plane band (``snap``, local) of
+    a knot plane and not on it is counted as on the plane, and the pieces on it use
+    their knot boxes' polynomials there, which need not be its own box's: its image
+    is the middle of the box of their values, so that every face on it passes
+    within half their spread (at a C^0 plane, its distance times the gradient's
+    jump; docs/design.md, "Tolerances"), and a compromise (``split``) where they
+    differ by more than rounding. On axes that did not cut a piece (region mode)
+    its box there is the point's own, which is not always its surface's."""
     images = lattice.evaluate(cut.vertices)
     near = np.zeros(len(images), dtype=bool)
     for a in range(3):
@@ -96,8 +98,9 @@ def point_images(cut: CutMesh, lattice: Lattice, diagonal: float, snap: float) -
     lo, hi = np.full_like(images, np.inf), np.full_like(images, -np.inf)
     np.minimum.at(lo, vid, per_corner)
     np.maximum.at(hi, vid, per_corner)
+    vid = np.unique(vid)
     split[vid] = np.linalg.norm(hi[vid] - lo[vid], axis=1) > tol.IMAGE_SPREAD_REL * diagonal
-    images[split] = 0.5 * (lo[split] + hi[split])
+    images[vid] = 0.5 * (lo[vid] + hi[vid])
     return images, split
 
 
@@ -117,8 +120,8 @@ def make_edges(
     ends = ukey[:, 1:]
     a, b = cut.vertices[ends[:, 0]], cut.vertices[ends[:, 1]]
     fixed = groups.box[bnd[first, 2]]
-    last = np.empty(len(ukey), dtype=np.int64)
-    last[inv] = np.arange(len(inv))  # the other face's segment on each edge
+    last = np.zeros(len(ukey), dtype=np.int64)
+    np.maximum.at(last, inv, np.arange(len(inv)))  # the other face's segment on each edge
     other = groups.box[bnd[last, 2]]
     mean = (split[ends[:, 0]] | split[ends[:, 1]]) & np.any(other != fixed, axis=1)
     degree = ((a != b) * np.asarray(lattice.degree)).sum(axis=1)

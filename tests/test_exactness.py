@@ -69,7 +69,8 @@ def test_a_point_counted_on_a_c0_plane_goes_between_the_two_sides():
     boxes' polynomials differ there by d x 2. Its B-rep vertex goes halfway, so that
     the faces of both sides pass within d x 1 of it (Open CASCADE's reader
     re-projects a face from about its confusion), and the edges on both sides of the
-    plane are the mean of the two faces' curves."""
+    plane are the mean of the two faces' curves. Where the faces on it are all on
+    one side, its vertex is theirs."""
     from ffd2step import tolerances as tol
     from ffd2step.cutting import plane_bands
     from ffd2step.lattice import Lattice, identity_lattice
@@ -89,3 +90,13 @@ def test_a_point_counted_on_a_c0_plane_goes_between_the_two_sides():
     i = int(np.nonzero(np.all(r.cut.vertices == v[0], axis=1))[0][0])
     np.testing.assert_allclose(r.vertex_images[i], 0.5 * (left + right), rtol=0, atol=1e-15)
     assert tol.IMAGE_SPREAD_REL * mesh.diagonal < d
+    # the same point 1e-7 right of the plane with every face on it left of it: its
+    # vertex is the faces' value (the left box's), not the lattice's at the point
+    w = v.copy()
+    w[0, 0] = 0.5 + d
+    w[1:3, 0] = 0.2
+    r = core.deform(load(w, [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]]), bent, patches="box")
+    i = int(np.nonzero(np.all(r.cut.vertices == w[0], axis=1))[0][0])
+    faces_value = bent.evaluate(w[:1], bent.find_spans(np.array([[0.25, 0.3, 0.2]])))[0]
+    np.testing.assert_allclose(r.vertex_images[i], faces_value, rtol=0, atol=1e-15)
+    assert np.linalg.norm(bent.evaluate(w[:1])[0] - faces_value) == pytest.approx(2 * d, rel=1e-6)

@@ -155,13 +155,8 @@ def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray
     verts, indices, joined = pg.join_short_edges(verts, indices, offsets, distance, fixed=inputs, metric=axes)
     if not joined:
         return verts, indices, offsets, np.arange(len(offsets) - 1)
-    keep = indices != indices[pg.next_corner(offsets)]
-    poly = pg.polygon_of_corner(offsets)
-    indices = indices[keep]
-    offsets = pg.offsets_from_sizes(np.bincount(poly[keep], minlength=len(offsets) - 1))
-    kept = np.nonzero(pg.sizes(offsets) >= 3)[0]
-    indices, offsets = pg.select(indices, offsets, pg.sizes(offsets) >= 3)
-    return verts, indices, offsets, kept
+    indices, offsets, kept = pg.drop_repeated_corners(indices, offsets)
+    return verts, indices, offsets, np.nonzero(kept)[0]
 
 
 def gradient_jumps(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -17,7 +17,7 @@ from . import bspline, interpolation
 from . import polygons as pg
 from . import tolerances as tol
 from .bspline import Knots
-from .cutting import CutMesh
+from .cutting import CutMesh, vertex_levels
 from .faces import Faces
 from .interpolation import PoleSets
 from .lattice import Lattice
@@ -84,9 +84,9 @@ def point_images(cut: CutMesh, lattice: Lattice, diagonal: float, snap: float) -
     near = np.zeros(len(images), dtype=bool)
     for a in range(3):
         b, x = lattice.breakpoints(a), cut.vertices[:, a]
-        i = np.clip(np.searchsorted(b, x), 1, len(b) - 1)
-        off = np.minimum(np.abs(x - b[i - 1]), np.abs(b[i] - x))
-        near |= (off > 0) & (off <= tol.PLANE_BAND_FACTOR * snap)
+        level = vertex_levels(x, b, tol.PLANE_BAND_FACTOR * snap)
+        on = level % 2 == 0
+        near |= on & (x != b[np.where(on, level // 2, 0)])
     corners = np.nonzero(near[cut.indices])[0]
     split = np.zeros(len(images), dtype=bool)
     if len(corners) == 0:

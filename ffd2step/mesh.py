@@ -240,13 +240,8 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
     report.merged_vertices += joined
 
     # Drop repeated consecutive corners, then polygons with fewer than 3 corners.
-    keep_corner = indices != indices[pg.next_corner(offsets)]
-    poly = pg.polygon_of_corner(offsets)
-    indices = indices[keep_corner]
-    offsets = pg.offsets_from_sizes(np.bincount(poly[keep_corner], minlength=len(offsets) - 1))
-    ok = pg.sizes(offsets) >= 3
+    indices, offsets, ok = pg.drop_repeated_corners(indices, offsets)
     report.dropped_degenerate += int((~ok).sum())
-    indices, offsets = pg.select(indices, offsets, ok)
     source = source[ok]
 
     indices, offsets, report.split_polygons, order = _split_unfit(vertices, indices, offsets, diag)

@@ -184,6 +184,17 @@ def join_short_edges(
     return vertices, indices, joined
 
 
+def drop_repeated_corners(indices: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Drop corners equal to the next one (after a join), then the polygons left
+    with fewer than three. Returns (indices, offsets, kept (p,) bool per polygon)."""
+    keep = indices != indices[next_corner(offsets)]
+    poly = polygon_of_corner(offsets)
+    offsets = offsets_from_sizes(np.bincount(poly[keep], minlength=len(offsets) - 1))
+    kept = sizes(offsets) >= 3
+    indices, offsets = select(indices[keep], offsets, kept)
+    return indices, offsets, kept
+
+
 #: Passes of :func:`join_short_edges`: each joins the clusters the last one's
 #: centroids brought too close; a few suffice (a bound, so no input loops).
 _JOIN_PASSES = 8

@@ -26,6 +26,12 @@ def local_snap(mesh: PolygonMesh, lattice: Lattice) -> float:
     return tol.snap_distance(mesh.diagonal) / lattice.frame.min_scale
 
 
+def thin_side(lattice: Lattice) -> float:
+    """The shortest side of a face's parameter rectangle (``THIN_RECTANGLE_FACTOR``
+    confusions in the world), in the lattice's local coordinates."""
+    return tol.THIN_RECTANGLE_FACTOR * tol.OCC_CONFUSION / lattice.frame.min_scale
+
+
 def clamp_to_box(mesh: PolygonMesh, lattice: Lattice) -> np.ndarray:
     """(n, 3) float: the mesh's vertices in the lattice's local coordinates, the used
     ones clamped onto the lattice's box where they stick out by at most

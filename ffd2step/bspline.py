@@ -79,7 +79,7 @@ def crossings(lo: np.ndarray, hi: np.ndarray, breaks: np.ndarray) -> tuple[np.nd
     last = np.searchsorted(breaks, hi, side="left")
     count = np.maximum(last - first, 0)
     item = np.repeat(np.arange(len(lo)), count)
-    rank = np.arange(len(item)) - np.repeat(pg.offsets_from_sizes(count)[:-1], count)
+    rank = pg.rank_in_runs(count)
     return item, breaks[first[item] + rank]
 
 

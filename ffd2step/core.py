@@ -30,7 +30,7 @@ from enum import StrEnum
 import numpy as np
 
 from . import polygons as pg
-from .box import clamp_to_box, local_snap
+from .box import clamp_to_box, local_snap, thin_side
 from .cutting import CutMesh, cut
 from .edges import Edges, make_edges, point_images
 from .faces import Faces, make_faces
@@ -152,10 +152,10 @@ def deform(
     axes = ((region_frames.a != 0) & ~flat[:, None])[regions.region] if region_mode else None
     pieces = cut(vertices, mesh.indices, mesh.offsets, lattice, snap, axes)
     t1 = time.perf_counter()
-    faces = make_faces(pieces, regions, region_frames)
+    faces = make_faces(pieces, regions, region_frames, thin_side(lattice), lattice.box)
     t2 = time.perf_counter()
     surfaces = make_surfaces(lattice, faces.groups, region_mode, snap, identity=flat[faces.groups.region])
-    vertex_images, split = point_images(pieces, lattice, mesh.diagonal, snap)
+    vertex_images, split = point_images(pieces, faces, surfaces, lattice, mesh.diagonal, snap)
     edges = make_edges(pieces, faces, lattice, vertex_images, snap, split)
     t3 = time.perf_counter()
     return CoreResult(

@@ -26,12 +26,16 @@ Per polygon, ``axes`` may exempt an axis from cutting (region mode, docs/design.
 a planar region is cut only by the planes that cross its surface obliquely). An edge is still split
 where it crosses a plane of an axis that cuts either polygon on it, so both keep
 the same boundary points; an exempt polygon just gains collinear corners there.
+An exempt axis still cuts a piece where one of its planes crosses it along a chord
+shorter than the weld's floor (:func:`_short_chords`): uncut, that plane would
+split the piece's B-rep edges at two points closer than Open CASCADE holds apart.
 
 No piece has an edge shorter than Open CASCADE's reader keeps: points within a
 plane's band count as on it, so every new edge is longer than the band along the
 cut axis, and the weld joins the ends of the shorter ones a polygon thinner than
-that still makes (:func:`weld_short_edges`). The cut checks as it runs that no
-directed edge is in two pieces.
+that still makes (:func:`weld_short_edges`: into the vertex whose edges they are
+all on where that is close, else into their centroid). The cut checks as it runs
+that no directed edge is in two pieces.
 """
 
 from __future__ import annotations
@@ -102,22 +106,32 @@ def cut(
     input_indices, input_offsets = indices, offsets
     npoly = len(offsets) - 1
     source = np.arange(npoly)
-    slabs = np.zeros((npoly, 3), dtype=np.int64)
+    slabs = np.full((npoly, 3), -1, dtype=np.int64)
     axes = np.ones((npoly, 3), dtype=bool) if axes is None else np.asarray(axes, dtype=bool)
     bands = plane_bands(lattice, snap)
-    for axis in range(3):
+    on_edge = np.full((len(verts), 2), -1)  # the ends of the edge each cut point was made on
+    # each axis cuts the polygons ``axes`` gives it; then, where an axis did not cut a
+    # piece, its planes still cut it where they cross it along a chord the weld joins
+    for axis, chords in [(a, False) for a in range(3)] + [(a, True) for a in range(3)]:
         breaks = lattice.breakpoints(axis)
-        verts, indices, offsets, piece_slab, parent = _cut_axis(
-            verts, indices, offsets, axis, breaks, bands[axis], axes[source, axis]
+        if not chords:
+            cuts = axes[source, axis]
+        else:
+            uncut = (slabs[:, axis] < 0) & axes[source].any(axis=1)
+            cuts = _short_chords(verts, indices, offsets, axis, breaks, bands[axis], uncut, lattice.frame.axes)
+            if not np.any(cuts):
+                continue
+        verts, indices, offsets, piece_slab, parent, ends = _cut_axis(
+            verts, indices, offsets, axis, breaks, bands[axis], cuts
         )
-        source = source[parent]
-        slabs = slabs[parent]
-        slabs[:, axis] = piece_slab
+        on_edge = np.concatenate([on_edge, ends])
+        source, slabs = source[parent], slabs[parent]
+        slabs[:, axis] = np.where(piece_slab >= 0, piece_slab, slabs[:, axis])
     if _directed_edges_unique(vertices, input_indices, input_offsets) and not _directed_edges_unique(
         verts, indices, offsets
     ):
         raise InternalError("the cut gave two pieces the same directed edge (the cut mesh is not conforming)")
-    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice.frame.axes, len(vertices))
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice, len(vertices), on_edge, snap)
     source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
@@ -128,6 +142,55 @@ def cut(
     )
 
 
+def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metric) -> np.ndarray:
+    """(p,) bool: the ``candidates`` (p,) bool that a knot plane of ``axis`` crosses
+    along a chord shorter than the weld's floor whose ends are both farther than the
+    B-rep's shortest edge split (``SNAP_ABS_FACTOR`` confusions) from every corner,
+    all in the world (``metric`` (3, 3): local to world lengths).
+
+    Uncut, such a plane is a knot line of the piece's surface and the piece's B-rep
+    edges are split where they cross it (region mode, :mod:`.occ_impl.brep`): at
+    the two ends of that chord, B-rep vertices closer than Open CASCADE holds apart
+    (found: a sliver 0.36 long, 6.5e-8 wide there). Near a corner the split points
+    are beside that corner's vertex, which the reader holds, and cutting there only
+    makes more points for the weld to join off their planes (found: a piece near a
+    vertex a hair off two C^0 planes turned over)."""
+    distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    near = tol.SNAP_ABS_FACTOR * tol.OCC_CONFUSION
+    level = vertex_levels(verts[:, axis], breaks, band)
+    poly = pg.polygon_of_corner(offsets)
+    lev = level[indices]
+    l0, l1 = np.minimum.reduceat(lev, offsets[:-1]), np.maximum.reduceat(lev, offsets[:-1])
+    inner = np.where(l0 % 2 == 1, l0 + 1, l0 + 2)  # the first plane level above l0
+    crossed = candidates & (inner < l1)
+    out = np.zeros(len(offsets) - 1, dtype=bool)
+    c = np.nonzero(crossed[poly])[0]
+    if len(c) == 0:
+        return out
+    a, b = indices[c], indices[pg.next_corner(offsets)[c]]
+    _, _, e_of, plane, points = _edge_crossings(verts, a, b, level, axis, breaks, np.ones(len(c), dtype=bool))
+    piece = poly[c[e_of]]
+    world = points @ metric
+    # each crossing's distance from the nearest corner of its piece
+    size = pg.sizes(offsets)[piece]
+    row = np.repeat(np.arange(len(piece)), size)
+    corner = np.repeat(offsets[piece], size) + pg.rank_in_runs(size)
+    gap = np.linalg.norm(world[row] - verts[indices[corner]] @ metric, axis=1)
+    clear = np.full(len(piece), np.inf)
+    np.minimum.at(clear, row, gap)
+    key, inv = np.unique(piece * len(breaks) + plane, return_inverse=True)
+    inv = inv.ravel()
+    lo, hi = np.full((len(key), 3), np.inf), np.full((len(key), 3), -np.inf)
+    np.minimum.at(lo, inv, world)
+    np.maximum.at(hi, inv, world)
+    far = np.full(len(key), np.inf)
+    np.minimum.at(far, inv, clear)
+    hits = np.bincount(inv, minlength=len(key))
+    short = (hits == 2) & (np.linalg.norm(hi - lo, axis=1) < distance) & (far > near)
+    out[key[short] // len(breaks)] = True
+    return out
+
+
 def _directed_edges_unique(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> bool:
     """Whether no directed edge is in two polygons (a conforming, consistently wound mesh)."""
     e = pg.directed_edges(indices, offsets).astype(np.int64)
@@ -135,9 +198,17 @@ def _directed_edges_unique(vertices: np.ndarray, indices: np.ndarray, offsets: n
     return len(np.unique(keys)) == len(keys)
 
 
-def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray, axes: np.ndarray, inputs: int):
+def weld_short_edges(
+    verts: np.ndarray,
+    indices: np.ndarray,
+    offsets: np.ndarray,
+    lattice: Lattice,
+    inputs: int,
+    on_edge: np.ndarray,
+    snap: float,
+):
     """Merge the two ends of every edge shorter than ``WELD_FLOOR_FACTOR`` confusions
-    in the world (the lattice frame's ``axes`` (3, 3) map local lengths to world).
+    in the world (the lattice frame's axes map local lengths to world).
 
     A safety net: with points near a plane counted as on it, cutting makes no edge
     shorter than the snap distance along its cut axis, but two cut points of one
@@ -146,17 +217,84 @@ def weld_short_edges(verts: np.ndarray, indices: np.ndarray, offsets: np.ndarray
     Open CASCADE's reader collapses an edge shorter than about its confusion. Each
     cluster of points so joined becomes one point
     (:func:`.polygons.join_short_edges`): its lowest-numbered input vertex if it has
-    one (points ``[0, inputs)`` are input vertices, which stay where they are), else
-    the centroid of its cut points, on the planes they all lie on; the centroid
-    halves how far a corner moves off the plane of a polygon it was on. Repeated
-    corners are dropped, and pieces left with fewer than three.
-    Returns (vertices, indices, offsets, kept (q,) int)."""
+    one (points ``[0, inputs)`` are input vertices, which stay where they are); else
+    the point whose edges they were all cut on (``on_edge`` (n, 2): the ends of each
+    cut point's edge, -1 for input vertices), if joining into it is no worse than
+    the centroid (:func:`_apex_of_clusters`); else the centroid of its cut points,
+    on the planes they all lie on. Repeated corners are dropped, and pieces left
+    with fewer than three. Returns (vertices, indices, offsets, kept (q,) int)."""
     distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    axes = lattice.frame.axes
+    verts = _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distance, snap)
     verts, indices, joined = pg.join_short_edges(verts, indices, offsets, distance, fixed=inputs, metric=axes)
     if not joined:
         return verts, indices, offsets, np.arange(len(offsets) - 1)
     indices, offsets, kept = pg.drop_repeated_corners(indices, offsets)
     return verts, indices, offsets, np.nonzero(kept)[0]
+
+
+def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distance, snap) -> np.ndarray:
+    """The vertices with each cluster of cut points (joined by edges shorter than
+    ``distance`` in the world) moved onto its apex, where one exists and is close
+    enough: a point (an end of the edge each was cut on) on every one of their edges.
+    The apex is a corner of every polygon the cluster's points are on, so joining
+    into it keeps each corner on its polygon's plane; the centroid does not, and
+    where a polygon is a sliver narrower than the move it turns its piece over. The
+    cost: the apex lies off the knot planes the cluster's points share, by d on an
+    axis, and the pieces beyond them take it as a corner, off their true image by
+    up to d times the gradient's jump there (half at the vertex, which goes between
+    its faces): allowed while that half is at most half of ``distance``, as far as
+    the centroid of two points can move a corner, and the apex is no farther from
+    any point of the cluster, along each axis, than ``PLANE_BAND_FACTOR`` snap
+    distances (local), as far as the cut counts a point off a plane as on it
+    (docs/design.md, "Tolerances")."""
+    edges = pg.directed_edges(indices, offsets)
+    d = (verts[edges[:, 1]] - verts[edges[:, 0]]) @ lattice.frame.axes
+    short = np.linalg.norm(d, axis=1) < distance
+    if not np.any(short):
+        return verts
+    label = pg.connected_components(len(verts), edges[short])
+    count = np.bincount(label)
+    member = np.nonzero(count[label] > 1)[0]
+    has_input = np.zeros(len(count), dtype=bool)
+    has_input[label[member[member < inputs]]] = True
+    member = member[~has_input[label[member]]]
+    if len(member) == 0:
+        return verts
+    # an apex candidate: an end of a member's edge that every member of its cluster has
+    cand = on_edge[member].ravel()
+    cl = np.repeat(label[member], 2)
+    key, hits = np.unique(np.stack([cl, cand], axis=1), axis=0, return_counts=True)
+    common = key[(hits == count[key[:, 0]]) & (key[:, 1] >= 0)]
+    if len(common) == 0:
+        return verts
+    # where a cluster has two (all on one edge), the nearer one
+    lo, hi = np.full((len(count), 3), np.inf), np.full((len(count), 3), -np.inf)
+    np.minimum.at(lo, label[member], verts[member])
+    np.maximum.at(hi, label[member], verts[member])
+    # how far the apex is from the farthest point of its cluster, along each axis
+    reach = np.maximum(np.abs(verts[common[:, 1]] - lo[common[:, 0]]), np.abs(hi[common[:, 0]] - verts[common[:, 1]]))
+    reach = reach.max(axis=1)
+    order = np.lexsort((reach, common[:, 0]))
+    common, reach = common[order], reach[order]
+    first = np.r_[True, common[1:, 0] != common[:-1, 0]]
+    cluster, apex, reach = common[first, 0], common[first, 1], reach[first]
+    # the kink error: the apex's distance off each plane the cluster shares, times its jump
+    jumps = gradient_jumps(lattice)
+    kink = np.zeros(len(cluster))
+    for a in range(3):
+        b = lattice.breakpoints(a)
+        shared = lo[cluster, a] == hi[cluster, a]
+        at = np.clip(np.searchsorted(b, lo[cluster, a]), 0, len(b) - 1)
+        plane = shared & (b[at] == lo[cluster, a])
+        kink += np.where(plane, np.abs(verts[apex, a] - lo[cluster, a]) * jumps[a][at], 0.0)
+    ok = (reach <= tol.PLANE_BAND_FACTOR * snap) & (0.5 * kink <= 0.5 * distance)
+    verts = verts.copy()
+    target = np.full(len(count), -1)
+    target[cluster[ok]] = apex[ok]
+    moved = member[target[label[member]] >= 0]
+    verts[moved] = verts[target[label[moved]]]
+    return verts
 
 
 def gradient_jumps(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -242,7 +380,8 @@ def _edge_crossings(verts, a, b, level, axis, breaks, split):
 
 def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     """One pass: returns (vertices, indices, offsets, slab of each piece (-1: not cut),
-    parent polygon). cuts : (p,) bool, the polygons this axis cuts."""
+    parent polygon, the ends (c, 2) of the edge each new point is on). cuts : (p,)
+    bool, the polygons this axis cuts."""
     # the band is wider than the snap distance, so that the points an edge fan has
     # where it crosses a plane (a ring around a vertex a hair off it) are not closer
     # to the vertex, nor to each other, than Open CASCADE holds apart; one threshold
@@ -296,14 +435,10 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     npieces = (o_last - o_first) // 2 + 1
 
     piece_poly = np.repeat(np.arange(npoly), npieces)
-    piece_o = o_first[piece_poly] + 2 * (
-        np.arange(len(piece_poly)) - np.repeat(pg.offsets_from_sizes(npieces)[:-1], npieces)
-    )
+    piece_o = o_first[piece_poly] + 2 * pg.rank_in_runs(npieces)
     psize = pg.sizes(new_offsets)[piece_poly]
     row_piece = np.repeat(np.arange(len(piece_poly)), psize)
-    row_corner = np.repeat(new_offsets[piece_poly], psize) + (
-        np.arange(int(psize.sum())) - np.repeat(pg.offsets_from_sizes(psize)[:-1], psize)
-    )
+    row_corner = np.repeat(new_offsets[piece_poly], psize) + pg.rank_in_runs(psize)
     lv = lev_c[row_corner]
     o_r = piece_o[row_piece]
     keep = (lv >= o_r - 1) & (lv <= o_r + 1)
@@ -328,4 +463,4 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     if not np.all(ok):
         piece_indices, piece_offsets = pg.select(piece_indices, piece_offsets, ok)
     slab = np.where(cuts[piece_poly[ok]], (piece_o[ok] - 1) // 2, -1)
-    return verts, piece_indices, piece_offsets, slab, piece_poly[ok]
+    return verts, piece_indices, piece_offsets, slab, piece_poly[ok], np.stack([a[e_of], b[e_of]], axis=1)

@@ -21,6 +21,7 @@ from .cutting import CutMesh, vertex_levels
 from .faces import Faces
 from .interpolation import PoleSets
 from .lattice import Lattice
+from .surfaces import Surfaces
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,36 +69,44 @@ class Edges:
         return bspline.curve_eval(self.poles[e], self.knots.full(e, d), d, t)
 
 
-def point_images(cut: CutMesh, lattice: Lattice, diagonal: float, snap: float) -> tuple[np.ndarray, np.ndarray]:
+def point_images(
+    cut: CutMesh, faces: Faces, surfaces: Surfaces, lattice: Lattice, diagonal: float, snap: float
+) -> tuple[np.ndarray, np.ndarray]:
     """The image of every point of the cut, where its B-rep vertex goes: (n, 3)
     float, and (n,) bool where it is a compromise.
 
-    The lattice at the point; but a point within a plane band (``snap``, local) of
-    a knot plane and not on it is counted as on the plane, and the pieces on it use
-    their knot boxes' polynomials there, which need not be its own box's: its image
-    is the middle of the box of their values, so that every face on it passes
-    within half their spread (at a C^0 plane, its distance times the gradient's
-    jump; docs/design.md, "Tolerances"), and a compromise (``split``) where they
-    differ by more than rounding. On axes that did not cut a piece (region mode)
-    its box there is the point's own, which is not always its surface's."""
+    The lattice at the point, except where its faces need not pass through that:
+    a point within a plane band (``snap``, local) of a knot plane and not on it
+    counts as on the plane, and the faces on either side take their own knot boxes'
+    polynomials there (at a C^0 plane they differ by its distance times the
+    gradient's jump); a point the weld moved (:func:`.cutting.weld_short_edges`)
+    lies off the plane of a polygon it is a corner of, and that polygon's face
+    passes where the point's projection goes. There the vertex is the middle of the
+    box of the values its faces' surfaces take at its (u, v) in each, so that every
+    face passes within half their spread (docs/design.md, "Tolerances"), and a
+    compromise (``split``) where they differ by more than rounding.
+    ``diagonal`` : the mesh's, in the world; ``snap`` : local."""
     images = lattice.evaluate(cut.vertices)
-    near = np.zeros(len(images), dtype=bool)
+    split = np.zeros(len(images), dtype=bool)
+    suspect = np.zeros(len(images), dtype=bool)
     for a in range(3):
         b, x = lattice.breakpoints(a), cut.vertices[:, a]
         level = vertex_levels(x, b, tol.PLANE_BAND_FACTOR * snap)
         on = level % 2 == 0
-        near |= on & (x != b[np.where(on, level // 2, 0)])
-    corners = np.nonzero(near[cut.indices])[0]
-    split = np.zeros(len(images), dtype=bool)
-    if len(corners) == 0:
+        suspect |= on & (x != b[np.where(on, level // 2, 0)])
+    loop = faces.boundary[faces.loop_order]  # per loop corner: (point, next point, group)
+    point, group = loop[:, 0], loop[:, 2]
+    groups = faces.groups
+    off = np.einsum("ij,ij->i", cut.vertices[point] - groups.origin[group], groups.normal[group])
+    suspect[point[np.abs(off) > tol.IMAGE_SPREAD_REL * diagonal / lattice.frame.min_scale]] = True
+    rows = np.nonzero(suspect[point])[0]
+    if len(rows) == 0:
         return images, split
-    vid = cut.indices[corners]
-    pts = cut.vertices[vid]
-    fixed = cut.box[pg.polygon_of_corner(cut.offsets)[corners]]
-    per_corner = lattice.evaluate(pts, bspline.spans_where_free(lattice, pts, fixed))
+    values = surfaces.evaluate_at(group[rows], faces.loop_uv[rows])
+    vid = point[rows]
     lo, hi = np.full_like(images, np.inf), np.full_like(images, -np.inf)
-    np.minimum.at(lo, vid, per_corner)
-    np.maximum.at(hi, vid, per_corner)
+    np.minimum.at(lo, vid, values)
+    np.maximum.at(hi, vid, values)
     vid = np.unique(vid)
     split[vid] = np.linalg.norm(hi[vid] - lo[vid], axis=1) > tol.IMAGE_SPREAD_REL * diagonal
     images[vid] = 0.5 * (lo[vid] + hi[vid])

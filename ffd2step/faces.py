@@ -116,9 +116,13 @@ class Faces:
         return len(self.face_group)
 
 
-def make_faces(cut: CutMesh, regions: Regions, frames: Frames) -> Faces:
+def make_faces(
+    cut: CutMesh, regions: Regions, frames: Frames, min_side: float = 0.0, bounds: np.ndarray | None = None
+) -> Faces:
     """Group the cut pieces, fix each group's parameter rectangle, chain the loops
-    and assign them to faces. ``frames`` : one per region."""
+    and assign them to faces. ``frames`` : one per region; ``min_side`` : the
+    shortest side a rectangle may have in space, ``bounds`` (2, 3) : the box it may
+    not grow out of (:func:`widen_thin_rectangles`; unbounded by default)."""
     sub_group, group_region, group_box = grouping.group_sub_polygons(regions.region[cut.source], cut.box)
     origin = regions.point[group_region]
     to_param = frames.to_param[group_region]
@@ -138,6 +142,8 @@ def make_faces(cut: CutMesh, regions: Regions, frames: Frames) -> Faces:
     np.maximum.at(rect[:, 3], g, st_from[:, 1])
     if np.any(rect[:, 1] <= rect[:, 0]) or np.any(rect[:, 3] <= rect[:, 2]):
         raise InternalError("a coplanar group has an empty parameter rectangle")
+    bounds = np.array([[-np.inf] * 3, [np.inf] * 3]) if bounds is None else bounds
+    rect = widen_thin_rectangles(rect, origin, frames.a[group_region], frames.b[group_region], min_side, bounds)
     groups = Groups(
         box=group_box,
         region=group_region,
@@ -172,6 +178,47 @@ def make_faces(cut: CutMesh, regions: Regions, frames: Frames) -> Faces:
         loop_uv=loop_uv,
         face_group=loop_group[outer],
     )
+
+
+def widen_thin_rectangles(
+    rect: np.ndarray, origin: np.ndarray, a: np.ndarray, b: np.ndarray, min_side: float, bounds: np.ndarray
+) -> np.ndarray:
+    """Parameter rectangles widened where a side is shorter than ``min_side`` in
+    space: the same surface over a larger domain, its face unchanged. Open CASCADE's
+    STEP reader takes a surface whose opposite boundaries lie within its precision
+    of each other as closed and makes it periodic, which moves it by up to that much
+    (a sliver 1.7e-7 wide, its face's area changed by a quarter; docs/design.md,
+    "Open CASCADE facts"). A rectangle grows about its centre, but not out of the
+    lattice's box (a B-spline surface's knots end there): where one side has no
+    room the other takes the rest.
+
+    rect : (g, 4) float (σmin, σmax, τmin, τmax) of points ``origin + σ a + τ b``;
+    origin, a, b : (g, 3) float, local; bounds : (2, 3) float, the lattice's box
+    """
+    rect = rect.copy()
+    for lo, along, across in ((0, a, b), (2, b, a)):
+        need = min_side / np.linalg.norm(along, axis=1) - (rect[:, lo + 1] - rect[:, lo])
+        short = np.nonzero(need > 0)[0]
+        if len(short) == 0:
+            continue
+        t = rect[short][:, [2, 3] if lo == 0 else [0, 1]]  # the other coordinate's ends
+        base = origin[short, None, :] + t[:, :, None] * across[short, None, :]  # (s, 2, 3)
+        step = along[short, None, :]
+        room = []
+        for end, sign in ((lo, -1.0), (lo + 1, 1.0)):
+            ends = base + rect[short, end, None, None] * step  # the side's two corners
+            move = sign * step  # where a unit of widening takes them
+            with np.errstate(divide="ignore", invalid="ignore"):
+                limit = np.where(
+                    move > 0, (bounds[1] - ends) / move, np.where(move < 0, (bounds[0] - ends) / move, np.inf)
+                )
+            room.append(np.maximum(limit.min(axis=(1, 2)), 0.0))
+        below = np.minimum(0.5 * need[short], room[0])
+        above = np.minimum(need[short] - below, room[1])
+        below = np.minimum(need[short] - above, room[0])
+        rect[short, lo] -= below
+        rect[short, lo + 1] += above
+    return rect
 
 
 def face_of_pieces(cut: CutMesh, groups: Groups, sub_group: np.ndarray, loops: Loops, loop_uv) -> np.ndarray:

@@ -35,7 +35,7 @@ def candidate_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     n = c1 - c0 + 1
     cells = np.prod(n, axis=1)
     box = np.repeat(np.arange(t), cells)
-    r = np.arange(len(box)) - np.repeat(pg.offsets_from_sizes(cells)[:-1], cells)
+    r = pg.rank_in_runs(cells)
     nb = n[box]
     cx = c0[box, 0] + r % nb[:, 0]
     cy = c0[box, 1] + (r // nb[:, 0]) % nb[:, 1]
@@ -48,7 +48,7 @@ def candidate_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     pos = np.arange(len(key)) - np.repeat(start, size)
     after = np.repeat(size, size) - pos - 1  # later members of the same cell
     a = np.repeat(np.arange(len(key)), after)
-    b = a + 1 + (np.arange(len(a)) - np.repeat(pg.offsets_from_sizes(after)[:-1], after))
+    b = a + 1 + pg.rank_in_runs(after)
     i, j = np.minimum(box[a], box[b]), np.maximum(box[a], box[b])
     pair = np.unique(i * np.int64(t) + j)
     i, j = pair // t, pair % t

@@ -40,6 +40,13 @@ def offsets_from_sizes(counts: np.ndarray) -> np.ndarray:
     return out
 
 
+def rank_in_runs(counts: np.ndarray) -> np.ndarray:
+    """(sum(counts),) int: 0, 1, ..., counts[i] - 1 for each i in turn (each item's
+    place in its run, for rows made with ``np.repeat(..., counts)``)."""
+    counts = np.asarray(counts, dtype=np.int64)
+    return np.arange(int(counts.sum())) - np.repeat(offsets_from_sizes(counts)[:-1], counts)
+
+
 def from_triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(p, 3) int triangles -> (indices, offsets)."""
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -62,7 +69,7 @@ def fan_triangles(indices: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray,
     Returns (triangles (t, 3) int vertex ids, polygon (t,) int: the polygon of each)."""
     size = sizes(offsets)
     first = np.repeat(offsets[:-1], size - 2)
-    k = np.arange(len(first)) - np.repeat(offsets_from_sizes(size - 2)[:-1], size - 2)
+    k = rank_in_runs(size - 2)
     tri = np.stack([indices[first], indices[first + k + 1], indices[first + k + 2]], axis=1)
     return tri, np.repeat(np.arange(len(size)), size - 2)
 

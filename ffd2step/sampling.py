@@ -58,24 +58,8 @@ def sample_mesh(result: CoreResult, count: int, seed: int = 0, per_polygon: int 
 
 
 def patch_deviation(result: CoreResult, samples: Samples) -> np.ndarray:
-    """(s,) float: |surface(u, v) - R(x)| for every sample, through the patches:
-    Bézier patches batched per bidegree, B-spline surfaces one by one."""
-    surfaces = result.surfaces
-    got = np.empty((len(samples.points), 3))
-    knotted = (surfaces.u_knots.extra() + surfaces.v_knots.extra())[samples.group] > 0
-    bez = np.nonzero(~knotted)[0]
-    for pos, poles in surfaces.poles.classes(samples.group[bez]):
-        rows = bez[pos]
-        bu = bernstein_basis(poles.shape[1] - 1, samples.uv[rows, 0])
-        bv = bernstein_basis(poles.shape[2] - 1, samples.uv[rows, 1])
-        got[rows] = np.einsum("sa,sb,sabx->sx", bu, bv, poles)
-    rest = np.nonzero(knotted)[0]
-    order = rest[np.argsort(samples.group[rest], kind="stable")]
-    gs = samples.group[order]
-    starts = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1], True]).tolist() if len(gs) else []
-    for lo, hi in zip(starts[:-1], starts[1:]):  # a loop per B-spline surface, none per sample
-        m = order[lo:hi]
-        got[m] = surfaces.evaluate(int(gs[lo]), samples.uv[m, 0], samples.uv[m, 1])
+    """(s,) float: |surface(u, v) - R(x)| for every sample, through the patches."""
+    got = result.surfaces.evaluate_at(samples.group, samples.uv)
     return np.linalg.norm(got - samples.images, axis=1)
 
 

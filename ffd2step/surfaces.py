@@ -15,7 +15,7 @@ import numpy as np
 from . import bspline, interpolation
 from .bspline import Knots
 from .faces import Groups
-from .interpolation import PoleSets
+from .interpolation import PoleSets, bernstein_basis
 from .lattice import Lattice
 
 
@@ -54,6 +54,27 @@ class Surfaces:
         """Surface ``g`` at parameters: u, v (s,) -> (s, 3)."""
         ku, kv = self.knot_vectors(g)
         return bspline.surface_eval(self.poles[g], ku, kv, tuple(self.bidegree[g]), u, v)
+
+    def evaluate_at(self, group: np.ndarray, uv: np.ndarray) -> np.ndarray:
+        """Each row's surface at its parameters: group (s,) int, uv (s, 2) -> (s, 3).
+        Bézier patches batched per bidegree, B-spline surfaces one by one (a loop
+        per surface, none per point)."""
+        got = np.empty((len(group), 3))
+        knotted = (self.u_knots.extra() + self.v_knots.extra())[group] > 0
+        bez = np.nonzero(~knotted)[0]
+        for pos, poles in self.poles.classes(group[bez]):
+            rows = bez[pos]
+            bu = bernstein_basis(poles.shape[1] - 1, uv[rows, 0])
+            bv = bernstein_basis(poles.shape[2] - 1, uv[rows, 1])
+            got[rows] = np.einsum("sa,sb,sabx->sx", bu, bv, poles)
+        rest = np.nonzero(knotted)[0]
+        order = rest[np.argsort(group[rest], kind="stable")]
+        gs = group[order]
+        starts = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1], True]).tolist() if len(gs) else []
+        for lo, hi in zip(starts[:-1], starts[1:]):
+            m = order[lo:hi]
+            got[m] = self.evaluate(int(gs[lo]), uv[m, 0], uv[m, 1])
+        return got
 
     def control_point_count(self) -> int:
         nu = self.bidegree[:, 0] + 1 + self.u_knots.extra()

@@ -31,8 +31,15 @@ KINK_ERROR = 0.5 * OCC_CONFUSION
 #: narrower (docs/design.md, "Tolerances", where the value is measured).
 WELD_FLOOR_FACTOR = 1.5
 
-#: Where the knot boxes of the pieces on a point give images farther apart than this
-#: (relative), the point's B-rep vertex goes between them (``edges.point_images``).
+#: A face's parameter rectangle is at least this many OCC_CONFUSION long along each
+#: side in the world (``faces.widen_thin_rectangles``): Open CASCADE's reader makes
+#: a surface thinner than its precision periodic (docs/design.md, "Open CASCADE
+#: facts"); the margin covers a lattice that shrinks the rectangle's image.
+THIN_RECTANGLE_FACTOR = 100.0
+
+#: Where the faces on a point take values farther apart than this there (relative),
+#: its B-rep vertex goes between them (``edges.point_images``); a point farther than
+#: this (relative, local) off the plane of one of its faces is looked at.
 IMAGE_SPREAD_REL = 1e-12
 
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.

@@ -48,13 +48,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--exponents", type=int, nargs="+", default=[6, 7, 8])
     ap.add_argument("--seeds", type=int, default=40)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--min-degree", type=int, default=1)
     args = ap.parse_args()
     runs, fails = collections.Counter(), collections.defaultdict(list)
     window, window_fails = collections.Counter(), collections.Counter()
     with tempfile.TemporaryDirectory() as tmp:
         for exp in args.exponents:
-            for seed in range(args.seeds):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
                 hull, lattice = hull_near_planes(seed, exp, args.min_degree)
                 cls = "degree-1 axis" if min(lattice.degree) == 1 else "degrees >= 2"
                 mesh = ffd2step.load(hull)

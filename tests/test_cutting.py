@@ -187,10 +187,11 @@ def test_a_cut_mesh_that_is_not_conforming_is_an_internal_error(monkeypatch, cub
     real = cutting._cut_axis
 
     def doubled(*args):
-        verts, indices, offsets, slab, parent = real(*args)
+        verts, indices, offsets, slab, parent, ends = real(*args)
         first = indices[offsets[0] : offsets[1]]
         offsets = np.append(offsets, offsets[-1] + len(first))
-        return verts, np.concatenate([indices, first]), offsets, np.append(slab, slab[0]), np.append(parent, parent[0])
+        indices = np.concatenate([indices, first])
+        return verts, indices, offsets, np.append(slab, slab[0]), np.append(parent, parent[0]), ends
 
     monkeypatch.setattr(cutting, "_cut_axis", doubled)
     with pytest.raises(InternalError, match="not conforming"):
@@ -204,14 +205,53 @@ def test_the_weld_joins_edges_by_their_world_length(scale):
     an input vertex stays."""
     from ffd2step import tolerances as tol
     from ffd2step.cutting import weld_short_edges
+    from ffd2step.frame import Frame
+    from ffd2step.lattice import Lattice
 
     floor = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 0.5, 0], [1, 0.5 + 0.9 * floor, 0], [0, 1, 0]]) / scale
     v = np.vstack([v, v[3] + [0, 1.2 * floor / scale, 0]])  # 1.2 floor from point 3: kept
     idx, off = pg.from_lists([[0, 1, 2, 3, 5, 4]])
-    axes = scale * np.eye(3)
-    verts, indices, offsets, kept = weld_short_edges(v, idx, off, axes, inputs=2)
+    lat0 = identity_lattice(np.array([[0.0, 0, 0], [2, 2, 2]]) / scale, (1, 1, 1), (2, 2, 2))
+    lat = Lattice(lat0.degree, lat0.knots, lat0.control_points, frame=Frame(origin=np.zeros(3), axes=scale * np.eye(3)))
+    on_edge = np.full((len(v), 2), -1)  # no cut point's edge known: no apex, the centroid
+    verts, indices, offsets, kept = weld_short_edges(v, idx, off, lat, 2, on_edge, 1e-6 / scale)
     assert indices.tolist() == [0, 1, 2, 5, 4] and kept.tolist() == [0]
     assert verts[2, 0] == v[2, 0] and verts[2, 1] == pytest.approx(0.5 * (v[2, 1] + v[3, 1]), rel=1e-15)
-    verts, indices, offsets, kept = weld_short_edges(v, idx, off, axes, inputs=3)  # point 2 an input vertex
+    verts, indices, offsets, kept = weld_short_edges(v, idx, off, lat, 3, on_edge, 1e-6 / scale)  # 2 an input
     assert indices.tolist() == [0, 1, 2, 5, 4] and np.array_equal(verts[2], v[2])
+
+
+def test_cut_points_around_a_vertex_join_into_it():
+    """A cone's apex 2e-7 off a C^0 plane (x = 0.5 of a degree-1 axis whose gradient
+    jumps by 0.5 there), outside the plane's band: its three edges cross the plane
+    1e-6 of their length from it, the crossings 1e-7 apart, and the weld joins them
+    into the apex, which is on every polygon's plane (their centroid is not: a hull's
+    polygon narrower than that move turned over, an internal error), since the
+    apex's kink error, 2e-7 x 0.5 / 2, is under half the weld's floor. The cone's
+    tip beyond the plane is gone; the pieces on the other side take the apex."""
+    from ffd2step.cutting import cut, plane_bands
+    from ffd2step.lattice import Lattice
+
+    lat = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (1, 2, 2), (3, 4, 4))
+    cp = np.array(lat.control_points)
+    cp[2, :, :, 1] += 0.25  # dF/dx jumps by 0.5 at x = 0.5
+    bent = Lattice(lat.degree, lat.knots, cp)
+    d = 2e-7
+    assert plane_bands(bent, 1e-6)[0][1] < d
+    apex = [0.5 + d, 0.5, 0.5]
+    base = [[0.3, 0.5 - 0.04, 0.5 - 0.03], [0.3, 0.5 + 0.05, 0.5 - 0.02], [0.3, 0.5, 0.5 + 0.05]]
+    v = np.array([apex, *base])
+    idx, off = pg.from_lists([[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]])
+    pieces = cut(v, idx, off, bent, 1e-6)
+    corners = pieces.vertices[pieces.indices]
+    source = pieces.source[pg.polygon_of_corner(pieces.offsets)]
+    normals = pg.newell_normals(v, idx, off)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    off_plane = np.abs(np.einsum("ij,ij->i", corners - v[idx[off[source]]], normals[source]))
+    assert off_plane.max() < 1e-16
+    on_apex = np.nonzero(np.all(corners == v[0], axis=1))[0]
+    boxes = pieces.box[pg.polygon_of_corner(pieces.offsets)[on_apex], 0]
+    assert set(boxes.tolist()) == {1}
+    near = np.linalg.norm(corners - v[0], axis=1)
+    assert not np.any((near > 0) & (near < 1e-6))  # no crossing left beside it

@@ -1,10 +1,10 @@
-"""Vertices, edges and faces on knot planes and a hair (1e-12 to 1e-6 of the diagonal)
+"""Vertices, edges and faces on knot planes and a hair (1e-13 to 1e-6 of the diagonal)
 off them always give a valid closed exact solid, never an internal error (property
-tests on convex hulls). Degree-1 axes have a stated limit (docs/design.md,
-Tolerances): across their knot planes the lattice's gradient jumps, and a vertex d
-off such a plane either counts as on it (the faces beside it then off by d times the
-jump) or is cut off as a sliver about d wide; from about 1e-8 of the diagonal (unit
-size) neither always holds in Open CASCADE, and verification refuses the file."""
+tests on convex hulls, every lattice degree from 1 to 3). Degree-1 axes are the hard
+case (docs/design.md, Tolerances): across their knot planes the lattice's gradient
+jumps, so a vertex d off such a plane either counts as on it (the faces beside it
+then apart by d times the jump) or is cut off as a sliver about d wide, whose cut
+points Open CASCADE may not hold apart."""
 
 import numpy as np
 import pytest
@@ -20,30 +20,16 @@ SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCh
 @st.composite
 def near_plane_hulls(draw):
     seed = draw(st.integers(0, 2**31 - 1))
-    exponent = draw(st.sampled_from([7, 8, 9, 10, 11, 12, None]))  # None: exactly on the plane
-    # degree 1 only where d times the gradient jump stays below Open CASCADE's confusion
-    # (exponent e: 10^-(e+1) to 10^-e of the diagonal)
-    min_degree = 2 if exponent is not None and exponent < 8 else 1
-    return seed, exponent, min_degree, "region" if seed % 2 else "box"
+    # exponent e: 10^-(e+1) to 10^-e of the diagonal off the planes; None: exactly on them
+    exponent = draw(st.sampled_from([6, 7, 8, 9, 10, 11, 12, None]))
+    return seed, exponent, 1, "region" if seed % 2 else "box"
 
 
-@settings(max_examples=40, **SETTINGS)
+@settings(max_examples=60, **SETTINGS)
 @given(near_plane_hulls())
 def test_near_knot_planes_always_a_valid_closed_exact_solid(tmp_path_factory, case):
     seed, exponent, min_degree, patches = case
     convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent, min_degree), patches)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    raises=ffd2step.VerificationError,
-    reason="known limit (docs/design.md, Tolerances): at C^0 knot planes, points 1e-8 to 1e-7 off them or apart "
-    "put faces off their edges by about Open CASCADE's confusion; verification refuses the file",
-)
-def test_a_known_limit_case_is_refused_not_passed(tmp_path_factory):
-    hull, lattice = hull_near_planes(20, 7)
-    assert min(lattice.degree) == 1
-    convert_and_check(tmp_path_factory, hull, lattice, "box")
 
 
 def convert_and_check(tmp_path_factory, hull, lattice, patches):
@@ -82,6 +68,12 @@ def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
         (20, 6, 2, "box"),  # the same at 4e-7, welded (then up to 10 confusions): a corner 2e-7 off its plane
         (17, 7, 1, "box"),  # two input vertices 1.3e-7 apart: an edge Open CASCADE collapses
         (34, 7, 1, "box"),  # a vertex 1.1e-7 off a C^0 plane counted as on it: faces 1e-7 off the vertex
+        (11, 6, 1, "box"),  # two cut points joined into their centroid, off a polygon's plane: its face
+        (36, 6, 1, "box"),  # 1.4e-7 (11) and 1.5e-7 (36) off the vertex, the lattice's value there
+        (20, 7, 1, "box"),  # a sliver 1.7e-7 wide whose surface the reader made periodic
+        (20, 7, 1, "region"),  # the same in region mode
+        (71, 6, 1, "box"),  # cut points joined into their centroid turned a sliver over: an internal error
+        (58, 7, 1, "region"),  # an uncut plane crossed a sliver's two edges 6.5e-8 apart: B-rep vertices that close
     ],
 )
 def test_near_plane_regressions(tmp_path_factory, seed, exponent, min_degree, patches):
@@ -95,7 +87,19 @@ def test_near_plane_regressions(tmp_path_factory, seed, exponent, min_degree, pa
     would collapse, into their centroid); (17) the input itself had an edge shorter
     than the reader keeps (cleaning now joins its ends); (34) the B-rep vertex of a
     point counted as on a C^0 plane was the lattice there, 1e-7 off the faces of the
-    other side (it now goes halfway, ``edges.point_images``)."""
+    other side (it now goes halfway, ``edges.point_images``); (11, 36) a point the
+    weld moved lies off the plane of a polygon it is a corner of, and its vertex was
+    the lattice's value there, not between its faces' (it now is); (20) a face whose
+    parameter rectangle was thinner than a confusion in space: the reader took its
+    surface as closed and made it periodic (``faces.widen_thin_rectangles``). Before
+    these two fixes those four were the known limit, refused by verification. (71)
+    three cut points around a vertex a hair off a C^0 plane were joined into their
+    centroid, off a sliver's plane by more than its width, which turned it over
+    ("a hole without an outer loop", exit 3): they now join into the vertex, on
+    every plane (``cutting._apex_of_clusters``); (58) in region mode a plane that
+    does not cut a sliver crossed its two long edges 6.5e-8 apart, and the B-rep
+    edges split there left two vertices that close: such a plane now cuts the
+    piece, and the weld joins the chord's ends (``cutting._short_chords``)."""
     convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent, min_degree), patches)
 
 
@@ -116,3 +120,98 @@ def test_each_shell_starts_with_a_large_face():
 
     areas = [area(f) for f in faces_of(c.shape)]
     assert areas[0] >= 0.5 * max(areas)
+
+
+def vertex_face_gap(shape) -> float:
+    """The largest distance, over every face and every end of an edge on it, between
+    the vertex there and the face's surface at the end of the edge's pcurve, all
+    evaluated by Open CASCADE: its reader re-makes the pcurves of a face where that
+    exceeds the vertex's tolerance (a confusion), and the face's area changes."""
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp, TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    from ffd2step.occ_impl import faces_of
+
+    worst = 0.0
+    for face in faces_of(shape):
+        surface = BRep_Tool.Surface_s(face)
+        ex = TopExp_Explorer(face, TopAbs_EDGE)
+        while ex.More():
+            edge = TopoDS.Edge_s(ex.Current())
+            pcurve = BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
+            ends = (
+                (pcurve.FirstParameter(), TopExp.FirstVertex_s(edge)),
+                (pcurve.LastParameter(), TopExp.LastVertex_s(edge)),
+            )
+            for t, vertex in ends:
+                uv = pcurve.Value(t)
+                worst = max(worst, surface.Value(uv.X(), uv.Y()).Distance(BRep_Tool.Pnt_s(vertex)))
+            ex.Next()
+    return worst
+
+
+@pytest.mark.parametrize("patches", ["box", "region"])
+def test_every_vertex_lies_on_its_faces(patches):
+    """On the degree-1 hulls 1e-8 to 1e-6 of the diagonal off knot planes, every
+    vertex lies within a confusion of every face through it: 1.5e-7 off (2 of 80 in
+    box mode) before a moved point's vertex went between its faces."""
+    from ffd2step import tolerances as tol
+
+    worst = 0.0
+    for exponent in (6, 7):
+        for seed in range(40):
+            hull, lattice = hull_near_planes(seed, exponent)
+            c = ffd2step.convert(ffd2step.load(hull), lattice, patches=patches)
+            worst = max(worst, vertex_face_gap(c.shape))
+    assert worst < tol.OCC_CONFUSION
+
+
+def test_no_surface_reads_back_periodic(tmp_path):
+    """A sliver face 1.7e-7 wide (hull 20, a degree-1 lattice): its surface was
+    thinner than a confusion, the reader took it as closed and made it periodic, and
+    the face's area changed by a quarter. Its rectangle is now widened to
+    ``THIN_RECTANGLE_FACTOR`` confusions: no surface reads back periodic."""
+    from OCP.BRep import BRep_Tool
+
+    from ffd2step.occ_impl import faces_of, read_step
+
+    hull, lattice = hull_near_planes(20, 7)
+    c = ffd2step.convert(ffd2step.load(hull), lattice, patches="box")
+    c.write_step(tmp_path / "hull.step", samples=100)
+    for face in faces_of(read_step(tmp_path / "hull.step")):
+        surface = BRep_Tool.Surface_s(face)
+        assert not surface.IsUPeriodic() and not surface.IsVPeriodic()
+
+
+def test_thin_rectangles_are_widened_about_their_centres():
+    """Every side of a face's parameter rectangle is at least ``box.thin_side`` long
+    in space; a thinner one grows about its centre, the others stay bit for bit; at
+    the lattice's box it grows inward only."""
+    from ffd2step import core
+    from ffd2step.box import thin_side
+    from ffd2step.faces import widen_thin_rectangles
+
+    rect = np.array([[0.0, 1.0, 0.0, 1e-8], [0.0, 1.0, 2.0, 3.0], [5.0, 5.0 + 1e-9, -1.0, 1.0]])
+    a = np.array([[1.0, 0, 0], [2.0, 0, 0], [0.0, 0.5, 0.0]])
+    b = np.array([[0.0, 1.0, 0], [0.0, 1.0, 0], [0.0, 0.0, 2.0]])
+    everywhere = np.array([[-np.inf] * 3, [np.inf] * 3])
+    out = widen_thin_rectangles(rect, np.zeros((3, 3)), a, b, 1e-5, everywhere)
+    sides = (out[:, [1, 3]] - out[:, [0, 2]]) * np.linalg.norm(np.stack([a, b], axis=1), axis=2)
+    assert np.all(sides >= 1e-5 - 1e-14)  # rounding of coordinates up to 5
+    np.testing.assert_allclose(out[:, [0, 2]] + out[:, [1, 3]], rect[:, [0, 2]] + rect[:, [1, 3]], rtol=0, atol=1e-15)
+    assert np.array_equal(out[1], rect[1]) and np.array_equal(out[0, :2], rect[0, :2])
+    assert np.array_equal(out[2, 2:], rect[2, 2:])
+
+    # a rectangle 1e-8 tall whose top is the box's top face (y = 1) grows downward
+    box = np.array([[0.0, 0, 0], [1, 1, 1]])
+    top = widen_thin_rectangles(np.array([[0.2, 0.8, 1 - 1e-8, 1.0]]), np.zeros((1, 3)), a[:1], b[:1], 1e-5, box)
+    assert top[0, 3] == 1.0 and top[0, 2] == pytest.approx(1 - 1e-5, abs=1e-15)
+
+    hull, lattice = hull_near_planes(20, 7)  # a sliver 1.7e-7 wide
+    r = core.deform(ffd2step.load(hull), lattice, patches="box")
+    _, du, dv = r.faces.groups.sides()
+    shortest = np.minimum(np.linalg.norm(du, axis=1), np.linalg.norm(dv, axis=1))
+    assert shortest.min() >= thin_side(lattice) - 1e-15  # rounding of unit coordinates
+    assert np.sum(shortest < 1e-3) >= 1  # the sliver's, widened

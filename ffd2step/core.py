@@ -30,6 +30,7 @@ from enum import StrEnum
 import numpy as np
 
 from . import polygons as pg
+from . import tolerances as tol
 from .box import clamp_to_box, local_snap, thin_side
 from .cutting import CutMesh, cut
 from .edges import Edges, make_edges, point_images
@@ -152,7 +153,9 @@ def deform(
     axes = ((region_frames.a != 0) & ~flat[:, None])[regions.region] if region_mode else None
     pieces = cut(vertices, mesh.indices, mesh.offsets, lattice, snap, axes)
     t1 = time.perf_counter()
-    faces = make_faces(pieces, regions, region_frames, thin_side(lattice), lattice.box)
+    # a corner farther off its region's plane than coplanarity allows was moved there by the weld
+    on_plane = tol.COPLANAR_OFFSET_REL * local_diagonal
+    faces = make_faces(pieces, regions, region_frames, thin_side(lattice), lattice, on_plane, region_mode)
     t2 = time.perf_counter()
     surfaces = make_surfaces(lattice, faces.groups, region_mode, snap, identity=flat[faces.groups.region])
     vertex_images, split = point_images(pieces, faces, surfaces, lattice, mesh.diagonal, snap)

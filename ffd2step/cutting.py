@@ -144,19 +144,19 @@ def cut(
 
 def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metric) -> np.ndarray:
     """(p,) bool: the ``candidates`` (p,) bool that a knot plane of ``axis`` crosses
-    along a chord shorter than the weld's floor whose ends are both farther than the
-    B-rep's shortest edge split (``SNAP_ABS_FACTOR`` confusions) from every corner,
-    all in the world (``metric`` (3, 3): local to world lengths).
+    along a chord shorter than the weld's floor, all of whose ends that are not
+    corners on the plane lie farther than that from every other corner, in the world
+    (``metric`` (3, 3): local to world lengths).
 
     Uncut, such a plane is a knot line of the piece's surface and the piece's B-rep
     edges are split where they cross it (region mode, :mod:`.occ_impl.brep`): at
-    the two ends of that chord, B-rep vertices closer than Open CASCADE holds apart
-    (found: a sliver 0.36 long, 6.5e-8 wide there). Near a corner the split points
-    are beside that corner's vertex, which the reader holds, and cutting there only
-    makes more points for the weld to join off their planes (found: a piece near a
-    vertex a hair off two C^0 planes turned over)."""
+    the ends of that chord, B-rep vertices closer than Open CASCADE holds apart
+    (found: a sliver 0.36 long, 6.5e-8 wide there; a split 5.5e-8 from a corner on
+    the plane). A split beside a corner off the plane is beside that corner's
+    vertex, and cutting there only makes more points for the weld to join off
+    their planes (found: a piece near a vertex a hair off two C^0 planes turned
+    over)."""
     distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
-    near = tol.SNAP_ABS_FACTOR * tol.OCC_CONFUSION
     level = vertex_levels(verts[:, axis], breaks, band)
     poly = pg.polygon_of_corner(offsets)
     lev = level[indices]
@@ -171,22 +171,27 @@ def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metri
     _, _, e_of, plane, points = _edge_crossings(verts, a, b, level, axis, breaks, np.ones(len(c), dtype=bool))
     piece = poly[c[e_of]]
     world = points @ metric
-    # each crossing's distance from the nearest corner of its piece
+    # each crossing's distance from the nearest corner of its piece not on its plane
     size = pg.sizes(offsets)[piece]
     row = np.repeat(np.arange(len(piece)), size)
     corner = np.repeat(offsets[piece], size) + pg.rank_in_runs(size)
     gap = np.linalg.norm(world[row] - verts[indices[corner]] @ metric, axis=1)
+    gap[lev[corner] == 2 * plane[row]] = np.inf
     clear = np.full(len(piece), np.inf)
     np.minimum.at(clear, row, gap)
-    key, inv = np.unique(piece * len(breaks) + plane, return_inverse=True)
+    # the chord's ends: the crossings and the corners on the plane (inside the piece's levels)
+    on = c[(lev[c] % 2 == 0) & (lev[c] > l0[poly[c]]) & (lev[c] < l1[poly[c]])]
+    ends = np.concatenate([piece, poly[on]])
+    key, inv = np.unique(ends * len(breaks) + np.concatenate([plane, lev[on] // 2]), return_inverse=True)
     inv = inv.ravel()
+    at = np.concatenate([world, verts[indices[on]] @ metric])
     lo, hi = np.full((len(key), 3), np.inf), np.full((len(key), 3), -np.inf)
-    np.minimum.at(lo, inv, world)
-    np.maximum.at(hi, inv, world)
+    np.minimum.at(lo, inv, at)
+    np.maximum.at(hi, inv, at)
     far = np.full(len(key), np.inf)
-    np.minimum.at(far, inv, clear)
-    hits = np.bincount(inv, minlength=len(key))
-    short = (hits == 2) & (np.linalg.norm(hi - lo, axis=1) < distance) & (far > near)
+    np.minimum.at(far, inv[: len(piece)], clear)
+    splits = np.bincount(inv[: len(piece)], minlength=len(key))
+    short = (splits > 0) & (np.linalg.norm(hi - lo, axis=1) < distance) & (far > distance)
     out[key[short] // len(breaks)] = True
     return out
 
@@ -219,10 +224,10 @@ def weld_short_edges(
     (:func:`.polygons.join_short_edges`): its lowest-numbered input vertex if it has
     one (points ``[0, inputs)`` are input vertices, which stay where they are); else
     the point whose edges they were all cut on (``on_edge`` (n, 2): the ends of each
-    cut point's edge, -1 for input vertices), if joining into it is no worse than
-    the centroid (:func:`_apex_of_clusters`); else the centroid of its cut points,
-    on the planes they all lie on. Repeated corners are dropped, and pieces left
-    with fewer than three. Returns (vertices, indices, offsets, kept (q,) int)."""
+    cut point's edge, -1 for input vertices), where that is close and folds no
+    piece (:func:`_apex_of_clusters`); else the centroid of its cut points, on the
+    planes they all lie on. Repeated corners are dropped, and pieces left with
+    fewer than three. Returns (vertices, indices, offsets, kept (q,) int)."""
     distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
     axes = lattice.frame.axes
     verts = _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distance, snap)
@@ -243,10 +248,12 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
     cost: the apex lies off the knot planes the cluster's points share, by d on an
     axis, and the pieces beyond them take it as a corner, off their true image by
     up to d times the gradient's jump there (half at the vertex, which goes between
-    its faces): allowed while that half is at most half of ``distance``, as far as
-    the centroid of two points can move a corner, and the apex is no farther from
-    any point of the cluster, along each axis, than ``PLANE_BAND_FACTOR`` snap
-    distances (local), as far as the cut counts a point off a plane as on it
+    its faces): allowed while that half is at most a confusion, the tolerance of
+    the vertex, and the apex is no farther from any point of the cluster, along
+    each axis, than ``PLANE_BAND_FACTOR`` snap distances (local), as far as the cut
+    counts a point off a plane as on it; and not where a piece would fold onto a
+    line and keep three corners (:func:`_folded_flat`). The kink counts the planes
+    every point of the cluster lies on (cut points of one plane, in practice)
     (docs/design.md, "Tolerances")."""
     edges = pg.directed_edges(indices, offsets)
     d = (verts[edges[:, 1]] - verts[edges[:, 0]]) @ lattice.frame.axes
@@ -288,13 +295,44 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
         at = np.clip(np.searchsorted(b, lo[cluster, a]), 0, len(b) - 1)
         plane = shared & (b[at] == lo[cluster, a])
         kink += np.where(plane, np.abs(verts[apex, a] - lo[cluster, a]) * jumps[a][at], 0.0)
-    ok = (reach <= tol.PLANE_BAND_FACTOR * snap) & (0.5 * kink <= 0.5 * distance)
-    verts = verts.copy()
+    ok = (reach <= tol.PLANE_BAND_FACTOR * snap) & (0.5 * kink <= tol.OCC_CONFUSION)
     target = np.full(len(count), -1)
     target[cluster[ok]] = apex[ok]
     moved = member[target[label[member]] >= 0]
-    verts[moved] = verts[target[label[moved]]]
-    return verts
+    out = verts.copy()
+    out[moved] = verts[target[label[moved]]]
+    # no piece may fold onto a line and stay: one that had a corner on the edge to
+    # the apex (a point where an uncut plane crossed it) would keep three corners
+    # there, and its neighbour across the edge would keep that corner alone
+    flat = _folded_flat(verts, out, indices, offsets)
+    if np.any(flat):
+        poly = pg.polygon_of_corner(offsets)
+        corner = np.isin(indices, moved) & flat[poly]
+        target[label[indices[corner]]] = -1
+        moved = member[target[label[member]] >= 0]
+        out = verts.copy()
+        out[moved] = verts[target[label[moved]]]
+    return out
+
+
+def _folded_flat(before: np.ndarray, after: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(p,) bool: the polygons that still have three distinct corners in ``after`` but
+    enclose next to nothing there (under 1e-6 of their area in ``before``)."""
+    moved = np.any(after != before, axis=1)
+    poly = pg.polygon_of_corner(offsets)
+    touched = np.zeros(len(offsets) - 1, dtype=bool)
+    touched[poly[moved[indices]]] = True
+    sel = np.nonzero(touched)[0]
+    if len(sel) == 0:
+        return touched
+    idx, off = pg.select(indices, offsets, touched)
+    area0 = np.linalg.norm(pg.newell_normals(before, idx, off), axis=1)
+    area1 = np.linalg.norm(pg.newell_normals(after, idx, off), axis=1)
+    rows = np.unique(np.column_stack([pg.polygon_of_corner(off), after[idx]]), axis=0)
+    distinct = np.bincount(rows[:, 0].astype(np.int64), minlength=len(sel))
+    out = np.zeros(len(offsets) - 1, dtype=bool)
+    out[sel] = (distinct >= 3) & (area1 < 1e-6 * area0)
+    return out
 
 
 def gradient_jumps(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

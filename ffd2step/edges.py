@@ -96,9 +96,8 @@ def point_images(
         suspect |= on & (x != b[np.where(on, level // 2, 0)])
     loop = faces.boundary[faces.loop_order]  # per loop corner: (point, next point, group)
     point, group = loop[:, 0], loop[:, 2]
-    groups = faces.groups
-    off = np.einsum("ij,ij->i", cut.vertices[point] - groups.origin[group], groups.normal[group])
-    suspect[point[np.abs(off) > tol.IMAGE_SPREAD_REL * diagonal / lattice.frame.min_scale]] = True
+    if faces.off_plane is not None:
+        suspect[point[faces.off_plane]] = True
     rows = np.nonzero(suspect[point])[0]
     if len(rows) == 0:
         return images, split
@@ -132,7 +131,12 @@ def make_edges(
     last = np.zeros(len(ukey), dtype=np.int64)
     np.maximum.at(last, inv, np.arange(len(inv)))  # the other face's segment on each edge
     other = groups.box[bnd[last, 2]]
-    mean = (split[ends[:, 0]] | split[ends[:, 1]]) & np.any(other != fixed, axis=1)
+    # each face's own segment: its ends on the face's plane (a point the weld moved is not)
+    g1, g2 = bnd[first, 2], bnd[last, 2]
+    a1, b1 = faces.onto_planes(a, g1), faces.onto_planes(b, g1)
+    a2, b2 = faces.onto_planes(a, g2), faces.onto_planes(b, g2)
+    moved = np.any((a1 != a) | (b1 != b) | (a2 != a) | (b2 != b), axis=1)
+    mean = ((split[ends[:, 0]] | split[ends[:, 1]]) & np.any(other != fixed, axis=1)) | moved
     degree = ((a != b) * np.asarray(lattice.degree)).sum(axis=1)
     knots = bspline.segment_knots(a, b - a, degree, lattice, fixed < 0, snap)
     extra = knots.extra()
@@ -146,7 +150,10 @@ def make_edges(
         if len(m):
             rows = sel[m]
             km = None if kv is None else kv[m]
-            p[m] = 0.5 * (p[m] + _segment_poles(lattice, a[rows], b[rows], other[rows], d, km, ia[m], ib[m]))
+            p[m] = 0.5 * (
+                _segment_poles(lattice, a1[rows], b1[rows], fixed[rows], d, km, ia[m], ib[m])
+                + _segment_poles(lattice, a2[rows], b2[rows], other[rows], d, km, ia[m], ib[m])
+            )
         poles.put(sel, p)
     order = faces.loop_order
     return Edges(

@@ -20,6 +20,7 @@ from .cutting import CutMesh
 from .errors import InternalError
 from .frames import Frames
 from .grouping import Loops
+from .lattice import Lattice
 from .regions import Regions
 
 
@@ -82,6 +83,9 @@ class Faces:
     loops : the loops (:class:`grouping.Loops`, corners in ``loop_order``)
     loop_uv : (b, 2) float, each loop corner's surface parameters in its group
     face_group : (f,) int, the group of each face
+    off_plane : (b,) bool, the loop corners off their group's plane (a point the weld
+        moved), whose parameters are those of the nearest point of the plane
+    flat : how far a point may be off a group's plane and count as on it
     """
 
     groups: Groups
@@ -92,6 +96,18 @@ class Faces:
     loops: Loops
     loop_uv: np.ndarray
     face_group: np.ndarray
+    off_plane: np.ndarray | None = None
+    flat: float = np.inf
+
+    def onto_planes(self, points: np.ndarray, group: np.ndarray) -> np.ndarray:
+        """points (n, 3) moved onto the planes of their groups (n,) where farther off
+        than ``flat``: the nearest point there; the others unchanged, bit for bit."""
+        g = self.groups
+        d = np.einsum("ij,ij->i", points - g.origin[group], g.normal[group])
+        off = np.abs(d) > self.flat
+        out = points.copy()
+        out[off] -= d[off, None] * g.normal[group[off]]
+        return out
 
     @classmethod
     def one_per_polygon(cls, groups: Groups, indices: np.ndarray, offsets: np.ndarray, loop_uv) -> Faces:
@@ -117,20 +133,37 @@ class Faces:
 
 
 def make_faces(
-    cut: CutMesh, regions: Regions, frames: Frames, min_side: float = 0.0, bounds: np.ndarray | None = None
+    cut: CutMesh,
+    regions: Regions,
+    frames: Frames,
+    min_side: float = 0.0,
+    lattice: Lattice | None = None,
+    flat: float = np.inf,
+    knotted: bool = False,
 ) -> Faces:
     """Group the cut pieces, fix each group's parameter rectangle, chain the loops
     and assign them to faces. ``frames`` : one per region; ``min_side`` : the
-    shortest side a rectangle may have in space, ``bounds`` (2, 3) : the box it may
-    not grow out of (:func:`widen_thin_rectangles`; unbounded by default)."""
+    shortest side a rectangle may have in space, within ``lattice``'s box and, for
+    ``knotted`` surfaces (region mode), along u within its knot box on the axes that
+    cut it (:func:`widen_thin_rectangles`); ``flat`` : how far a corner may be off
+    its group's plane and still count as on it."""
     sub_group, group_region, group_box = grouping.group_sub_polygons(regions.region[cut.source], cut.box)
     origin = regions.point[group_region]
     to_param = frames.to_param[group_region]
 
     bnd = grouping.boundary_edges(cut.indices, cut.offsets, sub_group)
     g = bnd[:, 2]
-    st_from = np.einsum("nij,nj->ni", to_param[g], cut.vertices[bnd[:, 0]] - origin[g])
-    st_to = np.einsum("nij,nj->ni", to_param[g], cut.vertices[bnd[:, 1]] - origin[g])
+    # a corner off its group's plane (by more than ``flat``) takes the parameters of
+    # its nearest point there: the frame's own projection runs along a lattice axis,
+    # and for a sliver narrower than the offset it can turn the loop over
+    normal = regions.normal[group_region]
+    rel_from, rel_to = cut.vertices[bnd[:, 0]] - origin[g], cut.vertices[bnd[:, 1]] - origin[g]
+    d_from, d_to = np.einsum("ij,ij->i", rel_from, normal[g]), np.einsum("ij,ij->i", rel_to, normal[g])
+    off_from, off_to = np.abs(d_from) > flat, np.abs(d_to) > flat
+    rel_from[off_from] -= d_from[off_from, None] * normal[g[off_from]]
+    rel_to[off_to] -= d_to[off_to, None] * normal[g[off_to]]
+    st_from = np.einsum("nij,nj->ni", to_param[g], rel_from)
+    st_to = np.einsum("nij,nj->ni", to_param[g], rel_to)
     order, loop_offsets, loop_group = grouping.chain_loops(bnd, np.stack([st_from, st_to], axis=1))
 
     rect = np.empty((len(group_box), 4))
@@ -142,8 +175,19 @@ def make_faces(
     np.maximum.at(rect[:, 3], g, st_from[:, 1])
     if np.any(rect[:, 1] <= rect[:, 0]) or np.any(rect[:, 3] <= rect[:, 2]):
         raise InternalError("a coplanar group has an empty parameter rectangle")
-    bounds = np.array([[-np.inf] * 3, [np.inf] * 3]) if bounds is None else bounds
-    rect = widen_thin_rectangles(rect, origin, frames.a[group_region], frames.b[group_region], min_side, bounds)
+    bounds = np.tile(np.array([[-np.inf] * 3, [np.inf] * 3]), (len(group_box), 1, 1))
+    if lattice is not None:
+        bounds[:] = lattice.box
+    u_bounds = bounds.copy()
+    if lattice is not None and knotted:
+        for a in range(3):
+            cut_here = group_box[:, a] >= 0
+            t = lattice.knots[a]
+            u_bounds[cut_here, 0, a] = t[group_box[cut_here, a]]
+            u_bounds[cut_here, 1, a] = t[group_box[cut_here, a] + 1]
+    rect = widen_thin_rectangles(
+        rect, origin, frames.a[group_region], frames.b[group_region], min_side, (u_bounds, bounds)
+    )
     groups = Groups(
         box=group_box,
         region=group_region,
@@ -177,26 +221,36 @@ def make_faces(
         loops=loops,
         loop_uv=loop_uv,
         face_group=loop_group[outer],
+        off_plane=off_from[order],
+        flat=flat,
     )
 
 
 def widen_thin_rectangles(
-    rect: np.ndarray, origin: np.ndarray, a: np.ndarray, b: np.ndarray, min_side: float, bounds: np.ndarray
+    rect: np.ndarray,
+    origin: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    min_side: float,
+    bounds: tuple[np.ndarray, np.ndarray],
 ) -> np.ndarray:
     """Parameter rectangles widened where a side is shorter than ``min_side`` in
     space: the same surface over a larger domain, its face unchanged. Open CASCADE's
     STEP reader takes a surface whose opposite boundaries lie within its precision
     of each other as closed and makes it periodic, which moves it by up to that much
     (a sliver 1.7e-7 wide, its face's area changed by a quarter; docs/design.md,
-    "Open CASCADE facts"). A rectangle grows about its centre, but not out of the
-    lattice's box (a B-spline surface's knots end there): where one side has no
-    room the other takes the rest.
+    "Open CASCADE facts"). A rectangle grows about its centre, but not out of its
+    ``bounds`` along u and along v (the lattice's box, where a B-spline surface's
+    knots end; along u in region mode also the knot box of the axes that cut it,
+    whose planes would be u-knots, which region mode keeps out of faces): where
+    one side has no room the other takes the rest.
 
     rect : (g, 4) float (σmin, σmax, τmin, τmax) of points ``origin + σ a + τ b``;
-    origin, a, b : (g, 3) float, local; bounds : (2, 3) float, the lattice's box
+    origin, a, b : (g, 3) float, local; bounds : two (g, 2, 3) float, low and high
+    corners for widening along u and along v
     """
     rect = rect.copy()
-    for lo, along, across in ((0, a, b), (2, b, a)):
+    for lo, along, across, box in ((0, a, b, bounds[0]), (2, b, a, bounds[1])):
         need = min_side / np.linalg.norm(along, axis=1) - (rect[:, lo + 1] - rect[:, lo])
         short = np.nonzero(need > 0)[0]
         if len(short) == 0:
@@ -210,7 +264,9 @@ def widen_thin_rectangles(
             move = sign * step  # where a unit of widening takes them
             with np.errstate(divide="ignore", invalid="ignore"):
                 limit = np.where(
-                    move > 0, (bounds[1] - ends) / move, np.where(move < 0, (bounds[0] - ends) / move, np.inf)
+                    move > 0,
+                    (box[short, None, 1] - ends) / move,
+                    np.where(move < 0, (box[short, None, 0] - ends) / move, np.inf),
                 )
             room.append(np.maximum(limit.min(axis=(1, 2)), 0.0))
         below = np.minimum(0.5 * need[short], room[0])

@@ -38,8 +38,7 @@ WELD_FLOOR_FACTOR = 1.5
 THIN_RECTANGLE_FACTOR = 100.0
 
 #: Where the faces on a point take values farther apart than this there (relative),
-#: its B-rep vertex goes between them (``edges.point_images``); a point farther than
-#: this (relative, local) off the plane of one of its faces is looked at.
+#: its B-rep vertex goes between them (``edges.point_images``).
 IMAGE_SPREAD_REL = 1e-12
 
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
@@ -49,7 +48,8 @@ AREA_REL = 1e-14
 #: thresholds eps_n = 2.2e-8 on n1.n2 - 1 and eps_d = 1.1e-6): normals compared by
 #: angle, |n1 x n2| below this ...
 COPLANAR_ANGLE = 1e-9
-#: ... and every vertex within this (relative) of the other polygon's plane.
+#: ... and every vertex within this (relative) of the other polygon's plane; a cut
+#: point farther off its region's plane was moved by the weld (``faces.make_faces``).
 COPLANAR_OFFSET_REL = 1e-9
 
 #: A polygon with more than three vertices is kept whole only if all its vertices

@@ -74,6 +74,10 @@ def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
         (20, 7, 1, "region"),  # the same in region mode
         (71, 6, 1, "box"),  # cut points joined into their centroid turned a sliver over: an internal error
         (58, 7, 1, "region"),  # an uncut plane crossed a sliver's two edges 6.5e-8 apart: B-rep vertices that close
+        (233, 7, 1, "region"),  # the join into the apex folded a piece onto a line: an internal error
+        (285, 6, 1, "region"),  # an uncut plane 5.5e-8 from a corner on it: a B-rep vertex that close
+        (1223, 6, 1, "region"),  # a moved point's edge off one face's plane: the reader re-made its pcurve
+        (418, 6, 1, "box"),  # the centroid left faces 1.04e-7 off a vertex; the apex's kink is 9.4e-8
     ],
 )
 def test_near_plane_regressions(tmp_path_factory, seed, exponent, min_degree, patches):
@@ -99,7 +103,14 @@ def test_near_plane_regressions(tmp_path_factory, seed, exponent, min_degree, pa
     every plane (``cutting._apex_of_clusters``); (58) in region mode a plane that
     does not cut a sliver crossed its two long edges 6.5e-8 apart, and the B-rep
     edges split there left two vertices that close: such a plane now cuts the
-    piece, and the weld joins the chord's ends (``cutting._short_chords``)."""
+    piece, and the weld joins the chord's ends (``cutting._short_chords``); (285) the
+    same where the chord runs from a corner on the plane, 5.5e-8 long; (233) the
+    join into the apex folded a piece onto a line, three corners kept (it is not
+    done there: ``cutting._folded_flat``); (1223) the curve of an edge from a point
+    the weld moved followed the edge off one face's plane, 1.3e-7 from it (it is now
+    the mean of the edge as each face sees it); (418) the apex was refused for a
+    kink of 9.4e-8 over an allowance of 0.75 confusion, and the centroid left the
+    faces 1.04e-7 off the vertex (the allowance is now a confusion)."""
     convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent, min_degree), patches)
 
 
@@ -196,8 +207,8 @@ def test_thin_rectangles_are_widened_about_their_centres():
     rect = np.array([[0.0, 1.0, 0.0, 1e-8], [0.0, 1.0, 2.0, 3.0], [5.0, 5.0 + 1e-9, -1.0, 1.0]])
     a = np.array([[1.0, 0, 0], [2.0, 0, 0], [0.0, 0.5, 0.0]])
     b = np.array([[0.0, 1.0, 0], [0.0, 1.0, 0], [0.0, 0.0, 2.0]])
-    everywhere = np.array([[-np.inf] * 3, [np.inf] * 3])
-    out = widen_thin_rectangles(rect, np.zeros((3, 3)), a, b, 1e-5, everywhere)
+    everywhere = np.tile(np.array([[-np.inf] * 3, [np.inf] * 3]), (3, 1, 1))
+    out = widen_thin_rectangles(rect, np.zeros((3, 3)), a, b, 1e-5, (everywhere, everywhere))
     sides = (out[:, [1, 3]] - out[:, [0, 2]]) * np.linalg.norm(np.stack([a, b], axis=1), axis=2)
     assert np.all(sides >= 1e-5 - 1e-14)  # rounding of coordinates up to 5
     np.testing.assert_allclose(out[:, [0, 2]] + out[:, [1, 3]], rect[:, [0, 2]] + rect[:, [1, 3]], rtol=0, atol=1e-15)
@@ -206,7 +217,9 @@ def test_thin_rectangles_are_widened_about_their_centres():
 
     # a rectangle 1e-8 tall whose top is the box's top face (y = 1) grows downward
     box = np.array([[0.0, 0, 0], [1, 1, 1]])
-    top = widen_thin_rectangles(np.array([[0.2, 0.8, 1 - 1e-8, 1.0]]), np.zeros((1, 3)), a[:1], b[:1], 1e-5, box)
+    top = widen_thin_rectangles(
+        np.array([[0.2, 0.8, 1 - 1e-8, 1.0]]), np.zeros((1, 3)), a[:1], b[:1], 1e-5, (box[None], box[None])
+    )
     assert top[0, 3] == 1.0 and top[0, 2] == pytest.approx(1 - 1e-5, abs=1e-15)
 
     hull, lattice = hull_near_planes(20, 7)  # a sliver 1.7e-7 wide

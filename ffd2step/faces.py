@@ -100,14 +100,8 @@ class Faces:
     flat: float = np.inf
 
     def onto_planes(self, points: np.ndarray, group: np.ndarray) -> np.ndarray:
-        """points (n, 3) moved onto the planes of their groups (n,) where farther off
-        than ``flat``: the nearest point there; the others unchanged, bit for bit."""
-        g = self.groups
-        d = np.einsum("ij,ij->i", points - g.origin[group], g.normal[group])
-        off = np.abs(d) > self.flat
-        out = points.copy()
-        out[off] -= d[off, None] * g.normal[group[off]]
-        return out
+        """points (n, 3) moved onto the planes of their groups (n,) (:func:`onto_planes`)."""
+        return onto_planes(points, self.groups.origin[group], self.groups.normal[group], self.flat)[0]
 
     @classmethod
     def one_per_polygon(cls, groups: Groups, indices: np.ndarray, offsets: np.ndarray, loop_uv) -> Faces:
@@ -157,13 +151,10 @@ def make_faces(
     # its nearest point there: the frame's own projection runs along a lattice axis,
     # and for a sliver narrower than the offset it can turn the loop over
     normal = regions.normal[group_region]
-    rel_from, rel_to = cut.vertices[bnd[:, 0]] - origin[g], cut.vertices[bnd[:, 1]] - origin[g]
-    d_from, d_to = np.einsum("ij,ij->i", rel_from, normal[g]), np.einsum("ij,ij->i", rel_to, normal[g])
-    off_from, off_to = np.abs(d_from) > flat, np.abs(d_to) > flat
-    rel_from[off_from] -= d_from[off_from, None] * normal[g[off_from]]
-    rel_to[off_to] -= d_to[off_to, None] * normal[g[off_to]]
-    st_from = np.einsum("nij,nj->ni", to_param[g], rel_from)
-    st_to = np.einsum("nij,nj->ni", to_param[g], rel_to)
+    p_from, off_from = onto_planes(cut.vertices[bnd[:, 0]], origin[g], normal[g], flat)
+    p_to = onto_planes(cut.vertices[bnd[:, 1]], origin[g], normal[g], flat)[0]
+    st_from = np.einsum("nij,nj->ni", to_param[g], p_from - origin[g])
+    st_to = np.einsum("nij,nj->ni", to_param[g], p_to - origin[g])
     order, loop_offsets, loop_group = grouping.chain_loops(bnd, np.stack([st_from, st_to], axis=1))
 
     rect = np.empty((len(group_box), 4))
@@ -224,6 +215,17 @@ def make_faces(
         off_plane=off_from[order],
         flat=flat,
     )
+
+
+def onto_planes(points: np.ndarray, origin: np.ndarray, normal: np.ndarray, flat: float):
+    """points (n, 3) moved onto the planes through ``origin`` (n, 3) with unit
+    ``normal`` (n, 3) where farther off than ``flat``: the nearest point there, the
+    others bit for bit. Returns (points (n, 3), off (n,) bool)."""
+    d = np.einsum("ij,ij->i", points - origin, normal)
+    off = np.abs(d) > flat
+    out = points.copy()
+    out[off] -= d[off, None] * normal[off]
+    return out, off
 
 
 def widen_thin_rectangles(

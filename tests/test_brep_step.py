@@ -247,3 +247,47 @@ def test_progress_within_building_the_brep(samples_dir):
     inside = [f for s, f in seen if s == "building B-rep"]
     lo, hi = fraction_at("building B-rep"), fraction_at("building B-rep", 1.0)
     assert any(lo < f < hi for f in inside) and inside == sorted(inside)
+
+
+def _geometry_numbers(shape) -> list[float]:
+    """Every number of the shape's face surfaces (poles, weights, knots) and vertices, in
+    explorer order."""
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_VERTEX
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    from ffd2step.occ_impl import faces_of
+
+    out: list[float] = []
+    for face in faces_of(shape):
+        s = BRep_Tool.Surface_s(face)
+        assert type(s).__name__ == "Geom_BSplineSurface"
+        for i in range(1, s.NbUPoles() + 1):
+            for j in range(1, s.NbVPoles() + 1):
+                p = s.Pole(i, j)
+                out += [p.X(), p.Y(), p.Z(), s.Weight(i, j)]
+        out += [s.UKnot(i) for i in range(1, s.NbUKnots() + 1)]
+        out += [s.VKnot(i) for i in range(1, s.NbVKnots() + 1)]
+    ex = TopExp_Explorer(shape, TopAbs_VERTEX)
+    while ex.More():
+        p = BRep_Tool.Pnt_s(TopoDS.Vertex_s(ex.Current()))
+        out += [p.X(), p.Y(), p.Z()]
+        ex.Next()
+    return out
+
+
+def test_the_file_holds_every_double_exactly(tmp_path):
+    """Reals are written with 17 significant digits: the surfaces and vertices read
+    back are the written ones bit for bit, even 1e5 from the origin. With Open
+    CASCADE's own 13 digits this cube's round trip moved its area by 1.5e-8 and its
+    volume by 1.2e-8 (relative), and verification refused a right result."""
+    m = unit_cube().subdivide()
+    m.apply_translation((1e5, 1e5, 0.0))
+    mesh = ffd2step.load(m)
+    c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.05, seed=1, twist_deg=60))
+    rep = c.write_step(tmp_path / "far.step", samples=200)
+    assert rep.passed, rep.failures
+    written, read = _geometry_numbers(c.shape), _geometry_numbers(read_step(tmp_path / "far.step"))
+    assert len(written) == len(read) > 1000
+    assert np.array_equal(np.array(written), np.array(read))

@@ -6,6 +6,15 @@ values. The product name is set on the model's ``StepBasic_Product`` entities
 (``write.step.product.name`` would get a counter appended), and the header gets a
 fixed timestamp so that the same input gives a byte-identical file.
 
+Reals: Open CASCADE's STEP writer keeps 13 significant digits (``%.12E``), so a
+file moves every point by up to 5e-13 of its coordinates; a flat solid's volume or
+a part far from the origin then fails a round-trip check of 1e-9. Its zero
+suppression looks for the exponent in the first 16 characters only, so more digits
+cannot simply be asked of it. The model is therefore sent through a
+``StepData_StepWriter`` of its own with :data:`REAL_FORMAT` and no zero
+suppression: every double is read back bit for bit (docs/design.md, Open CASCADE
+facts).
+
 Open CASCADE's messages (its default printer writes them to stdout, in colour) are
 captured while a file is read or written (:func:`occ_messages`) and summarized in
 the error they explain; nothing reaches the terminal.
@@ -18,6 +27,7 @@ steps (transfer, file; file, transfer) to an optional ``progress(fraction)`` cal
 
 from __future__ import annotations
 
+import io
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -29,6 +39,7 @@ from OCP.IFSelect import IFSelect_RetDone
 from OCP.Interface import Interface_Static
 from OCP.Message import Message, Message_Gravity, Message_PrinterOStream
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Controller, STEPControl_Reader, STEPControl_Writer
+from OCP.StepData import StepData_StepWriter
 from OCP.TCollection import TCollection_HAsciiString
 from OCP.TColStd import TColStd_SequenceOfAsciiString
 from OCP.TopAbs import TopAbs_COMPOUND
@@ -58,6 +69,10 @@ StepProgress = Callable[[float], None]
 #: The share of a write that its transfer to a STEP model is, and of a read that
 #: parsing the file is (the rest: writing the file, transferring the shapes).
 FIRST_STEP_SHARE = 0.5
+
+#: How every real is written: 17 significant digits, what a binary64 needs to be
+#: read back exactly (IEEE 754-2008, 5.12.2), with no zero suppression.
+REAL_FORMAT = "%.16E"
 
 #: The header timestamp of every file: fixed, so output is reproducible.
 TIMESTAMP = "2000-01-01T00:00:00"
@@ -181,11 +196,29 @@ def write_step(
     header.SetOriginatingSystem(TCollection_HAsciiString(f"ffd2step {__version__}"))
     header.SetAuthorValue(1, TCollection_HAsciiString(""))
     with occ_messages() as log:
-        status = writer.Write(str(path))
-    if status != IFSelect_RetDone:
-        raise OccError(f"writing {path} failed ({log.summary(status.name)})")
+        text = _model_text(writer)
+    if text is None:
+        raise OccError(f"writing {path} failed ({log.summary('the STEP writer refused the model')})")
+    Path(path).write_bytes(text)
     if progress is not None:
         progress(1.0)
+
+
+def _model_text(writer: STEPControl_Writer) -> bytes | None:
+    """The transferred model as STEP text with every real in :data:`REAL_FORMAT`
+    (what ``STEPControl_Writer.Write`` does, with no file modifiers, but for the
+    real format); None where the writer fails."""
+    sw = StepData_StepWriter(writer.Model())
+    floats = sw.FloatWriter()
+    floats.SetFormat(REAL_FORMAT, True)  # True: no zero suppression, no second range format
+    zero_suppress, _, low, high = floats.Options()
+    if floats.MainFormat() != REAL_FORMAT or zero_suppress or low != high:
+        raise OccError(f"Open CASCADE refused the STEP real format {REAL_FORMAT!r}")
+    sw.SendModel(writer.WS().Protocol())
+    if not sw.CheckList().IsEmpty(True):  # True: failures only, as Write counts them
+        return None
+    buf = io.BytesIO()
+    return buf.getvalue() if sw.Print(buf) else None
 
 
 def _children(shape: TopoDS_Shape) -> int:

@@ -27,7 +27,6 @@ steps (transfer, file; file, transfer) to an optional ``progress(fraction)`` cal
 
 from __future__ import annotations
 
-import io
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -196,18 +195,17 @@ def write_step(
     header.SetOriginatingSystem(TCollection_HAsciiString(f"ffd2step {__version__}"))
     header.SetAuthorValue(1, TCollection_HAsciiString(""))
     with occ_messages() as log:
-        text = _model_text(writer)
-    if text is None:
+        done = _write_model(writer, path)
+    if not done:
         raise OccError(f"writing {path} failed ({log.summary('the STEP writer refused the model')})")
-    Path(path).write_bytes(text)
     if progress is not None:
         progress(1.0)
 
 
-def _model_text(writer: STEPControl_Writer) -> bytes | None:
-    """The transferred model as STEP text with every real in :data:`REAL_FORMAT`
+def _write_model(writer: STEPControl_Writer, path: str | os.PathLike) -> bool:
+    """Write the transferred model to ``path`` with every real in :data:`REAL_FORMAT`
     (what ``STEPControl_Writer.Write`` does, with no file modifiers, but for the
-    real format); None where the writer fails."""
+    real format); False where the writer fails."""
     sw = StepData_StepWriter(writer.Model())
     floats = sw.FloatWriter()
     floats.SetFormat(REAL_FORMAT, True)  # True: no zero suppression, no second range format
@@ -216,9 +214,9 @@ def _model_text(writer: STEPControl_Writer) -> bytes | None:
         raise OccError(f"Open CASCADE refused the STEP real format {REAL_FORMAT!r}")
     sw.SendModel(writer.WS().Protocol())
     if not sw.CheckList().IsEmpty(True):  # True: failures only, as Write counts them
-        return None
-    buf = io.BytesIO()
-    return buf.getvalue() if sw.Print(buf) else None
+        return False
+    with open(path, "wb") as out:
+        return sw.Print(out)
 
 
 def _children(shape: TopoDS_Shape) -> int:

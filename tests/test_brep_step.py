@@ -280,7 +280,7 @@ def _geometry_numbers(shape) -> list[float]:
 def test_the_file_holds_every_double_exactly(tmp_path):
     """Reals are written with 17 significant digits: the surfaces and vertices read
     back are the written ones bit for bit, even 1e5 from the origin. With Open
-    CASCADE's own 13 digits this cube's round trip moved its area by 1.5e-8 and its
+    CASCADE's own 12 or 13 digits this cube's round trip moved its area by 1.5e-8 and its
     volume by 1.2e-8 (relative), and verification refused a right result."""
     m = unit_cube().subdivide()
     m.apply_translation((1e5, 1e5, 0.0))

@@ -78,7 +78,7 @@ def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
         (285, 6, 1, "region"),  # an uncut plane 5.5e-8 from a corner on it: a B-rep vertex that close
         (1223, 6, 1, "region"),  # a moved point's edge off one face's plane: the reader re-made its pcurve
         (418, 6, 1, "box"),  # the centroid left faces 1.04e-7 off a vertex; the apex's kink is 9.4e-8
-        (336, 6, 1, "box"),  # a flat hull 2.2e-6 thick: 13 digits in the file moved its volume by 9e-9
+        (336, 6, 1, "box"),  # a flat hull 2.2e-6 thick: 12-13 digits in the file moved its volume by 9e-9
         (336, 7, 1, "region"),  # the same 2.2e-7 thick, by 2e-8
     ],
 )
@@ -114,7 +114,7 @@ def test_near_plane_regressions(tmp_path_factory, seed, exponent, min_degree, pa
     kink of 9.4e-8 over an allowance of 0.75 confusion, and the centroid left the
     faces 1.04e-7 off the vertex (the allowance is now a confusion); (336) a hull
     all of whose vertices lie within 1e-6 of one knot plane, a solid 2.2e-6 thick:
-    the 13 significant digits Open CASCADE writes moved its volume by 9e-9 (relative)
+    the 12 or 13 digits Open CASCADE writes moved its volume by 9e-9 (relative)
     in the file (every real is now written with 17, ``occ_impl/step.py``)."""
     convert_and_check(tmp_path_factory, *hull_near_planes(seed, exponent, min_degree), patches)
 

@@ -6,14 +6,14 @@ values. The product name is set on the model's ``StepBasic_Product`` entities
 (``write.step.product.name`` would get a counter appended), and the header gets a
 fixed timestamp so that the same input gives a byte-identical file.
 
-Reals: Open CASCADE's STEP writer keeps 13 significant digits (``%.12E``), so a
-file moves every point by up to 5e-13 of its coordinates; a flat solid's volume or
-a part far from the origin then fails a round-trip check of 1e-9. Its zero
-suppression looks for the exponent in the first 16 characters only, so more digits
-cannot simply be asked of it. The model is therefore sent through a
-``StepData_StepWriter`` of its own with :data:`REAL_FORMAT` and no zero
-suppression: every double is read back bit for bit (docs/design.md, Open CASCADE
-facts).
+Reals: Open CASCADE's STEP writer keeps 12 decimals (``%.12f``) from 0.1 to 1000
+and 13 significant digits (``%.12E``) elsewhere, so a file moves every number by
+up to 5e-12 of itself; a flat solid's volume or a part far from the origin then
+fails a round-trip check of 1e-9. Its zero suppression looks for the exponent in
+the first 16 characters only, so more digits cannot simply be asked of it. The
+model is therefore sent through a ``StepData_StepWriter`` of its own with
+:data:`REAL_FORMAT` and no zero suppression: every double is read back bit for
+bit (docs/design.md, Open CASCADE facts).
 
 Open CASCADE's messages (its default printer writes them to stdout, in colour) are
 captured while a file is read or written (:func:`occ_messages`) and summarized in

@@ -90,7 +90,8 @@ def render(rows: list[ConversionRow]) -> str:
     out = section(
         "Conversion cost per face",
         "Milliseconds per output face by stage; `OCCT w+r` is Open CASCADE's own STEP write + read of the same "
-        "shape in the same run (each until its writer or reader is released, as in the conversion); `ratio` is "
+        "shape in the same run (each until its writer or reader is released, as in the conversion; its file keeps "
+        "12 or 13 digits, ffd2step's 17); `ratio` is "
         "the whole conversion (reload and checks included) over that, the median of the runs' ratios. The "
         f"{FULL.conversion.subset_label} rows are connected patches grown from its first triangle.",
     )

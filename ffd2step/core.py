@@ -153,7 +153,8 @@ def deform(
     axes = ((region_frames.a != 0) & ~flat[:, None])[regions.region] if region_mode else None
     pieces = cut(vertices, mesh.indices, mesh.offsets, lattice, snap, axes)
     t1 = time.perf_counter()
-    # a corner farther off its region's plane than coplanarity allows was moved there by the weld
+    # a corner farther off its region's plane than coplanarity allows was moved off it
+    # (by the weld, or an input vertex of a region merged by its polygons' mean offset)
     on_plane = tol.COPLANAR_OFFSET_REL * local_diagonal
     faces = make_faces(pieces, regions, region_frames, thin_side(lattice), lattice, on_plane, region_mode)
     t2 = time.perf_counter()

@@ -26,9 +26,10 @@ Per polygon, ``axes`` may exempt an axis from cutting (region mode, docs/design.
 a planar region is cut only by the planes that cross its surface obliquely). An edge is still split
 where it crosses a plane of an axis that cuts either polygon on it, so both keep
 the same boundary points; an exempt polygon just gains collinear corners there.
-An exempt axis still cuts a piece where one of its planes crosses it along a chord
-shorter than the weld's floor (:func:`_short_chords`): uncut, that plane would
-split the piece's B-rep edges at two points closer than Open CASCADE holds apart.
+An exempt axis still cuts a piece, by all its planes as if it were not exempt
+there, where one of its planes crosses the piece along a chord shorter than the
+weld's floor (:func:`_short_chords`): uncut, that plane would split the piece's
+B-rep edges at two points closer than Open CASCADE holds apart.
 
 No piece has an edge shorter than Open CASCADE's reader keeps: points within a
 plane's band count as on it, so every new edge is longer than the band along the
@@ -252,9 +253,9 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
     the vertex, and the apex is no farther from any point of the cluster, along
     each axis, than ``PLANE_BAND_FACTOR`` snap distances (local), as far as the cut
     counts a point off a plane as on it; and not where a piece would fold onto a
-    line and keep three corners (:func:`_folded_flat`). The kink counts the planes
-    every point of the cluster lies on (cut points of one plane, in practice)
-    (docs/design.md, "Tolerances")."""
+    line and keep three corners (:func:`_folded_flat`). The kink is the largest
+    over the cluster's points, each counting the planes it lies on (a cluster can
+    hold cut points of two planes) (docs/design.md, "Tolerances")."""
     edges = pg.directed_edges(indices, offsets)
     d = (verts[edges[:, 1]] - verts[edges[:, 0]]) @ lattice.frame.axes
     short = np.linalg.norm(d, axis=1) < distance
@@ -286,15 +287,21 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
     common, reach = common[order], reach[order]
     first = np.r_[True, common[1:, 0] != common[:-1, 0]]
     cluster, apex, reach = common[first, 0], common[first, 1], reach[first]
-    # the kink error: the apex's distance off each plane the cluster shares, times its jump
+    # the kink error: for each point of the cluster, the apex's distance off each
+    # knot plane the point lies on times the gradient's jump there; the largest
     jumps = gradient_jumps(lattice)
-    kink = np.zeros(len(cluster))
+    slot = np.full(len(count), -1)
+    slot[cluster] = np.arange(len(cluster))
+    pts = member[slot[label[member]] >= 0]
+    at_apex = verts[apex[slot[label[pts]]]]
+    error = np.zeros(len(pts))
     for a in range(3):
         b = lattice.breakpoints(a)
-        shared = lo[cluster, a] == hi[cluster, a]
-        at = np.clip(np.searchsorted(b, lo[cluster, a]), 0, len(b) - 1)
-        plane = shared & (b[at] == lo[cluster, a])
-        kink += np.where(plane, np.abs(verts[apex, a] - lo[cluster, a]) * jumps[a][at], 0.0)
+        x = verts[pts, a]
+        at = np.clip(np.searchsorted(b, x), 0, len(b) - 1)
+        error += np.where(b[at] == x, np.abs(at_apex[:, a] - x) * jumps[a][at], 0.0)
+    kink = np.zeros(len(cluster))
+    np.maximum.at(kink, slot[label[pts]], error)
     ok = (reach <= tol.PLANE_BAND_FACTOR * snap) & (0.5 * kink <= tol.OCC_CONFUSION)
     target = np.full(len(count), -1)
     target[cluster[ok]] = apex[ok]
@@ -317,7 +324,8 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
 
 def _folded_flat(before: np.ndarray, after: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """(p,) bool: the polygons that still have three distinct corners in ``after`` but
-    enclose next to nothing there (under 1e-6 of their area in ``before``)."""
+    enclose next to nothing there (under ``FOLDED_AREA_SHARE`` of their area in
+    ``before``)."""
     moved = np.any(after != before, axis=1)
     poly = pg.polygon_of_corner(offsets)
     touched = np.zeros(len(offsets) - 1, dtype=bool)
@@ -331,7 +339,7 @@ def _folded_flat(before: np.ndarray, after: np.ndarray, indices: np.ndarray, off
     rows = np.unique(np.column_stack([pg.polygon_of_corner(off), after[idx]]), axis=0)
     distinct = np.bincount(rows[:, 0].astype(np.int64), minlength=len(sel))
     out = np.zeros(len(offsets) - 1, dtype=bool)
-    out[sel] = (distinct >= 3) & (area1 < 1e-6 * area0)
+    out[sel] = (distinct >= 3) & (area1 < tol.FOLDED_AREA_SHARE * area0)
     return out
 
 

@@ -137,7 +137,9 @@ def make_edges(
     a2, b2 = faces.onto_planes(a, g2), faces.onto_planes(b, g2)
     moved = np.any((a1 != a) | (b1 != b) | (a2 != a) | (b2 != b), axis=1)
     mean = ((split[ends[:, 0]] | split[ends[:, 1]]) & np.any(other != fixed, axis=1)) | moved
-    degree = ((a != b) * np.asarray(lattice.degree)).sum(axis=1)
+    # the degree of the image along every axis any of the three segments runs along
+    runs = (a != b) | (a1 != b1) | (a2 != b2)
+    degree = (runs * np.asarray(lattice.degree)).sum(axis=1)
     knots = bspline.segment_knots(a, b - a, degree, lattice, fixed < 0, snap)
     extra = knots.extra()
     poles = PoleSets(len(ends))

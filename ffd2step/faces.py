@@ -84,7 +84,8 @@ class Faces:
     loop_uv : (b, 2) float, each loop corner's surface parameters in its group
     face_group : (f,) int, the group of each face
     off_plane : (b,) bool, the loop corners off their group's plane (a point the weld
-        moved), whose parameters are those of the nearest point of the plane
+        moved, or an input vertex of a region merged by its polygons' mean offset),
+        whose parameters are those of the nearest point of the plane
     flat : how far a point may be off a group's plane and count as on it
     """
 

@@ -44,6 +44,11 @@ IMAGE_SPREAD_REL = 1e-12
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14
 
+#: A piece a join of the weld would leave with three distinct corners and less than
+#: this share of its area has folded onto a line: that join is not made
+#: (``cutting._apex_of_clusters``).
+FOLDED_AREA_SHARE = 1e-6
+
 #: Coplanarity of two polygons (docs/design.md, Tolerances; replacing the paper's Sect. 3.3.2
 #: thresholds eps_n = 2.2e-8 on n1.n2 - 1 and eps_d = 1.1e-6): normals compared by
 #: angle, |n1 x n2| below this ...

@@ -30,13 +30,18 @@ import ffd2step  # noqa: E402
 from ffd2step.occ_impl import step  # noqa: E402
 
 
+def _occt_write(w, path: Path) -> None:
+    if w.Write(str(path)) != step.IFSelect_RetDone:
+        raise RuntimeError(f"STEPControl_Writer.Write failed on {path}")
+
+
 @contextmanager
 def writer(kind: str):
     """``occ_impl.step`` writing its model with ffd2step's writer ("17") or with
     ``STEPControl_Writer.Write`` ("occt")."""
     own = step._write_model
     if kind == "occt":
-        step._write_model = lambda w, path: w.Write(str(path)) == step.IFSelect_RetDone
+        step._write_model = _occt_write
     try:
         yield
     finally:

@@ -291,3 +291,51 @@ def test_the_file_holds_every_double_exactly(tmp_path):
     written, read = _geometry_numbers(c.shape), _geometry_numbers(read_step(tmp_path / "far.step"))
     assert len(written) == len(read) > 1000
     assert np.array_equal(np.array(written), np.array(read))
+
+
+def test_every_real_fits_open_cascade_s_buffer():
+    """Open CASCADE formats a real into 24 characters: every double, the extremes of
+    each exponent included, takes at most 23 and its terminating zero in the format
+    the writer picks for it (17 digits from 1e-99 to 1e100 in magnitude, 16 outside),
+    and reads back exactly inside the range, to 16 digits outside it."""
+    from ffd2step.occ_impl import step
+
+    lo, hi = step.REAL_FORMAT_RANGE
+    rng = np.random.default_rng(7)
+    values = np.concatenate(
+        [
+            [0.0, -0.0, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, lo, hi, np.nextafter(lo, 0)],
+            [np.nextafter(hi, 0), -1.2345678901234567e-200, -9.999999999999999e-100, -1.2345678901234567e200],
+            rng.uniform(-1, 1, 300) * 10.0 ** rng.integers(-320, 308, 300),
+        ]
+    )
+    values = np.concatenate([values, -values])
+    for x in values:
+        inside = lo <= abs(x) < hi
+        text = (step.REAL_FORMAT if inside else step.REAL_FORMAT_OUTSIDE) % x
+        assert len(text) <= 23, text
+        if inside:
+            assert float(text) == x, text
+        elif abs(x) < 1e300:  # the largest doubles round up past the largest at 16 digits
+            assert abs(float(text) - x) <= 1e-15 * abs(x), text
+
+
+def test_a_full_disk_is_an_os_error_not_a_crash(tmp_path):
+    """An exception raised while Open CASCADE streams the text into the file would end
+    the process (std::terminate); the writer raises the file's OSError after the
+    stream instead. Run in a child, so that a regression cannot take the tests with it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import errno\n"
+        "from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox\n"
+        "from ffd2step.occ_impl import step\n"
+        "try:\n"
+        "    step.write_step(BRepPrimAPI_MakeBox(1.0, 2.0, 3.0).Shape(), '/dev/full', 'box')\n"
+        "except OSError as exc:\n"
+        "    print('OSError', exc.errno == errno.ENOSPC)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "OSError True", (run.stdout, run.stderr[-2000:])

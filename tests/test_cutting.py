@@ -222,13 +222,49 @@ def test_the_weld_joins_edges_by_their_world_length(scale):
     assert indices.tolist() == [0, 1, 2, 5, 4] and np.array_equal(verts[2], v[2])
 
 
+@pytest.mark.parametrize(("jump", "joined"), [(0.5, True), (2.0, False)])
+def test_the_apex_kink_counts_each_cut_point_s_own_plane(jump, joined):
+    """A cluster can hold cut points of two planes: P1 on x = 0.5, P2 on y = 0.5,
+    0.85e-7 apart, both cut on edges from the vertex A, 2e-7 off each plane (degree
+    1 in x and y, the gradient jumping by ``jump`` across both). No axis is shared
+    by the whole cluster, but each point's move to A puts it 2e-7 x jump off its
+    true image: half of that (the vertex goes between its faces) is under a
+    confusion for a jump of 0.5, so they join into A; over it for 2, so they stay."""
+    from ffd2step.cutting import _apex_of_clusters
+    from ffd2step.lattice import Lattice
+    from ffd2step.tolerances import OCC_CONFUSION, WELD_FLOOR_FACTOR
+
+    lat = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (1, 1, 2), (3, 3, 4))
+    cp = np.array(lat.control_points)
+    cp[2, :, :, 1] += 0.5 * jump  # dF/dx jumps by `jump` at x = 0.5
+    cp[:, 2, :, 0] += 0.5 * jump  # dF/dy at y = 0.5
+    bent = Lattice(lat.degree, lat.knots, cp)
+    d = 2e-7
+    verts = np.array(
+        [
+            [0.5 + d, 0.5 + d, 0.5],  # A, an input vertex
+            [0.3, 0.6, 0.5],  # B1
+            [0.6, 0.3, 0.5],  # B2
+            [0.5, 0.5 + 0.6e-7, 0.5],  # P1 on A-B1, on x = 0.5
+            [0.5 + 0.6e-7, 0.5, 0.5],  # P2 on A-B2, on y = 0.5
+        ]
+    )
+    on_edge = np.array([[-1, -1], [-1, -1], [-1, -1], [0, 1], [0, 2]])
+    idx, off = pg.from_lists([[3, 4, 2, 1]])
+    out = _apex_of_clusters(verts, idx, off, bent, 3, on_edge, WELD_FLOOR_FACTOR * OCC_CONFUSION, 1e-6)
+    if joined:
+        assert np.array_equal(out[3:], verts[[0, 0]])
+    else:
+        assert np.array_equal(out, verts)
+
+
 def test_cut_points_around_a_vertex_join_into_it():
     """A cone's apex 2e-7 off a C^0 plane (x = 0.5 of a degree-1 axis whose gradient
     jumps by 0.5 there), outside the plane's band: its three edges cross the plane
     1e-6 of their length from it, the crossings 1e-7 apart, and the weld joins them
     into the apex, which is on every polygon's plane (their centroid is not: a hull's
     polygon narrower than that move turned over, an internal error), since the
-    apex's kink error, 2e-7 x 0.5 / 2, is under half the weld's floor. The cone's
+    apex's kink error, 2e-7 x 0.5 / 2, is under a confusion. The cone's
     tip beyond the plane is gone; the pieces on the other side take the apex."""
     from ffd2step.cutting import cut, plane_bands
     from ffd2step.lattice import Lattice

@@ -168,6 +168,7 @@ def vertex_face_gap(shape) -> float:
     return worst
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("patches", ["box", "region"])
 def test_every_vertex_lies_on_its_faces(patches):
     """On the degree-1 hulls 1e-8 to 1e-6 of the diagonal off knot planes, every

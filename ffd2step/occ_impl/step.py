@@ -12,8 +12,8 @@ up to 5e-12 of itself; a flat solid's volume or a part far from the origin then
 fails a round-trip check of 1e-9. Its zero suppression looks for the exponent in
 the first 16 characters only, so more digits cannot simply be asked of it. The
 model is therefore sent through a ``StepData_StepWriter`` of its own with
-:data:`REAL_FORMAT` and no zero suppression: every double is read back bit for
-bit (docs/design.md, Open CASCADE facts).
+:data:`REAL_FORMAT` and no zero suppression: every double from 1e-99 to 1e100 in
+magnitude is read back bit for bit (docs/design.md, Open CASCADE facts).
 
 Open CASCADE's messages (its default printer writes them to stdout, in colour) are
 captured while a file is read or written (:func:`occ_messages`) and summarized in
@@ -35,8 +35,9 @@ from pathlib import Path
 
 from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
 from OCP.IFSelect import IFSelect_RetDone
-from OCP.Interface import Interface_Static
+from OCP.Interface import Interface_CheckIterator, Interface_Static
 from OCP.Message import Message, Message_Gravity, Message_PrinterOStream
+from OCP.Standard import Standard_Failure
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Controller, STEPControl_Reader, STEPControl_Writer
 from OCP.StepData import StepData_StepWriter
 from OCP.TCollection import TCollection_HAsciiString
@@ -69,9 +70,16 @@ StepProgress = Callable[[float], None]
 #: parsing the file is (the rest: writing the file, transferring the shapes).
 FIRST_STEP_SHARE = 0.5
 
-#: How every real is written: 17 significant digits, what a binary64 needs to be
-#: read back exactly (IEEE 754-2008, 5.12.2), with no zero suppression.
+#: How a real is written: 17 significant digits, what a binary64 needs to be read
+#: back exactly (IEEE 754-2008, 5.12.2), with no zero suppression, where its
+#: magnitude is in :data:`REAL_FORMAT_RANGE`. Open CASCADE formats each real into a
+#: buffer of 24 characters, and a negative one with a three-digit exponent takes 24
+#: and its terminating zero in this format: those (no geometry's numbers, which are
+#: of the model's size or exactly 0) and 0 itself get :data:`REAL_FORMAT_OUTSIDE`,
+#: 16 digits, 23 characters at most.
 REAL_FORMAT = "%.16E"
+REAL_FORMAT_OUTSIDE = "%.15E"
+REAL_FORMAT_RANGE = (1e-99, 1e100)
 
 #: The header timestamp of every file: fixed, so output is reproducible.
 TIMESTAMP = "2000-01-01T00:00:00"
@@ -194,29 +202,83 @@ def write_step(
     header.SetTimeStamp(TCollection_HAsciiString(TIMESTAMP))
     header.SetOriginatingSystem(TCollection_HAsciiString(f"ffd2step {__version__}"))
     header.SetAuthorValue(1, TCollection_HAsciiString(""))
-    with occ_messages() as log:
-        done = _write_model(writer, path)
-    if not done:
-        raise OccError(f"writing {path} failed ({log.summary('the STEP writer refused the model')})")
+    with occ_messages():  # its messages go nowhere near the terminal
+        _write_model(writer, path)
     if progress is not None:
         progress(1.0)
 
 
-def _write_model(writer: STEPControl_Writer, path: str | os.PathLike) -> bool:
-    """Write the transferred model to ``path`` with every real in :data:`REAL_FORMAT`
+def _write_model(writer: STEPControl_Writer, path: str | os.PathLike) -> None:
+    """Write the transferred model to ``path`` with its reals in :data:`REAL_FORMAT`
     (what ``STEPControl_Writer.Write`` does, with no file modifiers, but for the
-    real format); False where the writer fails."""
+    real format). Raises OccError where Open CASCADE fails, and the OSError of the
+    file (disk full) as it is."""
     sw = StepData_StepWriter(writer.Model())
+    sw.FloatWriter().SetFormat(REAL_FORMAT_OUTSIDE, True)  # True: no zero suppression
+    sw.FloatWriter().SetFormatForRange(REAL_FORMAT, *REAL_FORMAT_RANGE)
     floats = sw.FloatWriter()
-    floats.SetFormat(REAL_FORMAT, True)  # True: no zero suppression, no second range format
-    zero_suppress, _, low, high = floats.Options()
-    if floats.MainFormat() != REAL_FORMAT or zero_suppress or low != high:
-        raise OccError(f"Open CASCADE refused the STEP real format {REAL_FORMAT!r}")
-    sw.SendModel(writer.WS().Protocol())
-    if not sw.CheckList().IsEmpty(True):  # True: failures only, as Write counts them
-        return False
+    if (floats.MainFormat(), floats.FormatForRange(), floats.Options()) != (
+        REAL_FORMAT_OUTSIDE,
+        REAL_FORMAT,
+        (False, True, *REAL_FORMAT_RANGE),
+    ):
+        raise OccError(f"Open CASCADE refused the STEP real formats {REAL_FORMAT!r}, {REAL_FORMAT_OUTSIDE!r}")
+    try:
+        sw.SendModel(writer.WS().Protocol())
+    except Standard_Failure as exc:
+        raise OccError(f"the STEP writer failed: {exc}") from exc
+    fails = _fail_messages(sw.CheckList())
+    if fails:
+        more = f" (and {len(fails) - 1} more)" if len(fails) > 1 else ""
+        raise OccError(f"the STEP writer refused the model: {fails[0]}{more}")
     with open(path, "wb") as out:
-        return sw.Print(out)
+        sink = _Sink(out)
+        try:
+            done = sw.Print(sink)
+        except Standard_Failure as exc:
+            raise OccError(f"writing the STEP text failed: {exc}") from exc
+        if sink.error is not None:
+            raise sink.error
+    if not done:
+        raise OccError("the STEP text stream failed")
+
+
+class _Sink:
+    """The file ``StepData_StepWriter.Print`` writes into (OCP hands it the whole
+    text in one ``write``). An exception raised in ``write`` while Open CASCADE's
+    stream calls it ends the process (``std::terminate``), so the first one
+    (OSError: disk full; KeyboardInterrupt: SIGTERM) is kept, the rest of the text
+    dropped, and :func:`_write_model` raises it."""
+
+    def __init__(self, file) -> None:
+        self._file = file
+        self.error: BaseException | None = None
+
+    def write(self, data: bytes) -> int:
+        if self.error is None:
+            try:
+                self._file.write(data)
+            except BaseException as exc:  # kept, raised after Print
+                self.error = exc
+        return len(data)
+
+    def flush(self) -> None:
+        if self.error is None:
+            try:
+                self._file.flush()
+            except BaseException as exc:  # kept, raised after Print
+                self.error = exc
+
+
+def _fail_messages(checks: Interface_CheckIterator) -> list[str]:
+    """The failure messages of a writer's check list, one line each."""
+    out = []
+    checks.Start()
+    while checks.More():
+        check = checks.Value()
+        out += [check.CFail(i, True) for i in range(1, check.NbFails() + 1)]
+        checks.Next()
+    return out
 
 
 def _children(shape: TopoDS_Shape) -> int:

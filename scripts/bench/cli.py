@@ -92,7 +92,9 @@ def main(argv: list[str] | None = None) -> None:
         fresh = [r.to_json() for r in methods.run(cases.readme_rows, repeat)]
         keys = {(r["mesh"], tuple(r["points"])) for r in fresh}
         data["methods"] = [r for r in data.get("methods", []) if (r["mesh"], tuple(r["points"])) not in keys] + fresh
-        data.setdefault("measured", {})["methods"] = f"{data['measured'].get('methods', '')}; README rows {today}"
+        measured = data.setdefault("measured", {})
+        rest = measured.get("methods", "").split("; README rows")[0]  # the last date only
+        measured["methods"] = f"{rest}; README rows {today}"
         write(out, data)
         update_readme(data)
         print(out)

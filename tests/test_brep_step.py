@@ -322,8 +322,9 @@ def test_every_real_fits_open_cascade_s_buffer():
 
 def test_a_full_disk_is_an_os_error_not_a_crash(tmp_path):
     """An exception raised while Open CASCADE streams the text into the file would end
-    the process (std::terminate); the writer raises the file's OSError after the
-    stream instead. Run in a child, so that a regression cannot take the tests with it."""
+    the process (std::terminate); the writer writes the file after the stream, so the
+    file's OSError is raised as any other. Run in a child, so that a regression
+    cannot take the tests with it."""
     import subprocess
     import sys
 
@@ -339,3 +340,46 @@ def test_a_full_disk_is_an_os_error_not_a_crash(tmp_path):
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip() == "OSError True", (run.stdout, run.stderr[-2000:])
+
+
+def test_an_interrupt_while_the_text_is_printed_arrives_after_it():
+    """SIGTERM and Ctrl-C raise KeyboardInterrupt from a signal handler, which runs at
+    the next Python code: inside Open CASCADE's ``Print`` that would be a Python
+    ``write``, and the exception raised into the C++ stream would end the process
+    (std::terminate, temporaries left). The writer's text sink runs no Python code,
+    so the interrupt comes after ``Print``, with the whole text printed. In a child,
+    a timer 5 ms into a ``Print`` of 1,000 boxes (about 0.1 s)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import signal\n"
+        "from OCP.BRep import BRep_Builder\n"
+        "from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox\n"
+        "from OCP.gp import gp_Pnt\n"
+        "from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer\n"
+        "from OCP.StepData import StepData_StepWriter\n"
+        "from OCP.TopoDS import TopoDS_Compound\n"
+        "from ffd2step.occ_impl import step\n"
+        "c, bb = TopoDS_Compound(), BRep_Builder()\n"
+        "bb.MakeCompound(c)\n"
+        "for i in range(1000):\n"
+        "    bb.Add(c, BRepPrimAPI_MakeBox(gp_Pnt(i, 0, 0), 1.0, 2.0, 3.0).Shape())\n"
+        "w = STEPControl_Writer()\n"
+        "w.Transfer(c, STEPControl_AsIs)\n"
+        "sw = StepData_StepWriter(w.Model())\n"
+        "sw.SendModel(w.WS().Protocol())\n"
+        "def interrupt(*_):\n"
+        "    raise KeyboardInterrupt\n"
+        "signal.signal(signal.SIGALRM, interrupt)\n"
+        "text = step._Text()\n"
+        "try:\n"
+        "    signal.setitimer(signal.ITIMER_REAL, 0.005)\n"
+        "    sw.Print(text)\n"
+        "    signal.pause()\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', sum(map(len, text)) > 1_000_000)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip().splitlines()[-1] == "interrupted True", (run.stdout[-500:], run.stderr[-2000:])

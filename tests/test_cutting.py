@@ -225,8 +225,11 @@ def test_the_weld_joins_edges_by_their_world_length(scale):
 @pytest.mark.parametrize(("jump", "joined"), [(0.5, True), (2.0, False)])
 def test_the_apex_kink_counts_each_cut_point_s_own_plane(jump, joined):
     """A cluster can hold cut points of two planes: P1 on x = 0.5, P2 on y = 0.5,
-    0.85e-7 apart, both cut on edges from the vertex A, 2e-7 off each plane (degree
-    1 in x and y, the gradient jumping by ``jump`` across both). No axis is shared
+    0.85e-7 apart, said to be cut on edges from the vertex A, 2e-7 off each plane
+    (degree 1 in x and y, the gradient jumping by ``jump`` across both), in a piece
+    beyond both planes: points given to the apex rule directly, not made by a cut
+    (whose edges from one vertex cross two planes that close only in a needle
+    fan). No axis is shared
     by the whole cluster, but each point's move to A puts it 2e-7 x jump off its
     true image: half of that (the vertex goes between its faces) is under a
     confusion for a jump of 0.5, so they join into A; over it for 2, so they stay."""
@@ -245,8 +248,8 @@ def test_the_apex_kink_counts_each_cut_point_s_own_plane(jump, joined):
             [0.5 + d, 0.5 + d, 0.5],  # A, an input vertex
             [0.3, 0.6, 0.5],  # B1
             [0.6, 0.3, 0.5],  # B2
-            [0.5, 0.5 + 0.6e-7, 0.5],  # P1 on A-B1, on x = 0.5
-            [0.5 + 0.6e-7, 0.5, 0.5],  # P2 on A-B2, on y = 0.5
+            [0.5, 0.5 + 0.6e-7, 0.5],  # P1, on x = 0.5, cut on A-B1
+            [0.5 + 0.6e-7, 0.5, 0.5],  # P2, on y = 0.5, cut on A-B2
         ]
     )
     on_edge = np.array([[-1, -1], [-1, -1], [-1, -1], [0, 1], [0, 2]])

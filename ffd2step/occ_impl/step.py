@@ -211,8 +211,8 @@ def write_step(
 def _write_model(writer: STEPControl_Writer, path: str | os.PathLike) -> None:
     """Write the transferred model to ``path`` with its reals in :data:`REAL_FORMAT`
     (what ``STEPControl_Writer.Write`` does, with no file modifiers, but for the
-    real format). Raises OccError where Open CASCADE fails, and the OSError of the
-    file (disk full) as it is."""
+    real format). Raises OccError where Open CASCADE fails, and the file's OSError
+    (a full disk) as it is."""
     sw = StepData_StepWriter(writer.Model())
     sw.FloatWriter().SetFormat(REAL_FORMAT_OUTSIDE, True)  # True: no zero suppression
     sw.FloatWriter().SetFormatForRange(REAL_FORMAT, *REAL_FORMAT_RANGE)
@@ -231,43 +231,28 @@ def _write_model(writer: STEPControl_Writer, path: str | os.PathLike) -> None:
     if fails:
         more = f" (and {len(fails) - 1} more)" if len(fails) > 1 else ""
         raise OccError(f"the STEP writer refused the model: {fails[0]}{more}")
-    with open(path, "wb") as out:
-        sink = _Sink(out)
-        try:
-            done = sw.Print(sink)
-        except Standard_Failure as exc:
-            raise OccError(f"writing the STEP text failed: {exc}") from exc
-        if sink.error is not None:
-            raise sink.error
+    text = _Text()
+    try:
+        done = sw.Print(text)
+    except Standard_Failure as exc:
+        raise OccError(f"writing the STEP text failed: {exc}") from exc
     if not done:
         raise OccError("the STEP text stream failed")
+    with open(path, "wb") as out:
+        out.writelines(text)
 
 
-class _Sink:
-    """The file ``StepData_StepWriter.Print`` writes into (OCP hands it the whole
-    text in one ``write``). An exception raised in ``write`` while Open CASCADE's
-    stream calls it ends the process (``std::terminate``), so the first one
-    (OSError: disk full; KeyboardInterrupt: SIGTERM) is kept, the rest of the text
-    dropped, and :func:`_write_model` raises it."""
+class _Text(list):
+    """The STEP text as ``StepData_StepWriter.Print`` hands it over (OCP: all of it
+    in one ``write``). Open CASCADE's stream calls ``write`` and ``flush``: Python
+    code there would run signal handlers, and an exception raised into the stream
+    (the KeyboardInterrupt of a SIGTERM or Ctrl-C, the OSError of a full disk) ends
+    the process (``std::terminate``), leaving temporary files behind. So both are C
+    built-ins that raise nothing, and the file is written after ``Print`` returns,
+    where such an exception unwinds as any other."""
 
-    def __init__(self, file) -> None:
-        self._file = file
-        self.error: BaseException | None = None
-
-    def write(self, data: bytes) -> int:
-        if self.error is None:
-            try:
-                self._file.write(data)
-            except BaseException as exc:  # kept, raised after Print
-                self.error = exc
-        return len(data)
-
-    def flush(self) -> None:
-        if self.error is None:
-            try:
-                self._file.flush()
-            except BaseException as exc:  # kept, raised after Print
-                self.error = exc
+    write = list.append
+    flush = list.__len__
 
 
 def _fail_messages(checks: Interface_CheckIterator) -> list[str]:

@@ -320,14 +320,22 @@ def test_every_real_fits_open_cascade_s_buffer():
             assert abs(float(text) - x) <= 1e-15 * abs(x), text
 
 
-def test_a_full_disk_is_an_os_error_not_a_crash(tmp_path):
+def _last_line_of_child(code: str) -> str:
+    """The last line a Python child running ``code`` prints; it must exit 0 (an abort
+    in Open CASCADE takes only the child)."""
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    return (run.stdout.strip().splitlines() or [""])[-1]
+
+
+def test_a_full_disk_is_an_os_error_not_a_crash():
     """An exception raised while Open CASCADE streams the text into the file would end
     the process (std::terminate); the writer writes the file after the stream, so the
     file's OSError is raised as any other. Run in a child, so that a regression
     cannot take the tests with it."""
-    import subprocess
-    import sys
-
     code = (
         "import errno\n"
         "from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox\n"
@@ -337,9 +345,7 @@ def test_a_full_disk_is_an_os_error_not_a_crash(tmp_path):
         "except OSError as exc:\n"
         "    print('OSError', exc.errno == errno.ENOSPC)\n"
     )
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr[-2000:]
-    assert run.stdout.strip() == "OSError True", (run.stdout, run.stderr[-2000:])
+    assert _last_line_of_child(code) == "OSError True"
 
 
 def test_an_interrupt_while_the_text_is_printed_arrives_after_it():
@@ -349,9 +355,6 @@ def test_an_interrupt_while_the_text_is_printed_arrives_after_it():
     (std::terminate, temporaries left). The writer's text sink runs no Python code,
     so the interrupt comes after ``Print``, with the whole text printed. In a child,
     a timer 5 ms into a ``Print`` of 1,000 boxes (about 0.1 s)."""
-    import subprocess
-    import sys
-
     code = (
         "import signal\n"
         "from OCP.BRep import BRep_Builder\n"
@@ -380,6 +383,4 @@ def test_an_interrupt_while_the_text_is_printed_arrives_after_it():
         "except KeyboardInterrupt:\n"
         "    print('interrupted', sum(map(len, text)) > 1_000_000)\n"
     )
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr[-2000:]
-    assert run.stdout.strip().splitlines()[-1] == "interrupted True", (run.stdout[-500:], run.stderr[-2000:])
+    assert _last_line_of_child(code) == "interrupted True"

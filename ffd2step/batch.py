@@ -396,6 +396,49 @@ def _convert_job(job: tuple[str, str, str | None, ConvertOptions]) -> MeshOutcom
         _busy = False
 
 
+class BatchInterrupted(KeyboardInterrupt):
+    """An interrupt stopped a batch (:func:`convert_many`).
+
+    written : the files of the batch on disk once every worker has stopped (STEP
+        files, ``.invalid.step`` ones among them), in the order of the jobs
+    """
+
+    def __init__(self, written: Sequence[Path]):
+        super().__init__()
+        self.written = tuple(written)
+
+
+def _file_state(path: Path) -> tuple[int, int, int, int] | None:
+    """What tells a file from the one that was there before: (device, inode, size,
+    mtime in ns), or None where there is no file."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def _written_files(
+    outcomes: Sequence[MeshOutcome | None],
+    targets: Sequence[tuple[Path, Path]],
+    before: Sequence[Sequence[tuple[int, int, int, int] | None]],
+) -> list[Path]:
+    """The file each job of a stopped batch wrote, if any: the output its outcome
+    names, or, where no outcome arrived, the one of its targets (``NAME.step``,
+    ``NAME.invalid.step``) that is not the file ``before`` saw (:func:`_file_state`)."""
+    written = []
+    for outcome, pair, states in zip(outcomes, targets, before):
+        for path, state in zip(pair, states):
+            if outcome is not None:
+                new = outcome.output == str(path)
+            else:  # a worker may have stopped after its commit, before its outcome was sent
+                new = _file_state(path) not in (None, state)
+            if new:
+                written.append(path)
+                break
+    return written
+
+
 def default_jobs() -> int:
     """The number of cores this process may run on."""
     count = getattr(os, "process_cpu_count", None)
@@ -452,42 +495,66 @@ def convert_many(
 ) -> list[MeshOutcome]:
     """Convert each (mesh, output, report or None) of ``jobs`` (:func:`plan`) in up to
     ``workers`` processes at once (default: :func:`default_jobs`); ``on_done`` hears
-    of each mesh as it finishes. Returns the outcomes in the order of ``jobs``. An
-    interrupt stops every worker (each removes its temporaries) and is raised again."""
+    of each mesh as it finishes. Returns the outcomes in the order of ``jobs``.
+
+    An interrupt stops every worker (each removes its temporaries) and raises
+    :class:`BatchInterrupted`, which names the files the batch wrote: those whose
+    outcome arrived, and those a worker committed before it was stopped, whose
+    outcome never did (told by the file on disk, not by the worker)."""
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from multiprocessing import get_context
+
+    from .verify import invalid_path
 
     if workers is not None and workers < 1:
         raise InputError(f"-j must be at least 1, not {workers}")
     count = max(1, min(workers or default_jobs(), len(jobs)))
     outcomes: list[MeshOutcome | None] = [None] * len(jobs)
+    targets = [(Path(out), invalid_path(out)) for _, out, _ in jobs]
+    before = [[_file_state(path) for path in pair] for pair in targets]
     pool = ProcessPoolExecutor(
         max_workers=count, mp_context=get_context("spawn"), initializer=_worker_init, initargs=(os.getpid(),)
     )
+    pending: dict = {}
+
+    def finish(future, n: int) -> None:
+        try:
+            outcome = future.result()
+        except Exception as exc:  # the worker died (out of memory, killed)
+            outcome = MeshOutcome(
+                mesh=str(jobs[n][0]), output=None, code=INTERNAL, error=f"the worker process ended: {exc}"
+            )
+        outcomes[n] = outcome
+        if on_done is not None:
+            on_done(outcome)
+
+    def finish_stopped(future, n: int) -> None:
+        """An outcome that arrived while the interrupt was raised: a second interrupt
+        (or one from ``on_done``) stops its telling, not its counting."""
+        try:
+            finish(future, n)
+        except KeyboardInterrupt:
+            pass
+
     try:
-        pending = {
-            pool.submit(_convert_job, (str(mesh), str(out), None if rep is None else str(rep), options)): n
-            for n, (mesh, out, rep) in enumerate(jobs)
-        }
+        for n, (mesh, out, rep) in enumerate(jobs):
+            job = (str(mesh), str(out), None if rep is None else str(rep), options)
+            pending[pool.submit(_convert_job, job)] = n
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in finished:
-                n = pending.pop(future)
-                try:
-                    outcome = future.result()
-                except Exception as exc:  # the worker died (out of memory, killed)
-                    outcome = MeshOutcome(
-                        mesh=str(jobs[n][0]), output=None, code=INTERNAL, error=f"the worker process ended: {exc}"
-                    )
-                outcomes[n] = outcome
-                if on_done is not None:
-                    on_done(outcome)
-    except BaseException:
+                finish(future, pending.pop(future))
+    except BaseException as exc:
         # pool._processes: the worker processes this pool started (no public handle)
         for proc in list((getattr(pool, "_processes", None) or {}).values()):
             if proc.is_alive():
                 proc.terminate()
         pool.shutdown(wait=True, cancel_futures=True)
-        raise
+        if not isinstance(exc, KeyboardInterrupt):
+            raise
+        for future, n in pending.items():  # outcomes that arrived while the interrupt was raised
+            if future.done() and not future.cancelled() and future.exception() is None:
+                finish_stopped(future, n)
+        raise BatchInterrupted(_written_files(outcomes, targets, before)) from None
     pool.shutdown(wait=True)
     return [o for o in outcomes if o is not None]

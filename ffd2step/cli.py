@@ -609,7 +609,7 @@ def _outcome_table(outcomes, seconds: float) -> list[str]:
 
 
 def _convert_batch(args) -> int:
-    from .batch import convert_many, mesh_files, plan
+    from .batch import BatchInterrupted, convert_many, mesh_files, plan
 
     if args.name:
         raise InputError("--name names one mesh's product: it cannot be given with several meshes")
@@ -635,10 +635,9 @@ def _convert_batch(args) -> int:
 
     try:
         outcomes = convert_many(jobs, _convert_options(args), workers=args.jobs, on_done=finished)
-    except KeyboardInterrupt:
+    except BatchInterrupted as exc:
         progress.done()
-        written = sum(1 for o in done if o.output)
-        print(f"ffd2step: interrupted; {written} of {len(jobs)} meshes written", file=sys.stderr)
+        print(f"ffd2step: interrupted; {len(exc.written)} of {len(jobs)} meshes written", file=sys.stderr)
         return 130
     progress.done()
     if not args.json and not args.quiet:

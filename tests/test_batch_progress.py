@@ -19,7 +19,17 @@ from conftest import SAMPLES, processes_in_group
 
 from ffd2step import cli
 from ffd2step.api import STAGE_WEIGHTS, STAGES, fraction_at
-from ffd2step.batch import MeshOutcome, default_jobs, mesh_files, plan
+from ffd2step.batch import (
+    BatchInterrupted,
+    ConvertOptions,
+    MeshOutcome,
+    _file_state,
+    _written_files,
+    convert_many,
+    default_jobs,
+    mesh_files,
+    plan,
+)
 from ffd2step.errors import InputError
 
 BASE = [sys.executable, "-m", "ffd2step"]
@@ -146,6 +156,51 @@ def test_batch_exit_code_is_the_worst(monkeypatch, tmp_path, meshes):
 
     monkeypatch.setattr(batch, "convert_many", fake)
     assert cli.main(["convert", str(meshes), "-o", str(tmp_path), "--quiet"]) == 2
+
+
+def test_an_interrupt_counts_the_outcomes_not_yet_heard_of(tmp_path):
+    """Ctrl-C while one mesh's outcome is being heard of and another's has arrived
+    unheard (or its worker stopped after renaming the file into place): both files
+    are there, so both count as written."""
+    shutil.copy(SAMPLES / "cube.stl", tmp_path / "second.stl")
+    jobs = plan([SAMPLES / "cube.stl", tmp_path / "second.stl"], tmp_path)
+    heard = []
+
+    def on_done(outcome):
+        heard.append(outcome)
+        deadline = time.monotonic() + 120
+        while not all(out.exists() for _, out, _ in jobs) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        raise KeyboardInterrupt
+
+    with pytest.raises(BatchInterrupted) as stopped:
+        convert_many(jobs, ConvertOptions(deformations=(("twist", "z:20"),)), workers=2, on_done=on_done)
+    assert len(heard) <= 2
+    assert list(stopped.value.written) == [out for _, out, _ in jobs]
+
+
+def test_the_files_of_a_stopped_batch_are_told_by_the_disk(tmp_path):
+    names = ["kept", "replaced", "failed", "heard", "heard_failed", "none"]
+    for name in ("kept", "replaced", "heard_failed"):
+        (tmp_path / f"{name}.step").write_text("before")
+    targets = [(tmp_path / f"{n}.step", tmp_path / f"{n}.invalid.step") for n in names]
+    before = [[_file_state(p) for p in pair] for pair in targets]
+    new = tmp_path / "new"
+    new.write_text("after")
+    os.replace(new, tmp_path / "replaced.step")  # a worker's commit, whose outcome was lost
+    (tmp_path / "failed.invalid.step").write_text("after")
+    (tmp_path / "heard.step").write_text("after")
+    (tmp_path / "heard_failed.invalid.step").write_text("after")
+    outcomes = [None, None, None]
+    outcomes += [MeshOutcome(mesh="m", output=str(p), code=c) for p, c in ((targets[3][0], 0), (targets[4][1], 1))]
+    outcomes += [MeshOutcome(mesh="m", output=None, code=2, error="bad")]
+    written = _written_files(outcomes, targets, before)
+    assert [p.name for p in written] == [
+        "replaced.step",
+        "failed.invalid.step",
+        "heard.step",
+        "heard_failed.invalid.step",
+    ]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")

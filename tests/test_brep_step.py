@@ -331,15 +331,41 @@ def _last_line_of_child(code: str) -> str:
     return (run.stdout.strip().splitlines() or [""])[-1]
 
 
-def test_a_full_disk_is_an_os_error_not_a_crash():
+def test_the_text_written_line_by_line_is_the_printed_text(tmp_path, monkeypatch):
+    """A large model's text is taken line by line (no three copies of it at once):
+    byte for byte what ``Print`` gives, also where Open CASCADE splits a long name's
+    line inside a UTF-8 character, across chunk boundaries of every phase."""
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox
+
+    from ffd2step.occ_impl import step
+
+    cube = ffd2step.load(unit_cube())
+    c = ffd2step.convert(cube, random_lattice(cube, amplitude=0.05, seed=3, twist_deg=30))
+    names = ["cube", "Bgl-" + "\u00fc" * 150 + "\u20ac", "B\u00fcgel-" + "\u00e9" * 90 + "\U0001f600"]
+    for shape in (BRepPrimAPI_MakeBox(1.0, 2.0, 3.0).Shape(), c.shape):
+        for name in names:
+            files = []
+            for whole, per_write in ((10**9, 4096), (0, 4096), (0, 7), (0, 1)):
+                monkeypatch.setattr(step, "LINES_PRINTED_WHOLE", whole)
+                monkeypatch.setattr(step, "LINES_PER_WRITE", per_write)
+                path = tmp_path / f"{len(files)}.step"
+                step.write_step(shape, path, name, file_name=name[::-1] + ".step")
+                files.append(path.read_bytes())
+            assert files.count(files[0]) == len(files)
+            assert (b"\xc3" in files[0]) == (name != "cube")  # names stay UTF-8
+
+
+@pytest.mark.parametrize("whole", [True, False])
+def test_a_full_disk_is_an_os_error_not_a_crash(whole):
     """An exception raised while Open CASCADE streams the text into the file would end
     the process (std::terminate); the writer writes the file after the stream, so the
     file's OSError is raised as any other. Run in a child, so that a regression
-    cannot take the tests with it."""
+    cannot take the tests with it. Both ways of writing the text."""
     code = (
         "import errno\n"
         "from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox\n"
         "from ffd2step.occ_impl import step\n"
+        f"step.LINES_PRINTED_WHOLE = {10**9 if whole else 0}\n"
         "try:\n"
         "    step.write_step(BRepPrimAPI_MakeBox(1.0, 2.0, 3.0).Shape(), '/dev/full', 'box')\n"
         "except OSError as exc:\n"
@@ -382,5 +408,42 @@ def test_an_interrupt_while_the_text_is_printed_arrives_after_it():
         "    signal.pause()\n"
         "except KeyboardInterrupt:\n"
         "    print('interrupted', sum(map(len, text)) > 1_000_000)\n"
+    )
+    assert _last_line_of_child(code) == "interrupted True"
+
+
+def test_an_interrupt_while_the_text_is_written_by_lines_unwinds():
+    """The line-by-line writer runs Python code between lines, where a signal
+    handler's KeyboardInterrupt unwinds as any other, the file part written: a timer
+    every millisecond from 5 ms on, over the text of 1,000 boxes (about 0.1 s)."""
+    code = (
+        "import os, signal, tempfile\n"
+        "from OCP.BRep import BRep_Builder\n"
+        "from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox\n"
+        "from OCP.gp import gp_Pnt\n"
+        "from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer\n"
+        "from OCP.StepData import StepData_StepWriter\n"
+        "from OCP.TopoDS import TopoDS_Compound\n"
+        "from ffd2step.occ_impl import step\n"
+        "c, bb = TopoDS_Compound(), BRep_Builder()\n"
+        "bb.MakeCompound(c)\n"
+        "for i in range(1000):\n"
+        "    bb.Add(c, BRepPrimAPI_MakeBox(gp_Pnt(i, 0, 0), 1.0, 2.0, 3.0).Shape())\n"
+        "w = STEPControl_Writer()\n"
+        "w.Transfer(c, STEPControl_AsIs)\n"
+        "sw = StepData_StepWriter(w.Model())\n"
+        "sw.SendModel(w.WS().Protocol())\n"
+        "step.LINES_PER_WRITE = 64\n"
+        "path = tempfile.mktemp(suffix='.step')\n"
+        "def interrupt(*_):\n"
+        "    signal.setitimer(signal.ITIMER_REAL, 0)\n"
+        "    raise KeyboardInterrupt\n"
+        "signal.signal(signal.SIGALRM, interrupt)\n"
+        "try:\n"
+        "    signal.setitimer(signal.ITIMER_REAL, 0.005, 0.001)\n"
+        "    step._print_by_lines(sw, path)\n"
+        "    print('not interrupted')\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', 0 < os.path.getsize(path) < 1_000_000)\n"
     )
     assert _last_line_of_child(code) == "interrupted True"

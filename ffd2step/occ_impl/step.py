@@ -80,6 +80,14 @@ FIRST_STEP_SHARE = 0.5
 REAL_FORMAT = "%.16E"
 REAL_FORMAT_OUTSIDE = "%.15E"
 REAL_FORMAT_RANGE = (1e-99, 1e100)
+#: How the STEP text reaches the file. OCP's ``Print`` collects all of it in one
+#: string and hands Python a copy: three copies of the text at once beside Open
+#: CASCADE's own lines (+434 MB at the peak of writing rocker-arm's 144 MB, 30%),
+#: but 0.2 s where taking the lines one by one takes 4 s (1.15 million lines of
+#: fandisk). Up to this many lines (some 200 MB) the text is printed whole, above
+#: it written :data:`LINES_PER_WRITE` lines at a time.
+LINES_PRINTED_WHOLE = 4_000_000
+LINES_PER_WRITE = 4096
 
 #: The header timestamp of every file: fixed, so output is reproducible.
 TIMESTAMP = "2000-01-01T00:00:00"
@@ -231,6 +239,14 @@ def _write_model(writer: STEPControl_Writer, path: str | os.PathLike) -> None:
     if fails:
         more = f" (and {len(fails) - 1} more)" if len(fails) > 1 else ""
         raise OccError(f"the STEP writer refused the model: {fails[0]}{more}")
+    if sw.NbLines() <= LINES_PRINTED_WHOLE:
+        _print_whole(sw, path)
+    else:
+        _print_by_lines(sw, path)
+
+
+def _print_whole(sw: StepData_StepWriter, path: str | os.PathLike) -> None:
+    """The writer's text through its ``Print`` (into a :class:`_Text`), then to ``path``."""
     text = _Text()
     try:
         done = sw.Print(text)
@@ -240,6 +256,20 @@ def _write_model(writer: STEPControl_Writer, path: str | os.PathLike) -> None:
         raise OccError("the STEP text stream failed")
     with open(path, "wb") as out:
         out.writelines(text)
+
+
+def _print_by_lines(sw: StepData_StepWriter, path: str | os.PathLike) -> None:
+    """What ``Print`` writes, :data:`LINES_PER_WRITE` lines at a time: each line is a
+    short call that runs no Python code, so errors and interrupts unwind as any other."""
+    line, count = sw.Line, sw.NbLines()
+    with open(path, "wb") as out:
+        for start in range(1, count + 1, LINES_PER_WRITE):
+            lines = range(start, min(start + LINES_PER_WRITE, count + 1))
+            try:
+                text = "\n".join([line(i).ToCString() for i in lines]).encode()
+            except UnicodeDecodeError:  # a name's character split across two lines
+                text = b"\n".join([_line_bytes(line(i)) for i in lines])
+            out.write(text + b"\n")
 
 
 class _Text(list):
@@ -253,6 +283,18 @@ class _Text(list):
 
     write = list.append
     flush = list.__len__
+
+
+def _line_bytes(line: TCollection_HAsciiString) -> bytes:
+    """One line of STEP text as bytes. Open CASCADE splits a long string's line at
+    any byte, also inside a UTF-8 character of a name (kept as UTF-8, which Open
+    CASCADE's and FreeCAD's readers take; its \\X2\\ directives they misread), and
+    such a line is not UTF-8: its bytes are then taken one by one (OCP hands a
+    ``char`` over as Latin-1)."""
+    try:
+        return line.ToCString().encode()
+    except UnicodeDecodeError:
+        return "".join([line.Value(j) for j in range(1, line.Length() + 1)]).encode("latin-1")
 
 
 def _fail_messages(checks: Interface_CheckIterator) -> list[str]:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -24,8 +25,14 @@ SAMPLES = ROOT / "samples"
 SHARED_MESHES = ROOT.parent / "shared" / "meshes"
 
 
+# A suite started in the background of a script inherits an ignored SIGINT, and so
+# would the commands the tests interrupt with it (Python keeps an ignored SIGINT
+# ignored): give the tests' processes the default, which their children then have.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
 #: The xdist group of FreeCAD's checks on the large closed meshes: one after another
-#: (each takes a third to a half of the machine's memory), about 25 minutes in all.
+#: (each takes a third of the machine's memory or more).
 FREECAD_SCALE = "freecad-scale"
 
 
@@ -73,14 +80,10 @@ def _script_module(name: str):
 _freecad_runner = _script_module("freecad_runner")
 
 
-def freecad_read(
-    path: Path, timeout: float = 1200, check: bool = True, insert: bool = False, one_cpu: bool = False
-) -> dict:
+def freecad_read(path: Path, timeout: float = 1200, check: bool = True, insert: bool = False) -> dict:
     """What FreeCAD 0.20 sees in a STEP file (scripts/freecad_runner.py, the one probe
     the benchmarks use too); skipped or, under CI=true, failed where FreeCAD is absent."""
-    return _freecad_runner.freecad_read(
-        path, check=check, insert=insert, timeout=timeout, one_cpu=one_cpu, exe=freecad()
-    )
+    return _freecad_runner.freecad_read(path, check=check, insert=insert, timeout=timeout, exe=freecad())
 
 
 #: The command line as installed (the console script), else through ``python -m``.

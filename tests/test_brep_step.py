@@ -22,10 +22,15 @@ def test_identity_cube_is_one_unit_solid(tmp_path):
     assert rep.free_edges == 0
 
 
+#: fandisk in both deformations and both patch modes; the rocker arm (20,088 triangles,
+#: 3 to 4 minutes a case) in two of the four, which between them hold both of each
 CLOSED = [
     pytest.param(name, kind, patches, marks=pytest.mark.xdist_group(f"closed-{name}-{kind}-{patches}"))
-    for name, kind in [("fandisk", "twist"), ("fandisk", "noise"), ("rocker-arm", "twist"), ("rocker-arm", "noise")]
-    for patches in ("region", "box")
+    for name, kind, patches in [
+        *(("fandisk", kind, patches) for kind in ("twist", "noise") for patches in ("region", "box")),
+        ("rocker-arm", "twist", "region"),
+        ("rocker-arm", "noise", "box"),
+    ]
 ]
 
 

@@ -15,22 +15,20 @@ from ffd2step.lattice_file import write_lattice
 @pytest.mark.freecad
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("name", "one_cpu"),
+    "name",
     [
-        # Peak memory of FreeCAD's check(True), measured alone here (24 GB, 2 cores), on
-        # all cores / pinned to one: cow (5,804 faces) 6.5 / -, fandisk (8,340) 9.2 / 5.2,
-        # homer (12,015) 13.6 / -, rocker-arm (20,101) 22 / 12.6 GB (check 395 / 658 s).
-        # With the two workers (about 3 GB each) no two of them fit at once: homer beside
-        # a pinned fandisk was killed for memory. So they are one group, run in turn on one
-        # worker and first of all (conftest), and the rocker arm's FreeCAD is pinned.
-        pytest.param("fandisk", False, marks=pytest.mark.xdist_group(FREECAD_SCALE)),
-        pytest.param("cow", False, marks=pytest.mark.xdist_group(FREECAD_SCALE)),
-        pytest.param("homer", False, marks=pytest.mark.xdist_group(FREECAD_SCALE)),
-        pytest.param("rocker-arm", True, marks=pytest.mark.xdist_group(FREECAD_SCALE)),
+        # Peak memory of FreeCAD's check(True), measured alone here (24 GB, 2 cores):
+        # cow (5,804 faces) 6.5 GB, fandisk (8,340) 9.2 GB. With the two workers (about
+        # 3 GB each) no two of them fit at once, so they are one group, run in turn on
+        # one worker and first of all (conftest). The larger closed meshes (homer 13.6 GB,
+        # rocker-arm 22 GB, 12.6 pinned to one core, 658 s) are checked by the benchmark
+        # (scripts/bench --sections freecad): the suite has to fit in CI's half hour.
+        pytest.param("fandisk", marks=pytest.mark.xdist_group(FREECAD_SCALE)),
+        pytest.param("cow", marks=pytest.mark.xdist_group(FREECAD_SCALE)),
     ],
 )
-def test_freecad_opens_every_closed_mesh(tmp_path, name, one_cpu):
-    """Every closed public mesh, twisted and with seeded noise: FreeCAD reads one
+def test_freecad_opens_closed_meshes(tmp_path, name):
+    """Closed public meshes, twisted and with seeded noise: FreeCAD reads one
     solid, isValid, and the volume is ours (both by Open CASCADE's default integration)
     to 1e-9. check(True) raises nothing, except where the input mesh itself crosses
     itself (the cow): then BOPAlgo reports SelfIntersect, as it does for the undeformed
@@ -47,7 +45,7 @@ def test_freecad_opens_every_closed_mesh(tmp_path, name, one_cpu):
     subprocess.run(cmd, check=True, timeout=3000)
     report = json.loads((tmp_path / "r.json").read_text())
     faces, volume, crossing = report["faces"], report["checks"]["volume"], report["input_self_intersections"]
-    got = freecad_read(path, timeout=3000, one_cpu=one_cpu)
+    got = freecad_read(path, timeout=3000)
     assert got["solids"] == 1 and got["shells"] == 1
     assert got["faces"] == faces
     assert got["valid"] is True

@@ -112,12 +112,12 @@ def convert_case(
     return row, c
 
 
-def freecad_probe(path: Path, check: bool = False) -> dict | None:
+def freecad_probe(path: Path, check: bool = False, one_cpu: bool = False) -> dict | None:
     """Open a STEP file in ``freecadcmd`` as a FreeCAD user would (scripts/freecad_runner.py):
     None where FreeCAD is absent, ``{"error": ...}`` where it printed no result."""
     if freecadcmd() is None:
         return None
     try:
-        return freecad_read(path, check=check)
+        return freecad_read(path, check=check, one_cpu=one_cpu)
     except FreeCADError as exc:
         return {"error": str(exc)}

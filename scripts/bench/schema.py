@@ -163,6 +163,11 @@ class FreeCADRow(Row):
     ms_per_face: float
     valid: bool
     solids: int
+    #: ``check(True)`` (BOPAlgo): "ok" or FreeCAD's message, and its seconds
+    check: str | None = None
+    check_s: float | None = None
+    #: FreeCAD's volume against ffd2step's read-back check, relative
+    volume_rel: float | None = None
 
 
 @row

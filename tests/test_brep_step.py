@@ -379,6 +379,27 @@ def test_a_full_disk_is_an_os_error_not_a_crash(whole):
     assert _last_line_of_child(code) == "OSError True"
 
 
+#: A child's code: ``sw``, a STEP writer with the model of 1,000 boxes sent (its text
+#: some 1.3 MB), and ``step``, ffd2step's STEP module.
+_THOUSAND_BOXES_SENT = (
+    "from OCP.BRep import BRep_Builder\n"
+    "from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox\n"
+    "from OCP.gp import gp_Pnt\n"
+    "from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer\n"
+    "from OCP.StepData import StepData_StepWriter\n"
+    "from OCP.TopoDS import TopoDS_Compound\n"
+    "from ffd2step.occ_impl import step\n"
+    "c, bb = TopoDS_Compound(), BRep_Builder()\n"
+    "bb.MakeCompound(c)\n"
+    "for i in range(1000):\n"
+    "    bb.Add(c, BRepPrimAPI_MakeBox(gp_Pnt(i, 0, 0), 1.0, 2.0, 3.0).Shape())\n"
+    "w = STEPControl_Writer()\n"
+    "w.Transfer(c, STEPControl_AsIs)\n"
+    "sw = StepData_StepWriter(w.Model())\n"
+    "sw.SendModel(w.WS().Protocol())\n"
+)
+
+
 def test_an_interrupt_while_the_text_is_printed_arrives_after_it():
     """SIGTERM and Ctrl-C raise KeyboardInterrupt from a signal handler, which runs at
     the next Python code: inside Open CASCADE's ``Print`` that would be a Python
@@ -387,23 +408,7 @@ def test_an_interrupt_while_the_text_is_printed_arrives_after_it():
     so the interrupt comes after ``Print``, with the whole text printed. In a child,
     a timer 5 ms into a ``Print`` of 1,000 boxes (about 0.1 s)."""
     code = (
-        "import signal\n"
-        "from OCP.BRep import BRep_Builder\n"
-        "from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox\n"
-        "from OCP.gp import gp_Pnt\n"
-        "from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer\n"
-        "from OCP.StepData import StepData_StepWriter\n"
-        "from OCP.TopoDS import TopoDS_Compound\n"
-        "from ffd2step.occ_impl import step\n"
-        "c, bb = TopoDS_Compound(), BRep_Builder()\n"
-        "bb.MakeCompound(c)\n"
-        "for i in range(1000):\n"
-        "    bb.Add(c, BRepPrimAPI_MakeBox(gp_Pnt(i, 0, 0), 1.0, 2.0, 3.0).Shape())\n"
-        "w = STEPControl_Writer()\n"
-        "w.Transfer(c, STEPControl_AsIs)\n"
-        "sw = StepData_StepWriter(w.Model())\n"
-        "sw.SendModel(w.WS().Protocol())\n"
-        "def interrupt(*_):\n"
+        "import signal\n" + _THOUSAND_BOXES_SENT + "def interrupt(*_):\n"
         "    raise KeyboardInterrupt\n"
         "signal.signal(signal.SIGALRM, interrupt)\n"
         "text = step._Text()\n"
@@ -422,23 +427,7 @@ def test_an_interrupt_while_the_text_is_written_by_lines_unwinds():
     handler's KeyboardInterrupt unwinds as any other, the file part written: a timer
     every millisecond from 5 ms on, over the text of 1,000 boxes (about 0.1 s)."""
     code = (
-        "import os, signal, tempfile\n"
-        "from OCP.BRep import BRep_Builder\n"
-        "from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox\n"
-        "from OCP.gp import gp_Pnt\n"
-        "from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer\n"
-        "from OCP.StepData import StepData_StepWriter\n"
-        "from OCP.TopoDS import TopoDS_Compound\n"
-        "from ffd2step.occ_impl import step\n"
-        "c, bb = TopoDS_Compound(), BRep_Builder()\n"
-        "bb.MakeCompound(c)\n"
-        "for i in range(1000):\n"
-        "    bb.Add(c, BRepPrimAPI_MakeBox(gp_Pnt(i, 0, 0), 1.0, 2.0, 3.0).Shape())\n"
-        "w = STEPControl_Writer()\n"
-        "w.Transfer(c, STEPControl_AsIs)\n"
-        "sw = StepData_StepWriter(w.Model())\n"
-        "sw.SendModel(w.WS().Protocol())\n"
-        "step.LINES_PER_WRITE = 64\n"
+        "import os, signal, tempfile\n" + _THOUSAND_BOXES_SENT + "step.LINES_PER_WRITE = 64\n"
         "path = tempfile.mktemp(suffix='.step')\n"
         "def interrupt(*_):\n"
         "    signal.setitimer(signal.ITIMER_REAL, 0)\n"

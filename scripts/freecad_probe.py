@@ -26,13 +26,13 @@ out = {
     "area": shape.Area,
 }
 if os.environ.get("FFD2STEP_PROBE_CHECK", "1") == "1":
+    t0 = time.perf_counter()
     try:
-        t0 = time.perf_counter()
         shape.check(True)
         out["check"] = "ok"
-        out["check_s"] = time.perf_counter() - t0
     except Exception as exc:  # FreeCAD raises a generic error listing the faults
         out["check"] = str(exc)[:500]
+    out["check_s"] = time.perf_counter() - t0
 if os.environ.get("FFD2STEP_PROBE_INSERT") == "1":
     import FreeCAD
     import Import

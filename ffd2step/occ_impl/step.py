@@ -82,10 +82,12 @@ REAL_FORMAT_OUTSIDE = "%.15E"
 REAL_FORMAT_RANGE = (1e-99, 1e100)
 #: How the STEP text reaches the file. OCP's ``Print`` collects all of it in one
 #: string and hands Python a copy: three copies of the text at once beside Open
-#: CASCADE's own lines (+434 MB at the peak of writing rocker-arm's 144 MB, 30%),
-#: but 0.2 s where taking the lines one by one takes 4 s (1.15 million lines of
-#: fandisk). Up to this many lines (some 200 MB) the text is printed whole, above
-#: it written :data:`LINES_PER_WRITE` lines at a time.
+#: CASCADE's own lines, 1.4 times the writing's peak memory; taking the lines one by
+#: one costs about 3 µs a line instead (``python scripts/step_text.py --meshes
+#: fandisk rocker-arm``: rocker-arm's 3 million lines, 154 MB, 1,697 MB at the peak
+#: printed whole, 1,232 MB line by line, in 15.9 s and 20.0 s). Up to this many
+#: lines (some 200 MB) the text is printed whole, above it written
+#: :data:`LINES_PER_WRITE` lines at a time.
 LINES_PRINTED_WHOLE = 4_000_000
 LINES_PER_WRITE = 4096
 

@@ -31,8 +31,9 @@ def run(cases: FreeCADCases, repeat: int) -> list[FreeCADRow]:
     with tempfile.TemporaryDirectory() as tmp:
         for name, mesh in loaded(cases.meshes):
             path = Path(tmp) / f"{Path(name).name}.step"
-            ours = ffd2step.convert(mesh, cases.lattice.build(mesh)).write_step(path)
-            del mesh  # FreeCAD's check wants the memory
+            c = ffd2step.convert(mesh, cases.lattice.build(mesh))
+            ours, crossings = c.write_step(path), c.input_self_intersections
+            del mesh, c  # FreeCAD's check wants the memory
 
             def one(_: int, name=name, path=path):
                 got = freecad_probe(path)
@@ -56,12 +57,21 @@ def run(cases: FreeCADCases, repeat: int) -> list[FreeCADRow]:
                     valid=got["valid"],
                     solids=got["solids"],
                     check=checked["check"],
-                    check_s=checked["check_s"],
+                    check_s=checked.get("check_s"),
+                    input_crossings=crossings,
                     volume_rel=abs(checked["volume"] - ours.volume) / abs(ours.volume),
                 )
             )
             progress(f"freecad {name}: {rows[-1].ms_per_face:.2f} ms/face, check(True) {rows[-1].check}")
     return rows
+
+
+def _short(check: str | None) -> str:
+    """check(True)'s outcome for a table cell: "ok", or the start of FreeCAD's message."""
+    if check is None:
+        return "-"
+    text = " ".join(check.split()).replace("|", "/")
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def render(rows: list[FreeCADRow]) -> str:
@@ -70,10 +80,12 @@ def render(rows: list[FreeCADRow]) -> str:
         "`Part.read` in `freecadcmd` (FreeCAD's own OCCT 7.6.3), same lattice as above; then, in a FreeCAD of "
         "its own, `check(True)` (a full BOPAlgo analysis, self-intersections included; from "
         f"{ONE_CPU_FACES:,} faces pinned to one core, for its memory) and FreeCAD's volume against ffd2step's "
-        "read-back check. The test suite runs the check on fandisk and cow; the larger meshes are checked here.",
+        "read-back check; input crossings: pairs of the input mesh's triangles that cross (BOPAlgo then finds the "
+        "result's SelfIntersect, as in the undeformed mesh). The test suite runs the check on fandisk and cow; "
+        "the larger meshes are checked here.",
     )
     out += table(
-        "mesh|faces>|Part.read s>|ms/face>|solids>|isValid|check(True)|check s>|volume rel>",
+        "mesh|faces>|Part.read s>|ms/face>|solids>|isValid|check(True)|check s>|input crossings>|volume rel>",
         [
             [
                 r.mesh,
@@ -82,8 +94,9 @@ def render(rows: list[FreeCADRow]) -> str:
                 f"{r.ms_per_face:.2f}",
                 r.solids,
                 r.valid,
-                r.check or "-",
+                _short(r.check),
                 "-" if r.check_s is None else f"{r.check_s:.0f}",
+                "-" if r.input_crossings is None else r.input_crossings,
                 "-" if r.volume_rel is None else f"{r.volume_rel:.1e}",
             ]
             for r in rows

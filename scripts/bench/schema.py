@@ -168,6 +168,8 @@ class FreeCADRow(Row):
     check_s: float | None = None
     #: FreeCAD's volume against ffd2step's read-back check, relative
     volume_rel: float | None = None
+    #: pairs of the input mesh's triangles that cross (ffd2step's input check)
+    input_crossings: int | None = None
 
 
 @row

@@ -212,6 +212,24 @@ class MeasureCases:
         return [LatticeCase(self.degree, self.counts, d) for d in self.deformations]
 
 
+@dataclass(frozen=True)
+class PartsCases:
+    """Real parts (``../shared/parts/voron-0/*.stl``, all of them where ``parts`` is
+    empty, else those stems) under each of ``lattices``: (label, ``convert`` options);
+    FreeCAD's check(True) on the files of ``freecad`` under the first, the identity."""
+
+    parts: tuple[str, ...] = ()
+    lattices: tuple[tuple[str, tuple[str, ...]], ...] = (
+        ("identity", ()),
+        ("twist + bend", ("--twist", "z:30", "--bend", "x:20")),
+    )
+    freecad: tuple[str, ...] = (
+        "Electronics_PSU_Cover_x1",
+        "Panel_Mounting_Front_Top_Left_Clip_x1",
+        "Toolheads_Hotend_Mounts_Fan_Saver_FS_Hotend_Mount_Drop_Effect_XG",
+    )
+
+
 #: The meshes of the methods section: the samples and the public meshes (beetle-alt and
 #: stanford-bunny: see "large").
 METHOD_MESHES = (
@@ -248,6 +266,7 @@ class Plan:
     large: LargeCases
     freecad: FreeCADCases
     measures: MeasureCases
+    parts: PartsCases = PartsCases()
     #: ``--readme-rows``: the methods section on the README summary's rows only.
     readme_rows: MethodCases = MethodCases(README_MESHES, configs=(SUMMARY_CONFIG,))
 
@@ -272,6 +291,10 @@ QUICK = Plan(
     large=LargeCases(()),
     freecad=FreeCADCases(("cow",)),
     measures=MeasureCases(MEASURE_MESHES[:2]),
+    parts=PartsCases(
+        parts=("Electronics_PSU_Cover_x1", "Panel_Mounting_Front_Top_Left_Clip_x1", "Tools_MGN7_Rail_Guide_x2"),
+        freecad=("Panel_Mounting_Front_Top_Left_Clip_x1",),
+    ),
 )
 
 

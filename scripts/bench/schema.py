@@ -154,6 +154,32 @@ class LargeRow(Row):
 
 
 @row
+class PartRow(Row):
+    """One real part through ``ffd2step convert`` under one lattice (since 2026-12-20)."""
+
+    part: str
+    lattice: str
+    triangles: int
+    rc: int
+    #: what the mesh holds, counted apart from ffd2step (bench/truth.py)
+    outer: int
+    voids: int
+    open_bodies: int
+    #: read back from the file with Open CASCADE
+    solids: int | None
+    file_voids: int | None
+    shells: int | None
+    volume_rel: float | None
+    faces: int | None
+    step_mb: float
+    seconds: float | None
+    peak_rss_mb: float | None
+    notes: int
+    freecad_check: str | None = None
+    error: str | None = None
+
+
+@row
 class FreeCADRow(Row):
     """FreeCAD's ``Part.read`` of one converted file."""
 

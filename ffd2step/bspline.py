@@ -18,7 +18,10 @@ Control points come from collocation at the Greville abscissae of the knot
 vector, where the Schoenberg-Whitney conditions hold: the image lies in the
 spline space, so collocation reproduces it exactly (up to rounding), it is not
 a fit. Parameters run over [0, 1]; interior knots are kept ragged
-(:class:`Knots`), with an empty set for a Bézier patch or curve.
+(:class:`Knots`), with an empty set for a Bézier patch or curve. As for Bézier
+patches (:mod:`.interpolation`), the samples are taken at offsets from the
+lattice's local centre and solved as values minus its centre (docs/design.md,
+"Placement").
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import placement
 from . import polygons as pg
 from . import tolerances as tol
 from .cutting import plane_bands
@@ -144,16 +148,19 @@ def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: 
     return merge_knots(np.concatenate(items), np.concatenate(ts), np.concatenate(mults), n)
 
 
-def spans_where_free(lattice: Lattice, points: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+def spans_where_free(
+    lattice: Lattice, points: np.ndarray, fixed: np.ndarray, about: np.ndarray | None = None
+) -> np.ndarray:
     """Knot boxes for evaluation: ``fixed`` (..., 3) int where >= 0 (the slab of an
     oblique axis, generalized de Boor-Cox), else the box containing the point; the
-    lookup runs only for rows with an uncut axis. points : (..., 3) float."""
+    lookup runs only for rows with an uncut axis. points : (..., 3) float, local, or
+    offsets from the local point ``about`` (3,)."""
     shape = fixed.shape
     fixed, points = fixed.reshape(-1, 3), points.reshape(-1, 3)
     out = fixed.copy()
     free = np.any(fixed < 0, axis=1)
     if np.any(free):
-        out[free] = np.where(fixed[free] >= 0, fixed[free], lattice.find_spans(points[free]))
+        out[free] = np.where(fixed[free] >= 0, fixed[free], lattice.find_spans(points[free], about))
     return out.reshape(shape)
 
 
@@ -169,7 +176,8 @@ def interpolate_spline_surfaces(
 ) -> np.ndarray:
     """Control points of the images of parallelograms as B-spline surfaces.
 
-    corner, du, dv : (g, 3) float, the parallelogram (u, v over [0, 1])
+    corner, du, dv : (g, 3) float, the parallelogram (u, v over [0, 1]), ``corner``
+        as an offset from the lattice's :attr:`~.Lattice.local_centre`
     fixed : (g, 3) int, the knot span of each axis the surface keeps (-1: follow the point)
     knots_u : (g, mu), knots_v : (g, mv) clamped knot vectors, one length per call
     Returns (g, mu - p - 1, mv - q - 1, 3) float.
@@ -181,11 +189,13 @@ def interpolate_spline_surfaces(
         + su[:, :, None, None] * du[:, None, None, :]
         + sv[:, None, :, None] * dv[:, None, None, :]
     )
-    spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, None, :], pts.shape))
-    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
+    about = lattice.local_centre
+    spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, None, :], pts.shape), about)
+    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3), about=about, relative=True)
     inv_u = np.linalg.inv(collocation(knots_u, p, su))
     inv_v = np.linalg.inv(collocation(knots_v, q, sv))
-    return np.einsum("gia,gabx,gjb->gijx", inv_u, samples, inv_v, optimize=True)
+    poles = np.einsum("gia,gabx,gjb->gijx", inv_u, samples.reshape(pts.shape), inv_v, optimize=True)
+    return placement.shift(poles, lattice.centre)
 
 
 def interpolate_spline_segments(
@@ -205,27 +215,43 @@ def interpolate_spline_segments(
     Returns (e, m - degree - 1, 3) float.
     """
     t = greville(knots, degree)
-    pts = start[:, None, :] + t[..., None] * (end - start)[:, None, :]
-    spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, :], pts.shape))
-    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
-    samples[:, 0], samples[:, -1] = start_image, end_image
-    poles = np.linalg.solve(collocation(knots, degree, t), samples)
+    about, centre = lattice.local_centre, lattice.centre
+    pts = placement.shift(start, -about)[:, None, :] + t[..., None] * (end - start)[:, None, :]
+    spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, :], pts.shape), about)
+    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3), about=about, relative=True)
+    samples = samples.reshape(pts.shape)
+    samples[:, 0], samples[:, -1] = placement.shift(start_image, -centre), placement.shift(end_image, -centre)
+    poles = placement.shift(np.linalg.solve(collocation(knots, degree, t), samples), centre)
     poles[:, 0], poles[:, -1] = start_image, end_image
     return poles
 
 
-def curve_eval(poles: np.ndarray, knots: np.ndarray, degree: int, t: np.ndarray) -> np.ndarray:
-    """One B-spline curve at parameters: poles (n, d), knots (m,), t (s,) -> (s, d)."""
+def curve_eval(
+    poles: np.ndarray, knots: np.ndarray, degree: int, t: np.ndarray, centre: np.ndarray | None = None
+) -> np.ndarray:
+    """One B-spline curve at parameters: poles (n, 3), knots (m,), t (s,) -> (s, 3);
+    the sum about ``centre`` (3,) if given (docs/design.md, "Placement")."""
     t = np.asarray(t, dtype=float)
     a = collocation(knots[None], degree, t[None])[0]
-    return a @ poles
+    if centre is None:
+        return a @ poles
+    return placement.shift(a @ placement.shift(poles, -centre), centre)
 
 
 def surface_eval(
-    poles: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray, bidegree: tuple[int, int], u, v
+    poles: np.ndarray,
+    knots_u: np.ndarray,
+    knots_v: np.ndarray,
+    bidegree: tuple[int, int],
+    u,
+    v,
+    centre: np.ndarray | None = None,
 ) -> np.ndarray:
-    """One B-spline surface at points: poles (nu, nv, 3), u, v (s,) -> (s, 3)."""
+    """One B-spline surface at points: poles (nu, nv, 3), u, v (s,) -> (s, 3); the
+    sum about ``centre`` (3,) if given (docs/design.md, "Placement")."""
     p, q = bidegree
     bu = collocation(knots_u[None], p, np.asarray(u, dtype=float)[None])[0]
     bv = collocation(knots_v[None], q, np.asarray(v, dtype=float)[None])[0]
-    return np.einsum("sa,sb,abx->sx", bu, bv, poles)
+    if centre is None:
+        return np.einsum("sa,sb,abx->sx", bu, bv, poles)
+    return placement.shift(np.einsum("sa,sb,abx->sx", bu, bv, placement.shift(poles, -centre)), centre)

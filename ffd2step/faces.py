@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import grouping
+from . import grouping, placement
 from . import polygons as pg
 from .cutting import CutMesh
 from .errors import InternalError
@@ -50,11 +50,13 @@ class Groups:
     def count(self) -> int:
         return len(self.box)
 
-    def sides(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sides(self, about: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The parameter rectangles in space: (corner, du, dv), each (g, 3), with
-        surface point (u, v) at ``corner + u du + v dv``."""
+        surface point (u, v) at ``corner + u du + v dv``; ``corner`` as an offset from
+        the point ``about`` (3,) if given (docs/design.md, "Placement")."""
         r = self.rect
-        corner = self.origin + r[:, [0]] * self.a + r[:, [2]] * self.b
+        origin = self.origin if about is None else placement.shift(self.origin, -about)
+        corner = origin + r[:, [0]] * self.a + r[:, [2]] * self.b
         return corner, (r[:, 1] - r[:, 0])[:, None] * self.a, (r[:, 3] - r[:, 2])[:, None] * self.b
 
     def uv(self, group: np.ndarray, points: np.ndarray) -> np.ndarray:

@@ -10,6 +10,12 @@ Sect. 3.4.2), since a group's bounding rectangle may stick out of its box.
 Edges: the image of a segment ``(1-t) A + t B`` in one knot box is a
 Bézier curve of degree ``Σ k_m`` over the axes where ``B - A`` is non-zero; its end
 control points are set to the vertex images, so curves and vertices agree bit for bit.
+
+Both run about the lattice's centres (docs/design.md, "Placement"): the samples are
+taken at offsets from its :attr:`~.Lattice.local_centre`, solved as values minus
+its :attr:`~.Lattice.centre`, and the centre is added to the control points once,
+so that far from the origin they are off by the rounding of their own coordinates,
+not by that of the samples amplified by ``B_k^{-1}``.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from math import comb
 
 import numpy as np
 
+from . import placement
 from .lattice import Lattice
 
 
@@ -54,7 +61,8 @@ def interpolate_surfaces(
 ) -> np.ndarray:
     """Control points of the images of parallelograms of one bidegree (Eq. 3-4).
 
-    corner : (g, 3) float, the point at (u, v) = (0, 0)
+    corner : (g, 3) float, the point at (u, v) = (0, 0), as an offset from the
+        lattice's :attr:`~.Lattice.local_centre`
     du, dv : (g, 3) float, the parallelogram's sides (u and v from 0 to 1)
     box : (g, 3) int, knot box of each group
     Returns (g, p+1, q+1, 3) float.
@@ -68,11 +76,13 @@ def interpolate_surfaces(
         + v[None, None, :, None] * dv[:, None, None, :]
     )
     spans = np.broadcast_to(box[:, None, None, :], pts.shape)
-    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
+    samples = lattice.evaluate(
+        pts.reshape(-1, 3), spans.reshape(-1, 3), about=lattice.local_centre, relative=True
+    ).reshape(pts.shape)
     # B_p^-1 S B_q^-T per group (Eq. 3 then Eq. 4), as two tensor contractions
     t = np.tensordot(samples, bernstein_inverse(p), axes=([1], [1]))  # (g, b, x, i)
     t = np.tensordot(t, bernstein_inverse(q), axes=([1], [1]))  # (g, x, i, j)
-    return np.ascontiguousarray(t.transpose(0, 2, 3, 1))
+    return placement.shift(np.ascontiguousarray(t.transpose(0, 2, 3, 1)), lattice.centre)
 
 
 def interpolate_segments(
@@ -92,11 +102,13 @@ def interpolate_segments(
     Returns (e, degree+1, 3) float.
     """
     t = np.arange(1, degree) / degree
-    pts = start[:, None, :] + t[None, :, None] * (end - start)[:, None, :]
+    about, centre = lattice.local_centre, lattice.centre
+    pts = placement.shift(start, -about)[:, None, :] + t[None, :, None] * (end - start)[:, None, :]
     spans = np.broadcast_to(box[:, None, :], pts.shape)
-    inner = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3)).reshape(pts.shape)
-    samples = np.concatenate([start_image[:, None], inner, end_image[:, None]], axis=1)
-    poles = np.einsum("ia,eax->eix", bernstein_inverse(degree), samples)
+    inner = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3), about=about, relative=True).reshape(pts.shape)
+    ends = [placement.shift(x, -centre)[:, None] for x in (start_image, end_image)]
+    samples = np.concatenate([ends[0], inner, ends[1]], axis=1)
+    poles = placement.shift(np.einsum("ia,eax->eix", bernstein_inverse(degree), samples), centre)
     poles[:, 0], poles[:, -1] = start_image, end_image
     return poles
 

@@ -15,6 +15,16 @@ Inside one knot box the volume is a polynomial (a Bézier volume). Evaluating wi
 a fixed box (``spans=``) evaluates that polynomial anywhere, inside or outside the
 box: the paper's "generalized de Boor-Cox" (Sect. 3.4.2).
 
+Far from the origin (a part in an assembly's coordinates) the polynomials are
+those of the control points minus :attr:`Lattice.centre`, a world point of the net
+(:mod:`.placement`), which is added back once: a value is then off by the rounding
+of its own coordinates, not by that of every monomial term; ``relative=True``
+returns the value minus the centre, for the solves and sums that run about it;
+``about=`` takes points as offsets from a local point (:attr:`Lattice.local_centre`),
+so that points a caller makes (a parallelogram's samples) are rounded to the part's
+size, not to its distance; :meth:`Lattice.centred` is the same volume with its
+local coordinates taken from that point (docs/design.md, "Placement").
+
 A lattice's arrays are read-only copies, so the cached polynomials cannot go stale:
 a deformed lattice is a new :class:`Lattice`.
 """
@@ -26,7 +36,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import spline
+from . import placement, spline
 from .errors import LatticeError
 from .frame import IDENTITY, Frame
 from .spline import clamped_uniform_knots, greville
@@ -76,11 +86,14 @@ class Lattice:
         object.__setattr__(self, "control_points", _read_only(cp))
 
     @classmethod
-    def _unchecked(cls, degree, knots, control_points, frame: Frame = IDENTITY) -> Lattice:
-        """A volume built internally (derivatives: degree 0 allowed), without the user checks."""
+    def _unchecked(cls, degree, knots, control_points, frame: Frame = IDENTITY, centre=None) -> Lattice:
+        """A volume built internally (derivatives: degree 0 allowed), without the user
+        checks; ``centre`` (3,) given, it replaces :attr:`centre` (vectors: 0)."""
         lat = object.__new__(cls)
         object.__setattr__(lat, "frame", frame)
         lat._store(degree, knots, control_points)
+        if centre is not None:
+            lat.__dict__["centre"] = np.asarray(centre, dtype=float)
         return lat
 
     @property
@@ -93,6 +106,31 @@ class Lattice:
         """(2, 3) float: the parameter domain, ``[U[k], U[n]]`` per axis."""
         return np.array([[t[k], t[len(t) - k - 1]] for t, k in zip(self.knots, self.degree)]).T
 
+    @cached_property
+    def centre(self) -> np.ndarray:
+        """(3,) float: the world point the box polynomials are taken about, a point of
+        the control net (:func:`.placement.centre`; 0 for a net spanning the origin)."""
+        return placement.centre(self.control_points)
+
+    @cached_property
+    def local_centre(self) -> np.ndarray:
+        """(3,) float: a point of the box in local coordinates (:func:`.placement.centre`;
+        0 for a box spanning the local origin)."""
+        return placement.centre(self.box)
+
+    def centred(self) -> Lattice:
+        """The same volume with local coordinates measured from :attr:`local_centre`:
+        its knots minus it and its frame's origin at its world point (the control
+        points unchanged). Far from the origin, points made in these coordinates (the
+        exact measure's clipped pieces and their Gauss points) are rounded relative to
+        the part's size, not to its distance; a lattice whose local centre is 0 is itself."""
+        c = self.local_centre
+        if not np.any(c):
+            return self
+        knots = tuple(t - c[a] for a, t in enumerate(self.knots))
+        frame = Frame(origin=self.frame.to_world(c), axes=self.frame.axes)
+        return Lattice(self.degree, knots, self.control_points, frame=frame)  # type: ignore[arg-type]
+
     def breakpoints(self, axis: int) -> np.ndarray:
         """(m,) float: the distinct knot values of one axis inside the domain, ends included."""
         t, k = self.knots[axis], self.degree[axis]
@@ -104,35 +142,47 @@ class Lattice:
         idx = np.nonzero(t[1:] > t[:-1])[0]
         return idx[(idx >= k) & (idx < len(t) - k - 1)]
 
-    def find_spans(self, points: np.ndarray) -> np.ndarray:
+    def find_spans(self, points: np.ndarray, about: np.ndarray | None = None) -> np.ndarray:
         """The knot box containing each point (the last box is closed).
 
-        points : (n, 3) float  ->  (n, 3) int span indices
+        points : (n, 3) float, or offsets from the local point ``about`` (3,)  ->  (n, 3) int span indices
         """
         points = np.asarray(points, dtype=float)
         out = np.empty(points.shape, dtype=np.int64)
         for a in range(3):
-            out[:, a] = spline.find_spans(self.knots[a], self.degree[a], points[:, a])
+            t = self.knots[a] if about is None else self.knots[a] - about[a]
+            out[:, a] = spline.find_spans(t, self.degree[a], points[:, a])
         return out
 
-    def evaluate(self, points: np.ndarray, spans: np.ndarray | None = None) -> np.ndarray:
+    def evaluate(
+        self,
+        points: np.ndarray,
+        spans: np.ndarray | None = None,
+        *,
+        about: np.ndarray | None = None,
+        relative: bool = False,
+    ) -> np.ndarray:
         """Evaluate R at many points.
 
         points : (n, 3) float
         spans : (n, 3) or (3,) int, optional
             Evaluate the polynomial of these knot boxes (generalized de Boor-Cox,
             paper Sect. 3.4.2); by default the box containing each point.
+        about : (3,) float, optional
+            A local point (:attr:`local_centre`): ``points`` are offsets from it, R is
+            taken at ``about + points`` without forming that sum.
+        relative : return ``R - centre`` (:attr:`centre`), not R.
         Returns (n, 3) float.
         """
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         if spans is None:
-            spans = self.find_spans(points)
+            spans = self.find_spans(points, about)
         spans = np.broadcast_to(np.asarray(spans, dtype=np.int64), points.shape)
         out = np.empty_like(points)
         for lo in range(0, len(points), _CHUNK):
             sl = slice(lo, lo + _CHUNK)
-            out[sl] = self._evaluate_chunk(points[sl], spans[sl])
-        return out
+            out[sl] = self._evaluate_chunk(points[sl], spans[sl], about)
+        return out if relative else placement.shift(out, self.centre)
 
     def deform(self, points: np.ndarray) -> np.ndarray:
         """World points to world points: ``R(to_local(x))`` for points inside the
@@ -148,10 +198,10 @@ class Lattice:
         out[inside] = self.evaluate(local[inside])
         return out
 
-    def _evaluate_chunk(self, points: np.ndarray, spans: np.ndarray) -> np.ndarray:
+    def _evaluate_chunk(self, points: np.ndarray, spans: np.ndarray, about: np.ndarray | None) -> np.ndarray:
         """Points sorted by knot box; per box, the box's polynomial in local monomial
-        form (:meth:`_box_monomials`) times the points' monomials: one matrix product
-        per box present, none per point."""
+        form (:meth:`_box_monomials`, about :attr:`centre`) times the points'
+        monomials: one matrix product per box present, none per point."""
         _, nv_, nw_ = self.counts
         key = (spans[:, 0] * nv_ + spans[:, 1]) * nw_ + spans[:, 2]
         presorted = bool(np.all(key[1:] >= key[:-1]))
@@ -161,7 +211,7 @@ class Lattice:
             small = np.int16 if key.max() < 2**15 else np.int64
             order = np.argsort(key.astype(small), kind="stable")  # radix sort for small ints
             ks, sp, pts = key[order], spans[order], points[order]
-        mono = self._monomials(pts, sp)
+        mono = self._monomials(pts, sp, about)
         starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1], True]).tolist()
         out = np.empty((3, len(points)))
         for lo, hi in zip(starts[:-1], starts[1:]):
@@ -172,14 +222,16 @@ class Lattice:
         res[order] = out.T
         return res
 
-    def _monomials(self, points: np.ndarray, spans: np.ndarray) -> np.ndarray:
+    def _monomials(self, points: np.ndarray, spans: np.ndarray, about: np.ndarray | None = None) -> np.ndarray:
         """((ku+1)(kv+1)(kw+1), n) products X^a Y^b Z^c of local box coordinates
-        X = (x - t_s) / (t_{s+1} - t_s), built from contiguous 1-D products."""
+        X = (x - t_s) / (t_{s+1} - t_s), built from contiguous 1-D products; with
+        ``about``, points are offsets from it and so is t_s."""
         powers = []
         for a in range(3):
             t, k = self.knots[a], self.degree[a]
             s = spans[:, a]
-            x = (points[:, a] - t[s]) / (t[s + 1] - t[s])
+            start = t[s] if about is None else t[s] - about[a]
+            x = (points[:, a] - start) / (t[s + 1] - t[s])
             p = [np.ones_like(x)]
             for _ in range(k):
                 p.append(p[-1] * x)
@@ -233,12 +285,14 @@ class Lattice:
         return out
 
     def _box_monomials(self, span: tuple[int, int, int]) -> np.ndarray:
-        """(3, (ku+1)(kv+1)(kw+1)): the box's polynomial in local monomials, cached."""
+        """(3, (ku+1)(kv+1)(kw+1)): the box's polynomial minus :attr:`centre` in local
+        monomials, cached."""
         cache = self.__dict__.setdefault("_box_cache", {})
         m = cache.get(span)
         if m is None:
             cu, cv, cw = (self._span_polynomials[a][span[a]] for a in range(3))
-            m = np.einsum("ra,sb,tc,rstx->xabc", cu, cv, cw, self._local_net(span), optimize=True).reshape(3, -1)
+            net = placement.shift(self._local_net(span), -self.centre)
+            m = np.einsum("ra,sb,tc,rstx->xabc", cu, cv, cw, net, optimize=True).reshape(3, -1)
             cache[span] = m
         return m
 
@@ -257,8 +311,9 @@ class Lattice:
         degree[axis] = k - 1
         knots = list(self.knots)
         knots[axis] = t
-        # degree 0 is allowed here, and an interior knot may now repeat more than the degree
-        return Lattice._unchecked(tuple(degree), tuple(knots), q, self.frame)
+        # degree 0 is allowed here, and an interior knot may now repeat more than the degree;
+        # its values are vectors (differences of control points), taken about 0
+        return Lattice._unchecked(tuple(degree), tuple(knots), q, self.frame, centre=np.zeros(3))
 
     @cached_property
     def _derivatives(self) -> tuple[Lattice, Lattice, Lattice]:

@@ -8,11 +8,11 @@ docs/design.md, "Region mode"). Batched per shape class, no loop per surface.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import bspline, interpolation
+from . import bspline, interpolation, placement
 from .bspline import Knots
 from .faces import Groups
 from .interpolation import PoleSets, bernstein_basis
@@ -26,12 +26,15 @@ class Surfaces:
     bidegree : (g, 2) int
     poles : ``poles[g]`` (p+1+extra_u, q+1+extra_v, 3) float, u along the frame's a, v along b
     u_knots, v_knots : interior knots in u and v (none: a Bézier patch)
+    centre : (3,) float, the point the surfaces are evaluated about (the lattice's
+        :attr:`~.Lattice.centre`: docs/design.md, "Placement")
     """
 
     bidegree: np.ndarray
     poles: PoleSets
     u_knots: Knots
     v_knots: Knots
+    centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @classmethod
     def bilinear(cls, poles: np.ndarray) -> Surfaces:
@@ -53,12 +56,12 @@ class Surfaces:
     def evaluate(self, g: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Surface ``g`` at parameters: u, v (s,) -> (s, 3)."""
         ku, kv = self.knot_vectors(g)
-        return bspline.surface_eval(self.poles[g], ku, kv, tuple(self.bidegree[g]), u, v)
+        return bspline.surface_eval(self.poles[g], ku, kv, tuple(self.bidegree[g]), u, v, self.centre)
 
     def evaluate_at(self, group: np.ndarray, uv: np.ndarray) -> np.ndarray:
         """Each row's surface at its parameters: group (s,) int, uv (s, 2) -> (s, 3).
         Bézier patches batched per bidegree, B-spline surfaces one by one (a loop
-        per surface, none per point)."""
+        per surface, none per point); sums about :attr:`centre`."""
         got = np.empty((len(group), 3))
         knotted = (self.u_knots.extra() + self.v_knots.extra())[group] > 0
         bez = np.nonzero(~knotted)[0]
@@ -66,7 +69,9 @@ class Surfaces:
             rows = bez[pos]
             bu = bernstein_basis(poles.shape[1] - 1, uv[rows, 0])
             bv = bernstein_basis(poles.shape[2] - 1, uv[rows, 1])
-            got[rows] = np.einsum("sa,sb,sabx->sx", bu, bv, poles)
+            got[rows] = placement.shift(
+                np.einsum("sa,sb,sabx->sx", bu, bv, placement.shift(poles, -self.centre)), self.centre
+            )
         rest = np.nonzero(knotted)[0]
         order = rest[np.argsort(group[rest], kind="stable")]
         gs = group[order]
@@ -91,6 +96,7 @@ def make_surfaces(
     lattice is the identity (:func:`.regions.identity_regions`, bidegree 1x1): their
     surface is their own parallelogram in world coordinates, no knots."""
     corner, du, dv = groups.sides()
+    offset = groups.sides(about=lattice.local_centre)[0]  # the corners, as the interpolation takes them
     n, bidegree = groups.count, groups.bidegree
     identity = np.zeros(n, dtype=bool) if identity is None else np.asarray(identity, dtype=bool)
     knotted = (np.asarray(knotted, dtype=bool) & ~identity)[:, None]
@@ -113,14 +119,14 @@ def make_surfaces(
         sel = np.nonzero(np.all(shape == cls, axis=1) & ~identity)[0]
         p, q, xu, xv = (int(x) for x in cls)
         if xu == 0 and xv == 0:
-            poles.put(sel, interpolation.interpolate_surfaces(lattice, corner[sel], du[sel], dv[sel], box[sel], (p, q)))
+            poles.put(sel, interpolation.interpolate_surfaces(lattice, offset[sel], du[sel], dv[sel], box[sel], (p, q)))
         else:
             ku = np.stack([u_knots.full(i, p) for i in sel.tolist()])
             kv = np.stack([v_knots.full(i, q) for i in sel.tolist()])
             poles.put(
                 sel,
                 bspline.interpolate_spline_surfaces(
-                    lattice, corner[sel], du[sel], dv[sel], groups.box[sel], (p, q), ku, kv
+                    lattice, offset[sel], du[sel], dv[sel], groups.box[sel], (p, q), ku, kv
                 ),
             )
-    return Surfaces(bidegree=bidegree, poles=poles, u_knots=u_knots, v_knots=v_knots)
+    return Surfaces(bidegree=bidegree, poles=poles, u_knots=u_knots, v_knots=v_knots, centre=lattice.centre)

@@ -13,6 +13,13 @@ nothing with the pipeline's cutting (``cutting.py``: knot planes through the who
 mesh, its snapping and welding), so that a piece that cutting loses or doubles
 shows as a difference between this measure and the file's.
 
+Far from the origin the integrand about the origin, ``R · n`` with R as large as
+the distance, would cancel the digits of the coordinates: the pieces are clipped in
+the lattice's local coordinates about its box's centre (:meth:`.Lattice.centred`)
+and the divergence theorem is taken about its centre, ``(R - c) · (R_s × R_t) / 3``,
+which over a closed surface is the same volume (docs/design.md, "Placement"). For
+an open mesh the volume depends on that point and means nothing.
+
 Why not Open CASCADE: it measures the B-rep, which this must check; and its default
 integration (``BRepGProp.VolumeProperties``, which FreeCAD's ``Volume`` and CadQuery's
 and build123d's ``volume`` use) splits at no knot, so it is exact only on faces and
@@ -134,6 +141,7 @@ def area_volume(mesh: PolygonMesh, lattice: Lattice, extra_points: int = 4) -> t
     The volume is meaningful for closed meshes (outward normals give it positive).
     ``extra_points`` per direction beyond what the volume needs refine the area.
     """
+    lattice = lattice.centred()  # the same volume, local coordinates about its box's centre
     vertices = clamp_to_box(mesh, lattice)
     k = int(sum(lattice.degree))
     st, w = triangle_rule((3 * k - 2 + 2 + 1) // 2 + extra_points)
@@ -147,7 +155,7 @@ def area_volume(mesh: PolygonMesh, lattice: Lattice, extra_points: int = 4) -> t
         e2 = pieces[:, 2] - a
         pts = (a[:, None, :] + st[None, :, :1] * e1[:, None, :] + st[None, :, 1:] * e2[:, None, :]).reshape(-1, 3)
         at = np.repeat(spans, len(w), axis=0)
-        r = lattice.evaluate(pts, at)
+        r = lattice.evaluate(pts, at, relative=True)  # R minus the lattice's centre
         jac = lattice.jacobian(pts, at)
         rs = np.einsum("nij,nj->ni", jac, np.repeat(e1, len(w), axis=0))
         rt = np.einsum("nij,nj->ni", jac, np.repeat(e2, len(w), axis=0))

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import placement
 from . import polygons as pg
 from . import tolerances as tol
 from .errors import InputError
@@ -274,11 +275,17 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
 
 
 def _measure_input(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> InputPolygons:
-    """Newell area, perimeter and planarity of every input polygon, as given."""
+    """Newell area, perimeter and planarity of every input polygon, as given.
+
+    The area vector is half the sum of ``p_i x p_(i+1)`` taken about the polygon's
+    first corner ``p_0``, as :func:`.polygons.newell_normals` does, not about the
+    origin: far from the origin that sum cancels the digits of the coordinates
+    (docs/design.md, "Placement")."""
     count = len(offsets) - 1
     poly = pg.polygon_of_corner(offsets)
     p, q = vertices[indices], vertices[indices[pg.next_corner(offsets)]]
-    cross = np.cross(p, q)  # Newell: the area vector is half the sum of p_i x p_(i+1)
+    first = vertices[indices[np.repeat(offsets[:-1], pg.sizes(offsets))]]
+    cross = np.cross(p - first, q - first)
     normal = np.stack([np.bincount(poly, weights=cross[:, a], minlength=count) for a in range(3)], axis=1)
     twice = np.linalg.norm(normal, axis=1)
     perimeter = np.bincount(poly, weights=np.linalg.norm(q - p, axis=1), minlength=count)
@@ -491,10 +498,12 @@ def _orient(vertices, indices, offsets, report):
     ncomp = int(component.max()) + 1
     closed = _closed_components(indices, offsets, component[poly], ncomp)
 
-    # outward: signed volume of each closed component must be positive
+    # outward: signed volume of each closed component must be positive (taken about a
+    # point of the mesh: about the origin the sum cancels far from it, docs/design.md "Placement")
     tri_first = np.repeat(indices[offsets[:-1]], pg.sizes(offsets))
     nxt = pg.next_corner(offsets)
-    vol = np.einsum("ij,ij->i", vertices[tri_first], np.cross(vertices[indices], vertices[indices[nxt]])) / 6
+    v = placement.shift(vertices, -placement.centre(vertices[indices]))
+    vol = np.einsum("ij,ij->i", v[tri_first], np.cross(v[indices], v[indices[nxt]])) / 6
     comp_vol = np.bincount(component[poly], weights=vol, minlength=ncomp)
     flip = closed & (comp_vol < 0)
     if np.any(flip):

@@ -75,7 +75,12 @@ def free_edge_count(shape: TopoDS_Shape) -> int:
 def area_volume(shape: TopoDS_Shape, eps: float | None = None) -> tuple[float, float]:
     """(area, volume) by Open CASCADE's default integration, or with ``eps`` its
     adaptive one to that relative error (slow: tens of ms per face); the volume is 0
-    for a shape without solids (an open shell encloses nothing), and not integrated."""
+    for a shape without solids (an open shell encloses nothing), and not integrated.
+
+    Far from the origin no location is needed: ``BRepGProp`` replaces the
+    ``GProp_GProps`` it is given by one at the shape's own location and integrates
+    about the mean of the shape's vertices (docs/design.md, "Placement": a location
+    passed in changes no bit of the result)."""
     props = GProp_GProps()
     if eps is None:
         BRepGProp.SurfaceProperties_s(shape, props)

@@ -155,9 +155,11 @@ def box_diagonal(lattice: Lattice) -> float:
 
 def moved_control_points(lattice: Lattice) -> np.ndarray:
     """(nu, nv, nw) bool: the control points away from their identity place (by more
-    than ``BOX_FACE_IDENTITY_REL`` of the box diagonal)."""
-    distance = np.linalg.norm(lattice.control_points - identity_net(lattice), axis=3)
-    return distance > tol.BOX_FACE_IDENTITY_REL * box_diagonal(lattice)
+    than ``BOX_FACE_IDENTITY_REL`` of the box diagonal and than the rounding of their
+    coordinates, ``tolerances.rounding``)."""
+    home = identity_net(lattice)
+    distance = np.linalg.norm(lattice.control_points - home, axis=3)
+    return distance > max(tol.BOX_FACE_IDENTITY_REL * box_diagonal(lattice), tol.rounding(home))
 
 
 def identity_net(lattice: Lattice) -> np.ndarray:

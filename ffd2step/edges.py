@@ -107,7 +107,8 @@ def point_images(
     np.minimum.at(lo, vid, values)
     np.maximum.at(hi, vid, values)
     vid = np.unique(vid)
-    split[vid] = np.linalg.norm(hi[vid] - lo[vid], axis=1) > tol.IMAGE_SPREAD_REL * diagonal
+    spread = max(tol.IMAGE_SPREAD_REL * diagonal, tol.rounding(images[vid]))
+    split[vid] = np.linalg.norm(hi[vid] - lo[vid], axis=1) > spread
     images[vid] = 0.5 * (lo[vid] + hi[vid])
     return images, split
 

@@ -7,6 +7,8 @@ otherwise; absolute ones are in model units. See docs/design.md, sections
 
 from __future__ import annotations
 
+import numpy as np
+
 #: OCCT's Precision::Confusion, in model units: the smallest distance Open CASCADE
 #: tells apart. Edges shorter than a safe multiple of it collapse on STEP reload.
 OCC_CONFUSION = 1e-7
@@ -38,8 +40,25 @@ WELD_FLOOR_FACTOR = 1.5
 THIN_RECTANGLE_FACTOR = 100.0
 
 #: Where the faces on a point take values farther apart than this there (relative),
-#: its B-rep vertex goes between them (``edges.point_images``).
+#: its B-rep vertex goes between them (``edges.point_images``); never less than the
+#: rounding of the coordinates (:func:`rounding`).
 IMAGE_SPREAD_REL = 1e-12
+
+#: Far from the origin every coordinate carries a rounding of up to half its spacing
+#: (``np.spacing(1e6)`` is 1.2e-10), whatever the part's size: two values closer
+#: than this many spacings of their magnitude are the same point up to that
+#: rounding (docs/design.md, "Placement"). A tolerance relative to the part's size
+#: that would fall below it is raised to it (:func:`rounding`): 8 covers the few
+#: roundings one evaluation adds (measured: 3 to 4 spacings at 1e6).
+ROUNDING_SPACINGS = 8.0
+
+
+def rounding(points) -> float:
+    """The distance that is rounding at the magnitude of ``points`` (any shape):
+    ``ROUNDING_SPACINGS`` spacings of the largest coordinate."""
+    m = float(np.max(np.abs(points))) if np.size(points) else 0.0
+    return ROUNDING_SPACINGS * float(np.spacing(m))
+
 
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14
@@ -116,6 +135,7 @@ FRAME_ORTHONORMAL = 1e-10
 PRM_DISPLACEMENT_ZERO = 1e-14
 
 #: A control point is at its identity place (where the identity lattice of the same
-#: knots puts it) within this fraction of the box diagonal: a box face the mesh
-#: crosses must have its whole layer there, or the model would tear.
+#: knots puts it) within this fraction of the box diagonal, or the rounding of its
+#: coordinates (:func:`rounding`) far from the origin: a box face the mesh crosses
+#: must have its whole layer there, or the model would tear.
 BOX_FACE_IDENTITY_REL = 1e-12

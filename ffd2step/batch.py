@@ -173,8 +173,9 @@ def make_lattice(
 
 
 def topology_notes(mesh) -> tuple[list[str], list[str]]:
-    """What the mesh's open components and its non-manifold edges become: (notes on
-    open components, notes on edges shared by more than two polygons)."""
+    """What the mesh's open components and its edges of more than two polygons become:
+    (notes on open components, notes on edges shared by bodies touching there and on
+    edges where polygons stay unpaired, :func:`.shells.radial_pairs`)."""
     import numpy as np
 
     from . import polygons as pg
@@ -199,13 +200,20 @@ def topology_notes(mesh) -> tuple[list[str], list[str]]:
             f"{len(rest)} more components are open ({int(boundary[rest].sum())} boundary edges): "
             "each becomes a shell, not a solid"
         )
-    shared = int((count > 2).sum())
-    if not shared:
-        return notes, []
-    return notes, [
-        f"{shared} edge{'s are' if shared != 1 else ' is'} shared by more than two polygons (non-manifold): "
-        "the components meeting there stay separate"
-    ]
+    shared = []
+    touching = mesh.report.touching_edges
+    if touching:
+        shared.append(
+            f"{touching} edge{'s have' if touching != 1 else ' has'} more than two polygons, paired about "
+            "the edge (bodies, or parts of one, touching there): each body is a shell of its own"
+        )
+    loose = mesh.report.unpaired_edges
+    if loose:
+        shared.append(
+            f"{loose} edge{'s are' if loose != 1 else ' is'} shared by more than two polygons (non-manifold): "
+            "the components meeting there stay separate"
+        )
+    return notes, shared
 
 
 def convert_file(
@@ -285,9 +293,14 @@ def convert_file(
             failure = f"verification failed: {failure_text(out, exc.failures)}"
             step = invalid_path(step)
         stats = result.statistics()
-        solid_each = bool(mesh.closed.all()) and stats["solids"] == mesh.closed.size
+        solid_each = bool(mesh.closed.all()) and not mesh.overlap.any() and stats["solids"] == mesh.solid_count
         if failure is None and options.require_solid and not solid_each:
-            why = "; ".join(open_notes) or f"{stats['solids']} solids for {mesh.closed.size} components"
+            overlapping = mesh.overlap.nonzero()[0].tolist()
+            why = "; ".join(open_notes) or (
+                f"components {', '.join(map(str, overlapping))} are bodies that overlap"
+                if overlapping
+                else f"{stats['solids']} solids for {mesh.solid_count} closed bodies"
+            )
             failure = f"--require-solid: {out}: not one closed solid per component ({why})"
         total = time.perf_counter() - t0
         stats["timings_s"]["total"] = total

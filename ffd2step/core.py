@@ -86,12 +86,15 @@ class CoreResult:
 
     def shape_face_order(self) -> np.ndarray:
         """(f,) int: core face ids in the order the B-rep holds them: component by
-        component (one shell each); in each, the face of largest image area first,
-        then core order. Open CASCADE's STEP reader orients a solid by classifying
-        from its shell's first face, and from a sliver it can turn the solid inside
-        out (docs/design.md, "Open CASCADE facts")."""
+        component (one shell each) in the mesh's shell order (each solid's outer shell,
+        then its voids: :meth:`.PolygonMesh.shell_order`); in each, the face of
+        largest image area first, then core order. Open CASCADE's STEP reader orients
+        a solid by classifying from its shell's first face, and from a sliver it can
+        turn the solid inside out (docs/design.md, "Open CASCADE facts")."""
         faces = self.faces
-        comp = faces.groups.component[faces.face_group]
+        place = np.empty(self.mesh.closed.size, dtype=np.int64)
+        place[self.mesh.shell_order()] = np.arange(self.mesh.closed.size)
+        comp = place[faces.groups.component[faces.face_group]]
         piece_area = np.linalg.norm(pg.newell_normals(self.vertex_images, self.cut.indices, self.cut.offsets), axis=1)
         placed = faces.sub_face >= 0  # a piece face_of_pieces could not place has -1
         area = np.bincount(faces.sub_face[placed], weights=piece_area[placed], minlength=faces.count)
@@ -122,6 +125,8 @@ class CoreResult:
             "bidegrees": hist,
             "components": int(self.mesh.closed.size),
             "closed_components": int(self.mesh.closed.sum()),
+            "voids": self.mesh.void_count,
+            "overlapping_components": int(self.mesh.overlap.sum()),
         }
 
 

@@ -1,11 +1,15 @@
 """Polygons in: reading a mesh and making it fit for cutting.
 
 The result is a :class:`PolygonMesh`: a shared vertex table and convex planar
-polygons with consistent outward winding. Triangles and planar convex polygons
-are kept whole; other polygons are triangulated. Duplicate vertices are merged,
-and the ends of edges shorter than Open CASCADE holds apart, zero-area and
-duplicate faces dropped, and every such repair is counted in a
-:class:`MeshReport`.
+polygons with consistent outward winding, grouped into shells and solids.
+Triangles and planar convex polygons are kept whole; other polygons are
+triangulated. Duplicate vertices are merged, and the ends of edges shorter than
+Open CASCADE holds apart; zero-area faces and true duplicates (the same corners in
+the same order) are dropped, and the holes a dropped face leaves are closed again
+by inserting the vertices on the edges they lie on (:mod:`.junctions`). A face
+written twice in opposite orientations is two bodies touching and stays. Which
+polygons bound one body, and which bodies are voids of which, is
+:mod:`.shells`'s. Every repair is counted in a :class:`MeshReport`.
 """
 
 from __future__ import annotations
@@ -17,8 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from . import polygons as pg
+from . import shells
 from . import tolerances as tol
 from .errors import InputError
+from .junctions import repair_t_junctions
 
 #: File endings read through trimesh (and .obj, read here to keep its n-gons).
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf")
@@ -33,9 +39,17 @@ class MeshReport:
     merged_vertices: int = 0
     dropped_degenerate: int = 0
     dropped_duplicate: int = 0
+    #: polygons of zero-thickness fins (a face folded onto its reverse) on a body
+    dropped_folded: int = 0
     split_polygons: int = 0
+    #: vertices inserted into the edges they lie on (T-junctions, the holes of dropped faces)
+    split_at_t_junctions: int = 0
     flipped_components: int = 0
     repaired_winding: int = 0
+    #: edges of more than two polygons paired about the edge (bodies touching there)
+    touching_edges: int = 0
+    #: edges of more than two polygons where some stay unpaired (non-manifold)
+    unpaired_edges: int = 0
     notes: list[str] = field(default_factory=list)
 
 
@@ -57,12 +71,17 @@ class InputPolygons:
 
 @dataclass
 class PolygonMesh:
-    """Vertices and convex planar polygons.
+    """Vertices and convex planar polygons, in shells and solids.
 
     vertices : (n, 3) float
     indices, offsets : ragged polygons (see :mod:`ffd2step.polygons`)
-    component : (p,) int, connected component of each polygon (through manifold edges)
-    closed : (c,) bool, whether each component is a closed 2-manifold
+    component : (p,) int, connected component (shell) of each polygon, through the
+        pairs of :func:`.shells.pair_polygons`
+    closed : (c,) bool, whether each component is closed
+    solid : (c,) int, the solid each closed component bounds (-1 for an open one)
+    void : (c,) bool, the component is an inner shell of its solid (faces inward)
+    overlap : (c,) bool, the component is a body that overlaps another (a solid of
+        its own, said in the notes)
     source : (p,) int, the input polygon each polygon is (or is a triangle of)
     input : the input polygons' own measures, indexed like ``source``
     """
@@ -72,9 +91,33 @@ class PolygonMesh:
     offsets: np.ndarray
     component: np.ndarray
     closed: np.ndarray
+    solid: np.ndarray
+    void: np.ndarray
+    overlap: np.ndarray
     report: MeshReport
     source: np.ndarray
     input: InputPolygons
+
+    @property
+    def solid_count(self) -> int:
+        """Solids: one per outward closed shell."""
+        return int(self.solid.max()) + 1 if len(self.solid) else 0
+
+    @property
+    def void_count(self) -> int:
+        """Inner shells (voids) of the solids."""
+        return int(self.void.sum())
+
+    def shell_order(self) -> np.ndarray:
+        """(c,) int: the components in the order the B-rep holds their shells: part by
+        part (a solid, or an open shell) in the order of its lowest component, each
+        solid's outer shell first, then its voids."""
+        comp = np.arange(self.closed.size)
+        lead = np.zeros(self.solid_count + 1, dtype=np.int64)  # the last: for open ones
+        outer = np.nonzero((self.solid >= 0) & ~self.void)[0]
+        lead[self.solid[outer]] = outer
+        part = np.where(self.solid >= 0, lead[self.solid], comp)
+        return np.lexsort((comp, self.void, part))
 
     @property
     def polygon_count(self) -> int:
@@ -253,24 +296,108 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
     indices, offsets = pg.select(indices, offsets, ok)
     source = source[ok]
 
-    # Duplicate faces: the same vertex set (either winding) counts once.
-    size = pg.sizes(offsets)
-    width = int(size.max()) if len(size) else 3
-    key = np.full((len(size), width), -1, dtype=np.int64)
-    pos = np.arange(len(indices)) - np.repeat(offsets[:-1], size)
-    key[pg.polygon_of_corner(offsets), pos] = indices
-    key.sort(axis=1)
-    _, first = np.unique(key, axis=0, return_index=True)
-    ok = np.zeros(len(size), dtype=bool)
-    ok[first] = True
+    # True duplicates (the same corners in the same cyclic order) count once; a face
+    # written twice in opposite orientations is two bodies touching there and stays
+    ok = _first_of_duplicates(indices, offsets)
     report.dropped_duplicate = int((~ok).sum())
     indices, offsets = pg.select(indices, offsets, ok)
     source = source[ok]
     if len(offsets) < 2:
         raise InputError(f"{where}: no face with a non-zero area")
 
-    indices, offsets, component, closed = _orient(vertices, indices, offsets, report)
-    return PolygonMesh(vertices, indices, offsets, component, closed, report, source, measured)
+    # a face folded onto its own reverse (sharing an edge with it alone) on a body is a
+    # fin of no thickness: both go
+    ok = _folded_twins(indices, offsets, len(vertices))
+    report.dropped_folded = int((~ok).sum())
+    indices, offsets = pg.select(indices, offsets, ok)
+    source = source[ok]
+
+    # close the holes dropped faces left and the T-junctions of the input
+    used = vertices[np.unique(indices)]
+    coincident = tol.coincident_distance(float(np.abs(used).max()))
+    indices, offsets, origin, report.split_at_t_junctions = repair_t_junctions(
+        vertices, indices, offsets, coincident, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    )
+    source = source[origin]
+
+    indices, offsets, keep, topology = _orient(vertices, indices, offsets, coincident, report)
+    source = source[keep]
+    return PolygonMesh(
+        vertices=vertices,
+        indices=indices,
+        offsets=offsets,
+        component=topology.component,
+        closed=topology.closed,
+        solid=topology.solid,
+        void=topology.void,
+        overlap=topology.overlap,
+        report=report,
+        source=source,
+        input=measured,
+    )
+
+
+def _folded_twins(indices: np.ndarray, offsets: np.ndarray, nvert: int) -> np.ndarray:
+    """(p,) bool: False for the polygons of zero-thickness fins on a body.
+
+    A polygon and its reverse that are the only two polygons on one of their edges are
+    folded onto each other there. Where such twins are attached to the rest of a body
+    (their region of twin polygons, connected through edges, has an edge that a
+    polygon without a twin uses) they enclose nothing: both are dropped, repeatedly,
+    since the next pair of the fin is folded once the last is gone. A region of twins
+    alone (a surface written twice, once reversed) keeps one side (see
+    :func:`_redundant_twins`)."""
+    keep = np.ones(len(offsets) - 1, dtype=bool)
+    for _ in range(_FOLD_PASSES):
+        ids = np.nonzero(keep)[0]
+        sub_i, sub_o = pg.select(indices, offsets, keep)
+        twin = shells.twins(sub_i, sub_o)
+        pairs, same_dir, _, _ = shells.manifold_pairs(nvert, sub_i, sub_o)
+        folded = (twin[pairs[:, 0]] == pairs[:, 1]) & ~same_dir
+        if not np.any(folded):
+            break
+        # twin regions and whether they touch a polygon without a twin
+        key = pg.edge_keys(pg.directed_edges(sub_i, sub_o), nvert)
+        poly = pg.polygon_of_corner(sub_o)
+        order = np.lexsort((poly, key))
+        k, f = key[order], poly[order]
+        same = k[1:] == k[:-1]
+        is_twin = twin[f] >= 0
+        link = same & is_twin[1:] & is_twin[:-1]
+        region = pg.connected_components(len(twin), np.stack([f[1:][link], f[:-1][link]], axis=1))
+        first = np.r_[True, ~same]
+        group = np.cumsum(first) - 1
+        plain = np.bincount(group, weights=~is_twin, minlength=int(group[-1]) + 1) > 0
+        edge_plain = plain[group] & is_twin  # a twin use on an edge a polygon without a twin uses
+        attached = np.zeros(int(region.max()) + 1, dtype=bool)
+        attached[region[f[edge_plain]]] = True
+        drop = pairs[folded][attached[region[pairs[folded, 0]]]].ravel()
+        if len(drop) == 0:
+            break
+        keep[ids[drop]] = False
+    return keep
+
+
+#: Passes of :func:`_folded_twins`: one per triangle of a fin's width; a bound.
+_FOLD_PASSES = 64
+
+
+def _first_of_duplicates(indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(p,) bool: False for a polygon that repeats an earlier one corner for corner in
+    the same cyclic order (its rotation does not matter, its reverse does)."""
+    size = pg.sizes(offsets)
+    width = int(size.max()) if len(size) else 3
+    poly = pg.polygon_of_corner(offsets)
+    rank = pg.rank_in_runs(size)
+    lowest = np.minimum.reduceat(indices, offsets[:-1]) if len(size) else np.zeros(0, dtype=np.int64)
+    start = np.full(len(size), np.iinfo(np.int64).max)
+    np.minimum.at(start, poly[indices == lowest[poly]], rank[indices == lowest[poly]])
+    key = np.full((len(size), width), -1, dtype=np.int64)
+    key[poly, (rank - start[poly]) % size[poly]] = indices
+    _, first = np.unique(key, axis=0, return_index=True)
+    ok = np.zeros(len(size), dtype=bool)
+    ok[first] = True
+    return ok
 
 
 def _measure_input(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> InputPolygons:
@@ -441,67 +568,104 @@ def _split_flat_triangles(tri: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def edge_pairs(nvert: int, indices: np.ndarray, offsets: np.ndarray):
     """Manifold edges as polygon pairs: (pairs (k, 2), same direction (k,) bool, non-manifold corners (m,) bool)."""
-    edges = pg.directed_edges(indices, offsets)
-    key = pg.edge_keys(edges, nvert)
-    poly = pg.polygon_of_corner(offsets)
-    _, inv, count = np.unique(key, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
-    order = np.argsort(inv, kind="stable")
-    manifold = count[inv] == 2
-    srt = order[manifold[order]]
-    pairs = np.stack([poly[srt[0::2]], poly[srt[1::2]]], axis=1)
-    same_dir = edges[srt[0::2], 0] == edges[srt[1::2], 0]
-    return pairs, same_dir, ~manifold
+    pairs, same_dir, _, non_manifold = shells.manifold_pairs(nvert, indices, offsets)
+    return pairs, same_dir, non_manifold
 
 
-def _closed_components(indices, offsets, corner_component, ncomp) -> np.ndarray:
-    """(c,) bool: within each component, every edge is used exactly once in each
-    direction. Judged per component, so two closed parts touching along an edge
-    (an edge of four faces overall) are both closed."""
-    edges = pg.directed_edges(indices, offsets)
-    comp = corner_component.astype(np.int64)
-    fwd, rev = pg.directed_edge_keys(edges, comp)
-    srt = np.sort(fwd)
-    once = np.ones(len(fwd), dtype=bool)
-    dup = srt[1:] == srt[:-1]
-    pos = np.searchsorted(srt, fwd)
-    once &= ~(np.r_[dup, False][pos] | np.r_[False, dup][pos])
-    p = np.clip(np.searchsorted(srt, rev), 0, len(srt) - 1)
-    paired = (srt[p] == rev) & once
-    bad = np.zeros(ncomp, dtype=bool)
-    np.logical_or.at(bad, comp[~paired], True)
-    return ~bad
+@dataclass(frozen=True, kw_only=True)
+class _Topology:
+    component: np.ndarray
+    closed: np.ndarray
+    solid: np.ndarray
+    void: np.ndarray
+    overlap: np.ndarray
 
 
-def _orient(vertices, indices, offsets, report):
-    """Components through manifold edges, consistent winding, outward for closed ones."""
+def _orient(vertices, indices, offsets, coincident, report):
+    """Consistent winding, shells, their nesting, outward solids with their voids
+    (:mod:`.shells`; ``docs/design.md``, "Shells, voids and touching bodies").
+
+    Returns (indices, offsets, kept (p,) int: the polygons in that are kept, topology)."""
     nv = len(vertices)
-    pairs, same_dir, non_manifold = edge_pairs(nv, indices, offsets)
     npoly = len(offsets) - 1
-    component = pg.connected_components(npoly, pairs)
-
+    keep = np.arange(npoly)
+    pairs, same_dir, _, _ = shells.manifold_pairs(nv, indices, offsets)
     if np.any(same_dir):
-        indices, offsets, flipped = _fix_winding(indices, offsets, pairs, same_dir, component)
+        patch = pg.connected_components(npoly, pairs)
+        indices, offsets, flipped = _fix_winding(indices, offsets, pairs, same_dir, patch)
         report.repaired_winding = flipped
         if flipped:
             report.notes.append(f"inconsistent winding repaired: {flipped} polygons flipped")
-        pairs, same_dir, non_manifold = edge_pairs(nv, indices, offsets)
-    poly = pg.polygon_of_corner(offsets)
+    pairing = shells.pair_polygons(vertices, indices, offsets, coincident)
 
-    ncomp = int(component.max()) + 1
-    closed = _closed_components(indices, offsets, component[poly], ncomp)
+    # a body's reversed copy (or a reversed copy of one of its faces) that bounds
+    # nothing of its own is a duplicate after all
+    twin = shells.twins(indices, offsets)
+    drop = _redundant_twins(vertices, indices, offsets, pairing, twin)
+    if np.any(drop):
+        report.dropped_duplicate += int(drop.sum())
+        indices, offsets = pg.select(indices, offsets, ~drop)
+        keep = keep[~drop]
+        pairing = shells.pair_polygons(vertices, indices, offsets, coincident)
+        twin = shells.twins(indices, offsets)
 
-    # outward: signed volume of each closed component must be positive
-    tri_first = np.repeat(indices[offsets[:-1]], pg.sizes(offsets))
-    nxt = pg.next_corner(offsets)
-    vol = np.einsum("ij,ij->i", vertices[tri_first], np.cross(vertices[indices], vertices[indices[nxt]])) / 6
-    comp_vol = np.bincount(component[poly], weights=vol, minlength=ncomp)
-    flip = closed & (comp_vol < 0)
-    if np.any(flip):
-        indices, offsets = _reverse(indices, offsets, flip[component])
-        report.flipped_components = int(flip.sum())
-        report.notes.append(f"{int(flip.sum())} inward-facing closed components turned outward")
-    return indices, offsets, component, closed
+    nesting = shells.nest(vertices, indices, offsets, pairing.component, pairing.closed, twin, coincident)
+    if shells.inside_out(nesting, pairing.closed):
+        indices, offsets = _reverse(indices, offsets, np.ones(len(offsets) - 1, dtype=bool))
+        report.flipped_components = int(pairing.closed.sum())
+        report.notes.append(
+            f"the mesh is inside out (all {report.flipped_components} closed components face inward "
+            "where they bound material): all of it turned outward"
+        )
+        pairing = shells.pair_polygons(vertices, indices, offsets, coincident)
+        nesting = shells.nest(vertices, indices, offsets, pairing.component, pairing.closed, twin, coincident)
+    found = shells.solids(nesting, pairing.closed)
+    if np.any(found.flip):
+        indices, offsets = _reverse(indices, offsets, found.flip[pairing.component])
+        alone = found.flip & (nesting.parent < 0)
+        report.flipped_components += int(found.flip.sum())
+        if np.any(alone):
+            report.notes.append(f"{int(alone.sum())} inward-facing closed components turned outward")
+    report.notes.extend(found.notes)
+    report.touching_edges, report.unpaired_edges = pairing.touching_edges, pairing.unpaired_edges
+    topology = _Topology(
+        component=pairing.component,
+        closed=pairing.closed,
+        solid=found.solid,
+        void=found.void,
+        overlap=found.overlap,
+    )
+    return indices, offsets, keep, topology
+
+
+def _redundant_twins(vertices, indices, offsets, pairing, twin) -> np.ndarray:
+    """(p,) bool: the polygons of components that are reversed copies: every polygon
+    of the component has its reverse in one other component, which ranks before it
+    (closed before open, outward before inward, then lower id); and in a component
+    made of polygons and their reverses alone, the later of each pair."""
+    comp = pairing.component
+    ncomp = len(pairing.closed)
+    has = twin >= 0
+    other = np.where(has, comp[np.maximum(twin, 0)], -1)
+    size = np.bincount(comp, minlength=ncomp)
+    twinned = np.bincount(comp[has & (other != comp)], minlength=ncomp) == size
+    # a surface written twice, once reversed, is one (closed, empty) component: one side stays
+    itself = np.bincount(comp[has & (other == comp)], minlength=ncomp) == size
+    second = itself[comp] & (twin < np.arange(len(comp)))
+    if not np.any(twinned):
+        return second
+    lo = np.full(ncomp, ncomp)
+    hi = np.full(ncomp, -1)
+    np.minimum.at(lo, comp[has], other[has])
+    np.maximum.at(hi, comp[has], other[has])
+    single = twinned & (lo == hi)
+    vol = shells.signed_volumes(vertices, indices, offsets, comp)
+    closed = pairing.closed
+    rank = np.lexsort((np.arange(ncomp), ~(closed & (vol > 0)), ~closed))
+    place = np.empty(ncomp, dtype=np.int64)
+    place[rank] = np.arange(ncomp)
+    drop = single & (place > place[np.minimum(lo, ncomp - 1)])
+    return drop[comp] | second
 
 
 def _reverse(indices, offsets, which):

@@ -44,6 +44,16 @@ IMAGE_SPREAD_REL = 1e-12
 #: A polygon whose area is below this (relative to diagonal squared) is degenerate.
 AREA_REL = 1e-14
 
+#: Points this close (relative to the largest coordinate magnitude X of the mesh)
+#: coincide for the mesh's topology: a vertex this close to the inside of an edge is on
+#: it (a T-junction, ``junctions.repair_t_junctions``), and two faces at an edge this
+#: close to one another there are one face two bodies share (``shells.radial_pairs``).
+#: Binary STL stores float32: each coordinate is rounded by up to 2^-24 of its
+#: magnitude, so a point on a segment before rounding is within 2 * sqrt(3) * 2^-24 X
+#: (the point's error plus the segment's) of it after, under 2^-22 X (2.4e-7 X; 9.5e-5
+#: at 400 mm, where float32 coordinates are 3.05e-5 apart).
+COINCIDENT_REL = 2.0**-22
+
 #: A piece a join of the weld would leave with three distinct corners and less than
 #: this share of its area has folded onto a line: that join is not made
 #: (``cutting._apex_of_clusters``).
@@ -96,6 +106,12 @@ COLLAPSE_REL = 1e-9
 #: A mesh vertex may stick out of the lattice's parameter box by this (relative)
 #: and is then clamped onto it; further out is an error.
 BOX_SLACK_REL = 1e-12
+
+
+def coincident_distance(magnitude: float) -> float:
+    """The distance under which points coincide for the topology of a mesh whose
+    largest coordinate magnitude is ``magnitude`` (see ``COINCIDENT_REL``)."""
+    return COINCIDENT_REL * magnitude
 
 
 def snap_distance(diagonal: float) -> float:

@@ -187,8 +187,8 @@ def check_shape(
     closed = core.mesh.closed
     if np.all(closed) and f.free_edges:
         failures.append(f"{f.free_edges} free edges in a closed model")
-    if f.solids < int(closed.sum()):
-        failures.append(f"{f.solids} solids for {int(closed.sum())} closed components")
+    if f.solids < core.mesh.solid_count:
+        failures.append(f"{f.solids} solids for {core.mesh.solid_count} closed bodies")
     if f.faces != core.face_count:
         failures.append(f"{f.faces} faces read back, {core.face_count} written")
     area_check = None

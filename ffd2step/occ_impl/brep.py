@@ -18,7 +18,8 @@ at each of its points, one rule over u from the face's u-minimum, splitting at n
 knot: it is exact only where both integrands are polynomial, so no edge may cross a
 knot line, and no face may hold an interior u-knot (the core cuts the regions there).
 
-Each component of the mesh becomes one shell, closed ones a solid.
+Each component of the mesh becomes one shell; each outward closed one a solid, with
+the inward shells inside it as its voids.
 """
 
 from __future__ import annotations
@@ -58,13 +59,14 @@ class BuiltShape:
 
     shape : the top shape (a solid, a shell, or a compound of those)
     faces : list of TopoDS_Face in the core's face order
-    shells, solids : counts
+    shells, solids, voids : counts (a solid's inner shells are among the shells)
     """
 
     shape: TopoDS_Shape
     faces: list
     shells: int
     solids: int
+    voids: int = 0
 
 
 def _pole_grid(poles: np.ndarray) -> TColgp_Array2OfPnt:
@@ -318,11 +320,17 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
 
 
 def _assemble(bb: BRep_Builder, result: CoreResult, faces: list) -> BuiltShape:
-    """One shell per component, a solid where it is closed; a compound of several."""
+    """One shell per component; a solid per outward closed shell, holding the inner
+    shells (voids) the mesh puts inside it, their faces facing into the void (out of
+    the material, as Open CASCADE's solids want them); a compound of several parts.
+    The faces come in :meth:`CoreResult.shape_face_order`, which puts each solid's
+    outer shell first and its voids right after it."""
     order = result.shape_face_order()
+    mesh = result.mesh
     comp_of_face = result.faces.groups.component[result.faces.face_group][order]
     parts = []
-    solids = 0
+    solids = shells = voids = 0
+    current: TopoDS_Solid | None = None
     starts = np.flatnonzero(np.r_[True, comp_of_face[1:] != comp_of_face[:-1], True]).tolist()
     for lo, hi in zip(starts[:-1], starts[1:]):
         comp = int(comp_of_face[lo])
@@ -330,15 +338,22 @@ def _assemble(bb: BRep_Builder, result: CoreResult, faces: list) -> BuiltShape:
         bb.MakeShell(shell)
         for f in order[lo:hi].tolist():
             bb.Add(shell, faces[f])
-        if result.mesh.closed[comp]:
-            shell.Closed(True)
-            solid = TopoDS_Solid()
-            bb.MakeSolid(solid)
-            bb.Add(solid, shell)
-            parts.append(solid)
-            solids += 1
-        else:
+        shells += 1
+        if not mesh.closed[comp]:
             parts.append(shell)
+            continue
+        shell.Closed(True)
+        if mesh.void[comp]:
+            if current is None:
+                raise InternalError("a void shell comes before the outer shell of its solid")
+            bb.Add(current, shell)
+            voids += 1
+            continue
+        current = TopoDS_Solid()
+        bb.MakeSolid(current)
+        bb.Add(current, shell)
+        parts.append(current)
+        solids += 1
     if len(parts) == 1:
         top = parts[0]
     else:
@@ -346,7 +361,7 @@ def _assemble(bb: BRep_Builder, result: CoreResult, faces: list) -> BuiltShape:
         bb.MakeCompound(top)
         for p in parts:
             bb.Add(top, p)
-    return BuiltShape(top, faces, len(parts), solids)
+    return BuiltShape(top, faces, shells, solids, voids)
 
 
 def wireframe(segments: np.ndarray, tolerance: float = OCC_CONFUSION) -> TopoDS_Compound:

@@ -205,7 +205,7 @@ def topology_notes(mesh) -> tuple[list[str], list[str]]:
     if touching:
         shared.append(
             f"{touching} edge{'s have' if touching != 1 else ' has'} more than two polygons, paired about "
-            "the edge (bodies, or parts of one, touching there): each body is a shell of its own"
+            "the edge (bodies, or shells of one body, touching there): each stays a shell of its own"
         )
     loose = mesh.report.unpaired_edges
     if loose:

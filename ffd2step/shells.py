@@ -88,17 +88,16 @@ def radial_pairs(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     polygon's centroid, perpendicular to the edge); with outward normals a use running
     against the edge's canonical direction (low to high vertex id) has the material
     sector after its wing (counter-clockwise about the edge), a use running along it
-    the sector before. Sorted by angle, a backward use pairs with the next use, which
-    must run forward. Wings within ``coincident`` of each other (their angle
+    the sector before. Wings within ``coincident`` of each other (their angle
     difference times the shorter wing's length: faces that coincide, as two bodies'
     copies of a face they share) count as one angle, forward first, so that the
-    zero-width sector between two touching bodies is outside both. An edge whose uses
-    do not alternate so is tried once more as the surface of a body turned inside out
-    (a forward use pairing with the next, backward, one); an edge where they alternate
-    neither way stays unpaired (non-manifold).
-
-    Returns (corner pairs (k, 2) int, edges (e,) int ids of the edges of more than two
-    uses, complete (e,) bool: all uses of the edge paired).
+    zero-width sector between two touching bodies is outside both. Sorted so, the uses
+    of an edge where bodies meet alternate backward, forward, ..., and three pairings
+    are made (:class:`RadialPairs`): the body pairing (a backward use with the next
+    use, which must run forward: the two faces of each material wedge), the shell
+    pairing (a forward use with the next, backward one: the two faces of each wedge
+    of the outside) and, for a body turned inside out, its body pairing (ties
+    backward first). A pairing is complete at an edge when it pairs all its uses.
     """
     edges = pg.directed_edges(indices, offsets)
     key = pg.edge_keys(edges, len(vertices))
@@ -106,7 +105,15 @@ def radial_pairs(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     inv = inv.ravel()
     corners = np.nonzero(count[inv] > 2)[0]
     if len(corners) == 0:
-        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool)
+        none = np.zeros(0, dtype=np.int64)
+        return RadialPairs(
+            edges=none,
+            corners=none,
+            start=none,
+            pairs=[np.zeros((0, 2), dtype=np.int64)] * 3,
+            group=[none] * 3,
+            complete=[np.zeros(0, dtype=bool)] * 3,
+        )
     poly = pg.polygon_of_corner(offsets)
     size = pg.sizes(offsets)
     centroid = (
@@ -149,49 +156,105 @@ def radial_pairs(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     fwd = forward[order][rot]
     uses = corners[order][rot]
 
-    def attempt(lead_forward: bool):
+    def attempt(lead_forward: bool, ties_forward_first: bool):
         """Pairs where a use of the leading kind is followed by one of the other."""
-        o = np.lexsort((fwd != lead_forward, cluster, gr))
+        o = np.lexsort((fwd != ties_forward_first, cluster, gr))
         gg, ff, uu = gr[o], fwd[o], uses[o]
         head = np.r_[True, gg[1:] != gg[:-1]]
         tail = np.r_[gg[1:] != gg[:-1], True]
         beg = np.maximum.accumulate(np.where(head, np.arange(n), 0))
         after = np.where(tail, beg, np.arange(n) + 1)
-        # outward: backward then forward; inside out: forward then backward
         take = (ff == (not lead_forward)) & (ff[after] == lead_forward)
         done = np.zeros(len(begin), dtype=np.int64)
         np.add.at(done, gg[take], 2)
         return np.stack([uu[take], uu[after[take]]], axis=1), gg[take], done == size_g
 
-    out_pairs, out_group, out_done = attempt(True)
-    in_pairs, in_group, in_done = attempt(False)
-    use_in = ~out_done & in_done
-    pairs = np.concatenate([out_pairs[out_done[out_group]], in_pairs[use_in[in_group]]])
     edge_ids = np.unique(g)
-    return pairs, edge_ids, (out_done | in_done)[edge_ids]
+    found = [attempt(True, True), attempt(False, True), attempt(False, False)]
+    return RadialPairs(
+        edges=edge_ids,
+        corners=uses[np.argsort(gr, kind="stable")],
+        start=np.searchsorted(np.sort(gr), edge_ids),
+        pairs=[f[0] for f in found],
+        group=[f[1] for f in found],
+        complete=[f[2] for f in found],
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class RadialPairs:
+    """The ways of pairing the uses of the edges of more than two uses.
+
+    edges : (e,) int, ids of those edges (into the sorted unique edge keys)
+    corners, start : (u,) int, their uses (corners) edge by edge; (e,) int, where each
+        edge's run starts
+    pairs, group, complete : per way, corner pairs (k, 2) int, their edge ids (k,) int,
+        and per edge id whether the way pairs all its uses; the ways are BODY (a
+        backward use with the next, forward, one: bodies touching stay apart), SHELL
+        (a forward use with the next, backward, one: the shells of one body touching
+        itself stay apart) and INSIDE_OUT (the body pairing of a body turned inside out)
+    """
+
+    edges: np.ndarray
+    corners: np.ndarray
+    start: np.ndarray
+    pairs: list
+    group: list
+    complete: list
+
+
+BODY, SHELL, INSIDE_OUT = 0, 1, 2
 
 
 def pair_polygons(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, coincident: float) -> Pairing:
-    """Components and closedness from manifold and radial pairs (:func:`radial_pairs`)."""
+    """Components and closedness from manifold and radial pairs (:func:`radial_pairs`).
+
+    At an edge of more than two uses the body pairing is taken where it pairs all, else
+    the inside-out one; where that puts every use of the edge in one component (one
+    body touching itself, as a void meeting the outside along an edge) the shell
+    pairing instead, so that each shell (the boundary of one region of the body's
+    outside: the outer one, a void) stays a 2-manifold of its own."""
     npoly = len(offsets) - 1
     pairs, same_dir, rows, _ = manifold_pairs(len(vertices), indices, offsets)
-    radial, _, complete = radial_pairs(vertices, indices, offsets, coincident)
     poly = pg.polygon_of_corner(offsets)
-    ok = np.zeros(len(indices), dtype=bool)  # corners paired with an opposite use
-    ok[rows[~same_dir].ravel()] = True
-    ok[radial.ravel()] = True
-    all_pairs = np.concatenate([pairs, poly[radial]])
-    component = pg.connected_components(npoly, all_pairs)
+    radial = radial_pairs(vertices, indices, offsets, coincident)
+    nedge = len(radial.complete[BODY])
+    way = np.full(nedge, -1)
+    way[radial.complete[INSIDE_OUT]] = INSIDE_OUT
+    way[radial.complete[BODY]] = BODY
+
+    def components(way):
+        chosen = [radial.pairs[k][way[radial.group[k]] == k] for k in (BODY, SHELL, INSIDE_OUT)]
+        across = np.concatenate(chosen) if chosen else np.zeros((0, 2), dtype=np.int64)
+        every = np.concatenate([pairs, poly[across]])
+        return across, every, pg.connected_components(npoly, every)
+
+    across, every, component = components(way)
+    if len(radial.edges):
+        comp = component[poly[radial.corners]]
+        itself = np.zeros(nedge, dtype=bool)
+        itself[radial.edges] = np.minimum.reduceat(comp, radial.start) == np.maximum.reduceat(comp, radial.start)
+        switch = itself & (way == BODY) & radial.complete[SHELL]
+        if np.any(switch):
+            way[switch] = SHELL
+            across, every, component = components(way)
     ncomp = int(component.max()) + 1 if npoly else 0
+    # a use is closed when it is paired with an opposite one, or (at an edge left
+    # unpaired) its edge runs once each way within its component: a cube with a fin on
+    # one edge is closed, the fin open
+    ok = _balanced_in_component(indices, offsets, component[poly])
+    ok[rows[~same_dir].ravel()] = True
+    ok[across.ravel()] = True
     bad = np.zeros(ncomp, dtype=bool)
     np.logical_or.at(bad, component[poly[~ok]], True)
+    paired = way[radial.edges] >= 0
     return Pairing(
-        pairs=all_pairs,
-        same_dir=np.r_[same_dir, np.zeros(len(radial), dtype=bool)],
+        pairs=every,
+        same_dir=np.r_[same_dir, np.zeros(len(across), dtype=bool)],
         component=component,
         closed=~bad,
-        touching_edges=int(complete.sum()),
-        unpaired_edges=int((~complete).sum()),
+        touching_edges=int(paired.sum()),
+        unpaired_edges=int((~paired).sum()),
     )
 
 

@@ -184,6 +184,45 @@ def test_overlapping_bodies_are_said_and_fail_require_solid(tmp_path, parts, say
     assert "--require-solid" in last and "overlap" in last and "o.invalid.step" in last
 
 
+def outward(tri: np.ndarray, centre) -> np.ndarray:
+    """Triangles of a convex polygon set wound so that their normals point away from centre."""
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    away = np.einsum("ij,ij->i", n, tri.mean(axis=1) - np.asarray(centre, float)) > 0
+    return np.where(away[:, None, None], tri, tri[:, ::-1])
+
+
+def void_touching_the_outside() -> list[np.ndarray]:
+    """A box [0, 4]^3 with a void, a prism of diamond section (x, y) (2, 4), (3, 3),
+    (2, 2), (1, 3) over z in [1, 3], whose top edge lies in the box's face y = 4: the
+    void meets the outside along that edge (four polygons on it), as in the Voron part
+    FS_Hotend_Mount_Drop_Effect_XG."""
+    outer = [t for t in box((0, 0, 0), (4, 4, 4)) if not np.all(t[:, 1] == 4)]
+    xz = {"a": (0, 0), "b": (4, 0), "c": (4, 4), "d": (0, 4), "p": (2, 1), "q": (2, 3)}
+    top = [[xz[k] for k in t] for t in ("abp", "bcq", "bqp", "cdq", "dap", "dpq")]
+    top = np.array([[[x, 4.0, z] for x, z in t] for t in top])
+    outer = outward(np.concatenate([np.array(outer), top]), (2, 2, 2))
+    ring = np.array([[2, 4], [3, 3], [2, 2], [1, 3]], float)
+    lo, hi = np.c_[ring, np.full(4, 1.0)], np.c_[ring, np.full(4, 3.0)]
+    sides = [t for k in range(4) for t in ([lo[k], lo[(k + 1) % 4], hi[(k + 1) % 4]], [lo[k], hi[(k + 1) % 4], hi[k]])]
+    caps = [[lo[0], lo[1], lo[2]], [lo[0], lo[2], lo[3]], [hi[0], hi[1], hi[2]], [hi[0], hi[2], hi[3]]]
+    void = outward(np.array(sides + caps), (2, 3, 2))[:, ::-1]
+    return [outer, void]
+
+
+def test_void_touching_the_outside_along_an_edge(tmp_path):
+    """Paired by material wedges the two shells would be one shell pinched along the
+    edge, which Open CASCADE reads back as two: each region of the outside (the outer
+    one, the void) bounds a shell of its own. Before: two solids, the void turned
+    outward (volume 68)."""
+    mesh = ffd2step.load(*soup(*void_touching_the_outside()))
+    assert mesh.closed.tolist() == [True, True] and mesh.solid_count == 1 and mesh.void_count == 1
+    assert mesh.report.touching_edges == 1 and not mesh.overlap.any()
+    assert signed_volume(mesh.vertices, mesh.triangles()) == pytest.approx(64 - 4, rel=1e-12)
+    _, rep = convert_and_check(tmp_path, mesh, "pinched")
+    assert (rep.solids, rep.shells, rep.free_edges) == (1, 2, 0)
+    assert rep.volume == pytest.approx(60, rel=1e-9)
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_winding_tree_agrees_with_the_full_sum(seed):
     """The tree's expansions keep every winding number within a few hundredths of the

@@ -7,7 +7,8 @@ triangulated. Duplicate vertices are merged, and the ends of edges shorter than
 Open CASCADE holds apart; zero-area faces and true duplicates (the same corners in
 the same order) are dropped, and the holes a dropped face leaves are closed again
 by inserting the vertices on the edges they lie on (:mod:`.junctions`). A face
-written twice in opposite orientations is two bodies touching and stays. Which
+written twice in opposite orientations is two bodies touching and stays (a fin of
+no thickness, a face folded onto its reverse on a body, goes). Which
 polygons bound one body, and which bodies are voids of which, is
 :mod:`.shells`'s. Every repair is counted in a :class:`MeshReport`.
 """

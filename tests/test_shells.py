@@ -313,7 +313,7 @@ def test_multibody_part_every_body_a_closed_solid():
 
 @pytest.mark.slow
 def test_multibody_part_converts_to_its_solids(tmp_path):
-    """7,181 faces: about three minutes, mostly reading the file back and checking it."""
+    """7,181 faces: about 40 s, mostly reading the file back and checking it."""
     mesh = ffd2step.load(voron_part("Multibody_STLs_Display_Display_Faceplate_Multibody_x1.stl"))
     lat = identity_lattice(mesh.bounds, (2, 2, 2), (4, 4, 4))
     _, rep = convert_and_check(tmp_path, mesh, "multibody", lat)

@@ -1,7 +1,7 @@
-"""``python -m ffd2step``: the command line."""
+"""``python -m ffd2step``: the command line, under its supervisor (:mod:`.supervisor`)."""
 
 import sys
 
-from .cli import main
+from .supervisor import main
 
 sys.exit(main())

@@ -22,13 +22,14 @@ from . import tolerances as tol
 from .atomic import atomic_write, publish, temporary_beside
 from .baselines import Method, vertex_deform
 from .box import OverMesh, clamp_to_box, lattice_over
-from .errors import GeometryError, VerificationError
+from .errors import GeometryError, InputError, VerificationError
 from .folds import ImageHealth, image_health
 from .frames import FrameKind
 from .intersections import self_intersections
 from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
 from .options import CHECK_SAMPLES, Unit
+from .sizes import check_conversion
 from .verify import CheckReport, check_shape, failure_text, invalid_path
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
@@ -103,6 +104,10 @@ class Conversion:
     #: the lattice as the user gave it (``core.lattice`` is extended over the whole
     #: mesh where it reaches outside the box)
     user_lattice: Lattice | None = None
+    #: the baselines: pairs of the result's flat triangles that cross each other
+    #: (None for the exact method, whose image crosses itself only where the input
+    #: does or the lattice folds it)
+    output_self_intersections: int | None = None
     _area_volume: tuple[float, float] | None = field(default=None, repr=False)
 
     @property
@@ -136,6 +141,7 @@ class Conversion:
         st["mesh_repairs"] = {k: v for k, v in asdict(self.mesh.report).items() if k != "notes"}
         st["notes"] = list(self.mesh.report.notes)
         st["input_self_intersections"] = self.input_self_intersections
+        st["output_self_intersections"] = self.output_self_intersections
         if self.continuity:
             st["box_faces_crossed"] = {face: f"C^{r}" for face, r in self.continuity.items()}
         return st
@@ -342,17 +348,26 @@ def convert(
         name = Path(mesh).stem if isinstance(mesh, (str, os.PathLike)) else "ffd2step"
     if lattice is None:
         lattice = default_lattice(pm, degree, points)
+    method = Method(method)
+    levels = levels if method is Method.UNIFORM else 0
+    if levels < 0:
+        raise InputError(f"the number of subdivisions must not be negative, got {levels}")
+    # the memory it needs, before any allocation of its size (refused if it cannot fit)
+    region = core_mod.PatchMode(patches) is core_mod.PatchMode.REGION and FrameKind(frames) is FrameKind.SKEW
+    check_conversion(pm, lattice, method=method, levels=levels, region=region)
     over, health = lattice_on_mesh(pm, lattice)  # a tear or a collapse is refused before any long work
     lattice = over.lattice
     _stage(progress, "checking the input")
     crossing = len(self_intersections(pm.vertices, pm.triangles()))
     t1 = time.perf_counter()
     _stage(progress, "exact deformation")
-    method = Method(method)
+    output_crossing = None
     if method is Method.EXACT:
         result = core_mod.deform(pm, lattice, frames, patches)
     else:
-        result = vertex_deform(pm, lattice, levels if method is Method.UNIFORM else 0)
+        result = vertex_deform(pm, lattice, levels)
+        # the flat faces can cross where the exact image does not: checked as the input is
+        output_crossing = len(self_intersections(result.vertex_images, result.cut.indices.reshape(-1, 3)))
     t2 = time.perf_counter()
     _stage(progress, "building B-rep")
     built = build(result, progress=_within(progress, "building B-rep"))
@@ -360,5 +375,13 @@ def convert(
     t3 = time.perf_counter()
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
     return Conversion(
-        result, built, name, timings, health, crossing, continuity=over.continuity, user_lattice=over.given
+        result,
+        built,
+        name,
+        timings,
+        health,
+        crossing,
+        continuity=over.continuity,
+        user_lattice=over.given,
+        output_self_intersections=output_crossing,
     )

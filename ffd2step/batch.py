@@ -10,15 +10,17 @@ with their parent, even when it is killed with SIGKILL.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import Ffd2stepError, InputError, InternalError, VerificationError
+from .errors import Ffd2stepError, InputError, InternalError, SizeError, VerificationError
 from .mesh import MESH_SUFFIXES
 from .options import CHECK_SAMPLES, Unit
 
@@ -54,14 +56,18 @@ class ConvertOptions:
     """The options of ``convert`` that apply to every mesh.
 
     lattice : a lattice file used as it is, or None for a new lattice over each
-        mesh's box (``degree``, ``points``, ``margin``; None: the defaults), then
-        ``deformations``, pairs (kind, text) as :func:`.deform.parse` takes them
+        mesh's box (``degree``, ``points``, ``margin``; None: the defaults), or over
+        ``box`` = (origin (3,), lengths (3,)), rotated by ``rotate`` (PyGeM's angles in
+        degrees, :func:`make_lattice`), then ``deformations``, pairs (kind, text) as
+        :func:`.deform.parse` takes them
     """
 
     lattice: str | None = None
     degree: tuple[int, int, int] | None = None
     points: tuple[int, int, int] | None = None
     margin: float | None = None
+    rotate: tuple[float, float, float] | None = None
+    box: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
     deformations: tuple[tuple[str, str], ...] = ()
     frames: str = "skew"
     patches: str = "region"
@@ -85,6 +91,8 @@ class MeshOutcome:
     output : the file written (the ``.invalid.step`` one on a failed check), or None
     error : the one-line reason when ``code`` is not 0
     report : the ``--report`` contents, None where the conversion did not get so far
+    notes, warnings : what was said about the mesh (open components, non-manifold
+        edges, units; crossing triangles, folds), one line each
     """
 
     mesh: str
@@ -95,6 +103,8 @@ class MeshOutcome:
     seconds: float = 0.0
     error: str | None = None
     report: dict | None = None
+    notes: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     @property
     def status(self) -> str:
@@ -110,7 +120,51 @@ class MeshOutcome:
             "solids": self.solids,
             "seconds": round(self.seconds, 3),
             "error": self.error,
+            "notes": list(self.notes),
+            "warnings": list(self.warnings),
         }
+
+
+def strict_json(data, indent: int | None = None) -> str:
+    """JSON that any parser takes (RFC 8259 has no Infinity or NaN): a float that is
+    not finite (an infinity where a measure means "none", such as the distance to a
+    nearest fault where there is none) becomes null."""
+    return json.dumps(_finite(data), indent=indent, allow_nan=False)
+
+
+def _finite(data):
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_finite(v) for v in data]
+    if hasattr(data, "dtype") and hasattr(data, "tolist"):  # numpy scalars and arrays
+        return _finite(data.tolist())
+    return data
+
+
+#: A part whose bounding-box diagonal is outside this range in millimetres gets a
+#: note that its unit may be wrong: 0.1 mm to 100 m.
+PLAUSIBLE_SIZE_MM = (0.1, 1e5)
+
+
+def unit_note(diagonal: float, unit: str) -> str | None:
+    """A note where a part of ``diagonal`` (in ``unit``) is implausibly small or large
+    for that unit, suggesting the unit its numbers more likely mean."""
+    u = Unit(unit)
+    size_mm = diagonal * u.millimetres
+    lo, hi = PLAUSIBLE_SIZE_MM
+    if lo <= size_mm <= hi:
+        return None
+    others = [v for v in Unit if v is not u and lo <= diagonal * v.millimetres <= hi]
+    if others:
+        better = " or ".join(f"--unit {v.value} ({diagonal:.3g} {v.value})" for v in others)
+        hint = f"if its numbers are not {u.value}, give {better}"
+    else:
+        hint = "check the mesh's scale"
+    size = "small" if size_mm < lo else "large"
+    return f"the part is {diagonal:.3g} {u.value} across (its bounding box's diagonal), unusually {size}: {hint}"
 
 
 def make_lattice(
@@ -228,9 +282,11 @@ def convert_file(
 
     t0 = time.perf_counter()
     progress("reading mesh", 0.0)  # before the library's own first stage
-    mesh = load(mesh_path)
+    mesh = load(mesh_path, unit=options.unit)
     open_notes, shared_notes = topology_notes(mesh)
-    mesh.report.notes.extend(open_notes + shared_notes)  # so that the report's notes hold them too
+    size_note = unit_note(mesh.diagonal, options.unit)
+    # in the mesh's report, so that the report's notes hold them too
+    mesh.report.notes.extend(open_notes + shared_notes + ([size_note] if size_note else []))
     lattice = make_lattice(
         mesh,
         fixed=options.lattice,
@@ -238,6 +294,8 @@ def convert_file(
         points=options.points,
         margin=options.margin,
         deformations=options.deformations,
+        rotate=options.rotate,
+        box=options.box,
     )
     result = api.convert(
         mesh,
@@ -249,20 +307,29 @@ def convert_file(
         name=options.name or Path(mesh_path).stem,
         progress=progress,
     )
-    for note in mesh.report.notes:  # once the input is known to convert: a refused input gets its error only
-        notify("note", note)
+    notes, warnings = list(mesh.report.notes), []
     if result.input_self_intersections:
-        notify(
-            "warning",
+        warnings.append(
             f"the input mesh intersects itself ({result.input_self_intersections} pairs of "
-            "triangles cross); so does the result, and CAD checks (FreeCAD's check(True)) will say so",
+            "triangles cross); so does the result, and CAD checks (FreeCAD's check(True)) will say so"
+        )
+    crossing = result.output_self_intersections
+    if crossing and crossing > result.input_self_intersections:
+        warnings.append(
+            f"the result intersects itself ({crossing} pairs of its flat triangles cross"
+            + (f", {result.input_self_intersections} pairs in the input" if result.input_self_intersections else "")
+            + f"): --method {options.method} moves the vertices only, and CAD checks (FreeCAD's check(True)) "
+            "will say so; --method exact follows the deformation"
         )
     if result.folded and (options.allow_folded or not options.verify):
-        notify(
-            "warning",
+        warnings.append(
             f"the lattice folds the mesh over (Jacobian determinant down to "
-            f"{result.fold_min_jacobian:.3g}); the result intersects itself",
+            f"{result.fold_min_jacobian:.3g}); the result intersects itself"
         )
+    for note in notes:  # once the input is known to convert: a refused input gets its error only
+        notify("note", note)
+    for warning in warnings:
+        notify("warning", warning)
     out = Path(output)
     invalid = invalid_path(out)
     failure = None
@@ -299,6 +366,7 @@ def convert_file(
             "bbox_diagonal": result.core.image_diagonal,
             "step_bytes": step_bytes,
             "checks": None if check is None else check.as_dict(),
+            "warnings": warnings,
             "verified": failure is None and check is not None,
             "solid_per_component": solid_each,
             "frames": options.frames,
@@ -317,7 +385,7 @@ def convert_file(
             outputs.move(step, written)
         if report_path:
             try:
-                outputs.file(report_path).write_text(json.dumps(report, indent=1) + "\n")
+                outputs.file(report_path).write_text(strict_json(report, indent=1) + "\n")
             except OSError as exc:
                 raise InputError(
                     f"{report_path}: cannot write the report ({exc.strerror}); {out} is not written either"
@@ -334,7 +402,17 @@ def convert_file(
         seconds=total,
         error=failure,
         report=report,
+        notes=tuple(notes),
+        warnings=tuple(warnings),
     )
+
+
+#: What to do about a job too large for the memory (:class:`.errors.SizeError`), by its kind.
+SIZE_HINTS = {
+    "lattice": "give fewer control points (--points)",
+    "subdivision": "give fewer --levels",
+    "faces": "give fewer control points (--points), or convert a smaller part of the mesh",
+}
 
 
 def failure_of(exc: BaseException) -> tuple[int, str]:
@@ -343,6 +421,8 @@ def failure_of(exc: BaseException) -> tuple[int, str]:
         return FAILED, f"verification failed: {exc}"
     if isinstance(exc, InternalError):
         return INTERNAL, f"internal error: {exc} (a bug in ffd2step: please report it with the input)"
+    if isinstance(exc, SizeError):
+        return BAD_INPUT, f"{exc}; {SIZE_HINTS[exc.kind]}"
     if isinstance(exc, Ffd2stepError):
         return BAD_INPUT, str(exc)
     if isinstance(exc, OSError) and exc.strerror:  # the system refused (disk full, permissions): not a bug
@@ -363,9 +443,28 @@ def _terminated(signum, frame):
     os._exit(128 + signum)
 
 
-def _worker_init(parent: int) -> None:
+class _Fd:
+    """A file descriptor handed to a spawned worker: multiprocessing passes it on while
+    it starts the process (``reduction.DupFd``), and the worker gets it back."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+
+    def __reduce__(self):
+        from multiprocessing.reduction import DupFd
+
+        return _Fd._rebuild, (DupFd(self.fd),)
+
+    @staticmethod
+    def _rebuild(duplicate) -> _Fd:
+        return _Fd(duplicate.detach())
+
+
+def _worker_init(parent: int, registry: _Fd | None = None) -> None:
     """In each worker: die with the parent (even on its SIGKILL); leave Ctrl-C to the
-    parent, which stops the workers with SIGTERM (:func:`_terminated`).
+    parent, which stops the workers with SIGTERM (:func:`_terminated`), then SIGKILL;
+    announce temporaries where the parent does (:func:`.atomic.set_registry`: the
+    supervisor removes them if the worker is killed).
 
     A parent that died before the prctl sends no signal, and the worker would wait
     for work for ever (its siblings hold the queue open): it ends at once instead."""
@@ -377,6 +476,10 @@ def _worker_init(parent: int) -> None:
             os._exit(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _terminated)
+    if registry is not None:
+        from . import atomic
+
+        atomic.set_registry(registry.fd)
 
 
 def _convert_job(job: tuple[str, str, str | None, ConvertOptions]) -> MeshOutcome:
@@ -401,11 +504,13 @@ class BatchInterrupted(KeyboardInterrupt):
 
     written : the files of the batch on disk once every worker has stopped (STEP
         files, ``.invalid.step`` ones among them), in the order of the jobs
+    signum : the signal that stopped it (SIGINT for a plain KeyboardInterrupt)
     """
 
-    def __init__(self, written: Sequence[Path]):
+    def __init__(self, written: Sequence[Path], signum: int = signal.SIGINT):
         super().__init__()
         self.written = tuple(written)
+        self.signum = signum
 
 
 def _file_state(path: Path) -> tuple[int, int, int, int] | None:
@@ -437,6 +542,28 @@ def _written_files(
                 written.append(path)
                 break
     return written
+
+
+#: Seconds a worker has to end after SIGTERM before it is killed: one in Python code
+#: ends at once; one inside a long Open CASCADE call cannot run its handler until the
+#: call returns (tens of seconds on a large part).
+WORKER_GRACE_S = 0.25
+
+
+def _stop(processes) -> None:
+    """SIGTERM every live worker, then SIGKILL those still there after the grace; all
+    are reaped on return (so that their temporaries can be told from a live owner's)."""
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + WORKER_GRACE_S
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in processes:
+        if proc.is_alive():
+            proc.kill()
+    for proc in processes:
+        proc.join()
 
 
 def default_jobs() -> int:
@@ -497,13 +624,17 @@ def convert_many(
     ``workers`` processes at once (default: :func:`default_jobs`); ``on_done`` hears
     of each mesh as it finishes. Returns the outcomes in the order of ``jobs``.
 
-    An interrupt stops every worker (each removes its temporaries) and raises
+    An interrupt stops every worker: SIGTERM (one in Python code removes its
+    temporaries and ends at once), then, after :data:`WORKER_GRACE_S`, SIGKILL (one
+    inside a long Open CASCADE call), whose temporaries are removed here
+    (:func:`.atomic.sweep` of the jobs' directories). It raises
     :class:`BatchInterrupted`, which names the files the batch wrote: those whose
     outcome arrived, and those a worker committed before it was stopped, whose
     outcome never did (told by the file on disk, not by the worker)."""
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from multiprocessing import get_context
 
+    from . import atomic
     from .verify import invalid_path
 
     if workers is not None and workers < 1:
@@ -512,8 +643,12 @@ def convert_many(
     outcomes: list[MeshOutcome | None] = [None] * len(jobs)
     targets = [(Path(out), invalid_path(out)) for _, out, _ in jobs]
     before = [[_file_state(path) for path in pair] for pair in targets]
+    registry = atomic.registry()
     pool = ProcessPoolExecutor(
-        max_workers=count, mp_context=get_context("spawn"), initializer=_worker_init, initargs=(os.getpid(),)
+        max_workers=count,
+        mp_context=get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(os.getpid(), None if registry is None else _Fd(registry)),
     )
     pending: dict = {}
 
@@ -546,15 +681,17 @@ def convert_many(
                 finish(future, pending.pop(future))
     except BaseException as exc:
         # pool._processes: the worker processes this pool started (no public handle)
-        for proc in list((getattr(pool, "_processes", None) or {}).values()):
-            if proc.is_alive():
-                proc.terminate()
+        _stop(list((getattr(pool, "_processes", None) or {}).values()))
         pool.shutdown(wait=True, cancel_futures=True)
+        places = [Path(p).parent for _, out, rep in jobs for p in (out, rep) if p] + [Path(tempfile.gettempdir())]
+        for directory in dict.fromkeys(places):
+            atomic.sweep(directory, again=True)  # what the killed workers left
         if not isinstance(exc, KeyboardInterrupt):
             raise
         for future, n in pending.items():  # outcomes that arrived while the interrupt was raised
             if future.done() and not future.cancelled() and future.exception() is None:
                 finish_stopped(future, n)
-        raise BatchInterrupted(_written_files(outcomes, targets, before)) from None
+        signum = getattr(exc, "signum", signal.SIGINT)
+        raise BatchInterrupted(_written_files(outcomes, targets, before), signum) from None
     pool.shutdown(wait=True)
     return [o for o in outcomes if o is not None]

@@ -98,11 +98,19 @@ def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
     over part of a model").
 
     Raises :class:`GeometryError` where the mesh crosses a box face whose layer of
-    control points is not at its identity place (the model would tear there).
+    control points is not at its identity place (the model would tear there), and
+    :class:`InputError` where the box does not touch the mesh (nothing would move).
     """
     local = lattice.frame.to_local(mesh.vertices[np.unique(mesh.indices)])
     box = lattice.box
     slack = tol.BOX_SLACK_REL * mesh.diagonal / lattice.frame.min_scale
+    if not np.any(
+        triangles_meet_box(lattice.frame.to_local(mesh.vertices)[mesh.triangles()], box + [[-slack], [slack]])
+    ):
+        raise InputError(
+            f"the lattice's box {world_box_text(lattice)} does not touch the mesh, which spans "
+            f"{_span_text(mesh.bounds)}: the lattice would deform none of it; put the box over the part to deform"
+        )
     below, above = local.min(axis=0) < box[0] - slack, local.max(axis=0) > box[1] + slack
     if not np.any(below | above):
         return OverMesh(lattice=lattice, given=lattice, continuity={})
@@ -145,6 +153,43 @@ def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
     return OverMesh(
         lattice=Lattice(degree, tuple(knots), extended, frame=lattice.frame), given=lattice, continuity=continuity
     )
+
+
+def triangles_meet_box(triangles: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Which triangles meet a closed axis-aligned box (touching counts): the
+    separating-axis test of Akenine-Möller (2001, "Fast 3D triangle-box overlap
+    testing"): the box's three axes, the triangle's normal and the nine cross
+    products of box axes and triangle edges.
+
+    triangles : (t, 3, 3) float; box : (2, 3) float [min, max] -> (t,) bool
+    """
+    centre, half = 0.5 * (box[0] + box[1]), 0.5 * (box[1] - box[0])
+    v = np.asarray(triangles, dtype=float) - centre  # the box centred at the origin
+    meet = np.all((v.min(axis=1) <= half) & (v.max(axis=1) >= -half), axis=1)  # the box's axes
+    edges = np.roll(v, -1, axis=1) - v  # (t, 3, 3): edge k from corner k
+    axes = [np.cross(edges[:, 0], edges[:, 1])]  # the normal
+    axes += [np.cross(np.eye(3)[a], edges[:, k]) for a in range(3) for k in range(3)]
+    for axis in axes:  # (t, 3)
+        p = np.einsum("tkc,tc->tk", v, axis)
+        r = np.abs(axis) @ half
+        meet &= (p.min(axis=1) <= r) & (p.max(axis=1) >= -r)
+    return meet
+
+
+def world_box_text(lattice: Lattice) -> str:
+    """The lattice's box in world coordinates, for a message: its span per world axis
+    where it is axis-aligned, else its origin corner and the opposite one."""
+    lo, hi = lattice.frame.to_world(lattice.box)
+    if np.array_equal(lattice.frame.axes, np.eye(3)):
+        return _span_text(np.array([lo, hi]))
+    return "from corner ({}) to corner ({}) (rotated)".format(
+        ", ".join(f"{x:.6g}" for x in lo), ", ".join(f"{x:.6g}" for x in hi)
+    )
+
+
+def _span_text(bounds: np.ndarray) -> str:
+    """x 0..1, y 0..2, z -1..1 of a (2, 3) [min, max]."""
+    return ", ".join(f"{name} {lo:.6g}..{hi:.6g}" for name, lo, hi in zip("xyz", bounds[0], bounds[1]))
 
 
 def box_diagonal(lattice: Lattice) -> float:

@@ -1,11 +1,14 @@
 """The ``ffd2step`` command line: a thin layer over :mod:`ffd2step.api`.
 
-Exit codes: 0 success; 1 a verification failed; 2 bad input or usage;
-130 interrupted. Errors are one line on stderr (``--debug``, before or after the
-command, adds a traceback and changes nothing else); no command leaves a partial
-file behind. Every output path is checked before any work: it must not be a file
-the same command reads or another of its outputs, and its directory must take it.
-A closed stdout (``ffd2step info x.step | head -1``) ends the command quietly.
+Exit codes: 0 success; 1 a verification failed; 2 bad input or usage; 3 an
+internal error; 130 interrupted (SIGINT), 143 terminated (SIGTERM). Errors are one
+line on stderr (``--debug``, before or after the command, adds a traceback and
+changes nothing else); no command leaves a partial file behind. The console script
+runs :func:`main` under :mod:`.supervisor`, which makes signals take effect at once
+also inside Open CASCADE's long calls. Every output path is checked before any
+work: it must not be a file the same command reads or another of its outputs, its
+name must end as what is written there, and its directory must take it. A closed
+stdout (``ffd2step info x.step | head -1``) ends the command quietly.
 
 Open CASCADE is imported only by the commands that need it (``convert``,
 ``verify``, ``info``): ``--help`` and ``lattice`` run without it.
@@ -26,7 +29,7 @@ from . import __version__
 from .baselines import Method
 from .batch import MESH_SUFFIXES
 from .core import PatchMode
-from .errors import Ffd2stepError, InputError, InternalError, VerificationError
+from .errors import Ffd2stepError, InputError, InternalError, Interrupted, SizeError, VerificationError
 from .frames import FrameKind
 from .options import CHECK_SAMPLES, Schema, Unit
 from .tolerances import CHECK_POINT_REL
@@ -175,21 +178,21 @@ def _add_lattice_options(p: argparse.ArgumentParser, source: str) -> None:
         metavar="F",
         help="enlarge a new lattice's box by F x its size on each side (default 0)",
     )
-    if source != "--lattice":
-        g.add_argument(
-            "--rotate",
-            metavar="X,Y,Z",
-            help="rotate a new lattice's box by these angles in degrees about x, y and z (PyGeM's convention: "
-            "R = Rx Ry Rz, counter-clockwise), about its origin corner; without --box the box is the mesh's "
-            "bounding box in the rotated axes (--rotate=-10,0,0 for a negative first angle)",
-        )
-        g.add_argument(
-            "--box",
-            metavar="X,Y,Z:LX,LY,LZ",
-            help="a new lattice's box: its origin corner (world coordinates) and its lengths along its own "
-            "(with --rotate, the rotated) axes, instead of the mesh's bounding box; no MESH is needed "
-            "(--box=-1,0,0:2,2,2 for a negative first coordinate)",
-        )
+    g.add_argument(
+        "--rotate",
+        metavar="X,Y,Z",
+        help="rotate a new lattice's box by these angles in degrees about x, y and z (PyGeM's convention: "
+        "R = Rx Ry Rz, counter-clockwise), about its origin corner; without --box the box is the mesh's "
+        "bounding box in the rotated axes (--rotate=-10,0,0 for a negative first angle)",
+    )
+    g.add_argument(
+        "--box",
+        metavar="X,Y,Z:LX,LY,LZ",
+        help="a new lattice's box: its origin corner (world coordinates) and its lengths along its own "
+        "(with --rotate, the rotated) axes, instead of the mesh's bounding box"
+        + ("; no MESH is needed" if source != "--lattice" else "; the mesh may reach outside it (it stays put there)")
+        + " (--box=-1,0,0:2,2,2 for a negative first coordinate)",
+    )
     for kind, (metavar, text) in DEFORMATION_HELP.items():
         g.add_argument(f"--{kind}", dest=kind, action=_Ordered, metavar=metavar, help=text + " (repeatable)")
 
@@ -244,9 +247,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--output",
         required=True,
         metavar="OUT.step|OUTDIR",
-        help="the STEP file to write (whole or not at all; NAME.invalid.step if a check fails); with several "
-        "meshes or a directory (or OUTDIR/ with a trailing slash), an existing directory that gets "
-        "OUTDIR/<stem>.step per mesh",
+        help="the STEP file to write, ending in .step or .stp (whole or not at all; NAME.invalid.step if a check "
+        "fails); with several meshes or a directory (or OUTDIR/ with a trailing slash), an existing directory "
+        "that gets OUTDIR/<stem>.step per mesh",
     )
     p.add_argument(
         "-j",
@@ -258,8 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--json",
         action="store_true",
-        help="with several meshes: one JSON line per mesh on stdout (mesh, output, status, faces, solids, "
-        "seconds, error) instead of the summary on stderr",
+        help="one JSON line per mesh on stdout (mesh, output, status, faces, solids, seconds, error, notes, "
+        "warnings) instead of the summary, notes and warnings on stderr (errors are still said there too)",
     )
     _add_lattice_options(p, "--lattice")
     p.add_argument(
@@ -288,7 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--unit",
         choices=_values(Unit),
         default=Unit.MM.value,
-        help="what the mesh's numbers mean, and the file's unit (default mm)",
+        help="what the mesh's numbers mean, and the file's unit (default mm); a GLB/glTF mesh is in metres "
+        "(the glTF specification) and is converted to this unit",
     )
     p.add_argument("--name", help="STEP product name (default: the mesh file's name)")
     p.add_argument(
@@ -336,8 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--output",
         required=True,
         metavar="LATTICE.json|.prm",
-        help="the lattice file to write: JSON, or a PyGeM FFD parameter file if it ends in .prm (a Bezier "
-        "lattice only: --points one more than --degree on every axis, and an axis-aligned or rotated box)",
+        help="the lattice file to write, ending in .json (JSON) or .prm (a PyGeM FFD parameter file: a Bezier "
+        "lattice only, --points one more than --degree on every axis, and an axis-aligned or rotated box)",
     )
     _add_lattice_options(p, "--from")
     p.add_argument(
@@ -351,6 +355,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PREVIEW.png",
         help="also draw MESH (if given) and the lattice's control net, before and after, as a PNG "
         '(needs matplotlib: pip install "ffd2step[preview]")',
+    )
+    p.add_argument(
+        "--unit",
+        choices=_values(Unit),
+        default=Unit.MM.value,
+        help="the unit of the lattice's numbers, as convert's --unit (default mm): a GLB/glTF MESH's metres are "
+        "converted to it; other meshes' numbers are taken as they are",
     )
     p.add_argument("--quiet", action="store_true", help="no summary line")
 
@@ -464,10 +475,21 @@ def _make_lattice(args, mesh):
     )
 
 
-def _check_paths(inputs: list[tuple[str, str | None]], outputs: list[tuple[str, str | None]]) -> None:
-    """Before any work: no output is a file the command reads or another output, and
-    each can be written (:func:`.atomic.check_writable`). Items are (what, path)."""
-    from .atomic import check_writable, same_file
+#: What each output option writes, and the endings its name must have.
+STEP_SUFFIXES = (".step", ".stp")
+LATTICE_SUFFIXES = (".json", ".prm")
+
+
+def _check_paths(
+    inputs: list[tuple[str, str | None]],
+    outputs: list[tuple[str, str | None]],
+    suffixes: dict[str, tuple[tuple[str, ...], str]] | None = None,
+) -> None:
+    """Before any work: no output is a file the command reads or another output, its
+    name ends as what is written there does (``suffixes``: {what: (endings, the
+    content)}), and each can be written (:func:`.atomic.check_writable`). Items are
+    (what, path)."""
+    from .atomic import check_suffix, check_writable, same_file
 
     given_in = [(what, path) for what, path in inputs if path]
     given_out = [(what, path) for what, path in outputs if path]
@@ -478,6 +500,10 @@ def _check_paths(inputs: list[tuple[str, str | None]], outputs: list[tuple[str, 
         for other, second in given_out[n + 1 :]:
             if same_file(path, second):
                 raise InputError(f"{path}: {what} and {other} name the same file")
+    for what, path in given_out:
+        if suffixes and what in suffixes:
+            endings, content = suffixes[what]
+            check_suffix(path, endings, f"{what} names {content} to write")
     for _, path in given_out:
         check_writable(path)
 
@@ -489,12 +515,15 @@ def _check_samples(args) -> None:
 
 def _convert_options(args):
     from .batch import ConvertOptions
+    from .frame import parse_box, parse_triple
 
     return ConvertOptions(
         lattice=args.lattice,
         degree=None if args.degree is None else tuple(args.degree),
         points=None if args.points is None else tuple(args.points),
         margin=args.margin,
+        rotate=None if args.rotate is None else parse_triple("--rotate", args.rotate, what="X,Y,Z (degrees)"),
+        box=None if args.box is None else parse_box(args.box),
         deformations=tuple(getattr(args, "deformations", None) or ()),
         frames=args.frames,
         patches=args.patches,
@@ -529,22 +558,24 @@ def cmd_convert(args) -> int:
         )
     if _is_batch(args):
         return _convert_batch(args)
-    if args.jobs is not None or args.json:
-        given = " and ".join(o for o, v in (("-j", args.jobs is not None), ("--json", args.json)) if v)
-        raise InputError(f"{given} apply to several meshes, converted into a directory (-o OUTDIR)")
+    if args.jobs is not None:
+        raise InputError(f"-j {args.jobs} applies to several meshes, converted into a directory (-o OUTDIR/)")
     from .batch import convert_file
 
     mesh = args.mesh[0]
     _check_paths(
         [("mesh", mesh), ("--lattice file", args.lattice)],
         [("-o", args.output), ("--report", args.report), ("--preview", args.preview)],
+        {"-o": (STEP_SUFFIXES, "the STEP file")},
     )
+    if args.json:
+        return _convert_one_json(args, mesh)
     if args.preview:  # before the long conversion, so that the user sees it early
         from .mesh import load
         from .preview import check_available
 
         check_available()
-        polygons = load(mesh)
+        polygons = load(mesh, unit=args.unit)
         _write_preview(args, polygons, _make_lattice(args, polygons))
     progress = Progress(not args.quiet)
 
@@ -573,6 +604,29 @@ def cmd_convert(args) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _convert_one_json(args, mesh: str) -> int:
+    """``convert MESH -o OUT.step --json``: one JSON line on stdout, as a batch's; an
+    error is also said on stderr, as without --json."""
+    from .batch import MeshOutcome, convert_file, failure_of, strict_json
+
+    t0 = time.perf_counter()
+    progress = Progress(not args.quiet)
+    try:
+        outcome = convert_file(mesh, args.output, _convert_options(args), report_path=args.report, progress=progress)
+    except Exception as exc:  # the JSON line says it too
+        progress.done()
+        if getattr(args, "debug", False):
+            traceback.print_exc()
+        code, line = failure_of(exc)
+        outcome = MeshOutcome(mesh=mesh, output=None, code=code, seconds=time.perf_counter() - t0, error=line)
+    finally:
+        progress.done()
+    print(strict_json(outcome.as_dict()), flush=True)
+    if outcome.code:
+        print(f"ffd2step: {'error: ' if outcome.code == 2 else ''}{outcome.error}", file=sys.stderr)
+    return outcome.code
 
 
 def _outcome_line(outcome) -> str:
@@ -609,7 +663,7 @@ def _outcome_table(outcomes, seconds: float) -> list[str]:
 
 
 def _convert_batch(args) -> int:
-    from .batch import BatchInterrupted, convert_many, mesh_files, plan
+    from .batch import BatchInterrupted, convert_many, mesh_files, plan, strict_json
 
     if args.name:
         raise InputError("--name names one mesh's product: it cannot be given with several meshes")
@@ -628,17 +682,21 @@ def _convert_batch(args) -> int:
         done.append(outcome)
         progress.done()
         if args.json:
-            print(json.dumps(outcome.as_dict()), flush=True)
+            print(strict_json(outcome.as_dict()), flush=True)
         elif outcome.code or not args.quiet:
             print(_outcome_line(outcome), file=sys.stderr, flush=True)
+            if not args.quiet:
+                said = [("note", n) for n in outcome.notes] + [("warning", w) for w in outcome.warnings]
+                for kind, text in said:
+                    print(f"  {kind}: {text}", file=sys.stderr, flush=True)
         progress(f"{len(done)}/{len(jobs)} meshes", len(done) / len(jobs))
 
     try:
         outcomes = convert_many(jobs, _convert_options(args), workers=args.jobs, on_done=finished)
     except BatchInterrupted as exc:
         progress.done()
-        print(f"ffd2step: interrupted; {len(exc.written)} of {len(jobs)} meshes written", file=sys.stderr)
-        return 130
+        print(f"ffd2step: {_stopped(exc.signum)}; {len(exc.written)} of {len(jobs)} meshes written", file=sys.stderr)
+        return 128 + exc.signum
     progress.done()
     if not args.json and not args.quiet:
         for line in _outcome_table(outcomes, time.perf_counter() - t0):
@@ -670,12 +728,16 @@ def cmd_lattice(args) -> int:
     _check_paths(
         [("mesh", args.mesh), ("--from file", args.source)],
         [("-o", args.output), ("--control-net", args.control_net), ("--preview", args.preview)],
+        {
+            "-o": (LATTICE_SUFFIXES, "the lattice file (JSON, or PyGeM's .prm)"),
+            "--control-net": (STEP_SUFFIXES, "a STEP file"),
+        },
     )
     if args.preview:
         from .preview import check_available
 
         check_available()  # before anything is written
-    mesh = load(args.mesh) if args.mesh else None
+    mesh = load(args.mesh, unit=args.unit) if args.mesh else None
     lattice = _make_lattice(args, mesh)
     write_lattice(lattice, args.output)
     _say(
@@ -760,7 +822,9 @@ def cmd_info(args) -> int:
         progress.done()
     u = unit.value
     if args.json:
-        print(json.dumps({**f.as_dict(), "unit": u}, indent=1))
+        from .batch import strict_json
+
+        print(strict_json({**f.as_dict(), "unit": u}, indent=1))
     else:
         (x0, y0, z0), (x1, y1, z1) = f.bbox
         print(f"{args.step}")
@@ -776,8 +840,39 @@ def cmd_info(args) -> int:
 COMMANDS = {"convert": cmd_convert, "lattice": cmd_lattice, "verify": cmd_verify, "info": cmd_info}
 
 
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
+#: The signals a command stops on: removing its temporaries, saying so, exiting 128 + the signal.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _interrupted(signum, frame):
+    """SIGINT or SIGTERM: stop. Both are ignored from here on, so that a second one
+    (Ctrl-C goes to the supervisor and to this process) does not cut the clean-up short."""
+    from .atomic import stopping
+
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+    stopping()  # to the supervisor: cleaning up, in Python code
+    raise Interrupted(signum)
+
+
+def _catch_signals() -> dict:
+    """Install :func:`_interrupted` (in the main thread; a signal the process was
+    started with ignored stays ignored, as ``nohup`` and ``&`` ask); the handlers it
+    replaced."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    previous = {}
+    for s in STOP_SIGNALS:
+        if signal.getsignal(s) != signal.SIG_IGN:
+            previous[s] = signal.signal(s, _interrupted)
+    return previous
+
+
+def _stopped(signum: int) -> str:
+    """How a stop by ``signum`` is said: "interrupted", or "interrupted by SIGTERM"."""
+    return "interrupted" if signum == signal.SIGINT else f"interrupted by {signal.Signals(signum).name}"
 
 
 def _closed_pipe() -> int:
@@ -798,6 +893,10 @@ def _failure(exc: Exception) -> tuple[int, str]:
         return 1, f"verification failed: {exc}"
     if isinstance(exc, InternalError):
         return 3, f"internal error: {exc} (a bug in ffd2step: please report it with the input)"
+    if isinstance(exc, SizeError):
+        from .batch import SIZE_HINTS
+
+        return 2, f"error: {exc}; {SIZE_HINTS[exc.kind]}"
     if isinstance(exc, Ffd2stepError):
         return 2, f"error: {exc}"
     if isinstance(exc, OSError) and exc.strerror:  # the system refused (disk full, permissions): not a bug
@@ -807,19 +906,34 @@ def _failure(exc: Exception) -> tuple[int, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``ffd2step ARGV`` in this process: the exit code (SIGINT and SIGTERM stop it
+    between Python bytecodes; the console script's :mod:`.supervisor` also inside
+    Open CASCADE's calls)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     debug = bool(getattr(args, "debug", False))
-    signal.signal(signal.SIGTERM, _terminate)
+    previous = _catch_signals()
+    try:
+        return _run(args, debug)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _run(args, debug: bool) -> int:
     try:
         code = COMMANDS[args.command](args)
         sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
         return code
     except BrokenPipeError:
         return _closed_pipe()
-    except KeyboardInterrupt:
-        print("ffd2step: interrupted; no output written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        try:
+            print(f"ffd2step: {_stopped(signum)}; no output written", file=sys.stderr)
+        except (BrokenPipeError, ValueError):
+            pass
+        return 128 + signum
     except Exception as exc:
         code, line = _failure(exc)
         try:
@@ -832,4 +946,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .supervisor import main as supervised
+
+    sys.exit(supervised())

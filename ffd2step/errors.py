@@ -34,3 +34,32 @@ class VerificationError(Ffd2stepError):
     def __init__(self, message: str, failures: list[str] | None = None):
         super().__init__(message)
         self.failures = failures or []
+
+
+class SizeError(InputError):
+    """The job would need more memory than the machine has available: ``needed`` and
+    ``available`` in bytes, ``what`` the values that make it so (no option names),
+    ``kind`` what makes it large: "lattice" (control points), "subdivision" (levels
+    of uniform subdivision) or "faces" (the output faces)."""
+
+    def __init__(self, what: str, needed: float, available: float, kind: str):
+        super().__init__(f"{what} would need about {_gib(needed)} of memory, and {_gib(available)} are available")
+        self.what = what
+        self.needed = needed
+        self.available = available
+        self.kind = kind
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal (SIGINT, SIGTERM) stopped the command; the process exits with
+    128 + ``signum``, as a shell reports a process the signal ended."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _gib(size: float) -> str:
+    """A byte count in GiB, three significant digits, with thousands separators."""
+    gib = size / 2**30
+    return f"{gib:,.0f} GiB" if gib >= 100 else f"{gib:.3g} GiB"

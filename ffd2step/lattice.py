@@ -308,6 +308,9 @@ def identity_lattice(
     frame : Frame, optional
         The lattice's frame (default: the identity). The control points are the
         world images of the Greville grid, so ``deform(x) == x`` for every x.
+
+    Raises :class:`.errors.SizeError` before allocating a lattice that would not fit
+    in the memory available (:func:`.sizes.check_lattice`).
     """
     degree = tuple(int(k) for k in degree)
     counts = tuple(int(n) for n in counts)
@@ -318,6 +321,9 @@ def identity_lattice(
             raise LatticeError(f"control-point count {n} must exceed the degree {k}")
     if margin < 0:
         raise LatticeError(f"margin must not be negative, got {margin}")
+    from .sizes import check_lattice
+
+    check_lattice(counts)  # before any array of its size is made
     bounds = np.asarray(bounds, dtype=float).reshape(2, 3)
     if not np.all(np.isfinite(bounds)):
         raise LatticeError("the box has non-finite coordinates")

@@ -19,9 +19,13 @@ import numpy as np
 from . import polygons as pg
 from . import tolerances as tol
 from .errors import InputError
+from .options import Unit
 
 #: File endings read through trimesh (and .obj, read here to keep its n-gons).
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf")
+#: Formats whose lengths are metres by their specification (glTF 2.0, "Coordinate
+#: System and Units"); the others carry no unit and are taken as they are.
+METRE_SUFFIXES = (".glb", ".gltf")
 
 
 @dataclass
@@ -96,11 +100,13 @@ class PolygonMesh:
         return pg.fan_triangles(self.indices, self.offsets)[0]
 
 
-def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Read a mesh file -> (vertices (n, 3) float, indices, offsets).
+def read_mesh(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Read a mesh file -> (vertices (n, 3) float, indices, offsets), in ``unit``.
 
     OBJ is parsed here so that its quads and n-gons stay polygons; the other
-    formats go through trimesh (which gives triangles).
+    formats go through trimesh (which gives triangles). A glTF file's metres
+    (:data:`METRE_SUFFIXES`) are converted to ``unit``; the other formats have no
+    unit and their numbers are taken to be in ``unit``.
     """
     path = Path(path)
     if not path.exists():
@@ -153,6 +159,8 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarr
     verts = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float)
     if faces.size == 0:
         raise InputError(f"{path}: the mesh has no faces")
+    if suffix in METRE_SUFFIXES:
+        verts = verts * (Unit.M.millimetres / Unit(unit).millimetres)
     return (verts, *pg.from_triangles(faces))
 
 
@@ -186,26 +194,38 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return v, indices, offsets
 
 
-def load(source, faces=None) -> PolygonMesh:
+def load(source, faces=None, *, unit: Unit | str = Unit.MM) -> PolygonMesh:
     """Make a :class:`PolygonMesh` from a path, a trimesh object, or arrays.
 
     source : path, ``trimesh.Trimesh``, or (n, 3) vertices (then ``faces`` is a
     (p, 3) array or a list of index lists).
+    unit : the unit of the result; a glTF file's metres are converted to it
+        (:func:`read_mesh`, with a note in the report), other inputs taken as they are.
     """
+    note = None
     if faces is not None:
         vertices = np.asarray(source, dtype=float)
         indices, offsets = pg.from_lists(faces)
         where = "the input arrays"
     elif isinstance(source, (str, os.PathLike)):
-        vertices, indices, offsets = read_mesh(source)
+        vertices, indices, offsets = read_mesh(source, unit)
         where = str(source)
+        if Path(source).suffix.lower() in METRE_SUFFIXES:
+            factor = Unit.M.millimetres / Unit(unit).millimetres
+            note = (
+                f"{Path(source).name}: glTF lengths are metres (glTF 2.0), read as metres and converted "
+                f"to {Unit(unit).value} (x {factor:g})"
+            )
     elif hasattr(source, "vertices") and hasattr(source, "faces"):
         vertices = np.asarray(source.vertices, dtype=float)
         indices, offsets = pg.from_triangles(np.asarray(source.faces))
         where = "the trimesh object"
     else:
         raise InputError(f"cannot make a mesh from {type(source).__name__}")
-    return clean(vertices, indices, offsets, where=where)
+    mesh = clean(vertices, indices, offsets, where=where)
+    if note:
+        mesh.report.notes.append(note)
+    return mesh
 
 
 def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where: str = "mesh") -> PolygonMesh:

@@ -29,6 +29,11 @@ class Unit(StrEnum):
     def occ_name(self) -> str:
         return {"mm": "MM", "m": "M", "in": "INCH"}[self.value]
 
+    @property
+    def millimetres(self) -> float:
+        """The length of one unit in millimetres."""
+        return {"mm": 1.0, "m": 1000.0, "in": 25.4}[self.value]
+
 
 #: Points sampled on the mesh for the read-back check.
 CHECK_SAMPLES = 2000

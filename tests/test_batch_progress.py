@@ -88,7 +88,7 @@ def test_batch_of_a_directory_and_a_file_as_json(tmp_path, meshes):
     lines = [json.loads(line) for line in r.stdout.splitlines()]
     assert sorted(Path(d["mesh"]).name for d in lines) == ["bracket.obj", "cube.stl", "sphere.stl"]
     for d in lines:
-        assert set(d) == {"mesh", "output", "status", "faces", "solids", "seconds", "error"}
+        assert set(d) == {"mesh", "output", "status", "faces", "solids", "seconds", "error", "notes", "warnings"}
         assert d["status"] == "ok" and d["error"] is None and d["solids"] == 1 and d["faces"] > 0
     expected = [f"{s}.{e}" for s in ("bracket", "cube", "sphere") for e in ("json", "step")]
     assert sorted(p.name for p in out.iterdir()) == expected
@@ -119,8 +119,8 @@ def test_batch_refuses_before_any_work(tmp_path, meshes):
     assert r.returncode == 2 and "cube" in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
     r = run("convert", SAMPLES / "cube.stl", SAMPLES / "bracket.obj", "-o", tmp_path / "absent")
     assert r.returncode == 2 and "existing directory" in r.stderr, r.stderr
-    r = run("convert", SAMPLES / "cube.stl", "-o", tmp_path / "c.step", "--json")
-    assert r.returncode == 2 and "--json" in r.stderr, r.stderr
+    r = run("convert", SAMPLES / "cube.stl", "-o", tmp_path / "c.step", "-j", "2")
+    assert r.returncode == 2 and "-j 2 applies to several meshes" in r.stderr, r.stderr
     assert list(out.iterdir()) == [] and not (tmp_path / "c.step").exists()
     r = run("convert", SAMPLES / "cube.stl", "-o", out)  # one mesh: a directory is refused, as before
     assert r.returncode == 2 and "is a directory" in r.stderr, r.stderr
@@ -256,7 +256,12 @@ def test_nothing_of_progress_when_piped_or_quiet(tmp_path):
     assert r.returncode == 0 and r.stderr == "" and "%" not in r.stdout
 
 
-def test_an_interrupted_batch_stops_every_worker_and_leaves_no_temporary(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_batch_stops_every_worker_and_leaves_no_temporary(tmp_path, signum):
+    """Ctrl-C (the whole foreground group) or SIGTERM (the command) while a worker is
+    inside Open CASCADE writing the cow: every worker stops within a second (the one
+    in Open CASCADE is killed, its temporaries removed), the exit code says which
+    signal and the last line what was written."""
     from conftest import shared_mesh
 
     out = tmp_path / "out"
@@ -269,17 +274,50 @@ def test_an_interrupted_batch_stops_every_worker_and_leaves_no_temporary(tmp_pat
         text=True,
         start_new_session=True,
     )
+
+    def writing_cow() -> bool:  # the file inside the cow's temporary directory: writing STEP has begun
+        return any(p.is_dir() and any(p.iterdir()) for p in out.glob(".cow.step.*"))
+
     deadline = time.monotonic() + 300
-    while not (out / "cube.step").exists() and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert (out / "cube.step").exists()
-    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group
+    while not ((out / "cube.step").exists() and writing_cow()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert (out / "cube.step").exists() and writing_cow()
+    time.sleep(0.5)
+    sent = time.monotonic()
+    if signum == signal.SIGINT:
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group
+    else:
+        os.kill(proc.pid, signal.SIGTERM)  # kill PID: the command only
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
-    assert err.splitlines()[-1] == "ffd2step: interrupted; 1 of 2 meshes written", err
+    latency = time.monotonic() - sent
+    assert proc.returncode == 128 + signum, err
+    said = "interrupted" if signum == signal.SIGINT else "interrupted by SIGTERM"
+    assert err.splitlines()[-1] == f"ffd2step: {said}; 1 of 2 meshes written", err
     assert "Traceback" not in err
+    assert latency < 1.5, latency
     assert [p.name for p in out.iterdir()] == ["cube.step"]
     deadline = time.monotonic() + 30
     while processes_in_group(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert processes_in_group(proc.pid) == []
+
+
+def test_batch_lines_and_json_lines_carry_the_notes(tmp_path):
+    (tmp_path / "in").mkdir()
+    corners = "".join(f"v {x} {y} {z}\n" for z in (0, 1) for y, x in ((0, 0), (0, 1), (1, 1), (1, 0)))
+    sides = "f 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\nf 5 6 7 8\n"  # a unit cube without its bottom
+    (tmp_path / "in" / "open.obj").write_text(corners + sides)
+    shutil.copy(SAMPLES / "cube.stl", tmp_path / "in")
+    out = tmp_path / "out"
+    out.mkdir()
+    note = "component 0 is open: 4 boundary edges, it becomes a shell, not a solid"
+    r = run("convert", tmp_path / "in", "-o", out, "-j", "1", "--no-verify")
+    assert r.returncode == 0, r.stderr
+    lines = r.stderr.splitlines()
+    at = next(n for n, ln in enumerate(lines) if ln.startswith("ok open.step: "))
+    assert lines[at + 1] == f"  note: {note}", r.stderr
+    r = run("convert", tmp_path / "in", "-o", out, "-j", "1", "--no-verify", "--json")
+    assert r.returncode == 0, r.stderr
+    by_mesh = {Path(d["mesh"]).name: d for d in map(json.loads, r.stdout.splitlines())}
+    assert by_mesh["open.obj"]["notes"] == [note] and by_mesh["cube.stl"]["notes"] == []
+    assert by_mesh["open.obj"]["warnings"] == []

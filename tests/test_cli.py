@@ -183,6 +183,45 @@ BAD = {
         "would tear",
     ),
     "bad deformation": (lambda d: ["convert", CUBE, "-o", d / "o.step", "--twist", "q:30"], "axis"),
+    # -o names what is written there: STEP text in a file named .stl would be read as a mesh
+    "-o not a STEP name": (
+        lambda d: ["convert", CUBE, "-o", d / "part.stl"],
+        ("part.stl: -o names the STEP file to write", "end its name in .step or .stp"),
+    ),
+    "lattice -o not a lattice name": (
+        lambda d: ["lattice", CUBE, "-o", d / "l.txt"],
+        ("l.txt: -o names the lattice file", "end its name in .json or .prm"),
+    ),
+    "lattice --control-net not a STEP name": (
+        lambda d: ["lattice", CUBE, "-o", d / "l.json", "--control-net", d / "net.png"],
+        ("net.png: --control-net names a STEP file", ".step or .stp"),
+    ),
+    # a box beside the mesh: nothing would move (it converted the part unchanged, or said it would tear)
+    "box beside the mesh": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--box", "5,5,5:1,1,1"],
+        ("the lattice's box x 5..6, y 5..6, z 5..6 does not touch the mesh", "spans x 0..1, y 0..1, z 0..1"),
+    ),
+    "box beside the mesh, twisted": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--box=-3,0,0:1,1,1", "--twist", "z:30"],
+        ("box x -3..-2, y 0..1, z 0..1 does not touch the mesh", "put the box over the part"),
+    ),
+    "rotated box beside the mesh": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--box", "0,0,4:1,1,1", "--rotate", "0,0,45"],
+        ("from corner (0, 0, 4) to corner (", "(rotated) does not touch the mesh"),
+    ),
+    # sizes checked first: these ran the machine out of memory (killed, no message)
+    "lattice too large": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--points", "1000", "1000", "1000"],
+        ("a lattice of 1000 x 1000 x 1000 = 1,000,000,000 control points would need about", "--points"),
+    ),
+    "lattice file too large": (
+        lambda d: ["lattice", CUBE, "-o", d / "l.json", "--points", "1000", "1000", "1000"],
+        ("1,000,000,000 control points would need about", "GiB are available"),
+    ),
+    "subdivision too large": (
+        lambda d: ["convert", CUBE, "-o", d / "o.step", "--method", "uniform", "--levels", "12"],
+        ("12 subdivisions of 12 triangles (12 x 4^12 = 201,326,592 faces) would need about", "fewer --levels"),
+    ),
 }
 
 
@@ -206,12 +245,15 @@ def test_bad_input_exit_2_and_no_file(tmp_path, case):
     r = run(*args)
     assert r.returncode == 2, (r.returncode, r.stderr)
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], r.stderr
+    assert len(lines) == 1 and lines[0].startswith("ffd2step: error: "), r.stderr
+    for part in (message,) if isinstance(message, str) else message:
+        assert part in lines[0], r.stderr
     assert "Traceback" not in r.stderr
     assert files(work) == before  # nothing written, no temporary left
 
 
-def test_interrupt_leaves_nothing(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_writing_leaves_nothing(tmp_path, signum):
     mesh = shared_mesh("fandisk")
     out = tmp_path / "fd.step"
     proc = subprocess.Popen(
@@ -222,26 +264,12 @@ def test_interrupt_leaves_nothing(tmp_path):
     while time.time() < deadline and not any(p.name.endswith(".tmp.step") for p in tmp_path.iterdir()):
         time.sleep(0.05)
     time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 128 + signum, err  # 130, 143: as a shell reports a process the signal ended
+    said = "interrupted" if signum == signal.SIGINT else "interrupted by SIGTERM"
+    assert err.strip().splitlines()[-1] == f"ffd2step: {said}; no output written", err
     assert files(tmp_path) == []
-
-
-def test_sigterm_leaves_nothing(tmp_path):
-    mesh = shared_mesh("fandisk")
-    out = tmp_path / "fd.step"
-    proc = subprocess.Popen([*BASE, "convert", str(mesh), "-o", str(out)], stderr=subprocess.PIPE, text=True)
-    # wait until writing has begun (the handler is installed long before), then terminate
-    deadline = time.time() + 120
-    while time.time() < deadline and not any(p.name.endswith(".tmp.step") for p in tmp_path.iterdir()):
-        time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGTERM)
-    proc.communicate(timeout=300)
-    assert proc.returncode in (130, 0)
-    names = files(tmp_path)
-    assert names in ([], ["fd.step"])  # either interrupted cleanly, or finished complete
-    assert not any(n.endswith(".tmp.step") for n in names)
 
 
 def test_progress_only_on_a_terminal(tmp_path):

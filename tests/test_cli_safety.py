@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -520,3 +521,319 @@ def test_help_and_lattice_do_not_import_open_cascade(tmp_path):
     assert r.returncode == 0, r.stderr
     r = subprocess.run([sys.executable, "-X", "importtime", "-m", "ffd2step", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "OCP" not in r.stderr
+
+
+# --- 9. signals at every stage, SIGKILL, temporaries ------------------------------------
+
+#: A signal must take effect within a second; the bound leaves room for a loaded
+#: machine (the time a killed process of 1.5 GB takes to end is part of it).
+SIGNAL_LATENCY_S = 1.5
+#: fandisk under this lattice: some 15 s of Open CASCADE calls in writing and reading
+#: STEP, 5 to 12 s each, during which Python runs no signal handler.
+LARGE = ["--points", "6", "8", "6", "--twist", "z:30"]
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    except OSError:
+        return []
+    return [int(c) for c in text.split()]
+
+
+def _signalled_at_stage(tmp_path: Path, stage: str, signum: int, after: float = 1.0) -> tuple[int, float, str, int]:
+    """Convert fandisk with stderr on a terminal; ``after`` seconds into ``stage`` send
+    ``signum`` to the command: (exit code, seconds from the signal to its end, the
+    last line it said, the pid of the process that converted)."""
+    import pty
+    import select
+    import time
+
+    from conftest import shared_mesh
+
+    mesh = shared_mesh("fandisk")
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(
+        [*BASE, "convert", str(mesh), "-o", str(tmp_path / "fd.step"), *LARGE],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=slave,
+    )
+    os.close(slave)
+    seen, sent, child = b"", None, 0
+    deadline = time.monotonic() + 600
+    try:
+        while proc.poll() is None and time.monotonic() < deadline:
+            if select.select([master], [], [], 0.05)[0]:
+                try:
+                    seen += os.read(master, 65536)
+                except OSError:
+                    break
+            if sent is None and stage.encode() in seen:
+                time.sleep(after)
+                child = (_children(proc.pid) or [proc.pid])[0]
+                sent = time.monotonic()
+                proc.send_signal(signum)
+        code = proc.wait(timeout=60)
+        ended = time.monotonic()
+        while select.select([master], [], [], 0.1)[0]:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:
+                break
+            if not chunk:
+                break
+            seen += chunk
+    finally:
+        os.close(master)
+    assert sent is not None, seen.decode(errors="replace")
+    text = seen.decode(errors="replace").replace("\x1b[K", "").replace("\r", "\n")
+    said = [p.strip() for p in text.splitlines() if p.strip()]
+    return code, ended - sent, said[-1], child
+
+
+def _own_leftovers(directory: str, pid: int) -> list[str]:
+    from ffd2step.atomic import TEMPORARY_NAME
+
+    return [n for n in os.listdir(directory) if (m := TEMPORARY_NAME.match(n)) and int(m["pid"]) == pid]
+
+
+@pytest.mark.parametrize(
+    "stage, signum",
+    [
+        ("writing STEP", signal.SIGINT),
+        ("reading back", signal.SIGINT),
+        ("reading back", signal.SIGTERM),
+        ("checking", signal.SIGTERM),
+    ],
+)
+def test_a_signal_takes_effect_within_a_second_at_every_stage(tmp_path, stage, signum):
+    """Inside Open CASCADE's long calls too (before: up to 12.5 s for SIGINT and 19.7 s
+    for SIGTERM in the read-back, which then exited 130): the exit code says which
+    signal, the one line what was written, and no file or temporary is left."""
+    import tempfile
+
+    code, latency, last, child = _signalled_at_stage(tmp_path, stage, signum)
+    assert code == 128 + signum, last
+    assert latency < SIGNAL_LATENCY_S, (stage, latency)
+    said = "interrupted" if signum == signal.SIGINT else "interrupted by SIGTERM"
+    assert last == f"ffd2step: {said}; no output written"
+    assert files(tmp_path) == []
+    assert _own_leftovers(tempfile.gettempdir(), child) == []  # Open CASCADE's message log too
+
+
+def test_sigkill_leaves_nothing_under_the_target_and_the_next_run_cleans_up(tmp_path):
+    """SIGKILL to the command and everything it started: no file under the target's
+    name, only a temporary named as ffd2step's with its dead owner's pid, which the
+    next run that makes a temporary in that directory removes."""
+    import time
+
+    from conftest import shared_mesh
+
+    from ffd2step.atomic import TEMPORARY_NAME
+
+    proc = subprocess.Popen(
+        [*BASE, "convert", str(shared_mesh("fandisk")), "-o", str(tmp_path / "fd.step"), *LARGE],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 300
+    while not any(p.name.endswith(".tmp.step") for p in tmp_path.iterdir()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)  # writing STEP
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    left = files(tmp_path)
+    assert left and all(TEMPORARY_NAME.match(n) for n in left), left
+    assert not any(n in ("fd.step", "fd.invalid.step") for n in left)
+    r = run("convert", CUBE, "-o", tmp_path / "c.step", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert files(tmp_path) == ["c.step"]
+
+
+def test_a_command_killed_from_outside_is_said_and_its_temporaries_removed(tmp_path):
+    """As the kernel kills a process when memory runs out: the supervisor says so
+    (before, exit 137 and no message) and removes what the process was writing."""
+    import time
+
+    from conftest import shared_mesh
+
+    proc = subprocess.Popen(
+        [*BASE, "convert", str(shared_mesh("fandisk")), "-o", str(tmp_path / "fd.step"), *LARGE],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 300
+    while not any(p.name.endswith(".tmp.step") for p in tmp_path.iterdir()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    (child,) = _children(proc.pid)
+    os.kill(child, signal.SIGKILL)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 137
+    assert err.strip().splitlines()[-1].startswith("ffd2step: the command's process ended before it finished: ")
+    assert "killed (SIGKILL" in err and "no output written" in err
+    assert files(tmp_path) == []
+
+
+def test_only_leftovers_of_dead_owners_on_this_machine_are_removed(tmp_path):
+    from ffd2step.atomic import host_tag
+
+    dead = subprocess.Popen(["true"])
+    dead.wait()  # reaped: its pid names no process now
+    tag = host_tag()
+    names = {
+        "dead": f".part.step.ffd2step-{tag}-{dead.pid}-0123abcd.tmp.step",
+        "alive": f".part.step.ffd2step-{tag}-{os.getpid()}-0123abcd.tmp.step",
+        "another machine": f".part.step.ffd2step-{'0' * 8 if tag != '0' * 8 else '1' * 8}-{dead.pid}-0123abcd.tmp",
+        "not ours": f".part.step.{dead.pid}.tmp.step",
+    }
+    (tmp_path / names["dead"]).mkdir()
+    (tmp_path / names["dead"] / "part.step").write_text("half a file")
+    for what in ("alive", "another machine", "not ours"):
+        (tmp_path / names[what]).write_text(what)
+    (tmp_path / "cube.stl").write_bytes(CUBE.read_bytes())
+    r = run("convert", "cube.stl", "-o", "c.step", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert files(tmp_path) == sorted(
+        ["c.step", "cube.stl", names["alive"], names["another machine"], names["not ours"]]
+    )
+
+
+# --- 10. units -----------------------------------------------------------------------
+
+
+def test_gltf_is_read_as_metres(tmp_path):
+    """glTF lengths are metres (glTF 2.0): a 20 mm cube saved as GLB (0.02 m) becomes
+    a 20 mm solid by default and a 0.02 m one with --unit m (before: 0.02 mm, 8e-6 mm^3)."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=(0.02, 0.02, 0.02))
+    box.export(tmp_path / "part.glb")
+    r = run("convert", tmp_path / "part.glb", "-o", tmp_path / "mm.step", "--report", tmp_path / "mm.json")
+    assert r.returncode == 0, r.stderr
+    note = "part.glb: glTF lengths are metres (glTF 2.0), read as metres and converted to mm (x 1000)"
+    assert f"ffd2step: note: {note}" in r.stderr.splitlines()
+    assert note in json.loads((tmp_path / "mm.json").read_text())["notes"]
+    data = json.loads(run("info", tmp_path / "mm.step", "--json").stdout)
+    assert data["unit"] == "mm" and data["volume"] == pytest.approx(8000.0, rel=1e-6)  # glTF's float32
+    assert run("convert", tmp_path / "part.glb", "-o", tmp_path / "m.step", "--unit", "m", "--quiet").returncode == 0
+    data = json.loads(run("info", tmp_path / "m.step", "--json").stdout)
+    assert data["unit"] == "m" and data["volume"] == pytest.approx(8e-6, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    "scale, unit, said",
+    [
+        (
+            0.005,
+            "mm",
+            "the part is 0.00866 mm across (its bounding box's diagonal), unusually small: "
+            "if its numbers are not mm, give --unit m (0.00866 m) or --unit in (0.00866 in)",
+        ),
+        (
+            200,
+            "m",
+            "the part is 346 m across (its bounding box's diagonal), unusually large: "
+            "if its numbers are not m, give --unit mm (346 mm) or --unit in (346 in)",
+        ),
+        (
+            2e5,
+            "mm",
+            "the part is 3.46e+05 mm across (its bounding box's diagonal), unusually large: check the mesh's scale",
+        ),
+    ],
+)
+def test_an_implausible_size_for_its_unit_is_noted(tmp_path, scale, unit, said):
+    import trimesh
+
+    box = trimesh.creation.box(extents=(scale, scale, scale))
+    box.export(tmp_path / "part.stl")
+    r = run(
+        "convert", tmp_path / "part.stl", "-o", tmp_path / "p.step", "--unit", unit, "--report", tmp_path / "p.json"
+    )
+    assert r.returncode == 0, r.stderr
+    notes = [ln for ln in r.stderr.splitlines() if ln.startswith("ffd2step: note: ")]
+    assert len(notes) == 1 and said in notes[0], r.stderr
+    assert any(said in n for n in json.loads((tmp_path / "p.json").read_text())["notes"])
+    r = run("convert", CUBE, "-o", tmp_path / "c.step")  # 1.7 mm across: no note
+    assert r.returncode == 0 and "note" not in r.stderr, r.stderr
+
+
+# --- 11. reports: strict JSON, --json for one file, notes and warnings --------------------
+
+
+def _strict(text: str):
+    """Parse as a strict JSON parser does: Infinity and NaN are not JSON (RFC 8259)."""
+
+    def refuse(constant):
+        raise ValueError(f"not JSON: {constant}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_strict_json_has_no_infinities():
+    from ffd2step.batch import strict_json
+
+    data = {"max_deviation": float("inf"), "rel": [np.float64("nan"), 1.5], "n": np.int64(3), "s": "x"}
+    with pytest.raises(ValueError):
+        _strict(json.dumps(data, default=float))  # what the reports were
+    assert _strict(strict_json(data)) == {"max_deviation": None, "rel": [None, 1.5], "n": 3, "s": "x"}
+
+
+def test_json_for_one_mesh_carries_notes_and_warnings(tmp_path):
+    mesh = tmp_path / "open.obj"
+    mesh.write_text(OPEN_BOX)
+    r = run("convert", mesh, "-o", tmp_path / "o.step", "--json", "--report", tmp_path / "o.json")
+    assert r.returncode == 0, r.stderr
+    (line,) = r.stdout.splitlines()
+    d = _strict(line)
+    assert set(d) == {"mesh", "output", "status", "faces", "solids", "seconds", "error", "notes", "warnings"}
+    assert d["status"] == "ok" and d["output"] == str(tmp_path / "o.step") and d["solids"] == 0
+    assert d["notes"] == ["component 0 is open: 4 boundary edges, it becomes a shell, not a solid"]
+    assert d["warnings"] == [] and r.stderr == ""  # the JSON line says it: not again on stderr
+    report = _strict((tmp_path / "o.json").read_text())
+    assert report["notes"] == d["notes"] and report["warnings"] == []
+    r = run("convert", tmp_path / "missing.obj", "-o", tmp_path / "m.step", "--json")
+    assert r.returncode == 2
+    d = _strict(r.stdout)
+    assert d["status"] == "bad input" and "no such file" in d["error"]
+    assert "no such file" in one_line(r)  # and the usual one line on stderr
+
+
+def test_a_baselines_self_intersections_are_said(tmp_path):
+    """The vertex FFD of the bracket twisted 30 degrees: its flat triangles cross (the
+    input's do not), which the read-back's checks do not see; said like the input's."""
+    out, rep = tmp_path / "v.step", tmp_path / "v.json"
+    r = run("convert", BRACKET, "-o", out, "--twist", "z:30", "--method", "vertex", "--report", rep, "--json")
+    assert r.returncode == 0, r.stderr
+    d = _strict(r.stdout)
+    report = _strict(rep.read_text())
+    assert report["input_self_intersections"] == 0 and report["output_self_intersections"] > 0
+    (warning,) = d["warnings"]
+    assert warning.startswith(f"the result intersects itself ({report['output_self_intersections']} pairs of its flat")
+    assert "--method vertex moves the vertices only" in warning and report["warnings"] == [warning]
+    r = run("convert", BRACKET, "-o", tmp_path / "e.step", "--twist", "z:30", "--report", tmp_path / "e.json")
+    assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+    assert _strict((tmp_path / "e.json").read_text())["output_self_intersections"] is None
+
+
+# --- 12. convert's own box ------------------------------------------------------------
+
+
+def test_convert_takes_rotate_and_box_as_lattice_does(tmp_path):
+    lat = tmp_path / "l.json"
+    box = ["--box=-10,-15,-5:70,70,45", "--rotate", "0,0,10", "--points", "4", "4", "5"]  # around the bracket
+    assert run("lattice", BRACKET, "-o", lat, *box, "--twist", "z:20", "--quiet").returncode == 0
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    a, b = tmp_path / "a" / "part.step", tmp_path / "b" / "part.step"  # the header holds the file's name
+    assert run("convert", BRACKET, "-o", a, "--lattice", lat, "--quiet").returncode == 0
+    r = run("convert", BRACKET, "-o", b, *box, "--twist", "z:20", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert a.read_bytes() == b.read_bytes()
+    r = run("convert", BRACKET, "-o", b, "--lattice", lat, "--rotate", "0,0,10")
+    assert r.returncode == 2 and "--rotate describes a new lattice" in one_line(r)

@@ -46,6 +46,7 @@ from OCP.TopAbs import TopAbs_COMPOUND
 from OCP.TopoDS import TopoDS_Iterator, TopoDS_Shape
 
 from .. import __version__
+from ..atomic import discard, new_temporary
 from ..errors import InputError, OccError
 from ..options import Schema, Unit
 
@@ -129,8 +130,7 @@ def occ_messages() -> Iterator[MessageLog]:
     _init()
     messenger = Message.DefaultMessenger_s()
     saved = list(messenger.Printers())
-    fd, name = tempfile.mkstemp(prefix="ffd2step-occ-", suffix=".log")
-    os.close(fd)
+    name = str(new_temporary(tempfile.gettempdir(), "ffd2step-occ", ".log"))  # removed by the next run if killed
     log = MessageLog()
     printer = Message_PrinterOStream(name, False, Message_Gravity.Message_Fail)
     printer.SetToColorize(False)
@@ -146,7 +146,7 @@ def occ_messages() -> Iterator[MessageLog]:
         try:
             text = Path(name).read_text(errors="replace")
         finally:
-            os.unlink(name)
+            discard(name)
         for line in text.splitlines():
             line = " ".join(line.strip().strip("*").split())
             if line:

@@ -461,10 +461,10 @@ class _Fd:
 
 
 def _worker_init(parent: int, registry: _Fd | None = None) -> None:
-    """In each worker: die with the parent (even on its SIGKILL); leave Ctrl-C to the
-    parent, which stops the workers with SIGTERM (:func:`_terminated`), then SIGKILL;
-    announce temporaries where the parent does (:func:`.atomic.set_registry`: the
-    supervisor removes them if the worker is killed).
+    """In each worker: die with the parent (even on its SIGKILL); leave Ctrl-C and
+    SIGHUP to the parent, which stops the workers with SIGTERM (:func:`_terminated`),
+    then SIGKILL; announce temporaries where the parent does
+    (:func:`.atomic.set_registry`: the supervisor removes them if the worker is killed).
 
     A parent that died before the prctl sends no signal, and the worker would wait
     for work for ever (its siblings hold the queue open): it ends at once instead."""
@@ -474,7 +474,8 @@ def _worker_init(parent: int, registry: _Fd | None = None) -> None:
         ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
         if os.getppid() != parent:
             os._exit(1)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C and a closed terminal reach the whole group
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _terminated)
     if registry is not None:
         from . import atomic

@@ -71,6 +71,8 @@ examples:
   ffd2step convert part.stl -o fine.step --method uniform --levels 3        # baseline: 3 subdivisions first
   ffd2step convert part.obj -o part.step --bend x:30 --require-solid        # exit 1 unless all closed solids
   ffd2step convert part.stl -o part.step --twist z:30 --preview part.png    # a picture first, then the STEP
+  ffd2step convert part.stl -o top.step --box 0,0,20:40,40,30 --rotate 0,0,15 --twist z:30   # a box over the top
+  ffd2step convert part.glb -o part.step --json                             # glTF's metres, in mm; one JSON line
   ffd2step convert meshes/ extra.stl -o out/ -j 2 --twist z:30 --report x   # out/<stem>.step and .json each
   ffd2step convert a.stl b.obj -o out/ --json                               # one JSON line per mesh on stdout
 """
@@ -841,12 +843,13 @@ COMMANDS = {"convert": cmd_convert, "lattice": cmd_lattice, "verify": cmd_verify
 
 
 #: The signals a command stops on: removing its temporaries, saying so, exiting 128 + the signal.
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _interrupted(signum, frame):
-    """SIGINT or SIGTERM: stop. Both are ignored from here on, so that a second one
-    (Ctrl-C goes to the supervisor and to this process) does not cut the clean-up short."""
+    """SIGINT, SIGTERM or SIGHUP: stop. They are ignored from here on, so that a second
+    one (Ctrl-C goes to the supervisor and to this process) does not cut the clean-up
+    short."""
     from .atomic import stopping
 
     for s in STOP_SIGNALS:
@@ -931,7 +934,7 @@ def _run(args, debug: bool) -> int:
         signum = getattr(exc, "signum", signal.SIGINT)
         try:
             print(f"ffd2step: {_stopped(signum)}; no output written", file=sys.stderr)
-        except (BrokenPipeError, ValueError):
+        except (OSError, ValueError):  # SIGHUP: the terminal may be gone
             pass
         return 128 + signum
     except Exception as exc:

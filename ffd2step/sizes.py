@@ -130,7 +130,8 @@ def pieces_estimate(local_triangles: np.ndarray, normals: np.ndarray, breakpoint
 
 def check_conversion(mesh, lattice, *, method: str, levels: int, region: bool) -> float:
     """Before the core runs: refuse a conversion whose estimate exceeds the memory
-    available. Returns the estimated output faces."""
+    available. Returns the faces it counts (the baselines' faces; for the exact
+    method the upper bound of :func:`pieces_estimate`)."""
     triangles = mesh.triangles()
     lattice_part = int(np.prod(lattice.counts)) * BYTES_PER_CONTROL_POINT
     if method != "exact":
@@ -147,6 +148,6 @@ def check_conversion(mesh, lattice, *, method: str, levels: int, region: bool) -
     normals = np.cross(local[:, 1] - local[:, 0], local[:, 2] - local[:, 0])
     faces = pieces_estimate(local, normals, [lattice.breakpoints(a) for a in range(3)], region)
     shape = " x ".join(map(str, lattice.counts))
-    what = f"{len(triangles)} triangles cut by the knot planes of {shape} control points (about {faces:,.0f} faces)"
+    what = f"{len(triangles)} triangles cut by the knot planes of {shape} control points (up to {faces:,.0f} faces)"
     check(what, BASE_BYTES + lattice_part + faces * BYTES_PER_PIECE, "faces")
     return faces

@@ -32,8 +32,6 @@ STOPPING_S = 0.6
 #: Seconds to wait, after the command ended, for its workers to close the pipe (they
 #: die with it); then its temporaries are removed whatever is still open.
 DRAIN_S = 2.0
-#: How often the wait looks at the child, seconds.
-POLL_S = 0.05
 #: The signals passed on to the command (SIGHUP: the terminal went away).
 FORWARDED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: prctl's option that sends the process a signal when its parent dies (linux/prctl.h).
@@ -41,26 +39,41 @@ PR_SET_PDEATHSIG = 1
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``ffd2step ARGV`` under the supervisor where the system can fork, else as it is."""
+    """Run ``ffd2step ARGV`` under the supervisor where the system can fork, and end
+    the process with the command's exit code (as the entry point it is: the
+    interpreter's teardown would only add time); else run it here and return that."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if not hasattr(os, "fork"):
         from .cli import main as command
 
         return command(argv)
     read, write = os.pipe()
+    wake_read, wake_write = os.pipe()  # a byte per signal (SIGCHLD too) wakes the wait
+    for fd in (read, wake_read, wake_write):
+        os.set_blocking(fd, False)
     caught: list[int] = []
-    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in FORWARDED}
+    previous = {signal.SIGCHLD: signal.signal(signal.SIGCHLD, lambda signum, frame: None)}
+    for s in FORWARDED:  # one the command was started with ignored stays ignored (nohup, &)
+        if signal.getsignal(s) != signal.SIG_IGN:
+            previous[s] = signal.signal(s, lambda signum, frame: caught.append(signum))
+    wakeup = signal.set_wakeup_fd(wake_write)
     parent = os.getpid()
     pid = os.fork()
     if pid == 0:
-        os.close(read)
+        signal.set_wakeup_fd(wakeup)
+        for fd in (read, wake_read, wake_write):
+            os.close(fd)
         _child(argv, write, parent, previous)  # never returns
     os.close(write)
-    return _supervise(pid, read, caught)
+    code = _supervise(pid, read, wake_read, caught)
+    _flush()
+    os._exit(code)
 
 
 def _child(argv: list[str], registry: int, parent: int, previous: dict) -> None:
-    """The command, in the forked child; exits the process with its code."""
+    """The command, in the forked child; ends the process with its code, at once once
+    its output is flushed (what it wrote is closed by then; the interpreter's own
+    teardown, Open CASCADE's with it, would only add time)."""
     for s, handler in previous.items():
         signal.signal(s, handler)
     if sys.platform.startswith("linux"):
@@ -73,7 +86,23 @@ def _child(argv: list[str], registry: int, parent: int, previous: dict) -> None:
     from .cli import main as command
 
     atomic.set_registry(registry)
-    raise SystemExit(command(argv))
+    try:
+        code = command(argv)
+    except SystemExit as exc:  # --help, --version, a usage error (argparse has said why)
+        code = exc.code
+        if code is not None and not isinstance(code, int):
+            print(code, file=sys.stderr)
+            code = 1
+    _flush()
+    os._exit(code or 0)
+
+
+def _flush() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
 
 
 class _Temporaries:
@@ -134,8 +163,9 @@ def _parents(path: str) -> list[str]:
         path = parent
 
 
-def _drain(fd: int, temps: _Temporaries) -> bool:
-    """Read what the pipe holds now; True once every writer has closed it."""
+def _drain(fd: int, temps: _Temporaries | None) -> bool:
+    """Read what the pipe holds now (into ``temps``, if given); True once every writer
+    has closed it."""
     while True:
         try:
             data = os.read(fd, 65536)
@@ -145,13 +175,13 @@ def _drain(fd: int, temps: _Temporaries) -> bool:
             continue
         if not data:
             return True
-        temps.feed(data)
+        if temps is not None:
+            temps.feed(data)
 
 
-def _supervise(pid: int, fd: int, caught: list[int]) -> int:
+def _supervise(pid: int, fd: int, wake: int, caught: list[int]) -> int:
     """Wait for the command (pid), passing signals on; its exit code, or 128 + the
-    signal that ended it."""
-    os.set_blocking(fd, False)
+    signal that ended it. ``fd``: the announcements; ``wake``: the signals' wake-up pipe."""
     temps = _Temporaries()
     closed, first, deadline, status, killed = False, None, None, None, False
     while status is None:
@@ -161,27 +191,29 @@ def _supervise(pid: int, fd: int, caught: list[int]) -> int:
             deadline = time.monotonic() + GRACE_S
         elif first is not None and len(caught) > 1:
             deadline = time.monotonic()  # asked twice: at once
-        if not closed:
-            select.select([fd], [], [], POLL_S)
-            closed = _drain(fd, temps)
-        else:
-            time.sleep(POLL_S)
         if temps.stopping and deadline is not None and len(caught) < 2:
             temps.stopping = False
             deadline = max(deadline, time.monotonic() + STOPPING_S)
         done, code = os.waitpid(pid, os.WNOHANG)
         if done:
             status = code
-        elif deadline is not None and time.monotonic() >= deadline:
+            break
+        if deadline is not None and time.monotonic() >= deadline:
             _signal(pid, signal.SIGKILL)
             status, killed = os.waitpid(pid, 0)[1], True
+            break
+        timeout = None if deadline is None else max(0.0, deadline - time.monotonic())
+        select.select([wake] if closed else [fd, wake], [], [], timeout)
+        _drain(wake, None)
+        closed = closed or _drain(fd, temps)
     end = time.monotonic() + DRAIN_S
     while not closed and time.monotonic() < end:
-        select.select([fd], [], [], POLL_S)
+        select.select([fd], [], [], max(0.0, end - time.monotonic()))
         closed = _drain(fd, temps)
     os.close(fd)
+    os.close(wake)
     temps.remove_live()
-    if killed:
+    if killed or (first is not None and os.WIFSIGNALED(status) and os.WTERMSIG(status) == first):
         _say(f"ffd2step: {_stopped(first)}; {_written(temps)}")
         return 128 + first
     if os.WIFSIGNALED(status):

@@ -605,6 +605,7 @@ def _own_leftovers(directory: str, pid: int) -> list[str]:
         ("reading back", signal.SIGINT),
         ("reading back", signal.SIGTERM),
         ("checking", signal.SIGTERM),
+        ("reading back", signal.SIGHUP),  # the terminal went away
     ],
 )
 def test_a_signal_takes_effect_within_a_second_at_every_stage(tmp_path, stage, signum):
@@ -616,7 +617,7 @@ def test_a_signal_takes_effect_within_a_second_at_every_stage(tmp_path, stage, s
     code, latency, last, child = _signalled_at_stage(tmp_path, stage, signum)
     assert code == 128 + signum, last
     assert latency < SIGNAL_LATENCY_S, (stage, latency)
-    said = "interrupted" if signum == signal.SIGINT else "interrupted by SIGTERM"
+    said = "interrupted" if signum == signal.SIGINT else f"interrupted by {signal.Signals(signum).name}"
     assert last == f"ffd2step: {said}; no output written"
     assert files(tmp_path) == []
     assert _own_leftovers(tempfile.gettempdir(), child) == []  # Open CASCADE's message log too

@@ -163,7 +163,11 @@ def test_sigkill_mid_check_leaves_no_process(tmp_path):
     time.sleep(0.5)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
-    time.sleep(1.0)
+    # the command's supervisor is gone; the conversion it forked dies with it (a zombie
+    # until init reaps it, which takes seconds in some containers)
+    deadline = time.monotonic() + 30
+    while processes_in_group(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
     assert processes_in_group(proc.pid) == []
 
 

@@ -121,6 +121,19 @@ def _one_pass(vertices, indices, offsets, distance, min_length):
     row_of_edge[loose] = np.arange(len(loose))
     hits_order = np.lexsort((t, seg))
     seg, vid, t = seg[hits_order], vid[hits_order], t[hits_order]
+    # a point closes something only where the far side runs along the edge through it:
+    # an edge of the mesh from it to its neighbour on the edge (an end, or the next
+    # point); a vertex that merely touches the edge (another part's corner) stays off
+    ends_a, ends_b = uniq[loose] // nv, uniq[loose] % nv
+    first = np.r_[True, seg[1:] != seg[:-1]]
+    last = np.r_[seg[1:] != seg[:-1], True]
+    before = np.where(first, ends_a[seg], np.r_[0, vid[:-1]])
+    after = np.where(last, ends_b[seg], np.r_[vid[1:], 0])
+    known = np.sort(uniq)
+    joined = _has_edge(known, before, vid, nv) | _has_edge(known, vid, after, nv)
+    seg, vid, t = seg[joined], vid[joined], t[joined]
+    if len(seg) == 0:
+        return unchanged
     seg_start = np.searchsorted(seg, np.arange(len(loose) + 1))
     poly = pg.polygon_of_corner(offsets)
     inserts: dict[int, dict[int, list[int]]] = {}  # polygon -> corner -> vertices after it
@@ -168,6 +181,13 @@ def _one_pass(vertices, indices, offsets, distance, min_length):
         np.concatenate([np.nonzero(keep)[0], np.array(origin, dtype=np.int64)]),
         count,
     )
+
+
+def _has_edge(keys: np.ndarray, a: np.ndarray, b: np.ndarray, nvert: int) -> np.ndarray:
+    """(k,) bool: whether the undirected edges a-b are among the sorted edge keys."""
+    key = pg.edge_keys(np.stack([a, b], axis=1), nvert)
+    at = np.clip(np.searchsorted(keys, key), 0, len(keys) - 1)
+    return keys[at] == key
 
 
 def _split_side(tris: list[list[int]], u: int, w: int, points: list[int]) -> list[list[int]]:

@@ -435,7 +435,9 @@ def test_open_mesh_keeps_its_note():
     mesh = ffd2step.load(*soup(cube[~top]))
     assert mesh.closed.tolist() == [False] and mesh.solid_count == 0 and mesh.report.split_at_t_junctions == 0
     assert topology_notes(mesh) == (["component 0 is open: 4 boundary edges, it becomes a shell, not a solid"], [])
-    # an edge missing its far side (a slit) is not closed by a vertex beside it either
-    v, f = soup(cube[~top], np.array([[[0.5, 0.5, 1 + 1e-3], [0.6, 0.5, 1 + 1e-3], [0.5, 0.6, 1 + 1e-3]]]))
-    apart = ffd2step.load(v, f)
-    assert apart.report.split_at_t_junctions == 0 and not apart.closed.any()
+    # a corner of another part on its open edge is not a T-junction: nothing runs along
+    # the edge from it (splitting the box's triangle there would close nothing)
+    fin = np.array([[[0.5, 0.0, 1.0], [0.4, 0.0, 2.0], [0.6, 0.0, 2.0]]])
+    touching = ffd2step.load(*soup(cube[~top], fin))
+    assert touching.report.split_at_t_junctions == 0 and touching.polygon_count == 11
+    assert touching.closed.tolist() == [False, False]

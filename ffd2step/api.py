@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from . import __version__, measure, sampling
 from . import core as core_mod
-from . import measure, sampling
 from . import tolerances as tol
 from .atomic import atomic_write, publish, temporary_beside
 from .baselines import Method, vertex_deform
@@ -29,6 +30,7 @@ from .intersections import self_intersections
 from .lattice import Lattice, identity_lattice
 from .mesh import PolygonMesh, load
 from .options import CHECK_SAMPLES, Unit
+from .provenance import Provenance, lattice_digest, mesh_digest, read_provenance
 from .verify import CheckReport, check_shape, failure_text, invalid_path
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
@@ -103,6 +105,8 @@ class Conversion:
     #: the lattice as the user gave it (``core.lattice`` is extended over the whole
     #: mesh where it reaches outside the box)
     user_lattice: Lattice | None = None
+    #: the uniform baseline's subdivisions (0 for the other methods)
+    levels: int = 0
     _area_volume: tuple[float, float] | None = field(default=None, repr=False)
 
     @property
@@ -162,6 +166,23 @@ class Conversion:
         directly (:func:`measure.area_volume`)."""
         return measure.area_volume(self.mesh, self.lattice)
 
+    def provenance(self) -> Provenance | None:
+        """What the file is made from, for its header (:mod:`.provenance`); None for a
+        mesh that does not hold its arrays as read."""
+        raw = self.mesh.raw
+        if raw is None:
+            return None
+        method = Method(self.core.method)
+        return Provenance(
+            version=__version__,
+            method=method.value,
+            levels=self.levels if method is Method.UNIFORM else None,
+            patches=str(self.core.patches),
+            frames="none" if self.core.frames is None else str(self.core.frames),
+            mesh=mesh_digest(raw.vertices, raw.indices, raw.offsets),
+            lattice=lattice_digest(self.user_lattice or self.lattice),
+        )
+
     def to_build123d(self):
         from .occ_impl import to_build123d
 
@@ -195,6 +216,7 @@ class Conversion:
         from .occ_impl import read_step, write_step
 
         path = Path(path)
+        made_from = self.provenance()
         with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
@@ -206,6 +228,7 @@ class Conversion:
                 unit,
                 file_name=path.name,
                 progress=_within(progress, "writing STEP"),
+                descriptions=None if made_from is None else made_from.descriptions(),
             )
             t1 = time.perf_counter()
             self.timings["step_write"] = t1 - t0
@@ -218,12 +241,16 @@ class Conversion:
                 _stage(progress, "checking")
                 report = check_shape(
                     shape,
-                    self.core,
+                    self.mesh,
+                    self.lattice,
+                    method=self.core.method,
+                    core=self.core,
                     samples=samples,
                     expected=self,
                     health=self.health,
                     allow_folded=allow_folded,
                 )
+                report.provenance = None if made_from is None else made_from.as_dict()
                 if self.core.method != Method.EXACT:
                     report.max_deviation = self.deviation(samples)
                 self.timings["checks"] = time.perf_counter() - t2
@@ -278,31 +305,81 @@ def verify_file(
     mesh,
     lattice: Lattice,
     *,
-    frames: FrameKind | str = FrameKind.SKEW,
-    patches: core_mod.PatchMode | str = core_mod.PatchMode.REGION,
     unit: str | None = None,
     samples: int = CHECK_SAMPLES,
     tolerance: float = tol.CHECK_POINT_REL,
     allow_folded: bool = False,
     progress: Progress = _quiet,
+    frames: FrameKind | str | None = None,
+    patches: core_mod.PatchMode | str | None = None,
 ) -> tuple[CheckReport, Unit]:
     """Check an existing STEP file against the exact deformation of ``mesh`` by
-    ``lattice`` (what ``ffd2step verify`` does): the same checks as after
-    :meth:`Conversion.write_step`, from the input and the file alone.
+    ``lattice`` (what ``ffd2step verify`` does), from the input and the file alone:
+    the checks of :meth:`Conversion.write_step` but those against the in-memory shape.
+
+    The file's header says what it was made from (:mod:`.provenance`): a mesh or a
+    lattice other than the one it records raises :class:`VerificationError` saying
+    which, before the file is read; its method decides what is checked (a baseline is
+    checked for validity and closedness, and its deviation measured). A file without
+    that header (older-style) is checked as exact. ``frames`` and ``patches`` are no
+    longer used (the checks need neither) and warn where given.
 
     unit : the file's length unit, by default the one it declares; tolerance : the
     point check's bound, relative to the diagonal. Returns (the report, the unit the file was read in)."""
     from .occ_impl.step import read_step_as
 
+    if frames is not None or patches is not None:
+        warnings.warn(
+            "verify_file: frames and patches are no longer used (the checks start from the mesh, the lattice and "
+            "the file's geometry)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
     progress("reading mesh", 0.0)  # four stages, a quarter each
     pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh)
+    step = Path(step)
+    made_from = read_provenance(step) if step.is_file() else None
+    if made_from is not None and pm.raw is not None:
+        raw = pm.raw
+        wrong = made_from.mismatches(mesh_digest(raw.vertices, raw.indices, raw.offsets), lattice_digest(lattice))
+        if wrong:
+            lines = [
+                f"the {what} does not match the one {step.name} was made from (its digest {mine}, the file's "
+                f"{theirs}): give the {what} it was converted with"
+                for what, mine, theirs in (
+                    ("mesh", mesh_digest(raw.vertices, raw.indices, raw.offsets), made_from.mesh),
+                    ("lattice", lattice_digest(lattice), made_from.lattice),
+                )
+                if what in wrong
+            ]
+            raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
+    method = Method(made_from.method) if made_from is not None and made_from.method in set(Method) else Method.EXACT
     progress("exact deformation", 1 / 4)
     over, health = lattice_on_mesh(pm, lattice)
-    result = core_mod.deform(pm, over.lattice, frames, patches)
     progress("reading the file", 2 / 4)
     shape, unit = read_step_as(step, unit, lambda share: progress("reading the file", (2 + share) / 4))
     progress("checking", 3 / 4)
-    report = check_shape(shape, result, samples=samples, tolerance=tolerance, health=health, allow_folded=allow_folded)
+    report = check_shape(
+        shape,
+        pm,
+        over.lattice,
+        method=method,
+        samples=samples,
+        tolerance=tolerance,
+        health=health,
+        allow_folded=allow_folded,
+    )
+    if made_from is None:
+        report.notes.insert(
+            0, f"{step.name} does not say what it was made from (an older-style file): checked as exact"
+        )
+    else:
+        report.provenance = made_from.as_dict()
+    if method is not Method.EXACT:
+        levels = (made_from.levels or 0) if made_from is not None else 0
+        base = vertex_deform(pm, over.lattice, levels if method is Method.UNIFORM else 0)
+        smp = sampling.sample_mesh(base, samples, seed=0)
+        report.max_deviation = float(sampling.patch_deviation(base, smp).max())
     return report, unit
 
 
@@ -360,5 +437,13 @@ def convert(
     t3 = time.perf_counter()
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
     return Conversion(
-        result, built, name, timings, health, crossing, continuity=over.continuity, user_lattice=over.given
+        result,
+        built,
+        name,
+        timings,
+        health,
+        crossing,
+        continuity=over.continuity,
+        user_lattice=over.given,
+        levels=levels if method is Method.UNIFORM else 0,
     )

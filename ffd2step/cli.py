@@ -91,7 +91,7 @@ examples:
   ffd2step verify part.step --mesh part.stl --lattice lattice.json
   ffd2step verify part.step --mesh part.stl --lattice lattice.json --report check.json
   ffd2step verify part.step --mesh part.stl --lattice ffd.prm               # converted with a PyGeM file
-  ffd2step verify part.step --mesh part.stl --lattice lattice.json --patches box --tolerance 1e-9
+  ffd2step verify part.step --mesh part.stl --lattice lattice.json --tolerance 1e-9   # any --patches, --method
   ffd2step verify part.step --mesh part-mm.stl --lattice lattice.json --unit mm   # the mesh is in mm
 """
 
@@ -370,15 +370,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="REL",
         help=f"allowed distance / diagonal (default {CHECK_POINT_REL:g})",
     )
-    p.add_argument(
-        "--frames", choices=_values(FrameKind), default=FrameKind.SKEW.value, help="as given to convert (default skew)"
-    )
-    p.add_argument(
-        "--patches",
-        choices=_values(PATCH_MODES),
-        default=PatchMode.REGION.value,
-        help="as given to convert (default region)",
-    )
+    for option, choices in (("--frames", FrameKind), ("--patches", PATCH_MODES)):
+        p.add_argument(
+            option,
+            choices=_values(choices),
+            help="no longer used: verify reads what the file was made from in its header and checks it by its "
+            "geometry (accepted so that existing scripts run)",
+        )
     p.add_argument(
         "--unit",
         choices=_values(Unit),
@@ -714,7 +712,15 @@ def cmd_verify(args) -> int:
         [("STEP file", args.step), ("mesh", args.mesh), ("lattice file", args.lattice)],
         [("--report", args.report)],
     )
+    for option in ("frames", "patches"):
+        if getattr(args, option) is not None:
+            _say(
+                args,
+                f"ffd2step: note: --{option} is no longer used (verify reads the file's header and checks "
+                "the file by its geometry)",
+            )
     progress = Progress(not args.quiet)
+    mismatch = None
     try:
         progress("reading mesh", 0.0)
         mesh = load(args.mesh)  # the mesh first, as convert reads it
@@ -722,18 +728,28 @@ def cmd_verify(args) -> int:
             args.step,
             mesh,
             read_lattice(args.lattice),
-            frames=args.frames,
-            patches=args.patches,
             unit=args.unit,
             samples=args.samples,
             tolerance=args.tolerance,
             allow_folded=args.allow_folded,
             progress=progress,
         )
+    except VerificationError as exc:  # the file was made from another mesh or lattice
+        mismatch = exc
     finally:
         progress.done()
+    if mismatch is not None:
+        if args.report:
+            text = json.dumps({"passed": False, "failures": mismatch.failures}, indent=1, allow_nan=False)
+            atomic_write_text(args.report, text + "\n")
+        for line in mismatch.failures:
+            print(line, file=sys.stderr)
+        return 1
     if args.report:
-        atomic_write_text(args.report, json.dumps({**rep.as_dict(), "unit": unit.value}, indent=1) + "\n")
+        data = {**rep.as_dict(), "unit": unit.value}
+        atomic_write_text(args.report, json.dumps(data, indent=1, allow_nan=False) + "\n")
+    for note in rep.notes:
+        _say(args, f"{args.step}: note: {note}")
     if rep.passed:
         _say(
             args,

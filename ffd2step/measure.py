@@ -156,3 +156,38 @@ def area_volume(mesh: PolygonMesh, lattice: Lattice, extra_points: int = 4) -> t
         volume += float(np.dot(ww, np.einsum("ni,ni->n", r, cr))) / 3.0
         area += float(np.dot(ww, np.linalg.norm(cr, axis=1)))
     return area, volume
+
+
+def triangles_volume(corners: np.ndarray, lattice: Lattice, centre: np.ndarray | None = None) -> float:
+    """The divergence theorem's volume integral over the images of triangles, each in
+    its own winding: ``sum of the integral of (R - centre) . (R_s x R_t) / 3``.
+
+    corners : (t, 3, 3) float, triangles in the lattice's local coordinates, inside its box
+    centre : (3,) float, a world point (default: the control points' mean); for a
+        closed, consistently wound set of triangles the result is the volume its image
+        encloses whatever the centre, and measuring about a point near the part keeps
+        the rounding at the part's size, not its distance from the origin.
+    Each triangle is clipped to the knot boxes as :func:`area_volume` does, and the
+    rule is exact for the integrand's degree 3K - 2.
+    """
+    centre = lattice.control_points.reshape(-1, 3).mean(axis=0) if centre is None else np.asarray(centre, float)
+    st, w = triangle_rule((3 * int(sum(lattice.degree)) - 2 + 2 + 1) // 2)
+    volume = 0.0
+    per_triangles = max(1, _CHUNK // (len(w) * 8))
+    for lo in range(0, len(corners), per_triangles):
+        pieces, spans, _ = triangles_in_boxes(corners[lo : lo + per_triangles], lattice)
+        by_box = np.lexsort(spans.T[::-1])  # points grouped by knot box: the lattice need not sort them
+        pieces, spans = pieces[by_box], spans[by_box]
+        a = pieces[:, 0]
+        e1 = pieces[:, 1] - a
+        e2 = pieces[:, 2] - a
+        pts = (a[:, None, :] + st[None, :, :1] * e1[:, None, :] + st[None, :, 1:] * e2[:, None, :]).reshape(-1, 3)
+        at = np.repeat(spans, len(w), axis=0)
+        r = lattice.evaluate(pts, at) - centre
+        jac = lattice.jacobian(pts, at)
+        cr = np.cross(
+            np.einsum("nij,nj->ni", jac, np.repeat(e1, len(w), axis=0)),
+            np.einsum("nij,nj->ni", jac, np.repeat(e2, len(w), axis=0)),
+        )
+        volume += float(np.dot(np.tile(w, len(pieces)), np.einsum("ni,ni->n", r, cr))) / 3.0
+    return volume

@@ -55,6 +55,19 @@ class InputPolygons:
     planar: np.ndarray
 
 
+@dataclass(frozen=True, kw_only=True)
+class RawPolygons:
+    """The mesh's arrays as read, before any cleaning: what verification measures the
+    file against and what the file's header digests (``docs/design.md``, "Verification").
+
+    vertices : (n, 3) float; indices, offsets : ragged polygons, in their own winding
+    """
+
+    vertices: np.ndarray
+    indices: np.ndarray
+    offsets: np.ndarray
+
+
 @dataclass
 class PolygonMesh:
     """Vertices and convex planar polygons.
@@ -65,6 +78,7 @@ class PolygonMesh:
     closed : (c,) bool, whether each component is a closed 2-manifold
     source : (p,) int, the input polygon each polygon is (or is a triangle of)
     input : the input polygons' own measures, indexed like ``source``
+    raw : the arrays as read (:class:`RawPolygons`)
     """
 
     vertices: np.ndarray
@@ -75,6 +89,7 @@ class PolygonMesh:
     report: MeshReport
     source: np.ndarray
     input: InputPolygons
+    raw: RawPolygons | None = None
 
     @property
     def polygon_count(self) -> int:
@@ -223,6 +238,7 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
         raise InputError(f"{where}: vertex {v} has a NaN or infinite coordinate")
 
     measured = _measure_input(vertices, indices, offsets)
+    raw = RawPolygons(vertices=vertices.copy(), indices=indices.astype(np.int64), offsets=offsets.astype(np.int64))
     source = np.arange(len(offsets) - 1)
 
     # Merge duplicate vertices (exact copies: STL repeats each vertex per triangle).
@@ -270,7 +286,7 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
         raise InputError(f"{where}: no face with a non-zero area")
 
     indices, offsets, component, closed = _orient(vertices, indices, offsets, report)
-    return PolygonMesh(vertices, indices, offsets, component, closed, report, source, measured)
+    return PolygonMesh(vertices, indices, offsets, component, closed, report, source, measured, raw)
 
 
 def _measure_input(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> InputPolygons:

@@ -4,6 +4,8 @@ procedure behind the exactness tests, the round-trip checks and the benchmarks.
 Samples are drawn on the sub-polygons (which tile the input mesh), area-weighted,
 so each carries its pre-image point, its group and its surface parameters; the
 expected image is the lattice evaluated directly at the pre-image (not the patches).
+:func:`sample_polygons` draws them on the mesh's own polygons instead, for a check
+that has no core at hand (``ffd2step verify``).
 """
 
 from __future__ import annotations
@@ -13,8 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import polygons as pg
+from .box import clamp_to_box
 from .core import CoreResult
 from .interpolation import bernstein_basis
+from .lattice import Lattice
+from .mesh import PolygonMesh
 
 
 @dataclass
@@ -55,6 +60,27 @@ def sample_mesh(result: CoreResult, count: int, seed: int = 0, per_polygon: int 
     group = result.faces.sub_group[sub]
     face = result.faces.sub_face[sub]
     return Samples(p, result.lattice.evaluate(p), group, face, result.faces.groups.uv(group, p))
+
+
+def sample_polygons(
+    mesh: PolygonMesh, lattice: Lattice, count: int, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``count`` points on the mesh's polygons (convex: fan triangles), area-weighted
+    in the world, and the lattice at them: (pre-images (count, 3) float in the
+    lattice's local coordinates, images (count, 3) float world, polygon (count,) int
+    of the mesh each lies on)."""
+    rng = np.random.default_rng(seed)
+    tri, tri_poly = pg.fan_triangles(mesh.indices, mesh.offsets)
+    w = mesh.vertices
+    area = 0.5 * np.linalg.norm(np.cross(w[tri[:, 1]] - w[tri[:, 0]], w[tri[:, 2]] - w[tri[:, 0]]), axis=1)
+    t = rng.choice(len(tri), size=count, p=area / area.sum()) if count else np.zeros(0, dtype=np.int64)
+    r1, r2 = rng.random(len(t)), rng.random(len(t))
+    flip = r1 + r2 > 1
+    r1, r2 = np.where(flip, 1 - r1, r1), np.where(flip, 1 - r2, r2)
+    v = clamp_to_box(mesh, lattice)
+    a, b, c = v[tri[t, 0]], v[tri[t, 1]], v[tri[t, 2]]
+    p = a + r1[:, None] * (b - a) + r2[:, None] * (c - a)
+    return p, lattice.evaluate(p), tri_poly[t]
 
 
 def patch_deviation(result: CoreResult, samples: Samples) -> np.ndarray:

@@ -83,6 +83,27 @@ CHECK_POINT_REL = 1e-7
 #: joining the ends of short edges can change (perimeter times the snap distance).
 INPUT_AREA_REL = 1e-9
 
+#: The input area invariant's planes (``planes.py``): input polygons whose unit normals
+#: and offsets (relative to the diagonal) differ by less than about this are one plane.
+#: It is 1000 times the pipeline's coplanarity (COPLANAR_ANGLE, COPLANAR_OFFSET_REL), so
+#: every region the pipeline makes, chains of polygons included, falls in one cluster;
+#: above the noise of float32 STL coordinates (6e-8 relative: the normals of coplanar
+#: triangles of ordinary size differ by 1e-8 to 1e-7, slivers' by more, and those are
+#: then planes of their own with faces of their own); and above the error of a face's
+#: plane recovered through the lattice's inverse (about 1e-12 of the diagonal over the
+#: face's extent). Distinct planes of a model are farther apart: a facet of a
+#: tessellated curve turns by 1e-4 or more.
+PLANE_CLUSTER_REL = 1e-6
+#: A face's pre-image points lie on an input plane within this many cells of
+#: PLANE_CLUSTER_REL over the diagonal: the face's cell may hold its plane up to a
+#: cell's width (in normal and in offset) from the largest polygon's, whose plane is
+#: the cell's, and a neighbouring cell's plane is one more cell away.
+PLANE_MATCH_FACTOR = 4.0
+#: The lattice's inverse (``preimage.py``) has found a point when R there is within
+#: this of it, relative to the box diagonal plus the control points' magnitude (R's
+#: rounding grows with that): Newton's iteration reaches 1e-15 where it converges.
+INVERSE_RESIDUAL_REL = 1e-12
+
 #: The point check's search, for points not on the face the core put them on: at
 #: most this many surface projections per sampled point, so that no shape (however
 #: degenerate) makes the check run without end; points left over count as off.

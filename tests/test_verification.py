@@ -78,14 +78,14 @@ def test_a_wrong_triangulation_fails_convert_and_verify(tmp_path, monkeypatch, w
 def test_input_invariant_holds_and_checks_every_planar_region(tmp_path):
     mesh, lat = bracket_lattice(tmp_path)
     rep = ffd2step.convert(mesh, lat).write_step(tmp_path / "b.step")
-    assert rep.input_regions_checked == 12 and rep.input_regions_unchecked == 0  # the bracket has 12 planar faces
+    assert rep.input_planes_checked == 12 and rep.input_planes_unchecked == 0  # the bracket has 12 planar faces
     assert rep.input_area_rel_error < 1e-12
 
 
 def test_non_planar_input_polygons_are_counted_not_checked(tmp_path):
     mesh = ffd2step.load(shared_mesh("suzanne"))
     rep = ffd2step.convert(mesh).write_step(tmp_path / "s.step", samples=300)
-    assert rep.passed and rep.input_regions_unchecked > 0 and rep.input_regions_checked > 0
+    assert rep.passed and rep.input_planes_unchecked > 0 and rep.input_planes_checked > 0
 
 
 def run(*args, timeout=120):

@@ -15,9 +15,10 @@ from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepCheck import BRepCheck_Analyzer, BRepCheck_NoError, BRepCheck_Shell
 from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepGProp import BRepGProp
+from OCP.BRepTools import BRepTools
 from OCP.GeomAbs import GeomAbs_BezierCurve, GeomAbs_BSplineCurve, GeomAbs_Line
 from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
-from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec2d
+from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec, gp_Vec2d
 from OCP.GProp import GProp_GProps
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID
 from OCP.TopExp import TopExp, TopExp_Explorer
@@ -101,13 +102,26 @@ _GAUSS = (
 
 def face_uv_areas(faces: list) -> np.ndarray:
     """(f,) float: the signed area each face's wires enclose in its surface's (u, v)
-    plane, read from the pcurves alone: 1/2 of the loop integral of u dv - v du
+    plane (:func:`face_uv_outlines`)."""
+    return face_uv_outlines(faces)[0]
+
+
+def face_uv_outlines(faces: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What each face's wires say in its surface's (u, v) plane, read from the pcurves
+    alone: (area (f,) float, points (m, 2) float, offsets (f + 1,) int).
+
+    area : the signed area the wires enclose, 1/2 of the loop integral of u dv - v du
     (Green), counter-clockwise outer wires positive, holes negative, negated for a
     reversed face. A straight pcurve (a line, or a degree-1 Bézier or B-spline)
-    contributes its end points' cross product exactly; any other is integrated
-    by an 8-point Gauss rule per span."""
+    contributes its end points' cross product exactly; any other is integrated by an
+    8-point Gauss rule per span.
+    points : both ends of every pcurve of face f (and the middle of one that is not
+    straight), in ``points[offsets[f]:offsets[f + 1]]``: points of the face's boundary.
+    """
     out = np.zeros(len(faces))
     nodes, weights = _GAUSS
+    pts: list[tuple[float, float]] = []
+    offsets = np.zeros(len(faces) + 1, dtype=np.int64)
     for i, face in enumerate(faces):
         total = 0.0
         exp = TopExp_Explorer(face, TopAbs_EDGE)
@@ -117,10 +131,13 @@ def face_uv_areas(faces: list) -> np.ndarray:
             t0, t1 = c.FirstParameter(), c.LastParameter()
             kind = c.GetType()
             straight = kind == GeomAbs_Line or (kind in (GeomAbs_BezierCurve, GeomAbs_BSplineCurve) and c.Degree() == 1)
+            p, q = c.Value(t0), c.Value(t1)
+            pts += [(p.X(), p.Y()), (q.X(), q.Y())]
             if straight:
-                p, q = c.Value(t0), c.Value(t1)
                 part = p.X() * q.Y() - p.Y() * q.X()
             else:
+                m = c.Value(0.5 * (t0 + t1))
+                pts.append((m.X(), m.Y()))
                 part = 0.0
                 for x, w in zip(nodes, weights):
                     pnt, vec = gp_Pnt2d(), gp_Vec2d()
@@ -129,6 +146,19 @@ def face_uv_areas(faces: list) -> np.ndarray:
             total += -part if edge.Orientation() == TopAbs_REVERSED else part
             exp.Next()
         out[i] = 0.5 * (-total if face.Orientation() == TopAbs_REVERSED else total)
+        offsets[i + 1] = len(pts)
+    return out, np.array(pts, dtype=float).reshape(-1, 2), offsets
+
+
+def surface_values(faces: list, uv: np.ndarray) -> np.ndarray:
+    """(f, k, 3) float: each face's surface (with the face's location) at its k
+    points ``uv`` (f, k, 2)."""
+    out = np.empty((*uv.shape[:2], 3))
+    for i, (face, row) in enumerate(zip(faces, uv.tolist())):
+        s = BRep_Tool.Surface_s(face)
+        for j, (u, v) in enumerate(row):
+            q = s.Value(u, v)
+            out[i, j] = q.X(), q.Y(), q.Z()
     return out
 
 
@@ -177,6 +207,15 @@ def facts(
     )
 
 
+#: Points at most that the point search looks for again, more finely, where the
+#: projection found them off every face (:meth:`FaceLocator.distances`): a grid of
+#: _GRID x _GRID per candidate face, Gauss-Newton from its _STARTS nearest points.
+REFINED_POINTS = 200
+_GRID = 16
+_STARTS = 3
+_DESCENT_STEPS = 30
+
+
 class FaceLocator:
     """Distances from points to the faces of a shape: projection onto each
     candidate face's surface (candidates by bounding box), kept if the foot lies
@@ -206,17 +245,24 @@ class FaceLocator:
         pad: float,
         hint_face: np.ndarray | None = None,
         hint_uv: np.ndarray | None = None,
+        hints: list[tuple[np.ndarray, np.ndarray]] | None = None,
     ) -> np.ndarray:
         """(n, 3) float -> (n,) float distance to the nearest face (inf if none near).
 
-        With hints (the face index and (u, v) each point should have), a point is
-        first tried there: the surface evaluated at (u, v) within ``pad`` and (u, v)
-        inside the face settle it; any other point gets the full search.
+        With hints (the face index (n,) int, -1 for none, and (u, v) (n, 2) each
+        point should have: ``hint_face`` and ``hint_uv``, then each pair of
+        ``hints`` in turn), a point is first tried there: the surface evaluated at
+        (u, v) within ``pad`` and (u, v) inside the face settle it; any other point
+        gets the full search.
         """
         out = np.full(len(points), np.inf)
         todo = np.arange(len(points))
+        rounds = list(hints or [])
         if hint_face is not None and hint_uv is not None:
-            todo = self._try_hints(points, pad, hint_face, hint_uv, out)
+            rounds.insert(0, (hint_face, hint_uv))
+        for face, uv in rounds:
+            if len(todo):
+                todo = todo[self._try_hints(points[todo], pad, face[todo], uv[todo], out, todo)]
         if not len(todo):
             return out
         lo, hi = self.boxes[:, 0] - pad, self.boxes[:, 1] + pad
@@ -239,10 +285,48 @@ class FaceLocator:
                 state = BRepClass_FaceClassifier(self.faces[c], gp_Pnt2d(u, v), pad).State()
                 if state in (TopAbs_IN, TopAbs_ON):
                     out[k] = d
+        # a surface that folds over can hide the foot from the projection's own
+        # sampling: the points still off get a finer search, a bounded number of them
+        off = todo[~(out[todo] <= pad)][:REFINED_POINTS]
+        for k in off.tolist():
+            p = points[k]
+            for c in np.nonzero(np.all((lo <= p) & (p <= hi), axis=1))[0].tolist():
+                d, u, v = self._descend(c, p)
+                if d < out[k] and BRepClass_FaceClassifier(self.faces[c], gp_Pnt2d(u, v), pad).State() in (
+                    TopAbs_IN,
+                    TopAbs_ON,
+                ):
+                    out[k] = d
         return out
 
-    def _try_hints(self, points, pad, hint_face, hint_uv, out) -> np.ndarray:
-        """Fill ``out`` where the hinted face and (u, v) hold; return the others."""
+    def _descend(self, c: int, p: np.ndarray) -> tuple[float, float, float]:
+        """(distance, u, v): the nearest point to ``p`` of face ``c``'s surface found
+        by Gauss-Newton in (u, v) from the nearest points of a grid over the face's
+        (u, v) bounds, kept in them."""
+        u0, u1, v0, v1 = BRepTools.UVBounds_s(self.faces[c])
+        s = self.surfaces[c]
+        us, vs = np.linspace(u0, u1, _GRID), np.linspace(v0, v1, _GRID)
+        grid = np.array([[s.Value(u, v).Coord() for v in vs.tolist()] for u in us.tolist()]).reshape(-1, 3)
+        best = (np.inf, u0, v0)
+        for g in np.argsort(np.linalg.norm(grid - p, axis=1))[:_STARTS].tolist():
+            u, v = float(us[g // _GRID]), float(vs[g % _GRID])
+            for _ in range(_DESCENT_STEPS):
+                q, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
+                s.D1(u, v, q, du, dv)
+                r = np.array(q.Coord()) - p
+                jac = np.array([du.Coord(), dv.Coord()]).T
+                step = np.linalg.lstsq(jac, -r, rcond=None)[0]
+                u, v = min(max(u + step[0], u0), u1), min(max(v + step[1], v0), v1)
+                if abs(step[0]) + abs(step[1]) < 1e-15 * (1.0 + abs(u) + abs(v)):
+                    break
+            d = float(np.linalg.norm(np.array(s.Value(u, v).Coord()) - p))
+            if d < best[0]:
+                best = (d, u, v)
+        return best
+
+    def _try_hints(self, points, pad, hint_face, hint_uv, out, where) -> np.ndarray:
+        """Fill ``out[where[k]]`` where point k's hinted face and (u, v) hold; return
+        the positions k of the others."""
         rest = []
         nfaces = len(self.faces)
         for k, (f, (u, v), p) in enumerate(zip(hint_face.tolist(), hint_uv.tolist(), points.tolist())):
@@ -253,7 +337,7 @@ class FaceLocator:
             d = float(np.linalg.norm(np.array([q.X(), q.Y(), q.Z()]) - p))
             state = BRepClass_FaceClassifier(self.faces[f], gp_Pnt2d(u, v), pad).State() if d <= pad else None
             if state in (TopAbs_IN, TopAbs_ON):
-                out[k] = d
+                out[where[k]] = d
             else:
                 rest.append(k)
         return np.array(rest, dtype=np.int64)

@@ -4,7 +4,9 @@ Every ``Interface_Static`` setting is asserted to have taken effect: they
 silently return False before ``STEPControl_Controller.Init_s()`` and refuse bad
 values. The product name is set on the model's ``StepBasic_Product`` entities
 (``write.step.product.name`` would get a counter appended), and the header gets a
-fixed timestamp so that the same input gives a byte-identical file.
+fixed timestamp so that the same input gives a byte-identical file. The header's
+FILE_DESCRIPTION list carries what the file was made from (:mod:`ffd2step.provenance`),
+each string asserted to have taken, like the settings.
 
 Reals: Open CASCADE's STEP writer keeps 12 decimals (``%.12f``) from 0.1 to 1000
 and 13 significant digits (``%.12E``) elsewhere, so a file moves every number by
@@ -35,7 +37,7 @@ from pathlib import Path
 
 from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
 from OCP.IFSelect import IFSelect_RetDone
-from OCP.Interface import Interface_CheckIterator, Interface_Static
+from OCP.Interface import Interface_CheckIterator, Interface_HArray1OfHAsciiString, Interface_Static
 from OCP.Message import Message, Message_Gravity, Message_PrinterOStream
 from OCP.Standard import Standard_Failure
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Controller, STEPControl_Reader, STEPControl_Writer
@@ -172,10 +174,13 @@ def write_step(
     unit: Unit | str = Unit.MM,
     file_name: str | None = None,
     progress: StepProgress | None = None,
+    descriptions: list[str] | None = None,
 ) -> None:
     """Write ``shape`` to ``path`` (the caller handles temporary names and renames);
     ``file_name`` is the name recorded in the header (default: ``path``'s);
-    ``progress`` hears after the transfer and after the file is written."""
+    ``descriptions`` the header's FILE_DESCRIPTION strings (default: Open CASCADE's
+    one, "Open CASCADE Model"); ``progress`` hears after the transfer and after the
+    file is written."""
     schema, unit = Schema(schema), Unit(unit)
     set_static("write.step.schema", schema.occ_name)
     set_static("write.step.unit", unit.occ_name)
@@ -212,10 +217,23 @@ def write_step(
     header.SetTimeStamp(TCollection_HAsciiString(TIMESTAMP))
     header.SetOriginatingSystem(TCollection_HAsciiString(f"ffd2step {__version__}"))
     header.SetAuthorValue(1, TCollection_HAsciiString(""))
+    if descriptions:
+        set_descriptions(header, descriptions)
     with occ_messages():  # its messages go nowhere near the terminal
         _write_model(writer, path)
     if progress is not None:
         progress(1.0)
+
+
+def set_descriptions(header: APIHeaderSection_MakeHeader, strings: list[str]) -> None:
+    """Make ``strings`` the header's FILE_DESCRIPTION list, and check that each took."""
+    values = Interface_HArray1OfHAsciiString(1, len(strings))
+    for i, s in enumerate(strings, 1):
+        values.SetValue(i, TCollection_HAsciiString(s))
+    header.SetDescription(values)
+    got = [header.DescriptionValue(i).ToCString() for i in range(1, header.NbDescription() + 1)]
+    if got != list(strings):
+        raise OccError(f"Open CASCADE refused the STEP header's description {strings!r} (it holds {got!r})")
 
 
 def _write_model(writer: STEPControl_Writer, path: str | os.PathLike) -> None:

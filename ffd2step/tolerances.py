@@ -104,6 +104,16 @@ PLANE_MATCH_FACTOR = 4.0
 #: rounding grows with that): Newton's iteration reaches 1e-15 where it converges.
 INVERSE_RESIDUAL_REL = 1e-12
 
+#: A face's three points (``verify.three_points``) lie on one line, and give it no
+#: plane, where their triangle's height is below this times its base (in (u, v)):
+#: rounding, not a face; the thinnest faces (100 confusions wide, a few units long)
+#: are 1e-5 of their length.
+FACE_POINTS_COLLINEAR = 1e-12
+#: A sampled point's (u, v) on a face, from the face's pre-image plane, counts as in
+#: the box of the face's boundary points within this (relative to their magnitude):
+#: a hint only, which the point search then evaluates and classifies.
+HINT_UV_SLACK = 1e-9
+
 #: The point check's search, for points not on the face the core put them on: at
 #: most this many surface projections per sampled point, so that no shape (however
 #: degenerate) makes the check run without end; points left over count as off.

@@ -142,7 +142,6 @@ def three_points(points: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, n
     nf = len(offsets) - 1
     face = pg.polygon_of_corner(offsets)
     count = np.diff(offsets)
-    uv = np.zeros((nf, 3, 2))
     has = count > 0
     a = np.zeros((nf, 2))
     a[has] = points[offsets[:-1][has]]
@@ -163,7 +162,7 @@ def three_points(points: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, n
     centre = tri.mean(axis=1, keepdims=True)
     uv = centre + 0.5 * (tri - centre)
     cross = np.abs(ab[:, 0] * (c - a)[:, 1] - ab[:, 1] * (c - a)[:, 0])
-    spread = has & (cross > 1e-12 * np.sum(ab * ab, axis=1))
+    spread = has & (cross > tol.FACE_POINTS_COLLINEAR * np.sum(ab * ab, axis=1))
     return uv, spread
 
 
@@ -249,7 +248,7 @@ def plane_hints(
     with np.errstate(divide="ignore", invalid="ignore"):
         uv = np.stack([(bb * ra - ab * rb) / det, (aa * rb - ab * ra) / det], axis=1)
     box = fp.uv_box[face]
-    slack = 1e-9 * np.maximum(np.abs(box).max(axis=(1, 2)), 1.0)
+    slack = tol.HINT_UV_SLACK * np.maximum(np.abs(box).max(axis=(1, 2)), 1.0)
     inside = np.all((uv >= box[:, 0] - slack[:, None]) & (uv <= box[:, 1] + slack[:, None]), axis=1)
     point, face, uv = point[inside], face[inside], uv[inside]
     rank = pg.rank_in_runs(np.bincount(point, minlength=len(x)))

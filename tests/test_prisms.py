@@ -119,7 +119,8 @@ def write_and_read(tmp_path_factory, conversion):
     rep = conversion.write_step(path, samples=500)
     assert rep.passed, rep.failures
     assert rep.solids == 1 and rep.free_edges == 0
-    assert rep.input_regions_unchecked == 0 and rep.input_regions_checked == conversion.mesh.input.area.size
+    # every plane is checked: one per input polygon, but for coplanar sides (a comb's teeth)
+    assert rep.input_planes_unchecked == 0 and 3 <= rep.input_planes_checked <= conversion.mesh.input.area.size
     assert rep.input_area_rel_error <= 1e-9
     return rep, read_step(path)
 

@@ -325,12 +325,12 @@ def test_preimage_planes_give_the_plane_back(seed):
         pre = origin[:, None] + uv[..., :1] * du[:, None] + uv[..., 1:] * dv[:, None]
         inside = np.all((lat.frame.to_local(pre) >= box[0]) & (lat.frame.to_local(pre) <= box[1]), axis=2).all(axis=1)
         got = preimage_planes(lat, uv, lat.deform(pre.reshape(-1, 3)).reshape(-1, 3, 3))
-        assert got.converged[inside].all()
+        assert inside.sum() > n // 3 and got.converged[inside].all()
         scale = float(np.linalg.norm(lat.frame.to_world(box[1]) - lat.frame.to_world(box[0])))
         assert np.abs(got.points[inside] - pre[inside]).max() <= 1e-12 * scale
-        assert np.abs(got.origin[inside] - origin[inside]).max() <= 1e-11 * scale
-        assert np.abs(got.du[inside] - du[inside]).max() <= 1e-11 * scale
-        assert np.abs(got.dv[inside] - dv[inside]).max() <= 1e-11 * scale
+        assert np.abs(got.origin[inside] - origin[inside]).max() <= 1e-12 * scale
+        assert np.abs(got.du[inside] - du[inside]).max() <= 1e-12 * scale
+        assert np.abs(got.dv[inside] - dv[inside]).max() <= 1e-12 * scale
 
 
 def test_outside_the_box_the_inverse_is_the_identity():

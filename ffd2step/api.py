@@ -340,18 +340,16 @@ def verify_file(
     step = Path(step)
     made_from = read_provenance(step) if step.is_file() else None
     if made_from is not None and pm.raw is not None:
-        raw = pm.raw
-        wrong = made_from.mismatches(mesh_digest(raw.vertices, raw.indices, raw.offsets), lattice_digest(lattice))
-        if wrong:
-            lines = [
-                f"the {what} does not match the one {step.name} was made from (its digest {mine}, the file's "
-                f"{theirs}): give the {what} it was converted with"
-                for what, mine, theirs in (
-                    ("mesh", mesh_digest(raw.vertices, raw.indices, raw.offsets), made_from.mesh),
-                    ("lattice", lattice_digest(lattice), made_from.lattice),
-                )
-                if what in wrong
-            ]
+        given = {
+            "mesh": mesh_digest(pm.raw.vertices, pm.raw.indices, pm.raw.offsets),
+            "lattice": lattice_digest(lattice),
+        }
+        lines = [
+            f"the {what} does not match the one {step.name} was made from (its digest {given[what]}, the file's "
+            f"{getattr(made_from, what)}): give the {what} it was converted with"
+            for what in made_from.mismatches(given["mesh"], given["lattice"])
+        ]
+        if lines:
             raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
     method = Method(made_from.method) if made_from is not None and made_from.method in set(Method) else Method.EXACT
     progress("exact deformation", 1 / 4)

@@ -91,7 +91,7 @@ examples:
   ffd2step verify part.step --mesh part.stl --lattice lattice.json
   ffd2step verify part.step --mesh part.stl --lattice lattice.json --report check.json
   ffd2step verify part.step --mesh part.stl --lattice ffd.prm               # converted with a PyGeM file
-  ffd2step verify part.step --mesh part.stl --lattice lattice.json --tolerance 1e-9   # any --patches, --method
+  ffd2step verify part.step --mesh part.stl --lattice lattice.json --tolerance 1e-9   # a tighter point bound
   ffd2step verify part.step --mesh part-mm.stl --lattice lattice.json --unit mm   # the mesh is in mm
 """
 

@@ -74,6 +74,19 @@ class InputPolygons:
     planar: np.ndarray
 
 
+@dataclass(frozen=True, kw_only=True)
+class RawPolygons:
+    """The mesh's arrays as read, before any cleaning: what verification measures the
+    file against and what the file's header digests (``docs/design.md``, "Verification").
+
+    vertices : (n, 3) float; indices, offsets : ragged polygons, in their own winding
+    """
+
+    vertices: np.ndarray
+    indices: np.ndarray
+    offsets: np.ndarray
+
+
 @dataclass
 class PolygonMesh:
     """Vertices and convex planar polygons, in shells and solids.
@@ -89,6 +102,7 @@ class PolygonMesh:
         its own, said in the notes)
     source : (p,) int, the input polygon each polygon is (or is a triangle of)
     input : the input polygons' own measures, indexed like ``source``
+    raw : the arrays as read (:class:`RawPolygons`)
     """
 
     vertices: np.ndarray
@@ -102,6 +116,7 @@ class PolygonMesh:
     report: MeshReport
     source: np.ndarray
     input: InputPolygons
+    raw: RawPolygons | None = None
 
     @property
     def solid_count(self) -> int:
@@ -287,6 +302,7 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
         raise InputError(f"{where}: vertex {v} has a NaN or infinite coordinate")
 
     measured = _measure_input(vertices, indices, offsets)
+    raw = RawPolygons(vertices=vertices.copy(), indices=indices.astype(np.int64), offsets=offsets.astype(np.int64))
     source = np.arange(len(offsets) - 1)
 
     # Merge duplicate vertices (exact copies: STL repeats each vertex per triangle).
@@ -355,6 +371,7 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
         report=report,
         source=source,
         input=measured,
+        raw=raw,
     )
 
 

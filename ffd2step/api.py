@@ -172,9 +172,9 @@ class Conversion:
         directly (:func:`measure.area_volume`)."""
         return measure.area_volume(self.mesh, self.lattice)
 
-    def provenance(self) -> Provenance | None:
-        """What the file is made from, for its header (:mod:`.provenance`); None for a
-        mesh that does not hold its arrays as read."""
+    def provenance(self, unit: str = Unit.MM) -> Provenance | None:
+        """What the file is made from, for its header (:mod:`.provenance`), written in
+        ``unit``; None for a mesh that does not hold its arrays as read."""
         raw = self.mesh.raw
         if raw is None:
             return None
@@ -187,6 +187,7 @@ class Conversion:
             frames="none" if self.core.frames is None else str(self.core.frames),
             mesh=mesh_digest(raw.vertices, raw.indices, raw.offsets),
             lattice=lattice_digest(self.user_lattice or self.lattice),
+            unit=Unit(unit).value,
         )
 
     def to_build123d(self):
@@ -222,7 +223,7 @@ class Conversion:
         from .occ_impl import read_step, write_step
 
         path = Path(path)
-        made_from = self.provenance()
+        made_from = self.provenance(unit)
         with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
@@ -330,6 +331,8 @@ def verify_file(
     that header (older-style) is checked as exact. ``frames`` and ``patches`` are no
     longer used (the checks need neither) and warn where given.
 
+    mesh : a :class:`PolygonMesh`, or what :func:`load` takes (then read in ``unit``,
+    or else the unit the file records it was written in, or else millimetres);
     unit : the file's length unit, by default the one it declares; tolerance : the
     point check's bound, relative to the diagonal. Returns (the report, the unit the file was read in)."""
     from .occ_impl.step import read_step_as
@@ -342,9 +345,12 @@ def verify_file(
             stacklevel=2,
         )
     progress("reading mesh", 0.0)  # four stages, a quarter each
-    pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh)
     step = Path(step)
     made_from = read_provenance(step) if step.is_file() else None
+    # a mesh read here is read in the unit the file was written in (a glTF file's
+    # metres are converted to it, as convert did)
+    recorded = None if made_from is None else made_from.unit
+    pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh, unit=unit or recorded or Unit.MM)
     if made_from is not None and pm.raw is not None:
         given = {
             "mesh": mesh_digest(pm.raw.vertices, pm.raw.indices, pm.raw.offsets),

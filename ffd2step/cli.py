@@ -17,7 +17,6 @@ Open CASCADE is imported only by the commands that need it (``convert``,
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys
@@ -766,8 +765,8 @@ def _write_preview(args, mesh, lattice) -> None:
 def cmd_verify(args) -> int:
     from .api import verify_file
     from .atomic import atomic_write_text
+    from .batch import strict_json
     from .lattice_file import read_lattice
-    from .mesh import load
 
     _check_samples(args)
     if not args.tolerance > 0:
@@ -786,12 +785,11 @@ def cmd_verify(args) -> int:
     progress = Progress(not args.quiet)
     mismatch = None
     try:
-        progress("reading mesh", 0.0)
-        mesh = load(args.mesh)  # the mesh first, as convert reads it
-        rep, unit = verify_file(
+        lattice = read_lattice(args.lattice)
+        rep, unit = verify_file(  # reads the mesh in the unit the file was written in
             args.step,
-            mesh,
-            read_lattice(args.lattice),
+            args.mesh,
+            lattice,
             unit=args.unit,
             samples=args.samples,
             tolerance=args.tolerance,
@@ -804,14 +802,14 @@ def cmd_verify(args) -> int:
         progress.done()
     if mismatch is not None:
         if args.report:
-            text = json.dumps({"passed": False, "failures": mismatch.failures}, indent=1, allow_nan=False)
+            text = strict_json({"passed": False, "failures": mismatch.failures}, indent=1)
             atomic_write_text(args.report, text + "\n")
         for line in mismatch.failures:
             print(line, file=sys.stderr)
         return 1
     if args.report:
         data = {**rep.as_dict(), "unit": unit.value}
-        atomic_write_text(args.report, json.dumps(data, indent=1, allow_nan=False) + "\n")
+        atomic_write_text(args.report, strict_json(data, indent=1) + "\n")
     for note in rep.notes:
         _say(args, f"{args.step}: note: {note}")
     if rep.passed:

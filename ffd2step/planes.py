@@ -99,7 +99,11 @@ class InputPlanes:
     cluster : (s,) int, the cluster of each input polygon (-1: no area, non-planar,
         or a copy of an earlier one with the same corners)
     area, perimeter : (c,) float, the Newell areas and perimeters of each cluster's
-        planar polygons; polygons : (c,) int their number
+        planar polygons (a set of corners once, whichever its winding); polygons :
+        (c,) int their number
+    reversed_area : (c,) float, the part of ``area`` of corner sets written in both
+        windings: there the faces may cover it 0, 1 or 2 times (a fin of no thickness,
+        a sheet written twice, two bodies touching)
     unplanar : (c,) bool, a non-planar polygon's plane is in the cluster (not checked)
     complete : False where a non-planar polygon had too many corners for its planes
         to be entered (faces in no plane are then not failures)
@@ -107,6 +111,7 @@ class InputPlanes:
 
     cluster: np.ndarray
     area: np.ndarray
+    reversed_area: np.ndarray
     perimeter: np.ndarray
     polygons: np.ndarray
     unplanar: np.ndarray
@@ -206,6 +211,22 @@ def _pack(idx: np.ndarray) -> np.ndarray:
     return (u[:, 0] << (2 * _BITS)) | (u[:, 1] << _BITS) | u[:, 2]
 
 
+def _winding(vid: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(s,) bool: which of its two windings each polygon's corners run in, from its
+    smallest vertex id: True where the corner after it has the smaller id than the one
+    before it. A polygon and its reverse get opposite values."""
+    count = len(offsets) - 1
+    if not count:
+        return np.zeros(0, dtype=bool)
+    poly = pg.polygon_of_corner(offsets)
+    nxt = pg.next_corner(offsets)
+    prev = np.empty_like(nxt)
+    prev[nxt] = np.arange(len(nxt))
+    order = np.lexsort((vid, poly))
+    least = order[offsets[:-1]]  # the corner of the smallest id of each polygon
+    return vid[nxt[least]] < vid[prev[least]]
+
+
 def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, planar: np.ndarray) -> InputPlanes:
     """Cluster the input polygons as read by plane (see the module docstring).
 
@@ -235,9 +256,16 @@ def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     key = np.full((count, width), -1, dtype=np.int64)
     key[poly, np.arange(len(indices)) - np.repeat(offsets[:-1], size)] = vid
     key.sort(axis=1)
-    _, first = np.unique(key, axis=0, return_index=True)
+    _, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    group = group.ravel()
     original = np.zeros(count, dtype=bool)
     original[first] = True
+    # a corner set written in both windings: two bodies touching there (two faces), a
+    # fin of no thickness (none) or a sheet written twice (one side): 0 to 2 copies
+    wind = _winding(vid, offsets)
+    windings = np.zeros((len(first), 2), dtype=bool)
+    windings[group, wind.astype(np.int64)] = True
+    reversed_copy = original & windings.all(axis=1)[group]
     has_plane = original & (area > tol.AREA_REL * diag * diag)
 
     flat = np.nonzero(has_plane & planar)[0]
@@ -302,6 +330,9 @@ def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     return InputPlanes(
         cluster=cluster,
         area=np.bincount(cluster[counted], weights=area[counted], minlength=nclu),
+        reversed_area=np.bincount(
+            cluster[counted], weights=np.where(reversed_copy[counted], area[counted], 0.0), minlength=nclu
+        ),
         perimeter=np.bincount(cluster[counted], weights=perimeter[counted], minlength=nclu),
         polygons=np.bincount(cluster[counted], minlength=nclu),
         unplanar=unplanar,

@@ -2,8 +2,8 @@
 
 Every file ``convert`` writes carries, in the header's FILE_DESCRIPTION list, one
 ``ffd2step key=value`` string per setting: the ffd2step version, the method (and the
-levels of the uniform baseline), the patch mode, the frames, and a digest of the
-mesh and of the lattice it was made from. ``verify`` reads them back
+levels of the uniform baseline), the patch mode, the frames, a digest of the
+mesh and of the lattice it was made from, and the length unit. ``verify`` reads them back
 (:func:`read_provenance`), so that it needs no options and can say which input does
 not match; a file without them (written before they existed) is "older-style"
 and is checked all the same.
@@ -81,7 +81,10 @@ class Provenance:
     levels : the uniform baseline's subdivisions (None otherwise); patches :
     "region", "box" ("none" for a baseline); frames : "skew", "paper" ("none" for a
     baseline); mesh, lattice : ``sha256:<hex>`` digests (:func:`mesh_digest`,
-    :func:`lattice_digest`). Keys a later release adds are kept in ``extra``.
+    :func:`lattice_digest`); unit : the length unit the mesh was read in and the file
+    written in (a glTF file's metres are converted to it, so the mesh's digest
+    depends on it; None in files written before it was recorded). Keys a later
+    release adds are kept in ``extra``.
     """
 
     version: str
@@ -91,6 +94,7 @@ class Provenance:
     mesh: str
     lattice: str
     levels: int | None = None
+    unit: str | None = None
     extra: tuple[tuple[str, str], ...] = ()
 
     def descriptions(self) -> list[str]:
@@ -99,12 +103,15 @@ class Provenance:
         if self.levels is not None:
             items.append(("levels", str(self.levels)))
         items += [("patches", self.patches), ("frames", self.frames), ("mesh", self.mesh), ("lattice", self.lattice)]
+        if self.unit is not None:
+            items.append(("unit", self.unit))
         items += list(self.extra)
         return [f"{PREFIX}{k}={v}" for k, v in items]
 
     def as_dict(self) -> dict:
         out = {"version": self.version, "method": self.method, "levels": self.levels, "patches": self.patches}
-        out.update({"frames": self.frames, "mesh": self.mesh, "lattice": self.lattice, **dict(self.extra)})
+        out.update({"frames": self.frames, "mesh": self.mesh, "lattice": self.lattice, "unit": self.unit})
+        out.update(dict(self.extra))
         return out
 
     def mismatches(self, mesh_sha: str, lattice_sha: str) -> list[str]:
@@ -130,11 +137,12 @@ def from_descriptions(strings: list[str]) -> Provenance | None:
             items.setdefault(key.strip(), value.strip())
     if not all(k in items for k in _REQUIRED):
         return None
-    known = {*_REQUIRED, "levels"}
+    known = {*_REQUIRED, "levels", "unit"}
     levels = items.get("levels")
     return Provenance(
         **{k: items[k] for k in _REQUIRED},
         levels=int(levels) if levels is not None and levels.isdigit() else None,
+        unit=items.get("unit"),
         extra=tuple((k, v) for k, v in items.items() if k not in known),
     )
 

@@ -321,16 +321,19 @@ def input_area_check(mesh: PolygonMesh, fp: FacePlanes, uv_area: np.ndarray) -> 
         + tol.INPUT_AREA_REL * expected
         + planes.polygons * tol.AREA_REL * diag * diag
     )
-    diff = np.abs(got - expected)
+    # a corner set written in both windings may be covered 0, 1 or 2 times
+    low, high = expected - planes.reversed_area, expected + planes.reversed_area
+    diff = np.maximum(np.maximum(low - got, got - high), 0.0)
     rel = diff / np.maximum(expected, tol.AREA_REL * diag * diag)
     checked = ~planes.unplanar
     bad = np.nonzero((diff > allowed) & checked)[0]
     if len(bad):
         worst = bad[np.argmax(rel[bad])]
         member = np.nonzero(planes.cluster == worst)[0]
+        both = f" ({planes.reversed_area[worst]:.9g} of it in both windings)" if planes.reversed_area[worst] else ""
         failures.append(
             f"{len(bad)} plane(s) of the input are not covered once: the faces in the worst enclose "
-            f"{got[worst]:.9g} in it, its input polygons ({_names(member)}) have area {expected[worst]:.9g}"
+            f"{got[worst]:.9g} in it, its input polygons ({_names(member)}) have area {expected[worst]:.9g}{both}"
         )
     return InputAreaCheck(
         worst_rel=float(rel[checked].max()) if checked.any() else 0.0,
@@ -349,8 +352,10 @@ def input_volume(mesh: PolygonMesh, lattice: Lattice) -> tuple[float | None, str
     It is the volume the input encloses only where every undirected edge (between
     identical vertices merged) is used equally often in each direction (closed and
     consistently wound, touching bodies and voids included) and the total is
-    positive; a non-planar polygon of more than three corners has no volume of its
-    own (its triangulation decides it).
+    positive, and where no closed component faces inward where it bounds material (the
+    mesh's report counts those it turned outward: a body inward inside a void, say,
+    whose own winding subtracts what the solid adds); a non-planar polygon of more
+    than three corners has no volume of its own (its triangulation decides it).
     """
     raw = mesh.raw
     size = pg.sizes(raw.offsets)
@@ -376,6 +381,11 @@ def input_volume(mesh: PolygonMesh, lattice: Lattice) -> tuple[float | None, str
     volume = triangles_volume(local[tri], lattice)
     if not volume > 0:
         return None, f"the input's polygons enclose a volume of {volume:.6g}, not a positive one (they face inward)"
+    if mesh.report.flipped_components:
+        return None, (
+            f"{mesh.report.flipped_components} closed components of the input face inward where they bound "
+            "material and were turned outward, so the input's own winding does not give the solids' volume"
+        )
     return volume, None
 
 

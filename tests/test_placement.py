@@ -8,6 +8,12 @@ there. Every measure is held to a small multiple of the larger of its value at t
 origin and that floor; and the part at T against its own exact translate to the
 origin (the same numbers, bit for bit, shifted by a float offset: no rounding),
 whose results may differ only by the rounding of the final coordinates.
+
+The input area invariant has a floor of its own: the check recovers each face's
+plane from three points of the file's surface, each rounded to ``spacing(T)``, so a
+face's area carries about ``spacing(T)`` times its perimeter, and a plane's
+relative error about ``spacing(T) * perimeter / area`` of its polygons (measured:
+0.2 to 1.9 times that, at the origin as at 1e6).
 """
 
 from __future__ import annotations
@@ -71,6 +77,7 @@ class Placed:
     volume: float
     exact_volume: float
     floor: float
+    area_floor: float
     poles: list
 
 
@@ -86,8 +93,21 @@ def convert(mesh, lattice: Lattice, path: Path) -> Placed:
         volume=report.volume,
         exact_volume=c.exact_area_volume()[1],
         floor=float(np.spacing(np.abs(mesh.vertices).max())) / mesh.diagonal,
+        area_floor=float(np.spacing(np.abs(mesh.vertices).max())) * perimeter_over_area(mesh),
         poles=[np.array(p) for p in c.core.surfaces.poles],
     )
+
+
+def perimeter_over_area(mesh) -> float:
+    """The largest perimeter / area of the input polygons as read (about their mean)."""
+    raw = mesh.raw
+    v = raw.vertices - raw.vertices.mean(axis=0)
+    p, q = v[raw.indices], v[np.roll(raw.indices, -1)]
+    q[raw.offsets[1:] - 1] = v[raw.indices[raw.offsets[:-1]]]
+    poly = np.repeat(np.arange(len(raw.offsets) - 1), np.diff(raw.offsets))
+    twice = np.stack([np.bincount(poly, weights=c) for c in np.cross(p, q).T], axis=1)
+    perimeter = np.bincount(poly, weights=np.linalg.norm(q - p, axis=1))
+    return float((perimeter / (0.5 * np.linalg.norm(twice, axis=1))).max())
 
 
 CASES = [("icosphere", "twist"), ("bracket", "twist"), ("icosphere", "random"), ("bracket", "rotated")]
@@ -105,7 +125,7 @@ def test_a_part_far_from_the_origin_converts_like_at_the_origin(name, kind, tmp_
         got, floor = at[t], at[t].floor
         assert (got.faces, got.bidegrees) == (home.faces, home.bidegrees), t
         assert got.deviation <= FACTOR * max(home.deviation, floor), (t, got.deviation / floor)
-        assert got.input_area <= FACTOR * max(home.input_area, floor), (t, got.input_area / floor)
+        assert got.input_area <= FACTOR * max(home.input_area, got.area_floor), (t, got.input_area / got.area_floor)
         for what in ("volume", "exact_volume"):
             error = abs(getattr(got, what) - getattr(home, what)) / abs(getattr(home, what))
             assert error <= FACTOR * floor, (t, what, error / floor)

@@ -68,6 +68,7 @@ def test_header_round_trip(tmp_path, patches, method, levels):
         frames="skew" if method == "exact" else "none",
         mesh=mesh_digest(raw.vertices, raw.indices, raw.offsets),
         lattice=lattice_digest(lat),
+        unit="mm",
     )
     # the text reader and Open CASCADE's agree on the strings
     assert header_descriptions(out.read_text()) == occ_descriptions(out) == got.descriptions()
@@ -109,6 +110,27 @@ def test_verify_needs_no_options(tmp_path, patches):
     assert rep.max_deviation <= 1e-10 * rep.bbox_diagonal
     args = ["verify", str(out), "--mesh", str(BRACKET), "--lattice", str(tmp_path / "lat.json"), "--quiet"]
     assert cli.main(args) == 0
+
+
+@pytest.mark.parametrize("unit", ["m", "in"])
+def test_a_gltf_file_verifies_in_the_unit_it_was_converted_in(tmp_path, unit):
+    """Before: verify read the mesh in millimetres whatever the file's unit, so a glTF
+    part (metres, converted to the unit asked for) converted with --unit m did not
+    match its own digest."""
+    glb = tmp_path / "part.glb"
+    trimesh.creation.box(extents=(0.02, 0.03, 0.04)).export(glb)
+    lat = tmp_path / "lat.json"
+    assert cli.main(["lattice", str(glb), "-o", str(lat), "--unit", unit, "--twist", "z:20", "--quiet"]) == 0
+    out = tmp_path / "part.step"
+    assert cli.main(["convert", str(glb), "-o", str(out), "--unit", unit, "--lattice", str(lat), "--quiet"]) == 0
+    assert read_provenance(out).unit == unit
+    report = tmp_path / "r.json"
+    check = ["verify", str(out), "--mesh", str(glb), "--lattice", str(lat), "--quiet"]
+    assert cli.main([*check, "--report", str(report)]) == 0
+    data = json.loads(report.read_text())
+    assert data["passed"] and data["unit"] == unit and data["provenance"]["unit"] == unit
+    # read in another unit the mesh is another mesh: said, not checked
+    assert cli.main([*check, "--unit", "mm"]) == 1
 
 
 def test_old_options_are_accepted_with_a_note(tmp_path, capsys):

@@ -122,9 +122,9 @@ def test_verify_passes_and_fails(tmp_path):
     assert r.returncode == 1 and r.stderr.startswith("the lattice does not match the one cube.step was made from")
     # a file that does not say what it was made from is checked by its geometry alone
     text = out.read_text()
-    start, end = text.index("FILE_DESCRIPTION("), text.index("'2;1');", text.index("FILE_DESCRIPTION("))
+    start, end = text.index("FILE_DESCRIPTION("), text.index("FILE_NAME(")
     old = tmp_path / "old.step"
-    old.write_text(text[:start] + "FILE_DESCRIPTION(('Open CASCADE Model')," + text[end:])
+    old.write_text(text[:start] + "FILE_DESCRIPTION(('Open CASCADE Model'),'2;1');\n" + text[end:])
     assert run("verify", old, "--mesh", CUBE, "--lattice", lat).returncode == 0
     r = run("verify", old, "--mesh", CUBE, "--lattice", other)
     assert r.returncode == 1 and "off the faces" in r.stderr

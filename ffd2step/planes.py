@@ -17,12 +17,13 @@ those join are not checked either.
 
 A face is assigned to the cluster of a cell near its plane whose largest polygon's
 plane passes within :func:`plane_distance` of the face's three pre-image points
-(:meth:`InputPlanes.locate`).
+(:meth:`InputPlanes.locate`); clusters a face lies within that distance of are
+joined (:meth:`InputPlanes.joined`): the face cannot tell them apart.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import combinations, product
 
 import numpy as np
@@ -128,8 +129,10 @@ class InputPlanes:
     def count(self) -> int:
         return len(self.area)
 
-    def locate(self, normal: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """(f,) int: the cluster each face lies in, -1 for none.
+    def locate(self, normal: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(where (f,) int: the cluster each face lies in, -1 for none; also (m, 2) int:
+        pairs (its cluster, another cluster whose plane passes within
+        :func:`plane_distance` of its points too), for :meth:`joined`).
 
         normal : (f, 3) float unit normals of the faces' pre-image planes;
         points : (f, k, 3) float, points of each face's pre-image (world).
@@ -154,6 +157,7 @@ class InputPlanes:
         ok = dist <= near
         out = np.full(len(normal), -1, dtype=np.int64)
         _assign(out, face[ok], cell[ok], dist[ok], self.cell_cluster)
+        near_face, near_cell = [face[ok]], [cell[ok]]
         lost = np.nonzero(out < 0)[0]
         per = max(1, _BRUTE_CHUNK // max(self.cells.count, 1))
         for lo in range(0, len(lost), per):
@@ -163,7 +167,40 @@ class InputPlanes:
             f, c = f[ok], c[ok]
             angle = np.linalg.norm(np.cross(normal[f], self.cell_normal[c]), axis=1)
             _assign(out, f, c, angle, self.cell_cluster)
-        return out
+            near_face.append(f)
+            near_cell.append(c)
+        f, c = np.concatenate(near_face), np.concatenate(near_cell)
+        also = np.stack([out[f], self.cell_cluster[c]], axis=1)
+        return out, also[also[:, 0] != also[:, 1]]
+
+    def joined(self, pairs: np.ndarray) -> tuple[InputPlanes, np.ndarray]:
+        """The clusters joined where ``pairs`` (m, 2) int says a face lies within
+        :func:`plane_distance` of both: planes no face can tell apart (polygons of
+        one face of the part whose float32 corners tilt their normals by more than
+        the cells, say) are one plane to the area invariant. Returns (the joined
+        planes, (c,) int the joined cluster of each cluster)."""
+        label = pg.connected_components(self.count, pairs)
+        _, label = np.unique(label, return_inverse=True)
+        label = label.ravel()
+        n = int(label.max()) + 1 if len(label) else 0
+
+        def total(values):
+            return np.bincount(label, weights=values, minlength=n)
+
+        unplanar = np.zeros(n, dtype=bool)
+        unplanar[label[self.unplanar]] = True
+        cluster = np.where(self.cluster >= 0, label[np.maximum(self.cluster, 0)], -1)
+        merged = replace(
+            self,
+            cluster=cluster,
+            area=total(self.area),
+            reversed_area=total(self.reversed_area),
+            perimeter=total(self.perimeter),
+            polygons=total(self.polygons).astype(np.int64),
+            unplanar=unplanar,
+            cell_cluster=label[self.cell_cluster],
+        )
+        return merged, label
 
     def _distance(self, points: np.ndarray, cell: np.ndarray) -> np.ndarray:
         """(m,) float: the largest distance of each row of points (m, k, 3) from its cell's plane."""

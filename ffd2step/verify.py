@@ -206,7 +206,10 @@ def face_planes(
     pre = preimage_planes(lattice, uv, images)
     found = pre.converged & spread
     where = np.full(len(uv), -1, dtype=np.int64)
-    where[found] = planes.locate(pre.normal[found], pre.points[found])
+    where[found], also = planes.locate(pre.normal[found], pre.points[found])
+    if len(also):
+        planes, label = planes.joined(also)
+        where[where >= 0] = label[where[where >= 0]]
     face = pg.polygon_of_corner(offsets)
     uv_box = np.zeros((len(uv), 2, 2))
     uv_box[:, 0], uv_box[:, 1] = np.inf, -np.inf

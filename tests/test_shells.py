@@ -9,7 +9,7 @@ from conftest import ROOT, freecad_read, missing, run
 import ffd2step
 from ffd2step import polygons as pg
 from ffd2step import tolerances as tol
-from ffd2step.batch import topology_notes
+from ffd2step.batch import make_lattice, topology_notes
 from ffd2step.lattice import identity_lattice
 
 PARTS = ROOT.parent / "shared" / "parts" / "voron-0"
@@ -441,3 +441,13 @@ def test_open_mesh_keeps_its_note():
     touching = ffd2step.load(*soup(cube[~top], fin))
     assert touching.report.split_at_t_junctions == 0 and touching.polygon_count == 11
     assert touching.closed.tolist() == [False, False]
+
+
+def test_a_real_part_under_twist_and_bend_verifies(tmp_path):
+    """The faceplate's polygons of one face have float32 corners whose normals differ by
+    a few 1e-6: before, faces of that face went to the wrong one of its planes and the
+    twisted and bent part failed the area invariant (4 planes "not covered once")."""
+    mesh = ffd2step.load(voron_part("Display_Display_Faceplate_x1.stl"))
+    lattice = make_lattice(mesh, deformations=[("twist", "z:30"), ("bend", "x:20")])
+    rep = ffd2step.convert(mesh, lattice).write_step(tmp_path / "faceplate.step", samples=2000)
+    assert rep.passed and rep.solids == 1 and rep.input_area_rel_error < 1e-9

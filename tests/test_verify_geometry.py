@@ -21,6 +21,7 @@ from ffd2step.frame import rotation_frame
 from ffd2step.lattice import Lattice, identity_lattice
 from ffd2step.lattice_file import read_lattice, write_lattice
 from ffd2step.occ_impl import read_step, write_step
+from ffd2step.planes import input_planes, plane_distance
 from ffd2step.preimage import invert, preimage_planes
 from ffd2step.provenance import Provenance, header_descriptions, lattice_digest, mesh_digest, read_provenance
 from ffd2step.verify import check_shape
@@ -383,3 +384,50 @@ def test_reports_are_strict_json(tmp_path, capsys):
     assert data["passed"] is False and data["max_deviation"] is None
     assert any("found no face within" in f for f in data["failures"]), data["failures"]
     assert "found no face within" in capsys.readouterr().err
+
+
+# --- input planes no face can tell apart ------------------------------------------------
+
+
+def test_planes_a_face_cannot_tell_apart_are_joined():
+    """A polygon of one face of a part whose float32 corners tilt its normal by a few
+    cells is a cluster of its own; a face of the file within the match distance of
+    both planes joins them (before: it went to whichever was nearer by rounding, and
+    the faceplate below failed the area invariant with 11.3 where 2.5 was)."""
+    # the tilted normal two cells of PLANE_CLUSTER_REL from the plane's (not neighbours,
+    # two clusters), the face's normal one cell from each
+    tilt = 1.5e-6
+    v = np.array(
+        [
+            [0, 0, 0],
+            [10, 0, 0],
+            [10, 10, 0],
+            [0, 10, 0],
+            [11, 0, 0],
+            [10, 1, tilt],
+            [0, 0, 1e-3],
+            [1, 0, 1e-3],
+            [0, 1, 1e-3],
+        ],
+        dtype=float,
+    )
+    idx = np.array([0, 1, 2, 0, 2, 3, 1, 4, 5, 6, 7, 8])
+    off = np.array([0, 3, 6, 9, 12])
+    planes = input_planes(v, idx, off, np.ones(4, dtype=bool))
+    diag = planes.diagonal
+    assert len(np.unique(planes.cluster)) == 3 and plane_distance(diag) > 5 * tilt
+    # two faces on z = 0 (the tilted plane is within the match distance of both)
+    points = np.array(
+        [[[8.0, 1.0, 0.0], [9.0, 1.0, 0.0], [8.5, 2.0, 0.0]], [[1.0, 8.0, 0.0], [2.0, 8.0, 0.0], [1.5, 9.0, 0.0]]]
+    )
+    normal = np.array([[0.0, -5e-7, 1.0], [0.0, -5e-7, 1.0]])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    where, also = planes.locate(normal, points)
+    assert where[0] == where[1] == planes.cluster[0]
+    assert {tuple(p) for p in also.tolist()} == {(planes.cluster[0], planes.cluster[2])}
+    joined, label = planes.joined(also)
+    assert joined.count == 2 and label[planes.cluster[0]] == label[planes.cluster[2]]
+    assert joined.area[label[planes.cluster[0]]] == pytest.approx(100.5, rel=1e-12)
+    assert joined.polygons.sum() == 4 and joined.area.sum() == pytest.approx(planes.area.sum(), rel=1e-15)
+    # the plane 1e-3 above, farther than the match distance, stays apart
+    assert label[planes.cluster[3]] != label[planes.cluster[0]]

@@ -2,11 +2,12 @@
 
 __version__ = "0.1.0"
 
-from .api import CheckReport, Conversion, check_shape, convert, default_lattice, verify_file
+from .app.api import CheckReport, Conversion, check_shape, convert, default_lattice, verify_file
+from .app.preview import write_preview
 from .errors import Ffd2stepError, GeometryError, InputError, LatticeError, OccError, VerificationError
-from .lattice import Lattice, identity_lattice
-from .mesh import PolygonMesh, load
-from .preview import write_preview
+from .geometry.lattice import Lattice, identity_lattice
+from .mesh.clean import load
+from .mesh.polygon_mesh import PolygonMesh
 
 __all__ = [
     "CheckReport",

@@ -2,6 +2,6 @@
 
 import sys
 
-from .supervisor import main
+from .cli.supervisor import main
 
 sys.exit(main())

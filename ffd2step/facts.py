@@ -1,4 +1,4 @@
-"""What a shape is, as plain data: filled in by :mod:`ffd2step.occ_impl.checks`, extended
+"""What a shape is, as plain data: filled in by :mod:`ffd2step.occ_impl.inspection`, extended
 by the read-back check report, printed by ``ffd2step info``."""
 
 from __future__ import annotations

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 import ffd2step
-from ffd2step.frame import rotated_box
-from ffd2step.lattice import Lattice, identity_lattice
+from ffd2step.geometry.box_frame import rotated_box
+from ffd2step.geometry.lattice import Lattice, identity_lattice
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "meshes"
 

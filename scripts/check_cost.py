@@ -24,7 +24,7 @@ MESHES = ROOT.parent / "shared" / "meshes"
 ONE_RUN = """
 import json, sys, time
 import ffd2step
-from ffd2step.deform import apply_all, parse
+from ffd2step.app.edits import apply_all, parse
 mesh = ffd2step.load(sys.argv[1])
 lat = apply_all(ffd2step.default_lattice(mesh, (2, 2, 2), (6, 6, 6)), [parse("twist", "z:30"), parse("noise", "0.01:1")])
 c = ffd2step.convert(mesh, lat)

@@ -27,11 +27,12 @@ import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noqa: E402
 
-from ffd2step import core, load  # noqa: E402
-from ffd2step import polygons as pg  # noqa: E402
-from ffd2step.baselines import subdivide  # noqa: E402
-from ffd2step.deform import bend, twist  # noqa: E402
-from ffd2step.lattice import Lattice, identity_lattice  # noqa: E402
+from ffd2step import load  # noqa: E402
+from ffd2step.app.edits import bend, twist  # noqa: E402
+from ffd2step.core import pipeline  # noqa: E402
+from ffd2step.core.baselines import subdivide  # noqa: E402
+from ffd2step.geometry import polygons as pg  # noqa: E402
+from ffd2step.geometry.lattice import Lattice, identity_lattice  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
@@ -112,7 +113,7 @@ def cube_figure() -> Path:
     ax.add_collection3d(faces(moved[mesh.triangles()], "#9db4d6", edgecolor="#203050", lw=0.8))
     style(ax, box, "vertex-only FFD: 12 flat triangles")
     ax = fig.add_subplot(1, 2, 2, projection="3d")
-    r = core.deform(mesh, lat)
+    r = pipeline.run(mesh, lat)
     tris, group = exact_image(r, 4)
     ax.add_collection3d(faces(tris, colours(group), edgecolor="none"))
     style(ax, box, f"ffd2step: exact image, {r.face_count} trimmed B-spline faces")
@@ -128,8 +129,8 @@ def panels_figure() -> Path:
     lat0 = identity_lattice(mesh.bounds, (2, 2, 2), (5, 5, 5))
     cp = bend(twist(lat0.control_points, lat0.box, 2, 40.0), lat0.box, 0, 30.0)
     lat = Lattice(lat0.degree, lat0.knots, cp)
-    box_mode = core.deform(mesh, lat, patches="box")
-    region = core.deform(mesh, lat, patches="region")
+    box_mode = pipeline.run(mesh, lat, patches="box")
+    region = pipeline.run(mesh, lat, patches="region")
     images = lat.evaluate(mesh.vertices)
     lines = lattice_lines(lat)
     bounds = np.array(

@@ -17,8 +17,8 @@ TREE = Path(sys.argv[1]).resolve() if len(sys.argv) > 1 else Path(__file__).reso
 sys.path.insert(0, str(TREE))
 
 import ffd2step  # noqa: E402
-from ffd2step.deform import noise  # noqa: E402
-from ffd2step.lattice import Lattice, identity_lattice  # noqa: E402
+from ffd2step.app.edits import noise  # noqa: E402
+from ffd2step.geometry.lattice import Lattice, identity_lattice  # noqa: E402
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "meshes"
 

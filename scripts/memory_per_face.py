@@ -70,7 +70,7 @@ def pieces(case: str) -> float:
     sys.path.insert(0, str(ROOT))
     import ffd2step
     from ffd2step import sizes
-    from ffd2step.deform import apply_all, parse
+    from ffd2step.app.edits import apply_all, parse
 
     name, method, *levels = case.split(":")
     mesh = ffd2step.load(mesh_path(name))

@@ -27,8 +27,8 @@ from hulls import hull_near_planes  # noqa: E402
 
 import ffd2step  # noqa: E402
 from ffd2step import tolerances as tol  # noqa: E402
-from ffd2step.box import local_snap  # noqa: E402
-from ffd2step.cutting import gradient_jumps, plane_bands  # noqa: E402
+from ffd2step.core.local import local_snap  # noqa: E402
+from ffd2step.geometry.knot_planes import gradient_jumps, plane_bands  # noqa: E402
 
 
 def in_window(mesh, lattice) -> bool:

@@ -17,8 +17,8 @@ import pytest
 import trimesh
 
 from ffd2step import load
-from ffd2step.deform import noise, twist
-from ffd2step.lattice import Lattice, identity_lattice
+from ffd2step.app.edits import noise, twist
+from ffd2step.geometry.lattice import Lattice, identity_lattice
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "samples"

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ffd2step.deform import noise
-from ffd2step.lattice import Lattice, identity_lattice
+from ffd2step.app.edits import noise
+from ffd2step.geometry.lattice import Lattice, identity_lattice
 
 BOX = np.array([[0.0, 0.0, 0.0], [1.0, 1.3, 0.7]])
 DIAG = float(np.linalg.norm(BOX[1] - BOX[0]))

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ffd2step import polygons as pg
 from ffd2step import tolerances as tol
+from ffd2step.geometry import polygons as pg
 
 
 def assert_cut_invariants(cm, lattice, closed: bool, diag: float, mesh=None) -> None:

@@ -117,7 +117,8 @@ def test_inner_control_point_folds_only_the_inside_not_a_failure(tmp_path):
 def test_failure_at_any_stage_leaves_nothing(tmp_path, monkeypatch, stage):
     """A failure in any stage of ``write_step`` after the temporary file is on disk
     (the STEP writer raising half-way, the reader, the checks) leaves no file."""
-    from ffd2step import api, occ_impl
+    from ffd2step import occ_impl
+    from ffd2step.app import api
 
     reached = []
     original = occ_impl.write_step

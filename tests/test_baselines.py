@@ -6,9 +6,9 @@ import pytest
 from conftest import random_lattice, shared_mesh, unit_cube
 
 import ffd2step
-from ffd2step import sampling
-from ffd2step.baselines import subdivide, vertex_deform
-from ffd2step.lattice import identity_lattice
+from ffd2step.checks import sampling
+from ffd2step.core.baselines import subdivide, vertex_deform
+from ffd2step.geometry.lattice import identity_lattice
 
 
 @pytest.mark.parametrize("method, levels, faces", [("vertex", 0, 12), ("uniform", 1, 48), ("uniform", 2, 192)])

@@ -17,9 +17,8 @@ from pathlib import Path
 import pytest
 from conftest import SAMPLES, processes_in_group
 
-from ffd2step import cli
-from ffd2step.api import STAGE_WEIGHTS, STAGES, fraction_at
-from ffd2step.batch import (
+from ffd2step.app.api import STAGE_WEIGHTS, STAGES, fraction_at
+from ffd2step.app.batch import (
     BatchInterrupted,
     ConvertOptions,
     MeshOutcome,
@@ -30,6 +29,7 @@ from ffd2step.batch import (
     mesh_files,
     plan,
 )
+from ffd2step.cli import commands
 from ffd2step.errors import InputError
 
 BASE = [sys.executable, "-m", "ffd2step"]
@@ -146,7 +146,7 @@ def test_batch_helpers(tmp_path, meshes):
 
 
 def test_batch_exit_code_is_the_worst(monkeypatch, tmp_path, meshes):
-    import ffd2step.batch as batch
+    from ffd2step.app import batch
 
     def fake(jobs, options, *, workers=None, on_done=None):
         outs = [MeshOutcome(mesh=str(m), output=None, code=c, error="e") for (m, _, _), c in zip(jobs, (1, 2))]
@@ -155,7 +155,7 @@ def test_batch_exit_code_is_the_worst(monkeypatch, tmp_path, meshes):
         return outs
 
     monkeypatch.setattr(batch, "convert_many", fake)
-    assert cli.main(["convert", str(meshes), "-o", str(tmp_path), "--quiet"]) == 2
+    assert commands.main(["convert", str(meshes), "-o", str(tmp_path), "--quiet"]) == 2
 
 
 def test_an_interrupt_counts_the_outcomes_not_yet_heard_of(tmp_path):

@@ -7,7 +7,7 @@ import pytest
 from conftest import random_lattice, shared_mesh, subdivided_volume, unit_cube
 
 import ffd2step
-from ffd2step.lattice import identity_lattice
+from ffd2step.geometry.lattice import identity_lattice
 from ffd2step.occ_impl import facts, product_names, read_step
 
 
@@ -148,7 +148,7 @@ def test_units(tmp_path, unit, scale):
 
 
 def test_failed_check_keeps_invalid_file(tmp_path, monkeypatch):
-    from ffd2step import api
+    from ffd2step.app import api
 
     original = api.check_shape
     monkeypatch.setattr(api, "check_shape", lambda *a, **k: original(*a, **{**k, "tolerance": -1.0}))
@@ -161,7 +161,7 @@ def test_failed_check_keeps_invalid_file(tmp_path, monkeypatch):
 
 
 def test_existing_output_replaced_only_when_verified(tmp_path, monkeypatch):
-    from ffd2step import api
+    from ffd2step.app import api
 
     target = tmp_path / "cube.step"
     target.write_text("old")
@@ -213,7 +213,7 @@ def test_parts_touching_at_an_edge_or_vertex(tmp_path, offset, touching):
 def test_region_touching_itself_at_a_vertex(tmp_path):
     """A planar region that touches itself at one vertex (a pinch in its boundary):
     the loops still close and the face is valid and exact."""
-    from ffd2step.lattice import Lattice
+    from ffd2step.geometry.lattice import Lattice
 
     cells = [(i, j) for i in range(3) for j in range(3) if (i, j) not in [(1, 1), (2, 2)]]
     ids: dict = {}
@@ -230,7 +230,7 @@ def test_region_touching_itself_at_a_vertex(tmp_path):
 
 
 def test_progress_reports_each_stage_in_order(tmp_path):
-    from ffd2step.api import STAGES
+    from ffd2step.app.api import STAGES
 
     calls = []
     c = ffd2step.convert(ffd2step.load(unit_cube()), progress=lambda s, f: calls.append((s, f)))
@@ -245,7 +245,7 @@ def test_progress_reports_each_stage_in_order(tmp_path):
 
 def test_progress_within_building_the_brep(samples_dir):
     """Faces built are reported as they go, between the stage's start and end."""
-    from ffd2step.api import fraction_at
+    from ffd2step.app.api import fraction_at
 
     seen = []
     ffd2step.convert(samples_dir / "sphere.stl", progress=lambda stage, f: seen.append((stage, f)))

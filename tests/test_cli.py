@@ -79,7 +79,7 @@ def test_deformations_apply_in_order(tmp_path):
 
 
 def test_lattice_file_round_trip(tmp_path):
-    from ffd2step.lattice_file import read_lattice, write_lattice
+    from ffd2step.io.lattice_json import read_lattice, write_lattice
 
     lat = tmp_path / "lat.json"
     r = run(
@@ -152,8 +152,8 @@ def test_schema_unit_name(tmp_path):
 
 
 def lattice_json(**change):
-    from ffd2step.lattice import identity_lattice
-    from ffd2step.lattice_file import to_dict
+    from ffd2step.geometry.lattice import identity_lattice
+    from ffd2step.io.lattice_json import to_dict
 
     d = to_dict(identity_lattice(np.array([[0, 0, 0], [1, 1, 1.0]]), (2, 2, 2), (4, 4, 4)))
     d.update(change)

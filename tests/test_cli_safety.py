@@ -145,14 +145,14 @@ def test_lattice_and_verify_check_their_outputs_first(tmp_path):
 #: Run the command line with every write of a report's temporary failing (a full disk).
 FULL_DISK = """\
 import errno, pathlib, sys
-from ffd2step import cli
+from ffd2step.cli import commands
 real = pathlib.Path.write_text
 def write_text(self, *a, **k):
     if self.name.startswith(".r.json."):
         raise OSError(errno.ENOSPC, "No space left on device", str(self))
     return real(self, *a, **k)
 pathlib.Path.write_text = write_text
-sys.exit(cli.main(sys.argv[1:]))
+sys.exit(commands.main(sys.argv[1:]))
 """
 
 
@@ -234,7 +234,7 @@ def test_seams_and_degenerate_edges_are_not_free(tmp_path, name):
     from OCP.TopoDS import TopoDS
 
     from ffd2step.occ_impl import write_step
-    from ffd2step.occ_impl.checks import subshapes
+    from ffd2step.occ_impl.inspection import subshapes
 
     shape = _occ_solids()[name]
     path = tmp_path / "part.step"
@@ -316,7 +316,7 @@ SUBCOMMANDS = ["convert", "lattice", "verify", "info"]
 
 
 def test_every_option_has_help_and_every_command_its_examples():
-    from ffd2step.cli import build_parser
+    from ffd2step.cli.commands import build_parser
 
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
@@ -347,8 +347,8 @@ def test_every_option_has_help_and_every_command_its_examples():
 
 
 def test_lattice_from_a_file_round_trips_and_deforms_that_lattice(tmp_path):
-    from ffd2step.deform import apply_all, parse
-    from ffd2step.lattice_file import read_lattice
+    from ffd2step.app.edits import apply_all, parse
+    from ffd2step.io.lattice_json import read_lattice
 
     a = tmp_path / "a.json"
     assert (
@@ -497,10 +497,10 @@ def test_require_solid(tmp_path):
 
 NO_OCP = """\
 import sys
-from ffd2step import cli
+from ffd2step.cli import commands
 for argv in {argvs!r}:
     try:
-        code = cli.main(argv)
+        code = commands.main(argv)
     except SystemExit as exc:  # --help
         code = exc.code
     assert code == 0, (argv, code)
@@ -593,7 +593,7 @@ def _signalled_at_stage(tmp_path: Path, stage: str, signum: int, after: float = 
 
 
 def _own_leftovers(directory: str, pid: int) -> list[str]:
-    from ffd2step.atomic import TEMPORARY_NAME
+    from ffd2step.io.atomic import TEMPORARY_NAME
 
     return [n for n in os.listdir(directory) if (m := TEMPORARY_NAME.match(n)) and int(m["pid"]) == pid]
 
@@ -631,7 +631,7 @@ def test_sigkill_leaves_nothing_under_the_target_and_the_next_run_cleans_up(tmp_
 
     from conftest import shared_mesh
 
-    from ffd2step.atomic import TEMPORARY_NAME
+    from ffd2step.io.atomic import TEMPORARY_NAME
 
     proc = subprocess.Popen(
         [*BASE, "convert", str(shared_mesh("fandisk")), "-o", str(tmp_path / "fd.step"), *LARGE],
@@ -681,7 +681,7 @@ def test_a_command_killed_from_outside_is_said_and_its_temporaries_removed(tmp_p
 
 
 def test_only_leftovers_of_dead_owners_on_this_machine_are_removed(tmp_path):
-    from ffd2step.atomic import host_tag
+    from ffd2step.io.atomic import host_tag
 
     dead = subprocess.Popen(["true"])
     dead.wait()  # reaped: its pid names no process now
@@ -777,7 +777,7 @@ def _strict(text: str):
 
 
 def test_strict_json_has_no_infinities():
-    from ffd2step.batch import strict_json
+    from ffd2step.app.batch import strict_json
 
     data = {"max_deviation": float("inf"), "rel": [np.float64("nan"), 1.5], "n": np.int64(3), "s": "x"}
     with pytest.raises(ValueError):

@@ -9,7 +9,7 @@ import pytest
 from conftest import FREECAD_SCALE, freecad, freecad_read, random_lattice, shared_mesh, unit_cube
 
 import ffd2step
-from ffd2step.lattice_file import write_lattice
+from ffd2step.io.lattice_json import write_lattice
 
 
 @pytest.mark.freecad

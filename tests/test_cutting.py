@@ -5,10 +5,11 @@ import pytest
 from conftest import random_lattice, shared_mesh, unit_cube
 from invariants import assert_cut_invariants
 
-from ffd2step import core, load
-from ffd2step import polygons as pg
-from ffd2step.cutting import cut
-from ffd2step.lattice import identity_lattice
+from ffd2step import load
+from ffd2step.core import pipeline
+from ffd2step.core.cutting import cut
+from ffd2step.geometry import polygons as pg
+from ffd2step.geometry.lattice import identity_lattice
 
 
 def run_cut(mesh, lattice):
@@ -20,7 +21,7 @@ def run_cut(mesh, lattice):
 def test_paper_table2_fig7_cube(cube_mesh):
     """Table 2, Fig. 7 row: 12 triangles, degree 2x2x2, 4x4x4 lattice: 36 sub-polygons, 24 patches."""
     lat = random_lattice(cube_mesh, amplitude=0.05, seed=1)
-    r = core.deform(cube_mesh, lat, patches="box")
+    r = pipeline.run(cube_mesh, lat, patches="box")
     assert r.cut.count == 36
     assert r.faces.groups.count == 24
     assert r.face_count == 24
@@ -97,8 +98,8 @@ def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     jump of the gradient: the band there is KINK_ERROR / jump (floored), elsewhere the
     full band; a kink of known size (a degree-1 x axis bent at x = 0.5) gives it."""
     from ffd2step import tolerances as tol
-    from ffd2step.cutting import plane_bands
-    from ffd2step.lattice import Lattice
+    from ffd2step.geometry.knot_planes import plane_bands
+    from ffd2step.geometry.lattice import Lattice
 
     box = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
     snap = 1e-6
@@ -147,7 +148,7 @@ def test_slivers():
 def test_shared_meshes_through_the_core(name):
     mesh = load(shared_mesh(name))
     lat = random_lattice(mesh, counts=(6, 6, 6), amplitude=0.02, seed=2)
-    r = core.deform(mesh, lat)
+    r = pipeline.run(mesh, lat)
     assert_cut_invariants(r.cut, lat, closed=bool(mesh.closed.all()), diag=mesh.diagonal, mesh=mesh)
     st = r.statistics()
     assert st["sub_polygons"] >= mesh.polygon_count
@@ -161,7 +162,7 @@ def test_groups_drop_interior_edges_and_keep_holes(samples_dir):
     one face with one outer loop and one hole (a clockwise loop in (σ, τ))."""
     mesh = load(samples_dir / "bracket.obj")
     lat = identity_lattice(mesh.bounds, (2, 2, 2), (3, 3, 3))
-    r = core.deform(mesh, lat)
+    r = pipeline.run(mesh, lat)
     holes = ~r.faces.loops.outer
     assert holes.sum() == 2  # top and bottom of the base
     # every group is one face here, and every loop has no interior (shared) edge
@@ -173,7 +174,7 @@ def test_groups_drop_interior_edges_and_keep_holes(samples_dir):
 def test_cube_faces_in_single_box_are_single_faces():
     mesh = load(unit_cube())
     lat = identity_lattice(mesh.bounds, (2, 2, 2), (3, 3, 3))
-    r = core.deform(mesh, lat)
+    r = pipeline.run(mesh, lat)
     assert r.cut.count == 12 and r.faces.groups.count == 6 and r.face_count == 6
 
 
@@ -181,7 +182,7 @@ def test_a_cut_mesh_that_is_not_conforming_is_an_internal_error(monkeypatch, cub
     """The cut's guarantee is checked as it runs: a directed edge in two pieces (as the
     crossing through two corners on a plane once made) is a bug, exit 3, not a file
     that verification refuses later."""
-    from ffd2step import cutting
+    from ffd2step.core import cutting
     from ffd2step.errors import InternalError
 
     real = cutting._cut_axis
@@ -204,9 +205,9 @@ def test_the_weld_joins_edges_by_their_world_length(scale):
     the frame's scale (local lengths times ``axes``); cut points go to the centroid,
     an input vertex stays."""
     from ffd2step import tolerances as tol
-    from ffd2step.cutting import weld_short_edges
-    from ffd2step.frame import Frame
-    from ffd2step.lattice import Lattice
+    from ffd2step.core.cutting import weld_short_edges
+    from ffd2step.geometry.box_frame import Frame
+    from ffd2step.geometry.lattice import Lattice
 
     floor = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 0.5, 0], [1, 0.5 + 0.9 * floor, 0], [0, 1, 0]]) / scale
@@ -233,8 +234,8 @@ def test_the_apex_kink_counts_each_cut_point_s_own_plane(jump, joined):
     by the whole cluster, but each point's move to A puts it 2e-7 x jump off its
     true image: half of that (the vertex goes between its faces) is under a
     confusion for a jump of 0.5, so they join into A; over it for 2, so they stay."""
-    from ffd2step.cutting import _apex_of_clusters
-    from ffd2step.lattice import Lattice
+    from ffd2step.core.cutting import _apex_of_clusters
+    from ffd2step.geometry.lattice import Lattice
     from ffd2step.tolerances import OCC_CONFUSION, WELD_FLOOR_FACTOR
 
     lat = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (1, 1, 2), (3, 3, 4))
@@ -269,8 +270,9 @@ def test_cut_points_around_a_vertex_join_into_it():
     polygon narrower than that move turned over, an internal error), since the
     apex's kink error, 2e-7 x 0.5 / 2, is under a confusion. The cone's
     tip beyond the plane is gone; the pieces on the other side take the apex."""
-    from ffd2step.cutting import cut, plane_bands
-    from ffd2step.lattice import Lattice
+    from ffd2step.core.cutting import cut
+    from ffd2step.geometry.knot_planes import plane_bands
+    from ffd2step.geometry.lattice import Lattice
 
     lat = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (1, 2, 2), (3, 4, 4))
     cp = np.array(lat.control_points)

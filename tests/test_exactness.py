@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 from conftest import SAMPLES, random_lattice, shared_mesh, unit_cube
 
-from ffd2step import core, load, sampling
+from ffd2step import load
+from ffd2step.checks import sampling
+from ffd2step.core import pipeline
 
 TOL = 1e-10
 
@@ -36,7 +38,7 @@ def test_patches_and_edges_are_exact(name, degree, counts, frames, patches):
     mesh = mesh_for(name)
     for seed in (0, 1):
         lat = random_lattice(mesh, degree, counts, amplitude=0.04, seed=seed, twist_deg=20 * seed)
-        r = core.deform(mesh, lat, frames, patches)
+        r = pipeline.run(mesh, lat, frames, patches)
         diag = mesh.diagonal
         smp = sampling.sample_mesh(r, 3000, seed=seed, per_polygon=1)
         assert smp.uv.min() >= -1e-12 and smp.uv.max() <= 1 + 1e-12
@@ -47,7 +49,7 @@ def test_patches_and_edges_are_exact(name, degree, counts, frames, patches):
 @pytest.mark.parametrize("patches", ["region", "box"])
 def test_edge_ends_are_the_vertex_images(cube_mesh, patches):
     lat = random_lattice(cube_mesh, amplitude=0.05, seed=4)
-    r = core.deform(cube_mesh, lat, patches=patches)
+    r = pipeline.run(cube_mesh, lat, patches=patches)
     for eid in range(r.edges.count):
         a, b = r.edges.ends[eid]
         assert np.array_equal(r.edges.poles[eid][0], r.vertex_images[a])
@@ -55,9 +57,9 @@ def test_edge_ends_are_the_vertex_images(cube_mesh, patches):
 
 
 def test_identity_lattice_leaves_the_mesh_in_place(cube_mesh):
-    from ffd2step.lattice import identity_lattice
+    from ffd2step.geometry.lattice import identity_lattice
 
-    r = core.deform(cube_mesh, identity_lattice(cube_mesh.bounds, (3, 2, 4), (5, 5, 6)))
+    r = pipeline.run(cube_mesh, identity_lattice(cube_mesh.bounds, (3, 2, 4), (5, 5, 6)))
     assert np.abs(r.vertex_images - r.cut.vertices).max() < 1e-14
     smp = sampling.sample_mesh(r, 500)
     assert np.abs(smp.images - smp.points).max() < 1e-14
@@ -72,8 +74,8 @@ def test_a_point_counted_on_a_c0_plane_goes_between_the_two_sides():
     plane are the mean of the two faces' curves. Where the faces on it are all on
     one side, its vertex is theirs."""
     from ffd2step import tolerances as tol
-    from ffd2step.cutting import plane_bands
-    from ffd2step.lattice import Lattice, identity_lattice
+    from ffd2step.geometry.knot_planes import plane_bands
+    from ffd2step.geometry.lattice import Lattice, identity_lattice
 
     lat = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (1, 2, 2), (3, 4, 4))
     cp = np.array(lat.control_points)
@@ -83,7 +85,7 @@ def test_a_point_counted_on_a_c0_plane_goes_between_the_two_sides():
     assert d < plane_bands(bent, 1e-6)[0][1]
     v = np.array([[0.5 - d, 0.3, 0.2], [0.9, 0.2, 0.2], [0.9, 0.6, 0.2], [0.1, 0.5, 0.2], [0.1, 0.1, 0.2]])
     mesh = load(v, [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]])
-    r = core.deform(mesh, bent, patches="box")
+    r = pipeline.run(mesh, bent, patches="box")
     left = bent.evaluate(v[:1], bent.find_spans(np.array([[0.25, 0.3, 0.2]])))[0]
     right = bent.evaluate(v[:1], bent.find_spans(np.array([[0.75, 0.3, 0.2]])))[0]
     assert np.linalg.norm(right - left) == pytest.approx(2 * d, rel=1e-6)
@@ -95,7 +97,7 @@ def test_a_point_counted_on_a_c0_plane_goes_between_the_two_sides():
     w = v.copy()
     w[0, 0] = 0.5 + d
     w[1:3, 0] = 0.2
-    r = core.deform(load(w, [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]]), bent, patches="box")
+    r = pipeline.run(load(w, [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]]), bent, patches="box")
     i = int(np.nonzero(np.all(r.cut.vertices == w[0], axis=1))[0][0])
     faces_value = bent.evaluate(w[:1], bent.find_spans(np.array([[0.25, 0.3, 0.2]])))[0]
     np.testing.assert_allclose(r.vertex_images[i], faces_value, rtol=0, atol=1e-15)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from conftest import SAMPLES
 
-from ffd2step.deform import apply_all, parse
+from ffd2step.app.edits import apply_all, parse
 from ffd2step.errors import LatticeError
-from ffd2step.frame import (
+from ffd2step.geometry.box_frame import (
     IDENTITY,
     Frame,
     parse_box,
@@ -18,8 +18,8 @@ from ffd2step.frame import (
     rotation_frame,
     rotation_matrix,
 )
-from ffd2step.lattice import Lattice, identity_lattice
-from ffd2step.lattice_file import FORMAT, FORMAT_FRAME, from_dict, read_lattice, to_dict, write_lattice
+from ffd2step.geometry.lattice import Lattice, identity_lattice
+from ffd2step.io.lattice_json import FORMAT, FORMAT_FRAME, from_dict, read_lattice, to_dict, write_lattice
 
 BOX = np.array([[-1.5, 2.0, 0.25], [3.0, 5.5, 0.75]])
 
@@ -266,8 +266,8 @@ def test_bad_rotate_and_box_values_are_named(call, message):
 
 
 def test_cli_rotate_and_box(tmp_path):
-    from ffd2step.cli import main
-    from ffd2step.mesh import load
+    from ffd2step.cli.commands import main
+    from ffd2step.mesh.clean import load
 
     out = tmp_path / "r.json"
     cube = str(SAMPLES / "cube.stl")
@@ -303,7 +303,7 @@ def test_cli_rotate_and_box(tmp_path):
     ],
 )
 def test_cli_bad_rotate_and_box_one_line_exit_2(tmp_path, capsys, args, message):
-    from ffd2step.cli import main
+    from ffd2step.cli.commands import main
 
     lat = tmp_path / "l.json"
     write_lattice(identity_lattice(BOX), lat)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ffd2step.frames import make_frames
+from ffd2step.core.surface_frames import make_frames
 
 
 def unit(v):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ffd2step.errors import LatticeError
-from ffd2step.lattice import Lattice, fold_check, identity_lattice
+from ffd2step.geometry.lattice import Lattice, fold_check, identity_lattice
 
 BOX = np.array([[-1.5, 2.0, 0.25], [3.0, 5.5, 0.75]])
 
@@ -71,7 +71,7 @@ def test_fold_detected():
     ],
 )
 def test_validation_messages(mutate, message):
-    from ffd2step.lattice import validate
+    from ffd2step.geometry.lattice import validate
 
     lat = identity_lattice(BOX, (2, 2, 2), (4, 4, 4))
     d, t, c = mutate(lat.degree, lat.knots, lat.control_points)
@@ -88,7 +88,7 @@ def test_points_must_exceed_degree():
 def test_box_monomials_agree_with_cox_de_boor(seed):
     """The per-box monomial evaluation equals the textbook Cox-de Boor sum, on random
     non-uniform knots with repeated interior knots, inside and outside the boxes."""
-    from ffd2step.spline import basis_functions
+    from ffd2step.geometry.bspline_basis import basis_functions
 
     rng = np.random.default_rng(seed)
     degree = tuple(int(k) for k in rng.integers(1, 5, 3))

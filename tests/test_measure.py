@@ -1,4 +1,4 @@
-"""The exact measure (``measure.py``): triangles clipped to knot boxes one at a time,
+"""The exact measure (``checks/measure.py``): triangles clipped to knot boxes one at a time,
 a route that shares nothing with the pipeline's cutting, so that it can check it."""
 
 import ast
@@ -9,8 +9,9 @@ import pytest
 import trimesh
 from conftest import random_lattice
 
-from ffd2step import load, measure
-from ffd2step.lattice import Lattice, identity_lattice
+from ffd2step import load
+from ffd2step.checks import measure
+from ffd2step.geometry.lattice import Lattice, identity_lattice
 
 
 def _area_vectors(corners: np.ndarray, counts: np.ndarray) -> np.ndarray:
@@ -96,5 +97,7 @@ def test_the_measure_imports_nothing_of_the_pipeline():
     used = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.level:
-            used |= {node.module} if node.module else {a.name for a in node.names}
-    assert used == {"polygons", "box", "lattice", "mesh"}, used
+            assert node.level == 2, node.module  # from ffd2step's subpackages, none from checks/
+            module = node.module.split(".")
+            used |= {".".join(module + [a.name]) for a in node.names} if len(module) == 1 else {node.module}
+    assert used == {"geometry.polygons", "core.local", "geometry.lattice", "mesh.polygon_mesh"}, used

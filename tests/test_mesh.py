@@ -98,7 +98,7 @@ def test_self_intersections_of_the_input():
     """The cow crosses itself (71 pairs of triangles), which is why FreeCAD's
     check(True) reports BOPAlgo SelfIntersect for it even under the identity lattice;
     the other closed public meshes do not."""
-    from ffd2step.intersections import self_intersections
+    from ffd2step.geometry.intersections import self_intersections
 
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.2, 0.2, -0.5], [0.3, 0.2, 0.5], [0.2, 0.3, 0.5]], float)
     assert self_intersections(v, np.array([[0, 1, 2], [3, 4, 5]])).tolist() == [[0, 1]]
@@ -140,7 +140,7 @@ def test_edges_shorter_than_open_cascade_holds_are_joined():
 
 
 def test_join_short_edges_keeps_fixed_vertices_and_shared_coordinates():
-    from ffd2step import polygons as pg
+    from ffd2step.geometry import polygons as pg
 
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 1e-9, 0], [1, 1e-9, 1e-9], [0, 1, 0]], float)
     idx, off = pg.from_lists([[0, 1, 2, 3, 4]])

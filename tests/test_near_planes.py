@@ -47,8 +47,8 @@ def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
     (local = world / scale): the core cuts in local coordinates, so its snap distance
     and floors are world lengths divided by the frame's smallest scale. Before that,
     3 of 20 (1e-3) and 8 of 20 (1e3) of these failed verification."""
-    from ffd2step.frame import Frame
-    from ffd2step.lattice import Lattice
+    from ffd2step.geometry.box_frame import Frame
+    from ffd2step.geometry.lattice import Lattice
 
     for seed in range(10):
         hull, lat = hull_near_planes(seed, 6, 2)
@@ -206,9 +206,9 @@ def test_thin_rectangles_are_widened_about_their_centres():
     """Every side of a face's parameter rectangle is at least ``box.thin_side`` long
     in space; a thinner one grows about its centre, the others stay bit for bit; at
     the lattice's box it grows inward only."""
-    from ffd2step import core
-    from ffd2step.box import thin_side
-    from ffd2step.faces import widen_thin_rectangles
+    from ffd2step.core import pipeline
+    from ffd2step.core.faces import widen_thin_rectangles
+    from ffd2step.core.local import thin_side
 
     rect = np.array([[0.0, 1.0, 0.0, 1e-8], [0.0, 1.0, 2.0, 3.0], [5.0, 5.0 + 1e-9, -1.0, 1.0]])
     a = np.array([[1.0, 0, 0], [2.0, 0, 0], [0.0, 0.5, 0.0]])
@@ -229,7 +229,7 @@ def test_thin_rectangles_are_widened_about_their_centres():
     assert top[0, 3] == 1.0 and top[0, 2] == pytest.approx(1 - 1e-5, abs=1e-15)
 
     hull, lattice = hull_near_planes(20, 7)  # a sliver 1.7e-7 wide
-    r = core.deform(ffd2step.load(hull), lattice, patches="box")
+    r = pipeline.run(ffd2step.load(hull), lattice, patches="box")
     _, du, dv = r.faces.groups.sides()
     shortest = np.minimum(np.linalg.norm(du, axis=1), np.linalg.norm(dv, axis=1))
     assert shortest.min() >= thin_side(lattice) - 1e-15  # rounding of unit coordinates

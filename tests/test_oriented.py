@@ -12,12 +12,12 @@ import pytest
 from conftest import SAMPLES, run, shared_mesh
 
 import ffd2step
-from ffd2step import polygons as pg
-from ffd2step.frame import Frame, rotated_box
-from ffd2step.lattice import Lattice, identity_lattice
-from ffd2step.lattice_file import read_lattice
+from ffd2step.geometry import polygons as pg
+from ffd2step.geometry.box_frame import Frame, rotated_box
+from ffd2step.geometry.lattice import Lattice, identity_lattice
+from ffd2step.io.lattice_json import read_lattice
 from ffd2step.occ_impl import read_step
-from ffd2step.occ_impl.checks import FaceLocator
+from ffd2step.occ_impl.inspection import FaceLocator
 
 
 def world_samples(mesh, count: int, seed: int) -> np.ndarray:
@@ -100,12 +100,13 @@ def test_knot_planes_oblique_to_every_face_keep_their_degrees():
     """In a random rotation every face of a cube is oblique to every knot plane:
     region mode still makes one surface per face and slab, of the skew frame's
     bidegree, and the core is exact on its own samples."""
-    from ffd2step import core, sampling
+    from ffd2step.checks import sampling
+    from ffd2step.core import pipeline
 
     mesh = ffd2step.load(SAMPLES / "cube.stl")
     frame, _ = rotated_box((17, 29, 41), points=mesh.vertices)
     lattice = oriented_lattice(mesh, frame, 0.03, 4)
-    r = core.deform(mesh, lattice)
+    r = pipeline.run(mesh, lattice)
     normals = r.faces.groups.normal
     assert np.all(np.abs(normals) > 1e-3)  # no local axis parallel to a face
     smp = sampling.sample_mesh(r, 500, seed=2)
@@ -169,12 +170,12 @@ def test_regions_outside_the_box_keep_one_planar_face():
     """Region mode: a planar region wholly outside the box (where the extended lattice
     is the identity) is one face, bidegree 1x1, uncut; one the box face crosses or
     inside it is not (docs/design.md, "Lattices over part of a model")."""
-    from ffd2step import core
-    from ffd2step.box import lattice_over
+    from ffd2step.core import pipeline
+    from ffd2step.core.local import lattice_over
 
     mesh = ffd2step.load(shared_mesh("fandisk"))
     user = half_box_lattice(mesh, 1)
-    r = core.deform(mesh, lattice_over(mesh, user).lattice)
+    r = pipeline.run(mesh, lattice_over(mesh, user).lattice)
     top = user.box[1, 2]
     w = user.frame.to_local(mesh.vertices)[:, 2]
     region = r.polygon_region
@@ -199,8 +200,8 @@ def test_a_region_reaching_past_a_thin_band_into_the_moved_box_is_not_kept_plana
     the added span is thinner than the band of its outer end, wider than the narrow
     band of the C^0 face. A triangle 1e-6 above the face is the identity's (planar);
     a vertical one reaching 1e-6 below the face into the moved box is not."""
-    from ffd2step import core
-    from ffd2step.box import lattice_over
+    from ffd2step.core import pipeline
+    from ffd2step.core.local import lattice_over
 
     h = 1e-6
     v = np.array(
@@ -217,7 +218,7 @@ def test_a_region_reaching_past_a_thin_band_into_the_moved_box_is_not_kept_plana
     lat0 = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (2, 2, 2), (4, 4, 6))
     cp = lat0.control_points.copy()
     cp[:, :, :5] += np.random.default_rng(0).uniform(-1, 1, cp[:, :, :5].shape) * 0.03
-    r = core.deform(mesh, lattice_over(mesh, Lattice(lat0.degree, lat0.knots, cp)).lattice)
+    r = pipeline.run(mesh, lattice_over(mesh, Lattice(lat0.degree, lat0.knots, cp)).lattice)
     groups = r.faces.groups
     top, vertical = r.polygon_region[0], r.polygon_region[1]
     assert np.all(groups.bidegree[groups.region == top] == 1)
@@ -244,7 +245,7 @@ def test_a_mesh_a_hair_past_a_box_face_is_one_exact_solid(tmp_path, hair):
 def test_continuity_across_the_box_face_is_measured(fixed_layers):
     """C^0 with the outer layer fixed (values agree, first derivatives do not), C^1
     with two (first derivatives agree too), measured on the face from both sides."""
-    from ffd2step.box import lattice_over
+    from ffd2step.core.local import lattice_over
 
     mesh = ffd2step.load(SAMPLES / "bracket.obj")
     user = half_box_lattice(mesh, fixed_layers)
@@ -271,7 +272,7 @@ def test_a_moved_control_point_on_a_crossed_box_face_is_refused(tmp_path):
     cp = lattice.control_points.copy()
     cp[2, 2, 4] += 1.0
     lat = tmp_path / "tear.json"
-    from ffd2step.lattice_file import write_lattice
+    from ffd2step.io.lattice_json import write_lattice
 
     write_lattice(Lattice(lattice.degree, lattice.knots, cp, frame=lattice.frame), lat)
     out = tmp_path / "tear.step"
@@ -287,7 +288,7 @@ def test_the_control_net_is_written_as_a_step_wireframe(tmp_path):
     from OCP.TopAbs import TopAbs_EDGE, TopAbs_VERTEX
     from OCP.TopoDS import TopoDS
 
-    from ffd2step.occ_impl.checks import subshapes
+    from ffd2step.occ_impl.inspection import subshapes
 
     lat, net = tmp_path / "l.json", tmp_path / "net.step"
     r = run(

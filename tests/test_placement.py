@@ -27,11 +27,12 @@ import trimesh
 from conftest import SAMPLES, random_lattice
 
 import ffd2step
-from ffd2step import frame, placement
-from ffd2step.deform import apply_all, parse
-from ffd2step.lattice import Lattice, identity_lattice
-from ffd2step.mesh import read_mesh
-from ffd2step.spline import clamped_uniform_knots
+from ffd2step.app.edits import apply_all, parse
+from ffd2step.geometry import box_frame as frame
+from ffd2step.geometry import placement
+from ffd2step.geometry.bspline_basis import clamped_uniform_knots
+from ffd2step.geometry.lattice import Lattice, identity_lattice
+from ffd2step.io.meshes import read_mesh
 
 #: Translations along no axis, so that every coordinate is far from 0.
 DIRECTION = np.array([1.0, 0.6, -0.8])

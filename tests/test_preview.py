@@ -10,11 +10,11 @@ import trimesh
 from conftest import SAMPLES, files, run
 
 from ffd2step import InputError, Lattice, identity_lattice, load, write_preview
-from ffd2step import preview as pv
-from ffd2step.cli import main
-from ffd2step.deform import twist
-from ffd2step.frame import rotation_frame
-from ffd2step.lattice_file import read_lattice
+from ffd2step.app import preview as pv
+from ffd2step.app.edits import twist
+from ffd2step.cli.commands import main
+from ffd2step.geometry.box_frame import rotation_frame
+from ffd2step.io.lattice_json import read_lattice
 
 pytest.importorskip("matplotlib", reason="the preview needs matplotlib (pip install 'ffd2step[preview]')")
 import matplotlib.image  # noqa: E402

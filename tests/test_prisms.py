@@ -13,8 +13,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ffd2step
-from ffd2step.deform import noise, twist
-from ffd2step.lattice import Lattice, identity_lattice
+from ffd2step.app.edits import noise, twist
+from ffd2step.geometry.lattice import Lattice, identity_lattice
 from ffd2step.occ_impl import area_volume, read_step
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

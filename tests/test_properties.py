@@ -8,9 +8,10 @@ from hypothesis import strategies as st
 from invariants import assert_cut_invariants
 
 import ffd2step
-from ffd2step import core, sampling
-from ffd2step.deform import bend, noise, taper, twist
-from ffd2step.lattice import Lattice, identity_lattice
+from ffd2step.app.edits import bend, noise, taper, twist
+from ffd2step.checks import sampling
+from ffd2step.core import pipeline
+from ffd2step.geometry.lattice import Lattice, identity_lattice
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 
@@ -65,7 +66,7 @@ def prepared(hull, lattice):
 def test_core_invariants(case):
     hull, lattice, seed = case
     mesh = prepared(hull, lattice)
-    r = core.deform(mesh, lattice, "skew" if seed % 2 else "paper", "region" if seed // 2 % 2 else "box")
+    r = pipeline.run(mesh, lattice, "skew" if seed % 2 else "paper", "region" if seed // 2 % 2 else "box")
     diag = mesh.diagonal
     assert_cut_invariants(r.cut, lattice, closed=bool(mesh.closed.all()), diag=diag, mesh=mesh)
     smp = sampling.sample_mesh(r, 200, seed=seed, per_polygon=1)

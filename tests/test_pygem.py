@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from conftest import SAMPLES, missing
 
-from ffd2step.cli import main
+from ffd2step.cli.commands import main
 from ffd2step.errors import LatticeError
-from ffd2step.frame import Frame, rotation_frame
-from ffd2step.lattice import identity_lattice
-from ffd2step.lattice_file import read_lattice, write_lattice
-from ffd2step.pygem import PygemFfd, parse_prm, read_prm, write_prm
+from ffd2step.geometry.box_frame import Frame, rotation_frame
+from ffd2step.geometry.lattice import identity_lattice
+from ffd2step.io.lattice_json import read_lattice, write_lattice
+from ffd2step.io.pygem_prm import PygemFfd, parse_prm, read_prm, write_prm
 
 SHARED = Path(__file__).resolve().parent.parent.parent / "shared" / "pygem"
 FILES = [
@@ -328,7 +328,7 @@ def test_cli_from_prm_and_to_prm(tmp_path, capsys):
     # JSON back to .prm, deformed on the way: the twist is about the box's own z axis
     prm = tmp_path / "t.prm"
     assert main(["lattice", "--from", str(js), "-o", str(prm), "--twist", "z:20", "--quiet"]) == 0
-    from ffd2step.deform import apply_all, parse
+    from ffd2step.app.edits import apply_all, parse
 
     twisted = apply_all(want, [parse("twist", "z:20")])
     assert np.abs(read_prm(prm).control_points - twisted.control_points).max() <= 1e-12 * 150

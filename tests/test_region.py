@@ -13,9 +13,12 @@ import numpy as np
 import pytest
 from conftest import random_lattice, shared_mesh, unit_cube
 
-from ffd2step import convert, core, load, measure, sampling, spline
-from ffd2step.lattice import identity_lattice
-from ffd2step.spline import basis_functions
+from ffd2step import convert, load
+from ffd2step.checks import measure, sampling
+from ffd2step.core import pipeline
+from ffd2step.geometry import bspline_basis as spline
+from ffd2step.geometry.bspline_basis import basis_functions
+from ffd2step.geometry.lattice import identity_lattice
 
 TOL = 1e-10
 
@@ -68,7 +71,7 @@ def test_surfaces_are_smooth_to_the_lattice_order_across_interior_knots(degree, 
     rng = np.random.default_rng(3)
     cp = lat0.control_points + rng.normal(scale=0.03, size=lat0.control_points.shape)
     lat = type(lat0)(lat0.degree, lat0.knots, cp)
-    r = core.deform(mesh, lat, patches="region")
+    r = pipeline.run(mesh, lat, patches="region")
     g, fg = r.surfaces, r.faces.groups
     checked = 0
     for gid in range(g.count):
@@ -117,7 +120,7 @@ def test_edges_split_only_at_cutting_planes_and_carry_knots_at_the_others():
     of its curve."""
     mesh = load(shared_mesh("fandisk"))
     lat = random_lattice(mesh, (2, 2, 2), (6, 6, 6), amplitude=0.03, seed=5)
-    r = core.deform(mesh, lat, patches="region")
+    r = pipeline.run(mesh, lat, patches="region")
     cm, g = r.cut, r.faces.groups
     obl = g.a != 0  # the axes whose planes cut each group
     # the groups on each edge: its loop corners
@@ -162,7 +165,7 @@ def test_planes_with_a_zero_normal_component_are_slabs_of_one_axis():
     v = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.8], [0.0, 1.0, 0.8]])
     mesh = load(v, [[0, 1, 2], [0, 2, 3]])
     lat = random_lattice(mesh, (2, 2, 2), (7, 7, 7), amplitude=0.03, seed=1)
-    r = core.deform(mesh, lat, patches="region")
+    r = pipeline.run(mesh, lat, patches="region")
     assert r.surfaces.count == 5 and r.face_count == 5
     assert len(r.surfaces.u_knots.values) == 0 and len(r.surfaces.v_knots.values) == 5 * 4
     smp = sampling.sample_mesh(r, 1000, per_polygon=2)

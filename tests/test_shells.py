@@ -7,10 +7,10 @@ import trimesh
 from conftest import ROOT, freecad_read, missing, run
 
 import ffd2step
-from ffd2step import polygons as pg
 from ffd2step import tolerances as tol
-from ffd2step.batch import topology_notes
-from ffd2step.lattice import identity_lattice
+from ffd2step.app.batch import topology_notes
+from ffd2step.geometry import polygons as pg
+from ffd2step.geometry.lattice import identity_lattice
 
 PARTS = ROOT.parent / "shared" / "parts" / "voron-0"
 
@@ -228,7 +228,7 @@ def test_winding_tree_agrees_with_the_full_sum(seed):
     """The tree's expansions keep every winding number within a few hundredths of the
     sum over all triangles, on random points in the box and a hair off the surface, and
     find the same points on the surface."""
-    from ffd2step.shells import WindingTree, winding_numbers
+    from ffd2step.mesh.shells import WindingTree, winding_numbers
 
     rng = np.random.default_rng(seed)
     m = trimesh.creation.icosphere(subdivisions=4, radius=rng.uniform(1, 50))

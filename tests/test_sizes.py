@@ -10,9 +10,10 @@ from conftest import SAMPLES, random_lattice
 
 import ffd2step
 from ffd2step import sizes
-from ffd2step.core import PatchMode, deform
+from ffd2step.core.pipeline import run
+from ffd2step.core.result import PatchMode
 from ffd2step.errors import SizeError
-from ffd2step.lattice import identity_lattice
+from ffd2step.geometry.lattice import identity_lattice
 
 
 def _estimate(mesh, lattice, region: bool) -> float:
@@ -32,7 +33,7 @@ def test_the_piece_estimate_bounds_the_cut(name, mode):
         degree = tuple(int(k) for k in rng.integers(1, 4, 3))
         counts = tuple(int(k + n) for k, n in zip(degree, rng.integers(1, 7, 3)))
         lattice = random_lattice(mesh, degree, counts, amplitude=0.01, seed=int(rng.integers(1000)))
-        result = deform(mesh, lattice, "skew", mode)
+        result = run(mesh, lattice, "skew", mode)
         made = len(result.cut.offsets) - 1
         estimate = _estimate(mesh, lattice, mode is PatchMode.REGION)
         assert estimate >= made, (degree, counts, estimate, made)

@@ -14,11 +14,11 @@ import pytest
 from conftest import SAMPLES, processes_in_group, shared_mesh
 
 import ffd2step
-from ffd2step import cli
-from ffd2step import mesh as mesh_mod
-from ffd2step import polygons as pg
-from ffd2step.deform import apply_all, parse
-from ffd2step.lattice_file import write_lattice
+from ffd2step.app.edits import apply_all, parse
+from ffd2step.cli import commands
+from ffd2step.geometry import polygons as pg
+from ffd2step.io.lattice_json import write_lattice
+from ffd2step.mesh import clean as mesh_mod
 
 
 def fan(points, normal):
@@ -64,15 +64,17 @@ def test_a_wrong_triangulation_fails_convert_and_verify(tmp_path, monkeypatch, w
     assert not out.exists() and (tmp_path / "out.invalid.step").exists()
 
     # the CLI: convert exits 1; verify of the wrong file fails with the wrong code too
-    assert cli.main(["convert", str(SAMPLES / "bracket.obj"), "-o", str(out), "--lattice", str(tmp_path / "lat.json")])
+    assert commands.main(
+        ["convert", str(SAMPLES / "bracket.obj"), "-o", str(out), "--lattice", str(tmp_path / "lat.json")]
+    )
     bad = tmp_path / "bad.step"
     args = ["convert", str(SAMPLES / "bracket.obj"), "-o", str(bad), "--lattice", str(tmp_path / "lat.json")]
-    assert cli.main([*args, "--no-verify", "--quiet"]) == 0
+    assert commands.main([*args, "--no-verify", "--quiet"]) == 0
     verify = ["verify", str(bad), "--mesh", str(SAMPLES / "bracket.obj"), "--lattice", str(tmp_path / "lat.json")]
-    assert cli.main(verify) == 1
+    assert commands.main(verify) == 1
     monkeypatch.setattr(mesh_mod, "triangulate", EARCUT)
-    assert cli.main(verify) == 1  # and with the right code
-    assert cli.main(["verify", str(good), *verify[2:]]) == 0
+    assert commands.main(verify) == 1  # and with the right code
+    assert commands.main(["verify", str(good), *verify[2:]]) == 0
 
 
 def test_input_invariant_holds_and_checks_every_planar_region(tmp_path):
@@ -132,7 +134,7 @@ def test_a_fold_away_from_the_mesh_is_no_fold(tmp_path):
     cp = lat.control_points.copy()
     cp[0, 0, 0] = cp[2, 2, 2] + 0.5 * (cp[2, 2, 2] - cp[0, 0, 0])  # a corner pulled inward past its neighbours
     lat = ffd2step.Lattice(lat.degree, lat.knots, cp)
-    from ffd2step.lattice import fold_check
+    from ffd2step.geometry.lattice import fold_check
 
     assert fold_check(lat) < 0  # the box folds somewhere ...
     c = ffd2step.convert(mesh, lat)

@@ -15,15 +15,15 @@ import trimesh
 from conftest import SAMPLES, random_lattice, unit_cube
 
 import ffd2step
-from ffd2step import cli
-from ffd2step.deform import apply_all, parse
-from ffd2step.frame import rotation_frame
-from ffd2step.lattice import Lattice, identity_lattice
-from ffd2step.lattice_file import read_lattice, write_lattice
+from ffd2step.app.edits import apply_all, parse
+from ffd2step.checks.preimage import invert, preimage_planes
+from ffd2step.checks.verify import check_shape
+from ffd2step.cli import commands
+from ffd2step.geometry.box_frame import rotation_frame
+from ffd2step.geometry.lattice import Lattice, identity_lattice
+from ffd2step.io.lattice_json import read_lattice, write_lattice
+from ffd2step.io.provenance import Provenance, header_descriptions, lattice_digest, mesh_digest, read_provenance
 from ffd2step.occ_impl import read_step, write_step
-from ffd2step.preimage import invert, preimage_planes
-from ffd2step.provenance import Provenance, header_descriptions, lattice_digest, mesh_digest, read_provenance
-from ffd2step.verify import check_shape
 
 BRACKET = SAMPLES / "bracket.obj"
 CUBE = SAMPLES / "cube.stl"
@@ -109,7 +109,7 @@ def test_verify_needs_no_options(tmp_path, patches):
     assert rep.input_volume == pytest.approx(rep.volume, rel=1e-12)
     assert rep.max_deviation <= 1e-10 * rep.bbox_diagonal
     args = ["verify", str(out), "--mesh", str(BRACKET), "--lattice", str(tmp_path / "lat.json"), "--quiet"]
-    assert cli.main(args) == 0
+    assert commands.main(args) == 0
 
 
 @pytest.mark.parametrize("unit", ["m", "in"])
@@ -120,23 +120,23 @@ def test_a_gltf_file_verifies_in_the_unit_it_was_converted_in(tmp_path, unit):
     glb = tmp_path / "part.glb"
     trimesh.creation.box(extents=(0.02, 0.03, 0.04)).export(glb)
     lat = tmp_path / "lat.json"
-    assert cli.main(["lattice", str(glb), "-o", str(lat), "--unit", unit, "--twist", "z:20", "--quiet"]) == 0
+    assert commands.main(["lattice", str(glb), "-o", str(lat), "--unit", unit, "--twist", "z:20", "--quiet"]) == 0
     out = tmp_path / "part.step"
-    assert cli.main(["convert", str(glb), "-o", str(out), "--unit", unit, "--lattice", str(lat), "--quiet"]) == 0
+    assert commands.main(["convert", str(glb), "-o", str(out), "--unit", unit, "--lattice", str(lat), "--quiet"]) == 0
     assert read_provenance(out).unit == unit
     report = tmp_path / "r.json"
     check = ["verify", str(out), "--mesh", str(glb), "--lattice", str(lat), "--quiet"]
-    assert cli.main([*check, "--report", str(report)]) == 0
+    assert commands.main([*check, "--report", str(report)]) == 0
     data = json.loads(report.read_text())
     assert data["passed"] and data["unit"] == unit and data["provenance"]["unit"] == unit
     # read in another unit the mesh is another mesh: said, not checked
-    assert cli.main([*check, "--unit", "mm"]) == 1
+    assert commands.main([*check, "--unit", "mm"]) == 1
 
 
 def test_old_options_are_accepted_with_a_note(tmp_path, capsys):
     c, out, lat = bracket(tmp_path, "box")
     args = ["verify", str(out), "--mesh", str(BRACKET), "--lattice", str(tmp_path / "lat.json"), "--samples", "200"]
-    assert cli.main([*args, "--patches", "region", "--frames", "paper"]) == 0  # not what it was made with
+    assert commands.main([*args, "--patches", "region", "--frames", "paper"]) == 0  # not what it was made with
     err = capsys.readouterr().err
     assert "--patches is no longer used" in err and "--frames is no longer used" in err and ": OK (" in err
 
@@ -157,7 +157,7 @@ def test_an_older_style_file_is_checked_all_the_same(tmp_path, capsys):
     rep, _ = ffd2step.verify_file(stripped, BRACKET, lat, samples=300)
     assert rep.passed and rep.provenance is None
     cmd = ["verify", str(stripped), "--mesh", str(BRACKET), "--lattice", str(tmp_path / "lat.json"), "--samples", "200"]
-    assert cli.main(cmd) == 0 and "older-style" in capsys.readouterr().err
+    assert commands.main(cmd) == 0 and "older-style" in capsys.readouterr().err
 
 
 def test_a_wrong_mesh_and_a_wrong_lattice_are_named(tmp_path, capsys):
@@ -174,13 +174,13 @@ def test_a_wrong_mesh_and_a_wrong_lattice_are_named(tmp_path, capsys):
     assert len(err.value.failures) == 1 and err.value.failures[0].startswith("the mesh does not match the one")
     # the command line: exit 1 with that line, for each; the report is strict JSON
     base = ["verify", str(out), "--mesh", str(BRACKET)]
-    assert cli.main([*base, "--lattice", str(tmp_path / "other.json"), "--report", str(tmp_path / "v.json")]) == 1
+    assert commands.main([*base, "--lattice", str(tmp_path / "other.json"), "--report", str(tmp_path / "v.json")]) == 1
     line = capsys.readouterr().err.strip()
     assert line.startswith("the lattice does not match the one bracket-region-exact.step was made from"), line
     assert json.loads((tmp_path / "v.json").read_text())["passed"] is False
     obj = tmp_path / "cube.obj"
     trimesh.load(CUBE).export(obj)
-    assert cli.main(["verify", str(out), "--mesh", str(obj), "--lattice", str(tmp_path / "lat.json")]) == 1
+    assert commands.main(["verify", str(out), "--mesh", str(obj), "--lattice", str(tmp_path / "lat.json")]) == 1
     assert capsys.readouterr().err.startswith("the mesh does not match the one")
 
 
@@ -277,7 +277,7 @@ def test_a_void_made_a_solid_fails_the_volume_check():
 
 
 def mesh_volume(mesh, lat) -> float:
-    from ffd2step.measure import triangles_volume
+    from ffd2step.checks.measure import triangles_volume
 
     raw = mesh.raw
     tri = raw.indices.reshape(-1, 3)
@@ -364,7 +364,7 @@ def test_outside_the_box_the_inverse_is_the_identity():
 def test_reports_are_strict_json(tmp_path, capsys):
     """Points that find no face used to be written as "max_deviation": Infinity."""
     out = tmp_path / "c.step"
-    assert cli.main(["convert", str(CUBE), "-o", str(out), "--twist", "z:20", "--quiet"]) == 0
+    assert commands.main(["convert", str(CUBE), "-o", str(out), "--twist", "z:20", "--quiet"]) == 0
     text = out.read_text()
     start = text.index("FILE_DESCRIPTION(")
     old = tmp_path / "old.step"  # an older-style file: checked against whatever mesh it is given
@@ -372,9 +372,9 @@ def test_reports_are_strict_json(tmp_path, capsys):
     far = tmp_path / "far.stl"  # a sphere far from the cube: no sampled point finds a face
     trimesh.creation.icosphere(subdivisions=2).apply_translation((100.0, 0.0, 0.0)).export(far)
     lat = tmp_path / "far.json"
-    assert cli.main(["lattice", str(far), "-o", str(lat), "--quiet"]) == 0
+    assert commands.main(["lattice", str(far), "-o", str(lat), "--quiet"]) == 0
     report = tmp_path / "v.json"
-    assert cli.main(["verify", str(old), "--mesh", str(far), "--lattice", str(lat), "--report", str(report)]) == 1
+    assert commands.main(["verify", str(old), "--mesh", str(far), "--lattice", str(lat), "--report", str(report)]) == 1
 
     def refuse(name):
         raise ValueError(f"not strict JSON: {name}")

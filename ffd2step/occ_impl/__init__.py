@@ -1,8 +1,12 @@
 """Everything that talks to Open CASCADE (through OCP) lives in this subpackage;
-the rest of ffd2step speaks Python and numpy."""
+the rest of ffd2step speaks Python and numpy.
+
+Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core`` and OCP (the
+only layer that may).
+"""
 
 from .brep import BuiltShape, build, wireframe
-from .checks import FaceLocator, ShapeFacts, area_volume, face_uv_areas, faces_of, facts, is_valid
+from .inspection import FaceLocator, ShapeFacts, area_volume, face_uv_areas, faces_of, facts, is_valid
 from .step import Schema, Unit, product_names, read_step, write_step
 
 

@@ -20,6 +20,10 @@ knot line, and no face may hold an interior u-knot (the core cuts the regions th
 
 Each component of the mesh becomes one shell; each outward closed one a solid, with
 the inward shells inside it as its voids.
+
+Owns: :func:`build`: the B-rep of a :class:`CoreResult`, and the control net's
+wireframe. Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``
+and OCP (the only layer that may).
 """
 
 from __future__ import annotations
@@ -48,7 +52,7 @@ from OCP.TopoDS import (
     TopoDS_Wire,
 )
 
-from ..core import CoreResult
+from ..core.result import CoreResult
 from ..errors import InternalError, OccError
 from ..tolerances import KNOT_MERGE, OCC_CONFUSION, SNAP_ABS_FACTOR
 

@@ -5,7 +5,7 @@ silently return False before ``STEPControl_Controller.Init_s()`` and refuse bad
 values. The product name is set on the model's ``StepBasic_Product`` entities
 (``write.step.product.name`` would get a counter appended), and the header gets a
 fixed timestamp so that the same input gives a byte-identical file. The header's
-FILE_DESCRIPTION list carries what the file was made from (:mod:`ffd2step.provenance`),
+FILE_DESCRIPTION list carries what the file was made from (:mod:`ffd2step.io.provenance`),
 each string asserted to have taken, like the settings.
 
 Reals: Open CASCADE's STEP writer keeps 12 decimals (``%.12f``) from 0.1 to 1000
@@ -25,6 +25,9 @@ Progress: OCP binds ``Message_ProgressIndicator`` without a constructor (``TypeE
 No constructor defined`` on a Python subclass), so OCCT's own progress ranges cannot
 reach Python. Writing and reading report instead after each of their Open CASCADE
 steps (transfer, file; file, transfer) to an optional ``progress(fraction)`` callback.
+
+Owns: STEP writing and reading, schema and unit settings. Layer ``occ_impl``: may import
+base, ``geometry``, ``io``, ``mesh``, ``core`` and OCP (the only layer that may).
 """
 
 from __future__ import annotations
@@ -48,8 +51,8 @@ from OCP.TopAbs import TopAbs_COMPOUND
 from OCP.TopoDS import TopoDS_Iterator, TopoDS_Shape
 
 from .. import __version__
-from ..atomic import discard, new_temporary
 from ..errors import InputError, OccError
+from ..io.atomic import discard, new_temporary
 from ..options import Schema, Unit
 
 #: The length unit names ``STEPControl_Reader.FileUnits`` gives (lower-cased): SI

@@ -15,9 +15,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ffd2step.deform import noise, twist
-from ffd2step.lattice import Lattice, identity_lattice
-from ffd2step.mesh import PolygonMesh
+from ffd2step.app.edits import noise, twist
+from ffd2step.geometry.lattice import Lattice, identity_lattice
+from ffd2step.mesh.polygon_mesh import PolygonMesh
 
 Triple = tuple[int, int, int]
 

@@ -11,9 +11,10 @@ import numpy as np
 from freecad_runner import FreeCADError, freecad_read, freecadcmd
 
 import ffd2step
-from ffd2step import polygons
-from ffd2step.lattice import Lattice
-from ffd2step.mesh import PolygonMesh, clean, edge_pairs
+from ffd2step.geometry import polygons
+from ffd2step.geometry.lattice import Lattice
+from ffd2step.mesh.clean import clean, edge_pairs
+from ffd2step.mesh.polygon_mesh import PolygonMesh
 
 from .schema import STAGES, ConvertRow, StageTimes
 from .timing import median_of_runs, stopwatch

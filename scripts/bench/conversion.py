@@ -8,8 +8,8 @@ import tempfile
 from pathlib import Path
 
 import ffd2step
-from ffd2step.lattice import Lattice
-from ffd2step.mesh import PolygonMesh
+from ffd2step.geometry.lattice import Lattice
+from ffd2step.mesh.polygon_mesh import PolygonMesh
 
 from .cases import FULL, ConversionCases
 from .common import load, present, progress, runs, subset

@@ -4,9 +4,10 @@ Fig. 13 row, 2002), and the region mode's core on the same lattice beside it."""
 
 from __future__ import annotations
 
-from ffd2step import core
-from ffd2step.lattice import Lattice
-from ffd2step.mesh import PolygonMesh
+from ffd2step.core import pipeline
+from ffd2step.core.result import CoreResult
+from ffd2step.geometry.lattice import Lattice
+from ffd2step.mesh.polygon_mesh import PolygonMesh
 
 from .cases import CoreCases
 from .common import loaded, present, progress, runs
@@ -23,11 +24,11 @@ def plan(cases: CoreCases, repeat: int) -> list[str]:
     return [f"{name}: per-box and region core, {cases.lattice}, {n} each{present(name)}" for name in cases.meshes]
 
 
-def core_times(mesh: PolygonMesh, lat: Lattice, mode: str, repeat: int) -> Medians[core.CoreResult]:
+def core_times(mesh: PolygonMesh, lat: Lattice, mode: str, repeat: int) -> Medians[CoreResult]:
     """The medians of the core's wall time ("core") and stage times in one patch mode."""
 
     def run(_: int):
-        wall, r = stopwatch(lambda: core.deform(mesh, lat, patches=mode))
+        wall, r = stopwatch(lambda: pipeline.run(mesh, lat, patches=mode))
         return {"core": wall, **{k: r.timings[k] for k in CORE_STAGES}}, r
 
     return median_of_runs(run, repeat)

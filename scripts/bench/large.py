@@ -19,7 +19,7 @@ from .timing import median_of_runs
 # parent's peak over through fork and exec.
 CHILD = """
 import json, sys, time
-from ffd2step.cli import main
+from ffd2step.cli.commands import main
 t = time.perf_counter()
 rc = main(sys.argv[1:])
 hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:"))

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ffd2step import core, sampling
-from ffd2step.lattice import Lattice
-from ffd2step.mesh import PolygonMesh
+from ffd2step.checks import sampling
+from ffd2step.core import pipeline
+from ffd2step.geometry.lattice import Lattice
+from ffd2step.mesh.polygon_mesh import PolygonMesh
 
 from .cases import FULL, README_MESHES, SUMMARY_CONFIG, LatticeCase, MethodCases, x
 from .common import convert_case, loaded, present, progress, runs
@@ -36,8 +37,8 @@ def general_plane_share(mesh: PolygonMesh) -> float:
     """The share of a mesh's planar regions whose normal has no zero component: the
     planes where skew frames can lower the degree (axis-parallel ones are Table 1's
     special rows, the same in both frames). A mesh is "curved" when most are general."""
-    from ffd2step import regions as regions_mod
-    from ffd2step.frames import clean_normals
+    from ffd2step.core import regions as regions_mod
+    from ffd2step.core.surface_frames import clean_normals
 
     regions = regions_mod.coplanar_regions(mesh.vertices, mesh.indices, mesh.offsets, mesh.component, mesh.diagonal)
     return float(np.mean(np.all(clean_normals(regions.normal) != 0, axis=1)))
@@ -57,7 +58,7 @@ def uniform(
 ) -> UniformRow:
     """The uniform baseline: converted at level 1 (small meshes), its deviation at each
     level, and the levels and bytes it would need, extrapolated."""
-    from ffd2step.baselines import vertex_deform
+    from ffd2step.core.baselines import vertex_deform
 
     kw = {"check_samples": cases.check_samples, "deviation_samples": cases.deviation_samples, "repeat": cases.repeat}
     if mesh.polygon_count <= cases.uniform_step_max:
@@ -96,8 +97,8 @@ def measure(mesh: PolygonMesh, name: str, spec: LatticeCase, cases: MethodCases,
     lat = spec.build(mesh)
     kw = {"check_samples": cases.check_samples, "deviation_samples": cases.deviation_samples, "repeat": cases.repeat}
     exact, _ = convert_case(mesh, lat, tmp / "e.step", **kw)
-    box_skew = core.deform(mesh, lat, "skew", "box")
-    box_paper = core.deform(mesh, lat, "paper", "box")
+    box_skew = pipeline.run(mesh, lat, "skew", "box")
+    box_paper = pipeline.run(mesh, lat, "paper", "box")
     vertex, _ = convert_case(mesh, lat, tmp / "v.step", method="vertex", **kw)
     uni = uniform(mesh, lat, exact, vertex, cases, tmp / "u.step")
     return MethodRow(

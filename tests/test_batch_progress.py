@@ -29,7 +29,7 @@ from ffd2step.app.batch import (
     mesh_files,
     plan,
 )
-from ffd2step.cli import commands
+from ffd2step.cli import commands, output
 from ffd2step.errors import InputError
 
 BASE = [sys.executable, "-m", "ffd2step"]
@@ -148,7 +148,7 @@ def test_batch_helpers(tmp_path, meshes):
 def test_batch_exit_code_is_the_worst(monkeypatch, tmp_path, meshes):
     from ffd2step.app import batch
 
-    def fake(jobs, options, *, workers=None, on_done=None):
+    def fake(jobs, options, *, workers=None, on_done=None, failure):
         outs = [MeshOutcome(mesh=str(m), output=None, code=c, error="e") for (m, _, _), c in zip(jobs, (1, 2))]
         for o in outs:
             on_done(o)
@@ -174,7 +174,8 @@ def test_an_interrupt_counts_the_outcomes_not_yet_heard_of(tmp_path):
         raise KeyboardInterrupt
 
     with pytest.raises(BatchInterrupted) as stopped:
-        convert_many(jobs, ConvertOptions(deformations=(("twist", "z:20"),)), workers=2, on_done=on_done)
+        options = ConvertOptions(deformations=(("twist", "z:20"),))
+        convert_many(jobs, options, workers=2, on_done=on_done, failure=output.failure)
     assert len(heard) <= 2
     assert list(stopped.value.written) == [out for _, out, _ in jobs]
 
@@ -321,3 +322,25 @@ def test_batch_lines_and_json_lines_carry_the_notes(tmp_path):
     by_mesh = {Path(d["mesh"]).name: d for d in map(json.loads, r.stdout.splitlines())}
     assert by_mesh["open.obj"]["notes"] == [note] and by_mesh["cube.stl"]["notes"] == []
     assert by_mesh["open.obj"]["warnings"] == []
+
+
+def test_one_map_from_an_exception_to_its_exit_code_and_line():
+    """The command line and a batch's workers say a failure the same way: one table."""
+    from ffd2step.errors import InternalError, SizeError, VerificationError
+
+    cases = [
+        (VerificationError("off by 1"), 1, "verification failed: off by 1"),
+        (InternalError("x"), 3, "internal error: x (a bug in ffd2step: please report it with the input)"),
+        (SizeError("a lattice", 8e9, 1e9, "lattice"), 2, None),
+        (InputError("m.obj: no such file"), 2, "m.obj: no such file"),
+        (PermissionError(13, "Permission denied", "/x.step"), 2, "/x.step: Permission denied"),
+        (OSError("no reason"), 3, "internal error: OSError: no reason"),
+        (ValueError("v"), 3, "internal error: ValueError: v"),
+    ]
+    for exc, code, line in cases:
+        got = output.failure(exc)
+        assert got[0] == code and (line is None or got[1] == line), (exc, got)
+        assert output.said(*got).startswith("error: ") == (code == 2)
+    too_large = SizeError("a lattice", 8e9, 1e9, "lattice")
+    assert output.failure(too_large)[1].endswith("give fewer control points (--points)")
+    assert output.failure(ValueError("v"), traceback_hint=True)[1].endswith("(run with --debug for a traceback)")

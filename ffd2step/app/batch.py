@@ -24,7 +24,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import Ffd2stepError, InputError, InternalError, SizeError, VerificationError
+from ..errors import InputError, VerificationError
 from ..io.meshes import MESH_SUFFIXES
 from ..options import CHECK_SAMPLES, Unit
 
@@ -43,6 +43,8 @@ PR_SET_PDEATHSIG = 1
 OK, FAILED, BAD_INPUT, INTERNAL = 0, 1, 2, 3
 STATUS = {OK: "ok", FAILED: "failed", BAD_INPUT: "bad input", INTERNAL: "internal error"}
 
+#: failure(exc) -> (code, line): a mesh's exception as its outcome (:func:`.output.failure`).
+Failure = Callable[[BaseException], tuple[int, str]]
 #: notify(kind, text): a note or warning about a mesh ("note" or "warning", one line).
 Notify = Callable[[str, str], None]
 
@@ -424,30 +426,6 @@ def convert_file(
     )
 
 
-#: What to do about a job too large for the memory (:class:`.errors.SizeError`), by its kind.
-SIZE_HINTS = {
-    "lattice": "give fewer control points (--points)",
-    "subdivision": "give fewer --levels",
-    "faces": "give fewer control points (--points), or convert a smaller part of the mesh",
-}
-
-
-def failure_of(exc: BaseException) -> tuple[int, str]:
-    """The code and the one line for an exception a conversion raised."""
-    if isinstance(exc, VerificationError):
-        return FAILED, f"verification failed: {exc}"
-    if isinstance(exc, InternalError):
-        return INTERNAL, f"internal error: {exc} (a bug in ffd2step: please report it with the input)"
-    if isinstance(exc, SizeError):
-        return BAD_INPUT, f"{exc}; {SIZE_HINTS[exc.kind]}"
-    if isinstance(exc, Ffd2stepError):
-        return BAD_INPUT, str(exc)
-    if isinstance(exc, OSError) and exc.strerror:  # the system refused (disk full, permissions): not a bug
-        where = f"{exc.filename}: " if exc.filename else ""
-        return BAD_INPUT, f"{where}{exc.strerror}"
-    return INTERNAL, f"internal error: {type(exc).__name__}: {exc}"
-
-
 #: True in a worker while it converts a mesh (:func:`_terminated`).
 _busy = False
 
@@ -500,10 +478,10 @@ def _worker_init(parent: int, registry: _Fd | None = None) -> None:
         atomic.set_registry(registry.fd)
 
 
-def _convert_job(job: tuple[str, str, str | None, ConvertOptions]) -> MeshOutcome:
+def _convert_job(job: tuple[str, str, str | None, ConvertOptions, Failure]) -> MeshOutcome:
     """One mesh of a batch, in a worker: every failure becomes the outcome."""
     global _busy
-    mesh, output, report, options = job
+    mesh, output, report, options, failure = job
     t0 = time.perf_counter()
     _busy = True
     try:
@@ -511,7 +489,7 @@ def _convert_job(job: tuple[str, str, str | None, ConvertOptions]) -> MeshOutcom
     except KeyboardInterrupt:  # the parent stopped the batch: the temporaries are gone by now
         os._exit(128 + signal.SIGTERM)
     except Exception as exc:
-        code, line = failure_of(exc)
+        code, line = failure(exc)
         return MeshOutcome(mesh=mesh, output=None, code=code, seconds=time.perf_counter() - t0, error=line)
     finally:
         _busy = False
@@ -637,10 +615,14 @@ def convert_many(
     *,
     workers: int | None = None,
     on_done: Callable[[MeshOutcome], None] | None = None,
+    failure: Failure,
 ) -> list[MeshOutcome]:
     """Convert each (mesh, output, report or None) of ``jobs`` (:func:`plan`) in up to
     ``workers`` processes at once (default: :func:`default_jobs`); ``on_done`` hears
-    of each mesh as it finishes. Returns the outcomes in the order of ``jobs``.
+    of each mesh as it finishes; ``failure`` makes a mesh's exception its outcome's
+    code and line (the command line's map, :func:`.output.failure`: a module-level
+    function, which a worker imports by name). Returns the outcomes in the order of
+    ``jobs``.
 
     An interrupt stops every worker: SIGTERM (one in Python code removes its
     temporaries and ends at once), then, after :data:`WORKER_GRACE_S`, SIGKILL (one
@@ -691,7 +673,7 @@ def convert_many(
 
     try:
         for n, (mesh, out, rep) in enumerate(jobs):
-            job = (str(mesh), str(out), None if rep is None else str(rep), options)
+            job = (str(mesh), str(out), None if rep is None else str(rep), options, failure)
             pending[pool.submit(_convert_job, job)] = n
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)

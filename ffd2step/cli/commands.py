@@ -1,9 +1,10 @@
 """The ``ffd2step`` command line: a thin layer over :mod:`ffd2step.app.api`.
 
-Exit codes: 0 success; 1 a verification failed; 2 bad input or usage; 3 an
-internal error; 130 interrupted (SIGINT), 143 terminated (SIGTERM). Errors are one
-line on stderr (``--debug``, before or after the command, adds a traceback and
-changes nothing else); no command leaves a partial file behind. The console script
+Exit codes (the one map from an exception to a code and a line: :mod:`.output`):
+0 success; 1 a verification failed; 2 bad input or usage; 3 an internal error; 130
+interrupted (SIGINT), 143 terminated (SIGTERM). Errors are one line on stderr
+(``--debug``, before or after the command, adds a traceback and changes nothing
+else); no command leaves a partial file behind. The console script
 runs :func:`main` under :mod:`.supervisor`, which makes signals take effect at once
 also inside Open CASCADE's long calls. Every output path is checked before any
 work: it must not be a file the same command reads or another of its outputs, its
@@ -13,7 +14,7 @@ stdout (``ffd2step info x.step | head -1``) ends the command quietly.
 Open CASCADE is imported only by the commands that need it (``convert``,
 ``verify``, ``info``): ``--help`` and ``lattice`` run without it.
 
-Owns: the argument parser, one function per command, messages and exit codes. Layer
+Owns: the argument parser, one function per command, the progress display. Layer
 ``cli``: may import every layer.
 """
 
@@ -32,9 +33,10 @@ from ..app.batch import MESH_SUFFIXES
 from ..core.baselines import Method
 from ..core.result import PatchMode
 from ..core.surface_frames import FrameKind
-from ..errors import Ffd2stepError, InputError, InternalError, Interrupted, SizeError, VerificationError
+from ..errors import InputError, Interrupted, VerificationError
 from ..options import CHECK_SAMPLES, Schema, Unit
 from ..tolerances import CHECK_POINT_REL
+from .output import EXIT_PIPE, failure, said
 
 #: The patch modes a user may ask for ("none" is the baselines' own).
 PATCH_MODES = (PatchMode.REGION, PatchMode.BOX)
@@ -127,8 +129,6 @@ its axes ("--twist z:30" twists about the box's own z axis, through its centre).
 ETA_AFTER = 0.05
 #: The progress bar's width in characters.
 BAR = 8
-#: Exit code for a closed stdout, as a shell reports a process killed by SIGPIPE.
-EXIT_PIPE = 128 + int(getattr(signal, "SIGPIPE", 13))
 
 
 class _Ordered(argparse.Action):
@@ -611,7 +611,7 @@ def cmd_convert(args) -> int:
 def _convert_one_json(args, mesh: str) -> int:
     """``convert MESH -o OUT.step --json``: one JSON line on stdout, as a batch's; an
     error is also said on stderr, as without --json."""
-    from ..app.batch import MeshOutcome, convert_file, failure_of, strict_json
+    from ..app.batch import MeshOutcome, convert_file, strict_json
 
     t0 = time.perf_counter()
     progress = Progress(not args.quiet)
@@ -621,13 +621,13 @@ def _convert_one_json(args, mesh: str) -> int:
         progress.done()
         if getattr(args, "debug", False):
             traceback.print_exc()
-        code, line = failure_of(exc)
+        code, line = failure(exc)
         outcome = MeshOutcome(mesh=mesh, output=None, code=code, seconds=time.perf_counter() - t0, error=line)
     finally:
         progress.done()
     print(strict_json(outcome.as_dict()), flush=True)
     if outcome.code:
-        print(f"ffd2step: {'error: ' if outcome.code == 2 else ''}{outcome.error}", file=sys.stderr)
+        print(f"ffd2step: {said(outcome.code, outcome.error)}", file=sys.stderr)
     return outcome.code
 
 
@@ -694,7 +694,7 @@ def _convert_batch(args) -> int:
         progress(f"{len(done)}/{len(jobs)} meshes", len(done) / len(jobs))
 
     try:
-        outcomes = convert_many(jobs, _convert_options(args), workers=args.jobs, on_done=finished)
+        outcomes = convert_many(jobs, _convert_options(args), workers=args.jobs, on_done=finished, failure=failure)
     except BatchInterrupted as exc:
         progress.done()
         print(f"ffd2step: {_stopped(exc.signum)}; {len(exc.written)} of {len(jobs)} meshes written", file=sys.stderr)
@@ -907,24 +907,6 @@ def _closed_pipe() -> int:
     return EXIT_PIPE
 
 
-def _failure(exc: Exception) -> tuple[int, str]:
-    """The exit code and the one line for an exception a command raised."""
-    if isinstance(exc, VerificationError):
-        return 1, f"verification failed: {exc}"
-    if isinstance(exc, InternalError):
-        return 3, f"internal error: {exc} (a bug in ffd2step: please report it with the input)"
-    if isinstance(exc, SizeError):
-        from ..app.batch import SIZE_HINTS
-
-        return 2, f"error: {exc}; {SIZE_HINTS[exc.kind]}"
-    if isinstance(exc, Ffd2stepError):
-        return 2, f"error: {exc}"
-    if isinstance(exc, OSError) and exc.strerror:  # the system refused (disk full, permissions): not a bug
-        where = f"{exc.filename}: " if exc.filename else ""
-        return 2, f"error: {where}{exc.strerror}"
-    return 3, f"internal error: {type(exc).__name__}: {exc} (run with --debug for a traceback)"
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run ``ffd2step ARGV`` in this process: the exit code (SIGINT and SIGTERM stop it
     between Python bytecodes; the console script's :mod:`.supervisor` also inside
@@ -955,11 +937,11 @@ def _run(args, debug: bool) -> int:
             pass
         return 128 + signum
     except Exception as exc:
-        code, line = _failure(exc)
+        code, line = failure(exc, traceback_hint=True)
         try:
             if debug:
                 traceback.print_exc()
-            print(f"ffd2step: {line}", file=sys.stderr)
+            print(f"ffd2step: {said(code, line)}", file=sys.stderr)
         except BrokenPipeError:
             return _closed_pipe()
         return code

@@ -20,8 +20,6 @@ from conftest import SAMPLES, processes_in_group
 from ffd2step.app.api import STAGE_WEIGHTS, STAGES, fraction_at
 from ffd2step.app.batch import (
     BatchInterrupted,
-    ConvertOptions,
-    MeshOutcome,
     _file_state,
     _written_files,
     convert_many,
@@ -29,6 +27,7 @@ from ffd2step.app.batch import (
     mesh_files,
     plan,
 )
+from ffd2step.app.conversion import ConvertOptions, MeshOutcome
 from ffd2step.cli import commands, output
 from ffd2step.errors import InputError
 

@@ -777,7 +777,7 @@ def _strict(text: str):
 
 
 def test_strict_json_has_no_infinities():
-    from ffd2step.app.batch import strict_json
+    from ffd2step.app.conversion import strict_json
 
     data = {"max_deviation": float("inf"), "rel": [np.float64("nan"), 1.5], "n": np.int64(3), "s": "x"}
     with pytest.raises(ValueError):

@@ -8,7 +8,7 @@ from conftest import ROOT, freecad_read, missing, run
 
 import ffd2step
 from ffd2step import tolerances as tol
-from ffd2step.app.batch import topology_notes
+from ffd2step.app.conversion import topology_notes
 from ffd2step.geometry import polygons as pg
 from ffd2step.geometry.lattice import identity_lattice
 

@@ -29,11 +29,11 @@ import traceback
 from pathlib import Path
 
 from .. import __version__
-from ..app.batch import MESH_SUFFIXES
 from ..core.baselines import Method
 from ..core.result import PatchMode
 from ..core.surface_frames import FrameKind
 from ..errors import InputError, Interrupted, VerificationError
+from ..io.meshes import MESH_SUFFIXES
 from ..options import CHECK_SAMPLES, Schema, Unit
 from ..tolerances import CHECK_POINT_REL
 from .output import EXIT_PIPE, failure, said
@@ -460,7 +460,7 @@ def _say(args, text: str) -> None:
 def _make_lattice(args, mesh):
     """The lattice a command's options describe: a lattice file's (``--lattice`` as
     it is, ``--from`` then DEFORMATIONS) or a new one over ``mesh``'s box."""
-    from ..app.batch import make_lattice
+    from ..app.lattice_setup import make_lattice
     from ..geometry.box_frame import parse_box, parse_triple
 
     rotate, box = getattr(args, "rotate", None), getattr(args, "box", None)
@@ -516,7 +516,7 @@ def _check_samples(args) -> None:
 
 
 def _convert_options(args):
-    from ..app.batch import ConvertOptions
+    from ..app.conversion import ConvertOptions
     from ..geometry.box_frame import parse_box, parse_triple
 
     return ConvertOptions(
@@ -562,7 +562,7 @@ def cmd_convert(args) -> int:
         return _convert_batch(args)
     if args.jobs is not None:
         raise InputError(f"-j {args.jobs} applies to several meshes, converted into a directory (-o OUTDIR/)")
-    from ..app.batch import convert_file
+    from ..app.conversion import convert_file
 
     mesh = args.mesh[0]
     _check_paths(
@@ -611,7 +611,7 @@ def cmd_convert(args) -> int:
 def _convert_one_json(args, mesh: str) -> int:
     """``convert MESH -o OUT.step --json``: one JSON line on stdout, as a batch's; an
     error is also said on stderr, as without --json."""
-    from ..app.batch import MeshOutcome, convert_file, strict_json
+    from ..app.conversion import MeshOutcome, convert_file, strict_json
 
     t0 = time.perf_counter()
     progress = Progress(not args.quiet)
@@ -665,7 +665,8 @@ def _outcome_table(outcomes, seconds: float) -> list[str]:
 
 
 def _convert_batch(args) -> int:
-    from ..app.batch import BatchInterrupted, convert_many, mesh_files, plan, strict_json
+    from ..app.batch import BatchInterrupted, convert_many, mesh_files, plan
+    from ..app.conversion import strict_json
 
     if args.name:
         raise InputError("--name names one mesh's product: it cannot be given with several meshes")
@@ -767,7 +768,7 @@ def _write_preview(args, mesh, lattice) -> None:
 
 def cmd_verify(args) -> int:
     from ..app.api import verify_file
-    from ..app.batch import strict_json
+    from ..app.conversion import strict_json
     from ..io.atomic import atomic_write_text
     from ..io.lattice_json import read_lattice
 
@@ -841,7 +842,7 @@ def cmd_info(args) -> int:
         progress.done()
     u = unit.value
     if args.json:
-        from ..app.batch import strict_json
+        from ..app.conversion import strict_json
 
         print(strict_json({**f.as_dict(), "unit": u}, indent=1))
     else:

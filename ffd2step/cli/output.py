@@ -3,7 +3,7 @@ one map from an exception to an exit code and a line (:data:`FAILURES`), used by
 commands in this process and, through :func:`.batch.convert_many`, by a batch's
 workers for each mesh.
 
-Exit codes: 0 success (:data:`.batch.OK`); 1 a verification failed (``FAILED``);
+Exit codes: 0 success (:data:`.conversion.OK`); 1 a verification failed (``FAILED``);
 2 bad input or usage (``BAD_INPUT``); 3 an internal error (``INTERNAL``); 128 + the
 signal when stopped by one (130 SIGINT, 143 SIGTERM, 141 a closed pipe).
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import signal
 
-from ..app.batch import BAD_INPUT, FAILED, INTERNAL
+from ..app.conversion import BAD_INPUT, FAILED, INTERNAL
 from ..errors import Ffd2stepError, InternalError, SizeError, VerificationError
 
 #: Exit code for a closed stdout, as a shell reports a process killed by SIGPIPE.

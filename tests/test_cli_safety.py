@@ -316,7 +316,7 @@ SUBCOMMANDS = ["convert", "lattice", "verify", "info"]
 
 
 def test_every_option_has_help_and_every_command_its_examples():
-    from ffd2step.cli.commands import build_parser
+    from ffd2step.cli.parser import build_parser
 
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")

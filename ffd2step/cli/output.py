@@ -1,19 +1,21 @@
-"""What the command line says when a command fails, and the code it exits with: the
-one map from an exception to an exit code and a line (:data:`FAILURES`), used by the
-commands in this process and, through :func:`.batch.convert_many`, by a batch's
-workers for each mesh.
+"""What the command line says: its progress display, and when a command fails, the
+line it says and the code it exits with: the one map from an exception to an exit
+code and a line (:data:`FAILURES`), used by the commands in this process and,
+through :func:`.batch.convert_many`, by a batch's workers for each mesh.
 
 Exit codes: 0 success (:data:`.conversion.OK`); 1 a verification failed (``FAILED``);
 2 bad input or usage (``BAD_INPUT``); 3 an internal error (``INTERNAL``); 128 + the
 signal when stopped by one (130 SIGINT, 143 SIGTERM, 141 a closed pipe).
 
-Owns: :data:`FAILURES`, :func:`failure`, :func:`said`, :data:`SIZE_HINTS`. Layer
-``cli``: may import every layer.
+Owns: :data:`FAILURES`, :func:`failure`, :func:`said`, :data:`SIZE_HINTS`, and the
+progress display (:class:`Progress`). Layer ``cli``: may import every layer.
 """
 
 from __future__ import annotations
 
 import signal
+import sys
+import time
 
 from ..app.conversion import BAD_INPUT, FAILED, INTERNAL
 from ..errors import Ffd2stepError, InternalError, SizeError, VerificationError
@@ -63,3 +65,42 @@ def failure(exc: BaseException, *, traceback_hint: bool = False) -> tuple[int, s
 def said(code: int, line: str) -> str:
     """A failure's line as the command line says it after ``ffd2step:``."""
     return f"error: {line}" if code == BAD_INPUT else line
+
+
+#: Progress shows an estimate of the time left once this share of the job is done.
+ETA_AFTER = 0.05
+#: The progress bar's width in characters.
+BAR = 8
+
+
+class Progress:
+    """A one-line display on stderr of the stage, the share of the whole job done
+    and, once more than :data:`ETA_AFTER` of it is, the time left at the pace so
+    far: only on a terminal and without --quiet."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.start = time.perf_counter()
+        self.fraction = 0.0
+        self.width = 0
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        if not self.enabled:
+            return
+        self.fraction = max(self.fraction, min(1.0, fraction))  # never backwards
+        elapsed = time.perf_counter() - self.start
+        done = min(BAR, int(BAR * self.fraction))
+        bar = "#" * done + "." * (BAR - done)
+        left = ""
+        if ETA_AFTER < self.fraction < 1.0:
+            left = f", about {elapsed * (1.0 - self.fraction) / self.fraction:.0f}s left"
+        line = f"[{bar}] {int(100 * self.fraction):3d}% {stage:<20} {elapsed:5.1f}s{left}"
+        sys.stderr.write("\r" + line.ljust(self.width))
+        sys.stderr.flush()
+        self.width = max(self.width, len(line))
+
+    def done(self) -> None:
+        if self.enabled and self.width:
+            sys.stderr.write("\r" + " " * self.width + "\r")
+            sys.stderr.flush()
+            self.width = 0

@@ -27,9 +27,10 @@ from ffd2step.app.batch import (
     mesh_files,
     plan,
 )
-from ffd2step.app.conversion import ConvertOptions, MeshOutcome
+from ffd2step.app.conversion import MeshOutcome
 from ffd2step.cli import commands, output
 from ffd2step.errors import InputError
+from ffd2step.settings import Settings
 
 BASE = [sys.executable, "-m", "ffd2step"]
 
@@ -173,8 +174,8 @@ def test_an_interrupt_counts_the_outcomes_not_yet_heard_of(tmp_path):
         raise KeyboardInterrupt
 
     with pytest.raises(BatchInterrupted) as stopped:
-        options = ConvertOptions(deformations=(("twist", "z:20"),))
-        convert_many(jobs, options, workers=2, on_done=on_done, failure=output.failure)
+        settings = Settings(deformations=(("twist", "z:20"),))
+        convert_many(jobs, settings, workers=2, on_done=on_done, failure=output.failure)
     assert len(heard) <= 2
     assert list(stopped.value.written) == [out for _, out, _ in jobs]
 

@@ -11,9 +11,9 @@ from conftest import SAMPLES, random_lattice
 import ffd2step
 from ffd2step import sizes
 from ffd2step.core.pipeline import run
-from ffd2step.core.result import PatchMode
 from ffd2step.errors import SizeError
 from ffd2step.geometry.lattice import identity_lattice
+from ffd2step.settings import PatchMode
 
 
 def _estimate(mesh, lattice, region: bool) -> float:

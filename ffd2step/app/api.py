@@ -26,10 +26,9 @@ from ..checks import measure, sampling
 from ..checks.folds import ImageHealth, image_health
 from ..checks.verify import CheckReport, check_shape, failure_text, invalid_path
 from ..core import pipeline
-from ..core.baselines import Method, vertex_deform
+from ..core.baselines import vertex_deform
 from ..core.local import OverMesh, clamp_to_box, lattice_over
-from ..core.result import CoreResult, PatchMode
-from ..core.surface_frames import FrameKind
+from ..core.result import CoreResult
 from ..errors import GeometryError, InputError, VerificationError
 from ..geometry.intersections import self_intersections
 from ..geometry.lattice import Lattice, identity_lattice
@@ -37,7 +36,7 @@ from ..io.atomic import atomic_write, publish, temporary_beside
 from ..io.provenance import Provenance, lattice_digest, mesh_digest, read_provenance
 from ..mesh.clean import load
 from ..mesh.polygon_mesh import PolygonMesh
-from ..options import CHECK_SAMPLES, Unit
+from ..settings import CHECK_SAMPLES, DEFAULTS, FrameKind, Method, PatchMode, Unit
 from ..sizes import check_conversion
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
@@ -211,11 +210,11 @@ class Conversion:
         path: str | os.PathLike,
         *,
         name: str | None = None,
-        schema: str = "AP214",
-        unit: str = Unit.MM,
-        verify: bool = True,
-        samples: int = CHECK_SAMPLES,
-        allow_folded: bool = False,
+        schema: str = DEFAULTS.schema,
+        unit: str = DEFAULTS.unit,
+        verify: bool = DEFAULTS.verify,
+        samples: int = DEFAULTS.samples,
+        allow_folded: bool = DEFAULTS.allow_folded,
         progress: Progress = _quiet,
     ) -> CheckReport | None:
         """Write the STEP file; with ``verify`` read it back and check it first.
@@ -290,7 +289,9 @@ def write_control_net(lattice: Lattice, path: str | os.PathLike, *, unit: str = 
     return len(segments)
 
 
-def default_lattice(mesh: PolygonMesh, degree=(2, 2, 2), points=(4, 4, 4), margin: float = 0.0) -> Lattice:
+def default_lattice(
+    mesh: PolygonMesh, degree=DEFAULTS.degree, points=DEFAULTS.points, margin: float = DEFAULTS.margin
+) -> Lattice:
     """The identity lattice over the mesh's bounding box."""
     return identity_lattice(mesh.bounds, degree, points, margin)
 
@@ -404,12 +405,12 @@ def convert(
     lattice: Lattice | None = None,
     *,
     faces=None,
-    degree=(2, 2, 2),
-    points=(4, 4, 4),
-    frames: FrameKind | str = FrameKind.SKEW,
-    patches: PatchMode | str = PatchMode.REGION,
-    method: Method | str = Method.EXACT,
-    levels: int = 2,
+    degree=DEFAULTS.degree,
+    points=DEFAULTS.points,
+    frames: FrameKind | str = DEFAULTS.frames,
+    patches: PatchMode | str = DEFAULTS.patches,
+    method: Method | str = DEFAULTS.method,
+    levels: int = DEFAULTS.levels,
     name: str | None = None,
     progress: Progress = _quiet,
 ) -> Conversion:

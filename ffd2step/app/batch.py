@@ -22,7 +22,8 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io.meshes import MESH_SUFFIXES
-from .conversion import INTERNAL, ConvertOptions, MeshOutcome, convert_file
+from ..settings import Settings
+from .conversion import INTERNAL, MeshOutcome, convert_file
 
 #: prctl's option that sends the process a signal when its parent dies (linux/prctl.h).
 PR_SET_PDEATHSIG = 1
@@ -82,14 +83,14 @@ def _worker_init(parent: int, registry: _Fd | None = None) -> None:
         atomic.set_registry(registry.fd)
 
 
-def _convert_job(job: tuple[str, str, str | None, ConvertOptions, Failure]) -> MeshOutcome:
+def _convert_job(job: tuple[str, str, str | None, Settings, Failure]) -> MeshOutcome:
     """One mesh of a batch, in a worker: every failure becomes the outcome."""
     global _busy
-    mesh, output, report, options, failure = job
+    mesh, output, report, settings, failure = job
     t0 = time.perf_counter()
     _busy = True
     try:
-        return convert_file(mesh, output, options, report_path=report)
+        return convert_file(mesh, output, settings, report_path=report)
     except KeyboardInterrupt:  # the parent stopped the batch: the temporaries are gone by now
         os._exit(128 + signal.SIGTERM)
     except Exception as exc:
@@ -215,7 +216,7 @@ def plan(
 
 def convert_many(
     jobs: Sequence[tuple[Path, Path, Path | None]],
-    options: ConvertOptions,
+    settings: Settings,
     *,
     workers: int | None = None,
     on_done: Callable[[MeshOutcome], None] | None = None,
@@ -277,7 +278,7 @@ def convert_many(
 
     try:
         for n, (mesh, out, rep) in enumerate(jobs):
-            job = (str(mesh), str(out), None if rep is None else str(rep), options, failure)
+            job = (str(mesh), str(out), None if rep is None else str(rep), settings, failure)
             pending[pool.submit(_convert_job, job)] = n
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)

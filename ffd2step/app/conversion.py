@@ -6,7 +6,7 @@ report, a named step each in the order they run.
 The library never prints: notes and warnings go to a callback. The file and its
 report are renamed into place together, or neither is.
 
-Owns: :func:`convert_file`, :class:`ConvertOptions`, :class:`MeshOutcome` and its
+Owns: :func:`convert_file`, :class:`MeshOutcome` and its
 codes, the notes on a mesh's topology and unit, the report's strict JSON. Layer
 ``app``: may import every layer but ``cli``.
 """
@@ -22,11 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError, VerificationError
-from ..options import CHECK_SAMPLES, Unit
+from ..settings import Settings, Unit
 from .lattice_setup import make_lattice
 
-#: Subdivisions for ``--method uniform`` when ``--levels`` is not given.
-DEFAULT_LEVELS = 2
 #: At most this many open components are named one by one in the notes.
 LISTED_OPEN_COMPONENTS = 5
 #: Exit codes of a mesh's outcome, as the command line uses them.
@@ -43,37 +41,6 @@ def _quiet_progress(stage: str, fraction: float) -> None:
 
 def _quiet_notify(kind: str, text: str) -> None:
     """The default notes callback: says nothing."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class ConvertOptions:
-    """The options of ``convert`` that apply to every mesh.
-
-    lattice : a lattice file used as it is, or None for a new lattice over each
-        mesh's box (``degree``, ``points``, ``margin``; None: the defaults), or over
-        ``box`` = (origin (3,), lengths (3,)), rotated by ``rotate`` (PyGeM's angles in
-        degrees, :func:`make_lattice`), then ``deformations``, pairs (kind, text) as
-        :func:`.edits.parse` takes them
-    """
-
-    lattice: str | None = None
-    degree: tuple[int, int, int] | None = None
-    points: tuple[int, int, int] | None = None
-    margin: float | None = None
-    rotate: tuple[float, float, float] | None = None
-    box: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
-    deformations: tuple[tuple[str, str], ...] = ()
-    frames: str = "skew"
-    patches: str = "region"
-    method: str = "exact"
-    levels: int | None = None
-    schema: str = "AP214"
-    unit: str = Unit.MM
-    name: str | None = None
-    verify: bool = True
-    allow_folded: bool = False
-    require_solid: bool = False
-    samples: int = CHECK_SAMPLES
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -208,7 +175,7 @@ def topology_notes(mesh) -> tuple[list[str], list[str]]:
 def convert_file(
     mesh_path: str | os.PathLike,
     output: str | os.PathLike,
-    options: ConvertOptions,
+    settings: Settings,
     *,
     report_path: str | os.PathLike | None = None,
     progress: Callable[[str, float], None] = _quiet_progress,
@@ -223,10 +190,10 @@ def convert_file(
 
     t0 = time.perf_counter()
     progress("reading mesh", 0.0)  # before the library's own first stage
-    mesh, open_notes = _read_mesh(mesh_path, options.unit)
-    lattice = _lattice(mesh, options)
-    result = _convert(mesh, lattice, options, Path(mesh_path).stem, progress)  # the core, then the B-rep
-    notes, warnings = list(mesh.report.notes), _warnings(result, options)
+    mesh, open_notes = _read_mesh(mesh_path, settings.unit)
+    lattice = _lattice(mesh, settings)
+    result = _convert(mesh, lattice, settings, Path(mesh_path).stem, progress)  # the core, then the B-rep
+    notes, warnings = list(mesh.report.notes), _warnings(result, settings)
     for note in notes:  # once the input is known to convert: a refused input gets its error only
         notify("note", note)
     for warning in warnings:
@@ -234,14 +201,14 @@ def convert_file(
     out = Path(output)
     invalid = invalid_path(out)
     with OutputSet() as outputs:
-        step, check, failure = _write_and_verify(result, out, outputs, options, progress)
+        step, check, failure = _write_and_verify(result, out, outputs, settings, progress)
         stats = result.statistics()
         solid_each = bool(mesh.closed.all()) and not mesh.overlap.any() and stats["solids"] == mesh.solid_count
-        if failure is None and options.require_solid and not solid_each:
+        if failure is None and settings.require_solid and not solid_each:
             failure = _not_solid(mesh, stats, open_notes, out)
         total = time.perf_counter() - t0
         stats["timings_s"]["total"] = total
-        report = _report(result, stats, check, failure, step, warnings, solid_each, options)
+        report = _report(result, stats, check, failure, step, warnings, solid_each, settings)
         written = _publish(outputs, step, out if failure is None else invalid, report, report_path, out)
     if failure is not None and written is not None:
         failure += f"; kept as {invalid}"
@@ -271,37 +238,28 @@ def _read_mesh(mesh_path: str | os.PathLike, unit: str):
     return mesh, open_notes
 
 
-def _lattice(mesh, options: ConvertOptions):
-    """The lattice the options describe (:func:`.lattice_setup.make_lattice`)."""
-    return make_lattice(
-        mesh,
-        fixed=options.lattice,
-        degree=options.degree,
-        points=options.points,
-        margin=options.margin,
-        deformations=options.deformations,
-        rotate=options.rotate,
-        box=options.box,
-    )
+def _lattice(mesh, settings: Settings):
+    """The lattice the settings describe (:func:`.lattice_setup.make_lattice`)."""
+    return make_lattice(mesh, settings)
 
 
-def _convert(mesh, lattice, options: ConvertOptions, stem: str, progress):
+def _convert(mesh, lattice, settings: Settings, stem: str, progress):
     """The core and the B-rep (:func:`.api.convert`)."""
     from . import api
 
     return api.convert(
         mesh,
         lattice,
-        frames=options.frames,
-        patches=options.patches,
-        method=options.method,
-        levels=DEFAULT_LEVELS if options.levels is None else options.levels,
-        name=options.name or stem,
+        frames=settings.frames,
+        patches=settings.patches,
+        method=settings.method,
+        levels=settings.levels,
+        name=settings.name or stem,
         progress=progress,
     )
 
 
-def _warnings(result, options: ConvertOptions) -> list[str]:
+def _warnings(result, settings: Settings) -> list[str]:
     """What the conversion says about its result: self-intersections of the input or
     the output, folds let through."""
     warnings = []
@@ -315,10 +273,10 @@ def _warnings(result, options: ConvertOptions) -> list[str]:
         warnings.append(
             f"the result intersects itself ({crossing} pairs of its flat triangles cross"
             + (f", {result.input_self_intersections} pairs in the input" if result.input_self_intersections else "")
-            + f"): --method {options.method} moves the vertices only, and CAD checks (FreeCAD's check(True)) "
+            + f"): --method {settings.method} moves the vertices only, and CAD checks (FreeCAD's check(True)) "
             "will say so; --method exact follows the deformation"
         )
-    if result.folded and (options.allow_folded or not options.verify):
+    if result.folded and (settings.allow_folded or not settings.verify):
         warnings.append(
             f"the lattice folds the mesh over (Jacobian determinant down to "
             f"{result.fold_min_jacobian:.3g}); the result intersects itself"
@@ -326,7 +284,7 @@ def _warnings(result, options: ConvertOptions) -> list[str]:
     return warnings
 
 
-def _write_and_verify(result, out: Path, outputs, options: ConvertOptions, progress):
+def _write_and_verify(result, out: Path, outputs, settings: Settings, progress):
     """Write the STEP file, read it back and verify it, inside a temporary directory
     beside ``out`` (the library names the file there): (the file written, the check
     report or None, the failure's line or None)."""
@@ -336,11 +294,11 @@ def _write_and_verify(result, out: Path, outputs, options: ConvertOptions, progr
     try:
         check = result.write_step(
             step,
-            schema=options.schema,
-            unit=options.unit,
-            verify=options.verify,
-            samples=options.samples,
-            allow_folded=options.allow_folded,
+            schema=settings.schema,
+            unit=settings.unit,
+            verify=settings.verify,
+            samples=settings.samples,
+            allow_folded=settings.allow_folded,
             progress=progress,
         )
     except VerificationError as exc:
@@ -359,7 +317,7 @@ def _not_solid(mesh, stats: dict, open_notes: list[str], out: Path) -> str:
     return f"--require-solid: {out}: not one closed solid per component ({why})"
 
 
-def _report(result, stats: dict, check, failure, step: Path, warnings, solid_each: bool, options) -> dict:
+def _report(result, stats: dict, check, failure, step: Path, warnings, solid_each: bool, settings) -> dict:
     """The ``--report`` contents."""
     step_bytes = step.stat().st_size if step.exists() else None
     return {
@@ -372,9 +330,9 @@ def _report(result, stats: dict, check, failure, step: Path, warnings, solid_eac
         "warnings": warnings,
         "verified": failure is None and check is not None,
         "solid_per_component": solid_each,
-        "frames": options.frames,
-        "schema": options.schema,
-        "unit": options.unit,
+        "frames": settings.frames,
+        "schema": settings.schema,
+        "unit": settings.unit,
         "lattice": {
             "degree": list((result.user_lattice or result.lattice).degree),
             "points": list((result.user_lattice or result.lattice).counts),

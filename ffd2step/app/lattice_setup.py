@@ -2,44 +2,28 @@
 (used as it is, or deformed), or a new one over the mesh's box or a given box,
 rotated, then deformed (:func:`make_lattice`).
 
-Owns: :func:`make_lattice` and the new lattice's default shape. Layer ``app``: may
+Owns: :func:`make_lattice`. Layer ``app``: may
 import every layer but ``cli``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
-
 from ..errors import InputError
-
-#: The new lattice's shape when neither a lattice file nor the option gives it.
-DEFAULT_DEGREE = (2, 2, 2)
-DEFAULT_POINTS = (4, 4, 4)
-DEFAULT_MARGIN = 0.0
+from ..settings import Settings
 
 
-def make_lattice(
-    mesh,
-    *,
-    fixed: str | None = None,
-    source: str | None = None,
-    degree: Sequence[int] | None = None,
-    points: Sequence[int] | None = None,
-    margin: float | None = None,
-    deformations: Iterable[tuple[str, str]] = (),
-    rotate: Sequence[float] | None = None,
-    box: tuple[Sequence[float], Sequence[float]] | None = None,
-):
-    """The lattice the options describe: a lattice file's (``fixed`` as it is,
-    ``source`` then the deformations; JSON, or PyGeM's ``.prm`` by the suffix) or a
-    new one over ``mesh``'s box, or over ``box`` = (origin (3,), lengths (3,)) if given
-    (``mesh`` may then be None), rotated by ``rotate`` (PyGeM's angles in degrees
-    about x, y, z, about the box's origin corner: :func:`.box_frame.rotated_box`)."""
+def make_lattice(mesh, settings: Settings):
+    """The lattice the settings describe: a lattice file's (``settings.lattice`` as it
+    is, ``settings.source`` then the deformations; JSON, or PyGeM's ``.prm`` by the
+    suffix) or a new one over ``mesh``'s box, or over ``settings.box`` = (origin (3,),
+    lengths (3,)) if given (``mesh`` may then be None), rotated by ``settings.rotate``
+    (PyGeM's angles in degrees about x, y, z, about the box's origin corner:
+    :func:`.box_frame.rotated_box`)."""
     from .edits import apply_all, parse
 
-    steps = [parse(kind, text) for kind, text in deformations]
-    given = {"degree": degree, "points": points, "margin": margin, "rotate": rotate, "box": box}
-    shaped = [f"--{name}" for name, value in given.items() if value is not None]
+    fixed, source, rotate, box = settings.lattice, settings.source, settings.rotate, settings.box
+    steps = [parse(kind, text) for kind, text in settings.deformations]
+    shaped = [f"--{name}" for name in settings.shaped]
     if fixed or source:
         if shaped:
             many = len(shaped) > 1
@@ -58,11 +42,7 @@ def make_lattice(
                 )
             return read_lattice(fixed)
         return apply_all(read_lattice(source), steps)
-    shape = (
-        tuple(degree or DEFAULT_DEGREE),
-        tuple(points or DEFAULT_POINTS),
-        DEFAULT_MARGIN if margin is None else margin,
-    )
+    shape = (tuple(settings.degree), tuple(settings.points), settings.margin)
     if rotate is None and box is None:
         from .api import default_lattice
 

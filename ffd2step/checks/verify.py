@@ -35,14 +35,13 @@ from pathlib import Path
 import numpy as np
 
 from .. import tolerances as tol
-from ..core.baselines import Method
 from ..core.local import clamp_to_box
 from ..core.result import CoreResult
 from ..facts import ShapeFacts
 from ..geometry import polygons as pg
 from ..geometry.lattice import Lattice
 from ..mesh.polygon_mesh import PolygonMesh
-from ..options import CHECK_SAMPLES
+from ..settings import CHECK_SAMPLES, Method
 from . import sampling
 from .folds import ImageHealth
 from .input_planes import InputPlanes, input_planes

@@ -29,6 +29,7 @@ import traceback
 from pathlib import Path
 
 from ..errors import InputError, Interrupted, VerificationError
+from ..settings import SHAPE_OPTIONS, Settings
 from .output import EXIT_PIPE, Progress, failure, said
 from .parser import build_parser
 
@@ -42,23 +43,34 @@ def _make_lattice(args, mesh):
     """The lattice a command's options describe: a lattice file's (``--lattice`` as
     it is, ``--from`` then DEFORMATIONS) or a new one over ``mesh``'s box."""
     from ..app.lattice_setup import make_lattice
+
+    return make_lattice(mesh, _settings(args))
+
+
+def _settings(args) -> Settings:
+    """The options of ``convert`` (or ``lattice``: those of the lattice) as
+    :class:`.Settings`: what the user gave, the defaults for the rest."""
     from ..geometry.box_frame import parse_box, parse_triple
 
     rotate, box = getattr(args, "rotate", None), getattr(args, "box", None)
-    return make_lattice(
-        mesh,
-        fixed=getattr(args, "lattice", None),
-        source=getattr(args, "source", None),
-        degree=args.degree,
-        points=args.points,
-        margin=args.margin,
-        deformations=getattr(args, "deformations", None) or [],
-        rotate=None if rotate is None else parse_triple("--rotate", rotate, what="X,Y,Z (degrees)"),
-        box=None if box is None else parse_box(box),
-    )
+    given = {
+        "lattice": getattr(args, "lattice", None),
+        "source": getattr(args, "source", None),
+        "degree": args.degree,
+        "points": args.points,
+        "margin": args.margin,
+        "rotate": None if rotate is None else parse_triple("--rotate", rotate, what="X,Y,Z (degrees)"),
+        "box": None if box is None else parse_box(box),
+        "deformations": tuple(getattr(args, "deformations", None) or ()),
+        "shaped": tuple(name for name in SHAPE_OPTIONS if getattr(args, name, None) is not None),
+        **{name: getattr(args, name, None) for name in ("frames", "patches", "method", "levels", "schema", "unit")},
+        "name": getattr(args, "name", None),
+        "verify": not args.no_verify if hasattr(args, "no_verify") else None,
+        **{name: getattr(args, name, None) for name in ("allow_folded", "require_solid", "samples")},
+    }
+    return Settings(**{name: value for name, value in given.items() if value is not None})
 
 
-#: What each output option writes, and the endings its name must have.
 STEP_SUFFIXES = (".step", ".stp")
 LATTICE_SUFFIXES = (".json", ".prm")
 
@@ -94,32 +106,6 @@ def _check_paths(
 def _check_samples(args) -> None:
     if args.samples < 1:
         raise InputError(f"--samples must be at least 1, not {args.samples}")
-
-
-def _convert_options(args):
-    from ..app.conversion import ConvertOptions
-    from ..geometry.box_frame import parse_box, parse_triple
-
-    return ConvertOptions(
-        lattice=args.lattice,
-        degree=None if args.degree is None else tuple(args.degree),
-        points=None if args.points is None else tuple(args.points),
-        margin=args.margin,
-        rotate=None if args.rotate is None else parse_triple("--rotate", args.rotate, what="X,Y,Z (degrees)"),
-        box=None if args.box is None else parse_box(args.box),
-        deformations=tuple(getattr(args, "deformations", None) or ()),
-        frames=args.frames,
-        patches=args.patches,
-        method=args.method,
-        levels=args.levels,
-        schema=args.schema,
-        unit=args.unit,
-        name=args.name,
-        verify=not args.no_verify,
-        allow_folded=args.allow_folded,
-        require_solid=args.require_solid,
-        samples=args.samples,
-    )
 
 
 def _is_batch(args) -> bool:
@@ -168,7 +154,7 @@ def cmd_convert(args) -> int:
 
     try:
         outcome = convert_file(
-            mesh, args.output, _convert_options(args), report_path=args.report, progress=progress, notify=notify
+            mesh, args.output, _settings(args), report_path=args.report, progress=progress, notify=notify
         )
     finally:
         progress.done()
@@ -197,7 +183,7 @@ def _convert_one_json(args, mesh: str) -> int:
     t0 = time.perf_counter()
     progress = Progress(not args.quiet)
     try:
-        outcome = convert_file(mesh, args.output, _convert_options(args), report_path=args.report, progress=progress)
+        outcome = convert_file(mesh, args.output, _settings(args), report_path=args.report, progress=progress)
     except Exception as exc:  # the JSON line says it too
         progress.done()
         if getattr(args, "debug", False):
@@ -276,7 +262,7 @@ def _convert_batch(args) -> int:
         progress(f"{len(done)}/{len(jobs)} meshes", len(done) / len(jobs))
 
     try:
-        outcomes = convert_many(jobs, _convert_options(args), workers=args.jobs, on_done=finished, failure=failure)
+        outcomes = convert_many(jobs, _settings(args), workers=args.jobs, on_done=finished, failure=failure)
     except BatchInterrupted as exc:
         progress.done()
         print(f"ffd2step: {_stopped(exc.signum)}; {len(exc.written)} of {len(jobs)} meshes written", file=sys.stderr)

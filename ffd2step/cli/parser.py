@@ -9,11 +9,8 @@ from __future__ import annotations
 import argparse
 
 from .. import __version__
-from ..core.baselines import Method
-from ..core.result import PatchMode
-from ..core.surface_frames import FrameKind
 from ..io.meshes import MESH_SUFFIXES
-from ..options import CHECK_SAMPLES, Schema, Unit
+from ..settings import DEFAULTS, FrameKind, Method, PatchMode, Schema, Unit
 from ..tolerances import CHECK_POINT_REL
 
 #: The patch modes a user may ask for ("none" is the baselines' own).
@@ -23,6 +20,11 @@ PATCH_MODES = (PatchMode.REGION, PatchMode.BOX)
 def _values(choices) -> list[str]:
     """The values of enum members, as argparse's choices."""
     return [c.value for c in choices]
+
+
+def _spaced(values) -> str:
+    """A default of several values as the option takes them: ``2 2 2``."""
+    return " ".join(map(str, values))
 
 
 EXAMPLES = """\
@@ -140,20 +142,20 @@ def _add_lattice_options(p: argparse.ArgumentParser, source: str) -> None:
         nargs=3,
         type=int,
         metavar=("KU", "KV", "KW"),
-        help="degrees of a new lattice (default 2 2 2)",
+        help=f"degrees of a new lattice (default {_spaced(DEFAULTS.degree)})",
     )
     g.add_argument(
         "--points",
         nargs=3,
         type=int,
         metavar=("NU", "NV", "NW"),
-        help="control points per axis of a new lattice (default 4 4 4)",
+        help=f"control points per axis of a new lattice (default {_spaced(DEFAULTS.points)})",
     )
     g.add_argument(
         "--margin",
         type=float,
         metavar="F",
-        help="enlarge a new lattice's box by F x its size on each side (default 0)",
+        help=f"enlarge a new lattice's box by F x its size on each side (default {DEFAULTS.margin:g})",
     )
     g.add_argument(
         "--rotate",
@@ -262,31 +264,38 @@ def _convert_method_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--frames",
         choices=_values(FrameKind),
-        default=FrameKind.SKEW.value,
+        default=DEFAULTS.frames.value,
         help="surface frames: skew (lower degree, default) or paper (Table 1)",
     )
     p.add_argument(
         "--patches",
         choices=_values(PATCH_MODES),
-        default=PatchMode.REGION.value,
+        default=DEFAULTS.patches.value,
         help="region: one B-spline face per planar region and slab (default); "
         "box: one Bezier patch per knot box, as in the paper",
     )
     p.add_argument(
         "--method",
         choices=_values(Method),
-        default=Method.EXACT.value,
+        default=DEFAULTS.method.value,
         help="exact (default); baselines for comparison: vertex (vertices moved, a flat face per "
         "triangle) or uniform (midpoint subdivision --levels times, then vertex)",
     )
-    p.add_argument("--levels", type=int, metavar="L", help="subdivisions, with --method uniform only (default 2)")
-    p.add_argument("--schema", choices=_values(Schema), default=Schema.AP214.value, help="STEP schema (default AP214)")
+    p.add_argument(
+        "--levels", type=int, metavar="L", help=f"subdivisions, with --method uniform only (default {DEFAULTS.levels})"
+    )
+    p.add_argument(
+        "--schema",
+        choices=_values(Schema),
+        default=DEFAULTS.schema.value,
+        help=f"STEP schema (default {DEFAULTS.schema})",
+    )
     p.add_argument(
         "--unit",
         choices=_values(Unit),
-        default=Unit.MM.value,
-        help="what the mesh's numbers mean, and the file's unit (default mm); a GLB/glTF mesh is in metres "
-        "(the glTF specification) and is converted to this unit",
+        default=DEFAULTS.unit.value,
+        help=f"what the mesh's numbers mean, and the file's unit (default {DEFAULTS.unit}); a GLB/glTF mesh is in "
+        "metres (the glTF specification) and is converted to this unit",
     )
     p.add_argument("--name", help="STEP product name (default: the mesh file's name)")
 
@@ -320,9 +329,9 @@ def _convert_output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--samples",
         type=int,
-        default=CHECK_SAMPLES,
+        default=DEFAULTS.samples,
         metavar="N",
-        help=f"points sampled for the check, at least 1 (default {CHECK_SAMPLES})",
+        help=f"points sampled for the check, at least 1 (default {DEFAULTS.samples})",
     )
     p.add_argument("--quiet", action="store_true", help="no progress, notes, warnings or summary")
 
@@ -360,9 +369,9 @@ def _lattice_parser(command) -> None:
     p.add_argument(
         "--unit",
         choices=_values(Unit),
-        default=Unit.MM.value,
-        help="the unit of the lattice's numbers, as convert's --unit (default mm): a GLB/glTF MESH's metres are "
-        "converted to it; other meshes' numbers are taken as they are",
+        default=DEFAULTS.unit.value,
+        help=f"the unit of the lattice's numbers, as convert's --unit (default {DEFAULTS.unit}): a GLB/glTF MESH's "
+        "metres are converted to it; other meshes' numbers are taken as they are",
     )
     p.add_argument("--quiet", action="store_true", help="no summary line")
 
@@ -400,9 +409,9 @@ def _verify_parser(command) -> None:
     p.add_argument(
         "--samples",
         type=int,
-        default=CHECK_SAMPLES,
+        default=DEFAULTS.samples,
         metavar="N",
-        help=f"points sampled on the mesh, at least 1 (default {CHECK_SAMPLES})",
+        help=f"points sampled on the mesh, at least 1 (default {DEFAULTS.samples})",
     )
     p.add_argument("--allow-folded", action="store_true", help="accept a lattice that folds the mesh over")
     p.add_argument("--report", metavar="REPORT.json", help="write the check report as JSON")

@@ -13,14 +13,12 @@ by both neighbours. So the same B-rep builder and STEP writer make them watertig
 solids, and the same sampling (:func:`ffd2step.checks.sampling.patch_deviation`) measures
 how far each lies from the exact deformation.
 
-Owns: :class:`Method` and the two baselines (vertex FFD, uniform subdivision) as
+Owns: the two baselines (vertex FFD, uniform subdivision) as
 :class:`CoreResult`. Layer ``core``: may import base, ``geometry``, ``io``, ``mesh`` and
 the core stages that run before it.
 """
 
 from __future__ import annotations
-
-from enum import StrEnum
 
 import numpy as np
 
@@ -28,18 +26,13 @@ from ..errors import InputError
 from ..geometry import polygons as pg
 from ..geometry.lattice import Lattice
 from ..mesh.polygon_mesh import PolygonMesh
+from ..settings import Method, PatchMode
 from .cutting import CutMesh
 from .edges import Edges
 from .faces import Faces, Groups
 from .local import clamp_to_box
-from .result import CoreResult, PatchMode
+from .result import CoreResult
 from .surfaces import Surfaces
-
-
-class Method(StrEnum):
-    EXACT = "exact"
-    VERTEX = "vertex"
-    UNIFORM = "uniform"
 
 
 def subdivide(vertices: np.ndarray, triangles: np.ndarray, levels: int) -> tuple[np.ndarray, np.ndarray]:

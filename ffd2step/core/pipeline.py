@@ -33,13 +33,14 @@ import numpy as np
 from .. import tolerances as tol
 from ..geometry.lattice import Lattice
 from ..mesh.polygon_mesh import PolygonMesh
+from ..settings import FrameKind, PatchMode
 from .cutting import cut
 from .edges import make_edges, point_images
 from .faces import make_faces
 from .local import clamp_to_box, local_snap, thin_side
 from .regions import coplanar_regions, identity_regions, plane_crossings
-from .result import CoreResult, PatchMode
-from .surface_frames import FrameKind, make_frames
+from .result import CoreResult
+from .surface_frames import make_frames
 from .surfaces import make_surfaces
 
 

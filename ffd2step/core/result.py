@@ -1,5 +1,5 @@
 """What the core computes: :class:`CoreResult`, every stage's output for one mesh and
-lattice, and :class:`PatchMode`, how planar regions become surfaces.
+lattice.
 
 Owns: the core's result type. Layer ``core`` (after every stage it holds the output
 of): may import the base modules, ``geometry``, ``io``, ``mesh`` and the earlier core
@@ -9,27 +9,17 @@ stages.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import StrEnum
 
 import numpy as np
 
 from ..geometry import polygons as pg
 from ..geometry.lattice import Lattice
 from ..mesh.polygon_mesh import PolygonMesh
+from ..settings import FrameKind, PatchMode
 from .cutting import CutMesh
 from .edges import Edges
 from .faces import Faces
-from .surface_frames import FrameKind
 from .surfaces import Surfaces
-
-
-class PatchMode(StrEnum):
-    """How planar regions become surfaces; ``none`` for the baselines, which make
-    one flat face per triangle (:mod:`.baselines`)."""
-
-    REGION = "region"
-    BOX = "box"
-    NONE = "none"
 
 
 @dataclass(frozen=True, kw_only=True)

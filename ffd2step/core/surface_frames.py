@@ -17,7 +17,7 @@ counter-clockwise in (σ, τ). ``to_param`` maps a point of the plane back
 to (σ, τ): for skew frames it reads σ off coordinate j and τ off coordinate i
 alone, so knot planes of those axes are exactly iso-parameter lines.
 
-Owns: :class:`FrameKind`, :class:`Frames`, :func:`make_frames` (stage 3). Layer
+Owns: :class:`Frames`, :func:`make_frames` (stage 3). Layer
 ``core``: may import base, ``geometry``, ``io``, ``mesh`` and the core stages that run
 before it.
 """
@@ -25,16 +25,11 @@ before it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 
 import numpy as np
 
 from .. import tolerances as tol
-
-
-class FrameKind(StrEnum):
-    SKEW = "skew"
-    PAPER = "paper"
+from ..settings import FrameKind
 
 
 @dataclass

@@ -19,7 +19,7 @@ not by that of the samples amplified by ``B_k^{-1}``.
 
 Owns: the Bernstein basis, Bézier interpolation of the lattice's image
 (:class:`PoleSets`). Layer ``geometry``: may import the base modules (errors,
-tolerances, options, sizes, facts) and ``geometry``.
+tolerances, settings, sizes, facts) and ``geometry``.
 """
 
 from __future__ import annotations

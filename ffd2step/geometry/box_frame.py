@@ -16,7 +16,7 @@ local axis ``a`` is column ``a`` of ``R`` and ``axes = R.T``.
 
 Owns: :class:`Frame`, local <-> world coordinates of the lattice's box, and the box
 syntax parsed from text. Layer ``geometry``: may import the base modules (errors,
-tolerances, options, sizes, facts) and ``geometry``.
+tolerances, settings, sizes, facts) and ``geometry``.
 """
 
 from __future__ import annotations

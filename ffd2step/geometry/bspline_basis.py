@@ -5,7 +5,7 @@ functions, collocation and the derivative. Free functions on arrays, Piegl and
 Tiller's algorithms ("The NURBS Book", A2.1, A2.2, Eq. 3.8) vectorized.
 
 Owns: one-dimensional B-spline knots, spans, basis and collocation. Layer ``geometry``:
-may import the base modules (errors, tolerances, options, sizes, facts) and
+may import the base modules (errors, tolerances, settings, sizes, facts) and
 ``geometry``.
 """
 

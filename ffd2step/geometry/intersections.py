@@ -10,7 +10,7 @@ every edge of one triangle against the other triangle (Möller-Trumbore), both
 ways; pairs sharing a vertex are neighbours and are skipped. Vectorized over pairs.
 
 Owns: :func:`self_intersections` of a triangle mesh. Layer ``geometry``: may import the
-base modules (errors, tolerances, options, sizes, facts) and ``geometry``.
+base modules (errors, tolerances, settings, sizes, facts) and ``geometry``.
 """
 
 from __future__ import annotations

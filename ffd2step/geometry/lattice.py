@@ -29,7 +29,7 @@ A lattice's arrays are read-only copies, so the cached polynomials cannot go sta
 a deformed lattice is a new :class:`Lattice`.
 
 Owns: :class:`Lattice`, the B-spline volume, and its evaluation. Layer ``geometry``: may
-import the base modules (errors, tolerances, options, sizes, facts) and ``geometry``.
+import the base modules (errors, tolerances, settings, sizes, facts) and ``geometry``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import LatticeError
+from ..settings import DEFAULTS
 from . import bspline_basis as spline
 from . import placement
 from .box_frame import IDENTITY, Frame
@@ -351,9 +352,9 @@ def _read_only(a: np.ndarray) -> np.ndarray:
 
 def identity_lattice(
     bounds: np.ndarray,
-    degree: tuple[int, int, int] = (2, 2, 2),
-    counts: tuple[int, int, int] = (4, 4, 4),
-    margin: float = 0.0,
+    degree: tuple[int, int, int] = DEFAULTS.degree,
+    counts: tuple[int, int, int] = DEFAULTS.points,
+    margin: float = DEFAULTS.margin,
     frame: Frame | None = None,
 ) -> Lattice:
     """The end-interpolating identity lattice over a box (paper Sect. 3.1.3), its

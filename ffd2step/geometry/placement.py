@@ -17,7 +17,7 @@ away one from a grid on which the subtraction is exact (a grid point and a
 coordinate within a factor two of each other: Sterbenz).
 
 Owns: the placement point about which sums and solves run. Layer ``geometry``: may
-import the base modules (errors, tolerances, options, sizes, facts) and ``geometry``.
+import the base modules (errors, tolerances, settings, sizes, facts) and ``geometry``.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ A set of ``p`` polygons with ``m`` corners in total is two arrays:
 Free functions on these arrays stand in for per-polygon Python loops.
 
 Owns: ragged polygon arrays and the free functions on them. Layer ``geometry``: may
-import the base modules (errors, tolerances, options, sizes, facts) and ``geometry``.
+import the base modules (errors, tolerances, settings, sizes, facts) and ``geometry``.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import polygons as pg
-from ..options import Unit
+from ..settings import Unit
 
 #: File endings read through trimesh (and .obj, read here to keep its n-gons).
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf")

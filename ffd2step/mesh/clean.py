@@ -28,7 +28,7 @@ from .. import tolerances as tol
 from ..errors import InputError
 from ..geometry import polygons as pg
 from ..io.meshes import METRE_SUFFIXES, read_mesh
-from ..options import Unit
+from ..settings import Unit
 from . import shells
 from .junctions import repair_t_junctions
 from .polygon_mesh import InputPolygons, MeshReport, PolygonMesh, RawPolygons

@@ -53,7 +53,7 @@ from OCP.TopoDS import TopoDS_Iterator, TopoDS_Shape
 from .. import __version__
 from ..errors import InputError, OccError
 from ..io.atomic import discard, new_temporary
-from ..options import Schema, Unit
+from ..settings import Schema, Unit
 
 #: The length unit names ``STEPControl_Reader.FileUnits`` gives (lower-cased): SI
 #: units by prefix and "metre", conversion-based ones by the name in the file.

@@ -12,7 +12,7 @@ from OCP.TopoDS import TopoDS_Shape
 
 from ffd2step.errors import OccError
 from ffd2step.occ_impl.step import set_static
-from ffd2step.options import Schema, Unit
+from ffd2step.settings import Schema, Unit
 
 
 def plain_round_trip(shape: TopoDS_Shape, path: str | os.PathLike, unit: Unit | str = Unit.MM) -> tuple[float, float]:

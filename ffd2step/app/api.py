@@ -36,7 +36,7 @@ from ..io.atomic import atomic_write, publish, temporary_beside
 from ..io.provenance import Provenance, lattice_digest, mesh_digest, read_provenance
 from ..mesh.clean import load
 from ..mesh.polygon_mesh import PolygonMesh
-from ..settings import CHECK_SAMPLES, DEFAULTS, FrameKind, Method, PatchMode, Unit
+from ..settings import DEFAULTS, FrameKind, Method, PatchMode, Unit
 from ..sizes import check_conversion
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
@@ -155,7 +155,7 @@ class Conversion:
             st["box_faces_crossed"] = {face: f"C^{r}" for face, r in self.continuity.items()}
         return st
 
-    def deviation(self, samples: int = CHECK_SAMPLES, seed: int = 0) -> float:
+    def deviation(self, samples: int = DEFAULTS.samples, seed: int = 0) -> float:
         """The largest distance, over points sampled on the mesh, between this
         result's image of a point and the lattice evaluated there directly (the one
         procedure behind every method's deviation in the benchmarks)."""
@@ -177,7 +177,7 @@ class Conversion:
         directly (:func:`measure.area_volume`)."""
         return measure.area_volume(self.mesh, self.lattice)
 
-    def provenance(self, unit: str = Unit.MM) -> Provenance | None:
+    def provenance(self, unit: str = DEFAULTS.unit) -> Provenance | None:
         """What the file is made from, for its header (:mod:`.provenance`), written in
         ``unit``; None for a mesh that does not hold its arrays as read."""
         raw = self.mesh.raw
@@ -275,7 +275,7 @@ class Conversion:
             return report
 
 
-def write_control_net(lattice: Lattice, path: str | os.PathLike, *, unit: str = Unit.MM) -> int:
+def write_control_net(lattice: Lattice, path: str | os.PathLike, *, unit: str = DEFAULTS.unit) -> int:
     """Write the lattice's control net as a STEP wireframe (one straight edge between
     every two adjacent control points), to open next to the result; whole or not at
     all. Returns the number of edges."""
@@ -314,15 +314,31 @@ def lattice_on_mesh(mesh: PolygonMesh, lattice: Lattice) -> tuple[OverMesh, Imag
     return over, health
 
 
+def _check_made_from(step: Path, made_from: Provenance, mesh: PolygonMesh, lattice: Lattice) -> None:
+    """Raise :class:`VerificationError` where the mesh (as read) or the lattice is not
+    the one the file's header records it was made from, saying which."""
+    given = {
+        "mesh": mesh_digest(mesh.raw.vertices, mesh.raw.indices, mesh.raw.offsets),
+        "lattice": lattice_digest(lattice),
+    }
+    lines = [
+        f"the {what} does not match the one {step.name} was made from (its digest {given[what]}, the file's "
+        f"{getattr(made_from, what)}): give the {what} it was converted with"
+        for what in made_from.mismatches(given["mesh"], given["lattice"])
+    ]
+    if lines:
+        raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
+
+
 def verify_file(
     step: str | os.PathLike,
     mesh,
     lattice: Lattice,
     *,
     unit: str | None = None,
-    samples: int = CHECK_SAMPLES,
+    samples: int = DEFAULTS.samples,
     tolerance: float = tol.CHECK_POINT_REL,
-    allow_folded: bool = False,
+    allow_folded: bool = DEFAULTS.allow_folded,
     progress: Progress = _quiet,
     frames: FrameKind | str | None = None,
     patches: PatchMode | str | None = None,
@@ -357,19 +373,9 @@ def verify_file(
     # a mesh read here is read in the unit the file was written in (a glTF file's
     # metres are converted to it, as convert did)
     recorded = None if made_from is None else made_from.unit
-    pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh, unit=unit or recorded or Unit.MM)
+    pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh, unit=unit or recorded or DEFAULTS.unit)
     if made_from is not None and pm.raw is not None:
-        given = {
-            "mesh": mesh_digest(pm.raw.vertices, pm.raw.indices, pm.raw.offsets),
-            "lattice": lattice_digest(lattice),
-        }
-        lines = [
-            f"the {what} does not match the one {step.name} was made from (its digest {given[what]}, the file's "
-            f"{getattr(made_from, what)}): give the {what} it was converted with"
-            for what in made_from.mismatches(given["mesh"], given["lattice"])
-        ]
-        if lines:
-            raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
+        _check_made_from(step, made_from, pm, lattice)
     method = Method(made_from.method) if made_from is not None and made_from.method in set(Method) else Method.EXACT
     progress("exact deformation", 1 / 4)
     over, health = lattice_on_mesh(pm, lattice)

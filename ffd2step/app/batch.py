@@ -214,6 +214,36 @@ def plan(
     return [(m, out_dir / f"{m.stem}.step", out_dir / f"{m.stem}.json" if reports else None) for m in meshes]
 
 
+def _pool(count: int):
+    """``count`` worker processes, spawned (:func:`_worker_init`: they die with this
+    one and announce their temporaries where it does)."""
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    from ..io import atomic
+
+    registry = atomic.registry()
+    return ProcessPoolExecutor(
+        max_workers=count,
+        mp_context=get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(os.getpid(), None if registry is None else _Fd(registry)),
+    )
+
+
+def _stop_pool(pool, jobs: Sequence[tuple[Path, Path, Path | None]]) -> None:
+    """Stop every worker of ``pool`` (:func:`_stop`) and remove what the killed ones
+    left in the jobs' directories and the temporary one."""
+    from ..io import atomic
+
+    # pool._processes: the worker processes this pool started (no public handle)
+    _stop(list((getattr(pool, "_processes", None) or {}).values()))
+    pool.shutdown(wait=True, cancel_futures=True)
+    places = [Path(p).parent for _, out, rep in jobs for p in (out, rep) if p] + [Path(tempfile.gettempdir())]
+    for directory in dict.fromkeys(places):
+        atomic.sweep(directory, again=True)  # what the killed workers left
+
+
 def convert_many(
     jobs: Sequence[tuple[Path, Path, Path | None]],
     settings: Settings,
@@ -236,11 +266,9 @@ def convert_many(
     :class:`BatchInterrupted`, which names the files the batch wrote: those whose
     outcome arrived, and those a worker committed before it was stopped, whose
     outcome never did (told by the file on disk, not by the worker)."""
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from multiprocessing import get_context
+    from concurrent.futures import FIRST_COMPLETED, wait
 
     from ..checks.verify import invalid_path
-    from ..io import atomic
 
     if workers is not None and workers < 1:
         raise InputError(f"-j must be at least 1, not {workers}")
@@ -248,13 +276,7 @@ def convert_many(
     outcomes: list[MeshOutcome | None] = [None] * len(jobs)
     targets = [(Path(out), invalid_path(out)) for _, out, _ in jobs]
     before = [[_file_state(path) for path in pair] for pair in targets]
-    registry = atomic.registry()
-    pool = ProcessPoolExecutor(
-        max_workers=count,
-        mp_context=get_context("spawn"),
-        initializer=_worker_init,
-        initargs=(os.getpid(), None if registry is None else _Fd(registry)),
-    )
+    pool = _pool(count)
     pending: dict = {}
 
     def finish(future, n: int) -> None:
@@ -285,12 +307,7 @@ def convert_many(
             for future in finished:
                 finish(future, pending.pop(future))
     except BaseException as exc:
-        # pool._processes: the worker processes this pool started (no public handle)
-        _stop(list((getattr(pool, "_processes", None) or {}).values()))
-        pool.shutdown(wait=True, cancel_futures=True)
-        places = [Path(p).parent for _, out, rep in jobs for p in (out, rep) if p] + [Path(tempfile.gettempdir())]
-        for directory in dict.fromkeys(places):
-            atomic.sweep(directory, again=True)  # what the killed workers left
+        _stop_pool(pool, jobs)
         if not isinstance(exc, KeyboardInterrupt):
             raise
         for future, n in pending.items():  # outcomes that arrived while the interrupt was raised

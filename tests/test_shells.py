@@ -7,10 +7,12 @@ import trimesh
 from conftest import ROOT, freecad_read, missing, run
 
 import ffd2step
-from ffd2step import polygons as pg
 from ffd2step import tolerances as tol
-from ffd2step.batch import make_lattice, topology_notes
-from ffd2step.lattice import identity_lattice
+from ffd2step.app.conversion import topology_notes
+from ffd2step.app.lattice_setup import make_lattice
+from ffd2step.geometry import polygons as pg
+from ffd2step.geometry.lattice import identity_lattice
+from ffd2step.settings import Settings
 
 PARTS = ROOT.parent / "shared" / "parts" / "voron-0"
 
@@ -228,7 +230,7 @@ def test_winding_tree_agrees_with_the_full_sum(seed):
     """The tree's expansions keep every winding number within a few hundredths of the
     sum over all triangles, on random points in the box and a hair off the surface, and
     find the same points on the surface."""
-    from ffd2step.shells import WindingTree, winding_numbers
+    from ffd2step.mesh.shells import WindingTree, winding_numbers
 
     rng = np.random.default_rng(seed)
     m = trimesh.creation.icosphere(subdivisions=4, radius=rng.uniform(1, 50))
@@ -448,6 +450,6 @@ def test_a_real_part_under_twist_and_bend_verifies(tmp_path):
     a few 1e-6: before, faces of that face went to the wrong one of its planes and the
     twisted and bent part failed the area invariant (4 planes "not covered once")."""
     mesh = ffd2step.load(voron_part("Display_Display_Faceplate_x1.stl"))
-    lattice = make_lattice(mesh, deformations=[("twist", "z:30"), ("bend", "x:20")])
+    lattice = make_lattice(mesh, Settings(deformations=(("twist", "z:30"), ("bend", "x:20"))))
     rep = ffd2step.convert(mesh, lattice).write_step(tmp_path / "faceplate.step", samples=2000)
     assert rep.passed and rep.solids == 1 and rep.input_area_rel_error < 1e-9

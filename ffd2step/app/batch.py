@@ -1,0 +1,319 @@
+"""Converting many meshes at once in worker processes (:func:`convert_many`), each as
+one file is (:func:`.conversion.convert_file`).
+
+The library never prints: each finished mesh of a batch goes to a callback. Workers
+are started with the "spawn" method (a forked child would inherit Open CASCADE's
+thread pool in an unusable state) and, on Linux, die with their parent, even when it
+is killed with SIGKILL.
+
+Owns: :func:`convert_many`, the plan of a batch's outputs, its workers and how they
+stop. Layer ``app``: may import every layer but ``cli``.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+
+from ..errors import InputError
+from ..io.meshes import MESH_SUFFIXES
+from ..settings import Settings
+from .conversion import INTERNAL, MeshOutcome, convert_file
+
+#: prctl's option that sends the process a signal when its parent dies (linux/prctl.h).
+PR_SET_PDEATHSIG = 1
+#: failure(exc) -> (code, line): a mesh's exception as its outcome (:func:`.output.failure`).
+Failure = Callable[[BaseException], tuple[int, str]]
+
+
+#: True in a worker while it converts a mesh (:func:`_terminated`).
+_busy = False
+
+
+def _terminated(signum, frame):
+    """SIGTERM in a worker: interrupt a conversion (its temporaries are removed on the
+    way out, then the worker ends); an idle worker ends at once, quietly."""
+    if _busy:
+        raise KeyboardInterrupt
+    os._exit(128 + signum)
+
+
+class _Fd:
+    """A file descriptor handed to a spawned worker: multiprocessing passes it on while
+    it starts the process (``reduction.DupFd``), and the worker gets it back."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+
+    def __reduce__(self):
+        from multiprocessing.reduction import DupFd
+
+        return _Fd._rebuild, (DupFd(self.fd),)
+
+    @staticmethod
+    def _rebuild(duplicate) -> _Fd:
+        return _Fd(duplicate.detach())
+
+
+def _worker_init(parent: int, registry: _Fd | None = None) -> None:
+    """In each worker: die with the parent (even on its SIGKILL); leave Ctrl-C and
+    SIGHUP to the parent, which stops the workers with SIGTERM (:func:`_terminated`),
+    then SIGKILL; announce temporaries where the parent does
+    (:func:`.atomic.set_registry`: the supervisor removes them if the worker is killed).
+
+    A parent that died before the prctl sends no signal, and the worker would wait
+    for work for ever (its siblings hold the queue open): it ends at once instead."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        if os.getppid() != parent:
+            os._exit(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C and a closed terminal reach the whole group
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _terminated)
+    if registry is not None:
+        from ..io import atomic
+
+        atomic.set_registry(registry.fd)
+
+
+def _convert_job(job: tuple[str, str, str | None, Settings, Failure]) -> MeshOutcome:
+    """One mesh of a batch, in a worker: every failure becomes the outcome."""
+    global _busy
+    mesh, output, report, settings, failure = job
+    t0 = time.perf_counter()
+    _busy = True
+    try:
+        return convert_file(mesh, output, settings, report_path=report)
+    except KeyboardInterrupt:  # the parent stopped the batch: the temporaries are gone by now
+        os._exit(128 + signal.SIGTERM)
+    except Exception as exc:
+        code, line = failure(exc)
+        return MeshOutcome(mesh=mesh, output=None, code=code, seconds=time.perf_counter() - t0, error=line)
+    finally:
+        _busy = False
+
+
+class BatchInterrupted(KeyboardInterrupt):
+    """An interrupt stopped a batch (:func:`convert_many`).
+
+    written : the files of the batch on disk once every worker has stopped (STEP
+        files, ``.invalid.step`` ones among them), in the order of the jobs
+    signum : the signal that stopped it (SIGINT for a plain KeyboardInterrupt)
+    """
+
+    def __init__(self, written: Sequence[Path], signum: int = signal.SIGINT):
+        super().__init__()
+        self.written = tuple(written)
+        self.signum = signum
+
+
+def _file_state(path: Path) -> tuple[int, int, int, int] | None:
+    """What tells a file from the one that was there before: (device, inode, size,
+    mtime in ns), or None where there is no file."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def _written_files(
+    outcomes: Sequence[MeshOutcome | None],
+    targets: Sequence[tuple[Path, Path]],
+    before: Sequence[Sequence[tuple[int, int, int, int] | None]],
+) -> list[Path]:
+    """The file each job of a stopped batch wrote, if any: the output its outcome
+    names, or, where no outcome arrived, the one of its targets (``NAME.step``,
+    ``NAME.invalid.step``) that is not the file ``before`` saw (:func:`_file_state`)."""
+    written = []
+    for outcome, pair, states in zip(outcomes, targets, before):
+        for path, state in zip(pair, states):
+            if outcome is not None:
+                new = outcome.output == str(path)
+            else:  # a worker may have stopped after its commit, before its outcome was sent
+                new = _file_state(path) not in (None, state)
+            if new:
+                written.append(path)
+                break
+    return written
+
+
+#: Seconds a worker has to end after SIGTERM before it is killed: one in Python code
+#: ends at once; one inside a long Open CASCADE call cannot run its handler until the
+#: call returns (tens of seconds on a large part).
+WORKER_GRACE_S = 0.25
+
+
+def _stop(processes) -> None:
+    """SIGTERM every live worker, then SIGKILL those still there after the grace; all
+    are reaped on return (so that their temporaries can be told from a live owner's)."""
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + WORKER_GRACE_S
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in processes:
+        if proc.is_alive():
+            proc.kill()
+    for proc in processes:
+        proc.join()
+
+
+def default_jobs() -> int:
+    """The number of cores this process may run on."""
+    count = getattr(os, "process_cpu_count", None)
+    if count is not None:
+        return count() or 1
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def mesh_files(paths: Iterable[str | os.PathLike]) -> list[Path]:
+    """The meshes the arguments name: a file as it is, a directory's mesh files (by
+    their suffix, :data:`.meshes.MESH_SUFFIXES`), sorted by name."""
+    out: list[Path] = []
+    for given in paths:
+        path = Path(given)
+        if path.is_dir():
+            found = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in MESH_SUFFIXES)
+            if not found:
+                raise InputError(f"{path}: the directory holds no mesh file ({', '.join(MESH_SUFFIXES)})")
+            out.extend(found)
+        else:
+            out.append(path)
+    return out
+
+
+def plan(
+    meshes: Sequence[Path], out_dir: str | os.PathLike, *, reports: bool = False
+) -> list[tuple[Path, Path, Path | None]]:
+    """(mesh, OUT_DIR/<stem>.step, OUT_DIR/<stem>.json or None) per mesh; refuses an
+    output directory that is not one and two meshes of one stem."""
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        raise InputError(f"{out_dir}: -o must name an existing directory when converting several meshes")
+    if not os.access(out_dir, os.W_OK | os.X_OK):
+        raise InputError(f"{out_dir}: the output directory is not writable")
+    seen: dict[str, Path] = {}
+    for mesh in meshes:
+        if mesh.stem in seen:
+            raise InputError(
+                f"{seen[mesh.stem]} and {mesh}: both would be written to {out_dir / (mesh.stem + '.step')}"
+            )
+        seen[mesh.stem] = mesh
+    return [(m, out_dir / f"{m.stem}.step", out_dir / f"{m.stem}.json" if reports else None) for m in meshes]
+
+
+def _pool(count: int):
+    """``count`` worker processes, spawned (:func:`_worker_init`: they die with this
+    one and announce their temporaries where it does)."""
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    from ..io import atomic
+
+    registry = atomic.registry()
+    return ProcessPoolExecutor(
+        max_workers=count,
+        mp_context=get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(os.getpid(), None if registry is None else _Fd(registry)),
+    )
+
+
+def _stop_pool(pool, jobs: Sequence[tuple[Path, Path, Path | None]]) -> None:
+    """Stop every worker of ``pool`` (:func:`_stop`) and remove what the killed ones
+    left in the jobs' directories and the temporary one."""
+    from ..io import atomic
+
+    # pool._processes: the worker processes this pool started (no public handle)
+    _stop(list((getattr(pool, "_processes", None) or {}).values()))
+    pool.shutdown(wait=True, cancel_futures=True)
+    places = [Path(p).parent for _, out, rep in jobs for p in (out, rep) if p] + [Path(tempfile.gettempdir())]
+    for directory in dict.fromkeys(places):
+        atomic.sweep(directory, again=True)  # what the killed workers left
+
+
+def convert_many(
+    jobs: Sequence[tuple[Path, Path, Path | None]],
+    settings: Settings,
+    *,
+    workers: int | None = None,
+    on_done: Callable[[MeshOutcome], None] | None = None,
+    failure: Failure,
+) -> list[MeshOutcome]:
+    """Convert each (mesh, output, report or None) of ``jobs`` (:func:`plan`) in up to
+    ``workers`` processes at once (default: :func:`default_jobs`); ``on_done`` hears
+    of each mesh as it finishes; ``failure`` makes a mesh's exception its outcome's
+    code and line (the command line's map, :func:`.output.failure`: a module-level
+    function, which a worker imports by name). Returns the outcomes in the order of
+    ``jobs``.
+
+    An interrupt stops every worker: SIGTERM (one in Python code removes its
+    temporaries and ends at once), then, after :data:`WORKER_GRACE_S`, SIGKILL (one
+    inside a long Open CASCADE call), whose temporaries are removed here
+    (:func:`.atomic.sweep` of the jobs' directories). It raises
+    :class:`BatchInterrupted`, which names the files the batch wrote: those whose
+    outcome arrived, and those a worker committed before it was stopped, whose
+    outcome never did (told by the file on disk, not by the worker)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from ..checks.verify import invalid_path
+
+    if workers is not None and workers < 1:
+        raise InputError(f"-j must be at least 1, not {workers}")
+    count = max(1, min(workers or default_jobs(), len(jobs)))
+    outcomes: list[MeshOutcome | None] = [None] * len(jobs)
+    targets = [(Path(out), invalid_path(out)) for _, out, _ in jobs]
+    before = [[_file_state(path) for path in pair] for pair in targets]
+    pool = _pool(count)
+    pending: dict = {}
+
+    def finish(future, n: int) -> None:
+        try:
+            outcome = future.result()
+        except Exception as exc:  # the worker died (out of memory, killed)
+            outcome = MeshOutcome(
+                mesh=str(jobs[n][0]), output=None, code=INTERNAL, error=f"the worker process ended: {exc}"
+            )
+        outcomes[n] = outcome
+        if on_done is not None:
+            on_done(outcome)
+
+    def finish_stopped(future, n: int) -> None:
+        """An outcome that arrived while the interrupt was raised: a second interrupt
+        (or one from ``on_done``) stops its telling, not its counting."""
+        try:
+            finish(future, n)
+        except KeyboardInterrupt:
+            pass
+
+    try:
+        for n, (mesh, out, rep) in enumerate(jobs):
+            job = (str(mesh), str(out), None if rep is None else str(rep), settings, failure)
+            pending[pool.submit(_convert_job, job)] = n
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                finish(future, pending.pop(future))
+    except BaseException as exc:
+        _stop_pool(pool, jobs)
+        if not isinstance(exc, KeyboardInterrupt):
+            raise
+        for future, n in pending.items():  # outcomes that arrived while the interrupt was raised
+            if future.done() and not future.cancelled() and future.exception() is None:
+                finish_stopped(future, n)
+        signum = getattr(exc, "signum", signal.SIGINT)
+        raise BatchInterrupted(_written_files(outcomes, targets, before), signum) from None
+    pool.shutdown(wait=True)
+    return [o for o in outcomes if o is not None]

@@ -1,0 +1,106 @@
+"""What the command line says: its progress display, and when a command fails, the
+line it says and the code it exits with: the one map from an exception to an exit
+code and a line (:data:`FAILURES`), used by the commands in this process and,
+through :func:`.batch.convert_many`, by a batch's workers for each mesh.
+
+Exit codes: 0 success (:data:`.conversion.OK`); 1 a verification failed (``FAILED``);
+2 bad input or usage (``BAD_INPUT``); 3 an internal error (``INTERNAL``); 128 + the
+signal when stopped by one (130 SIGINT, 143 SIGTERM, 141 a closed pipe).
+
+Owns: :data:`FAILURES`, :func:`failure`, :func:`said`, :data:`SIZE_HINTS`, and the
+progress display (:class:`Progress`). Layer ``cli``: may import every layer.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+
+from ..app.conversion import BAD_INPUT, FAILED, INTERNAL
+from ..errors import Ffd2stepError, InternalError, SizeError, VerificationError
+
+#: Exit code for a closed stdout, as a shell reports a process killed by SIGPIPE.
+EXIT_PIPE = 128 + int(getattr(signal, "SIGPIPE", 13))
+
+#: What to do about a job too large for the memory (:class:`.errors.SizeError`), by its kind.
+SIZE_HINTS = {
+    "lattice": "give fewer control points (--points)",
+    "subdivision": "give fewer --levels",
+    "faces": "give fewer control points (--points), or convert a smaller part of the mesh",
+}
+
+
+def _system(exc: OSError) -> str:
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{exc.strerror}"
+
+
+#: (exception kind, exit code, its line), the first kind that matches; an OSError
+#: counts only with the system's reason (disk full, permissions: not a bug).
+FAILURES = (
+    (VerificationError, FAILED, lambda exc: f"verification failed: {exc}"),
+    (
+        InternalError,
+        INTERNAL,
+        lambda exc: f"internal error: {exc} (a bug in ffd2step: please report it with the input)",
+    ),
+    (SizeError, BAD_INPUT, lambda exc: f"{exc}; {SIZE_HINTS[exc.kind]}"),
+    (Ffd2stepError, BAD_INPUT, str),
+    (OSError, BAD_INPUT, _system),
+)
+
+
+def failure(exc: BaseException, *, traceback_hint: bool = False) -> tuple[int, str]:
+    """The exit code and the one line for an exception a command or a conversion
+    raised (bad input's line without the ``error:`` it is said with: :func:`said`);
+    ``traceback_hint``: an unexpected exception's line says how to see its traceback."""
+    for kind, code, line in FAILURES:
+        if isinstance(exc, kind) and (kind is not OSError or exc.strerror):
+            return code, line(exc)
+    hint = " (run with --debug for a traceback)" if traceback_hint else ""
+    return INTERNAL, f"internal error: {type(exc).__name__}: {exc}{hint}"
+
+
+def said(code: int, line: str) -> str:
+    """A failure's line as the command line says it after ``ffd2step:``."""
+    return f"error: {line}" if code == BAD_INPUT else line
+
+
+#: Progress shows an estimate of the time left once this share of the job is done.
+ETA_AFTER = 0.05
+#: The progress bar's width in characters.
+BAR = 8
+
+
+class Progress:
+    """A one-line display on stderr of the stage, the share of the whole job done
+    and, once more than :data:`ETA_AFTER` of it is, the time left at the pace so
+    far: only on a terminal and without --quiet."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.start = time.perf_counter()
+        self.fraction = 0.0
+        self.width = 0
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        if not self.enabled:
+            return
+        self.fraction = max(self.fraction, min(1.0, fraction))  # never backwards
+        elapsed = time.perf_counter() - self.start
+        done = min(BAR, int(BAR * self.fraction))
+        bar = "#" * done + "." * (BAR - done)
+        left = ""
+        if ETA_AFTER < self.fraction < 1.0:
+            left = f", about {elapsed * (1.0 - self.fraction) / self.fraction:.0f}s left"
+        line = f"[{bar}] {int(100 * self.fraction):3d}% {stage:<20} {elapsed:5.1f}s{left}"
+        sys.stderr.write("\r" + line.ljust(self.width))
+        sys.stderr.flush()
+        self.width = max(self.width, len(line))
+
+    def done(self) -> None:
+        if self.enabled and self.width:
+            sys.stderr.write("\r" + " " * self.width + "\r")
+            sys.stderr.flush()
+            self.width = 0

@@ -3,6 +3,21 @@ one-line message that says what is wrong and where."""
 
 from __future__ import annotations
 
+from enum import IntEnum
+
+
+class ExitCode(IntEnum):
+    """A command's (and a batch mesh's) outcome as an exit status; a signal ends a
+    command with 128 + its number instead."""
+
+    OK = 0
+    #: a verification failed (the file kept as ``NAME.invalid.step``)
+    FAILED = 1
+    #: bad input or usage
+    BAD_INPUT = 2
+    #: an inconsistency inside ffd2step (a bug)
+    INTERNAL = 3
+
 
 class Ffd2stepError(Exception):
     """Base class: bad input or a failed stage, with a one-line message."""

@@ -7,8 +7,6 @@ otherwise; absolute ones are in model units. See docs/design.md, sections
 
 from __future__ import annotations
 
-import numpy as np
-
 #: OCCT's Precision::Confusion, in model units: the smallest distance Open CASCADE
 #: tells apart. Edges shorter than a safe multiple of it collapse on STEP reload.
 OCC_CONFUSION = 1e-7
@@ -56,6 +54,8 @@ ROUNDING_SPACINGS = 8.0
 def rounding(points) -> float:
     """The distance that is rounding at the magnitude of ``points`` (any shape):
     ``ROUNDING_SPACINGS`` spacings of the largest coordinate."""
+    import numpy as np  # here: the command line's help imports this module's constants
+
     m = float(np.max(np.abs(points))) if np.size(points) else 0.0
     return ROUNDING_SPACINGS * float(np.spacing(m))
 

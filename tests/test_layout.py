@@ -3,6 +3,8 @@ or an earlier layer, the core's stages only from earlier stages, Open CASCADE on
 ``occ_impl/``; and every module's docstring names its layer."""
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -146,3 +148,25 @@ def test_a_module_says_its_layer(name):
     (and with it what it may import)."""
     doc = ast.get_docstring(ast.parse(MODULES[name].read_text())) or ""
     assert f"Layer ``{layer(name)}``" in " ".join(doc.split()), name
+
+
+def test_the_help_and_the_package_load_no_numpy_trimesh_or_open_cascade():
+    """``ffd2step --help`` and ``import ffd2step`` cost Python's start-up only: the
+    public names are imported when first used, the parser takes its defaults and
+    suffixes from pure-Python modules (the help took 0.35 s or more, numpy and the
+    whole pipeline imported)."""
+    code = (
+        "import sys, contextlib, io\n"
+        "import ffd2step\n"
+        "from ffd2step.cli import commands, supervisor\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        commands.main(['--help'])  # what the supervisor's child runs\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print(sorted(m for m in ('numpy', 'trimesh', 'OCP', 'mapbox_earcut') if m in sys.modules))\n"
+        "ffd2step.load\n"
+        "print('numpy' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["[]", "True"], out

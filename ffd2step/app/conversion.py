@@ -21,14 +21,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import InputError, VerificationError
+from ..errors import ExitCode, InputError, VerificationError
 from ..settings import Settings, Unit
 from .lattice_setup import make_lattice
 
 #: At most this many open components are named one by one in the notes.
 LISTED_OPEN_COMPONENTS = 5
 #: Exit codes of a mesh's outcome, as the command line uses them.
-OK, FAILED, BAD_INPUT, INTERNAL = 0, 1, 2, 3
+OK, FAILED, BAD_INPUT, INTERNAL = ExitCode.OK, ExitCode.FAILED, ExitCode.BAD_INPUT, ExitCode.INTERNAL
 STATUS = {OK: "ok", FAILED: "failed", BAD_INPUT: "bad input", INTERNAL: "internal error"}
 
 #: notify(kind, text): a note or warning about a mesh ("note" or "warning", one line).

@@ -17,8 +17,9 @@ import signal
 import sys
 import time
 
-from ..app.conversion import BAD_INPUT, FAILED, INTERNAL
-from ..errors import Ffd2stepError, InternalError, SizeError, VerificationError
+from ..errors import ExitCode, Ffd2stepError, InternalError, SizeError, VerificationError
+
+FAILED, BAD_INPUT, INTERNAL = ExitCode.FAILED, ExitCode.BAD_INPUT, ExitCode.INTERNAL
 
 #: Exit code for a closed stdout, as a shell reports a process killed by SIGPIPE.
 EXIT_PIPE = 128 + int(getattr(signal, "SIGPIPE", 13))

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 from .. import __version__
-from ..io.meshes import MESH_SUFFIXES
+from ..io.suffixes import MESH_SUFFIXES
 from ..settings import DEFAULTS, FrameKind, Method, PatchMode, Schema, Unit
 from ..tolerances import CHECK_POINT_REL
 

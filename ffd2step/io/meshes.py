@@ -15,12 +15,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import polygons as pg
 from ..settings import Unit
-
-#: File endings read through trimesh (and .obj, read here to keep its n-gons).
-MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf")
-#: Formats whose lengths are metres by their specification (glTF 2.0, "Coordinate
-#: System and Units"); the others carry no unit and are taken as they are.
-METRE_SUFFIXES = (".glb", ".gltf")
+from .suffixes import MESH_SUFFIXES, METRE_SUFFIXES
 
 
 def read_mesh(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

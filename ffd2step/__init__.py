@@ -8,6 +8,7 @@ from .errors import Ffd2stepError, GeometryError, InputError, LatticeError, OccE
 from .geometry.lattice import Lattice, identity_lattice
 from .mesh.clean import load
 from .mesh.polygon_mesh import PolygonMesh
+from .settings import Settings
 
 __all__ = [
     "CheckReport",
@@ -25,6 +26,7 @@ __all__ = [
     "Lattice",
     "identity_lattice",
     "PolygonMesh",
+    "Settings",
     "load",
     "write_preview",
 ]

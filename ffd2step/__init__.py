@@ -31,6 +31,7 @@ _WHERE = {
     "identity_lattice": ".geometry.lattice",
     "load": ".mesh.clean",
     "PolygonMesh": ".mesh.polygon_mesh",
+    "Settings": ".settings",
 }
 
 __all__ = list(_WHERE)
@@ -67,3 +68,4 @@ if TYPE_CHECKING:  # what the names are, for type checkers and editors (``X as X
     from .geometry.lattice import identity_lattice as identity_lattice
     from .mesh.clean import load as load
     from .mesh.polygon_mesh import PolygonMesh as PolygonMesh
+    from .settings import Settings as Settings

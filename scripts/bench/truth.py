@@ -6,7 +6,10 @@ not see its errors):
 
 - triangles are joined across an edge used by two of them in opposite directions; at
   an edge of more uses (bodies touching along a face or a line), going round the
-  edge, a use that runs backwards is joined with the next one;
+  edge, a use that runs backwards is joined with the next one (across the material
+  between them); where that joins one body to itself there (a void touching the outer
+  skin along an edge), a use that runs forwards is joined with the next one instead
+  (across the empty space), so that every shell bounds one region of empty space;
 - a closed body is one whose every edge is used once in each direction within it;
 - whether one closed body lies inside another is decided by ray parity (an odd number
   of crossings of a ray from a point just inside the first, voted over three
@@ -73,8 +76,12 @@ def _ring(w: np.ndarray, h: np.ndarray, d: np.ndarray, forward: np.ndarray, eps:
     return order[np.lexsort((~forward[order], group))]
 
 
-def _links(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """(k, 2) triangle pairs joined across their shared edges (see the module)."""
+def _links(v: np.ndarray, f: np.ndarray, across_material: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """((k, 2) triangle pairs joined across their shared edges (see the module), (k,)
+    the edge of each pair): at an edge of more than two uses, going round it, a
+    backward use is joined with the next (forward) use across the material between
+    them, or (``across_material`` False) a forward use with the next backward one
+    across the empty space between them."""
     n = len(f)
     e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
     third = np.concatenate([f[:, 2], f[:, 0], f[:, 1]])
@@ -85,7 +92,7 @@ def _links(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     key = key.ravel()
     order = np.argsort(key, kind="stable")
     starts = np.flatnonzero(np.r_[True, key[order][1:] != key[order][:-1], True])
-    pairs = []
+    pairs, edges = [], []
     eps = touching_distance(v)
     for lo_i, hi_i in zip(starts[:-1], starts[1:]):
         uses = order[lo_i:hi_i]
@@ -93,6 +100,7 @@ def _links(v: np.ndarray, f: np.ndarray) -> np.ndarray:
             a, b = uses
             if fwd[a] != fwd[b]:
                 pairs.append((tri[a], tri[b]))
+                edges.append(key[a])
             continue
         if len(uses) % 2 or np.count_nonzero(fwd[uses]) * 2 != len(uses):
             continue
@@ -107,9 +115,35 @@ def _links(v: np.ndarray, f: np.ndarray) -> np.ndarray:
         ring = uses[_ring(w / h[:, None], h, d, fwd[uses], eps)]
         for k in range(len(ring)):
             a, b = ring[k], ring[(k + 1) % len(ring)]
-            if not fwd[a] and fwd[b]:
+            if (not fwd[a] and fwd[b]) if across_material else (fwd[a] and not fwd[b]):
                 pairs.append((tri[a], tri[b]))
-    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+                edges.append(key[a])
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2), np.array(edges, dtype=np.int64)
+
+
+def _shells(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(t,) int: the shell of each triangle. Bodies are joined across their material
+    (bodies touching stay apart); where that joins a body to itself round an edge of
+    four or more uses (a void touching the outer skin along an edge), the edge's uses
+    are joined across the empty space instead, so that each shell bounds one region of
+    empty space, as a B-rep shell does."""
+    links, edge = _links(v, f)
+    n = len(f)
+    label = _components(links, n)
+    uses = np.bincount(edge, minlength=int(edge.max()) + 1 if len(edge) else 0)
+    many = np.nonzero(uses > 1)[0]  # edges of more than two uses link more than one pair
+    pinched = [e for e in many.tolist() if len(np.unique(label[links[edge == e].ravel()])) == 1]
+    if not pinched:
+        return label
+    empty, empty_edge = _links(v, f, across_material=False)
+    keep = ~np.isin(edge, pinched)
+    links = np.concatenate([links[keep], empty[np.isin(empty_edge, pinched)]])
+    return _components(links, n)
+
+
+def _components(links: np.ndarray, n: int) -> np.ndarray:
+    g = coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(n, n))
+    return connected_components(g, directed=False)[1]
 
 
 def _closed(f: np.ndarray, label: np.ndarray, count: int) -> np.ndarray:
@@ -145,9 +179,18 @@ def mesh_truth(path, seed: int = 0) -> MeshTruth:
     v, f = _read(path)
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     signed = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
-    links = _links(v, f)
-    g = coo_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(len(f), len(f)))
-    count, label = connected_components(g, directed=False)
+    label = _shells(v, f)
+    # a shell thinner than the touching distance encloses nothing (a fin of no
+    # thickness on a body's edge, a face written twice): it is no body
+    n = int(label.max()) + 1
+    area2 = np.bincount(label, weights=np.linalg.norm(np.cross(b - a, c - a), axis=1), minlength=n)
+    vol = np.abs(np.bincount(label, weights=np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0, minlength=n))
+    solid = 4.0 * vol > touching_distance(v) * area2  # thickness ~ 2 volume / area
+    kept = solid[label]
+    f, a, b, c = f[kept], a[kept], b[kept], c[kept]
+    _, label = np.unique(label[kept], return_inverse=True)
+    label = label.ravel()
+    count = int(label.max()) + 1 if len(label) else 0
     closed = _closed(f, label, count)
     ids = np.nonzero(closed)[0]
     rng = np.random.default_rng(seed)

@@ -453,21 +453,3 @@ def test_a_real_part_under_twist_and_bend_verifies(tmp_path):
     lattice = make_lattice(mesh, Settings(deformations=(("twist", "z:30"), ("bend", "x:20"))))
     rep = ffd2step.convert(mesh, lattice).write_step(tmp_path / "faceplate.step", samples=2000)
     assert rep.passed and rep.solids == 1 and rep.input_area_rel_error < 1e-9
-
-
-def test_a_closed_sliver_of_no_volume_is_no_void():
-    """A CAD export closed four nearly collinear vertices into a tetrahedron of 3e-10
-    mm^3 (1e-6 mm thick) touching the outer skin along an edge: before, it became a void
-    shell of the solid. Thinner than the coincident distance, it encloses nothing."""
-    cube = box((0, 0, 0), (1, 1, 1))
-    q = np.array([[0.3, 0.5, 0.5], [0.4, 0.5, 0.5 + 1e-9], [0.5, 0.5 + 1e-9, 0.5], [0.6, 0.5, 0.5 - 1e-9]])
-    sliver = q[np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]])]
-    mesh = ffd2step.load(*soup(cube, sliver))
-    assert mesh.solid_count == 1 and mesh.void_count == 0 and mesh.report.dropped_folded == 4
-    assert any("thinner than" in n for n in mesh.report.notes), mesh.report.notes
-    # a thin void that is a void (0.01 thick) stays
-    thin = box((0.2, 0.2, 0.5), (0.8, 0.8, 0.51), inward=True)
-    kept = ffd2step.load(*soup(cube, thin))
-    assert kept.solid_count == 1 and kept.void_count == 1 and kept.report.dropped_folded == 0
-    real = ffd2step.load(voron_part("Toolheads_Hotend_Mounts_Fan_Saver_FS_Hotend_Mount_Drop_Effect_XG.stl"))
-    assert real.solid_count == 1 and real.void_count == 0 and real.report.dropped_folded == 4

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import time
@@ -61,6 +62,11 @@ def main(argv: list[str] | None = None) -> None:
         "keeping the others",
     )
     ap.add_argument(
+        "--parts",
+        metavar="STEM[,STEM]",
+        help="re-measure only these parts of the parts section (file stems), keeping its other rows",
+    )
+    ap.add_argument(
         "--list",
         action="store_true",
         help="print the cases the command would measure (of --sections, or --readme-rows) and run nothing",
@@ -99,6 +105,12 @@ def main(argv: list[str] | None = None) -> None:
         update_readme(data)
         print(out)
         return
+    if args.parts:
+        update_parts(data, cases, tuple(args.parts.split(",")), repeat, today)
+        write(out, data)
+        update_readme(data)
+        print(out)
+        return
     data.update(
         {
             "quick": args.quick,
@@ -115,3 +127,18 @@ def main(argv: list[str] | None = None) -> None:
     if not args.quick:
         update_readme(data)
     print(out)
+
+
+def update_parts(data: dict, cases, stems: tuple[str, ...], repeat: int, today: str) -> None:
+    """Re-measure the parts ``stems`` and put their rows in place of the old ones, in the
+    section's order (by part, then lattice); the date says which were re-measured."""
+    section = SECTIONS["parts"]
+    chosen = dataclasses.replace(section.cases(cases), parts=stems)
+    fresh = [r.to_json() for r in section.run(chosen, repeat)]
+    labels = [label for label, _ in chosen.lattices]
+    rows = [r for r in data.get("parts", []) if r["part"] not in stems] + fresh
+    data["parts"] = sorted(
+        rows, key=lambda r: (r["part"], labels.index(r["lattice"]) if r["lattice"] in labels else 99)
+    )
+    measured = data.setdefault("measured", {})
+    measured["parts"] = f"{measured.get('parts', '')}; {', '.join(stems)} again {today}".lstrip("; ")

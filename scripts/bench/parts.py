@@ -140,6 +140,14 @@ def _right(r: PartRow) -> bool:
     return ok and (r.volume_rel is None or r.volume_rel <= 1e-9)
 
 
+def _one_line(text: str | None) -> str:
+    """A table cell: FreeCAD's report, its lines joined (repeated ones once)."""
+    if not text:
+        return "-"
+    seen = list(dict.fromkeys(line.strip() for line in text.splitlines() if line.strip()))
+    return "; ".join(seen).replace("|", "/")
+
+
 def render(rows: list[PartRow]) -> str:
     intro = (
         "Every STL of `../shared/parts/voron-0` (Fusion 360 exports of the Voron 0 printer's parts), "
@@ -157,7 +165,7 @@ def render(rows: list[PartRow]) -> str:
         [
             [r.part, r.lattice, r.triangles, r.rc, r.outer, r.voids, r.open_bodies, r.solids, r.file_voids,
              "-" if r.volume_rel is None else f"{r.volume_rel:.1e}", r.faces, f"{r.step_mb:.1f}",
-             f"{r.seconds or 0:.1f}", f"{r.peak_rss_mb or 0:.0f}", r.freecad_check or "-",
+             f"{r.seconds or 0:.1f}", f"{r.peak_rss_mb or 0:.0f}", _one_line(r.freecad_check),
              "yes" if _right(r) else "NO"]
             for r in rows
         ],

@@ -3,7 +3,7 @@ line it says and the code it exits with: the one map from an exception to an exi
 code and a line (:data:`FAILURES`), used by the commands in this process and,
 through :func:`.batch.convert_many`, by a batch's workers for each mesh.
 
-Exit codes: 0 success (:data:`.conversion.OK`); 1 a verification failed (``FAILED``);
+Exit codes (:class:`.errors.ExitCode`): 0 success; 1 a verification failed (``FAILED``);
 2 bad input or usage (``BAD_INPUT``); 3 an internal error (``INTERNAL``); 128 + the
 signal when stopped by one (130 SIGINT, 143 SIGTERM, 141 a closed pipe).
 
@@ -18,8 +18,6 @@ import sys
 import time
 
 from ..errors import ExitCode, Ffd2stepError, InternalError, SizeError, VerificationError
-
-FAILED, BAD_INPUT, INTERNAL = ExitCode.FAILED, ExitCode.BAD_INPUT, ExitCode.INTERNAL
 
 #: Exit code for a closed stdout, as a shell reports a process killed by SIGPIPE.
 EXIT_PIPE = 128 + int(getattr(signal, "SIGPIPE", 13))
@@ -40,15 +38,15 @@ def _system(exc: OSError) -> str:
 #: (exception kind, exit code, its line), the first kind that matches; an OSError
 #: counts only with the system's reason (disk full, permissions: not a bug).
 FAILURES = (
-    (VerificationError, FAILED, lambda exc: f"verification failed: {exc}"),
+    (VerificationError, ExitCode.FAILED, lambda exc: f"verification failed: {exc}"),
     (
         InternalError,
-        INTERNAL,
+        ExitCode.INTERNAL,
         lambda exc: f"internal error: {exc} (a bug in ffd2step: please report it with the input)",
     ),
-    (SizeError, BAD_INPUT, lambda exc: f"{exc}; {SIZE_HINTS[exc.kind]}"),
-    (Ffd2stepError, BAD_INPUT, str),
-    (OSError, BAD_INPUT, _system),
+    (SizeError, ExitCode.BAD_INPUT, lambda exc: f"{exc}; {SIZE_HINTS[exc.kind]}"),
+    (Ffd2stepError, ExitCode.BAD_INPUT, str),
+    (OSError, ExitCode.BAD_INPUT, _system),
 )
 
 
@@ -60,12 +58,12 @@ def failure(exc: BaseException, *, traceback_hint: bool = False) -> tuple[int, s
         if isinstance(exc, kind) and (kind is not OSError or exc.strerror):
             return code, line(exc)
     hint = " (run with --debug for a traceback)" if traceback_hint else ""
-    return INTERNAL, f"internal error: {type(exc).__name__}: {exc}{hint}"
+    return ExitCode.INTERNAL, f"internal error: {type(exc).__name__}: {exc}{hint}"
 
 
 def said(code: int, line: str) -> str:
     """A failure's line as the command line says it after ``ffd2step:``."""
-    return f"error: {line}" if code == BAD_INPUT else line
+    return f"error: {line}" if code == ExitCode.BAD_INPUT else line
 
 
 #: Progress shows an estimate of the time left once this share of the job is done.

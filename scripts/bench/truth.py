@@ -197,7 +197,6 @@ def mesh_truth(path, seed: int = 0) -> MeshTruth:
     rng = np.random.default_rng(seed)
     dirs = rng.normal(size=(3, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    diag = float(np.linalg.norm(np.ptp(v, axis=0)))
     box = {int(i): (v[f[label == i]].reshape(-1, 3).min(0), v[f[label == i]].reshape(-1, 3).max(0)) for i in ids}
     depth = {}
     for i in ids.tolist():

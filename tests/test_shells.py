@@ -453,3 +453,64 @@ def test_a_real_part_under_twist_and_bend_verifies(tmp_path):
     lattice = make_lattice(mesh, Settings(deformations=(("twist", "z:30"), ("bend", "x:20"))))
     rep = ffd2step.convert(mesh, lattice).write_step(tmp_path / "faceplate.step", samples=2000)
     assert rep.passed and rep.solids == 1 and rep.input_area_rel_error < 1e-9
+
+
+def _sliver(lo, hi):
+    """(4, 3, 3) float: a closed tetrahedron of four nearly collinear corners from lo to
+    hi (1e-9 off the line), outward: the shape of a CAD export's zero-volume sliver."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    q = lo + np.array([0.0, 1 / 3, 2 / 3, 1.0])[:, None] * (hi - lo)
+    q += np.array([[0, 0, 0], [0, 0, 1e-9], [0, 1e-9, 0], [0, 0, -1e-9]])
+    tri = q[np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]])]
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    return tri if np.einsum("ij,ij->i", a, np.cross(b, c)).sum() > 0 else tri[:, ::-1]
+
+
+def test_a_closed_sliver_of_no_volume_beside_a_body_is_no_void(tmp_path):
+    """A closed sliver of four nearly collinear corners (a CAD export's) encloses
+    nothing: it is dropped with a note, not made a void shell, and the file verifies,
+    the input area invariant applying the same rule to the polygons as read."""
+    cube = box((0, 0, 0), (1, 1, 1))
+    mesh = ffd2step.load(*soup(cube, _sliver((0.3, 0.5, 0.5), (0.6, 0.5, 0.5))))
+    assert mesh.solid_count == 1 and mesh.void_count == 0 and mesh.report.dropped_folded == 4
+    assert any("thinner than" in n for n in mesh.report.notes), mesh.report.notes
+    lattice = make_lattice(mesh, Settings(deformations=(("twist", "z:30"),)))
+    rep = ffd2step.convert(mesh, lattice).write_step(tmp_path / "sliver.step", samples=500)
+    assert rep.passed and rep.solids == 1 and rep.input_area_rel_error < 1e-9, rep.failures
+    # a thin void that is a void (0.01 thick) stays
+    thin = box((0.2, 0.2, 0.5), (0.8, 0.8, 0.51), inward=True)
+    kept = ffd2step.load(*soup(cube, thin))
+    assert kept.solid_count == 1 and kept.void_count == 1 and kept.report.dropped_folded == 0
+    # alone, thin bodies are kept (a hull of nearly planar faces is all there is)
+    alone = ffd2step.load(*soup(_sliver((0, 0, 0), (1, 0, 0)), _sliver((0, 2, 0), (1, 2, 0))))
+    assert alone.report.dropped_folded == 0
+
+
+def test_the_area_check_finds_slivers_by_itself():
+    """The input area invariant's own rule (components of its own, from the polygons as
+    read): a sliver's polygons are in no plane beside a body, in planes alone."""
+    from ffd2step.checks.input_planes import input_planes
+
+    cube = box((0, 0, 0), (1, 1, 1))
+    for parts, in_plane in (
+        ((cube, _sliver((0.3, 0.5, 0.5), (0.6, 0.5, 0.5))), False),
+        ((_sliver((0, 0, 0), (1, 0, 0)),), True),
+    ):
+        v, f = soup(*parts)
+        offsets = np.arange(0, 3 * len(f) + 1, 3)
+        planes = input_planes(v, f.ravel(), offsets, np.ones(len(f), dtype=bool))
+        assert np.all((planes.cluster[-4:] >= 0) == in_plane), planes.cluster[-4:]
+        if not in_plane:
+            assert np.all(planes.cluster[:12] >= 0)
+
+
+@pytest.mark.slow
+def test_the_fan_saver_mount_is_one_solid_without_a_void(tmp_path):
+    """The real part: its 4-triangle sliver (3e-10 mm3, touching the outer skin along
+    an edge) goes; one solid, no void, verified under a twist."""
+    path = voron_part("Toolheads_Hotend_Mounts_Fan_Saver_FS_Hotend_Mount_Drop_Effect_XG.stl")
+    mesh = ffd2step.load(path)
+    assert mesh.solid_count == 1 and mesh.void_count == 0 and mesh.report.dropped_folded == 4
+    lattice = make_lattice(mesh, Settings(deformations=(("twist", "z:30"), ("bend", "x:20"))))
+    rep = ffd2step.convert(mesh, lattice).write_step(tmp_path / "fs.step", samples=2000)
+    assert rep.passed and rep.solids == 1 and rep.input_area_rel_error < 1e-9, rep.failures

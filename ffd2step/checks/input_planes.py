@@ -267,6 +267,57 @@ def _winding(vid: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return vid[nxt[least]] < vid[prev[least]]
 
 
+def _in_sliver(
+    v: np.ndarray, vid: np.ndarray, indices: np.ndarray, offsets: np.ndarray, coincident: float
+) -> np.ndarray:
+    """(s,) bool: the polygons of closed components thinner than the coincident
+    distance (twice their volume over their area), where some component is not: a
+    sliver of no volume beside a body bounds nothing and is no part of the solid
+    (``docs/design.md``, "Shells, voids and touching bodies").
+
+    v : (n, 3) float vertices about the centre; vid : (k,) int the merged vertex of each
+    corner; coincident : the distance below which coordinates are one (their rounding).
+    Components are joined across edges used by exactly two polygons in opposite
+    directions (a sliver touching the skin along an edge stays apart); a component is
+    closed where each of its edges runs as often one way as the other within it.
+    """
+    count = len(offsets) - 1
+    if not count:
+        return np.zeros(0, dtype=bool)
+    poly = pg.polygon_of_corner(offsets)
+    a, b = vid, vid[pg.next_corner(offsets)]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    run = np.where(a < b, 1, -1)
+    _, edge, uses = np.unique(np.stack([lo, hi], axis=1), axis=0, return_inverse=True, return_counts=True)
+    edge = edge.ravel()
+    net = np.bincount(edge, weights=run)
+    two = np.nonzero((uses[edge] == 2) & (net[edge] == 0))[0]
+    order = two[np.argsort(edge[two], kind="stable")]
+    links = poly[order].reshape(-1, 2)
+    label = pg.connected_components(count, links)
+    _, label = np.unique(label, return_inverse=True)
+    label = label.ravel()
+    ncomp = int(label.max()) + 1
+    _, group = np.unique(np.stack([label[poly], lo, hi], axis=1), axis=0, return_inverse=True)
+    group = group.ravel()
+    balanced = np.bincount(group, weights=run) == 0
+    closed = np.ones(ncomp, dtype=bool)
+    closed[label[poly[~balanced[group]]]] = False
+    tri, of = pg.fan_triangles(indices, offsets)
+    p = v[tri]
+    comp = label[of]
+    area = 0.5 * np.bincount(
+        comp, weights=np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1), minlength=ncomp
+    )
+    volume = (
+        np.bincount(comp, weights=np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])), minlength=ncomp) / 6.0
+    )
+    thin = closed & (2.0 * np.abs(volume) < coincident * area)
+    if np.all(thin):
+        return np.zeros(count, dtype=bool)
+    return thin[label]
+
+
 def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, planar: np.ndarray) -> InputPlanes:
     """Cluster the input polygons as read by plane (see the module docstring).
 
@@ -306,7 +357,11 @@ def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     windings = np.zeros((len(first), 2), dtype=bool)
     windings[group, wind.astype(np.int64)] = True
     reversed_copy = original & windings.all(axis=1)[group]
-    has_plane = original & (area > tol.AREA_REL * diag * diag)
+    has_plane = (
+        original
+        & (area > tol.AREA_REL * diag * diag)
+        & ~_in_sliver(v, vid, indices, offsets, tol.coincident_distance(float(np.abs(used).max())))
+    )
 
     flat = np.nonzero(has_plane & planar)[0]
     normal = twice[flat] / twice_area[flat, None]

@@ -434,6 +434,20 @@ def _orient(vertices, indices, offsets, coincident, report):
         pairing = shells.pair_polygons(vertices, indices, offsets, coincident)
         twin = shells.twins(indices, offsets)
 
+    # a closed component thinner than the coincident distance (four nearly collinear
+    # corners closed into a sliver, in a CAD export) encloses nothing beside a body
+    flat = _flat_components(vertices, indices, offsets, pairing, coincident)
+    if np.any(flat):
+        drop = flat[pairing.component]
+        report.dropped_folded += int(drop.sum())
+        report.notes.append(
+            f"{int(flat.sum())} closed components thinner than {coincident:.2g} (they enclose no volume) dropped"
+        )
+        indices, offsets = pg.select(indices, offsets, ~drop)
+        keep = keep[~drop]
+        pairing = shells.pair_polygons(vertices, indices, offsets, coincident)
+        twin = shells.twins(indices, offsets)
+
     nesting = shells.nest(vertices, indices, offsets, pairing.component, pairing.closed, twin, coincident)
     if shells.inside_out(nesting, pairing.closed):
         indices, offsets = _reverse(indices, offsets, np.ones(len(offsets) - 1, dtype=bool))
@@ -461,6 +475,23 @@ def _orient(vertices, indices, offsets, coincident, report):
         overlap=found.overlap,
     )
     return indices, offsets, keep, topology
+
+
+def _flat_components(vertices, indices, offsets, pairing, coincident: float) -> np.ndarray:
+    """(c,) bool: the closed components thinner than ``coincident`` (twice their volume
+    over their area), where some component is not: slivers of no volume beside a body
+    (``docs/design.md``, "Shells, voids and touching bodies"). A mesh of thin bodies
+    alone (a hull of nearly planar faces) keeps them."""
+    count = len(pairing.closed)
+    tri, poly = pg.fan_triangles(indices, offsets)
+    comp = pairing.component[poly]
+    p = vertices[tri] - vertices[indices].mean(axis=0)  # about a point of the part
+    cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    area = 0.5 * np.bincount(comp, weights=np.linalg.norm(cross, axis=1), minlength=count)
+    volume = np.bincount(comp, weights=np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])), minlength=count)
+    thickness = 2.0 * np.abs(volume / 6.0) / np.maximum(area, np.finfo(float).tiny)
+    flat = pairing.closed & (thickness < coincident)
+    return flat if not np.all(flat) else np.zeros(count, dtype=bool)
 
 
 def _redundant_twins(vertices, indices, offsets, pairing, twin) -> np.ndarray:

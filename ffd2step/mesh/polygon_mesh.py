@@ -23,7 +23,8 @@ class MeshReport:
     merged_vertices: int = 0
     dropped_degenerate: int = 0
     dropped_duplicate: int = 0
-    #: polygons of zero-thickness fins (a face folded onto its reverse) on a body
+    #: polygons of zero-thickness fins (a face folded onto its reverse) on a body, and
+    #: of closed components thinner than the coincident distance beside a body
     dropped_folded: int = 0
     split_polygons: int = 0
     #: vertices inserted into the edges they lie on (T-junctions, the holes of dropped faces)

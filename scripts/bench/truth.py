@@ -180,14 +180,15 @@ def mesh_truth(path, seed: int = 0) -> MeshTruth:
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     signed = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
     label = _shells(v, f)
-    # a shell that encloses no volume, to rounding (a fin of no thickness on a body's
-    # edge, a face written twice), is no body; a sliver of some volume is one
+    # a shell thinner than the touching distance beside a thicker one encloses nothing
+    # (a fin of no thickness on a body's edge, a face written twice, a sliver of four
+    # nearly collinear corners): it is no body
     n = int(label.max()) + 1
     area2 = np.bincount(label, weights=np.linalg.norm(np.cross(b - a, c - a), axis=1), minlength=n)
     vol = np.abs(np.bincount(label, weights=np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0, minlength=n))
     diag = float(np.linalg.norm(np.ptp(v, axis=0)))
-    solid = 4.0 * vol > 1e-12 * diag * area2  # thickness ~ 2 volume / area
-    kept = solid[label]
+    solid = 4.0 * vol > touching_distance(v) * area2  # thickness ~ 2 volume / area
+    kept = solid[label] if np.any(solid) else np.ones(len(label), dtype=bool)
     f, a, b, c = f[kept], a[kept], b[kept], c[kept]
     _, label = np.unique(label[kept], return_inverse=True)
     label = label.ravel()

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import tolerances as tol
-from ..geometry import bezier_images as interpolation
 from ..geometry import polygons as pg
 from ..geometry import spline_images as bspline
 from ..geometry.bezier_images import PoleSets
@@ -152,15 +151,14 @@ def make_edges(
     for d, x in np.unique(np.stack([degree, extra], axis=1), axis=0).tolist():
         sel = np.nonzero((degree == d) & (extra == x))[0]
         ia, ib = vertex_images[ends[sel, 0]], vertex_images[ends[sel, 1]]
-        kv = None if x == 0 else np.stack([knots.full(i, d) for i in sel.tolist()])
-        p = _segment_poles(lattice, a[sel], b[sel], fixed[sel], d, kv, ia, ib)
+        kv = knots.stacked(sel, d)
+        p = bspline.segment_images(lattice, a[sel], b[sel], fixed[sel], d, kv, ia, ib)
         m = np.nonzero(mean[sel])[0]
         if len(m):
             rows = sel[m]
-            km = None if kv is None else kv[m]
             p[m] = 0.5 * (
-                _segment_poles(lattice, a1[rows], b1[rows], fixed[rows], d, km, ia[m], ib[m])
-                + _segment_poles(lattice, a2[rows], b2[rows], other[rows], d, km, ia[m], ib[m])
+                bspline.segment_images(lattice, a1[rows], b1[rows], fixed[rows], d, kv[m], ia[m], ib[m])
+                + bspline.segment_images(lattice, a2[rows], b2[rows], other[rows], d, kv[m], ia[m], ib[m])
             )
         poles.put(sel, p)
     order = faces.loop_order
@@ -173,13 +171,3 @@ def make_edges(
         loop_edge=inv[order],
         loop_forward=bnd[order, 0] == lo[order],
     )
-
-
-def _segment_poles(lattice, a, b, fixed, degree, knots, ia, ib) -> np.ndarray:
-    """Poles (e, n, 3) of the images of segments a -> b (e, 3) with end images ia, ib:
-    Bézier curves (``knots`` None) in the box ``fixed`` gives (the midpoint's on its
-    -1 axes), else B-spline curves of knot vectors ``knots`` (e, k)."""
-    if knots is None:
-        box = bspline.spans_where_free(lattice, 0.5 * (a + b), fixed)
-        return interpolation.interpolate_segments(lattice, a, b, box, degree, ia, ib)
-    return bspline.interpolate_spline_segments(lattice, a, b, fixed, degree, knots, ia, ib)

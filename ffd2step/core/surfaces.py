@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..geometry import bezier_images as interpolation
 from ..geometry import placement
 from ..geometry import spline_images as bspline
 from ..geometry.bezier_images import PoleSets, bernstein_basis
@@ -120,18 +119,11 @@ def make_surfaces(
         local = corner[sel, None, None] + np.array([0.0, 1.0])[:, None, None] * du[sel, None, None]
         local = local + np.array([0.0, 1.0])[None, :, None] * dv[sel, None, None]
         poles.put(sel, lattice.frame.to_world(local))  # (s, 2, 2, 3): the identity, exactly
+    # the knot box of a Bézier patch (all three axes kept), the kept spans of the rest
+    keep = np.where(((eu == 0) & (ev == 0))[:, None], box, groups.box)
     for cls in np.unique(shape[~identity], axis=0):
         sel = np.nonzero(np.all(shape == cls, axis=1) & ~identity)[0]
-        p, q, xu, xv = (int(x) for x in cls)
-        if xu == 0 and xv == 0:
-            poles.put(sel, interpolation.interpolate_surfaces(lattice, offset[sel], du[sel], dv[sel], box[sel], (p, q)))
-        else:
-            ku = np.stack([u_knots.full(i, p) for i in sel.tolist()])
-            kv = np.stack([v_knots.full(i, q) for i in sel.tolist()])
-            poles.put(
-                sel,
-                bspline.interpolate_spline_surfaces(
-                    lattice, offset[sel], du[sel], dv[sel], groups.box[sel], (p, q), ku, kv
-                ),
-            )
+        p, q = (int(x) for x in cls[:2])
+        ku, kv = u_knots.stacked(sel, p), v_knots.stacked(sel, q)
+        poles.put(sel, bspline.surface_images(lattice, offset[sel], du[sel], dv[sel], keep[sel], (p, q), ku, kv))
     return Surfaces(bidegree=bidegree, poles=poles, u_knots=u_knots, v_knots=v_knots, centre=lattice.centre)

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import tolerances as tol
-from . import placement
+from . import bezier_images, placement
 from . import polygons as pg
 from .bspline_basis import collocation, greville
 from .knot_planes import plane_bands
@@ -76,6 +76,21 @@ class Knots:
         """The clamped knot vector of item ``i``: (degree + 1 + extra + degree + 1,) float."""
         values, mults = self.of(i)
         return np.concatenate([np.zeros(degree + 1), np.repeat(values, mults), np.ones(degree + 1)])
+
+    def stacked(self, items: np.ndarray, degree: int) -> np.ndarray:
+        """The clamped knot vectors of ``items`` (k,) int, all of one ``extra``:
+        (k, 2 degree + 2 + extra) float, row i that of :meth:`full` (no loop per item)."""
+        items = np.asarray(items, dtype=np.int64)
+        extra = self.extra()[items]
+        assert np.all(extra == (extra[0] if len(extra) else 0)), "knot vectors of one length"
+        x = int(extra[0]) if len(items) else 0
+        out = np.empty((len(items), 2 * degree + 2 + x))
+        out[:, : degree + 1], out[:, degree + 1 + x :] = 0.0, 1.0
+        if x:
+            size = np.diff(self.offsets)[items]
+            start = np.repeat(self.offsets[items], size) + pg.rank_in_runs(size)
+            out[:, degree + 1 : degree + 1 + x] = np.repeat(self.values[start], self.mults[start]).reshape(-1, x)
+        return out
 
 
 def crossings(lo: np.ndarray, hi: np.ndarray, breaks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -168,7 +183,64 @@ def spans_where_free(
     return out.reshape(shape)
 
 
-def interpolate_spline_surfaces(
+def surface_images(
+    lattice: Lattice,
+    corner: np.ndarray,
+    du: np.ndarray,
+    dv: np.ndarray,
+    fixed: np.ndarray,
+    bidegree: tuple[int, int],
+    knots_u: np.ndarray,
+    knots_v: np.ndarray,
+) -> np.ndarray:
+    """Control points of the images of parallelograms as B-spline surfaces of one
+    shape: the one interpolation of the core (a Bézier patch is a B-spline surface
+    without interior knots; docs/design.md, "One spline path").
+
+    corner, du, dv : (g, 3) float, the parallelogram (u, v over [0, 1]), ``corner``
+        as an offset from the lattice's :attr:`~.Lattice.local_centre`
+    fixed : (g, 3) int, the knot span of each axis the surface keeps (-1: follow the
+        point); a surface without interior knots lies in one knot box and keeps all three
+    knots_u : (g, mu), knots_v : (g, mv) clamped knot vectors (:meth:`Knots.stacked`)
+    Returns (g, mu - p - 1, mv - q - 1, 3) float.
+
+    Without interior knots the samples are equispaced and the paper's constant
+    inverses solve them (Eq. 3-4, :func:`.bezier_images.interpolate_surfaces`); with
+    them, collocation at the Greville abscissae (the module docstring).
+    """
+    p, q = bidegree
+    if knots_u.shape[1] == 2 * (p + 1) and knots_v.shape[1] == 2 * (q + 1):
+        assert np.all(fixed >= 0), "a Bézier patch lies in one knot box"
+        return bezier_images.interpolate_surfaces(lattice, corner, du, dv, fixed, bidegree)
+    return _collocated_surfaces(lattice, corner, du, dv, fixed, bidegree, knots_u, knots_v)
+
+
+def segment_images(
+    lattice: Lattice,
+    start: np.ndarray,
+    end: np.ndarray,
+    fixed: np.ndarray,
+    degree: int,
+    knots: np.ndarray,
+    start_image: np.ndarray,
+    end_image: np.ndarray,
+) -> np.ndarray:
+    """Control points of the images of segments as B-spline curves of one shape: the
+    one interpolation of the core's edges (a Bézier curve is one without interior knots).
+
+    start, end : (e, 3) float local pre-image ends; fixed : (e, 3) int, the knot span of
+        each axis the curve keeps (-1: that of the midpoint, for a curve without
+        interior knots; else follow the point); knots : (e, m) clamped knot vectors
+    start_image, end_image : (e, 3) float, the vertex images, set as the end poles
+    Returns (e, m - degree - 1, 3) float.
+    """
+    if knots.shape[1] == 2 * (degree + 1):
+        box = spans_where_free(lattice, 0.5 * (start + end), fixed)
+        return bezier_images.interpolate_segments(lattice, start, end, box, degree, start_image, end_image)
+    return _collocated_segments(lattice, start, end, fixed, degree, knots, start_image, end_image)
+
+
+def _collocated_surfaces(
     lattice: Lattice,
     corner: np.ndarray,
     du: np.ndarray,
@@ -202,7 +274,7 @@ def interpolate_spline_surfaces(
     return placement.shift(poles, lattice.centre)
 
 
-def interpolate_spline_segments(
+def _collocated_segments(
     lattice: Lattice,
     start: np.ndarray,
     end: np.ndarray,

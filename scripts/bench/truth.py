@@ -177,6 +177,7 @@ def _crossings(origin: np.ndarray, direction: np.ndarray, tris: np.ndarray) -> i
 
 def mesh_truth(path, seed: int = 0) -> MeshTruth:
     v, f = _read(path)
+    count_in = len(f)
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     signed = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
     label = _shells(v, f)
@@ -219,7 +220,7 @@ def mesh_truth(path, seed: int = 0) -> MeshTruth:
         depth[i] = d
     outer = sum(1 for d in depth.values() if d % 2 == 0)
     return MeshTruth(
-        triangles=len(f),
+        triangles=count_in,
         bodies=int(count),
         closed=int(closed.sum()),
         outer=outer,

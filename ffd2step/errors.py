@@ -35,6 +35,16 @@ class GeometryError(Ffd2stepError):
     """The core met a configuration it cannot turn into exact geometry."""
 
 
+class DegreeError(GeometryError):
+    """A CAD part's face or edge would have an image above Open CASCADE's largest
+    degree (25) under the lattice: found before any composition, naming them."""
+
+
+class KnotPlaneError(GeometryError):
+    """A face of a CAD part crosses a knot plane of the lattice: its image is not one
+    polynomial patch, and splitting it along the plane is not built yet."""
+
+
 class InternalError(Ffd2stepError):
     """An inconsistency inside ffd2step (a bug, never the user's input): exit 3."""
 

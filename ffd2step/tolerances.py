@@ -186,3 +186,56 @@ PRM_DISPLACEMENT_ZERO = 1e-14
 #: coordinates (:func:`rounding`) far from the origin: a box face the mesh crosses
 #: must have its whole layer there, or the model would tear.
 BOX_FACE_IDENTITY_REL = 1e-12
+
+# CAD parts (docs/design.md, "CAD parts"): relative to the part's diagonal unless said
+# otherwise.
+
+#: A box coordinate counts as independent of a parameter, and a weight as a product
+#: of one factor per parameter or as constant, where the variation is below this
+#: fraction of the terms it is computed from: 64 units of rounding, so that only
+#: what is equal up to the rounding of one affine map is taken as equal (an
+#: axis-aligned plane's coordinate along its normal, a cylinder's along its axis);
+#: the composed patch is then off by as much, the rounding it has anyway.
+DEPENDENCE_REL = 64 * 2.0**-52
+
+#: A fitted pcurve (one no exact rule maps, ``pcurves.fit``) is within this fraction
+#: of the part's diagonal of the exact trimming curve on the deformed surface: a
+#: hundredth of the point check's 1e-9, so that fitting costs the check nothing.
+FIT_REL = 1e-11
+
+#: A face's deformed surface covers its parameter range and this fraction more on
+#: each side, where the input's surface is unbounded there (a plane, a cylinder's
+#: axis): the pcurves' bounds are boxes around them, not exact (``BRepTools::UVBounds``).
+PAD_REL = 0.01
+
+#: Where a face's angle break is crossed this close (relative to the edge's range) to
+#: one of the edge's own breaks, the two are one break of a Möbius pcurve
+#: (``pcurves.mobius_line``; Open CASCADE refuses knots a rounding apart): the piece
+#: beside it then runs past the face's break by as much, and the map there is C^1,
+#: so the pcurve is off by (jump of t'') delta^2 / 2, below 1e-18 of the range squared.
+BREAK_MERGE_REL = 1e-9
+
+#: An edge of the deformed part keeps the input's tolerance unless its 3-D curve and a
+#: pcurve are measured farther apart (at this many parameters, twice BRepCheck's 23
+#: and more) than that: the input's own gap, which the lattice stretches by up to its
+#: Jacobian's norm. Its tolerance is then this many times the gap measured, a margin
+#: for the maxima between the samples (and a vertex's, where its edges end farther).
+TOLERANCE_SAMPLES = 47
+TOLERANCE_MARGIN = 1.2
+
+#: A deformed edge's gap between its curve and a pcurve may be at most the lattice's
+#: Lipschitz bound times the input's gap there, measured the same way, times this:
+#: the two are sampled at different parameters where a conic is reparametrized, and
+#: the sampled maximum of the input's can be that much below its true one (measured:
+#: 1.00013 on the shared Voron parts at the identity) ...
+GAP_MARGIN = 1.05
+#: ... plus twice the fit's tolerance and this fraction of the diagonal, the rounding
+#: of composition and evaluation at high degree.
+GAP_FLOOR_REL = 1e-12
+
+#: A face (or edge) of a CAD part counts as inside a knot box where its bounding box
+#: reaches past the box's knot planes by at most this: it is then composed with that
+#: box's polynomial, which leaves the lattice's there by the derivative's jump at the
+#: plane times the overlap (C^0 planes), within the point check's 1e-9; the bounding
+#: box is a box around the face, so the face itself reaches less far.
+KNOT_BOX_REL = 1e-9

@@ -14,7 +14,7 @@ Both are evaluated at every corner of every mesh polygon and at random points
 inside the polygons, from the cleaned mesh and the lattice alone.
 
 Owns: :class:`ImageHealth`, :func:`image_health`. Layer ``checks``: may import base,
-``geometry``, ``io``, ``mesh``, ``core``, ``occ_impl`` and ``checks``.
+``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ plane passes within :func:`plane_distance` of the face's three pre-image points
 joined (:meth:`InputPlanes.joined`): the face cannot tell them apart.
 
 Owns: :class:`InputPlanes`, :func:`input_planes`. Layer ``checks``: may import base,
-``geometry``, ``io``, ``mesh``, ``core``, ``occ_impl`` and ``checks``.
+``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
 """
 
 from __future__ import annotations

@@ -27,7 +27,7 @@ edges built to be polynomial pieces for it (``docs/design.md``, "Open CASCADE fa
 the adaptive variant is exact on any face but some 20 ms per face.
 
 Owns: the exact area and volume from the lattice (shares no code with cutting). Layer
-``checks``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``occ_impl`` and
+``checks``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and
 ``checks``.
 """
 

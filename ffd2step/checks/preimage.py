@@ -18,7 +18,7 @@ plane, in its parameterization): inverting R at three (u, v) points of the face 
 P, which a route of its own (the input polygons' planes) can then be compared with.
 
 Owns: the lattice's inverse, :class:`PreimagePlanes`. Layer ``checks``: may import base,
-``geometry``, ``io``, ``mesh``, ``core``, ``occ_impl`` and ``checks``.
+``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ sums.
 that has no core at hand (``ffd2step verify``).
 
 Owns: the sampling of the mesh and the expected images. Layer ``checks``: may import
-base, ``geometry``, ``io``, ``mesh``, ``core``, ``occ_impl`` and ``checks``.
+base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
 """
 
 from __future__ import annotations

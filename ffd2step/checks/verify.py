@@ -22,7 +22,7 @@ data: not its face order, its face count or its planar regions (``docs/design.md
 - and, for a file just written, counts, area and volume as in memory.
 
 Owns: :class:`CheckReport`, :func:`check_shape`. Layer ``checks``: may import base,
-``geometry``, ``io``, ``mesh``, ``core``, ``occ_impl`` and ``checks``.
+``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Everything that talks to Open CASCADE (through OCP) lives in this subpackage;
 the rest of ffd2step speaks Python and numpy.
 
-Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core`` and OCP (the
+Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad`` and OCP (the
 only layer that may).
 """
 

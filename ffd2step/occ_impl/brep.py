@@ -22,7 +22,7 @@ Each component of the mesh becomes one shell; each outward closed one a solid, w
 the inward shells inside it as its voids.
 
 Owns: :func:`build`: the B-rep of a :class:`CoreResult`, and the control net's
-wireframe. Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``
+wireframe. Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``
 and OCP (the only layer that may).
 """
 

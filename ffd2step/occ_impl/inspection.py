@@ -5,7 +5,7 @@ which the analyzer misses inside a free shell), free edges, area and volume, the
 distance from points to a shape's faces, and the degrees of its surfaces.
 
 Owns: counts, validity, areas and volumes, face lookup of a shape (:class:`ShapeFacts`
-filled). Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``
+filled). Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``
 and OCP (the only layer that may).
 """
 

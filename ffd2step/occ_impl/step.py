@@ -27,7 +27,7 @@ reach Python. Writing and reading report instead after each of their Open CASCAD
 steps (transfer, file; file, transfer) to an optional ``progress(fraction)`` callback.
 
 Owns: STEP writing and reading, schema and unit settings. Layer ``occ_impl``: may import
-base, ``geometry``, ``io``, ``mesh``, ``core`` and OCP (the only layer that may).
+base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad`` and OCP (the only layer that may).
 """
 
 from __future__ import annotations

@@ -1,0 +1,306 @@
+"""Conics and the elementary surfaces as rational Bézier pieces, with the exact map
+between an angle and the rational parameter (docs/design.md, "CAD parts").
+
+No rational parametrization of a circle is linear in the angle, so a cylinder,
+cone, sphere or torus (whose (u, v) are angles, Open CASCADE's ``ElSLib``) cannot be
+a NURBS in its own (u, v): its image is built in a parameter ``t`` that equals the
+angle at the pieces' ends. An arc [a, b] is cut into m equal pieces of at most
+:data:`MAX_PIECE_ANGLE`; piece i, [a_i, a_i + 2 alpha], is the quadratic with
+homogeneous coefficients ``(cos a_i, sin a_i, 1), (cos m_i, sin m_i, cos alpha),
+(cos b_i, sin b_i, 1)`` (m_i its middle angle; Piegl and Tiller Sect. 7.3), and its
+point at local parameter tau is at the angle phi with::
+
+    tan((phi - m_i) / 2) = (2 tau - 1) tan(alpha / 2)
+
+(the symmetric arc: a Möbius map of tan of the half angle; checked in
+tests/test_cad_math.py). ``t = a_i + 2 alpha tau`` runs over [a_i, a_i + 2 alpha]:
+:func:`angle_to_param` and :func:`param_to_angle` are the two directions. A curve
+or surface in ``t`` is the same point set as the original, exactly.
+
+Owns: :class:`RationalCurve`, :class:`RationalSurface`; conics and elementary surfaces
+in a rational parameter and its angle map. Layer ``cad``: may import base, ``geometry``,
+``io``, ``mesh``, ``core`` and ``cad`` (numpy only, no Open CASCADE).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import GeometryError
+
+#: The largest angle of one rational quadratic piece: a quarter turn keeps the middle
+#: weight at cos 45 degrees or more, so no weight is small.
+MAX_PIECE_ANGLE = 0.5 * np.pi
+
+
+def arc_breaks(a: float, b: float) -> np.ndarray:
+    """(m + 1,) float: [a, b] cut into the fewest equal pieces of at most
+    :data:`MAX_PIECE_ANGLE`."""
+    if not b > a:
+        raise GeometryError(f"an arc needs an increasing angle range, got [{a}, {b}]")
+    m = max(1, int(np.ceil((b - a) / MAX_PIECE_ANGLE - 1e-12)))
+    out = a + (b - a) * np.arange(m + 1) / m
+    out[-1] = b
+    return out
+
+
+def unit_circle(breaks: np.ndarray) -> np.ndarray:
+    """(m, 3, 3): the homogeneous coefficients (cos w, sin w, w) of the unit circle's
+    pieces between consecutive angles of ``breaks``."""
+    a, b = breaks[:-1], breaks[1:]
+    mid, half = 0.5 * (a + b), 0.5 * (b - a)
+    c = np.cos(half)
+    out = np.empty((len(a), 3, 3))
+    out[:, 0] = np.stack([np.cos(a), np.sin(a), np.ones_like(a)], axis=-1)
+    out[:, 1] = np.stack([np.cos(mid), np.sin(mid), c], axis=-1)
+    out[:, 2] = np.stack([np.cos(b), np.sin(b), np.ones_like(b)], axis=-1)
+    return out
+
+
+def _piece_of(x: np.ndarray, breaks: np.ndarray) -> np.ndarray:
+    """The piece each value falls in (the end pieces continue beyond the ends)."""
+    return np.clip(np.searchsorted(breaks, x, side="right") - 1, 0, len(breaks) - 2)
+
+
+def angle_to_param(phi: np.ndarray, breaks: np.ndarray) -> np.ndarray:
+    """The rational parameter t of angles (see the module docstring): (n,) -> (n,).
+    Angles between breaks[0] - pi and breaks[-1] + pi have one."""
+    phi = np.asarray(phi, dtype=float)
+    i = _piece_of(phi, breaks)
+    a, b = breaks[i], breaks[i + 1]
+    mid, half = 0.5 * (a + b), 0.5 * (b - a)
+    tau = 0.5 + np.tan(0.5 * (phi - mid)) / (2.0 * np.tan(0.5 * half))
+    return a + (b - a) * tau
+
+
+def param_to_angle(t: np.ndarray, breaks: np.ndarray) -> np.ndarray:
+    """The angle of rational parameters t: (n,) -> (n,), the inverse of :func:`angle_to_param`."""
+    t = np.asarray(t, dtype=float)
+    i = _piece_of(t, breaks)
+    a, b = breaks[i], breaks[i + 1]
+    mid, half = 0.5 * (a + b), 0.5 * (b - a)
+    tau = (t - a) / (b - a)
+    return mid + 2.0 * np.arctan((2.0 * tau - 1.0) * np.tan(0.5 * half))
+
+
+@dataclass(frozen=True, kw_only=True)
+class RationalCurve:
+    """A rational curve as Bézier pieces in homogeneous form.
+
+    breaks : (m + 1,) float, the pieces' parameter ranges
+    coefficients : (m, d + 1, D + 1) float, homogeneous (D = 2 or 3)
+    angular : bool
+        The parameter is :func:`angle_to_param` of the original curve's angle
+        (breaks are angles), not the original parameter itself.
+    """
+
+    breaks: np.ndarray
+    coefficients: np.ndarray
+    angular: bool = False
+
+    @property
+    def degree(self) -> int:
+        return int(self.coefficients.shape[1]) - 1
+
+    def evaluate(self, t: np.ndarray) -> np.ndarray:
+        """Points at parameters t (n,) -> (n, D), each in its piece (the end pieces
+        continue beyond the ends)."""
+        from .bernstein import evaluate, rational_points
+
+        t = np.asarray(t, dtype=float)
+        i = _piece_of(t, self.breaks)
+        local = (t - self.breaks[i]) / (self.breaks[i + 1] - self.breaks[i])
+        out = np.empty((len(t), self.coefficients.shape[-1]))
+        for k in np.unique(i).tolist():
+            sel = i == k
+            out[sel] = evaluate(self.coefficients[k], local[sel], 1)
+        return rational_points(out)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RationalSurface:
+    """A rational surface as a grid of Bézier patches in homogeneous form.
+
+    ubreaks : (mu + 1,); vbreaks : (mv + 1,)
+    coefficients : (mu, mv, p + 1, q + 1, 4) float
+    angular : (bool, bool), per parameter as in :class:`RationalCurve`
+    """
+
+    ubreaks: np.ndarray
+    vbreaks: np.ndarray
+    coefficients: np.ndarray
+    angular: tuple[bool, bool] = (False, False)
+
+    @property
+    def degrees(self) -> tuple[int, int]:
+        return int(self.coefficients.shape[2]) - 1, int(self.coefficients.shape[3]) - 1
+
+    def evaluate(self, uv: np.ndarray) -> np.ndarray:
+        """Points at parameters (n, 2) -> (n, 3), each in its patch."""
+        from .bernstein import evaluate, rational_points
+
+        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+        i, j = _piece_of(uv[:, 0], self.ubreaks), _piece_of(uv[:, 1], self.vbreaks)
+        lu = (uv[:, 0] - self.ubreaks[i]) / (self.ubreaks[i + 1] - self.ubreaks[i])
+        lv = (uv[:, 1] - self.vbreaks[j]) / (self.vbreaks[j + 1] - self.vbreaks[j])
+        out = np.empty((len(uv), 4))
+        key = i * len(self.vbreaks) + j
+        for k in np.unique(key).tolist():
+            sel = key == k
+            out[sel] = evaluate(self.coefficients[i[sel][0], j[sel][0]], np.stack([lu[sel], lv[sel]], -1), 2)
+        return rational_points(out)
+
+
+def _frame(x, y, z=None):
+    out = [np.asarray(x, dtype=float), np.asarray(y, dtype=float)]
+    if z is not None:
+        out.append(np.asarray(z, dtype=float))
+    return out
+
+
+def line(origin, direction, t0: float, t1: float) -> RationalCurve:
+    """``origin + t direction`` on [t0, t1]: one piece of degree 1."""
+    o, d = np.asarray(origin, dtype=float), np.asarray(direction, dtype=float)
+    pts = np.stack([o + t0 * d, o + t1 * d])
+    return RationalCurve(breaks=np.array([t0, t1]), coefficients=np.concatenate([pts, np.ones((2, 1))], -1)[None])
+
+
+def ellipse(centre, xdir, ydir, rx: float, ry: float, a: float, b: float) -> RationalCurve:
+    """``centre + rx cos s xdir + ry sin s ydir`` (Open CASCADE's circle with rx = ry,
+    its ellipse; 2-D or 3-D) on the angles [a, b], in the rational parameter."""
+    c = np.asarray(centre, dtype=float)
+    x, y = _frame(xdir, ydir)
+    breaks = arc_breaks(a, b)
+    unit = unit_circle(breaks)  # (m, 3, 3)
+    pts = c * unit[..., 2:] + rx * unit[..., :1] * x + ry * unit[..., 1:2] * y
+    return RationalCurve(breaks=breaks, coefficients=np.concatenate([pts, unit[..., 2:]], -1), angular=True)
+
+
+def _grid(ubreaks, vbreaks, hom, angular) -> RationalSurface:
+    return RationalSurface(ubreaks=ubreaks, vbreaks=vbreaks, coefficients=hom, angular=angular)
+
+
+def plane(origin, xdir, ydir, u: tuple[float, float], v: tuple[float, float]) -> RationalSurface:
+    """``origin + u xdir + v ydir`` (Open CASCADE's plane) on a rectangle: one bilinear patch."""
+    o = np.asarray(origin, dtype=float)
+    x, y = _frame(xdir, ydir)
+    uu, vv = np.array(u, dtype=float), np.array(v, dtype=float)
+    pts = o + uu[:, None, None] * x + vv[None, :, None] * y
+    hom = np.concatenate([pts, np.ones((2, 2, 1))], -1)
+    return _grid(uu, vv, hom[None, None], (False, False))
+
+
+def cylinder(origin, xdir, ydir, zdir, radius: float, u, v) -> RationalSurface:
+    """``origin + r (cos u xdir + sin u ydir) + v zdir`` (``ElSLib::CylinderValue``)."""
+    return cone(origin, xdir, ydir, zdir, radius, 0.0, u, v)
+
+
+def cone(origin, xdir, ydir, zdir, radius: float, semi_angle: float, u, v) -> RationalSurface:
+    """``origin + (r + v sin A)(cos u xdir + sin u ydir) + v cos A zdir`` (``ElSLib::ConeValue``)."""
+    o = np.asarray(origin, dtype=float)
+    x, y, z = _frame(xdir, ydir, zdir)
+    ub = arc_breaks(*u)
+    unit = unit_circle(ub)  # (mu, 3, 3): cos w, sin w, w
+    vv = np.array(v, dtype=float)
+    rv = radius + vv * np.sin(semi_angle)  # (2,)
+    cw, sw, w = unit[..., 0], unit[..., 1], unit[..., 2]  # (mu, 3)
+    pts = (
+        o * w[:, :, None, None]
+        + (rv[None, None, :, None] * cw[:, :, None, None]) * x
+        + (rv[None, None, :, None] * sw[:, :, None, None]) * y
+        + (np.cos(semi_angle) * vv[None, None, :, None] * w[:, :, None, None]) * z
+    )  # (mu, 3, 2, 3)
+    weight = np.broadcast_to(w[:, :, None, None], pts.shape[:3] + (1,))
+    hom = np.concatenate([pts, weight], -1)[:, None]  # (mu, 1, 3, 2, 4)
+    return _grid(ub, vv, hom, (True, False))
+
+
+def sphere(origin, xdir, ydir, zdir, radius: float, u, v) -> RationalSurface:
+    """``origin + r cos v (cos u xdir + sin u ydir) + r sin v zdir`` (``ElSLib::SphereValue``)."""
+    return torus(origin, xdir, ydir, zdir, 0.0, radius, u, v)
+
+
+def torus(origin, xdir, ydir, zdir, major: float, minor: float, u, v) -> RationalSurface:
+    """``origin + (R + r cos v)(cos u xdir + sin u ydir) + r sin v zdir``
+    (``ElSLib::TorusValue``; the sphere is R = 0)."""
+    o = np.asarray(origin, dtype=float)
+    x, y, z = _frame(xdir, ydir, zdir)
+    ub, vb = arc_breaks(*u), arc_breaks(*v)
+    cu, cv = unit_circle(ub), unit_circle(vb)  # (mu, 3, 3), (mv, 3, 3)
+    # homogeneous A(v) = R w_v + r cos_v, and r sin_v, w_v: (mv, 3)
+    av = major * cv[..., 2] + minor * cv[..., 0]
+    sv, wv = minor * cv[..., 1], cv[..., 2]
+    cwu, swu, wu = cu[..., 0], cu[..., 1], cu[..., 2]  # (mu, 3)
+
+    def outer(f, g):  # (mu, 3) x (mv, 3) -> (mu, mv, 3, 3, 1)
+        return np.einsum("ai,bj->abij", f, g)[..., None]
+
+    pts = outer(wu, wv) * o + outer(cwu, av) * x + outer(swu, av) * y + outer(wu, sv) * z
+    hom = np.concatenate([pts, outer(wu, wv)], -1)
+    return _grid(ub, vb, hom, (True, True))
+
+
+def bspline_surface(uknots, vknots, p: int, q: int, poles, weights=None, u=None, v=None) -> RationalSurface:
+    """A clamped (rational) B-spline surface as Bézier patches over [u0, u1] x [v0, v1]
+    (default: its domain), those ranges made breakpoints.
+
+    uknots : (nu + p + 1,); vknots : (nv + q + 1,); poles : (nu, nv, 3); weights : (nu, nv)
+    """
+    from .extraction import bezier_pieces
+
+    poles = np.asarray(poles, dtype=float)
+    w = np.ones(poles.shape[:2]) if weights is None else np.asarray(weights, dtype=float)
+    hom = np.concatenate([poles * w[..., None], w[..., None]], -1)
+    u = (None, None) if u is None else u
+    v = (None, None) if v is None else v
+    pu = bezier_pieces(uknots, p, hom, axis=0, lo=u[0], hi=u[1])  # (mu, p + 1, nv, 4)
+    pv = bezier_pieces(vknots, q, pu.coefficients, axis=2, lo=v[0], hi=v[1])  # (mv, q + 1, mu, p + 1, 4)
+    coeffs = np.ascontiguousarray(pv.coefficients.transpose(2, 0, 3, 1, 4))
+    return _grid(pu.breaks, pv.breaks, coeffs, (False, False))
+
+
+def bspline_curve(knots, degree: int, poles, weights=None, t0=None, t1=None) -> RationalCurve:
+    """A clamped (rational) B-spline curve (2-D or 3-D) as Bézier pieces on [t0, t1]."""
+    from .extraction import bezier_pieces
+
+    poles = np.asarray(poles, dtype=float)
+    w = np.ones(len(poles)) if weights is None else np.asarray(weights, dtype=float)
+    hom = np.concatenate([poles * w[:, None], w[:, None]], -1)
+    pieces = bezier_pieces(knots, degree, hom, axis=0, lo=t0, hi=t1)
+    return RationalCurve(breaks=pieces.breaks, coefficients=pieces.coefficients)
+
+
+def extrusion(curve: RationalCurve, direction, v: tuple[float, float]) -> RationalSurface:
+    """``C(u) + v direction`` (Open CASCADE's surface of linear extrusion) for v in [v0, v1]."""
+    dvec = np.asarray(direction, dtype=float)
+    vv = np.array(v, dtype=float)
+    c = curve.coefficients  # (m, d + 1, 4)
+    pts = c[:, :, None, :3] + vv[None, None, :, None] * dvec * c[:, :, None, 3:]
+    w = np.broadcast_to(c[:, :, None, 3:], pts.shape[:3] + (1,))
+    hom = np.concatenate([pts, w], -1)[:, None]  # (m, 1, d + 1, 2, 4)
+    return _grid(curve.breaks, vv, hom, (curve.angular, False))
+
+
+def revolution(curve: RationalCurve, origin, axis, u: tuple[float, float]) -> RationalSurface:
+    """``curve(v)`` turned by the angle u about the axis through ``origin`` along
+    ``axis`` (Open CASCADE's surface of revolution: counter-clockwise about the axis)."""
+    o = np.asarray(origin, dtype=float)
+    z = np.asarray(axis, dtype=float)
+    z = z / np.linalg.norm(z)
+    ub = arc_breaks(*u)
+    cu = unit_circle(ub)  # (mu, 3, 3)
+    c = curve.coefficients  # (mv, d + 1, 4)
+    dh = c[..., :3] - o * c[..., 3:]  # homogeneous offset from the axis origin
+    axial = (dh @ z)[..., None] * z
+    radial = dh - axial
+    perp = np.cross(z, dh)
+
+    def outer(f, g):  # (mu, 3) x (mv, d + 1, 3) -> (mu, mv, 3, d + 1, 3)
+        return np.einsum("ai,bjx->abijx", f, g)
+
+    wc = c[..., 3:]
+    pts = outer(cu[..., 2], o * wc + axial) + outer(cu[..., 0], radial) + outer(cu[..., 1], perp)
+    w = np.einsum("ai,bj->abij", cu[..., 2], c[..., 3])[..., None]
+    return _grid(ub, curve.breaks, np.concatenate([pts, w], -1), (True, curve.angular))

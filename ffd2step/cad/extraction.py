@@ -1,0 +1,169 @@
+"""Bézier extraction of B-splines and the way back (docs/design.md, "CAD parts").
+
+A clamped B-spline (rational ones in homogeneous form: the weights are one more
+component, and knot insertion acts on homogeneous points) becomes one Bézier piece
+per knot span by inserting every interior knot until its multiplicity is the
+degree (Boehm's algorithm, Piegl and Tiller A5.1, vectorized over the other axes of
+the pole array). Extra breakpoints (a face's parameter range, a trimmed edge's
+range) are inserted the same way, so that the pieces kept are exactly those inside
+them. :func:`from_pieces` writes pieces back as a B-spline with knots of
+multiplicity equal to the degree: the same parameter, C^0 between pieces in the
+representation (the function itself keeps the smoothness it has).
+
+Owns: Bézier extraction of B-splines, knot insertion, pieces back to a B-spline. Layer
+``cad``: may import base, ``geometry``, ``io``, ``mesh``, ``core`` and ``cad`` (numpy
+only, no Open CASCADE).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import GeometryError
+
+
+@dataclass(frozen=True, kw_only=True)
+class Pieces:
+    """Bézier pieces of a B-spline along one axis.
+
+    breaks : (m + 1,) float
+        Increasing breakpoints: piece i is the B-spline on [breaks[i], breaks[i+1]],
+        in its local parameter (x - breaks[i]) / (breaks[i+1] - breaks[i]).
+    coefficients : (m, degree + 1, *rest) float
+        The Bernstein coefficients of each piece (the rest of the pole array's axes
+        after the one extracted).
+    """
+
+    breaks: np.ndarray
+    coefficients: np.ndarray
+
+    @property
+    def degree(self) -> int:
+        return int(self.coefficients.shape[1]) - 1
+
+
+def _check_clamped(knots: np.ndarray, degree: int, npoles: int) -> None:
+    if knots.ndim != 1 or len(knots) != npoles + degree + 1:
+        raise GeometryError(f"a B-spline of degree {degree} and {npoles} poles needs {npoles + degree + 1} knots")
+    if np.any(np.diff(knots) < 0):
+        raise GeometryError("B-spline knots must not decrease")
+    if np.any(knots[: degree + 1] != knots[0]) or np.any(knots[-degree - 1 :] != knots[-1]):
+        raise GeometryError("B-spline knots must be clamped (degree + 1 equal values at each end)")
+    _, mult = np.unique(knots[degree + 1 : -degree - 1], return_counts=True)
+    if mult.size and mult.max() > degree:
+        raise GeometryError(f"an interior knot repeats more than the degree {degree}")
+
+
+def insert_knot(knots: np.ndarray, degree: int, poles: np.ndarray, x: float, times: int) -> tuple:
+    """Insert ``x`` ``times`` times (Piegl and Tiller A5.1): (knots', poles').
+
+    knots : (n + degree + 1,); poles : (n, *rest) -> (n + times + degree + 1,), (n + times, *rest)
+    """
+    knots = np.asarray(knots, dtype=float)
+    poles = np.asarray(poles, dtype=float)
+    if times <= 0:
+        return knots, poles
+    p = degree
+    n = len(poles)
+    k = int(np.searchsorted(knots, x, side="right")) - 1  # span: knots[k] <= x < knots[k+1]
+    k = min(max(k, p), n - 1)
+    s = int(np.sum(knots == x))
+    if s + times > p:
+        raise GeometryError(f"knot {x} would repeat more than the degree {p}")
+    new_knots = np.concatenate([knots[: k + 1], np.full(times, x), knots[k + 1 :]])
+    out = np.empty((n + times,) + poles.shape[1:])
+    out[: k - p + 1] = poles[: k - p + 1]
+    out[k - s + times :] = poles[k - s :]
+    tmp = poles[k - p : k - s + 1].copy()
+    for j in range(1, times + 1):
+        lo = k - p + j
+        for i in range(p - j - s + 1):
+            alpha = (x - knots[lo + i]) / (knots[i + k + 1] - knots[lo + i])
+            tmp[i] = alpha * tmp[i + 1] + (1.0 - alpha) * tmp[i]
+        out[lo] = tmp[0]
+        out[k + times - j - s] = tmp[p - j - s]
+    last = k - p + times
+    out[last + 1 : k - s] = tmp[1 : k - s - last]
+    return new_knots, out
+
+
+def bezier_pieces(
+    knots: np.ndarray,
+    degree: int,
+    poles: np.ndarray,
+    axis: int = 0,
+    lo: float | None = None,
+    hi: float | None = None,
+) -> Pieces:
+    """The Bézier pieces of a clamped B-spline along ``axis`` of its pole array, those
+    in [lo, hi] only (default: the whole domain), ``lo`` and ``hi`` made breakpoints.
+
+    knots : (n + degree + 1,) float; poles : (..., n, ...) with n along ``axis``
+    """
+    knots = np.asarray(knots, dtype=float)
+    poles = np.moveaxis(np.asarray(poles, dtype=float), axis, 0)
+    _check_clamped(knots, degree, len(poles))
+    a, b = float(knots[0]), float(knots[-1])
+    lo = a if lo is None else float(lo)
+    hi = b if hi is None else float(hi)
+    if not (a <= lo < hi <= b):
+        raise GeometryError(f"the range [{lo}, {hi}] is not inside the B-spline's domain [{a}, {b}]")
+    values = np.unique(knots)
+    inner = [v for v in values.tolist() if a < v < b]
+    for extra in (lo, hi):
+        if a < extra < b and extra not in inner:
+            inner.append(extra)
+    for x in sorted(inner):
+        have = int(np.sum(knots == x))
+        knots, poles = insert_knot(knots, degree, poles, x, degree - have)
+    breaks = np.array([a, *sorted(inner), b])
+    m = len(breaks) - 1
+    idx = np.arange(m)[:, None] * degree + np.arange(degree + 1)
+    coeffs = poles[idx]  # (m, degree + 1, *rest)
+    keep = (breaks[:-1] >= lo) & (breaks[1:] <= hi)
+    first = int(np.argmax(keep))
+    count = int(keep.sum())
+    return Pieces(breaks=breaks[first : first + count + 1], coefficients=coeffs[first : first + count])
+
+
+def from_pieces(breaks: np.ndarray, coefficients: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bézier pieces -> (knots, poles) of one B-spline of their degree p, interior
+    knots of multiplicity p (the pieces must meet: the last coefficient of one is the
+    first of the next; the mean of the two is taken, equal to rounding).
+
+    breaks : (m + 1,); coefficients : (m, p + 1, *rest) -> knots (m p + p + 2,), poles (m p + 1, *rest)
+    """
+    coefficients = np.asarray(coefficients, dtype=float)
+    m, p1 = coefficients.shape[:2]
+    p = p1 - 1
+    poles = np.empty((m * p + 1,) + coefficients.shape[2:])
+    for i in range(m):
+        poles[i * p : i * p + p + 1] = coefficients[i]
+    for i in range(1, m):
+        poles[i * p] = 0.5 * (coefficients[i - 1, -1] + coefficients[i, 0])
+    breaks = np.asarray(breaks, dtype=float)
+    knots = np.concatenate([np.full(p + 1, breaks[0]), np.repeat(breaks[1:-1], p), np.full(p + 1, breaks[-1])])
+    return knots, poles
+
+
+def evaluate_bspline(knots: np.ndarray, degree: int, poles: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A B-spline at parameters, de Boor's algorithm (for the tests and checks).
+
+    knots : (n + degree + 1,); poles : (n, *rest); x : (m,) -> (m, *rest)
+    """
+    knots = np.asarray(knots, dtype=float)
+    poles = np.asarray(poles, dtype=float)
+    x = np.asarray(x, dtype=float)
+    n, p = len(poles), degree
+    k = np.clip(np.searchsorted(knots, x, side="right") - 1, p, n - 1)
+    d = np.stack([poles[k - p + j] for j in range(p + 1)], axis=1)  # (m, p + 1, *rest)
+    shape = (-1,) + (1,) * (poles.ndim - 1)
+    for r in range(1, p + 1):
+        for j in range(p, r - 1, -1):
+            left = knots[k - p + j]
+            right = knots[k + 1 + j - r]
+            alpha = ((x - left) / (right - left)).reshape(shape)
+            d[:, j] = (1.0 - alpha) * d[:, j - 1] + alpha * d[:, j]
+    return d[:, p]

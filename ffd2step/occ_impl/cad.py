@@ -1,0 +1,1063 @@
+"""CAD parts (STEP, IGES, BREP) deformed exactly by a lattice: Open CASCADE's side
+(docs/design.md, "CAD parts"; the mathematics is :mod:`ffd2step.cad`).
+
+Each face's surface and each edge's 3-D curve is read as rational Bézier pieces
+(B-splines by Bézier extraction, planes and the elementary surfaces and conics
+from their definitions, :mod:`ffd2step.cad.conics`), composed with the knot box's
+polynomial (:mod:`ffd2step.cad.compose`) and written back as a B-spline of the
+pieces' breakpoints; each pcurve is kept, mapped exactly or fitted
+(:mod:`ffd2step.cad.pcurves`); each vertex is mapped by the same polynomial. The
+B-rep is rebuilt with ``BRep_Builder`` in the input's topology: the same vertices,
+edges (tolerances, ranges and flags as the input's), wires, faces, shells and
+solids, in the same order and orientations; nothing is sewn.
+
+The checks (:func:`check_part`) start from the input: points sampled inside the
+input's faces through its own surfaces, mapped by :meth:`Lattice.deform`, against
+the faces of the file read back; validity, free edges and solids of the file.
+
+Owns: :func:`read_part`, :func:`deform_part`, :func:`check_part`, :func:`write_part`,
+:class:`CadResult`, :class:`CadCheck`. Layer ``occ_impl``: may import base, ``geometry``,
+``io``, ``mesh``, ``core``, ``cad`` and OCP (the only layer that may).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from OCP.Adaptor3d import Adaptor3d_CurveOnSurface
+from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRepClass import BRepClass_FaceClassifier
+from OCP.BRepLib import BRepLib_ValidateEdge
+from OCP.BRepTools import BRepTools
+from OCP.Geom import (
+    Geom_BezierCurve,
+    Geom_BezierSurface,
+    Geom_BSplineCurve,
+    Geom_BSplineSurface,
+    Geom_Circle,
+    Geom_ConicalSurface,
+    Geom_CylindricalSurface,
+    Geom_Ellipse,
+    Geom_Line,
+    Geom_OffsetSurface,
+    Geom_Plane,
+    Geom_RectangularTrimmedSurface,
+    Geom_SphericalSurface,
+    Geom_SurfaceOfLinearExtrusion,
+    Geom_SurfaceOfRevolution,
+    Geom_ToroidalSurface,
+    Geom_TrimmedCurve,
+)
+from OCP.Geom2d import (
+    Geom2d_BezierCurve,
+    Geom2d_BSplineCurve,
+    Geom2d_Circle,
+    Geom2d_Ellipse,
+    Geom2d_Line,
+    Geom2d_TrimmedCurve,
+)
+from OCP.Geom2dAdaptor import Geom2dAdaptor_Curve
+from OCP.GeomAdaptor import GeomAdaptor_Curve, GeomAdaptor_Surface
+from OCP.gp import gp_Pnt, gp_Pnt2d
+from OCP.IFSelect import IFSelect_RetDone
+from OCP.IGESControl import IGESControl_Reader
+from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
+from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal, TColStd_Array2OfReal
+from OCP.TopAbs import (
+    TopAbs_COMPOUND,
+    TopAbs_COMPSOLID,
+    TopAbs_EDGE,
+    TopAbs_FACE,
+    TopAbs_FORWARD,
+    TopAbs_IN,
+    TopAbs_REVERSED,
+    TopAbs_SHELL,
+    TopAbs_SOLID,
+    TopAbs_VERTEX,
+    TopAbs_WIRE,
+)
+from OCP.TopExp import TopExp
+from OCP.TopoDS import (
+    TopoDS,
+    TopoDS_Compound,
+    TopoDS_CompSolid,
+    TopoDS_Edge,
+    TopoDS_Face,
+    TopoDS_Iterator,
+    TopoDS_Shape,
+    TopoDS_Shell,
+    TopoDS_Solid,
+    TopoDS_Vertex,
+    TopoDS_Wire,
+)
+from OCP.TopTools import TopTools_IndexedMapOfShape
+
+from ..cad import conics
+from ..cad.compose import (
+    OCC_MAX_DEGREE,
+    BoxMap,
+    box_map,
+    box_nets,
+    compose_curve,
+    compose_surface,
+    curve_degree,
+    lipschitz_bound,
+    surface_degrees,
+)
+from ..cad.conics import RationalCurve, RationalSurface
+from ..cad.extraction import from_pieces
+from ..cad.pcurves import face_map, fit, mobius_line
+from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
+from ..geometry.lattice import Lattice
+from ..tolerances import (
+    FIT_REL,
+    GAP_FLOOR_REL,
+    GAP_MARGIN,
+    KNOT_BOX_REL,
+    PAD_REL,
+    TOLERANCE_MARGIN,
+    TOLERANCE_SAMPLES,
+)
+from .inspection import FaceLocator, area_volume, bounding_box, faces_of, free_edge_count, is_valid, subshapes
+from .step import occ_messages, read_step_as, write_step
+
+#: File suffixes read as each format.
+FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges", ".brep": "brep", ".brp": "brep"}
+
+
+def read_part(path: str | os.PathLike) -> TopoDS_Shape:
+    """A STEP, IGES or BREP file's shape (by suffix), in the file's own unit."""
+    path = Path(path)
+    kind = FORMATS.get(path.suffix.lower())
+    if kind is None:
+        raise InputError(f"{path}: not a CAD file by its suffix ({', '.join(sorted(FORMATS))})")
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if kind == "step":
+        return read_step_as(path)[0]
+    if kind == "iges":
+        reader = IGESControl_Reader()
+        with occ_messages() as log:
+            status = reader.ReadFile(str(path))
+        if status != IFSelect_RetDone:
+            raise InputError(f"{path}: not a readable IGES file ({log.summary(status.name)})")
+        with occ_messages():
+            reader.TransferRoots()
+        return reader.OneShape()
+    shape = TopoDS_Shape()
+    with occ_messages() as log:
+        ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
+    if not ok or shape.IsNull():
+        raise InputError(f"{path}: not a readable BREP file ({log.summary('no shape')})")
+    return shape
+
+
+# --- geometry as numpy -------------------------------------------------------------
+
+
+def _xyz(p) -> np.ndarray:
+    return np.array([p.X(), p.Y(), p.Z()])
+
+
+def _xy(p) -> np.ndarray:
+    return np.array([p.X(), p.Y()])
+
+
+def _padded(lo: float, hi: float) -> tuple[float, float]:
+    pad = PAD_REL * max(hi - lo, 1.0)
+    return lo - pad, hi + pad
+
+
+def _angles(lo: float, hi: float, limit: tuple[float, float] | None = None) -> tuple[float, float]:
+    """An angle range for a face's rational parameter: a whole turn as it is, a part
+    of one padded (within a turn, and within ``limit``: a sphere's latitudes)."""
+    if hi - lo >= 2 * np.pi - 1e-9:
+        return lo, hi
+    pad = min(PAD_REL * (hi - lo), 0.5 * (2 * np.pi - (hi - lo)))
+    lo, hi = lo - pad, hi + pad
+    if limit is not None:
+        lo, hi = max(lo, limit[0]), min(hi, limit[1])
+    return lo, hi
+
+
+def _ax3(position) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    return (
+        _xyz(position.Location()),
+        _xyz(position.XDirection()),
+        _xyz(position.YDirection()),
+        _xyz(position.Direction()),
+    )
+
+
+def _bspline_surface_data(s: Geom_BSplineSurface, u=None, v=None) -> RationalSurface:
+    s = s.Copy()
+    if s.IsUPeriodic():
+        s.SetUNotPeriodic()
+    if s.IsVPeriodic():
+        s.SetVNotPeriodic()
+    nu, nv = s.NbUPoles(), s.NbVPoles()
+    poles = np.array([[_xyz(s.Pole(i, j)) for j in range(1, nv + 1)] for i in range(1, nu + 1)])
+    weights = np.array([[s.Weight(i, j) for j in range(1, nv + 1)] for i in range(1, nu + 1)])
+    uk = np.array([s.UKnotSequence().Value(i) for i in range(1, nu + s.UDegree() + 2)])
+    vk = np.array([s.VKnotSequence().Value(i) for i in range(1, nv + s.VDegree() + 2)])
+    return conics.bspline_surface(uk, vk, s.UDegree(), s.VDegree(), poles, weights, u, v)
+
+
+def _curve_pieces(c, t0: float, t1: float, dim: int) -> RationalCurve:
+    """A 2-D or 3-D Open CASCADE curve on [t0, t1] as rational pieces (conics in their
+    rational parameter, ``angular``); a :class:`GeometryError` for other kinds."""
+    pt = _xyz if dim == 3 else _xy
+    while isinstance(c, (Geom_TrimmedCurve, Geom2d_TrimmedCurve)):
+        c = c.BasisCurve()
+    if isinstance(c, (Geom_Line, Geom2d_Line)):
+        return conics.line(pt(c.Location()) if dim == 2 else pt(c.Position().Location()), _dir(c, dim), t0, t1)
+    if isinstance(c, (Geom_Circle, Geom2d_Circle)):
+        o, x, y = _conic_frame(c, dim)
+        return conics.ellipse(o, x, y, c.Radius(), c.Radius(), t0, t1)
+    if isinstance(c, (Geom_Ellipse, Geom2d_Ellipse)):
+        o, x, y = _conic_frame(c, dim)
+        return conics.ellipse(o, x, y, c.MajorRadius(), c.MinorRadius(), t0, t1)
+    if isinstance(c, (Geom_BSplineCurve, Geom2d_BSplineCurve)):
+        c = c.Copy()
+        if c.IsPeriodic():
+            c.SetNotPeriodic()
+        n = c.NbPoles()
+        poles = np.array([pt(c.Pole(i)) for i in range(1, n + 1)])
+        weights = np.array([c.Weight(i) for i in range(1, n + 1)])
+        knots = np.array([c.KnotSequence().Value(i) for i in range(1, n + c.Degree() + 2)])
+        return conics.bspline_curve(knots, c.Degree(), poles, weights, t0, t1)
+    if isinstance(c, (Geom_BezierCurve, Geom2d_BezierCurve)):
+        n = c.NbPoles()
+        poles = np.array([pt(c.Pole(i)) for i in range(1, n + 1)])
+        weights = np.array([c.Weight(i) for i in range(1, n + 1)])
+        d = n - 1
+        knots = np.r_[np.zeros(d + 1), np.ones(d + 1)]
+        return conics.bspline_curve(knots, d, poles, weights, t0, t1)
+    raise GeometryError(f"a {type(c).__name__} has no exact rational form here")
+
+
+def _dir(c, dim: int) -> np.ndarray:
+    if dim == 2:
+        return _xy(c.Direction())
+    return _xyz(c.Position().Direction())
+
+
+def _conic_frame(c, dim: int):
+    pos = c.Position()
+    if dim == 2:
+        return _xy(pos.Location()), _xy(pos.XDirection()), _xy(pos.YDirection())
+    return _xyz(pos.Location()), _xyz(pos.XDirection()), _xyz(pos.YDirection())
+
+
+def face_surface(face: TopoDS_Face) -> tuple[RationalSurface, str]:
+    """The face's surface (located) as rational patches over (a little more than) its
+    parameter range, and the surface's kind; a :class:`GeometryError` for kinds without
+    an exact rational form here."""
+    s = BRep_Tool.Surface_s(face)
+    while isinstance(s, Geom_RectangularTrimmedSurface):
+        s = s.BasisSurface()
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    kind = type(s).__name__.removeprefix("Geom_")
+    if isinstance(s, Geom_Plane):
+        o, x, y, _ = _ax3(s.Position())
+        return conics.plane(o, x, y, _padded(u0, u1), _padded(v0, v1)), kind
+    if isinstance(s, Geom_CylindricalSurface):
+        o, x, y, z = _ax3(s.Position())
+        return conics.cylinder(o, x, y, z, s.Radius(), _angles(u0, u1), _padded(v0, v1)), kind
+    if isinstance(s, Geom_ConicalSurface):
+        o, x, y, z = _ax3(s.Position())
+        r, a = s.RefRadius(), s.SemiAngle()
+        lo, hi = _padded(v0, v1)
+        apex = -r / np.sin(a)  # the apex's v: no padding across it
+        if v0 >= apex - 1e-12 * max(1.0, abs(apex)):
+            lo = max(lo, apex)
+        if v1 <= apex + 1e-12 * max(1.0, abs(apex)):
+            hi = min(hi, apex)
+        return conics.cone(o, x, y, z, r, a, _angles(u0, u1), (lo, hi)), kind
+    if isinstance(s, Geom_SphericalSurface):
+        o, x, y, z = _ax3(s.Position())
+        v = _angles(v0, v1, (-0.5 * np.pi, 0.5 * np.pi))
+        return conics.sphere(o, x, y, z, s.Radius(), _angles(u0, u1), v), kind
+    if isinstance(s, Geom_ToroidalSurface):
+        o, x, y, z = _ax3(s.Position())
+        return conics.torus(o, x, y, z, s.MajorRadius(), s.MinorRadius(), _angles(u0, u1), _angles(v0, v1)), kind
+    if isinstance(s, Geom_BSplineSurface):
+        return _bspline_surface_data(s), kind
+    if isinstance(s, Geom_BezierSurface):
+        nu, nv = s.NbUPoles(), s.NbVPoles()
+        poles = np.array([[_xyz(s.Pole(i, j)) for j in range(1, nv + 1)] for i in range(1, nu + 1)])
+        weights = np.array([[s.Weight(i, j) for j in range(1, nv + 1)] for i in range(1, nu + 1)])
+        p, q = nu - 1, nv - 1
+        return (
+            conics.bspline_surface(
+                np.r_[[0.0] * (p + 1), [1.0] * (p + 1)], np.r_[[0.0] * (q + 1), [1.0] * (q + 1)], p, q, poles, weights
+            ),
+            kind,
+        )
+    if isinstance(s, Geom_SurfaceOfLinearExtrusion):
+        curve = _curve_pieces(s.BasisCurve(), *_curve_range(s.BasisCurve(), u0, u1), 3)
+        return conics.extrusion(curve, _xyz(s.Direction()), _padded(v0, v1)), kind
+    if isinstance(s, Geom_SurfaceOfRevolution):
+        curve = _curve_pieces(s.BasisCurve(), *_curve_range(s.BasisCurve(), v0, v1), 3)
+        axis = s.Axis()
+        return conics.revolution(curve, _xyz(axis.Location()), _xyz(axis.Direction()), _angles(u0, u1)), kind
+    if isinstance(s, Geom_OffsetSurface):
+        raise GeometryError("an offset surface has no exact rational form here")
+    raise GeometryError(f"a {kind} surface has no exact rational form here")
+
+
+def _curve_range(c, lo: float, hi: float) -> tuple[float, float]:
+    """A basis curve's parameter range for a face's range [lo, hi], padded where the
+    curve allows."""
+    lo, hi = _padded(lo, hi)
+    if not c.IsPeriodic():
+        lo, hi = max(lo, c.FirstParameter()), min(hi, c.LastParameter())
+    return lo, hi
+
+
+# --- Open CASCADE objects from pieces ---------------------------------------------
+
+
+def _knots(breaks: np.ndarray, degree: int, periodic_mult: int | None = None):
+    k = TColStd_Array1OfReal(1, len(breaks))
+    m = TColStd_Array1OfInteger(1, len(breaks))
+    for i, b in enumerate(breaks.tolist()):
+        k.SetValue(i + 1, b)
+        m.SetValue(i + 1, degree + 1 if i in (0, len(breaks) - 1) else degree)
+    return k, m
+
+
+def surface_poles(surface: RationalSurface) -> np.ndarray:
+    """(mu p + 1, mv q + 1, 4): the homogeneous poles of the patches as one B-spline."""
+    c = surface.coefficients  # (mu, mv, p+1, q+1, 4)
+    _, along_v = from_pieces(surface.vbreaks, c.transpose(1, 3, 0, 2, 4))  # (mv q + 1, mu, p + 1, 4)
+    _, poles = from_pieces(surface.ubreaks, along_v.transpose(1, 2, 0, 3))  # (mu p + 1, mv q + 1, 4)
+    return poles
+
+
+def make_surface(surface: RationalSurface) -> Geom_BSplineSurface:
+    """A rational (or polynomial) B-spline surface with the patches' breaks as knots of
+    multiplicity equal to the degree."""
+    p, q = surface.degrees
+    hom = surface_poles(surface)
+    w = hom[..., 3]
+    pts = hom[..., :3] / w[..., None]
+    nu, nv = w.shape
+    poles = TColgp_Array2OfPnt(1, nu, 1, nv)
+    weights = TColStd_Array2OfReal(1, nu, 1, nv)
+    for i in range(nu):
+        for j in range(nv):
+            poles.SetValue(i + 1, j + 1, gp_Pnt(*pts[i, j].tolist()))
+            weights.SetValue(i + 1, j + 1, float(w[i, j]))
+    uk, um = _knots(surface.ubreaks, p)
+    vk, vm = _knots(surface.vbreaks, q)
+    return Geom_BSplineSurface(poles, weights, uk, vk, um, vm, p, q)
+
+
+def make_curve(curve: RationalCurve):
+    """A Geom_BSplineCurve (3-D) or Geom2d_BSplineCurve (2-D) of the pieces."""
+    d = curve.degree
+    knots, hom = from_pieces(curve.breaks, curve.coefficients)
+    w = hom[:, -1]
+    pts = hom[:, :-1] / w[:, None]
+    n = len(w)
+    weights = TColStd_Array1OfReal(1, n)
+    for i in range(n):
+        weights.SetValue(i + 1, float(w[i]))
+    k, m = _knots(curve.breaks, d)
+    if pts.shape[1] == 3:
+        poles = TColgp_Array1OfPnt(1, n)
+        for i in range(n):
+            poles.SetValue(i + 1, gp_Pnt(*pts[i].tolist()))
+        return Geom_BSplineCurve(poles, weights, k, m, d)
+    poles2 = TColgp_Array1OfPnt2d(1, n)
+    for i in range(n):
+        poles2.SetValue(i + 1, gp_Pnt2d(*pts[i].tolist()))
+    return Geom2d_BSplineCurve(poles2, weights, k, m, d)
+
+
+# --- the deformed B-rep ---------------------------------------------------------
+
+
+@dataclass(kw_only=True)
+class CadResult:
+    """A deformed part and what went into it.
+
+    shape : the deformed B-rep
+    faces : per surface kind, the number of faces
+    degrees : per surface kind, the largest (u, v) degree made
+    pcurves : per way (``kept``, ``mapped``, ``mobius``, ``conic``, ``degenerate``,
+        ``fitted``), the number of pcurves
+    fit_error : the largest error of a fitted pcurve found by the fit, in model units
+    curve_degree : the largest degree of an edge curve made
+    seconds : time to build
+    raised_edges, raised_vertices : how many got a larger tolerance than the input's
+        (``_Rebuild._tolerances``), and the largest factor an edge's grew by
+    """
+
+    shape: TopoDS_Shape
+    faces: dict = field(default_factory=dict)
+    degrees: dict = field(default_factory=dict)
+    pcurves: dict = field(default_factory=dict)
+    fit_error: float = 0.0
+    curve_degree: int = 0
+    seconds: float = 0.0
+    raised_edges: int = 0
+    raised_vertices: int = 0
+    tolerance_ratio: float = 1.0
+
+
+def single_box(lattice: Lattice) -> BoxMap:
+    """The one knot box of a lattice with one knot span per axis (a Bézier lattice,
+    PyGeM's); a :class:`KnotPlaneError` for one with more."""
+    spans = [lattice.span_of_interval(a) for a in range(3)]
+    if any(len(s) != 1 for s in spans):
+        raise KnotPlaneError("the lattice has more than one knot span along an axis")
+    return box_map(lattice, [int(s[0]) for s in spans])
+
+
+def part_bounds(shape: TopoDS_Shape) -> np.ndarray:
+    """(2, 3): a box around the part's geometry, corners [min, max] (world), from its
+    own curves and surfaces (``BRepBndLib::AddOptimal``, no triangulation, no
+    tolerances): the box a new lattice over the part is made over, the same estimate
+    :func:`face_boxes` places each face by."""
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    box = Bnd_Box()
+    BRepBndLib.AddOptimal_s(shape, box, False, False)
+    x0, y0, z0, x1, y1, z1 = box.Get()
+    return np.array([[x0, y0, z0], [x1, y1, z1]])
+
+
+def _local_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
+    """(2, 3): the bounds of a face or edge in the lattice's local coordinates, from
+    its geometry's own bounding box (``BRepBndLib::AddOptimal``, no tolerances); for a
+    rotated or sheared frame the bounds of the box's corners."""
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    box = Bnd_Box()
+    BRepBndLib.AddOptimal_s(shape, box, False, False)
+    x0, y0, z0, x1, y1, z1 = box.Get()
+    corners = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)])
+    local = lattice.frame.to_local(corners)
+    return np.array([local.min(axis=0), local.max(axis=0)])
+
+
+def _interval(bounds: np.ndarray, breaks: list[np.ndarray], eps: np.ndarray) -> tuple[int, int, int] | None:
+    """The knot interval per axis that holds ``bounds`` (2, 3) to ``eps`` (3,) (a face
+    on a knot plane is in the intervals on either side: the first), ``None`` where a
+    knot plane crosses it; -1 along an axis where it reaches outside the lattice."""
+    out = []
+    for a in range(3):
+        b = breaks[a]
+        if bounds[0, a] < b[0] - eps[a] or bounds[1, a] > b[-1] + eps[a]:
+            out.append(-1)
+            continue
+        inner = b[1:-1]
+        if np.any((inner > bounds[0, a] + eps[a]) & (inner < bounds[1, a] - eps[a])):
+            return None
+        i = int(np.searchsorted(b, bounds[0, a] + eps[a], side="right")) - 1
+        out.append(min(max(i, 0), len(b) - 2))
+    return tuple(out)  # type: ignore[return-value]
+
+
+class KnotBoxes:
+    """Which knot box of ``lattice`` holds each face, edge or vertex of ``shape``: its
+    bounding box (:func:`_local_bounds`) inside one to :data:`KNOT_BOX_REL` of the
+    part's diagonal; and each box's polynomial (:class:`BoxMap`), made once."""
+
+    def __init__(self, shape: TopoDS_Shape, lattice: Lattice):
+        self.lattice = lattice
+        diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
+        self.eps = np.full(3, KNOT_BOX_REL * diag / lattice.frame.min_scale)
+        self.breaks = [lattice.breakpoints(a) for a in range(3)]
+        self.nets = None
+        self.maps: dict[tuple[int, int, int], BoxMap] = {}
+
+    def interval(self, shape: TopoDS_Shape) -> tuple[int, int, int] | None:
+        """The knot interval per axis (:func:`_interval`) holding a face, edge or vertex."""
+        return _interval(_local_bounds(shape, self.lattice), self.breaks, self.eps)
+
+    def box(self, interval: tuple[int, int, int]) -> BoxMap:
+        """The polynomial of the knot box of ``interval`` (3,)."""
+        if interval not in self.maps:
+            if self.nets is None:
+                self.nets = box_nets(self.lattice)
+            span = [int(self.lattice.span_of_interval(a)[interval[a]]) for a in range(3)]
+            self.maps[interval] = box_map(self.lattice, span, self.nets)
+        return self.maps[interval]
+
+    def of_loose(self, shape: TopoDS_Shape) -> BoxMap:
+        """The box of an edge or vertex on no face."""
+        interval = self.interval(shape)
+        if interval is None:
+            raise KnotPlaneError(
+                "an edge on no face crosses a knot plane of the lattice: knot-plane splitting is not yet supported; "
+                "use a Bézier lattice, one knot span per axis"
+            )
+        if -1 in interval:
+            raise InputError("an edge or vertex on no face reaches outside the lattice's box")
+        return self.box(interval)
+
+
+def face_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes | None = None) -> list[tuple[int, int, int]]:
+    """The knot interval (one index per axis, between the lattice's breakpoints) of
+    every face (``TopExp::MapShapes`` order), each face inside one knot box: a
+    :class:`KnotPlaneError` naming the faces a knot plane crosses (splitting them is
+    not built, docs/design.md, "CAD parts"), an :class:`InputError` where the part
+    reaches outside the lattice's box."""
+    boxes = KnotBoxes(shape, lattice) if boxes is None else boxes
+    fmap = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_FACE, fmap)
+    out, crossing, outside = [], [], 0
+    for i in range(1, fmap.Extent() + 1):
+        f = TopoDS.Face_s(fmap.FindKey(i))
+        box = boxes.interval(f)
+        if box is None:
+            kind = type(BRep_Tool.Surface_s(f)).__name__.removeprefix("Geom_")
+            crossing.append(f"face {i} ({kind})")
+            continue
+        outside += -1 in box
+        out.append(box)
+    if crossing:
+        shown = ", ".join(crossing[:4]) + (", ..." if len(crossing) > 4 else "")
+        degree = " x ".join(map(str, lattice.degree))
+        counts = " x ".join(str(k + 1) for k in lattice.degree)
+        raise KnotPlaneError(
+            f"{len(crossing)} of {fmap.Extent()} faces cross a knot plane of the lattice ({shown}): knot-plane "
+            "splitting of curved faces (and of a CAD part's planar ones) is not yet supported; use a Bézier "
+            f"lattice, one knot span per axis ({counts} control points for degree {degree}), or one whose knot "
+            "planes miss the part's faces"
+        )
+    if outside:
+        raise InputError(f"{outside} of {fmap.Extent()} faces reach outside the lattice's box")
+    return out
+
+
+class _Rebuild:
+    """The input's topology with the deformed geometry (see the module docstring)."""
+
+    def __init__(
+        self, shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol: float, lipschitz: float, diag: float
+    ):
+        self.input = shape
+        self.knot_boxes = boxes
+        self.face_box = [boxes.box(i) for i in intervals]
+        self.fit_tol = fit_tol
+        self.lipschitz = lipschitz
+        # what the composition's rounding and the fit may add to a gap
+        self.gap_floor = 2.0 * fit_tol + GAP_FLOOR_REL * diag
+        self.builder = BRep_Builder()
+        self.vmap, self.emap, self.fmap = (TopTools_IndexedMapOfShape() for _ in range(3))
+        TopExp.MapShapes_s(shape, TopAbs_VERTEX, self.vmap)
+        TopExp.MapShapes_s(shape, TopAbs_EDGE, self.emap)
+        TopExp.MapShapes_s(shape, TopAbs_FACE, self.fmap)
+        self.result = CadResult(shape=TopoDS_Shape())
+        self._boxes()
+        self._inputs()
+        self.vertices = [self._vertex(TopoDS.Vertex_s(self.vmap.FindKey(i))) for i in range(1, self.vmap.Extent() + 1)]
+        self.edge_data = [self._edge(TopoDS.Edge_s(self.emap.FindKey(i))) for i in range(1, self.emap.Extent() + 1)]
+        self.faces = [self._face(TopoDS.Face_s(self.fmap.FindKey(i)), i) for i in range(1, self.fmap.Extent() + 1)]
+        for data in self.edge_data:
+            e, (t0, t1) = data[0], data[2]
+            self.builder.Range(e, t0, t1)
+        self.result.shape = self._container(shape).Oriented(shape.Orientation())
+        self._tolerances()
+
+    def _tolerances(self) -> None:
+        """Raise an edge's tolerance where its curve and a pcurve are farther apart than
+        the input's tolerance, to :data:`TOLERANCE_MARGIN` times the gap (sampled and,
+        where the samples come within half the tolerance, ``BRepLib_ValidateEdge``'s
+        estimate); a vertex's where its edges end farther from it. A gap is allowed
+        only as far as the lattice can stretch the input's own gap there (its
+        Lipschitz bound times the input's gap, measured the same way, plus the fit's
+        tolerance): beyond that a pcurve is wrong, an :class:`InternalError`."""
+        dev = pcurve_deviations(self.result.shape, TOLERANCE_SAMPLES, self.emap_new(), validate_above=0.5)
+        ref = pcurve_deviations(self.input, TOLERANCE_SAMPLES, self.emap, validate_above=0.5)
+        allowed = {}
+        for f, e, g in ref.tolist():
+            key = (int(f), int(e))
+            allowed[key] = max(allowed.get(key, 0.0), g)
+        worst = np.zeros(len(self.edge_data))
+        for f, e, g in dev.tolist():
+            limit = GAP_MARGIN * self.lipschitz * allowed.get((int(f), int(e)), 0.0) + self.gap_floor
+            if g > limit:
+                raise InternalError(
+                    f"edge {int(e) + 1}: its curve and its pcurve on face {int(f) + 1} are {g:.3g} apart, more than"
+                    f" the lattice can make of the input's {allowed.get((int(f), int(e)), 0.0):.3g} ({limit:.3g})"
+                )
+            worst[int(e)] = max(worst[int(e)], g)
+        raised = 0
+        ratio = 1.0
+        for k, (e, _, _, tol) in enumerate(self.edge_data):
+            if worst[k] > tol:
+                new = TOLERANCE_MARGIN * worst[k]
+                self.builder.UpdateEdge(e, new)
+                raised += 1
+                ratio = max(ratio, new / tol)
+                it = TopoDS_Iterator(e)
+                while it.More():
+                    v = TopoDS.Vertex_s(it.Value())
+                    if BRep_Tool.Tolerance_s(v) < new:
+                        self.builder.UpdateVertex(v, new)
+                    it.Next()
+        for e, pieces, (t0, t1), _ in self.edge_data:
+            if pieces is None:
+                continue
+            c = BRep_Tool.Curve_s(e, 0.0, 0.0)
+            it = TopoDS_Iterator(e)
+            while it.More():
+                v = TopoDS.Vertex_s(it.Value())
+                t = t0 if v.Orientation() == TopAbs_FORWARD else t1
+                gap = BRep_Tool.Pnt_s(v).Distance(c.Value(t))
+                if gap > BRep_Tool.Tolerance_s(v):
+                    self.builder.UpdateVertex(v, TOLERANCE_MARGIN * gap)
+                    self.result.raised_vertices += 1
+                it.Next()
+        self.result.raised_edges = raised
+        self.result.tolerance_ratio = ratio
+
+    def emap_new(self) -> TopTools_IndexedMapOfShape:
+        """The new edges, indexed as the input's."""
+        out = TopTools_IndexedMapOfShape()
+        for e, *_ in self.edge_data:
+            out.Add(e)
+        return out
+
+    def _inputs(self) -> None:
+        """Every face's surface and edge's curve as rational pieces, and the degrees
+        of their images, before anything is composed: a :class:`DegreeError` naming
+        every face and edge above :data:`OCC_MAX_DEGREE`."""
+        self.surfaces = []
+        for i in range(1, self.fmap.Extent() + 1):
+            try:
+                self.surfaces.append(face_surface(TopoDS.Face_s(self.fmap.FindKey(i).Oriented(TopAbs_FORWARD))))
+            except GeometryError as exc:
+                raise GeometryError(f"face {i}: {exc}") from None
+        self.curves = []
+        for i in range(1, self.emap.Extent() + 1):
+            e = TopoDS.Edge_s(self.emap.FindKey(i))
+            if BRep_Tool.Degenerated_s(e):
+                self.curves.append(None)
+                continue
+            curve = BRep_Tool.Curve_s(e, 0.0, 0.0)
+            if curve is None:
+                raise GeometryError(f"edge {i}: no 3-D curve")
+            try:
+                self.curves.append(_curve_pieces(curve, *BRep_Tool.Range_s(e), 3))
+            except GeometryError as exc:
+                raise GeometryError(f"edge {i}: {exc}") from None
+        faces, edges = [], []
+        for i, (surface, kind) in enumerate(self.surfaces, 1):
+            d = surface_degrees(surface, self.face_box[i - 1])
+            if max(d) > OCC_MAX_DEGREE:
+                p, q = surface.degrees
+                faces.append(f"face {i} ({kind} {p}x{q}): degree {d[0]} x {d[1]}")
+        for i, curve in enumerate(self.curves, 1):
+            if curve is not None and (d := curve_degree(curve, self.edge_box[i - 1])) > OCC_MAX_DEGREE:
+                edges.append(f"edge {i} (degree {curve.degree}): degree {d}")
+        if faces or edges:
+            shown = "; ".join((faces + edges)[:4]) + ("; ..." if len(faces) + len(edges) > 4 else "")
+            raise DegreeError(
+                f"{len(faces)} of {len(self.surfaces)} faces and {len(edges)} of {len(self.curves)} edges would have"
+                f" images above Open CASCADE's degree {OCC_MAX_DEGREE} under this lattice ({shown})"
+            )
+
+    def _boxes(self) -> None:
+        """The knot box of every edge and vertex: that of the first face they bound
+        (a face's closure is inside its box, and the polynomials of two boxes agree
+        on the knot plane between them); for one on no face, the box of its first
+        point."""
+        nf, ne, nv = self.fmap.Extent(), self.emap.Extent(), self.vmap.Extent()
+        self.edge_box: list[BoxMap | None] = [None] * ne
+        self.vertex_box: list[BoxMap | None] = [None] * nv
+        for i in range(1, nf + 1):
+            f = self.fmap.FindKey(i)
+            for kind, table, index in (
+                (TopAbs_EDGE, self.edge_box, self.emap),
+                (TopAbs_VERTEX, self.vertex_box, self.vmap),
+            ):
+                sub = TopTools_IndexedMapOfShape()
+                TopExp.MapShapes_s(f, kind, sub)
+                for k in range(1, sub.Extent() + 1):
+                    j = index.FindIndex(sub.FindKey(k)) - 1
+                    if table[j] is None:
+                        table[j] = self.face_box[i - 1]
+        for table, index in ((self.edge_box, self.emap), (self.vertex_box, self.vmap)):
+            for j, box in enumerate(table):
+                if box is None:
+                    table[j] = self.knot_boxes.of_loose(index.FindKey(j + 1))
+
+    def _count(self, table: dict, key: str) -> None:
+        table[key] = table.get(key, 0) + 1
+
+    def _vertex(self, v: TopoDS_Vertex) -> TopoDS_Vertex:
+        p = self.vertex_box[self.vmap.FindIndex(v) - 1].evaluate(_xyz(BRep_Tool.Pnt_s(v))[None])[0]
+        out = TopoDS_Vertex()
+        self.builder.MakeVertex(out, gp_Pnt(*p.tolist()), BRep_Tool.Tolerance_s(v))
+        return out
+
+    def _edge(self, e: TopoDS_Edge):
+        """(new edge, the input curve's rational pieces or None, (t0, t1), tolerance)."""
+        e = TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD))
+        t0, t1 = BRep_Tool.Range_s(e)
+        tol = BRep_Tool.Tolerance_s(e)
+        out = TopoDS_Edge()
+        pieces = self.curves[self.emap.FindIndex(e) - 1]
+        if pieces is None:
+            self.builder.MakeEdge(out)
+            self.builder.Degenerated(out, True)
+        else:
+            image = compose_curve(pieces, self.edge_box[self.emap.FindIndex(e) - 1])
+            self.result.curve_degree = max(self.result.curve_degree, image.degree)
+            self.builder.MakeEdge(out, make_curve(image), tol)
+        it = TopoDS_Iterator(e, False, True)
+        while it.More():
+            v = it.Value()
+            nv = self.vertices[self.vmap.FindIndex(v) - 1]
+            self.builder.Add(out, nv.Oriented(v.Orientation()))
+            it.Next()
+        self.builder.SameRange(out, BRep_Tool.SameRange_s(e))
+        self.builder.SameParameter(out, BRep_Tool.SameParameter_s(e))
+        return out, pieces, (t0, t1), tol
+
+    def _face(self, f: TopoDS_Face, index: int) -> TopoDS_Face:
+        f = TopoDS.Face_s(f.Oriented(TopAbs_FORWARD))
+        surface, kind = self.surfaces[index - 1]
+        image = compose_surface(surface, self.face_box[index - 1], f"face {index}")
+        self._count(self.result.faces, kind)
+        old = self.result.degrees.get(kind, (0, 0))
+        self.result.degrees[kind] = (max(old[0], image.degrees[0]), max(old[1], image.degrees[1]))
+        out = TopoDS_Face()
+        self.builder.MakeFace(out, make_surface(image), BRep_Tool.Tolerance_s(f))
+        it = TopoDS_Iterator(f, False, True)
+        while it.More():
+            w = it.Value()
+            if w.ShapeType() != TopAbs_WIRE:
+                raise GeometryError(f"face {index}: holds a {w.ShapeType().name} outside its wires")
+            nw = TopoDS_Wire()
+            self.builder.MakeWire(nw)
+            jt = TopoDS_Iterator(w, False, True)
+            while jt.More():
+                e = jt.Value()
+                ne = self.edge_data[self.emap.FindIndex(e) - 1][0]
+                self.builder.Add(nw, ne.Oriented(e.Orientation()))
+                jt.Next()
+            nw.Closed(w.Closed())
+            self.builder.Add(out, nw.Oriented(w.Orientation()))
+            it.Next()
+        emap = TopTools_IndexedMapOfShape()
+        TopExp.MapShapes_s(f, TopAbs_EDGE, emap)
+        for k in range(1, emap.Extent() + 1):
+            e = TopoDS.Edge_s(emap.FindKey(k))
+            ne, pieces, (t0, t1), tol = self.edge_data[self.emap.FindIndex(e) - 1]
+            if BRep_Tool.IsClosed_s(e, f):
+                c1 = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image)
+                c2 = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_REVERSED)), f, surface, pieces, t0, t1, image)
+                self.builder.UpdateEdge(ne, c1, c2, out, tol)
+            else:
+                c = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image)
+                self.builder.UpdateEdge(ne, c, out, tol)
+            self.builder.Range(ne, out, t0, t1)
+        return out
+
+    def _pcurve(self, e, f, surface: RationalSurface, pieces, t0, t1, image: RationalSurface):
+        """The edge's pcurve on the deformed face (see :mod:`ffd2step.cad.pcurves`)."""
+        pc = BRep_Tool.CurveOnSurface_s(e, f, 0.0, 0.0)
+        if pc is None:
+            raise GeometryError("an edge without a pcurve on its face")
+        f0, f1 = BRep_Tool.Range_s(e, f)
+        if (f0, f1) != (t0, t1):
+            raise GeometryError("an edge whose pcurve has a range of its own (not SameRange)")
+        base = pc
+        while isinstance(base, Geom2d_TrimmedCurve):
+            base = base.BasisCurve()
+        angular = surface.angular
+        breaks = (surface.ubreaks, surface.vbreaks)
+        edge_angular = pieces is not None and pieces.angular
+        table = self.result.pcurves
+        if not any(angular) and not edge_angular:
+            self._count(table, "kept")
+            return pc
+        if pieces is None:  # degenerate: a straight segment between the mapped ends
+            ends = face_map(np.array([_xy(pc.Value(t0)), _xy(pc.Value(t1))]), breaks, angular)
+            self._count(table, "degenerate")
+            hom = np.concatenate([ends, np.ones((2, 1))], -1)[None]
+            return make_curve(RationalCurve(breaks=np.array([t0, t1]), coefficients=hom))
+        if isinstance(base, Geom2d_Line):
+            o, d = _xy(base.Location()), _xy(base.Direction())
+            still = np.abs(d) <= 1e-15
+            if not edge_angular and all(still[k] for k in range(2) if angular[k]):
+                mapped = face_map(o[None], breaks, angular)[0]
+                self._count(table, "mapped")
+                seg = conics.line(mapped, d, t0, t1)
+                return make_curve(seg)
+            if edge_angular:
+                moving = [k for k in range(2) if not still[k]]
+                if len(moving) == 1 and angular[moving[0]] and abs(abs(d[moving[0]]) - 1.0) <= 1e-12:
+                    k = moving[0]
+                    other = face_map(o[None], breaks, angular)[0][1 - k]
+                    self._count(table, "mobius")
+                    return make_curve(mobius_line(pieces.breaks, breaks[k], float(o[k]), float(d[k]), other, k))
+        if isinstance(base, (Geom2d_Circle, Geom2d_Ellipse)) and edge_angular and not any(angular):
+            self._count(table, "conic")
+            return make_curve(_curve_pieces(base, t0, t1, 2))
+        if isinstance(base, (Geom2d_BSplineCurve, Geom2d_BezierCurve)) and not edge_angular:
+            pcp = _curve_pieces(base, t0, t1, 2)
+            hom = pcp.coefficients
+            if all(np.ptp(hom[..., k] / hom[..., 2]) == 0.0 for k in range(2) if angular[k]):
+                aff = hom[..., :2] / hom[..., 2:]
+                mapped = face_map(aff.reshape(-1, 2), breaks, angular).reshape(aff.shape)
+                self._count(table, "mapped")
+                coeff = np.concatenate([mapped * hom[..., 2:], hom[..., 2:]], -1)
+                return make_curve(RationalCurve(breaks=pcp.breaks, coefficients=coeff))
+        return self._fitted(pc, t0, t1, pieces, breaks, angular, image)
+
+    def _fitted(self, pc, t0, t1, pieces: RationalCurve, breaks, angular, image: RationalSurface):
+        """A pcurve fitted to the exact map (``pcurves.fit``), its tolerance per
+        coordinate the 3-D tolerance over the deformed surface's speed there."""
+
+        def exact(sig: np.ndarray) -> np.ndarray:
+            s = conics.param_to_angle(sig, pieces.breaks) if pieces.angular else sig
+            uv = np.array([_xy(pc.Value(float(x))) for x in s])
+            return face_map(uv, breaks, angular)
+
+        probe = exact(np.linspace(t0, t1, 33))
+        h = 1e-6 * np.array([np.ptp(image.ubreaks), np.ptp(image.vbreaks)])
+        speed = np.zeros(2)
+        for k in range(2):
+            step = np.zeros(2)
+            step[k] = h[k]
+            diff = image.evaluate(probe + step) - image.evaluate(probe - step)
+            speed[k] = np.linalg.norm(diff, axis=1).max() / (2 * h[k])
+        tol = self.fit_tol / np.maximum(speed, 1e-300) / 2.0
+        cuts = pieces.breaks if pieces.angular else None
+        curve, worst = fit(exact, t0, t1, tol, cuts)
+        self._count(self.result.pcurves, "fitted")
+        self.result.fit_error = max(self.result.fit_error, worst * self.fit_tol)
+        return make_curve(curve)
+
+    def _container(self, s: TopoDS_Shape) -> TopoDS_Shape:
+        kind = s.ShapeType()
+        if kind == TopAbs_FACE:
+            return self.faces[self.fmap.FindIndex(s) - 1]
+        if kind == TopAbs_EDGE:
+            return self.edge_data[self.emap.FindIndex(s) - 1][0]
+        if kind == TopAbs_VERTEX:
+            return self.vertices[self.vmap.FindIndex(s) - 1]
+        make = {
+            TopAbs_COMPOUND: (TopoDS_Compound, self.builder.MakeCompound),
+            TopAbs_COMPSOLID: (TopoDS_CompSolid, self.builder.MakeCompSolid),
+            TopAbs_SOLID: (TopoDS_Solid, self.builder.MakeSolid),
+            TopAbs_SHELL: (TopoDS_Shell, self.builder.MakeShell),
+            TopAbs_WIRE: (TopoDS_Wire, self.builder.MakeWire),
+        }
+        cls, maker = make[kind]
+        out = cls()
+        maker(out)
+        it = TopoDS_Iterator(s, False, True)
+        while it.More():
+            child = it.Value()
+            self.builder.Add(out, self._container(child).Oriented(child.Orientation()))
+            it.Next()
+        out.Closed(s.Closed())
+        return out
+
+
+def deform_part(shape: TopoDS_Shape, lattice: Lattice) -> CadResult:
+    """The exact image of a CAD part under a lattice whose knot planes cross none of
+    its faces (a Bézier lattice, of one knot span per axis, crosses none): each face
+    composed with the polynomial of the knot box that holds it (:func:`face_boxes`),
+    refused before any work where a face is in none or its degree would be too high."""
+    start = time.perf_counter()
+    boxes = KnotBoxes(shape, lattice)
+    intervals = face_boxes(shape, lattice, boxes)
+    diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
+    rebuild = _Rebuild(shape, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag)
+    rebuild.result.seconds = time.perf_counter() - start
+    return rebuild.result
+
+
+# --- checks -----------------------------------------------------------------------
+
+
+def sample_faces(shape: TopoDS_Shape, per_face: int, seed: int = 0):
+    """Points inside each face (random (u, v) in its bounds the face classifier
+    puts IN), through the face's own surface: (points (n, 3), face index (n,),
+    (u, v) (n, 2))."""
+    rng = np.random.default_rng(seed)
+    pts, idx, uvs = [], [], []
+    for i, f in enumerate(faces_of(shape)):
+        s = BRep_Tool.Surface_s(f)
+        u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
+        got = 0
+        for _ in range(40 * per_face):
+            if got == per_face:
+                break
+            u, v = rng.uniform(u0, u1), rng.uniform(v0, v1)
+            if BRepClass_FaceClassifier(f, gp_Pnt2d(u, v), 1e-9).State() != TopAbs_IN:
+                continue
+            pts.append(_xyz(s.Value(u, v)))
+            idx.append(i)
+            uvs.append((u, v))
+            got += 1
+    return np.array(pts).reshape(-1, 3), np.array(idx, dtype=np.int64), np.array(uvs).reshape(-1, 2)
+
+
+@dataclass(kw_only=True)
+class CadCheck:
+    """What the file read back is, against the input."""
+
+    valid: bool
+    free_edges: int
+    input_free_edges: int
+    solids: int
+    input_solids: int
+    max_deviation: float
+    points: int
+    diagonal: float
+    area: float
+    volume: float
+    input_area: float
+    input_volume: float
+    area_fine: float | None = None
+    volume_fine: float | None = None
+    megabytes: float = 0.0
+    #: the faces of the file read back, per surface kind
+    faces: dict = field(default_factory=dict)
+
+
+def check_part(
+    shape_in: TopoDS_Shape,
+    path: str | os.PathLike,
+    lattice: Lattice,
+    per_face: int = 12,
+    seed: int = 0,
+    fine: float | None = None,
+) -> tuple[CadCheck, TopoDS_Shape]:
+    """Read the written file back and hold it to the input (see the module docstring).
+    ``fine``: also integrate area and volume adaptively to this relative error."""
+    back = read_step_as(path)[0]
+    diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape_in)), axis=0)))
+    pts, fidx, uv = sample_faces(shape_in, per_face, seed)
+    mapped = lattice.deform(pts)
+    in_faces = faces_of(shape_in)
+    hint_uv = np.empty_like(uv)
+    for i, f in enumerate(in_faces):
+        sel = fidx == i
+        if sel.any():
+            surface, _ = face_surface(f)
+            hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
+    locator = FaceLocator(back)
+    dist = locator.distances(mapped, 1e-6 * diag, fidx, hint_uv)
+    area, volume = area_volume(back)
+    ia, iv = area_volume(shape_in)
+    out = CadCheck(
+        valid=is_valid(back),
+        free_edges=free_edge_count(back),
+        input_free_edges=free_edge_count(shape_in),
+        solids=len(subshapes(back, TopAbs_SOLID)),
+        input_solids=len(subshapes(shape_in, TopAbs_SOLID)),
+        max_deviation=float(dist.max()) if len(dist) else 0.0,
+        points=len(dist),
+        diagonal=diag,
+        area=area,
+        volume=volume,
+        input_area=ia,
+        input_volume=iv,
+        megabytes=Path(path).stat().st_size / 1e6,
+        faces=_kinds(back),
+    )
+    if fine is not None:
+        out.area_fine, out.volume_fine = area_volume(back, fine)
+    return out, back
+
+
+def _kinds(shape: TopoDS_Shape) -> dict:
+    out: dict = {}
+    for f in faces_of(shape):
+        kind = type(BRep_Tool.Surface_s(f)).__name__.removeprefix("Geom_")
+        out[kind] = out.get(kind, 0) + 1
+    return out
+
+
+def write_part(result: CadResult, path: str | os.PathLike, name: str = "deformed") -> None:
+    """The deformed part as STEP (``write_step``: 17 significant digits)."""
+    write_step(result.shape, path, name)
+
+
+__all__ = [
+    "CadCheck",
+    "CadResult",
+    "check_part",
+    "deform_part",
+    "face_surface",
+    "make_curve",
+    "make_surface",
+    "read_part",
+    "sample_faces",
+    "single_box",
+    "write_part",
+]
+
+
+def pcurve_deviations(
+    shape: TopoDS_Shape,
+    samples: int = 23,
+    emap: TopTools_IndexedMapOfShape | None = None,
+    validate_above: float | None = None,
+) -> np.ndarray:
+    """(k, 3): for every edge of every face (seams twice), the face index, the edge's
+    index (in ``emap``, by default ``TopExp::MapShapes`` order) and the largest distance
+    between the edge's 3-D curve and its pcurve on the face's surface at ``samples``
+    parameters; with ``validate_above``, where that is above this share of the edge's
+    tolerance, the larger of it and ``BRepLib_ValidateEdge``'s estimate."""
+    if emap is None:
+        emap = TopTools_IndexedMapOfShape()
+        TopExp.MapShapes_s(shape, TopAbs_EDGE, emap)
+    rows = []
+    for i, f in enumerate(faces_of(shape)):
+        f = TopoDS.Face_s(f.Oriented(TopAbs_FORWARD))
+        s = BRep_Tool.Surface_s(f)
+        fe = TopTools_IndexedMapOfShape()
+        TopExp.MapShapes_s(f, TopAbs_EDGE, fe)
+        for k in range(1, fe.Extent() + 1):
+            e = TopoDS.Edge_s(fe.FindKey(k))
+            if BRep_Tool.Degenerated_s(e):
+                continue
+            c = BRep_Tool.Curve_s(e, 0.0, 0.0)
+            t0, t1 = BRep_Tool.Range_s(e)
+            ts = np.linspace(t0, t1, samples)
+            for o in (TopAbs_FORWARD, TopAbs_REVERSED) if BRep_Tool.IsClosed_s(e, f) else (TopAbs_FORWARD,):
+                pc = BRep_Tool.CurveOnSurface_s(TopoDS.Edge_s(e.Oriented(o)), f, 0.0, 0.0)
+                dev = 0.0
+                for t in ts.tolist():
+                    q = pc.Value(t)
+                    dev = max(dev, s.Value(q.X(), q.Y()).Distance(c.Value(t)))
+                if validate_above is not None and dev > validate_above * BRep_Tool.Tolerance_s(e):
+                    on = Adaptor3d_CurveOnSurface(Geom2dAdaptor_Curve(pc, t0, t1), GeomAdaptor_Surface(s))
+                    check = BRepLib_ValidateEdge(GeomAdaptor_Curve(c, t0, t1), on, True)
+                    check.Process()
+                    dev = max(dev, check.GetMaxDistance())
+                rows.append((i, emap.FindIndex(e) - 1, dev))
+    return np.array(rows).reshape(-1, 3)
+
+
+def faces_in_one_box(shape: TopoDS_Shape, lattice: Lattice) -> dict:
+    """Per surface kind, [faces inside one knot box of the lattice, faces]
+    (:meth:`KnotBoxes.interval`: a face's bounding box meets no knot plane in its
+    interior, to :data:`KNOT_BOX_REL` of the part's diagonal)."""
+    boxes = KnotBoxes(shape, lattice)
+    out: dict = {}
+    for f in faces_of(shape):
+        kind = type(BRep_Tool.Surface_s(f)).__name__.removeprefix("Geom_")
+        row = out.setdefault(kind, [0, 0])
+        row[0] += int(boxes.interval(f) is not None)
+        row[1] += 1
+    return out

@@ -1,0 +1,392 @@
+"""The CAD route's mathematics (docs/design.md, "CAD parts"): Bernstein products,
+Bézier extraction, a knot box's polynomial composed with rational curves and
+surfaces, conics in their rational parameter, pcurves. Invariants on seeded random
+input, each against a direct evaluation that shares no code with the step tested
+(the lattice by :meth:`Lattice.evaluate`, surfaces by Open CASCADE's ``ElSLib``
+formulas written out here)."""
+
+import numpy as np
+import pytest
+
+from ffd2step.app.edits import noise, twist
+from ffd2step.cad import bernstein as bz
+from ffd2step.cad import conics, pcurves
+from ffd2step.cad.compose import (
+    OCC_MAX_DEGREE,
+    DegreeError,
+    box_map,
+    box_nets,
+    compose,
+    compose_curve,
+    compose_surface,
+    degree_bound,
+    predicted_degrees,
+)
+from ffd2step.cad.extraction import bezier_pieces, evaluate_bspline, from_pieces, insert_knot
+from ffd2step.geometry.box_frame import Frame, rotation_frame
+from ffd2step.geometry.lattice import Lattice, identity_lattice
+
+SEEDS = range(8)
+
+
+def random_knots(rng, degree: int, count: int, lo=0.0, hi=1.0) -> np.ndarray:
+    """Clamped knots on [lo, hi], interior ones random, some repeated up to the degree."""
+    inner = np.sort(rng.uniform(lo, hi, count - degree - 1))
+    if len(inner) > 1 and degree > 1 and rng.random() < 0.5:
+        inner[1] = inner[0]
+    return np.concatenate([np.full(degree + 1, lo), inner, np.full(degree + 1, hi)])
+
+
+def random_lattice(rng, degree=None, spans=None, frame: str | None = None) -> Lattice:
+    """A lattice over a random box: random degrees and spans, twisted, noisy, its
+    frame rotated or sheared or the identity, its interior knots random."""
+    degree = tuple(rng.integers(1, 4, 3)) if degree is None else degree
+    spans = tuple(rng.integers(1, 4, 3)) if spans is None else spans
+    lo = rng.uniform(-5, 5, 3)
+    bounds = np.array([lo, lo + rng.uniform(0.5, 4, 3)])
+    kind = frame if frame is not None else rng.choice(["identity", "rotated", "sheared"])
+    if kind == "rotated":
+        fr = rotation_frame(rng.uniform(-3, 3, 3), rng.uniform(-60, 60, 3))
+    elif kind == "sheared":
+        fr = Frame(origin=rng.uniform(-3, 3, 3), axes=np.eye(3) + rng.uniform(-0.4, 0.4, (3, 3)))
+    else:
+        fr = None
+    lat = identity_lattice(bounds, degree, tuple(int(k + s) for k, s in zip(degree, spans)), frame=fr)
+    knots = tuple(random_knots(rng, lat.degree[a], lat.counts[a], lat.knots[a][0], lat.knots[a][-1]) for a in range(3))
+    cp = twist(lat.control_points, lat.box, int(rng.integers(0, 3)), float(rng.uniform(-40, 40)))
+    cp = noise(cp, lat.box, 0.03, int(rng.integers(0, 1000)))
+    return Lattice(lat.degree, knots, cp, frame=lat.frame)
+
+
+def scale_of(lat: Lattice) -> float:
+    return float(np.abs(lat.control_points).max())
+
+
+# --- Bernstein polynomials ------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("nvar", [1, 2])
+def test_product_is_the_product_of_values(seed, nvar):
+    rng = np.random.default_rng(seed)
+    da = tuple(rng.integers(0, 7, nvar))
+    db = tuple(rng.integers(0, 7, nvar))
+    a = rng.normal(size=tuple(d + 1 for d in da) + (1, 3))  # broadcasts against b's (4, 1)
+    b = rng.normal(size=tuple(d + 1 for d in db) + (4, 1))
+    c = bz.product(a, b, nvar)
+    assert bz.degrees(c, nvar) == tuple(x + y for x, y in zip(da, db))
+    x = rng.uniform(-0.2, 1.2, (50, nvar))
+    assert np.allclose(bz.evaluate(c, x, nvar), bz.evaluate(a, x, nvar) * bz.evaluate(b, x, nvar), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_powers_elevation_and_subdivision_keep_values(seed):
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(int(rng.integers(1, 5)), int(rng.integers(1, 5)), 2))
+    x = rng.uniform(0, 1, (40, 2))
+    va = bz.evaluate(a, x, 2)
+    for k, pk in enumerate(bz.power(a, 4, 2)):
+        assert np.allclose(bz.evaluate(pk, x, 2), va**k, atol=1e-12)
+    up = bz.elevate(a, (a.shape[0] + 3, a.shape[1] + 1), 2)
+    assert np.allclose(bz.evaluate(up, x, 2), va, atol=1e-13)
+    lo, hi = bz.subdivide(a, 0.3, axis=1)
+    inside = x[:, 1] < 0.3
+    xl = np.stack([x[inside, 0], x[inside, 1] / 0.3], -1)
+    xh = np.stack([x[~inside, 0], (x[~inside, 1] - 0.3) / 0.7], -1)
+    assert np.allclose(bz.evaluate(lo, xl, 2), va[inside], atol=1e-13)
+    assert np.allclose(bz.evaluate(hi, xh, 2), va[~inside], atol=1e-13)
+
+
+# --- Bézier extraction ----------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_extraction_reproduces_a_rational_bspline(seed):
+    """Knot insertion and extraction in homogeneous form keep the curve (the rational
+    point, not only the homogeneous one), pieces restricted to [lo, hi] included."""
+    rng = np.random.default_rng(seed)
+    p = int(rng.integers(1, 6))
+    n = p + 1 + int(rng.integers(0, 7))
+    t = random_knots(rng, p, n, -1.0, 2.0)
+    poles = rng.normal(size=(n, 3))
+    w = rng.uniform(0.3, 3.0, n)
+    hom = np.concatenate([poles * w[:, None], w[:, None]], -1)
+    x = rng.uniform(-1, 2, 300)
+    ref = bz.rational_points(evaluate_bspline(t, p, hom, x))
+    k2, h2 = insert_knot(t, p, hom, float(rng.uniform(-1, 2)), int(rng.integers(1, p + 1)) if p > 1 else 1)
+    assert np.allclose(bz.rational_points(evaluate_bspline(k2, p, h2, x)), ref, atol=1e-12)
+    lo, hi = sorted(rng.uniform(-1, 2, 2))
+    pieces = bezier_pieces(t, p, hom, lo=lo, hi=hi)
+    assert pieces.breaks[0] == lo and pieces.breaks[-1] == hi
+    curve = conics.RationalCurve(breaks=pieces.breaks, coefficients=pieces.coefficients)
+    inside = (x >= lo) & (x <= hi)
+    assert np.allclose(curve.evaluate(x[inside]), ref[inside], atol=1e-12)
+    knots, back = from_pieces(pieces.breaks, pieces.coefficients)
+    assert np.allclose(bz.rational_points(evaluate_bspline(knots, p, back, x[inside])), ref[inside], atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_box_nets_are_the_lattice_in_each_box(seed):
+    """The Bézier net of every knot box, evaluated in the box's own coordinates from
+    world points (through the frame), is the lattice there: Lattice.evaluate with the
+    box's spans, inside and outside the box (the box's polynomial continues)."""
+    rng = np.random.default_rng(seed)
+    lat = random_lattice(rng)
+    nets = box_nets(lat)
+    box = lat.box
+    local = rng.uniform(box[0] - 0.2 * (box[1] - box[0]), box[1] + 0.2 * (box[1] - box[0]), (400, 3))
+    spans = lat.find_spans(np.clip(local, box[0], box[1]))
+    world = lat.frame.to_world(local)
+    for key in {tuple(s) for s in spans.tolist()}:
+        sel = np.all(spans == key, axis=1)
+        bm = box_map(lat, key, nets)
+        direct = lat.evaluate(local[sel], spans[sel])  # far outside a short span: large values
+        assert np.abs(bm.evaluate(world[sel]) - direct).max() <= 1e-12 * max(scale_of(lat), np.abs(direct).max())
+
+
+# --- composition --------------------------------------------------------------
+
+
+def random_patch(rng, lat: Lattice, span, nvar: int, degrees=None, spread=0.3):
+    """A rational Bézier patch (homogeneous, world) of random degrees and weights
+    whose control points lie in (and a little around) the knot box ``span``."""
+    degrees = tuple(rng.integers(1, 5, nvar)) if degrees is None else degrees
+    lo = np.array([lat.knots[a][span[a]] for a in range(3)])
+    h = np.array([lat.knots[a][span[a] + 1] for a in range(3)]) - lo
+    box_xyz = rng.uniform(-spread, 1 + spread, tuple(d + 1 for d in degrees) + (3,))
+    world = lat.frame.to_world(lo + box_xyz * h)
+    w = rng.uniform(0.2, 4.0, world.shape[:-1])
+    return np.concatenate([world * w[..., None], w[..., None]], -1)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("nvar", [1, 2])
+def test_composition_is_the_lattice_on_the_patch(seed, nvar):
+    """R(S(u, v)) by Lattice.evaluate at random (u, v) equals the composed rational
+    patch there, to 1e-12 of the control points' size; random degrees (lattice 1-3,
+    patch 1-4), weights, knots, frames (rotated, sheared), twist and noise. The
+    degree is the generic n p: random patches depend on every parameter."""
+    rng = np.random.default_rng(100 + seed)
+    lat = random_lattice(rng)
+    span = lat.find_spans(lat.box.mean(axis=0)[None])[0]
+    bm = box_map(lat, span)
+    patch = random_patch(rng, lat, span, nvar)
+    out = compose(patch, bm, nvar)
+    pdeg = bz.degrees(patch, nvar)
+    assert bz.degrees(out, nvar) == predicted_degrees(patch, bm, nvar) == degree_bound(pdeg, lat.degree)
+    x = rng.uniform(0, 1, (200, nvar))
+    on_patch = bz.rational_points(bz.evaluate(patch, x, nvar))
+    direct = lat.evaluate(lat.frame.to_local(on_patch), np.broadcast_to(span, (len(x), 3)))
+    composed = bz.rational_points(bz.evaluate(out, x, nvar))
+    assert np.abs(composed - direct).max() <= 1e-12 * scale_of(lat)
+    assert np.all(out[..., 3] > 0)  # the image's weights are the input's powers: positive
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_degrees_drop_where_a_box_coordinate_does_not_vary(seed):
+    """The paper's Table 1, for rational patches: in an axis-aligned frame, a plane
+    spanned by x and y has bidegree (kx, ky); a cylinder along z (2 (kx + ky), kz) and
+    a sphere (2 (kx + ky), 2 n). Still exact (checked against the lattice)."""
+    rng = np.random.default_rng(200 + seed)
+    lat = random_lattice(rng, spans=(1, 1, 1), frame="identity")
+    kx, ky, kz = lat.degree
+    c = lat.box.mean(axis=0)
+    r = 0.3 * float(np.min(lat.box[1] - lat.box[0]))
+    bm = box_map(lat, lat.degree)
+    cases = [
+        (conics.plane(c, [1, 0, 0], [0, 1, 0], (-r, r), (-r, r)), (kx, ky)),
+        (conics.cylinder(c, [1, 0, 0], [0, 1, 0], [0, 0, 1], r, (0.2, 5.0), (-r, r)), (2 * (kx + ky), kz)),
+        (
+            conics.sphere(c, [1, 0, 0], [0, 1, 0], [0, 0, 1], r, (0.0, 2 * np.pi), (-1.5, 1.5)),
+            (2 * (kx + ky), 2 * (kx + ky + kz)),
+        ),
+    ]
+    for surface, expected in cases:
+        image = compose_surface(surface, bm)
+        assert image.degrees == expected
+        uv = np.stack(
+            [
+                rng.uniform(surface.ubreaks[0], surface.ubreaks[-1], 200),
+                rng.uniform(surface.vbreaks[0], surface.vbreaks[-1], 200),
+            ],
+            -1,
+        )
+        direct = lat.evaluate(surface.evaluate(uv), np.broadcast_to(lat.degree, (200, 3)))
+        assert np.abs(image.evaluate(uv) - direct).max() <= 1e-12 * scale_of(lat)
+
+
+def test_degree_above_open_cascade_is_refused_before_the_work():
+    rng = np.random.default_rng(5)
+    lat = random_lattice(rng, degree=(3, 3, 3), spans=(1, 1, 1), frame="rotated")
+    bm = box_map(lat, lat.degree)
+    patch = random_patch(rng, lat, lat.degree, 2, degrees=(3, 2))
+    surface = conics.RationalSurface(
+        ubreaks=np.array([0.0, 1.0]), vbreaks=np.array([0.0, 1.0]), coefficients=patch[None, None]
+    )
+    assert predicted_degrees(patch, bm, 2) == (27, 18) and 27 > OCC_MAX_DEGREE
+    with pytest.raises(DegreeError, match="27 x 18"):
+        compose_surface(surface, bm, "the test patch")
+
+
+# --- conics and elementary surfaces ------------------------------------------
+
+
+def elslib(kind: str, u: np.ndarray, v: np.ndarray, o, x, y, z, a: float, b: float = 0.0) -> np.ndarray:
+    """Open CASCADE's ElSLib values, written out: (n,) u, v -> (n, 3)."""
+    cu, su = np.cos(u)[:, None], np.sin(u)[:, None]
+    if kind == "cylinder":
+        return o + a * (cu * x + su * y) + v[:, None] * z
+    if kind == "cone":
+        r = a + v[:, None] * np.sin(b)
+        return o + r * (cu * x + su * y) + v[:, None] * np.cos(b) * z
+    if kind == "sphere":
+        return o + a * np.cos(v)[:, None] * (cu * x + su * y) + a * np.sin(v)[:, None] * z
+    rr = a + b * np.cos(v)[:, None]
+    return o + rr * (cu * x + su * y) + b * np.sin(v)[:, None] * z
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_conics_are_exact_in_their_rational_parameter(seed):
+    """A circle or ellipse in the rational parameter t is the conic at the angle
+    param_to_angle(t); t equals the angle at the breaks; the two maps are inverse."""
+    rng = np.random.default_rng(300 + seed)
+    a = rng.uniform(-4, 4)
+    b = a + rng.uniform(0.05, 2 * np.pi)
+    c, x = rng.normal(size=3), rng.normal(size=3)
+    x /= np.linalg.norm(x)
+    y = np.cross(rng.normal(size=3), x)
+    y /= np.linalg.norm(y)
+    rx, ry = rng.uniform(0.1, 5, 2)
+    curve = conics.ellipse(c, x, y, rx, ry, a, b)
+    t = np.concatenate([curve.breaks, rng.uniform(a, b, 300)])
+    phi = conics.param_to_angle(t, curve.breaks)
+    assert np.allclose(phi[: len(curve.breaks)], curve.breaks, atol=1e-14)
+    assert np.allclose(conics.angle_to_param(phi, curve.breaks), t, atol=1e-13)
+    expected = c + rx * np.cos(phi)[:, None] * x + ry * np.sin(phi)[:, None] * y
+    assert np.abs(curve.evaluate(t) - expected).max() <= 1e-14 * 10
+    assert np.all(np.diff(curve.breaks) <= conics.MAX_PIECE_ANGLE + 1e-15)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("kind", ["cylinder", "cone", "sphere", "torus"])
+def test_elementary_surfaces_are_exact_in_their_rational_parameters(seed, kind):
+    rng = np.random.default_rng(400 + seed)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    o, (x, y, z) = rng.normal(size=3), q.T
+    if rng.random() < 0.5:
+        y = -y  # a left-handed gp_Ax3
+    u = tuple(sorted(rng.uniform(-3, 6, 2)))
+    a = float(rng.uniform(0.5, 3))
+    if kind == "cylinder":
+        v, b, s = (-1.0, 2.0), 0.0, conics.cylinder(o, x, y, z, a, u, (-1.0, 2.0))
+    elif kind == "cone":
+        b = float(rng.uniform(-1.2, 1.2))
+        v, s = (-0.3, 0.4), conics.cone(o, x, y, z, a, b, u, (-0.3, 0.4))
+    elif kind == "sphere":
+        v, b = tuple(sorted(rng.uniform(-1.5, 1.5, 2))), 0.0
+        s = conics.sphere(o, x, y, z, a, u, v)
+    else:
+        v, b = tuple(sorted(rng.uniform(-3, 6, 2))), float(rng.uniform(0.1, 0.9) * a)
+        s = conics.torus(o, x, y, z, a, b, u, v)
+    uu, vv = rng.uniform(*u, 300), rng.uniform(*v, 300)
+    uv = pcurves.face_map(np.stack([uu, vv], -1), (s.ubreaks, s.vbreaks), s.angular)
+    assert np.abs(s.evaluate(uv) - elslib(kind, uu, vv, o, x, y, z, a, b)).max() <= 1e-13 * 10
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_revolution_and_extrusion_of_a_rational_curve(seed):
+    rng = np.random.default_rng(500 + seed)
+    p, n = 3, 6
+    knots = random_knots(rng, p, n)
+    poles, w = rng.normal(size=(n, 3)), rng.uniform(0.5, 2, n)
+    curve = conics.bspline_curve(knots, p, poles, w)
+    o, axis = rng.normal(size=3), rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    s = conics.revolution(curve, o, axis, (0.0, 4.0))
+    vv, uu = rng.uniform(0, 1, 200), rng.uniform(0, 4, 200)
+    c = curve.evaluate(vv) - o
+    along = (c @ axis)[:, None] * axis
+    turned = o + along + np.cos(uu)[:, None] * (c - along) + np.sin(uu)[:, None] * np.cross(axis, c)  # Rodrigues
+    uv = np.stack([conics.angle_to_param(uu, s.ubreaks), vv], -1)
+    assert np.abs(s.evaluate(uv) - turned).max() <= 1e-12
+    d = rng.normal(size=3)
+    e = conics.extrusion(curve, d, (-1.0, 2.0))
+    ev = rng.uniform(-1, 2, 200)
+    assert np.abs(e.evaluate(np.stack([vv, ev], -1)) - (curve.evaluate(vv) + ev[:, None] * d)).max() <= 1e-12
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_composed_elementary_surface_and_conic_under_a_lattice(seed):
+    """A torus and a circle arc under a random lattice: the image at (t(u), t(v)) is
+    the lattice at the torus point (u, v), exactly (the box's polynomial, where a
+    sheared frame puts part of the torus outside the box)."""
+    rng = np.random.default_rng(600 + seed)
+    lat = random_lattice(rng, spans=(1, 1, 1))
+    c = lat.frame.to_world(lat.box.mean(axis=0))
+    r = 0.15 * float(np.min(lat.box[1] - lat.box[0]))
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    bm = box_map(lat, lat.degree)
+    s = conics.torus(c, q[0], q[1], q[2], 2 * r, r, (0.0, 2 * np.pi), (0.0, 2 * np.pi))
+    image = compose_surface(s, bm)
+    uu, vv = rng.uniform(0, 2 * np.pi, (2, 200))
+    spans = np.broadcast_to(lat.degree, (200, 3))
+    direct = lat.evaluate(lat.frame.to_local(elslib("torus", uu, vv, c, q[0], q[1], q[2], 2 * r, r)), spans)
+    uv = pcurves.face_map(np.stack([uu, vv], -1), (s.ubreaks, s.vbreaks), s.angular)
+    assert np.abs(image.evaluate(uv) - direct).max() <= 1e-12 * scale_of(lat)
+    arc = conics.ellipse(c, q[0], q[1], r, r, -1.0, 2.5)
+    curve = compose_curve(arc, bm)
+    s_ = rng.uniform(-1.0, 2.5, 200)
+    pts = c + r * (np.cos(s_)[:, None] * q[0] + np.sin(s_)[:, None] * q[1])
+    direct = lat.evaluate(lat.frame.to_local(pts), spans)
+    assert np.abs(curve.evaluate(conics.angle_to_param(s_, arc.breaks)) - direct).max() <= 1e-12 * scale_of(lat)
+
+
+# --- pcurves --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_mobius_pcurve_is_the_exact_map(seed):
+    """On a conic edge in its rational parameter sigma, the line pcurve u = c + d s of
+    an angular face becomes t(sigma) = angle_to_param(c + d param_to_angle(sigma)):
+    the degree-1 rational pcurve equals it everywhere."""
+    rng = np.random.default_rng(700 + seed)
+    s0 = rng.uniform(-4, 4)
+    s1 = s0 + rng.uniform(0.05, 2 * np.pi)
+    edge = conics.arc_breaks(s0, s1)
+    d = float(rng.choice([-1.0, 1.0]))
+    c = float(rng.uniform(-3, 3))
+    ends = np.sort(c + d * np.array([s0, s1]))
+    face = conics.arc_breaks(ends[0] - rng.uniform(0, 1), ends[1] + rng.uniform(0, 1))
+    axis = int(rng.integers(0, 2))
+    curve = pcurves.mobius_line(edge, face, c, d, 0.25, axis)
+    assert curve.degree == 1
+    assert curve.breaks[0] == s0 and curve.breaks[-1] == edge[-1] and np.all(np.diff(curve.breaks) > 0)
+    sig = np.linspace(s0, s1, 2001)
+    got = curve.evaluate(sig)
+    exact = conics.angle_to_param(c + d * conics.param_to_angle(sig, edge), face)
+    assert np.abs(got[:, axis] - exact).max() <= 1e-13 * 10
+    assert np.abs(got[:, 1 - axis] - 0.25).max() <= 1e-15
+    assert np.all(curve.coefficients[..., 2] > 0)
+    # one B-spline of degree 1 (what Open CASCADE gets): the pieces share their end weights
+    knots, poles = from_pieces(curve.breaks, curve.coefficients)
+    whole = bz.rational_points(evaluate_bspline(knots, 1, poles, sig))
+    assert np.abs(whole[:, axis] - exact).max() <= 1e-13 * 10
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_fitted_pcurve_is_within_its_tolerance(seed):
+    rng = np.random.default_rng(800 + seed)
+    edge = conics.arc_breaks(0.0, float(rng.uniform(0.5, 6)))
+    face = conics.arc_breaks(-1.0, 7.5)
+    a, b = rng.uniform(0.2, 1.5, 2)
+
+    def exact(sig):
+        s = conics.param_to_angle(sig, edge)
+        return np.stack([conics.angle_to_param(s + a * np.sin(b * s), face), np.cos(s)], -1)
+
+    tol = np.array([1e-11, 3e-12])
+    curve, worst = pcurves.fit(exact, edge[0], edge[-1], tol, edge)
+    assert worst <= 1.0
+    sig = np.linspace(edge[0], edge[-1], 4001)
+    err = np.abs(curve.evaluate(sig) - exact(sig)) / tol
+    assert err.max() <= 2.0  # the fit checks between its nodes; the maximum lies close by

@@ -21,6 +21,10 @@ _WHERE = {
     "default_lattice": ".app.api",
     "verify_file": ".app.api",
     "write_preview": ".app.preview",
+    "PartConversion": ".app.cad_conversion",
+    "convert_part": ".app.cad_conversion",
+    "DegreeError": ".errors",
+    "KnotPlaneError": ".errors",
     "Ffd2stepError": ".errors",
     "GeometryError": ".errors",
     "InputError": ".errors",
@@ -57,10 +61,14 @@ if TYPE_CHECKING:  # what the names are, for type checkers and editors (``X as X
     from .app.api import convert as convert
     from .app.api import default_lattice as default_lattice
     from .app.api import verify_file as verify_file
+    from .app.cad_conversion import PartConversion as PartConversion
+    from .app.cad_conversion import convert_part as convert_part
     from .app.preview import write_preview as write_preview
+    from .errors import DegreeError as DegreeError
     from .errors import Ffd2stepError as Ffd2stepError
     from .errors import GeometryError as GeometryError
     from .errors import InputError as InputError
+    from .errors import KnotPlaneError as KnotPlaneError
     from .errors import LatticeError as LatticeError
     from .errors import OccError as OccError
     from .errors import VerificationError as VerificationError

@@ -239,3 +239,8 @@ GAP_FLOOR_REL = 1e-12
 #: plane times the overlap (C^0 planes), within the point check's 1e-9; the bounding
 #: box is a box around the face, so the face itself reaches less far.
 KNOT_BOX_REL = 1e-9
+
+#: The read-back check of a CAD part: points sampled on the input's faces, mapped by
+#: the lattice, lie within this (relative to the part's diagonal) of the faces of the
+#: file read back (docs/design.md, "CAD parts": measured 1.8e-14 on the shared parts).
+CAD_POINT_REL = 1e-9

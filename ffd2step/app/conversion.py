@@ -182,12 +182,16 @@ def convert_file(
     notify: Notify = _quiet_notify,
 ) -> MeshOutcome:
     """Convert one mesh file to ``output`` (and its report to ``report_path``, both
-    or neither), as ``ffd2step convert`` does. A failed check or ``require_solid``
+    or neither), as ``ffd2step convert`` does; a CAD part (STEP, IGES, BREP) goes to
+    :func:`.cad_conversion.convert_part_file`. A failed check or ``require_solid``
     returns code 1 (the file kept as ``NAME.invalid.step``); bad input raises.
     The caller has checked the paths (:func:`.atomic.check_writable`)."""
     from ..checks.verify import invalid_path
     from ..io.atomic import OutputSet
+    from .cad_conversion import convert_part_file, is_part
 
+    if is_part(mesh_path):  # a CAD part: its own branch (docs/design.md, "CAD parts")
+        return convert_part_file(mesh_path, output, settings, report_path=report_path, progress=progress, notify=notify)
     t0 = time.perf_counter()
     progress("reading mesh", 0.0)  # before the library's own first stage
     mesh, open_notes = _read_mesh(mesh_path, settings.unit)

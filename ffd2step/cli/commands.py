@@ -129,6 +129,7 @@ def cmd_convert(args) -> int:
         return _convert_batch(args)
     if args.jobs is not None:
         raise InputError(f"-j {args.jobs} applies to several meshes, converted into a directory (-o OUTDIR/)")
+    from ..app.cad_conversion import is_part
     from ..app.conversion import convert_file
 
     mesh = args.mesh[0]
@@ -139,7 +140,9 @@ def cmd_convert(args) -> int:
     )
     if args.json:
         return _convert_one_json(args, mesh)
-    if args.preview:  # before the long conversion, so that the user sees it early
+    if is_part(mesh):
+        _check_part_options(args)
+    elif args.preview:  # before the long conversion, so that the user sees it early
         from ..app.preview import check_available
         from ..mesh.clean import load
 
@@ -161,7 +164,9 @@ def cmd_convert(args) -> int:
     if outcome.code:
         print(f"ffd2step: {outcome.error}", file=sys.stderr)
         return outcome.code
-    if not args.quiet:
+    if not args.quiet and is_part(mesh):
+        print(_part_line(args.output, outcome), file=sys.stderr)
+    elif not args.quiet:
         report = outcome.report or {}
         checks = report.get("checks")
         dev = "not checked" if checks is None else f"max deviation {_deviation_of(checks)}"
@@ -173,6 +178,44 @@ def cmd_convert(args) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _check_part_options(args) -> None:
+    """The options that apply to meshes only, refused for a CAD part."""
+    given = [
+        flag
+        for flag, used in (
+            ("--preview", args.preview),
+            ("--method", args.method != "exact"),
+            ("--levels", args.levels is not None),
+            ("--require-solid", getattr(args, "require_solid", False)),
+            ("--allow-folded", getattr(args, "allow_folded", False)),
+        )
+        if used
+    ]
+    if given:
+        verb = "apply" if len(given) > 1 else "applies"
+        raise InputError(f"{', '.join(given)} {verb} to meshes only, not to a CAD part (STEP, IGES, BREP)")
+
+
+def _part_line(output: str, outcome) -> str:
+    """A CAD part's line once written: faces per surface type, degree, check."""
+    report = outcome.report or {}
+    kinds = ", ".join(
+        f"{k} {row['exact']}" + "".join(f" +{row[w]} {w}" for w in ("split", "fitted") if row[w])
+        for k, row in report["faces_by_type"].items()
+    )
+    checks = report.get("checks")
+    if checks is None:
+        state = "not checked"
+    else:
+        state = "valid" if report["valid"] else "INVALID"
+        state += f", max deviation {report['max_deviation'] / report['bbox_diagonal']:.1e} of the diagonal"
+    du, dv = report["max_degree"]
+    return (
+        f"wrote {output}: {report['faces']} faces exact ({kinds}), max degree {du} x {dv}, "
+        f"{report['solids']} solid(s), {state}, {(report['step_bytes'] or 0) / 1e3:.1f} kB in {outcome.seconds:.1f} s"
+    )
 
 
 def _convert_one_json(args, mesh: str) -> int:

@@ -113,6 +113,7 @@ from ..cad.extraction import from_pieces
 from ..cad.pcurves import face_map, fit, mobius_line
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
+from ..settings import Unit
 from ..tolerances import (
     FIT_REL,
     GAP_FLOOR_REL,
@@ -123,31 +124,39 @@ from ..tolerances import (
     TOLERANCE_SAMPLES,
 )
 from .inspection import FaceLocator, area_volume, bounding_box, faces_of, free_edge_count, is_valid, subshapes
-from .step import occ_messages, read_step_as, write_step
+from .step import occ_messages, read_step_as, set_static, write_step
 
 #: File suffixes read as each format.
 FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges", ".brep": "brep", ".brp": "brep"}
 
 
-def read_part(path: str | os.PathLike) -> TopoDS_Shape:
-    """A STEP, IGES or BREP file's shape (by suffix), in the file's own unit."""
+def read_part(path: str | os.PathLike, unit: Unit | str | None = None) -> TopoDS_Shape:
+    """A STEP, IGES or BREP file's shape (by suffix): in ``unit`` (STEP and IGES
+    scaled into it on transfer), or None for the unit a STEP file declares (IGES:
+    millimetres); a BREP file has no unit, its numbers are taken as they are."""
     path = Path(path)
     kind = FORMATS.get(path.suffix.lower())
     if kind is None:
         raise InputError(f"{path}: not a CAD file by its suffix ({', '.join(sorted(FORMATS))})")
     if not path.exists():
         raise InputError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a CAD file")
     if kind == "step":
-        return read_step_as(path)[0]
+        return read_step_as(path, unit)[0]
     if kind == "iges":
         reader = IGESControl_Reader()
         with occ_messages() as log:
             status = reader.ReadFile(str(path))
         if status != IFSelect_RetDone:
             raise InputError(f"{path}: not a readable IGES file ({log.summary(status.name)})")
+        set_static("xstep.cascade.unit", Unit(unit or Unit.MM).occ_name)
         with occ_messages():
             reader.TransferRoots()
-        return reader.OneShape()
+        shape = reader.OneShape()
+        if shape.IsNull():
+            raise InputError(f"{path}: the IGES file holds no shape")
+        return shape
     shape = TopoDS_Shape()
     with occ_messages() as log:
         ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
@@ -666,7 +675,8 @@ class _Rebuild:
             shown = "; ".join((faces + edges)[:4]) + ("; ..." if len(faces) + len(edges) > 4 else "")
             raise DegreeError(
                 f"{len(faces)} of {len(self.surfaces)} faces and {len(edges)} of {len(self.curves)} edges would have"
-                f" images above Open CASCADE's degree {OCC_MAX_DEGREE} under this lattice ({shown})"
+                f" images above Open CASCADE's degree {OCC_MAX_DEGREE} under this lattice ({shown}); a lattice of"
+                " lower degree keeps them below it"
             )
 
     def _boxes(self) -> None:
@@ -979,6 +989,11 @@ def check_part(
     return out, back
 
 
+def solids_and_shells(shape: TopoDS_Shape) -> tuple[int, int]:
+    """How many solids and shells a shape holds."""
+    return len(subshapes(shape, TopAbs_SOLID)), len(subshapes(shape, TopAbs_SHELL))
+
+
 def _kinds(shape: TopoDS_Shape) -> dict:
     out: dict = {}
     for f in faces_of(shape):
@@ -987,9 +1002,17 @@ def _kinds(shape: TopoDS_Shape) -> dict:
     return out
 
 
-def write_part(result: CadResult, path: str | os.PathLike, name: str = "deformed") -> None:
-    """The deformed part as STEP (``write_step``: 17 significant digits)."""
-    write_step(result.shape, path, name)
+def write_part(
+    result: CadResult,
+    path: str | os.PathLike,
+    name: str = "deformed",
+    schema: str = "AP214",
+    unit: Unit | str = Unit.MM,
+    file_name: str | None = None,
+) -> None:
+    """The deformed part as STEP (``write_step``: 17 significant digits), its numbers
+    in ``unit``; ``file_name`` the name recorded in the header."""
+    write_step(result.shape, path, name, schema=schema, unit=unit, file_name=file_name)
 
 
 __all__ = [

@@ -1,0 +1,293 @@
+"""One CAD part (STEP, IGES, BREP) converted, as ``ffd2step convert PART -o OUT.step``
+does for a part (:func:`convert_part_file`, which :func:`.conversion.convert_file`
+hands a part to), in named steps: read the part, make the lattice over its box (the
+same :func:`.lattice_setup.make_lattice` as for a mesh), deform it exactly
+(:func:`.cad.deform_part`), write the STEP file, read it back and check it, report
+(docs/design.md, "CAD parts").
+
+A face that a knot plane of the lattice crosses, or whose image would be above Open
+CASCADE's degree, is refused before the work, never approximated. As long as
+knot-plane splitting is not built, a new lattice over a part without given control
+point counts is a Bézier one (as many points as the degree plus one per axis).
+
+Owns: :func:`is_part`, :func:`convert_part`, :class:`PartConversion`,
+:func:`convert_part_file` and the CAD report. Layer ``app``: may import every layer
+but ``cli``.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from ..errors import InputError, VerificationError
+from ..io.suffixes import CAD_SUFFIXES
+from ..settings import DEFAULTS, Method, Settings
+from .lattice_setup import make_lattice
+
+#: notify(kind, text) and progress(stage, fraction), as for a mesh (:mod:`.conversion`).
+Notify = Callable[[str, str], None]
+Progress = Callable[[str, float], None]
+
+
+def _quiet(*_) -> None:
+    """The default callbacks: say nothing."""
+
+
+def is_part(path: str | os.PathLike) -> bool:
+    """Whether a file is read as a CAD part (by its suffix: :data:`.suffixes.CAD_SUFFIXES`)."""
+    return Path(path).suffix.lower() in CAD_SUFFIXES
+
+
+@dataclass(frozen=True)
+class PartBox:
+    """A part as :func:`.lattice_setup.make_lattice` takes a mesh: ``bounds`` (2, 3),
+    a box around its geometry (:func:`.cad.part_bounds`); its ``vertices`` (8, 3) the
+    box's corners (a rotated lattice's box is then around them, so around the part)."""
+
+    bounds: object
+
+    @property
+    def vertices(self):
+        import numpy as np
+
+        lo, hi = self.bounds
+        return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+
+    @property
+    def indices(self):
+        import numpy as np
+
+        return np.arange(8)
+
+    @property
+    def diagonal(self) -> float:
+        import numpy as np
+
+        return float(np.linalg.norm(np.subtract(self.bounds[1], self.bounds[0])))
+
+
+def part_lattice(shape, settings: Settings):
+    """The lattice the settings describe over a part (:func:`.lattice_setup.make_lattice`
+    over its :class:`PartBox`); a new one without given point counts is a Bézier
+    lattice (degree + 1 points per axis: no knot plane crosses the part)."""
+    from ..occ_impl.cad import part_bounds
+
+    if not (settings.lattice or settings.source) and "points" not in settings.shaped:
+        settings = replace(settings, points=tuple(k + 1 for k in settings.degree))
+    return make_lattice(PartBox(part_bounds(shape)), settings)
+
+
+@dataclass(kw_only=True)
+class PartConversion:
+    """A deformed part: ``shape`` the input's B-rep, ``result`` the deformed one
+    (:class:`.cad.CadResult`), ``lattice``, ``name`` the STEP product name, ``check``
+    the read-back check once written (:class:`.cad.CadCheck`)."""
+
+    shape: object
+    result: object
+    lattice: object
+    name: str
+    timings: dict = field(default_factory=dict)
+    check: object = None
+
+    def statistics(self) -> dict:
+        """Faces per surface type (exact, split, fitted), the degrees made, the pcurves."""
+        r = self.result
+        kinds = {k: {"exact": n, "split": 0, "fitted": 0} for k, n in sorted(r.faces.items())}
+        degrees = {k: list(d) for k, d in sorted(r.degrees.items())}
+        top = [max((d[0] for d in r.degrees.values()), default=0), max((d[1] for d in r.degrees.values()), default=0)]
+        return {
+            "input": "cad",
+            "faces": sum(r.faces.values()),
+            "faces_by_type": kinds,
+            "degrees": degrees,
+            "max_degree": top,
+            "curve_degree": r.curve_degree,
+            "pcurves": dict(sorted(r.pcurves.items())),
+            "fit_error": r.fit_error,
+            "raised_tolerances": {"edges": r.raised_edges, "vertices": r.raised_vertices},
+            "timings_s": dict(self.timings),
+        }
+
+    def write_step(self, path: str | os.PathLike, *, schema=DEFAULTS.schema, unit=DEFAULTS.unit, verify=True):
+        """Write the STEP file beside ``path`` under a temporary name, read it back and
+        check it (:func:`.cad.check_part`), then rename it to ``path``; a failed check
+        keeps it as ``NAME.invalid.step`` and raises :class:`VerificationError`.
+        Returns the check (None without ``verify``)."""
+        from ..checks.verify import invalid_path
+        from ..io.atomic import publish, temporary_beside
+
+        path = Path(path)
+        with temporary_beside(path, ".tmp.step") as tmp:
+            failures = self._write(tmp, path.name, schema, unit, verify)
+            if failures:
+                bad = invalid_path(path)
+                publish(tmp, bad)
+                raise VerificationError(f"{path}: {'; '.join(failures)}; kept as {bad}", failures)
+            publish(tmp, path)
+        return self.check
+
+    def _write(self, tmp: Path, file_name: str, schema, unit, verify: bool) -> list[str]:
+        """Write to ``tmp`` and, with ``verify``, check it: the failures, one line each."""
+        from ..occ_impl.cad import check_part, write_part
+
+        t0 = time.perf_counter()
+        write_part(self.result, tmp, self.name, schema=schema, unit=unit, file_name=file_name)
+        self.timings["step_write"] = time.perf_counter() - t0
+        if not verify:
+            return []
+        t1 = time.perf_counter()
+        self.check, _ = check_part(self.shape, tmp, self.lattice)
+        self.timings["checks"] = time.perf_counter() - t1
+        return part_failures(self.check)
+
+
+def part_failures(check) -> list[str]:
+    """What the file read back fails of the checks rooted in the input (docs/design.md,
+    "CAD parts"): valid, no more free edges and as many solids as the input, sampled
+    points on its faces to :data:`.tolerances.CAD_POINT_REL` of the diagonal."""
+    from ..tolerances import CAD_POINT_REL
+
+    out = []
+    if not check.valid:
+        out.append("the shape read back is not valid (BRepCheck)")
+    if check.free_edges > check.input_free_edges:
+        out.append(f"{check.free_edges} free edges, the input has {check.input_free_edges}")
+    if check.solids != check.input_solids:
+        out.append(f"{check.solids} solids, the input has {check.input_solids}")
+    bound = CAD_POINT_REL * check.diagonal
+    if not check.max_deviation <= bound:
+        out.append(
+            f"a sampled point is {check.max_deviation:.3g} off its face ({check.max_deviation / check.diagonal:.3g}"
+            f" of the diagonal, more than {CAD_POINT_REL:g})"
+        )
+    return out
+
+
+def convert_part(
+    part,
+    lattice=None,
+    *,
+    settings: Settings = DEFAULTS,
+    name: str | None = None,
+    progress: Progress = _quiet,
+) -> PartConversion:
+    """Deform a CAD part exactly (docs/design.md, "CAD parts").
+
+    part : a STEP, IGES or BREP file (read in ``settings.unit``), or an Open CASCADE
+        shape (``TopoDS_Shape``; a build123d or CadQuery object's ``wrapped``)
+    lattice : the lattice; by default the one ``settings`` describe over the part's
+        box (:func:`part_lattice`)
+    Raises :class:`.errors.KnotPlaneError` where a knot plane crosses a face and
+    :class:`.errors.DegreeError` where a degree would be above 25, before the work.
+    """
+    from ..occ_impl.cad import deform_part, read_part
+
+    if settings.method is not Method.EXACT:
+        raise InputError(f"a CAD part is deformed exactly only (the method {settings.method.value} is for meshes)")
+    t0 = time.perf_counter()
+    progress("reading the part", 0.0)
+    if isinstance(part, (str, os.PathLike)):
+        shape = read_part(part, settings.unit)
+        name = name or settings.name or Path(part).stem
+    else:
+        shape = getattr(part, "wrapped", part)
+        name = name or settings.name or "ffd2step"
+    t1 = time.perf_counter()
+    if lattice is None:
+        lattice = part_lattice(shape, settings)
+    progress("exact deformation", 0.1)
+    result = deform_part(shape, lattice)
+    timings = {"read": t1 - t0, "deform": result.seconds}
+    return PartConversion(shape=shape, result=result, lattice=lattice, name=name, timings=timings)
+
+
+def convert_part_file(
+    part_path: str | os.PathLike,
+    output: str | os.PathLike,
+    settings: Settings,
+    *,
+    report_path: str | os.PathLike | None = None,
+    progress: Progress = _quiet,
+    notify: Notify = _quiet,
+):
+    """Convert one CAD part file to ``output`` (and its report to ``report_path``, both
+    or neither), as ``ffd2step convert`` does: a :class:`.conversion.MeshOutcome`,
+    code 1 where a check failed (the file kept as ``NAME.invalid.step``); bad input
+    (a knot plane across a face, a degree above 25) raises before the work."""
+    from ..checks.verify import invalid_path
+    from ..io.atomic import OutputSet
+    from .conversion import FAILED, OK, MeshOutcome, _publish, unit_note
+
+    t0 = time.perf_counter()
+    conversion = convert_part(part_path, settings=settings, progress=progress)
+    notes = []
+    note = unit_note(PartBox(_bounds(conversion.shape)).diagonal, settings.unit)
+    if note:
+        notes.append(note)
+    for n in notes:
+        notify("note", n)
+    out = Path(output)
+    with OutputSet() as outputs:
+        step = outputs.directory(out, ".tmp.step") / out.name
+        progress("writing STEP", 0.4)
+        failures = conversion._write(step, out.name, settings.schema, settings.unit, settings.verify)
+        failure = f"verification failed: {out}: {'; '.join(failures)}" if failures else None
+        total = time.perf_counter() - t0
+        conversion.timings["total"] = total
+        report = part_report(conversion, settings, step, failure, notes)
+        written = _publish(outputs, step, out if failure is None else invalid_path(out), report, report_path, out)
+    if failure is not None and written is not None:
+        failure += f"; kept as {invalid_path(out)}"
+    return MeshOutcome(
+        mesh=str(part_path),
+        output=None if written is None else str(written),
+        code=OK if failure is None else FAILED,
+        faces=report["faces"],
+        solids=report["solids"],
+        seconds=total,
+        error=failure,
+        report=report,
+        notes=tuple(notes),
+    )
+
+
+def _bounds(shape):
+    from ..occ_impl.cad import part_bounds
+
+    return part_bounds(shape)
+
+
+def part_report(conversion: PartConversion, settings: Settings, step: Path, failure, notes) -> dict:
+    """The ``--report`` contents of a part: :meth:`PartConversion.statistics`, the
+    check, the lattice."""
+    from ..occ_impl.cad import solids_and_shells
+
+    check = conversion.check
+    lattice = conversion.lattice
+    solids, shells = solids_and_shells(conversion.result.shape)
+    return {
+        **conversion.statistics(),
+        "solids": solids,
+        "shells": shells,
+        "valid": None if check is None else check.valid,
+        "max_deviation": None if check is None else check.max_deviation,
+        "bbox_diagonal": None if check is None else check.diagonal,
+        "step_bytes": step.stat().st_size if step.exists() else None,
+        "checks": None if check is None else _check_dict(check),
+        "verified": failure is None and check is not None,
+        "notes": list(notes),
+        "schema": settings.schema,
+        "unit": settings.unit,
+        "lattice": {"degree": list(lattice.degree), "points": list(lattice.counts)},
+    }
+
+
+def _check_dict(check) -> dict:
+    from dataclasses import asdict
+
+    return {k: v for k, v in asdict(check).items() if v is not None}

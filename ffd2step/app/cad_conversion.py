@@ -101,7 +101,7 @@ class PartConversion:
         degrees = {k: list(d) for k, d in sorted(r.degrees.items())}
         top = [max((d[0] for d in r.degrees.values()), default=0), max((d[1] for d in r.degrees.values()), default=0)]
         return {
-            "input": "cad",
+            "input": {"faces": sum(r.faces.values())},
             "faces": sum(r.faces.values()),
             "faces_by_type": kinds,
             "degrees": degrees,
@@ -274,6 +274,7 @@ def part_report(conversion: PartConversion, settings: Settings, step: Path, fail
         **conversion.statistics(),
         "solids": solids,
         "shells": shells,
+        "input_solids": None if check is None else check.input_solids,
         "valid": None if check is None else check.valid,
         "max_deviation": None if check is None else check.max_deviation,
         "bbox_diagonal": None if check is None else check.diagonal,

@@ -1,0 +1,144 @@
+"""CAD parts through the conversion (docs/design.md, "CAD parts"): the library API
+(``convert_part``, ``convert_file``) and ``ffd2step convert PART.step``; the refusals
+(a knot plane across a face, a degree above 25, the mesh-only options) exit 2 with one
+line and leave no file; a failed check keeps the file as ``NAME.invalid.step``."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import files, run
+
+import ffd2step
+from ffd2step.app.conversion import convert_file
+from ffd2step.errors import DegreeError, InputError, KnotPlaneError
+from ffd2step.geometry.lattice import Lattice, identity_lattice
+from ffd2step.settings import Settings
+
+bd = pytest.importorskip("build123d")
+
+#: Points on the deformed faces, relative to the diagonal (docs/design.md, "CAD parts").
+POINT_REL = 1e-9
+
+
+def _part():
+    """A filleted plate with a through hole: planes, cylinders, spheres, tori."""
+    return bd.fillet(bd.Box(12, 10, 6).edges().group_by(bd.Axis.Z)[-1], 1.5) - bd.Cylinder(2, 6)
+
+
+@pytest.fixture(scope="module")
+def part_step(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cad") / "plate.step"
+    bd.export_step(_part(), str(path))
+    return path
+
+
+def test_convert_part_api(part_step, tmp_path):
+    """``convert_part`` on a STEP file with the default lattice (a Bézier one over the
+    part's box) twisted: every face exact, the file valid, closed, one solid, points
+    on its faces to 1e-9 of the diagonal."""
+    conversion = ffd2step.convert_part(part_step, settings=Settings(deformations=(("twist", "z:30"),)))
+    assert conversion.lattice.counts == (3, 3, 3)
+    out = tmp_path / "plate.step"
+    check = conversion.write_step(out)
+    assert files(tmp_path) == ["plate.step"]
+    assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+    assert check.max_deviation < POINT_REL * check.diagonal
+    stats = conversion.statistics()
+    kinds = stats["faces_by_type"]
+    assert {"Plane", "CylindricalSurface"} <= set(kinds)
+    assert sum(row["exact"] for row in kinds.values()) == stats["faces"] == sum(check.faces.values())
+    assert all(row["split"] == row["fitted"] == 0 for row in kinds.values())
+    assert 2 <= max(stats["max_degree"]) <= 25
+
+
+def test_convert_file_report(part_step, tmp_path):
+    """``convert_file`` (what the command runs) on a part: the file and its report
+    together, the report's faces per surface type and max degree."""
+    out, rep = tmp_path / "out.step", tmp_path / "out.json"
+    settings = Settings(deformations=(("twist", "z:30"), ("bend", "x:10")))
+    outcome = convert_file(part_step, out, settings, report_path=rep)
+    assert outcome.code == 0, outcome.error
+    assert files(tmp_path) == ["out.json", "out.step"]
+    report = json.loads(rep.read_text())
+    assert report == outcome.report
+    assert report["verified"] and report["valid"] and report["solids"] == report["input_solids"] == 1
+    assert report["faces"] == outcome.faces == sum(r["exact"] for r in report["faces_by_type"].values())
+    assert report["max_deviation"] < POINT_REL * report["bbox_diagonal"]
+    assert report["lattice"] == {"degree": [2, 2, 2], "points": [3, 3, 3]}
+
+
+def test_faces_in_different_knot_boxes(tmp_path):
+    """A lattice of two spans per axis whose knot planes miss every face: two blocks,
+    one in each knot box along x; each face composed in its own box, exact."""
+    two = bd.Pos(-6, 0, 0) * bd.Box(4, 4, 4) + bd.Pos(6, 0, 0) * bd.Box(4, 4, 4)
+    lat0 = identity_lattice(np.array([[-8.0, -2.0, -2.0], [8.0, 2.0, 2.0]]), (2, 1, 1), (4, 2, 2))
+    assert lat0.breakpoints(0).tolist() == [-8.0, 0.0, 8.0]
+    cp = lat0.control_points.copy()
+    cp[..., 2] += 0.1 * cp[..., 0] ** 2 / 8  # a bend along x, different in each box
+    lattice = Lattice(lat0.degree, lat0.knots, cp)
+    conversion = ffd2step.convert_part(two.wrapped, lattice)
+    check = conversion.write_step(tmp_path / "two.step")
+    assert check.valid and check.solids == 2 and check.max_deviation < POINT_REL * check.diagonal
+
+
+def test_knot_plane_across_a_face_is_refused(part_step):
+    """A B-spline lattice whose knot planes cross the part: refused, naming the
+    faces and the way out (a Bézier lattice), before any work."""
+    with pytest.raises(KnotPlaneError, match=r"knot-plane splitting of curved faces .* use a Bézier"):
+        ffd2step.convert_part(part_step, settings=Settings(points=(4, 4, 4), shaped=("points",)))
+
+
+def test_a_part_outside_the_lattice_is_refused(part_step):
+    lattice = identity_lattice(np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]), (1, 1, 1), (2, 2, 2))
+    with pytest.raises(InputError, match="outside the lattice's box"):
+        ffd2step.convert_part(part_step, lattice)
+
+
+def test_a_degree_above_25_is_refused(part_step):
+    """Spheres under a degree-5 lattice: 2 n = 30 in v, above Open CASCADE's 25."""
+    with pytest.raises(DegreeError, match="above Open CASCADE's degree 25 .* lower degree"):
+        ffd2step.convert_part(part_step, settings=Settings(degree=(5, 5, 5), points=(6, 6, 6)))
+
+
+def test_a_failed_check_keeps_the_file_as_invalid(part_step, tmp_path, monkeypatch):
+    """The ``.invalid.step`` rule, as for meshes: nothing under the asked name."""
+    from ffd2step.app import cad_conversion
+
+    monkeypatch.setattr(cad_conversion, "part_failures", lambda check: ["a check made to fail"])
+    outcome = convert_file(part_step, tmp_path / "out.step", Settings())
+    assert outcome.code == 1 and "a check made to fail" in outcome.error and "kept as" in outcome.error
+    assert files(tmp_path) == ["out.invalid.step"]
+
+
+def test_cli_converts_a_part(part_step, tmp_path):
+    """``ffd2step convert part.step -o out.step --twist z:30``, and a .brep input."""
+    out = tmp_path / "out.step"
+    r = run("convert", part_step, "-o", out, "--twist", "z:30")
+    assert r.returncode == 0, r.stderr
+    assert "faces exact (" in r.stderr and "max degree" in r.stderr and "valid" in r.stderr
+    assert files(tmp_path) == ["out.step"]
+
+
+@pytest.mark.parametrize(
+    "options, says",
+    [
+        (["--points", "4", "4", "4"], "knot-plane splitting of curved faces"),
+        (["--degree", "5", "5", "5"], "above Open CASCADE's degree 25"),
+        (["--method", "vertex"], "--method applies to meshes only"),
+    ],
+)
+def test_cli_refusals_exit_2_with_one_line(part_step, tmp_path, options, says):
+    r = run("convert", part_step, "-o", tmp_path / "out.step", "--twist", "z:30", *options)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ffd2step: error: ") and says in lines[0], r.stderr
+    assert files(tmp_path) == []
+
+
+def test_brep_input(tmp_path):
+    path = tmp_path / "ring.brep"
+    bd.export_brep(bd.Torus(6, 2), str(path))
+    outcome = convert_file(path, tmp_path / "ring.step", Settings(deformations=(("twist", "z:20"),)))
+    assert outcome.code == 0, outcome.error
+    assert outcome.report["faces_by_type"] == {"ToroidalSurface": {"exact": 1, "split": 0, "fitted": 0}}

@@ -53,6 +53,7 @@ examples:
   ffd2step convert part.stl -o part.step --twist z:30 --patches box         # the paper's patch per knot box
   ffd2step convert part.stl -o vertex.step --twist z:30 --method vertex     # baseline: vertices moved only
   ffd2step convert part.stl -o fine.step --method uniform --levels 3        # baseline: 3 subdivisions first
+  ffd2step convert part.step -o bent.step --twist z:30                     # a CAD part (STEP, IGES, BREP): exact
   ffd2step convert part.obj -o part.step --bend x:30 --require-solid        # exit 1 unless all closed solids
   ffd2step convert part.stl -o part.step --twist z:30 --preview part.png    # a picture first, then the STEP
   ffd2step convert part.stl -o top.step --box 0,0,20:40,40,30 --rotate 0,0,15 --twist z:30   # a box over the top
@@ -229,7 +230,8 @@ def _convert_parser(command) -> None:
         "mesh",
         metavar="MESH",
         nargs="+",
-        help="the mesh: an STL, OBJ, PLY, OFF or GLB file; several, or a directory (its mesh files: "
+        help="the mesh: an STL, OBJ, PLY, OFF or GLB file, or a CAD part: a STEP, IGES or BREP file; several, "
+        "or a directory (its mesh files: "
         f"{', '.join(MESH_SUFFIXES)}), convert each into OUTDIR",
     )
     p.add_argument(

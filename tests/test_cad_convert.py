@@ -142,3 +142,16 @@ def test_brep_input(tmp_path):
     outcome = convert_file(path, tmp_path / "ring.step", Settings(deformations=(("twist", "z:20"),)))
     assert outcome.code == 0, outcome.error
     assert outcome.report["faces_by_type"] == {"ToroidalSurface": {"exact": 1, "split": 0, "fitted": 0}}
+
+
+def test_cli_batch_of_parts(part_step, tmp_path):
+    """Parts named one by one in a batch go through the same branch, one JSON line each."""
+    brep = tmp_path / "ring.brep"
+    bd.export_brep(bd.Torus(6, 2), str(brep))
+    out = tmp_path / "out"
+    out.mkdir()
+    r = run("convert", part_step, brep, "-o", f"{out}/", "-j", "1", "--json", "--twist", "z:20")
+    assert r.returncode == 0, r.stderr
+    lines = [json.loads(line) for line in r.stdout.splitlines()]
+    assert [line["status"] for line in lines] == ["ok", "ok"]
+    assert files(out) == ["plate.step", "ring.step"]

@@ -22,11 +22,17 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import InputError, VerificationError
 from ..io.suffixes import CAD_SUFFIXES
 from ..settings import DEFAULTS, Method, Settings
 from .lattice_setup import make_lattice
+
+if TYPE_CHECKING:
+    from ..geometry.lattice import Lattice
+    from ..occ_impl.cad import CadCheck
+    from .conversion import MeshOutcome
 
 #: notify(kind, text) and progress(stage, fraction), as for a mesh (:mod:`.conversion`).
 Notify = Callable[[str, str], None]
@@ -70,7 +76,7 @@ class PartBox:
         return float(np.linalg.norm(np.subtract(self.bounds[1], self.bounds[0])))
 
 
-def part_lattice(shape, settings: Settings):
+def part_lattice(shape, settings: Settings) -> Lattice:
     """The lattice the settings describe over a part (:func:`.lattice_setup.make_lattice`
     over its :class:`PartBox`); a new one without given point counts is a Bézier
     lattice (degree + 1 points per axis: no knot plane crosses the part)."""
@@ -113,7 +119,9 @@ class PartConversion:
             "timings_s": dict(self.timings),
         }
 
-    def write_step(self, path: str | os.PathLike, *, schema=DEFAULTS.schema, unit=DEFAULTS.unit, verify=True):
+    def write_step(
+        self, path: str | os.PathLike, *, schema: str = DEFAULTS.schema, unit: str = DEFAULTS.unit, verify: bool = True
+    ) -> CadCheck | None:
         """Write the STEP file beside ``path`` under a temporary name, read it back and
         check it (:func:`.cad.check_part`), then rename it to ``path``; a failed check
         keeps it as ``NAME.invalid.step`` and raises :class:`VerificationError`.
@@ -146,7 +154,7 @@ class PartConversion:
         return part_failures(self.check)
 
 
-def part_failures(check) -> list[str]:
+def part_failures(check: CadCheck) -> list[str]:
     """What the file read back fails of the checks rooted in the input (docs/design.md,
     "CAD parts"): valid, no more free edges and as many solids as the input, sampled
     points on its faces to :data:`.tolerances.CAD_POINT_REL` of the diagonal."""
@@ -214,7 +222,7 @@ def convert_part_file(
     report_path: str | os.PathLike | None = None,
     progress: Progress = _quiet,
     notify: Notify = _quiet,
-):
+) -> MeshOutcome:
     """Convert one CAD part file to ``output`` (and its report to ``report_path``, both
     or neither), as ``ffd2step convert`` does: a :class:`.conversion.MeshOutcome`,
     code 1 where a check failed (the file kept as ``NAME.invalid.step``); bad input
@@ -226,7 +234,8 @@ def convert_part_file(
     t0 = time.perf_counter()
     conversion = convert_part(part_path, settings=settings, progress=progress)
     notes = []
-    note = unit_note(PartBox(_bounds(conversion.shape)).diagonal, settings.unit)
+    # a STEP or IGES file declares its unit (read into the one asked for); a BREP file has none
+    note = unit_note(PartBox(_bounds(conversion.shape)).diagonal, settings.unit) if _unitless(part_path) else None
     if note:
         notes.append(note)
     for n in notes:
@@ -254,6 +263,11 @@ def convert_part_file(
         report=report,
         notes=tuple(notes),
     )
+
+
+def _unitless(path: str | os.PathLike) -> bool:
+    """Whether a part's file carries no unit (BREP): its numbers are taken as the unit asked for."""
+    return Path(path).suffix.lower() in (".brep", ".brp")
 
 
 def _bounds(shape):

@@ -155,3 +155,21 @@ def test_cli_batch_of_parts(part_step, tmp_path):
     lines = [json.loads(line) for line in r.stdout.splitlines()]
     assert [line["status"] for line in lines] == ["ok", "ok"]
     assert files(out) == ["plate.step", "ring.step"]
+
+
+def test_verify_a_part(part_step, tmp_path):
+    """``ffd2step verify OUT.step --mesh PART.step --lattice L.json``: passes for the
+    lattice it was made with, fails (exit 1 through the API's failures) for another."""
+    from ffd2step.app.cad_conversion import verify_part_file
+    from ffd2step.io.lattice_json import read_lattice
+
+    made, other = tmp_path / "made.json", tmp_path / "other.json"
+    for path, twist in ((made, "z:20"), (other, "z:25")):
+        r = run("lattice", "-o", path, "--box=-7,-6,-4:14,12,8", "--points", "3", "3", "3", "--twist", twist)
+        assert r.returncode == 0, r.stderr
+    out = tmp_path / "out.step"
+    assert convert_file(part_step, out, Settings(lattice=str(made))).code == 0
+    r = run("verify", out, "--mesh", part_step, "--lattice", made)
+    assert r.returncode == 0 and "OK (" in r.stderr, r.stderr
+    check, failures, unit = verify_part_file(out, part_step, read_lattice(other))
+    assert unit == "mm" and check.valid and len(failures) == 1 and "off its face" in failures[0]

@@ -154,12 +154,14 @@ class PartConversion:
         return part_failures(self.check)
 
 
-def part_failures(check: CadCheck) -> list[str]:
+def part_failures(check: CadCheck, tolerance: float | None = None) -> list[str]:
     """What the file read back fails of the checks rooted in the input (docs/design.md,
     "CAD parts"): valid, no more free edges and as many solids as the input, sampled
-    points on its faces to :data:`.tolerances.CAD_POINT_REL` of the diagonal."""
+    points on its faces to ``tolerance`` of the diagonal (by default
+    :data:`.tolerances.CAD_POINT_REL`)."""
     from ..tolerances import CAD_POINT_REL
 
+    rel = CAD_POINT_REL if tolerance is None else tolerance
     out = []
     if not check.valid:
         out.append("the shape read back is not valid (BRepCheck)")
@@ -167,11 +169,10 @@ def part_failures(check: CadCheck) -> list[str]:
         out.append(f"{check.free_edges} free edges, the input has {check.input_free_edges}")
     if check.solids != check.input_solids:
         out.append(f"{check.solids} solids, the input has {check.input_solids}")
-    bound = CAD_POINT_REL * check.diagonal
-    if not check.max_deviation <= bound:
+    if not check.max_deviation <= rel * check.diagonal:
         out.append(
             f"a sampled point is {check.max_deviation:.3g} off its face ({check.max_deviation / check.diagonal:.3g}"
-            f" of the diagonal, more than {CAD_POINT_REL:g})"
+            f" of the diagonal, more than {rel:g})"
         )
     return out
 
@@ -306,3 +307,24 @@ def _check_dict(check) -> dict:
     from dataclasses import asdict
 
     return {k: v for k, v in asdict(check).items() if v is not None}
+
+
+def verify_part_file(
+    step: str | os.PathLike,
+    part: str | os.PathLike,
+    lattice: Lattice,
+    *,
+    unit: str | None = None,
+    tolerance: float | None = None,
+) -> tuple[CadCheck, list[str], str]:
+    """Check an existing STEP file against the exact deformation of a CAD part by a
+    lattice (what ``ffd2step verify`` does for a part): the file read in ``unit`` (by
+    default the one it declares), the part in the same unit, the checks of
+    :func:`part_failures`. Returns (the check, its failures, the unit)."""
+    from ..occ_impl.cad import check_part, read_part
+    from ..occ_impl.step import read_step_as
+
+    back, read_unit = read_step_as(step, unit)
+    shape = read_part(part, read_unit)
+    check, _ = check_part(shape, step, lattice, back=back)
+    return check, part_failures(check, tolerance), read_unit.value

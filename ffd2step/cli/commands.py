@@ -396,6 +396,10 @@ def cmd_verify(args) -> int:
                 f"ffd2step: note: --{option} is no longer used (verify reads the file's header and checks "
                 "the file by its geometry)",
             )
+    from ..app.cad_conversion import is_part
+
+    if is_part(args.mesh):
+        return _verify_part(args, read_lattice(args.lattice))
     progress = Progress(not args.quiet)
     mismatch = None
     try:
@@ -436,6 +440,38 @@ def cmd_verify(args) -> int:
     for f in rep.failures:
         print(f"{args.step}: {f}", file=sys.stderr)
     return 1
+
+
+def _verify_part(args, lattice) -> int:
+    """``verify OUT.step --mesh PART.step --lattice L.json`` for a CAD part."""
+    from dataclasses import asdict
+
+    from ..app.cad_conversion import verify_part_file
+    from ..app.conversion import strict_json
+    from ..io.atomic import atomic_write_text
+
+    tolerance = None if args.tolerance == _default_tolerance() else args.tolerance
+    check, failures, unit = verify_part_file(args.step, args.mesh, lattice, unit=args.unit, tolerance=tolerance)
+    if args.report:
+        data = {**asdict(check), "passed": not failures, "failures": failures, "unit": unit}
+        atomic_write_text(args.report, strict_json(data, indent=1) + "\n")
+    if failures:
+        for f in failures:
+            print(f"{args.step}: {f}", file=sys.stderr)
+        return 1
+    _say(
+        args,
+        f"{args.step}: OK ({sum(check.faces.values())} faces, {check.solids} solid(s), valid, "
+        f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal)",
+    )
+    return 0
+
+
+def _default_tolerance() -> float:
+    """The point check's bound for a mesh, the parser's default of ``--tolerance``."""
+    from ..tolerances import CHECK_POINT_REL
+
+    return CHECK_POINT_REL
 
 
 def cmd_info(args) -> int:

@@ -11,7 +11,7 @@ import argparse
 from .. import __version__
 from ..io.suffixes import MESH_SUFFIXES
 from ..settings import DEFAULTS, FrameKind, Method, PatchMode, Schema, Unit
-from ..tolerances import CHECK_POINT_REL
+from ..tolerances import CAD_POINT_REL, CHECK_POINT_REL
 
 #: The patch modes a user may ask for ("none" is the baselines' own).
 PATCH_MODES = (PatchMode.REGION, PatchMode.BOX)
@@ -382,7 +382,9 @@ def _verify_parser(command) -> None:
     """``ffd2step verify``: a STEP file checked against the mesh and lattice it was made from."""
     p = command("verify", "check a STEP file against the exact deformation of a mesh", VERIFY_EXAMPLES)
     p.add_argument("step", metavar="OUT.step", help="the STEP file to check")
-    p.add_argument("--mesh", required=True, metavar="MESH", help="the mesh it was converted from")
+    p.add_argument(
+        "--mesh", required=True, metavar="MESH", help="the mesh (or CAD part: STEP, IGES, BREP) it was converted from"
+    )
     p.add_argument(
         "--lattice",
         required=True,
@@ -394,7 +396,7 @@ def _verify_parser(command) -> None:
         type=float,
         default=CHECK_POINT_REL,
         metavar="REL",
-        help=f"allowed distance / diagonal (default {CHECK_POINT_REL:g})",
+        help=f"allowed distance / diagonal (default {CHECK_POINT_REL:g}; for a CAD part {CAD_POINT_REL:g})",
     )
     for option, choices in (("--frames", FrameKind), ("--patches", PATCH_MODES)):
         p.add_argument(

@@ -950,10 +950,12 @@ def check_part(
     per_face: int = 12,
     seed: int = 0,
     fine: float | None = None,
+    back: TopoDS_Shape | None = None,
 ) -> tuple[CadCheck, TopoDS_Shape]:
     """Read the written file back and hold it to the input (see the module docstring).
-    ``fine``: also integrate area and volume adaptively to this relative error."""
-    back = read_step_as(path)[0]
+    ``fine``: also integrate area and volume adaptively to this relative error;
+    ``back``: the file as already read (in the input's unit)."""
+    back = read_step_as(path)[0] if back is None else back
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape_in)), axis=0)))
     pts, fidx, uv = sample_faces(shape_in, per_face, seed)
     mapped = lattice.deform(pts)

@@ -68,10 +68,12 @@ def test_convert_file_report(part_step, tmp_path):
     assert report["lattice"] == {"degree": [2, 2, 2], "points": [3, 3, 3]}
 
 
-def test_faces_in_different_knot_boxes(tmp_path):
-    """A lattice of two spans per axis whose knot planes miss every face: two blocks,
-    one in each knot box along x; each face composed in its own box, exact."""
-    two = bd.Pos(-6, 0, 0) * bd.Box(4, 4, 4) + bd.Pos(6, 0, 0) * bd.Box(4, 4, 4)
+@pytest.mark.parametrize("centres", [(-6, 6), (-2, 2)], ids=["apart", "touching the knot plane"])
+def test_faces_in_different_knot_boxes(tmp_path, centres):
+    """A lattice of two spans along x whose knot plane x = 0 crosses no face: two
+    blocks, one in each knot box (apart, or each with a face on the plane, in either
+    box); each face composed in its own box, exact."""
+    two = bd.Compound([bd.Pos(c, 0, 0) * bd.Box(4, 4, 4) for c in centres])  # two solids, not fused
     lat0 = identity_lattice(np.array([[-8.0, -2.0, -2.0], [8.0, 2.0, 2.0]]), (2, 1, 1), (4, 2, 2))
     assert lat0.breakpoints(0).tolist() == [-8.0, 0.0, 8.0]
     cp = lat0.control_points.copy()

@@ -138,11 +138,11 @@ def cmd_convert(args) -> int:
         [("-o", args.output), ("--report", args.report), ("--preview", args.preview)],
         {"-o": (STEP_SUFFIXES, "the STEP file")},
     )
-    if args.json:
-        return _convert_one_json(args, mesh)
     if is_part(mesh):
         _check_part_options(args)
-    elif args.preview:  # before the long conversion, so that the user sees it early
+    if args.json:
+        return _convert_one_json(args, mesh)
+    if args.preview and not is_part(mesh):  # before the long conversion, so that the user sees it early
         from ..app.preview import check_available
         from ..mesh.clean import load
 

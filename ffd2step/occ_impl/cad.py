@@ -420,15 +420,6 @@ class CadResult:
     tolerance_ratio: float = 1.0
 
 
-def single_box(lattice: Lattice) -> BoxMap:
-    """The one knot box of a lattice with one knot span per axis (a Bézier lattice,
-    PyGeM's); a :class:`KnotPlaneError` for one with more."""
-    spans = [lattice.span_of_interval(a) for a in range(3)]
-    if any(len(s) != 1 for s in spans):
-        raise KnotPlaneError("the lattice has more than one knot span along an axis")
-    return box_map(lattice, [int(s[0]) for s in spans])
-
-
 def part_bounds(shape: TopoDS_Shape) -> np.ndarray:
     """(2, 3): a box around the part's geometry, corners [min, max] (world), from its
     own curves and surfaces (``BRepBndLib::AddOptimal``, no triangulation, no
@@ -524,6 +515,10 @@ def face_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes | None = 
     boxes = KnotBoxes(shape, lattice) if boxes is None else boxes
     fmap = TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(shape, TopAbs_FACE, fmap)
+    if all(len(b) == 2 for b in boxes.breaks):  # one knot box (a Bézier lattice): the part's box alone decides
+        whole = boxes.interval(shape)
+        if whole is not None and -1 not in whole:
+            return [whole] * fmap.Extent()
     out, crossing, outside = [], [], 0
     for i in range(1, fmap.Extent() + 1):
         f = TopoDS.Face_s(fmap.FindKey(i))
@@ -1020,14 +1015,17 @@ def write_part(
 __all__ = [
     "CadCheck",
     "CadResult",
+    "KnotBoxes",
     "check_part",
     "deform_part",
+    "face_boxes",
     "face_surface",
     "make_curve",
     "make_surface",
+    "part_bounds",
     "read_part",
     "sample_faces",
-    "single_box",
+    "solids_and_shells",
     "write_part",
 ]
 

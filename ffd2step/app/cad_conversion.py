@@ -191,8 +191,9 @@ def convert_part(
         shape (``TopoDS_Shape``; a build123d or CadQuery object's ``wrapped``)
     lattice : the lattice; by default the one ``settings`` describe over the part's
         box (:func:`part_lattice`)
-    Raises :class:`.errors.KnotPlaneError` where a knot plane crosses a face and
-    :class:`.errors.DegreeError` where a degree would be above 25, before the work.
+    Raises, before the work: :class:`.errors.KnotPlaneError` where a knot plane
+    crosses a face, :class:`.errors.DegreeError` where a degree would be above 25,
+    :class:`.errors.InputError` where the part reaches outside the lattice's box.
     """
     from ..occ_impl.cad import deform_part, read_part
 

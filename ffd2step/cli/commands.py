@@ -129,6 +129,7 @@ def cmd_convert(args) -> int:
         return _convert_batch(args)
     if args.jobs is not None:
         raise InputError(f"-j {args.jobs} applies to several meshes, converted into a directory (-o OUTDIR/)")
+    from ..app.cad_conversion import is_part
     from ..app.conversion import convert_file
 
     mesh = args.mesh[0]
@@ -137,9 +138,11 @@ def cmd_convert(args) -> int:
         [("-o", args.output), ("--report", args.report), ("--preview", args.preview)],
         {"-o": (STEP_SUFFIXES, "the STEP file")},
     )
+    if is_part(mesh):
+        _check_part_options(args)
     if args.json:
         return _convert_one_json(args, mesh)
-    if args.preview:  # before the long conversion, so that the user sees it early
+    if args.preview and not is_part(mesh):  # before the long conversion, so that the user sees it early
         from ..app.preview import check_available
         from ..mesh.clean import load
 
@@ -161,7 +164,9 @@ def cmd_convert(args) -> int:
     if outcome.code:
         print(f"ffd2step: {outcome.error}", file=sys.stderr)
         return outcome.code
-    if not args.quiet:
+    if not args.quiet and is_part(mesh):
+        print(_part_line(args.output, outcome), file=sys.stderr)
+    elif not args.quiet:
         report = outcome.report or {}
         checks = report.get("checks")
         dev = "not checked" if checks is None else f"max deviation {_deviation_of(checks)}"
@@ -173,6 +178,44 @@ def cmd_convert(args) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _check_part_options(args) -> None:
+    """The options that apply to meshes only, refused for a CAD part."""
+    given = [
+        flag
+        for flag, used in (
+            ("--preview", args.preview),
+            ("--method", args.method != "exact"),
+            ("--levels", args.levels is not None),
+            ("--require-solid", getattr(args, "require_solid", False)),
+            ("--allow-folded", getattr(args, "allow_folded", False)),
+        )
+        if used
+    ]
+    if given:
+        verb = "apply" if len(given) > 1 else "applies"
+        raise InputError(f"{', '.join(given)} {verb} to meshes only, not to a CAD part (STEP, IGES, BREP)")
+
+
+def _part_line(output: str, outcome) -> str:
+    """A CAD part's line once written: faces per surface type, degree, check."""
+    report = outcome.report or {}
+    kinds = ", ".join(
+        f"{k} {row['exact']}" + "".join(f" +{row[w]} {w}" for w in ("split", "fitted") if row[w])
+        for k, row in report["faces_by_type"].items()
+    )
+    checks = report.get("checks")
+    if checks is None:
+        state = "not checked"
+    else:
+        state = "valid" if report["valid"] else "INVALID"
+        state += f", max deviation {report['max_deviation'] / report['bbox_diagonal']:.1e} of the diagonal"
+    du, dv = report["max_degree"]
+    return (
+        f"wrote {output}: {report['faces']} faces exact ({kinds}), max degree {du} x {dv}, "
+        f"{report['solids']} solid(s), {state}, {(report['step_bytes'] or 0) / 1e3:.1f} kB in {outcome.seconds:.1f} s"
+    )
 
 
 def _convert_one_json(args, mesh: str) -> int:
@@ -353,6 +396,10 @@ def cmd_verify(args) -> int:
                 f"ffd2step: note: --{option} is no longer used (verify reads the file's header and checks "
                 "the file by its geometry)",
             )
+    from ..app.cad_conversion import is_part
+
+    if is_part(args.mesh):
+        return _verify_part(args, read_lattice(args.lattice))
     progress = Progress(not args.quiet)
     mismatch = None
     try:
@@ -393,6 +440,38 @@ def cmd_verify(args) -> int:
     for f in rep.failures:
         print(f"{args.step}: {f}", file=sys.stderr)
     return 1
+
+
+def _verify_part(args, lattice) -> int:
+    """``verify OUT.step --mesh PART.step --lattice L.json`` for a CAD part."""
+    from dataclasses import asdict
+
+    from ..app.cad_conversion import verify_part_file
+    from ..app.conversion import strict_json
+    from ..io.atomic import atomic_write_text
+
+    tolerance = None if args.tolerance == _default_tolerance() else args.tolerance
+    check, failures, unit = verify_part_file(args.step, args.mesh, lattice, unit=args.unit, tolerance=tolerance)
+    if args.report:
+        data = {**asdict(check), "passed": not failures, "failures": failures, "unit": unit}
+        atomic_write_text(args.report, strict_json(data, indent=1) + "\n")
+    if failures:
+        for f in failures:
+            print(f"{args.step}: {f}", file=sys.stderr)
+        return 1
+    _say(
+        args,
+        f"{args.step}: OK ({sum(check.faces.values())} faces, {check.solids} solid(s), valid, "
+        f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal)",
+    )
+    return 0
+
+
+def _default_tolerance() -> float:
+    """The point check's bound for a mesh, the parser's default of ``--tolerance``."""
+    from ..tolerances import CHECK_POINT_REL
+
+    return CHECK_POINT_REL
 
 
 def cmd_info(args) -> int:

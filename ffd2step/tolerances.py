@@ -7,6 +7,8 @@ otherwise; absolute ones are in model units. See docs/design.md, sections
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 #: OCCT's Precision::Confusion, in model units: the smallest distance Open CASCADE
 #: tells apart. Edges shorter than a safe multiple of it collapse on STEP reload.
 OCC_CONFUSION = 1e-7
@@ -186,3 +188,56 @@ PRM_DISPLACEMENT_ZERO = 1e-14
 #: coordinates (:func:`rounding`) far from the origin: a box face the mesh crosses
 #: must have its whole layer there, or the model would tear.
 BOX_FACE_IDENTITY_REL = 1e-12
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunTolerances:
+    """The lengths one run uses, derived once from the mesh's diagonal and the lattice
+    frame's smallest scale (:meth:`of`) and passed to the stages (docs/design.md,
+    "Tolerances"). World lengths are in model units; local lengths are in the lattice's
+    local coordinates, where the core cuts: each is its world length divided by
+    ``min_scale``, so that no local length is shorter in the world.
+
+    diagonal : world, the mesh's bounding-box diagonal
+    min_scale : the frame's axes' smallest singular value (1 for a rotated box)
+    snap : world, :func:`snap_distance` of the diagonal
+    weld : world, ``WELD_FLOOR_FACTOR`` confusions: the shortest edge the weld leaves
+    local_diagonal, local_snap : the diagonal and the snap distance, local
+    local_weld : local, the weld's length: no C^0 plane's band is narrower
+    local_thin_side : local, ``THIN_RECTANGLE_FACTOR`` confusions: the shortest side
+        of a face's parameter rectangle
+    local_box_slack : local, ``BOX_SLACK_REL`` of the diagonal: how far a vertex may
+        stick out of the lattice's box and be clamped onto it
+    local_on_plane : local, ``COPLANAR_OFFSET_REL`` of the local diagonal: a cut point
+        farther off its region's plane was moved off it
+    """
+
+    diagonal: float
+    min_scale: float
+    snap: float
+    weld: float
+    local_diagonal: float
+    local_snap: float
+    local_weld: float
+    local_thin_side: float
+    local_box_slack: float
+    local_on_plane: float
+
+    @classmethod
+    def of(cls, diagonal: float, min_scale: float) -> RunTolerances:
+        """The tolerances of a run on a mesh of bounding-box diagonal ``diagonal``
+        (world) in a lattice whose frame has smallest scale ``min_scale``."""
+        weld = WELD_FLOOR_FACTOR * OCC_CONFUSION
+        local_diagonal = diagonal / min_scale
+        return cls(
+            diagonal=diagonal,
+            min_scale=min_scale,
+            snap=snap_distance(diagonal),
+            weld=weld,
+            local_diagonal=local_diagonal,
+            local_snap=snap_distance(diagonal) / min_scale,
+            local_weld=weld / min_scale,
+            local_thin_side=THIN_RECTANGLE_FACTOR * OCC_CONFUSION / min_scale,
+            local_box_slack=BOX_SLACK_REL * diagonal / min_scale,
+            local_on_plane=COPLANAR_OFFSET_REL * local_diagonal,
+        )

@@ -27,14 +27,14 @@ from hulls import hull_near_planes  # noqa: E402
 
 import ffd2step  # noqa: E402
 from ffd2step import tolerances as tol  # noqa: E402
-from ffd2step.core.local import local_snap  # noqa: E402
+from ffd2step.core.local import run_tolerances  # noqa: E402
 from ffd2step.geometry.knot_planes import gradient_jumps, plane_bands  # noqa: E402
 
 
 def in_window(mesh, lattice) -> bool:
     """Whether a vertex lies within a C^0 plane's band but more than KINK_ERROR / jump off it."""
     local = lattice.frame.to_local(mesh.vertices[np.unique(mesh.indices)])
-    bands, jumps = plane_bands(lattice, local_snap(mesh, lattice)), gradient_jumps(lattice)
+    bands, jumps = plane_bands(lattice, run_tolerances(mesh, lattice)), gradient_jumps(lattice)
     for a in range(3):
         b = lattice.breakpoints(a)
         d = np.abs(local[:, a, None] - b[None, 1:-1])

@@ -13,9 +13,9 @@ from ffd2step.geometry.lattice import identity_lattice
 
 
 def run_cut(mesh, lattice):
-    from ffd2step.tolerances import snap_distance
+    from ffd2step.core.local import run_tolerances
 
-    return cut(mesh.vertices, mesh.indices, mesh.offsets, lattice, snap_distance(mesh.diagonal))
+    return cut(mesh.vertices, mesh.indices, mesh.offsets, lattice, run_tolerances(mesh, lattice))
 
 
 def test_paper_table2_fig7_cube(cube_mesh):
@@ -102,17 +102,19 @@ def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     from ffd2step.geometry.lattice import Lattice
 
     box = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
-    snap = 1e-6
+    lengths = tol.RunTolerances.of(1.0, 1.0)  # unit size, unit frame
+    snap = lengths.local_snap
+    assert snap == 1e-6
     full = tol.PLANE_BAND_FACTOR * snap
     for degree in [(2, 2, 2), (1, 1, 1)]:
         lat = identity_lattice(box, degree, tuple(k + 2 for k in degree))
-        assert all(np.all(b == full) for b in plane_bands(lat, snap))  # no jump, no narrowing
+        assert all(np.all(b == full) for b in plane_bands(lat, lengths))  # no jump, no narrowing
     lat = identity_lattice(box, (1, 2, 2), (3, 4, 4))
     cp = np.array(lat.control_points)
     jump = 2.0  # y moves by 1 over the second half of x: dF/dx jumps by (0, 2, 0) at x = 0.5
     cp[2, :, :, 1] += 0.5 * jump * 0.5 * 2
     bent = Lattice(lat.degree, lat.knots, cp)
-    bands = plane_bands(bent, snap)
+    bands = plane_bands(bent, lengths)
     assert bands[0][1] == pytest.approx(max(tol.KINK_ERROR / jump, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION))
     assert bands[0][1] < full and bands[0][0] == full and bands[0][2] == full
     assert np.all(bands[1] == full) and np.all(bands[2] == full)
@@ -121,9 +123,9 @@ def test_plane_bands_narrow_only_at_c0_planes_with_a_gradient_jump():
     d = 2 * bands[0][1]
     v = np.array([[0.5 - d, 0.1, 0.1], [0.9, 0.2, 0.1], [0.1, 0.4, 0.1]], float)  # inside y, z < 0.5
     mesh = load(v, [[0, 1, 2]])
-    cm = cut(mesh.vertices, mesh.indices, mesh.offsets, bent, snap)
+    cm = cut(mesh.vertices, mesh.indices, mesh.offsets, bent, lengths)
     assert_cut_invariants(cm, bent, closed=False, diag=mesh.diagonal, mesh=mesh)
-    straight = cut(mesh.vertices, mesh.indices, mesh.offsets, lat, snap)
+    straight = cut(mesh.vertices, mesh.indices, mesh.offsets, lat, lengths)
 
     def on_plane(c):
         return int(np.count_nonzero(c.vertices[c.input_vertex_count :, 0] == 0.5))
@@ -209,17 +211,18 @@ def test_the_weld_joins_edges_by_their_world_length(scale):
     from ffd2step.geometry.box_frame import Frame
     from ffd2step.geometry.lattice import Lattice
 
-    floor = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    floor = tol.RunTolerances.of(1.0, scale).weld
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 0.5, 0], [1, 0.5 + 0.9 * floor, 0], [0, 1, 0]]) / scale
     v = np.vstack([v, v[3] + [0, 1.2 * floor / scale, 0]])  # 1.2 floor from point 3: kept
     idx, off = pg.from_lists([[0, 1, 2, 3, 5, 4]])
     lat0 = identity_lattice(np.array([[0.0, 0, 0], [2, 2, 2]]) / scale, (1, 1, 1), (2, 2, 2))
     lat = Lattice(lat0.degree, lat0.knots, lat0.control_points, frame=Frame(origin=np.zeros(3), axes=scale * np.eye(3)))
     on_edge = np.full((len(v), 2), -1)  # no cut point's edge known: no apex, the centroid
-    verts, indices, offsets, kept = weld_short_edges(v, idx, off, lat, 2, on_edge, 1e-6 / scale)
+    lengths = tol.RunTolerances.of(1.0, scale)
+    verts, indices, offsets, kept = weld_short_edges(v, idx, off, lat, 2, on_edge, lengths)
     assert indices.tolist() == [0, 1, 2, 5, 4] and kept.tolist() == [0]
     assert verts[2, 0] == v[2, 0] and verts[2, 1] == pytest.approx(0.5 * (v[2, 1] + v[3, 1]), rel=1e-15)
-    verts, indices, offsets, kept = weld_short_edges(v, idx, off, lat, 3, on_edge, 1e-6 / scale)  # 2 an input
+    verts, indices, offsets, kept = weld_short_edges(v, idx, off, lat, 3, on_edge, lengths)  # 2 an input
     assert indices.tolist() == [0, 1, 2, 5, 4] and np.array_equal(verts[2], v[2])
 
 
@@ -273,18 +276,19 @@ def test_cut_points_around_a_vertex_join_into_it():
     from ffd2step.core.cutting import cut
     from ffd2step.geometry.knot_planes import plane_bands
     from ffd2step.geometry.lattice import Lattice
+    from ffd2step.tolerances import RunTolerances
 
     lat = identity_lattice(np.array([[0.0, 0, 0], [1, 1, 1]]), (1, 2, 2), (3, 4, 4))
     cp = np.array(lat.control_points)
     cp[2, :, :, 1] += 0.25  # dF/dx jumps by 0.5 at x = 0.5
     bent = Lattice(lat.degree, lat.knots, cp)
     d = 2e-7
-    assert plane_bands(bent, 1e-6)[0][1] < d
+    assert plane_bands(bent, RunTolerances.of(1.0, 1.0))[0][1] < d
     apex = [0.5 + d, 0.5, 0.5]
     base = [[0.3, 0.5 - 0.04, 0.5 - 0.03], [0.3, 0.5 + 0.05, 0.5 - 0.02], [0.3, 0.5, 0.5 + 0.05]]
     v = np.array([apex, *base])
     idx, off = pg.from_lists([[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]])
-    pieces = cut(v, idx, off, bent, 1e-6)
+    pieces = cut(v, idx, off, bent, RunTolerances.of(1.0, 1.0))
     corners = pieces.vertices[pieces.indices]
     source = pieces.source[pg.polygon_of_corner(pieces.offsets)]
     normals = pg.newell_normals(v, idx, off)

@@ -82,7 +82,7 @@ def test_a_point_counted_on_a_c0_plane_goes_between_the_two_sides():
     cp[2, :, :, 1] += 1.0  # y rises by 1 over the second half of x: dF/dx jumps by 2 at x = 0.5
     bent = Lattice(lat.degree, lat.knots, cp)
     d = 1e-7
-    assert d < plane_bands(bent, 1e-6)[0][1]
+    assert d < plane_bands(bent, tol.RunTolerances.of(1.0, 1.0))[0][1]
     v = np.array([[0.5 - d, 0.3, 0.2], [0.9, 0.2, 0.2], [0.9, 0.6, 0.2], [0.1, 0.5, 0.2], [0.1, 0.1, 0.2]])
     mesh = load(v, [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]])
     r = pipeline.run(mesh, bent, patches="box")

@@ -203,12 +203,12 @@ def test_no_surface_reads_back_periodic(tmp_path):
 
 
 def test_thin_rectangles_are_widened_about_their_centres():
-    """Every side of a face's parameter rectangle is at least ``box.thin_side`` long
+    """Every side of a face's parameter rectangle is at least ``RunTolerances.local_thin_side`` long
     in space; a thinner one grows about its centre, the others stay bit for bit; at
     the lattice's box it grows inward only."""
     from ffd2step.core import pipeline
     from ffd2step.core.faces import widen_thin_rectangles
-    from ffd2step.core.local import thin_side
+    from ffd2step.core.local import run_tolerances
 
     rect = np.array([[0.0, 1.0, 0.0, 1e-8], [0.0, 1.0, 2.0, 3.0], [5.0, 5.0 + 1e-9, -1.0, 1.0]])
     a = np.array([[1.0, 0, 0], [2.0, 0, 0], [0.0, 0.5, 0.0]])
@@ -232,5 +232,5 @@ def test_thin_rectangles_are_widened_about_their_centres():
     r = pipeline.run(ffd2step.load(hull), lattice, patches="box")
     _, du, dv = r.faces.groups.sides()
     shortest = np.minimum(np.linalg.norm(du, axis=1), np.linalg.norm(dv, axis=1))
-    assert shortest.min() >= thin_side(lattice) - 1e-15  # rounding of unit coordinates
+    assert shortest.min() >= run_tolerances(r.mesh, lattice).local_thin_side - 1e-15  # rounding of unit coordinates
     assert np.sum(shortest < 1e-3) >= 1  # the sliver's, widened

@@ -27,7 +27,7 @@ from ..checks.folds import ImageHealth, image_health
 from ..checks.verify import CheckReport, check_shape, failure_text, invalid_path
 from ..core import pipeline
 from ..core.baselines import vertex_deform
-from ..core.local import OverMesh, clamp_to_box, lattice_over
+from ..core.local import OverMesh, clamp_to_box, lattice_over, run_tolerances
 from ..core.result import CoreResult
 from ..errors import GeometryError, InputError, VerificationError
 from ..geometry.intersections import self_intersections
@@ -296,15 +296,20 @@ def default_lattice(
     return identity_lattice(mesh.bounds, degree, points, margin)
 
 
-def lattice_on_mesh(mesh: PolygonMesh, lattice: Lattice) -> tuple[OverMesh, ImageHealth]:
+def lattice_on_mesh(
+    mesh: PolygonMesh, lattice: Lattice, lengths: tol.RunTolerances | None = None
+) -> tuple[OverMesh, ImageHealth]:
     """The lattice as it acts on the mesh, before the core runs: extended by the
     identity where the mesh leaves its box (:func:`.local.lattice_over`, which refuses a
     tear), and the health of its image on the mesh (:func:`.folds.image_health`).
 
     Raises :class:`GeometryError` naming the polygon where the lattice collapses the
-    mesh (its image has no area there: no face can carry it)."""
-    over = lattice_over(mesh, lattice)
-    health = image_health(mesh, over.lattice, clamp_to_box(mesh, over.lattice))
+    mesh (its image has no area there: no face can carry it). ``lengths``: the run's
+    tolerances (by default :func:`.local.run_tolerances`; the extended lattice keeps
+    the frame, so they hold for it too)."""
+    lengths = lengths or run_tolerances(mesh, lattice)
+    over = lattice_over(mesh, lattice, lengths)
+    health = image_health(mesh, over.lattice, clamp_to_box(mesh, over.lattice, lengths))
     if health.collapsed:
         x, y, z = health.collapse_point.tolist()
         raise GeometryError(
@@ -449,7 +454,8 @@ def convert(
     # the memory it needs, before any allocation of its size (refused if it cannot fit)
     region = PatchMode(patches) is PatchMode.REGION and FrameKind(frames) is FrameKind.SKEW
     check_conversion(pm, lattice, method=method, levels=levels, region=region)
-    over, health = lattice_on_mesh(pm, lattice)  # a tear or a collapse is refused before any long work
+    lengths = run_tolerances(pm, lattice)  # every stage below reads its tolerances here
+    over, health = lattice_on_mesh(pm, lattice, lengths)  # a tear or a collapse is refused before any long work
     lattice = over.lattice
     _stage(progress, "checking the input")
     crossing = len(self_intersections(pm.vertices, pm.triangles()))
@@ -457,9 +463,9 @@ def convert(
     _stage(progress, "exact deformation")
     output_crossing = None
     if method is Method.EXACT:
-        result = pipeline.run(pm, lattice, frames, patches)
+        result = pipeline.run(pm, lattice, frames, patches, lengths)
     else:
-        result = vertex_deform(pm, lattice, levels)
+        result = vertex_deform(pm, lattice, levels, lengths)
         # the flat faces can cross where the exact image does not: checked as the input is
         output_crossing = len(self_intersections(result.vertex_images, result.cut.indices.reshape(-1, 3)))
     t2 = time.perf_counter()

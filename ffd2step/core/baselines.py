@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import tolerances as tol
 from ..errors import InputError
 from ..geometry import polygons as pg
 from ..geometry.lattice import Lattice
@@ -61,14 +62,17 @@ def subdivide(vertices: np.ndarray, triangles: np.ndarray, levels: int) -> tuple
     return v, f
 
 
-def vertex_deform(mesh: PolygonMesh, lattice: Lattice, levels: int = 0) -> CoreResult:
+def vertex_deform(
+    mesh: PolygonMesh, lattice: Lattice, levels: int = 0, lengths: tol.RunTolerances | None = None
+) -> CoreResult:
     """The vertex-only FFD of the mesh, after ``levels`` midpoint subdivisions: no
     cut, no regions, no frames; one flat bilinear patch per moved triangle, trimmed
-    by it, and straight edges."""
+    by it, and straight edges. ``lengths``: the run's tolerances (by default
+    :func:`.local.run_tolerances`)."""
     if levels < 0:
         raise InputError(f"levels must not be negative, got {levels}")
     tri, tri_poly = pg.fan_triangles(mesh.indices, mesh.offsets)
-    verts, tri = subdivide(clamp_to_box(mesh, lattice), tri, levels)
+    verts, tri = subdivide(clamp_to_box(mesh, lattice, lengths), tri, levels)
     tri_poly = np.tile(tri_poly, 4**levels)
     n = len(tri)
     indices, offsets = pg.from_triangles(tri)

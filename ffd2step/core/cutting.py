@@ -99,13 +99,14 @@ def cut(
     indices: np.ndarray,
     offsets: np.ndarray,
     lattice: Lattice,
-    snap: float,
+    lengths: tol.RunTolerances,
     axes: np.ndarray | None = None,
 ) -> CutMesh:
     """Cut convex polygons by the knot planes of ``lattice``.
 
     vertices : (n, 3) float, inside the lattice's box
-    snap : float, the snap distance in local coordinates (:func:`.local.local_snap`)
+    lengths : the run's tolerances (:func:`.local.run_tolerances`): the plane bands
+        from its local snap distance and weld length, the weld from its world one
     axes : (p, 3) bool, optional: the axes whose planes cut each polygon (all by default)
     """
     verts = np.array(vertices, dtype=float, copy=True)
@@ -114,7 +115,7 @@ def cut(
     source = np.arange(npoly)
     slabs = np.full((npoly, 3), -1, dtype=np.int64)
     axes = np.ones((npoly, 3), dtype=bool) if axes is None else np.asarray(axes, dtype=bool)
-    bands = plane_bands(lattice, snap)
+    bands = plane_bands(lattice, lengths)
     on_edge = np.full((len(verts), 2), -1)  # the ends of the edge each cut point was made on
     # each axis cuts the polygons ``axes`` gives it; then, where an axis did not cut a
     # piece, its planes still cut it where they cross it along a chord the weld joins
@@ -124,7 +125,8 @@ def cut(
             cuts = axes[source, axis]
         else:
             uncut = (slabs[:, axis] < 0) & axes[source].any(axis=1)
-            cuts = _short_chords(verts, indices, offsets, axis, breaks, bands[axis], uncut, lattice.frame.axes)
+            metric = lattice.frame.axes
+            cuts = _short_chords(verts, indices, offsets, axis, breaks, bands[axis], uncut, metric, lengths.weld)
             if not np.any(cuts):
                 continue
         verts, indices, offsets, piece_slab, parent, ends = _cut_axis(
@@ -137,7 +139,7 @@ def cut(
         verts, indices, offsets
     ):
         raise InternalError("the cut gave two pieces the same directed edge (the cut mesh is not conforming)")
-    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice, len(vertices), on_edge, snap)
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice, len(vertices), on_edge, lengths)
     source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
@@ -148,11 +150,11 @@ def cut(
     )
 
 
-def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metric) -> np.ndarray:
+def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metric, distance) -> np.ndarray:
     """(p,) bool: the ``candidates`` (p,) bool that a knot plane of ``axis`` crosses
-    along a chord shorter than the weld's floor, all of whose ends that are not
-    corners on the plane lie farther than that from every other corner, in the world
-    (``metric`` (3, 3): local to world lengths).
+    along a chord shorter than the weld's floor (``distance``, world), all of whose
+    ends that are not corners on the plane lie farther than that from every other
+    corner, in the world (``metric`` (3, 3): local to world lengths).
 
     Uncut, such a plane is a knot line of the piece's surface and the piece's B-rep
     edges are split where they cross it (region mode, :mod:`.occ_impl.brep`): at
@@ -162,7 +164,6 @@ def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metri
     vertex, and cutting there only makes more points for the weld to join off
     their planes (found: a piece near a vertex a hair off two C^0 planes turned
     over)."""
-    distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
     level = vertex_levels(verts[:, axis], breaks, band)
     poly = pg.polygon_of_corner(offsets)
     lev = level[indices]
@@ -216,10 +217,11 @@ def weld_short_edges(
     lattice: Lattice,
     inputs: int,
     on_edge: np.ndarray,
-    snap: float,
+    lengths: tol.RunTolerances,
 ):
-    """Merge the two ends of every edge shorter than ``WELD_FLOOR_FACTOR`` confusions
-    in the world (the lattice frame's axes map local lengths to world).
+    """Merge the two ends of every edge shorter than the weld's length
+    (``lengths.weld``, ``WELD_FLOOR_FACTOR`` confusions) in the world (the lattice
+    frame's axes map local lengths to world).
 
     A safety net: with points near a plane counted as on it, cutting makes no edge
     shorter than the snap distance along its cut axis, but two cut points of one
@@ -234,9 +236,9 @@ def weld_short_edges(
     piece (:func:`_apex_of_clusters`); else the centroid of its cut points, on the
     planes they all lie on. Repeated corners are dropped, and pieces left with
     fewer than three. Returns (vertices, indices, offsets, kept (q,) int)."""
-    distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    distance = lengths.weld
     axes = lattice.frame.axes
-    verts = _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distance, snap)
+    verts = _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distance, lengths.local_snap)
     verts, indices, joined = pg.join_short_edges(verts, indices, offsets, distance, fixed=inputs, metric=axes)
     if not joined:
         return verts, indices, offsets, np.arange(len(offsets) - 1)

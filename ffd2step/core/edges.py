@@ -75,7 +75,7 @@ class Edges:
 
 
 def point_images(
-    cut: CutMesh, faces: Faces, surfaces: Surfaces, lattice: Lattice, diagonal: float, snap: float
+    cut: CutMesh, faces: Faces, surfaces: Surfaces, lattice: Lattice, lengths: tol.RunTolerances
 ) -> tuple[np.ndarray, np.ndarray]:
     """The image of every point of the cut, where its B-rep vertex goes: (n, 3)
     float, and (n,) bool where it is a compromise.
@@ -90,13 +90,13 @@ def point_images(
     box of the values its faces' surfaces take at its (u, v) in each, so that every
     face passes within half their spread (docs/design.md, "Tolerances"), and a
     compromise (``split``) where they differ by more than rounding.
-    ``diagonal`` : the mesh's, in the world; ``snap`` : local."""
+    ``lengths`` : the run's tolerances (the world diagonal, the local snap distance)."""
     images = lattice.evaluate(cut.vertices)
     split = np.zeros(len(images), dtype=bool)
     suspect = np.zeros(len(images), dtype=bool)
     for a in range(3):
         b, x = lattice.breakpoints(a), cut.vertices[:, a]
-        level = vertex_levels(x, b, tol.PLANE_BAND_FACTOR * snap)
+        level = vertex_levels(x, b, tol.PLANE_BAND_FACTOR * lengths.local_snap)
         on = level % 2 == 0
         suspect |= on & (x != b[np.where(on, level // 2, 0)])
     loop = faces.boundary[faces.loop_order]  # per loop corner: (point, next point, group)
@@ -112,14 +112,19 @@ def point_images(
     np.minimum.at(lo, vid, values)
     np.maximum.at(hi, vid, values)
     vid = np.unique(vid)
-    spread = max(tol.IMAGE_SPREAD_REL * diagonal, tol.rounding(images[vid]))
+    spread = max(tol.IMAGE_SPREAD_REL * lengths.diagonal, tol.rounding(images[vid]))
     split[vid] = np.linalg.norm(hi[vid] - lo[vid], axis=1) > spread
     images[vid] = 0.5 * (lo[vid] + hi[vid])
     return images, split
 
 
 def make_edges(
-    cut: CutMesh, faces: Faces, lattice: Lattice, vertex_images: np.ndarray, snap: float, split: np.ndarray
+    cut: CutMesh,
+    faces: Faces,
+    lattice: Lattice,
+    vertex_images: np.ndarray,
+    lengths: tol.RunTolerances,
+    split: np.ndarray,
 ) -> Edges:
     """One curve per undirected boundary segment of a mesh component. Each curve
     uses the knot box of the first face listed on it on the axes that cut that face,
@@ -146,7 +151,7 @@ def make_edges(
     # the degree of the image along every axis any of the three segments runs along
     runs = (a != b) | (a1 != b1) | (a2 != b2)
     degree = (runs * np.asarray(lattice.degree)).sum(axis=1)
-    knots = bspline.segment_knots(a, b - a, degree, lattice, fixed < 0, snap)
+    knots = bspline.segment_knots(a, b - a, degree, lattice, fixed < 0, lengths)
     extra = knots.extra()
     poles = PoleSets(len(ends))
     for d, x in np.unique(np.stack([degree, extra], axis=1), axis=0).tolist():

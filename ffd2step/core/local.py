@@ -6,9 +6,9 @@ sheared box); control points, and so every image, stay in world coordinates.
 A mesh that reaches outside the box is first given a lattice extended over it,
 the identity outside (:func:`lattice_over`); then every vertex is inside.
 
-Owns: the mesh in local coordinates (stage 1: clamp, snap), :func:`lattice_over`, box
-texts. Layer ``core``: may import base, ``geometry``, ``io``, ``mesh`` and the core
-stages that run before it.
+Owns: the mesh in local coordinates (stage 1: clamp), the run's tolerances
+(:func:`run_tolerances`), :func:`lattice_over`, box texts. Layer ``core``: may
+import base, ``geometry``, ``io``, ``mesh`` and the core stages that run before it.
 """
 
 from __future__ import annotations
@@ -23,28 +23,23 @@ from ..geometry.lattice import Lattice, greville
 from ..mesh.polygon_mesh import PolygonMesh
 
 
-def local_snap(mesh: PolygonMesh, lattice: Lattice) -> float:
-    """The snap distance (:func:`.tolerances.snap_distance`) in the lattice's local
-    coordinates, where the core cuts: no local length above it is shorter than the
-    world snap distance (``Frame.min_scale``)."""
-    return tol.snap_distance(mesh.diagonal) / lattice.frame.min_scale
+def run_tolerances(mesh: PolygonMesh, lattice: Lattice) -> tol.RunTolerances:
+    """The tolerances of a run on ``mesh`` in ``lattice`` (:class:`.tolerances.RunTolerances`):
+    the mesh's diagonal, and the frame's smallest scale that turns world lengths into
+    local ones (``Frame.min_scale``)."""
+    return tol.RunTolerances.of(mesh.diagonal, lattice.frame.min_scale)
 
 
-def thin_side(lattice: Lattice) -> float:
-    """The shortest side of a face's parameter rectangle (``THIN_RECTANGLE_FACTOR``
-    confusions in the world), in the lattice's local coordinates."""
-    return tol.THIN_RECTANGLE_FACTOR * tol.OCC_CONFUSION / lattice.frame.min_scale
-
-
-def clamp_to_box(mesh: PolygonMesh, lattice: Lattice) -> np.ndarray:
+def clamp_to_box(mesh: PolygonMesh, lattice: Lattice, lengths: tol.RunTolerances | None = None) -> np.ndarray:
     """(n, 3) float: the mesh's vertices in the lattice's local coordinates, the used
     ones clamped onto the lattice's box where they stick out by at most
-    ``BOX_SLACK_REL`` of the diagonal.
+    ``BOX_SLACK_REL`` of the diagonal (``lengths.local_box_slack``; by default the
+    run's, :func:`run_tolerances`).
 
     Raises :class:`InputError` naming the first vertex farther out.
     """
     box = lattice.box
-    slack = tol.BOX_SLACK_REL * mesh.diagonal / lattice.frame.min_scale
+    slack = (lengths or run_tolerances(mesh, lattice)).local_box_slack
     used = np.unique(mesh.indices)
     local = lattice.frame.to_local(mesh.vertices)
     v = local[used]
@@ -93,7 +88,7 @@ class OverMesh:
     continuity: dict
 
 
-def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
+def lattice_over(mesh: PolygonMesh, lattice: Lattice, lengths: tol.RunTolerances | None = None) -> OverMesh:
     """The lattice over a mesh that may reach outside its box, where points stay
     where they are (PyGeM's rule): each crossed side of the box gets one more knot
     span reaching the mesh, its knot at the box face repeated k times (C^0 there at
@@ -104,10 +99,11 @@ def lattice_over(mesh: PolygonMesh, lattice: Lattice) -> OverMesh:
     Raises :class:`GeometryError` where the mesh crosses a box face whose layer of
     control points is not at its identity place (the model would tear there), and
     :class:`InputError` where the box does not touch the mesh (nothing would move).
+    ``lengths`` : the run's tolerances (by default :func:`run_tolerances`).
     """
     local = lattice.frame.to_local(mesh.vertices[np.unique(mesh.indices)])
     box = lattice.box
-    slack = tol.BOX_SLACK_REL * mesh.diagonal / lattice.frame.min_scale
+    slack = (lengths or run_tolerances(mesh, lattice)).local_box_slack
     if not np.any(
         triangles_meet_box(lattice.frame.to_local(mesh.vertices)[mesh.triangles()], box + [[-slack], [slack]])
     ):

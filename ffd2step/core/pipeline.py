@@ -37,7 +37,7 @@ from ..settings import FrameKind, PatchMode
 from .cutting import cut
 from .edges import make_edges, point_images
 from .faces import make_faces
-from .local import clamp_to_box, local_snap, thin_side
+from .local import clamp_to_box, run_tolerances
 from .regions import coplanar_regions, identity_regions, plane_crossings
 from .result import CoreResult
 from .surface_frames import make_frames
@@ -49,37 +49,44 @@ def run(
     lattice: Lattice,
     frames: FrameKind | str = FrameKind.SKEW,
     patches: PatchMode | str = PatchMode.REGION,
+    lengths: tol.RunTolerances | None = None,
 ) -> CoreResult:
-    """Run the core on a cleaned mesh: every stage of the paper's Fig. 1 before the B-rep."""
+    """Run the core on a cleaned mesh: every stage of the paper's Fig. 1 before the B-rep.
+
+    lengths : the run's tolerances, world and local (by default :func:`.local.run_tolerances`)
+    """
     frames, patches = FrameKind(frames), PatchMode(patches)
     region_mode = patches is PatchMode.REGION
-    snap = local_snap(mesh, lattice)  # every length below is in the lattice's local coordinates
+    lengths = lengths or run_tolerances(mesh, lattice)
     t0 = time.perf_counter()
-    vertices = clamp_to_box(mesh, lattice)
-    local_diagonal = mesh.diagonal / lattice.frame.min_scale
-    regions = coplanar_regions(vertices, mesh.indices, mesh.offsets, mesh.component, local_diagonal)
-    crossings = plane_crossings(vertices, mesh.indices, mesh.offsets, regions, lattice, snap) if region_mode else None
+    vertices = clamp_to_box(mesh, lattice, lengths)  # the core works in local coordinates from here
+    regions = coplanar_regions(vertices, mesh.indices, mesh.offsets, mesh.component, lengths.local_diagonal)
+    crossings = None
+    if region_mode:
+        crossings = plane_crossings(vertices, mesh.indices, mesh.offsets, regions, lattice, lengths)
     # region mode: where the lattice is the identity over a region (outside the box of
     # a lattice over part of a model) the region keeps its plane, uncut
     flat = np.zeros(regions.count, dtype=bool)
     if region_mode:
-        flat = identity_regions(vertices, mesh.indices, mesh.offsets, regions, lattice, snap)
+        flat = identity_regions(vertices, mesh.indices, mesh.offsets, regions, lattice, lengths)
     region_frames = make_frames(regions.normal, lattice.degree, frames, crossings, flat)
     # region mode cuts by the planes of every axis σ reads (the oblique ones and the
     # σ-only one), so that no face has interior u-knots: Open CASCADE's default
     # integration runs one Gauss rule over u (docs/design.md, "Open CASCADE facts");
     # the τ-only planes stay interior v-knots
     axes = ((region_frames.a != 0) & ~flat[:, None])[regions.region] if region_mode else None
-    pieces = cut(vertices, mesh.indices, mesh.offsets, lattice, snap, axes)
+    pieces = cut(vertices, mesh.indices, mesh.offsets, lattice, lengths, axes)
     t1 = time.perf_counter()
-    # a corner farther off its region's plane than coplanarity allows was moved off it
-    # (by the weld, or an input vertex of a region merged by its polygons' mean offset)
-    on_plane = tol.COPLANAR_OFFSET_REL * local_diagonal
-    faces = make_faces(pieces, regions, region_frames, thin_side(lattice), lattice, on_plane, region_mode)
+    # a corner farther off its region's plane than coplanarity allows (local_on_plane) was
+    # moved off it (by the weld, or an input vertex of a region merged by its polygons'
+    # mean offset)
+    faces = make_faces(
+        pieces, regions, region_frames, lengths.local_thin_side, lattice, lengths.local_on_plane, region_mode
+    )
     t2 = time.perf_counter()
-    surfaces = make_surfaces(lattice, faces.groups, region_mode, snap, identity=flat[faces.groups.region])
-    vertex_images, split = point_images(pieces, faces, surfaces, lattice, mesh.diagonal, snap)
-    edges = make_edges(pieces, faces, lattice, vertex_images, snap, split)
+    surfaces = make_surfaces(lattice, faces.groups, region_mode, lengths, identity=flat[faces.groups.region])
+    vertex_images, split = point_images(pieces, faces, surfaces, lattice, lengths)
+    edges = make_edges(pieces, faces, lattice, vertex_images, lengths, split)
     t3 = time.perf_counter()
     return CoreResult(
         mesh=mesh,

@@ -96,20 +96,24 @@ def region_extents(vertices: np.ndarray, indices, offsets, regions: Regions) -> 
     return lo, hi
 
 
-def plane_crossings(vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, snap: float):
+def plane_crossings(
+    vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, lengths: tol.RunTolerances
+):
     """(r, 3) int: how many knot planes of each axis pass through each region's
     extent, farther than the plane band inside it (the frames' choice of axes in region
     mode, docs/design.md "Region mode")."""
     lo, hi = region_extents(vertices, indices, offsets, regions)
     out = np.zeros((regions.count, 3), dtype=np.int64)
-    bands = plane_bands(lattice, snap)
+    bands = plane_bands(lattice, lengths)
     for a in range(3):
         item, _ = crossings_outside_band(lo[:, a], hi[:, a], lattice.breakpoints(a), bands[a])
         out[:, a] = np.bincount(item, minlength=regions.count)
     return out
 
 
-def identity_regions(vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, snap: float):
+def identity_regions(
+    vertices: np.ndarray, indices, offsets, regions: Regions, lattice: Lattice, lengths: tol.RunTolerances
+):
     """(r,) bool: the regions over which the lattice is the identity (every control
     point acting on the knot boxes their extent enters at its identity place: the
     added spans of a lattice over part of a model, docs/design.md "Lattices over part
@@ -123,7 +127,7 @@ def identity_regions(vertices: np.ndarray, indices, offsets, regions: Regions, l
         return np.ones(regions.count, dtype=bool)
     if np.all(moved):
         return np.zeros(regions.count, dtype=bool)
-    bands = plane_bands(lattice, snap)
+    bands = plane_bands(lattice, lengths)
     first, last, spans = [], [], []
     for a in range(3):
         b, band = lattice.breakpoints(a), bands[a]

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import tolerances as tol
 from ..geometry import bezier_images as interpolation
 from ..geometry import placement
 from ..geometry import spline_images as bspline
@@ -93,21 +94,26 @@ class Surfaces:
 
 
 def make_surfaces(
-    lattice: Lattice, groups: Groups, knotted: bool, snap: float, identity: np.ndarray | None = None
+    lattice: Lattice,
+    groups: Groups,
+    knotted: bool,
+    lengths: tol.RunTolerances,
+    identity: np.ndarray | None = None,
 ) -> Surfaces:
     """The groups' surfaces. ``knotted``: knot planes that do not cut a group become
     interior knots of its surface (region mode); otherwise every plane cut it and
     each surface is a Bézier patch. ``identity`` (g,) bool: the groups over which the
     lattice is the identity (:func:`.regions.identity_regions`, bidegree 1x1): their
-    surface is their own parallelogram in world coordinates, no knots."""
+    surface is their own parallelogram in world coordinates, no knots. ``lengths``:
+    the run's tolerances (the knot planes' bands, :func:`.knot_planes.plane_bands`)."""
     corner, du, dv = groups.sides()
     offset = groups.sides(about=lattice.local_centre)[0]  # the corners, as the interpolation takes them
     n, bidegree = groups.count, groups.bidegree
     identity = np.zeros(n, dtype=bool) if identity is None else np.asarray(identity, dtype=bool)
     knotted = (np.asarray(knotted, dtype=bool) & ~identity)[:, None]
     if np.any(knotted):  # σ-only planes cross along u, τ-only ones along v; oblique ones cut
-        u_knots = bspline.segment_knots(corner, du, bidegree[:, 0], lattice, (dv == 0) & knotted, snap)
-        v_knots = bspline.segment_knots(corner, dv, bidegree[:, 1], lattice, (du == 0) & knotted, snap)
+        u_knots = bspline.segment_knots(corner, du, bidegree[:, 0], lattice, (dv == 0) & knotted, lengths)
+        v_knots = bspline.segment_knots(corner, dv, bidegree[:, 1], lattice, (du == 0) & knotted, lengths)
     else:
         u_knots, v_knots = Knots.empty(n), Knots.empty(n)
     poles = PoleSets(n)

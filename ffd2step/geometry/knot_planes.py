@@ -36,21 +36,19 @@ def gradient_jumps(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return tuple(out)  # type: ignore[return-value]
 
 
-def plane_bands(lattice: Lattice, snap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def plane_bands(lattice: Lattice, lengths: tol.RunTolerances) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per axis, (m,) float: how far from each breakpoint a point counts as on its
     knot plane (docs/design.md, "Tolerances").
 
-    ``PLANE_BAND_FACTOR`` snap distances, except at a knot where the lattice is only
-    C^0 (every knot of a degree-1 axis, the box faces of a lattice over part of a
-    model): there the polynomials on the two sides differ in their gradient, by
-    ``jump`` (:func:`gradient_jumps`), and a point d off the plane taken as on it is
+    ``PLANE_BAND_FACTOR`` snap distances (``lengths.local_snap``), except at a knot
+    where the lattice is only C^0 (every knot of a degree-1 axis, the box faces of a
+    lattice over part of a model): there the polynomials on the two sides differ in
+    their gradient, by ``jump`` (:func:`gradient_jumps`), and a point d off the plane taken as on it is
     off its true image by up to d * jump. The band there is ``KINK_ERROR / jump``
-    when that is narrower, but not narrower than ``WELD_FLOOR_FACTOR`` confusions
-    (in local lengths: divided by the frame's ``min_scale``); points farther off
-    are cut as slivers.
+    when that is narrower, but not narrower than the weld's length
+    (``lengths.local_weld``); points farther off are cut as slivers.
     """
-    scale = lattice.frame.min_scale  # world lengths into local ones
-    floor = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION / scale
+    snap, floor = lengths.local_snap, lengths.local_weld
     out = []
     for jump in gradient_jumps(lattice):
         with np.errstate(divide="ignore"):

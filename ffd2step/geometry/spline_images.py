@@ -124,18 +124,18 @@ def merge_knots(item: np.ndarray, t: np.ndarray, mult: np.ndarray, count: int) -
     return Knots(values, mults, offsets)
 
 
-def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: float) -> Knots:
+def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, lengths: tol.RunTolerances) -> Knots:
     """Interior knots where the lines ``start + t delta``, t in (0, 1), cross the knot
     planes of the axes ``select`` (n, 3) bool allows, with multiplicity
     ``degree - k_axis + m`` for a lattice knot of multiplicity m (C^(k_axis - m)
-    there, see above). A plane within ``PLANE_BAND_FACTOR`` snap distances of an
+    there, see above). A plane within its band (:func:`.knot_planes.plane_bands`) of an
     end along its axis is not crossed: the cut counts that end as on the plane
     (:mod:`.cutting`).
 
     start, delta : (n, 3) float; degree_of_item : (n,) int; select : (n, 3) bool
     """
     n = len(start)
-    bands = plane_bands(lattice, snap)
+    bands = plane_bands(lattice, lengths)
     items, ts, mults = [], [], []
     for a in range(3):
         rows = np.nonzero(select[:, a] & (delta[:, a] != 0))[0]

@@ -1,11 +1,54 @@
-"""Invariants of the cut mesh, shared by the example and property-based tests."""
+"""Invariants of the cut mesh, and measures of the core's curves and the lattice's
+folds, shared by the example and property-based tests."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ffd2step import tolerances as tol
+from ffd2step.geometry import placement
 from ffd2step.geometry import polygons as pg
+from ffd2step.geometry.bezier_images import bernstein_basis
+from ffd2step.geometry.bspline_basis import collocation
+
+
+def edge_deviation(result, per_edge: int = 3, seed: int = 0) -> np.ndarray:
+    """(e * per_edge,) float: |curve(t) - R((1-t) A + t B)| at random t on every edge
+    of a core result, the sums about the lattice's centre (docs/design.md, "Placement")."""
+    rng = np.random.default_rng(seed)
+    e, lattice = result.edges, result.lattice
+    t = rng.random((e.count, per_edge))
+    a = result.cut.vertices[e.ends[:, 0]]
+    b = result.cut.vertices[e.ends[:, 1]]
+    about, centre = lattice.local_centre, lattice.centre
+    pre = placement.shift(a, -about)[:, None, :] + t[..., None] * (b - a)[:, None, :]
+    expect = lattice.evaluate(pre.reshape(-1, 3), about=about, relative=True).reshape(pre.shape)
+    got = np.empty_like(expect)
+    extra = e.knots.extra()
+    for d in np.unique(e.degree):
+        sel = np.nonzero((e.degree == d) & (extra == 0))[0]  # Bézier curves, batched
+        if len(sel):
+            poles = placement.shift(np.stack([e.poles[i] for i in sel]), -centre)
+            basis = bernstein_basis(int(d), t[sel])  # (n, s, d+1)
+            got[sel] = np.einsum("nsr,nrx->nsx", basis, poles)
+    for i in np.nonzero(extra)[0].tolist():  # B-spline curves (region mode)
+        d = int(e.degree[i])
+        basis = collocation(e.knots.full(i, d)[None], d, t[i][None])[0]  # (s, n)
+        got[i] = basis @ placement.shift(e.poles[i], -centre)
+    return np.linalg.norm(got - expect, axis=2).ravel()
+
+
+def fold_check(lattice, samples_per_box: int = 3) -> float:
+    """The smallest Jacobian determinant over a grid in every knot box, relative to the
+    identity's (1). Negative means the lattice folds over (docs/design.md, "Folds
+    and collapses"): the deformed mesh intersects itself there."""
+    axes = []
+    for a in range(3):
+        b = lattice.breakpoints(a)
+        f = (np.arange(samples_per_box) + 0.5) / samples_per_box
+        axes.append((b[:-1, None] + (b[1:] - b[:-1])[:, None] * f).ravel())
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return float(lattice.jacobian_determinant(pts).min())
 
 
 def assert_cut_invariants(cm, lattice, closed: bool, diag: float, mesh=None) -> None:

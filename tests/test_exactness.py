@@ -4,6 +4,7 @@ directly at the pre-image, on seeded random lattices."""
 import numpy as np
 import pytest
 from conftest import SAMPLES, random_lattice, shared_mesh, unit_cube
+from invariants import edge_deviation
 
 from ffd2step import load
 from ffd2step.checks import sampling
@@ -43,7 +44,7 @@ def test_patches_and_edges_are_exact(name, degree, counts, frames, patches):
         smp = sampling.sample_mesh(r, 3000, seed=seed, per_polygon=1)
         assert smp.uv.min() >= -1e-12 and smp.uv.max() <= 1 + 1e-12
         assert sampling.patch_deviation(r, smp).max() <= TOL * diag
-        assert sampling.edge_deviation(r, per_edge=3, seed=seed).max() <= TOL * diag
+        assert edge_deviation(r, per_edge=3, seed=seed).max() <= TOL * diag
 
 
 @pytest.mark.parametrize("patches", ["region", "box"])

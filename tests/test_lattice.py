@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
+from invariants import fold_check
 
 from ffd2step.errors import LatticeError
-from ffd2step.geometry.lattice import Lattice, fold_check, identity_lattice
+from ffd2step.geometry.lattice import Lattice, identity_lattice
 
 BOX = np.array([[-1.5, 2.0, 0.25], [3.0, 5.5, 0.75]])
 

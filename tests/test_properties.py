@@ -5,7 +5,7 @@ import numpy as np
 import trimesh
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from invariants import assert_cut_invariants
+from invariants import assert_cut_invariants, edge_deviation
 
 import ffd2step
 from ffd2step.app.edits import bend, noise, taper, twist
@@ -71,7 +71,7 @@ def test_core_invariants(case):
     assert_cut_invariants(r.cut, lattice, closed=bool(mesh.closed.all()), diag=diag, mesh=mesh)
     smp = sampling.sample_mesh(r, 200, seed=seed, per_polygon=1)
     assert sampling.patch_deviation(r, smp).max() <= 1e-10 * diag
-    assert sampling.edge_deviation(r, per_edge=2, seed=seed).max() <= 1e-10 * diag
+    assert edge_deviation(r, per_edge=2, seed=seed).max() <= 1e-10 * diag
 
 
 @settings(max_examples=15, **SETTINGS)

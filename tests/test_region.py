@@ -12,6 +12,7 @@ edge is split where it crosses a knot line, so Open CASCADE's default integratio
 import numpy as np
 import pytest
 from conftest import random_lattice, shared_mesh, unit_cube
+from invariants import edge_deviation
 
 from ffd2step import convert, load
 from ffd2step.checks import measure, sampling
@@ -34,7 +35,7 @@ def test_cube_gives_one_exact_solid_that_consumers_measure_exactly(tmp_path, see
     assert len(res.core.surfaces.u_knots.values) == 0 and len(res.core.surfaces.v_knots.values) == 12
     smp = sampling.sample_mesh(res.core, 2000, seed=seed, per_polygon=2)
     assert sampling.patch_deviation(res.core, smp).max() <= TOL * cube.diagonal
-    assert sampling.edge_deviation(res.core, per_edge=5, seed=seed).max() <= TOL * cube.diagonal
+    assert edge_deviation(res.core, per_edge=5, seed=seed).max() <= TOL * cube.diagonal
     rep = res.write_step(tmp_path / "cube.step")
     assert rep.passed and rep.valid and rep.faces == 12 and rep.free_edges == 0
     # the same solid as the paper's 24 Bézier patches, whose OCCT volume is exact
@@ -143,7 +144,7 @@ def test_edges_split_only_at_cutting_planes_and_carry_knots_at_the_others():
         expected[e] = len(np.unique(np.round(np.array(ts), 9))) if ts else 0
     assert np.array_equal(knots_found, expected)
     assert knots_found.sum() > 0  # the case is not empty
-    assert sampling.edge_deviation(r, per_edge=4).max() <= TOL * mesh.diagonal
+    assert edge_deviation(r, per_edge=4).max() <= TOL * mesh.diagonal
 
 
 def test_region_mode_has_fewer_faces_and_the_same_solid(tmp_path):

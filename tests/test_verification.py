@@ -134,7 +134,7 @@ def test_a_fold_away_from_the_mesh_is_no_fold(tmp_path):
     cp = lat.control_points.copy()
     cp[0, 0, 0] = cp[2, 2, 2] + 0.5 * (cp[2, 2, 2] - cp[0, 0, 0])  # a corner pulled inward past its neighbours
     lat = ffd2step.Lattice(lat.degree, lat.knots, cp)
-    from ffd2step.geometry.lattice import fold_check
+    from invariants import fold_check
 
     assert fold_check(lat) < 0  # the box folds somewhere ...
     c = ffd2step.convert(mesh, lat)

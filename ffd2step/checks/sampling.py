@@ -4,7 +4,7 @@ procedure behind the exactness tests, the round-trip checks and the benchmarks.
 Samples are drawn on the sub-polygons (which tile the input mesh), area-weighted,
 so each carries its pre-image point, its group and its surface parameters; the
 expected image is the lattice evaluated directly at the pre-image (not the patches).
-Patches and curves are evaluated about the lattice's centre (docs/design.md,
+Patches are evaluated about the lattice's centre (docs/design.md,
 "Placement"), so that far from the origin a deviation is not the rounding of their
 sums.
 
@@ -23,10 +23,7 @@ import numpy as np
 
 from ..core.local import clamp_to_box
 from ..core.result import CoreResult
-from ..geometry import placement
 from ..geometry import polygons as pg
-from ..geometry import spline_images as bspline
-from ..geometry.bezier_images import bernstein_basis
 from ..geometry.lattice import Lattice
 from ..mesh.polygon_mesh import PolygonMesh
 
@@ -96,27 +93,3 @@ def patch_deviation(result: CoreResult, samples: Samples) -> np.ndarray:
     """(s,) float: |surface(u, v) - R(x)| for every sample, through the patches."""
     got = result.surfaces.evaluate_at(samples.group, samples.uv)
     return np.linalg.norm(got - samples.images, axis=1)
-
-
-def edge_deviation(result: CoreResult, per_edge: int = 3, seed: int = 0) -> np.ndarray:
-    """(e * per_edge,) float: |curve(t) - R((1-t) A + t B)| at random t on every edge."""
-    rng = np.random.default_rng(seed)
-    e, lattice = result.edges, result.lattice
-    t = rng.random((e.count, per_edge))
-    a = result.cut.vertices[e.ends[:, 0]]
-    b = result.cut.vertices[e.ends[:, 1]]
-    about, centre = lattice.local_centre, lattice.centre
-    pre = placement.shift(a, -about)[:, None, :] + t[..., None] * (b - a)[:, None, :]
-    expect = lattice.evaluate(pre.reshape(-1, 3), about=about, relative=True).reshape(pre.shape)
-    got = np.empty_like(expect)
-    extra = e.knots.extra()
-    for d in np.unique(e.degree):
-        sel = np.nonzero((e.degree == d) & (extra == 0))[0]  # Bézier curves, batched
-        if len(sel):
-            poles = placement.shift(np.stack([e.poles[i] for i in sel]), -centre)
-            basis = bernstein_basis(int(d), t[sel])  # (n, s, d+1)
-            got[sel] = np.einsum("nsr,nrx->nsx", basis, poles)
-    for i in np.nonzero(extra)[0].tolist():  # B-spline curves (region mode)
-        d = int(e.degree[i])
-        got[i] = bspline.curve_eval(placement.shift(e.poles[i], -centre), e.knots.full(i, d), d, t[i])
-    return np.linalg.norm(got - expect, axis=2).ravel()

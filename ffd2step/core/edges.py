@@ -68,11 +68,6 @@ class Edges:
     def count(self) -> int:
         return len(self.ends)
 
-    def evaluate(self, e: int, t: np.ndarray) -> np.ndarray:
-        """Edge ``e``'s curve at parameters t (s,) -> (s, 3)."""
-        d = int(self.degree[e])
-        return bspline.curve_eval(self.poles[e], self.knots.full(e, d), d, t)
-
 
 def point_images(
     cut: CutMesh, faces: Faces, surfaces: Surfaces, lattice: Lattice, lengths: tol.RunTolerances

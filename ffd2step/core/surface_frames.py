@@ -167,10 +167,3 @@ def make_frames(
     if flat is not None and np.any(flat):
         out.bidegree[flat] = 1
     return out
-
-
-def oblique_axes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(g, 3) bool: the coordinates of ``origin + σ a + τ b`` that depend on both σ
-    and τ. Their knot planes cross the plane obliquely; the planes of the others are
-    iso-parameter lines (σ-only where ``b`` is 0, τ-only where ``a`` is 0)."""
-    return (a != 0) & (b != 0)

@@ -437,18 +437,3 @@ def validate(degree, knots, control_points, min_degree: int = 1) -> None:
             _, mult = np.unique(inner, return_counts=True)
             if mult.max() > k:
                 raise LatticeError(f"knots {name}: an interior knot repeats more than degree {k} times")
-
-
-def fold_check(lattice: Lattice, samples_per_box: int = 3) -> float:
-    """The smallest Jacobian determinant over a grid in every knot box, relative to the
-    identity's (1). Negative means the lattice folds over (docs/design.md, "Folds
-    and collapses"): the deformed mesh intersects itself there.
-    """
-    axes = []
-    for a in range(3):
-        b = lattice.breakpoints(a)
-        f = (np.arange(samples_per_box) + 0.5) / samples_per_box
-        axes.append((b[:-1, None] + (b[1:] - b[:-1])[:, None] * f).ravel())
-    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    det = lattice.jacobian_determinant(pts)
-    return float(det.min())

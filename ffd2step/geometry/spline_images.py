@@ -230,18 +230,6 @@ def interpolate_spline_segments(
     return poles
 
 
-def curve_eval(
-    poles: np.ndarray, knots: np.ndarray, degree: int, t: np.ndarray, centre: np.ndarray | None = None
-) -> np.ndarray:
-    """One B-spline curve at parameters: poles (n, 3), knots (m,), t (s,) -> (s, 3);
-    the sum about ``centre`` (3,) if given (docs/design.md, "Placement")."""
-    t = np.asarray(t, dtype=float)
-    a = collocation(knots[None], degree, t[None])[0]
-    if centre is None:
-        return a @ poles
-    return placement.shift(a @ placement.shift(poles, -centre), centre)
-
-
 def surface_eval(
     poles: np.ndarray,
     knots_u: np.ndarray,

@@ -31,6 +31,30 @@ class LatticeError(Ffd2stepError):
     """The lattice (or its file) is malformed."""
 
 
+class DeformationError(LatticeError):
+    """A deformation of the control points that cannot be made: ``kind`` (``"twist"``,
+    ``"move"``, ...), ``text`` (its arguments as given, or None where they parsed)
+    and ``why``. The message names those values; the command line puts its option's
+    name in front (:mod:`ffd2step.cli.output`)."""
+
+    def __init__(self, kind: str, text: str | None, why: str):
+        super().__init__(f"{kind}{'' if text is None else ' ' + text}: {why}")
+        self.kind = kind
+        self.text = text
+        self.why = why
+
+
+class SettingsConflictError(InputError):
+    """Settings that cannot be given together: ``given``, the names of the settings
+    (``"points"``, ``"rotate"``, or ``"deformations"``), with ``other``, the one that
+    gives the lattice (``"lattice"``, used as it is, or ``"source"``, deformed)."""
+
+    def __init__(self, given: tuple[str, ...], other: str):
+        super().__init__(f"the settings {', '.join(given)} cannot be combined with {other}, which gives the lattice")
+        self.given = tuple(given)
+        self.other = other
+
+
 class GeometryError(Ffd2stepError):
     """The core met a configuration it cannot turn into exact geometry."""
 

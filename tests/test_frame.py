@@ -7,12 +7,11 @@ import pytest
 from conftest import SAMPLES
 
 from ffd2step.app.edits import apply_all, parse
+from ffd2step.cli.commands import parse_box, parse_triple
 from ffd2step.errors import LatticeError
 from ffd2step.geometry.box_frame import (
     IDENTITY,
     Frame,
-    parse_box,
-    parse_triple,
     rotated_box,
     rotation_angles,
     rotation_frame,
@@ -315,3 +314,22 @@ def test_cli_bad_rotate_and_box_one_line_exit_2(tmp_path, capsys, args, message)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
     assert not (tmp_path / "o.json").exists()
+
+
+def test_library_errors_name_values_and_the_cli_names_the_options():
+    """A bad deformation and a conflict of settings are typed errors that name the
+    values; the command line's line for them names the options."""
+    from ffd2step.app.lattice_setup import make_lattice
+    from ffd2step.cli.output import failure
+    from ffd2step.errors import DeformationError, SettingsConflictError
+    from ffd2step.settings import Settings
+
+    with pytest.raises(DeformationError) as info:
+        parse("twist", "q:3")
+    assert str(info.value) == "twist q:3: axis must be x, y or z, not 'q'"
+    assert failure(info.value) == (2, "--twist q:3: axis must be x, y or z, not 'q'")
+    with pytest.raises(SettingsConflictError) as info:
+        make_lattice(None, Settings(source="l.json", shaped=("points",)))
+    assert "--" not in str(info.value) and (info.value.given, info.value.other) == (("points",), "source")
+    line = "--points describes a new lattice: it cannot be combined with --from, which gives the lattice"
+    assert failure(info.value)[1] == line

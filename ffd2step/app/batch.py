@@ -20,10 +20,10 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import ExitCode, InputError
 from ..io.meshes import MESH_SUFFIXES
 from ..settings import Settings
-from .conversion import INTERNAL, MeshOutcome, convert_file
+from .conversion import MeshOutcome, convert_file
 
 #: prctl's option that sends the process a signal when its parent dies (linux/prctl.h).
 PR_SET_PDEATHSIG = 1
@@ -271,7 +271,7 @@ def convert_many(
     from ..checks.verify import invalid_path
 
     if workers is not None and workers < 1:
-        raise InputError(f"-j must be at least 1, not {workers}")
+        raise InputError(f"the number of workers must be at least 1, not {workers}")
     count = max(1, min(workers or default_jobs(), len(jobs)))
     outcomes: list[MeshOutcome | None] = [None] * len(jobs)
     targets = [(Path(out), invalid_path(out)) for _, out, _ in jobs]
@@ -284,7 +284,7 @@ def convert_many(
             outcome = future.result()
         except Exception as exc:  # the worker died (out of memory, killed)
             outcome = MeshOutcome(
-                mesh=str(jobs[n][0]), output=None, code=INTERNAL, error=f"the worker process ended: {exc}"
+                mesh=str(jobs[n][0]), output=None, code=ExitCode.INTERNAL, error=f"the worker process ended: {exc}"
             )
         outcomes[n] = outcome
         if on_done is not None:

@@ -27,9 +27,13 @@ from .lattice_setup import make_lattice
 
 #: At most this many open components are named one by one in the notes.
 LISTED_OPEN_COMPONENTS = 5
-#: Exit codes of a mesh's outcome, as the command line uses them.
-OK, FAILED, BAD_INPUT, INTERNAL = ExitCode.OK, ExitCode.FAILED, ExitCode.BAD_INPUT, ExitCode.INTERNAL
-STATUS = {OK: "ok", FAILED: "failed", BAD_INPUT: "bad input", INTERNAL: "internal error"}
+#: A mesh's outcome in words, by its exit code.
+STATUS = {
+    ExitCode.OK: "ok",
+    ExitCode.FAILED: "failed",
+    ExitCode.BAD_INPUT: "bad input",
+    ExitCode.INTERNAL: "internal error",
+}
 
 #: notify(kind, text): a note or warning about a mesh ("note" or "warning", one line).
 Notify = Callable[[str, str], None]
@@ -215,7 +219,7 @@ def convert_file(
     return MeshOutcome(
         mesh=str(mesh_path),
         output=None if written is None else str(written),
-        code=OK if failure is None else FAILED,
+        code=ExitCode.OK if failure is None else ExitCode.FAILED,
         faces=stats["faces"],
         solids=stats["solids"],
         seconds=total,

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import LatticeError
+from ..errors import DeformationError
 from ..geometry.lattice import Lattice
 
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -78,8 +78,8 @@ def move(cp: np.ndarray, box: np.ndarray, index: tuple[int, int, int], delta) ->
     """Displace one control point by ``delta`` (model units)."""
     shape = cp.shape[:3]
     if any(not 0 <= i < n for i, n in zip(index, shape)):
-        raise LatticeError(
-            f"--move: control point {index} does not exist in a {shape[0]}x{shape[1]}x{shape[2]} lattice"
+        raise DeformationError(
+            "move", None, f"control point {index} does not exist in a {shape[0]}x{shape[1]}x{shape[2]} lattice"
         )
     out = cp.copy()
     out[index] += np.asarray(delta, dtype=float)
@@ -103,9 +103,6 @@ class Deformation:
     def apply(self, cp: np.ndarray, box: np.ndarray) -> np.ndarray:
         return _KINDS[self.kind](cp, box, *self.args)
 
-    def __str__(self) -> str:
-        return f"--{self.kind} {':'.join(str(a) for a in self.args)}"
-
 
 _KINDS = {"twist": twist, "taper": taper, "bend": bend, "move": move, "noise": noise}
 
@@ -127,8 +124,8 @@ def apply_all(lattice: Lattice, deformations) -> Lattice:
 def parse(kind: str, text: str) -> Deformation:
     """Parse one command-line deformation, e.g. ``parse("twist", "z:30")``."""
 
-    def fail(why: str) -> LatticeError:
-        return LatticeError(f"--{kind} {text}: {why}")
+    def fail(why: str) -> DeformationError:
+        return DeformationError(kind, text, why)
 
     def axis(s: str) -> int:
         if s.lower() not in AXES:

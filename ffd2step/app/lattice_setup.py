@@ -8,7 +8,7 @@ import every layer but ``cli``.
 
 from __future__ import annotations
 
-from ..errors import InputError
+from ..errors import SettingsConflictError
 from ..settings import Settings
 
 
@@ -18,28 +18,23 @@ def make_lattice(mesh, settings: Settings):
     suffix) or a new one over ``mesh``'s box, or over ``settings.box`` = (origin (3,),
     lengths (3,)) if given (``mesh`` may then be None), rotated by ``settings.rotate``
     (PyGeM's angles in degrees about x, y, z, about the box's origin corner:
-    :func:`.box_frame.rotated_box`)."""
+    :func:`.box_frame.rotated_box`).
+
+    Raises :class:`.errors.SettingsConflictError` where settings that describe a new
+    lattice (``settings.shaped``), or deformations of a lattice used as it is, come
+    with a lattice file."""
     from .edits import apply_all, parse
 
     fixed, source, rotate, box = settings.lattice, settings.source, settings.rotate, settings.box
     steps = [parse(kind, text) for kind, text in settings.deformations]
-    shaped = [f"--{name}" for name in settings.shaped]
     if fixed or source:
-        if shaped:
-            many = len(shaped) > 1
-            raise InputError(
-                f"{' and '.join(shaped)} {'describe' if many else 'describes'} a new lattice: "
-                f"{'they' if many else 'it'} cannot be combined with {'--lattice' if fixed else '--from'}, "
-                "which gives the lattice"
-            )
+        if settings.shaped:
+            raise SettingsConflictError(tuple(settings.shaped), "lattice" if fixed else "source")
         from ..io.lattice_json import read_lattice
 
         if fixed:
             if steps:
-                raise InputError(
-                    "--lattice cannot be combined with deformation options (deform the file's lattice first: "
-                    "ffd2step lattice --from LATTICE.json -o NEW.json DEFORMATIONS)"
-                )
+                raise SettingsConflictError(("deformations",), "lattice")
             return read_lattice(fixed)
         return apply_all(read_lattice(source), steps)
     shape = (tuple(settings.degree), tuple(settings.points), settings.margin)

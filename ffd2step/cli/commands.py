@@ -27,11 +27,15 @@ import sys
 import time
 import traceback
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..errors import InputError, Interrupted, VerificationError
+from ..errors import InputError, Interrupted, LatticeError, VerificationError
 from ..settings import SHAPE_OPTIONS, Settings
 from .output import EXIT_PIPE, Progress, failure, said
 from .parser import build_parser
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def _say(args, text: str) -> None:
@@ -50,8 +54,6 @@ def _make_lattice(args, mesh):
 def _settings(args) -> Settings:
     """The options of ``convert`` (or ``lattice``: those of the lattice) as
     :class:`.Settings`: what the user gave, the defaults for the rest."""
-    from ..geometry.box_frame import parse_box, parse_triple
-
     rotate, box = getattr(args, "rotate", None), getattr(args, "box", None)
     given = {
         "lattice": getattr(args, "lattice", None),
@@ -69,6 +71,37 @@ def _settings(args) -> Settings:
         **{name: getattr(args, name, None) for name in ("allow_folded", "require_solid", "samples")},
     }
     return Settings(**{name: value for name, value in given.items() if value is not None})
+
+
+def parse_triple(option: str, text: str, part: str | None = None, what: str = "X,Y,Z") -> np.ndarray:
+    """(3,) float from ``"X,Y,Z"``, the command-line value ``text`` of ``option`` (or
+    ``part`` of it), or a one-line :class:`LatticeError`."""
+    import numpy as np  # here: the help imports this module
+
+    part = text if part is None else part
+    try:
+        values = np.array([float(p) for p in part.split(",")])
+    except ValueError:
+        values = np.zeros(0)
+    if len(values) != 3:
+        raise LatticeError(f"{option} {text}: expected {what}, three numbers separated by commas")
+    if not np.all(np.isfinite(values)):
+        raise LatticeError(f"{option} {text}: the values must be finite")
+    return values
+
+
+def parse_box(text: str) -> tuple[np.ndarray, np.ndarray]:
+    """``--box X,Y,Z:LX,LY,LZ`` -> (origin (3,), lengths (3,)), the lengths positive."""
+    import numpy as np
+
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise LatticeError(f"--box {text}: expected X,Y,Z:LX,LY,LZ (the origin corner, then the lengths)")
+    origin = parse_triple("--box", text, parts[0], "the origin X,Y,Z before ':'")
+    lengths = parse_triple("--box", text, parts[1], "the lengths LX,LY,LZ after ':'")
+    if not np.all(lengths > 0):
+        raise LatticeError(f"--box {text}: the lengths must be positive")
+    return origin, lengths
 
 
 STEP_SUFFIXES = (".step", ".stp")
@@ -261,6 +294,8 @@ def _convert_batch(args) -> int:
                     print(f"  {kind}: {text}", file=sys.stderr, flush=True)
         progress(f"{len(done)}/{len(jobs)} meshes", len(done) / len(jobs))
 
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError(f"-j must be at least 1, not {args.jobs}")
     try:
         outcomes = convert_many(jobs, _settings(args), workers=args.jobs, on_done=finished, failure=failure)
     except BatchInterrupted as exc:

@@ -7,7 +7,8 @@ Exit codes (:class:`.errors.ExitCode`): 0 success; 1 a verification failed (``FA
 2 bad input or usage (``BAD_INPUT``); 3 an internal error (``INTERNAL``); 128 + the
 signal when stopped by one (130 SIGINT, 143 SIGTERM, 141 a closed pipe).
 
-Owns: :data:`FAILURES`, :func:`failure`, :func:`said`, :data:`SIZE_HINTS`, and the
+Owns: :data:`FAILURES`, :func:`failure`, :func:`said`, :data:`SIZE_HINTS`, the options
+named for a conflict of settings (:data:`LATTICE_OPTIONS`), and the
 progress display (:class:`Progress`). Layer ``cli``: may import every layer.
 """
 
@@ -17,7 +18,15 @@ import signal
 import sys
 import time
 
-from ..errors import ExitCode, Ffd2stepError, InternalError, SizeError, VerificationError
+from ..errors import (
+    DeformationError,
+    ExitCode,
+    Ffd2stepError,
+    InternalError,
+    SettingsConflictError,
+    SizeError,
+    VerificationError,
+)
 
 #: Exit code for a closed stdout, as a shell reports a process killed by SIGPIPE.
 EXIT_PIPE = 128 + int(getattr(signal, "SIGPIPE", 13))
@@ -28,6 +37,25 @@ SIZE_HINTS = {
     "subdivision": "give fewer --levels",
     "faces": "give fewer control points (--points), or convert a smaller part of the mesh",
 }
+
+
+#: The option that gives the lattice, by the setting's name (:class:`.errors.SettingsConflictError`).
+LATTICE_OPTIONS = {"lattice": "--lattice", "source": "--from"}
+
+
+def _conflict(exc: SettingsConflictError) -> str:
+    """The line for settings given together that cannot be, naming their options."""
+    if exc.given == ("deformations",):
+        return (
+            f"{LATTICE_OPTIONS[exc.other]} cannot be combined with deformation options (deform the file's lattice "
+            "first: ffd2step lattice --from LATTICE.json -o NEW.json DEFORMATIONS)"
+        )
+    shaped = [f"--{name}" for name in exc.given]
+    many = len(shaped) > 1
+    return (
+        f"{' and '.join(shaped)} {'describe' if many else 'describes'} a new lattice: "
+        f"{'they' if many else 'it'} cannot be combined with {LATTICE_OPTIONS[exc.other]}, which gives the lattice"
+    )
 
 
 def _system(exc: OSError) -> str:
@@ -45,6 +73,8 @@ FAILURES = (
         lambda exc: f"internal error: {exc} (a bug in ffd2step: please report it with the input)",
     ),
     (SizeError, ExitCode.BAD_INPUT, lambda exc: f"{exc}; {SIZE_HINTS[exc.kind]}"),
+    (DeformationError, ExitCode.BAD_INPUT, lambda exc: f"--{exc}"),  # its kind is its option's name
+    (SettingsConflictError, ExitCode.BAD_INPUT, _conflict),
     (Ffd2stepError, ExitCode.BAD_INPUT, str),
     (OSError, ExitCode.BAD_INPUT, _system),
 )

@@ -212,30 +212,3 @@ def rotated_box(degrees, *, points: np.ndarray | None = None, box=None) -> tuple
     if np.all(degrees == 0.0):
         return IDENTITY, np.array([origin, origin + lengths])
     return Frame(origin=origin, axes=rotation.T), np.array([np.zeros(3), lengths])
-
-
-def parse_triple(option: str, text: str, part: str | None = None, what: str = "X,Y,Z") -> np.ndarray:
-    """(3,) float from ``"X,Y,Z"``, the command-line value ``text`` of ``option`` (or
-    ``part`` of it), or a one-line :class:`LatticeError`."""
-    part = text if part is None else part
-    try:
-        values = np.array([float(p) for p in part.split(",")])
-    except ValueError:
-        values = np.zeros(0)
-    if len(values) != 3:
-        raise LatticeError(f"{option} {text}: expected {what}, three numbers separated by commas")
-    if not np.all(np.isfinite(values)):
-        raise LatticeError(f"{option} {text}: the values must be finite")
-    return values
-
-
-def parse_box(text: str) -> tuple[np.ndarray, np.ndarray]:
-    """``--box X,Y,Z:LX,LY,LZ`` -> (origin (3,), lengths (3,)), the lengths positive."""
-    parts = text.split(":")
-    if len(parts) != 2:
-        raise LatticeError(f"--box {text}: expected X,Y,Z:LX,LY,LZ (the origin corner, then the lengths)")
-    origin = parse_triple("--box", text, parts[0], "the origin X,Y,Z before ':'")
-    lengths = parse_triple("--box", text, parts[1], "the lengths LX,LY,LZ after ':'")
-    if not np.all(lengths > 0):
-        raise LatticeError(f"--box {text}: the lengths must be positive")
-    return origin, lengths

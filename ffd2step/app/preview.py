@@ -179,65 +179,25 @@ def write_preview(
         mesh = load(mesh)
     home = identity_net(lattice)
     moved = moved_control_points(lattice)
-    diag = box_diagonal(lattice)
     # what moves less than the tolerance is drawn where it is: an identity lattice
     # draws its two panels alike, to the pixel
     after = np.where(moved[..., None], lattice.control_points, home)
     nets = [Lattice(lattice.degree, lattice.knots, cp, frame=lattice.frame) for cp in (home, after)]
-    if mesh is not None:
-        drawn = drawn_mesh(mesh, max_faces)
-        image = lattice.deform(drawn.vertices)
-        still = np.linalg.norm(image - drawn.vertices, axis=1) <= tol.BOX_FACE_IDENTITY_REL * diag
-        image[still] = drawn.vertices[still]
-        images = [drawn.vertices[drawn.triangles], image[drawn.triangles]]  # (t, 3, 3) each
-    else:
-        drawn, images = None, [np.empty((0, 3, 3))] * 2
-    points = np.concatenate([home.reshape(-1, 3), after.reshape(-1, 3)] + [t.reshape(-1, 3) for t in images])
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    extent = np.maximum(hi - lo, 1e-3 * float(np.max(hi - lo)))
-    lo, hi = (lo + hi) / 2 - 0.52 * extent, (lo + hi) / 2 + 0.52 * extent
+    drawn, images = _mesh_images(mesh, lattice, max_faces)
+    lo, hi = _limits(np.concatenate([home.reshape(-1, 3), after.reshape(-1, 3)] + [t.reshape(-1, 3) for t in images]))
 
     fig = Figure(figsize=FIGSIZE, dpi=DPI)
     FigureCanvasAgg(fig)
-    if drawn is None:
-        what = "no mesh"
-    else:
-        what = f"mesh: {mesh.polygon_count:,} polygons"
-        what += f" ({drawn.note})" if drawn.note else ""
-    fig.suptitle(
-        f"lattice degree {'×'.join(map(str, lattice.degree))}, {'×'.join(map(str, lattice.counts))} = "
-        f"{moved.size} control points, {int(moved.sum())} moved; {what}",
-        y=0.985,
-        fontsize=11,
-    )
+    fig.suptitle(_title(mesh, drawn, lattice, moved), y=0.985, fontsize=11)
     titles = ("before (identity lattice)", "after" if drawn is None else "after (vertices moved; the STEP is exact)")
     flat = moved.ravel()
     for n, (net, tris, title) in enumerate(zip(nets, images, titles)):
         fig.text(0.25 + 0.5 * n, PANEL_HEIGHT + 0.005, title, ha="center", va="bottom", fontsize=10)
         ax = fig.add_axes((0.5 * n, 0.0, 0.5, PANEL_HEIGHT), projection="3d", computed_zorder=False)
-        ax.view_init(elev=ELEV, azim=AZIM)
-        ax.set_proj_type("ortho")
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_zlim(lo[2], hi[2])
-        ax.set_box_aspect(tuple(hi - lo), zoom=0.94)
-        for label, axis in zip("xyz", (ax.xaxis, ax.yaxis, ax.zaxis)):
-            axis.set_label_text(label, fontsize=8)
-        ax.tick_params(labelsize=7)
+        _frame_axes(ax, lo, hi)
         if len(tris):
             ax.add_collection3d(Poly3DCollection(tris, facecolors=_shade(tris), edgecolors="none", zorder=1))
-        ax.add_collection3d(
-            Line3DCollection(control_net_segments(net), colors=NET_COLOUR, linewidths=0.8, alpha=0.85, zorder=2)
-        )
-        cp = net.control_points.reshape(-1, 3)
-        if n and flat.any():  # where the moved control points came from
-            paths = np.stack([home.reshape(-1, 3)[flat], cp[flat]], axis=1)
-            ax.add_collection3d(
-                Line3DCollection(paths, colors=MOVED_COLOUR, linewidths=0.6, alpha=0.7, linestyles="dotted", zorder=3)
-            )
-        for mask, colour in ((~flat, NET_COLOUR), (flat, MOVED_COLOUR)):
-            if mask.any():
-                ax.scatter(*cp[mask].T, s=10, c=colour, depthshade=False, zorder=4, edgecolors="none")
+        _draw_net(ax, Line3DCollection, net, home.reshape(-1, 3), flat, paths=n > 0)
     handles = [] if drawn is None else [Line2D([], [], color=MESH_COLOUR, lw=6, label="mesh")]
     handles += [
         Line2D([], [], color=NET_COLOUR, lw=1, marker="o", ms=3, label="control net"),
@@ -248,6 +208,72 @@ def write_preview(
     )
     atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None}), ".tmp.png")
     return path
+
+
+def _mesh_images(mesh: PolygonMesh | None, lattice: Lattice, max_faces: int):
+    """(the drawn mesh or None, [before, after]): the drawn triangles (t, 3, 3) before
+    and after the lattice moves their vertices; a vertex that moves less than the
+    tolerance (``BOX_FACE_IDENTITY_REL`` of the box diagonal) is drawn where it is."""
+    if mesh is None:
+        return None, [np.empty((0, 3, 3))] * 2
+    diag = box_diagonal(lattice)
+    drawn = drawn_mesh(mesh, max_faces)
+    image = lattice.deform(drawn.vertices)
+    still = np.linalg.norm(image - drawn.vertices, axis=1) <= tol.BOX_FACE_IDENTITY_REL * diag
+    image[still] = drawn.vertices[still]
+    return drawn, [drawn.vertices[drawn.triangles], image[drawn.triangles]]  # (t, 3, 3) each
+
+
+def _limits(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo (3,), hi (3,)): the panels' limits about points (p, 3), with a margin, no
+    side thinner than 1e-3 of the longest."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    extent = np.maximum(hi - lo, 1e-3 * float(np.max(hi - lo)))
+    return (lo + hi) / 2 - 0.52 * extent, (lo + hi) / 2 + 0.52 * extent
+
+
+def _title(mesh: PolygonMesh | None, drawn, lattice: Lattice, moved: np.ndarray) -> str:
+    """The picture's title: the lattice, how many control points moved, the mesh."""
+    if drawn is None:
+        what = "no mesh"
+    else:
+        what = f"mesh: {mesh.polygon_count:,} polygons"
+        what += f" ({drawn.note})" if drawn.note else ""
+    return (
+        f"lattice degree {'×'.join(map(str, lattice.degree))}, {'×'.join(map(str, lattice.counts))} = "
+        f"{moved.size} control points, {int(moved.sum())} moved; {what}"
+    )
+
+
+def _frame_axes(ax, lo: np.ndarray, hi: np.ndarray) -> None:
+    """A panel's view, limits (lo, hi (3,)), equal aspect and axis labels."""
+    ax.view_init(elev=ELEV, azim=AZIM)
+    ax.set_proj_type("ortho")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(tuple(hi - lo), zoom=0.94)
+    for label, axis in zip("xyz", (ax.xaxis, ax.yaxis, ax.zaxis)):
+        axis.set_label_text(label, fontsize=8)
+    ax.tick_params(labelsize=7)
+
+
+def _draw_net(ax, Line3DCollection, net: Lattice, home: np.ndarray, flat: np.ndarray, paths: bool) -> None:
+    """A panel's control net and its points, the moved ones (``flat`` (c,) bool) in
+    their colour; with ``paths`` (the "after" panel) dotted lines from their identity
+    place (``home`` (c, 3))."""
+    ax.add_collection3d(
+        Line3DCollection(control_net_segments(net), colors=NET_COLOUR, linewidths=0.8, alpha=0.85, zorder=2)
+    )
+    cp = net.control_points.reshape(-1, 3)
+    if paths and flat.any():  # where the moved control points came from
+        lines = np.stack([home[flat], cp[flat]], axis=1)
+        ax.add_collection3d(
+            Line3DCollection(lines, colors=MOVED_COLOUR, linewidths=0.6, alpha=0.7, linestyles="dotted", zorder=3)
+        )
+    for mask, colour in ((~flat, NET_COLOUR), (flat, MOVED_COLOUR)):
+        if mask.any():
+            ax.scatter(*cp[mask].T, s=10, c=colour, depthshade=False, zorder=4, edgecolors="none")
 
 
 def _shade(tris: np.ndarray) -> np.ndarray:

@@ -294,21 +294,7 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
     common, reach = common[order], reach[order]
     first = np.r_[True, common[1:, 0] != common[:-1, 0]]
     cluster, apex, reach = common[first, 0], common[first, 1], reach[first]
-    # the kink error: for each point of the cluster, the apex's distance off each
-    # knot plane the point lies on times the gradient's jump there; the largest
-    jumps = gradient_jumps(lattice)
-    slot = np.full(len(count), -1)
-    slot[cluster] = np.arange(len(cluster))
-    pts = member[slot[label[member]] >= 0]
-    at_apex = verts[apex[slot[label[pts]]]]
-    error = np.zeros(len(pts))
-    for a in range(3):
-        b = lattice.breakpoints(a)
-        x = verts[pts, a]
-        at = np.clip(np.searchsorted(b, x), 0, len(b) - 1)
-        error += np.where(b[at] == x, np.abs(at_apex[:, a] - x) * jumps[a][at], 0.0)
-    kink = np.zeros(len(cluster))
-    np.maximum.at(kink, slot[label[pts]], error)
+    kink = _kink_errors(verts, lattice, member, label, len(count), cluster, apex)
     ok = (reach <= tol.PLANE_BAND_FACTOR * snap) & (0.5 * kink <= tol.OCC_CONFUSION)
     target = np.full(len(count), -1)
     target[cluster[ok]] = apex[ok]
@@ -327,6 +313,28 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
         out = verts.copy()
         out[moved] = verts[target[label[moved]]]
     return out
+
+
+def _kink_errors(verts, lattice: Lattice, member, label, clusters: int, cluster, apex) -> np.ndarray:
+    """(k,) float, per candidate ``cluster`` (k,) int with its ``apex`` (k,) int: the
+    kink error of moving its points onto the apex, for each point of the cluster
+    (``member`` (m,) int, ``label`` its cluster among ``clusters``) the apex's
+    distance off each knot plane the point lies on times the gradient's jump there;
+    the largest."""
+    jumps = gradient_jumps(lattice)
+    slot = np.full(clusters, -1)
+    slot[cluster] = np.arange(len(cluster))
+    pts = member[slot[label[member]] >= 0]
+    at_apex = verts[apex[slot[label[pts]]]]
+    error = np.zeros(len(pts))
+    for a in range(3):
+        b = lattice.breakpoints(a)
+        x = verts[pts, a]
+        at = np.clip(np.searchsorted(b, x), 0, len(b) - 1)
+        error += np.where(b[at] == x, np.abs(at_apex[:, a] - x) * jumps[a][at], 0.0)
+    kink = np.zeros(len(cluster))
+    np.maximum.at(kink, slot[label[pts]], error)
+    return kink
 
 
 def _folded_flat(before: np.ndarray, after: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
@@ -410,8 +418,17 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     ncross, start, e_of, s, new_pts = _edge_crossings(verts, a, b, level, axis, breaks, split)
     verts = np.concatenate([verts, new_pts])
     level = np.concatenate([level, 2 * s])
+    new_indices, new_offsets = _insert_crossings(indices, offsets, edges, inv, a, ncross, start, nv, poly)
+    piece_indices, piece_offsets, slab, parent = _pieces(new_indices, new_offsets, level, breaks, cuts)
+    return verts, piece_indices, piece_offsets, slab, parent, np.stack([a[e_of], b[e_of]], axis=1)
 
-    # --- insert the points into each polygon's corner cycle --------------------
+
+def _insert_crossings(indices, offsets, edges, inv, a, ncross, start, nv, poly):
+    """The polygons (indices, offsets) with each edge's crossing points inserted into
+    their corner cycles, in the edge's direction: ``edges`` (c, 2) the directed edge
+    at each corner, ``inv`` (c,) its undirected edge, ``a`` that edge's lower end,
+    ``ncross``/``start`` its crossings' count and first index among the new points
+    (numbered from ``nv``), ``poly`` (c,) each corner's polygon."""
     e_c = inv
     cnt = ncross[e_c]
     forward = edges[:, 0] == a[e_c]
@@ -424,8 +441,14 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     inserted = nv + start[e_r] + np.where(forward[corner_of], ins, cnt[corner_of] - 1 - ins)
     new_indices = np.where(rr == 0, indices[corner_of], inserted)
     new_offsets = pg.offsets_from_sizes(np.bincount(poly[corner_of], minlength=len(offsets) - 1))
+    return new_indices, new_offsets
 
-    # --- 3. pieces: corners with level in [o-1, o+1] ---------------------------
+
+def _pieces(new_indices, new_offsets, level, breaks, cuts):
+    """Step 3: each polygon's pieces, its corners with level in [o-1, o+1] for each
+    slab o it spans (one piece with every corner where ``cuts`` (p,) bool is False or
+    it lies in a plane). Returns (indices, offsets, slab of each piece (-1: not cut),
+    parent polygon of each piece)."""
     lev_c = level[new_indices]
     npoly = len(new_offsets) - 1
     l0 = np.minimum.reduceat(lev_c, new_offsets[:-1])
@@ -471,4 +494,4 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     if not np.all(ok):
         piece_indices, piece_offsets = pg.select(piece_indices, piece_offsets, ok)
     slab = np.where(cuts[piece_poly[ok]], (piece_o[ok] - 1) // 2, -1)
-    return verts, piece_indices, piece_offsets, slab, piece_poly[ok], np.stack([a[e_of], b[e_of]], axis=1)
+    return piece_indices, piece_offsets, slab, piece_poly[ok]

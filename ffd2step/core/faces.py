@@ -164,28 +164,9 @@ def make_faces(
     st_to = np.einsum("nij,nj->ni", to_param[g], p_to - origin[g])
     order, loop_offsets, loop_group = grouping.chain_loops(bnd, np.stack([st_from, st_to], axis=1))
 
-    rect = np.empty((len(group_box), 4))
-    rect[:, 0] = rect[:, 2] = np.inf
-    rect[:, 1] = rect[:, 3] = -np.inf
-    np.minimum.at(rect[:, 0], g, st_from[:, 0])
-    np.maximum.at(rect[:, 1], g, st_from[:, 0])
-    np.minimum.at(rect[:, 2], g, st_from[:, 1])
-    np.maximum.at(rect[:, 3], g, st_from[:, 1])
-    if np.any(rect[:, 1] <= rect[:, 0]) or np.any(rect[:, 3] <= rect[:, 2]):
-        raise InternalError("a coplanar group has an empty parameter rectangle")
-    bounds = np.tile(np.array([[-np.inf] * 3, [np.inf] * 3]), (len(group_box), 1, 1))
-    if lattice is not None:
-        bounds[:] = lattice.box
-    u_bounds = bounds.copy()
-    if lattice is not None and knotted:
-        for a in range(3):
-            cut_here = group_box[:, a] >= 0
-            t = lattice.knots[a]
-            u_bounds[cut_here, 0, a] = t[group_box[cut_here, a]]
-            u_bounds[cut_here, 1, a] = t[group_box[cut_here, a] + 1]
-    rect = widen_thin_rectangles(
-        rect, origin, frames.a[group_region], frames.b[group_region], min_side, (u_bounds, bounds)
-    )
+    rect = _parameter_rectangles(g, st_from, len(group_box))
+    growth = _growth_bounds(group_box, lattice, knotted)
+    rect = widen_thin_rectangles(rect, origin, frames.a[group_region], frames.b[group_region], min_side, growth)
     groups = Groups(
         box=group_box,
         region=group_region,
@@ -222,6 +203,39 @@ def make_faces(
         off_plane=off_from[order],
         flat=flat,
     )
+
+
+def _parameter_rectangles(group: np.ndarray, st: np.ndarray, count: int) -> np.ndarray:
+    """(count, 4) float [s_min, s_max, t_min, t_max]: each group's box of the (s, t)
+    (b, 2) of its boundary corners (``group`` (b,) int). Raises :class:`InternalError`
+    where one is empty."""
+    rect = np.empty((count, 4))
+    rect[:, 0] = rect[:, 2] = np.inf
+    rect[:, 1] = rect[:, 3] = -np.inf
+    np.minimum.at(rect[:, 0], group, st[:, 0])
+    np.maximum.at(rect[:, 1], group, st[:, 0])
+    np.minimum.at(rect[:, 2], group, st[:, 1])
+    np.maximum.at(rect[:, 3], group, st[:, 1])
+    if np.any(rect[:, 1] <= rect[:, 0]) or np.any(rect[:, 3] <= rect[:, 2]):
+        raise InternalError("a coplanar group has an empty parameter rectangle")
+    return rect
+
+
+def _growth_bounds(group_box: np.ndarray, lattice: Lattice | None, knotted: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(u_bounds, bounds), each (g, 2, 3) float: where a group's rectangle may grow
+    (:func:`widen_thin_rectangles`): the lattice's box, and along u for ``knotted``
+    surfaces also the knot box of the axes that cut the group (``group_box`` (g, 3))."""
+    bounds = np.tile(np.array([[-np.inf] * 3, [np.inf] * 3]), (len(group_box), 1, 1))
+    if lattice is not None:
+        bounds[:] = lattice.box
+    u_bounds = bounds.copy()
+    if lattice is not None and knotted:
+        for a in range(3):
+            cut_here = group_box[:, a] >= 0
+            t = lattice.knots[a]
+            u_bounds[cut_here, 0, a] = t[group_box[cut_here, a]]
+            u_bounds[cut_here, 1, a] = t[group_box[cut_here, a] + 1]
+    return u_bounds, bounds
 
 
 def onto_planes(points: np.ndarray, origin: np.ndarray, normal: np.ndarray, flat: float):

@@ -157,6 +157,15 @@ def _one_pass(vertices, indices, offsets, distance, min_length):
             count += len(pts)
     if not count:
         return unchanged
+    return (*_retriangulated(vertices, indices, offsets, edges, inserts), count)
+
+
+def _retriangulated(vertices, indices, offsets, edges, inserts: dict[int, dict[int, list[int]]]):
+    """The polygons with the points ``inserts`` gives (polygon -> corner -> vertices
+    after it, ``edges`` (c, 2) the directed edge at each corner) put on their sides:
+    each such polygon triangulated (in its own plane) and its triangles split there,
+    after the polygons kept as they were. Returns (indices, offsets, source polygon
+    of each)."""
     from .clean import triangulate
 
     new_tris: list[list[int]] = []
@@ -174,7 +183,7 @@ def _one_pass(vertices, indices, offsets, distance, min_length):
             tris = _split_side(tris, u, w, pts)
         new_tris.extend(tris)
         origin.extend([f] * len(tris))
-    keep = np.ones(npoly, dtype=bool)
+    keep = np.ones(len(offsets) - 1, dtype=bool)
     keep[list(inserts)] = False
     keep_i, keep_o = pg.select(indices, offsets, keep)
     tri_i, tri_o = pg.from_triangles(np.array(new_tris, dtype=np.int64))
@@ -182,7 +191,6 @@ def _one_pass(vertices, indices, offsets, distance, min_length):
         np.concatenate([keep_i, tri_i]),
         np.concatenate([keep_o, tri_o[1:] + keep_o[-1]]),
         np.concatenate([np.nonzero(keep)[0], np.array(origin, dtype=np.int64)]),
-        count,
     )
 
 

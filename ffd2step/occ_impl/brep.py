@@ -216,31 +216,30 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
     progress : optional callable(share done, 0 to 1), called as edges and faces are made."""
     report = progress or (lambda share: None)
     bb = BRep_Builder()
-    edges = result.edges
-    faces, surfaces = result.faces, result.surfaces
-    images = result.vertex_images
+    face_loops = _face_loops(result)
+    crossings = _knot_line_crossings_of_edges(result, face_loops)
+    occ_edges = _build_edges(bb, result, crossings, tolerance, report)
+    occ_faces = _build_faces(bb, result, face_loops, occ_edges, tolerance, report)
+    return _assemble(bb, result, occ_faces)
 
-    vertex: dict[tuple[int, int], TopoDS_Vertex] = {}  # (component, vertex id)
 
-    def get_vertex(comp: int, vid: int) -> TopoDS_Vertex:
-        v = vertex.get((comp, vid))
-        if v is None:
-            v = TopoDS_Vertex()
-            bb.MakeVertex(v, gp_Pnt(*images[vid].tolist()), tolerance)
-            vertex[(comp, vid)] = v
-        return v
-
-    loops = faces.loops
-    uv = faces.loop_uv.tolist()
-    loop_edge = edges.loop_edge.tolist()
-    loop_fwd = edges.loop_forward.tolist()
-    offs = loops.offsets.tolist()
-    # loops of each face: the outer one first, then holes
+def _face_loops(result: CoreResult) -> list[list[int]]:
+    """The loops of each face, by face: the outer one first, then holes."""
+    loops = result.faces.loops
     face_loops: list[list[int]] = [[] for _ in range(result.face_count)]
     for lid in np.lexsort((~loops.outer, loops.face)).tolist():
         face_loops[int(loops.face[lid])].append(lid)
+    return face_loops
 
-    # where each segment's line crosses an interior knot line of a face on it
+
+def _knot_line_crossings_of_edges(result: CoreResult, face_loops: list[list[int]]) -> list[list[np.ndarray]]:
+    """Per boundary segment, where its line crosses an interior knot line of a face on
+    it: one array of curve parameters per face loop corner on it."""
+    edges, faces, surfaces = result.edges, result.faces, result.surfaces
+    uv = faces.loop_uv.tolist()
+    loop_edge = edges.loop_edge.tolist()
+    loop_fwd = edges.loop_forward.tolist()
+    offs = faces.loops.offsets.tolist()
     crossings: list[list[np.ndarray]] = [[] for _ in range(edges.count)]
     for f, lids in enumerate(face_loops):
         g = int(faces.face_group[f])
@@ -253,8 +252,26 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
                 nxt = c + 1 if c + 1 < hi else lo
                 a, b = (uv[c], uv[nxt]) if loop_fwd[c] else (uv[nxt], uv[c])  # curve direction
                 crossings[loop_edge[c]].append(_knot_line_crossings(a, b, uk, vk))
+    return crossings
 
-    # occ_edges[e]: the pieces of segment e, (edge, t0, t1) in curve direction
+
+def _build_edges(
+    bb: BRep_Builder, result: CoreResult, crossings: list[list[np.ndarray]], tolerance: float, report
+) -> list[list[tuple]]:
+    """Per boundary segment, its pieces (edge, t0, t1) in curve direction: one edge, or
+    one per span between its knots and the knot lines it crosses; the vertices at its
+    ends shared by the component's segments."""
+    edges, images = result.edges, result.vertex_images
+    vertex: dict[tuple[int, int], TopoDS_Vertex] = {}  # (component, vertex id)
+
+    def get_vertex(comp: int, vid: int) -> TopoDS_Vertex:
+        v = vertex.get((comp, vid))
+        if v is None:
+            v = TopoDS_Vertex()
+            bb.MakeVertex(v, gp_Pnt(*images[vid].tolist()), tolerance)
+            vertex[(comp, vid)] = v
+        return v
+
     min_length = SNAP_ABS_FACTOR * tolerance
     occ_edges = []
     total = edges.count + result.face_count
@@ -289,7 +306,25 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
             bb.Range(e, 0.0, 1.0)
             pieces.append((e, ts[k], ts[k + 1]))
         occ_edges.append(pieces)
+    return occ_edges
 
+
+def _build_faces(
+    bb: BRep_Builder,
+    result: CoreResult,
+    face_loops: list[list[int]],
+    occ_edges: list[list[tuple]],
+    tolerance: float,
+    report,
+) -> list:
+    """The faces, in face order: each face's surface, and a wire per loop of the
+    segments' edges with their pcurves on it (straight lines in (u, v))."""
+    edges, faces, surfaces = result.edges, result.faces, result.surfaces
+    uv = faces.loop_uv.tolist()
+    loop_edge = edges.loop_edge.tolist()
+    loop_fwd = edges.loop_forward.tolist()
+    offs = faces.loops.offsets.tolist()
+    total = edges.count + result.face_count
     occ_surfaces = [_surface(surfaces, g) for g in range(surfaces.count)]
     occ_faces = []
     for f, lids in enumerate(face_loops):
@@ -319,8 +354,7 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
             wire.Closed(True)
             bb.Add(face, wire)
         occ_faces.append(face)
-
-    return _assemble(bb, result, occ_faces)
+    return occ_faces
 
 
 def _assemble(bb: BRep_Builder, result: CoreResult, faces: list) -> BuiltShape:

@@ -4,6 +4,7 @@ directly at the pre-image, on seeded random lattices."""
 import numpy as np
 import pytest
 from conftest import SAMPLES, random_lattice, shared_mesh, unit_cube
+from invariants import edge_deviation
 
 from ffd2step import load
 from ffd2step.checks import sampling
@@ -43,7 +44,7 @@ def test_patches_and_edges_are_exact(name, degree, counts, frames, patches):
         smp = sampling.sample_mesh(r, 3000, seed=seed, per_polygon=1)
         assert smp.uv.min() >= -1e-12 and smp.uv.max() <= 1 + 1e-12
         assert sampling.patch_deviation(r, smp).max() <= TOL * diag
-        assert sampling.edge_deviation(r, per_edge=3, seed=seed).max() <= TOL * diag
+        assert edge_deviation(r, per_edge=3, seed=seed).max() <= TOL * diag
 
 
 @pytest.mark.parametrize("patches", ["region", "box"])
@@ -82,7 +83,7 @@ def test_a_point_counted_on_a_c0_plane_goes_between_the_two_sides():
     cp[2, :, :, 1] += 1.0  # y rises by 1 over the second half of x: dF/dx jumps by 2 at x = 0.5
     bent = Lattice(lat.degree, lat.knots, cp)
     d = 1e-7
-    assert d < plane_bands(bent, 1e-6)[0][1]
+    assert d < plane_bands(bent, tol.RunTolerances.of(1.0, 1.0))[0][1]
     v = np.array([[0.5 - d, 0.3, 0.2], [0.9, 0.2, 0.2], [0.9, 0.6, 0.2], [0.1, 0.5, 0.2], [0.1, 0.1, 0.2]])
     mesh = load(v, [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]])
     r = pipeline.run(mesh, bent, patches="box")

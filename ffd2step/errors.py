@@ -31,8 +31,42 @@ class LatticeError(Ffd2stepError):
     """The lattice (or its file) is malformed."""
 
 
+class DeformationError(LatticeError):
+    """A deformation of the control points that cannot be made: ``kind`` (``"twist"``,
+    ``"move"``, ...), ``text`` (its arguments as given, or None where they parsed)
+    and ``why``. The message names those values; the command line puts its option's
+    name in front (:mod:`ffd2step.cli.output`)."""
+
+    def __init__(self, kind: str, text: str | None, why: str):
+        super().__init__(f"{kind}{'' if text is None else ' ' + text}: {why}")
+        self.kind = kind
+        self.text = text
+        self.why = why
+
+
+class SettingsConflictError(InputError):
+    """Settings that cannot be given together: ``given``, the names of the settings
+    (``"points"``, ``"rotate"``, or ``"deformations"``), with ``other``, the one that
+    gives the lattice (``"lattice"``, used as it is, or ``"source"``, deformed)."""
+
+    def __init__(self, given: tuple[str, ...], other: str):
+        super().__init__(f"the settings {', '.join(given)} cannot be combined with {other}, which gives the lattice")
+        self.given = tuple(given)
+        self.other = other
+
+
 class GeometryError(Ffd2stepError):
     """The core met a configuration it cannot turn into exact geometry."""
+
+
+class DegreeError(GeometryError):
+    """A CAD part's face or edge would have an image above Open CASCADE's largest
+    degree (25) under the lattice: found before any composition, naming them."""
+
+
+class KnotPlaneError(GeometryError):
+    """A face of a CAD part crosses a knot plane of the lattice: its image is not one
+    polynomial patch, and splitting it along the plane is not built yet."""
 
 
 class InternalError(Ffd2stepError):

@@ -7,6 +7,8 @@ otherwise; absolute ones are in model units. See docs/design.md, sections
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 #: OCCT's Precision::Confusion, in model units: the smallest distance Open CASCADE
 #: tells apart. Edges shorter than a safe multiple of it collapse on STEP reload.
 OCC_CONFUSION = 1e-7
@@ -186,3 +188,114 @@ PRM_DISPLACEMENT_ZERO = 1e-14
 #: coordinates (:func:`rounding`) far from the origin: a box face the mesh crosses
 #: must have its whole layer there, or the model would tear.
 BOX_FACE_IDENTITY_REL = 1e-12
+
+# CAD parts (docs/design.md, "CAD parts"): relative to the part's diagonal unless said
+# otherwise.
+
+#: A box coordinate counts as independent of a parameter, and a weight as a product
+#: of one factor per parameter or as constant, where the variation is below this
+#: fraction of the terms it is computed from: 64 units of rounding, so that only
+#: what is equal up to the rounding of one affine map is taken as equal (an
+#: axis-aligned plane's coordinate along its normal, a cylinder's along its axis);
+#: the composed patch is then off by as much, the rounding it has anyway.
+DEPENDENCE_REL = 64 * 2.0**-52
+
+#: A fitted pcurve (one no exact rule maps, ``pcurves.fit``) is within this fraction
+#: of the part's diagonal of the exact trimming curve on the deformed surface: a
+#: hundredth of the point check's 1e-9, so that fitting costs the check nothing.
+FIT_REL = 1e-11
+
+#: A face's deformed surface covers its parameter range and this fraction more on
+#: each side, where the input's surface is unbounded there (a plane, a cylinder's
+#: axis): the pcurves' bounds are boxes around them, not exact (``BRepTools::UVBounds``).
+PAD_REL = 0.01
+
+#: Where a face's angle break is crossed this close (relative to the edge's range) to
+#: one of the edge's own breaks, the two are one break of a Möbius pcurve
+#: (``pcurves.mobius_line``; Open CASCADE refuses knots a rounding apart): the piece
+#: beside it then runs past the face's break by as much, and the map there is C^1,
+#: so the pcurve is off by (jump of t'') delta^2 / 2, below 1e-18 of the range squared.
+BREAK_MERGE_REL = 1e-9
+
+#: An edge of the deformed part keeps the input's tolerance unless its 3-D curve and a
+#: pcurve are measured farther apart (at this many parameters, twice BRepCheck's 23
+#: and more) than that: the input's own gap, which the lattice stretches by up to its
+#: Jacobian's norm. Its tolerance is then this many times the gap measured, a margin
+#: for the maxima between the samples (and a vertex's, where its edges end farther).
+TOLERANCE_SAMPLES = 47
+TOLERANCE_MARGIN = 1.2
+
+#: A deformed edge's gap between its curve and a pcurve may be at most the lattice's
+#: Lipschitz bound times the input's gap there, measured the same way, times this:
+#: the two are sampled at different parameters where a conic is reparametrized, and
+#: the sampled maximum of the input's can be that much below its true one (measured:
+#: 1.00013 on the shared Voron parts at the identity) ...
+GAP_MARGIN = 1.05
+#: ... plus twice the fit's tolerance and this fraction of the diagonal, the rounding
+#: of composition and evaluation at high degree.
+GAP_FLOOR_REL = 1e-12
+
+#: A face (or edge) of a CAD part counts as inside a knot box where its bounding box
+#: reaches past the box's knot planes by at most this: it is then composed with that
+#: box's polynomial, which leaves the lattice's there by the derivative's jump at the
+#: plane times the overlap (C^0 planes), within the point check's 1e-9; the bounding
+#: box is a box around the face, so the face itself reaches less far.
+KNOT_BOX_REL = 1e-9
+
+#: The read-back check of a CAD part: points sampled on the input's faces, mapped by
+#: the lattice, lie within this (relative to the part's diagonal) of the faces of the
+#: file read back (docs/design.md, "CAD parts": measured 1.8e-14 on the shared parts).
+CAD_POINT_REL = 1e-9
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunTolerances:
+    """The lengths one run uses, derived once from the mesh's diagonal and the lattice
+    frame's smallest scale (:meth:`of`) and passed to the stages (docs/design.md,
+    "Tolerances"). World lengths are in model units; local lengths are in the lattice's
+    local coordinates, where the core cuts: each is its world length divided by
+    ``min_scale``, so that no local length is shorter in the world.
+
+    diagonal : world, the mesh's bounding-box diagonal
+    min_scale : the frame's axes' smallest singular value (1 for a rotated box)
+    snap : world, :func:`snap_distance` of the diagonal
+    weld : world, ``WELD_FLOOR_FACTOR`` confusions: the shortest edge the weld leaves
+    local_diagonal, local_snap : the diagonal and the snap distance, local
+    local_weld : local, the weld's length: no C^0 plane's band is narrower
+    local_thin_side : local, ``THIN_RECTANGLE_FACTOR`` confusions: the shortest side
+        of a face's parameter rectangle
+    local_box_slack : local, ``BOX_SLACK_REL`` of the diagonal: how far a vertex may
+        stick out of the lattice's box and be clamped onto it
+    local_on_plane : local, ``COPLANAR_OFFSET_REL`` of the local diagonal: a cut point
+        farther off its region's plane was moved off it
+    """
+
+    diagonal: float
+    min_scale: float
+    snap: float
+    weld: float
+    local_diagonal: float
+    local_snap: float
+    local_weld: float
+    local_thin_side: float
+    local_box_slack: float
+    local_on_plane: float
+
+    @classmethod
+    def of(cls, diagonal: float, min_scale: float) -> RunTolerances:
+        """The tolerances of a run on a mesh of bounding-box diagonal ``diagonal``
+        (world) in a lattice whose frame has smallest scale ``min_scale``."""
+        weld = WELD_FLOOR_FACTOR * OCC_CONFUSION
+        local_diagonal = diagonal / min_scale
+        return cls(
+            diagonal=diagonal,
+            min_scale=min_scale,
+            snap=snap_distance(diagonal),
+            weld=weld,
+            local_diagonal=local_diagonal,
+            local_snap=snap_distance(diagonal) / min_scale,
+            local_weld=weld / min_scale,
+            local_thin_side=THIN_RECTANGLE_FACTOR * OCC_CONFUSION / min_scale,
+            local_box_slack=BOX_SLACK_REL * diagonal / min_scale,
+            local_on_plane=COPLANAR_OFFSET_REL * local_diagonal,
+        )

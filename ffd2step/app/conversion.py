@@ -27,9 +27,13 @@ from .lattice_setup import make_lattice
 
 #: At most this many open components are named one by one in the notes.
 LISTED_OPEN_COMPONENTS = 5
-#: Exit codes of a mesh's outcome, as the command line uses them.
-OK, FAILED, BAD_INPUT, INTERNAL = ExitCode.OK, ExitCode.FAILED, ExitCode.BAD_INPUT, ExitCode.INTERNAL
-STATUS = {OK: "ok", FAILED: "failed", BAD_INPUT: "bad input", INTERNAL: "internal error"}
+#: A mesh's outcome in words, by its exit code.
+STATUS = {
+    ExitCode.OK: "ok",
+    ExitCode.FAILED: "failed",
+    ExitCode.BAD_INPUT: "bad input",
+    ExitCode.INTERNAL: "internal error",
+}
 
 #: notify(kind, text): a note or warning about a mesh ("note" or "warning", one line).
 Notify = Callable[[str, str], None]
@@ -182,12 +186,16 @@ def convert_file(
     notify: Notify = _quiet_notify,
 ) -> MeshOutcome:
     """Convert one mesh file to ``output`` (and its report to ``report_path``, both
-    or neither), as ``ffd2step convert`` does. A failed check or ``require_solid``
+    or neither), as ``ffd2step convert`` does; a CAD part (STEP, IGES, BREP) goes to
+    :func:`.cad_conversion.convert_part_file`. A failed check or ``require_solid``
     returns code 1 (the file kept as ``NAME.invalid.step``); bad input raises.
     The caller has checked the paths (:func:`.atomic.check_writable`)."""
     from ..checks.verify import invalid_path
     from ..io.atomic import OutputSet
+    from .cad_conversion import convert_part_file, is_part
 
+    if is_part(mesh_path):  # a CAD part: its own branch (docs/design.md, "CAD parts")
+        return convert_part_file(mesh_path, output, settings, report_path=report_path, progress=progress, notify=notify)
     t0 = time.perf_counter()
     progress("reading mesh", 0.0)  # before the library's own first stage
     mesh, open_notes = _read_mesh(mesh_path, settings.unit)
@@ -215,7 +223,7 @@ def convert_file(
     return MeshOutcome(
         mesh=str(mesh_path),
         output=None if written is None else str(written),
-        code=OK if failure is None else FAILED,
+        code=ExitCode.OK if failure is None else ExitCode.FAILED,
         faces=stats["faces"],
         solids=stats["solids"],
         seconds=total,

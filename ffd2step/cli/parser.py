@@ -11,7 +11,7 @@ import argparse
 from .. import __version__
 from ..io.suffixes import MESH_SUFFIXES
 from ..settings import DEFAULTS, FrameKind, Method, PatchMode, Schema, Unit
-from ..tolerances import CHECK_POINT_REL
+from ..tolerances import CAD_POINT_REL, CHECK_POINT_REL
 
 #: The patch modes a user may ask for ("none" is the baselines' own).
 PATCH_MODES = (PatchMode.REGION, PatchMode.BOX)
@@ -53,6 +53,7 @@ examples:
   ffd2step convert part.stl -o part.step --twist z:30 --patches box         # the paper's patch per knot box
   ffd2step convert part.stl -o vertex.step --twist z:30 --method vertex     # baseline: vertices moved only
   ffd2step convert part.stl -o fine.step --method uniform --levels 3        # baseline: 3 subdivisions first
+  ffd2step convert part.step -o bent.step --twist z:30                     # a CAD part (STEP, IGES, BREP): exact
   ffd2step convert part.obj -o part.step --bend x:30 --require-solid        # exit 1 unless all closed solids
   ffd2step convert part.stl -o part.step --twist z:30 --preview part.png    # a picture first, then the STEP
   ffd2step convert part.stl -o top.step --box 0,0,20:40,40,30 --rotate 0,0,15 --twist z:30   # a box over the top
@@ -229,7 +230,8 @@ def _convert_parser(command) -> None:
         "mesh",
         metavar="MESH",
         nargs="+",
-        help="the mesh: an STL, OBJ, PLY, OFF or GLB file; several, or a directory (its mesh files: "
+        help="the mesh: an STL, OBJ, PLY, OFF or GLB file, or a CAD part: a STEP, IGES or BREP file; several, "
+        "or a directory (its mesh files: "
         f"{', '.join(MESH_SUFFIXES)}), convert each into OUTDIR",
     )
     p.add_argument(
@@ -380,7 +382,9 @@ def _verify_parser(command) -> None:
     """``ffd2step verify``: a STEP file checked against the mesh and lattice it was made from."""
     p = command("verify", "check a STEP file against the exact deformation of a mesh", VERIFY_EXAMPLES)
     p.add_argument("step", metavar="OUT.step", help="the STEP file to check")
-    p.add_argument("--mesh", required=True, metavar="MESH", help="the mesh it was converted from")
+    p.add_argument(
+        "--mesh", required=True, metavar="MESH", help="the mesh (or CAD part: STEP, IGES, BREP) it was converted from"
+    )
     p.add_argument(
         "--lattice",
         required=True,
@@ -392,7 +396,7 @@ def _verify_parser(command) -> None:
         type=float,
         default=CHECK_POINT_REL,
         metavar="REL",
-        help=f"allowed distance / diagonal (default {CHECK_POINT_REL:g})",
+        help=f"allowed distance / diagonal (default {CHECK_POINT_REL:g}; for a CAD part {CAD_POINT_REL:g})",
     )
     for option, choices in (("--frames", FrameKind), ("--patches", PATCH_MODES)):
         p.add_argument(

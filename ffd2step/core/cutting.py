@@ -99,13 +99,14 @@ def cut(
     indices: np.ndarray,
     offsets: np.ndarray,
     lattice: Lattice,
-    snap: float,
+    lengths: tol.RunTolerances,
     axes: np.ndarray | None = None,
 ) -> CutMesh:
     """Cut convex polygons by the knot planes of ``lattice``.
 
     vertices : (n, 3) float, inside the lattice's box
-    snap : float, the snap distance in local coordinates (:func:`.local.local_snap`)
+    lengths : the run's tolerances (:func:`.local.run_tolerances`): the plane bands
+        from its local snap distance and weld length, the weld from its world one
     axes : (p, 3) bool, optional: the axes whose planes cut each polygon (all by default)
     """
     verts = np.array(vertices, dtype=float, copy=True)
@@ -114,7 +115,7 @@ def cut(
     source = np.arange(npoly)
     slabs = np.full((npoly, 3), -1, dtype=np.int64)
     axes = np.ones((npoly, 3), dtype=bool) if axes is None else np.asarray(axes, dtype=bool)
-    bands = plane_bands(lattice, snap)
+    bands = plane_bands(lattice, lengths)
     on_edge = np.full((len(verts), 2), -1)  # the ends of the edge each cut point was made on
     # each axis cuts the polygons ``axes`` gives it; then, where an axis did not cut a
     # piece, its planes still cut it where they cross it along a chord the weld joins
@@ -124,7 +125,8 @@ def cut(
             cuts = axes[source, axis]
         else:
             uncut = (slabs[:, axis] < 0) & axes[source].any(axis=1)
-            cuts = _short_chords(verts, indices, offsets, axis, breaks, bands[axis], uncut, lattice.frame.axes)
+            metric = lattice.frame.axes
+            cuts = _short_chords(verts, indices, offsets, axis, breaks, bands[axis], uncut, metric, lengths.weld)
             if not np.any(cuts):
                 continue
         verts, indices, offsets, piece_slab, parent, ends = _cut_axis(
@@ -137,7 +139,7 @@ def cut(
         verts, indices, offsets
     ):
         raise InternalError("the cut gave two pieces the same directed edge (the cut mesh is not conforming)")
-    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice, len(vertices), on_edge, snap)
+    verts, indices, offsets, kept = weld_short_edges(verts, indices, offsets, lattice, len(vertices), on_edge, lengths)
     source, slabs = source[kept], slabs[kept]
     box = np.stack(
         [np.where(slabs[:, a] >= 0, lattice.span_of_interval(a)[np.maximum(slabs[:, a], 0)], -1) for a in range(3)],
@@ -148,11 +150,11 @@ def cut(
     )
 
 
-def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metric) -> np.ndarray:
+def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metric, distance) -> np.ndarray:
     """(p,) bool: the ``candidates`` (p,) bool that a knot plane of ``axis`` crosses
-    along a chord shorter than the weld's floor, all of whose ends that are not
-    corners on the plane lie farther than that from every other corner, in the world
-    (``metric`` (3, 3): local to world lengths).
+    along a chord shorter than the weld's floor (``distance``, world), all of whose
+    ends that are not corners on the plane lie farther than that from every other
+    corner, in the world (``metric`` (3, 3): local to world lengths).
 
     Uncut, such a plane is a knot line of the piece's surface and the piece's B-rep
     edges are split where they cross it (region mode, :mod:`.occ_impl.brep`): at
@@ -162,7 +164,6 @@ def _short_chords(verts, indices, offsets, axis, breaks, band, candidates, metri
     vertex, and cutting there only makes more points for the weld to join off
     their planes (found: a piece near a vertex a hair off two C^0 planes turned
     over)."""
-    distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
     level = vertex_levels(verts[:, axis], breaks, band)
     poly = pg.polygon_of_corner(offsets)
     lev = level[indices]
@@ -216,10 +217,11 @@ def weld_short_edges(
     lattice: Lattice,
     inputs: int,
     on_edge: np.ndarray,
-    snap: float,
+    lengths: tol.RunTolerances,
 ):
-    """Merge the two ends of every edge shorter than ``WELD_FLOOR_FACTOR`` confusions
-    in the world (the lattice frame's axes map local lengths to world).
+    """Merge the two ends of every edge shorter than the weld's length
+    (``lengths.weld``, ``WELD_FLOOR_FACTOR`` confusions) in the world (the lattice
+    frame's axes map local lengths to world).
 
     A safety net: with points near a plane counted as on it, cutting makes no edge
     shorter than the snap distance along its cut axis, but two cut points of one
@@ -234,9 +236,9 @@ def weld_short_edges(
     piece (:func:`_apex_of_clusters`); else the centroid of its cut points, on the
     planes they all lie on. Repeated corners are dropped, and pieces left with
     fewer than three. Returns (vertices, indices, offsets, kept (q,) int)."""
-    distance = tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+    distance = lengths.weld
     axes = lattice.frame.axes
-    verts = _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distance, snap)
+    verts = _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distance, lengths.local_snap)
     verts, indices, joined = pg.join_short_edges(verts, indices, offsets, distance, fixed=inputs, metric=axes)
     if not joined:
         return verts, indices, offsets, np.arange(len(offsets) - 1)
@@ -292,21 +294,7 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
     common, reach = common[order], reach[order]
     first = np.r_[True, common[1:, 0] != common[:-1, 0]]
     cluster, apex, reach = common[first, 0], common[first, 1], reach[first]
-    # the kink error: for each point of the cluster, the apex's distance off each
-    # knot plane the point lies on times the gradient's jump there; the largest
-    jumps = gradient_jumps(lattice)
-    slot = np.full(len(count), -1)
-    slot[cluster] = np.arange(len(cluster))
-    pts = member[slot[label[member]] >= 0]
-    at_apex = verts[apex[slot[label[pts]]]]
-    error = np.zeros(len(pts))
-    for a in range(3):
-        b = lattice.breakpoints(a)
-        x = verts[pts, a]
-        at = np.clip(np.searchsorted(b, x), 0, len(b) - 1)
-        error += np.where(b[at] == x, np.abs(at_apex[:, a] - x) * jumps[a][at], 0.0)
-    kink = np.zeros(len(cluster))
-    np.maximum.at(kink, slot[label[pts]], error)
+    kink = _kink_errors(verts, lattice, member, label, len(count), cluster, apex)
     ok = (reach <= tol.PLANE_BAND_FACTOR * snap) & (0.5 * kink <= tol.OCC_CONFUSION)
     target = np.full(len(count), -1)
     target[cluster[ok]] = apex[ok]
@@ -325,6 +313,28 @@ def _apex_of_clusters(verts, indices, offsets, lattice, inputs, on_edge, distanc
         out = verts.copy()
         out[moved] = verts[target[label[moved]]]
     return out
+
+
+def _kink_errors(verts, lattice: Lattice, member, label, clusters: int, cluster, apex) -> np.ndarray:
+    """(k,) float, per candidate ``cluster`` (k,) int with its ``apex`` (k,) int: the
+    kink error of moving its points onto the apex, for each point of the cluster
+    (``member`` (m,) int, ``label`` its cluster among ``clusters``) the apex's
+    distance off each knot plane the point lies on times the gradient's jump there;
+    the largest."""
+    jumps = gradient_jumps(lattice)
+    slot = np.full(clusters, -1)
+    slot[cluster] = np.arange(len(cluster))
+    pts = member[slot[label[member]] >= 0]
+    at_apex = verts[apex[slot[label[pts]]]]
+    error = np.zeros(len(pts))
+    for a in range(3):
+        b = lattice.breakpoints(a)
+        x = verts[pts, a]
+        at = np.clip(np.searchsorted(b, x), 0, len(b) - 1)
+        error += np.where(b[at] == x, np.abs(at_apex[:, a] - x) * jumps[a][at], 0.0)
+    kink = np.zeros(len(cluster))
+    np.maximum.at(kink, slot[label[pts]], error)
+    return kink
 
 
 def _folded_flat(before: np.ndarray, after: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
@@ -408,8 +418,17 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     ncross, start, e_of, s, new_pts = _edge_crossings(verts, a, b, level, axis, breaks, split)
     verts = np.concatenate([verts, new_pts])
     level = np.concatenate([level, 2 * s])
+    new_indices, new_offsets = _insert_crossings(indices, offsets, edges, inv, a, ncross, start, nv, poly)
+    piece_indices, piece_offsets, slab, parent = _pieces(new_indices, new_offsets, level, breaks, cuts)
+    return verts, piece_indices, piece_offsets, slab, parent, np.stack([a[e_of], b[e_of]], axis=1)
 
-    # --- insert the points into each polygon's corner cycle --------------------
+
+def _insert_crossings(indices, offsets, edges, inv, a, ncross, start, nv, poly):
+    """The polygons (indices, offsets) with each edge's crossing points inserted into
+    their corner cycles, in the edge's direction: ``edges`` (c, 2) the directed edge
+    at each corner, ``inv`` (c,) its undirected edge, ``a`` that edge's lower end,
+    ``ncross``/``start`` its crossings' count and first index among the new points
+    (numbered from ``nv``), ``poly`` (c,) each corner's polygon."""
     e_c = inv
     cnt = ncross[e_c]
     forward = edges[:, 0] == a[e_c]
@@ -422,8 +441,14 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     inserted = nv + start[e_r] + np.where(forward[corner_of], ins, cnt[corner_of] - 1 - ins)
     new_indices = np.where(rr == 0, indices[corner_of], inserted)
     new_offsets = pg.offsets_from_sizes(np.bincount(poly[corner_of], minlength=len(offsets) - 1))
+    return new_indices, new_offsets
 
-    # --- 3. pieces: corners with level in [o-1, o+1] ---------------------------
+
+def _pieces(new_indices, new_offsets, level, breaks, cuts):
+    """Step 3: each polygon's pieces, its corners with level in [o-1, o+1] for each
+    slab o it spans (one piece with every corner where ``cuts`` (p,) bool is False or
+    it lies in a plane). Returns (indices, offsets, slab of each piece (-1: not cut),
+    parent polygon of each piece)."""
     lev_c = level[new_indices]
     npoly = len(new_offsets) - 1
     l0 = np.minimum.reduceat(lev_c, new_offsets[:-1])
@@ -469,4 +494,4 @@ def _cut_axis(verts, indices, offsets, axis, breaks, band, cuts):
     if not np.all(ok):
         piece_indices, piece_offsets = pg.select(piece_indices, piece_offsets, ok)
     slab = np.where(cuts[piece_poly[ok]], (piece_o[ok] - 1) // 2, -1)
-    return verts, piece_indices, piece_offsets, slab, piece_poly[ok], np.stack([a[e_of], b[e_of]], axis=1)
+    return piece_indices, piece_offsets, slab, piece_poly[ok]

@@ -139,18 +139,18 @@ def merge_knots(item: np.ndarray, t: np.ndarray, mult: np.ndarray, count: int) -
     return Knots(values, mults, offsets)
 
 
-def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, snap: float) -> Knots:
+def segment_knots(start, delta, degree_of_item, lattice: Lattice, select, lengths: tol.RunTolerances) -> Knots:
     """Interior knots where the lines ``start + t delta``, t in (0, 1), cross the knot
     planes of the axes ``select`` (n, 3) bool allows, with multiplicity
     ``degree - k_axis + m`` for a lattice knot of multiplicity m (C^(k_axis - m)
-    there, see above). A plane within ``PLANE_BAND_FACTOR`` snap distances of an
+    there, see above). A plane within its band (:func:`.knot_planes.plane_bands`) of an
     end along its axis is not crossed: the cut counts that end as on the plane
     (:mod:`.cutting`).
 
     start, delta : (n, 3) float; degree_of_item : (n,) int; select : (n, 3) bool
     """
     n = len(start)
-    bands = plane_bands(lattice, snap)
+    bands = plane_bands(lattice, lengths)
     items, ts, mults = [], [], []
     for a in range(3):
         rows = np.nonzero(select[:, a] & (delta[:, a] != 0))[0]
@@ -300,18 +300,6 @@ def _collocated_segments(
     poles = placement.shift(np.linalg.solve(collocation(knots, degree, t), samples), centre)
     poles[:, 0], poles[:, -1] = start_image, end_image
     return poles
-
-
-def curve_eval(
-    poles: np.ndarray, knots: np.ndarray, degree: int, t: np.ndarray, centre: np.ndarray | None = None
-) -> np.ndarray:
-    """One B-spline curve at parameters: poles (n, 3), knots (m,), t (s,) -> (s, 3);
-    the sum about ``centre`` (3,) if given (docs/design.md, "Placement")."""
-    t = np.asarray(t, dtype=float)
-    a = collocation(knots[None], degree, t[None])[0]
-    if centre is None:
-        return a @ poles
-    return placement.shift(a @ placement.shift(poles, -centre), centre)
 
 
 def surface_eval(

@@ -9,6 +9,8 @@ import trimesh
 from conftest import SAMPLES, files, run, unit_cube
 
 import ffd2step
+from ffd2step.app.conversion import convert_file
+from ffd2step.settings import Settings
 
 
 def write_obj(path, v, faces):
@@ -17,15 +19,19 @@ def write_obj(path, v, faces):
     return path
 
 
-def convert_ok(tmp_path, mesh_path, *extra):
+def convert_ok(tmp_path, mesh_path, **settings):
+    """One conversion through the library (what ``ffd2step convert`` runs; the command
+    line itself is tests/test_cli.py's): its report as written, and the notes said."""
     out, rep = tmp_path / "out.step", tmp_path / "out.json"
-    r = run("convert", mesh_path, "-o", out, "--report", rep, *extra)
-    assert r.returncode == 0, r.stderr
-    assert "Traceback" not in r.stderr
+    said = []
+    outcome = convert_file(
+        mesh_path, out, Settings(**settings), report_path=rep, notify=lambda kind, text: said.append(text)
+    )
+    assert outcome.code == 0, outcome.error
     report = json.loads(rep.read_text())
     assert report["valid"] and report["verified"]
     assert report["max_deviation"] <= 1e-7 * report["bbox_diagonal"]
-    return report, r.stderr
+    return report, "\n".join(said)
 
 
 def cube_arrays():
@@ -52,7 +58,7 @@ def test_closed_parts_touching(tmp_path, offset):
 
 def test_open_mesh_with_hole(tmp_path):
     v, f = cube_arrays()
-    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", v, f[2:]), "--twist", "x:20")
+    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", v, f[2:]), deformations=(("twist", "x:20"),))
     assert report["solids"] == 0 and report["shells"] == 1
 
 
@@ -72,14 +78,16 @@ def test_several_components(tmp_path):
         parts.append(c)
     parts.append(trimesh.creation.icosphere(subdivisions=1).apply_translation((3, 3, 0)))
     m = trimesh.util.concatenate(parts)
-    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", m.vertices, m.faces), "--points", "6", "5", "4")
+    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", m.vertices, m.faces), points=(6, 5, 4))
     assert report["solids"] == 4
 
 
 def test_faces_in_knot_planes(tmp_path):
     m = trimesh.creation.box(extents=(2, 2, 2)).subdivide().subdivide()
     m.apply_translation((1, 1, 1))
-    report, _ = convert_ok(tmp_path, write_obj(tmp_path / "m.obj", m.vertices, m.faces), "--noise", "0.03:2")
+    report, _ = convert_ok(
+        tmp_path, write_obj(tmp_path / "m.obj", m.vertices, m.faces), deformations=(("noise", "0.03:2"),)
+    )
     assert report["solids"] == 1
 
 

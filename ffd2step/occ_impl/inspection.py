@@ -17,9 +17,9 @@ from OCP.BRep import BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve2d
 from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepCheck import BRepCheck_Analyzer, BRepCheck_NoError, BRepCheck_Shell
-from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepTools import BRepTools
+from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
 from OCP.GeomAbs import GeomAbs_BezierCurve, GeomAbs_BSplineCurve, GeomAbs_Line
 from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
 from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec, gp_Vec2d
@@ -234,6 +234,7 @@ class FaceLocator:
         self.faces = faces_of(shape) if faces is None else faces
         self.surfaces = [BRep_Tool.Surface_s(f) for f in self.faces]
         self._boxes: np.ndarray | None = None
+        self._classifiers: dict = {}
 
     @property
     def boxes(self) -> np.ndarray:
@@ -291,7 +292,7 @@ class FaceLocator:
                 if d >= out[k]:
                     continue
                 u, v = proj.LowerDistanceParameters()
-                state = BRepClass_FaceClassifier(self.faces[c], gp_Pnt2d(u, v), pad).State()
+                state = self._state(c, u, v, pad)
                 if state in (TopAbs_IN, TopAbs_ON):
                     out[k] = d
         # a surface that folds over can hide the foot from the projection's own
@@ -301,10 +302,7 @@ class FaceLocator:
             p = points[k]
             for c in np.nonzero(np.all((lo <= p) & (p <= hi), axis=1))[0].tolist():
                 d, u, v = self._descend(c, p)
-                if d < out[k] and BRepClass_FaceClassifier(self.faces[c], gp_Pnt2d(u, v), pad).State() in (
-                    TopAbs_IN,
-                    TopAbs_ON,
-                ):
+                if d < out[k] and self._state(c, u, v, pad) in (TopAbs_IN, TopAbs_ON):
                     out[k] = d
         return out
 
@@ -333,6 +331,16 @@ class FaceLocator:
                 best = (d, u, v)
         return best
 
+    def _state(self, f: int, u: float, v: float, pad: float):
+        """Where (u, v) lies in face ``f`` (TopAbs_IN, ON or OUT) within ``pad``: one
+        classifier per face and tolerance, built on first use and kept (building it is
+        what a per-point ``BRepClass_FaceClassifier`` pays each time)."""
+        key = (f, pad)
+        cls = self._classifiers.get(key)
+        if cls is None:
+            cls = self._classifiers[key] = BRepTopAdaptor_FClass2d(self.faces[f], pad)
+        return cls.Perform(gp_Pnt2d(u, v))
+
     def _try_hints(self, points, pad, hint_face, hint_uv, out, where) -> np.ndarray:
         """Fill ``out[where[k]]`` where point k's hinted face and (u, v) hold; return
         the positions k of the others."""
@@ -344,7 +352,7 @@ class FaceLocator:
                 continue
             q = self.surfaces[f].Value(u, v)
             d = float(np.linalg.norm(np.array([q.X(), q.Y(), q.Z()]) - p))
-            state = BRepClass_FaceClassifier(self.faces[f], gp_Pnt2d(u, v), pad).State() if d <= pad else None
+            state = self._state(f, u, v, pad) if d <= pad else None
             if state in (TopAbs_IN, TopAbs_ON):
                 out[where[k]] = d
             else:

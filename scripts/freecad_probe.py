@@ -32,6 +32,12 @@ if os.environ.get("FFD2STEP_PROBE_CHECK", "1") == "1":
         out["check"] = "ok"
     except Exception as exc:  # FreeCAD raises a generic error listing the faults
         out["check"] = str(exc)[:500]
+        # every fault line counted, "Error in Edge: BOPAlgo GeomAbs_C0" -> its count
+        kinds = {}
+        for line in str(exc).splitlines():
+            if line.strip().startswith("Error in "):
+                kinds[line.strip()] = kinds.get(line.strip(), 0) + 1
+        out["check_kinds"] = kinds
     out["check_s"] = time.perf_counter() - t0
 if os.environ.get("FFD2STEP_PROBE_INSERT") == "1":
     import FreeCAD

@@ -45,7 +45,9 @@ def freecad_read(
     """Open a STEP file in FreeCAD in its own process (it can crash) and return what it
     saw: ``read_s`` (``Part.read``), ``solids``, ``shells``, ``faces``, ``valid``
     (``isValid``), ``volume`` and ``area``; with ``check`` also ``check`` ("ok" or
-    FreeCAD's message) and ``check_s`` from ``check(True)``; with ``insert`` also
+    FreeCAD's message, cut at 500 characters), ``check_kinds`` (where it failed: each
+    fault line, "Error in Edge: BOPAlgo GeomAbs_C0", with its count) and ``check_s``
+    from ``check(True)``; with ``insert`` also
     ``objects``, the labels ``Import.insert`` gives in a new document.
 
     ``one_cpu`` pins FreeCAD to one core: its OCCT (TBB) then runs the BOP check in one

@@ -11,7 +11,7 @@ name ``../shared/meshes/NAME.obj``; a mesh that is absent is skipped.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -230,6 +230,24 @@ class PartsCases:
     )
 
 
+@dataclass(frozen=True)
+class CadCases:
+    """CAD parts (``../shared/parts/voron-0/step/*.step``, all of them where ``parts`` is
+    empty, else those stems) under ``convert`` with ``args`` and the CAD default lattice;
+    ``stl``: the parts' STL exports (STEP stem -> STL stem), run beside them under the
+    same lattice; FreeCAD's check(True) on the results of ``freecad``."""
+
+    parts: tuple[str, ...] = ()
+    args: tuple[str, ...] = ("--twist", "z:30", "--bend", "x:20")
+    stl: dict[str, str] = field(
+        default_factory=lambda: {
+            "Hotend_Mount_Dragon": "Toolheads_Hotend_Mounts_Standard_Hotend_Mount_Dragon",
+            "FS_Hotend_Mount_Drop_Effect_XG": "Toolheads_Hotend_Mounts_Fan_Saver_FS_Hotend_Mount_Drop_Effect_XG",
+        }
+    )
+    freecad: tuple[str, ...] = ("Hotend_Mount_Dragonfly_BMS_7_FINS", "Hotend_Mount_Drop_Effect_XG")
+
+
 #: The meshes of the methods section: the samples and the public meshes (beetle-alt and
 #: stanford-bunny: see "large").
 METHOD_MESHES = (
@@ -267,6 +285,7 @@ class Plan:
     freecad: FreeCADCases
     measures: MeasureCases
     parts: PartsCases = PartsCases()
+    cad: CadCases = CadCases()
     #: ``--readme-rows``: the methods section on the README summary's rows only.
     readme_rows: MethodCases = MethodCases(README_MESHES, configs=(SUMMARY_CONFIG,))
 
@@ -295,6 +314,7 @@ QUICK = Plan(
         parts=("Electronics_PSU_Cover_x1", "Panel_Mounting_Front_Top_Left_Clip_x1", "Tools_MGN7_Rail_Guide_x2"),
         freecad=("Panel_Mounting_Front_Top_Left_Clip_x1",),
     ),
+    cad=CadCases(parts=("Hotend_Mount_Dragonfly_BMS_7_FINS",), freecad=("Hotend_Mount_Dragonfly_BMS_7_FINS",)),
 )
 
 

@@ -7,7 +7,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
-from . import conversion, core, freecad, large, measures, methods, parts, patches, schema
+from . import cad, conversion, core, freecad, large, measures, methods, parts, patches, schema
 from .cases import Plan
 from .schema import Row
 
@@ -50,10 +50,11 @@ SECTIONS: dict[str, Section] = {
         _section("freecad", schema.FreeCADRow, freecad),
         _section("measures", schema.MeasureRow, measures),
         _section("parts", schema.PartRow, parts),
+        _section("cad", schema.CadRow, cad),
     )
 }
 
 #: The order of the sections in docs/benchmarks.md.
-DOCUMENT_ORDER = ("parts", "core", "conversion", "large", "freecad", "measures", "patches", "methods")
+DOCUMENT_ORDER = ("cad", "parts", "core", "conversion", "large", "freecad", "measures", "patches", "methods")
 
 assert set(DOCUMENT_ORDER) == set(SECTIONS) <= {f.name for f in fields(Plan)}

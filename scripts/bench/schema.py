@@ -180,6 +180,50 @@ class PartRow(Row):
 
 
 @row
+class CadRow(Row):
+    """One STEP part (``path`` "STEP") or its STL export (``path`` "STL") through
+    ``ffd2step convert`` under the CAD section's lattice (since 2026-12-21). Counts per
+    surface type are read from the files by the benchmark (bench/cad.py)."""
+
+    part: str
+    path: str
+    rc: int | None
+    seconds: float | None
+    peak_rss_mb: float | None
+    #: the input's faces by type (an STL: its triangles), and the file's read back
+    faces_in: dict[str, int]
+    input_solids: int
+    faces_out: dict[str, int] | None = None
+    #: the input faces whose image is exact (read back), by the input face's type
+    exact: dict[str, int] | None = optional()
+    split: int | None = optional()
+    fitted: int = 0
+    #: the converter's report: per type {"exact", "split", "fitted"}
+    reported: dict | None = optional()
+    reported_deviation_rel: float | None = optional()
+    max_degree: list[int] | None = None
+    step_mb: float | None = None
+    deviation_rel: float | None = None
+    valid: bool | None = None
+    closed: bool | None = None
+    solids: int | None = None
+    freecad_valid: bool | None = None
+    freecad_solids: int | None = None
+    freecad_check: str | None = None
+    #: check(True)'s fault lines counted ("Error in Edge: BOPAlgo GeomAbs_C0" -> n), of
+    #: the file and of the input part itself
+    freecad_check_kinds: dict[str, int] | None = optional()
+    input_check: str | None = optional()
+    input_check_kinds: dict[str, int] | None = optional()
+    #: an STL: its file stem, its triangles, the median distance of the part's points
+    #: from it once placed, over the diagonal
+    source: str | None = optional()
+    triangles: int | None = optional()
+    placed_rel: float | None = optional()
+    error: str | None = None
+
+
+@row
 class FreeCADRow(Row):
     """FreeCAD's ``Part.read`` of one converted file."""
 

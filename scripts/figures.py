@@ -12,11 +12,19 @@ paper's per-box groups), (e) the untrimmed surfaces, (f) the final trimmed faces
 (region mode, the default). Exact images are drawn from the lattice evaluated on a
 fine subdivision of the cut pieces, which is what the STEP faces are (to 1e-13).
 
-Run: python scripts/figures.py
+``docs/cad-part.png``: a CAD part before and after (``Hotend_Mount_Dragon.step`` of
+the shared Voron 0 set, skipped where absent): the part as read and its control net,
+then ``ffd2step convert``'s result under the CAD default lattice (degree 2, 3x3x3
+control points, a Bézier lattice over the part's box) twisted 30 degrees about z and
+bent 20 about x, as the benchmarks' CAD section measures it. Both are drawn from Open
+CASCADE's triangulation of their faces, coloured by the input face's surface type.
+
+Run: python scripts/figures.py [exact-vs-vertex|panels|cad-part ...]
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -36,6 +44,7 @@ from ffd2step.geometry.lattice import Lattice, identity_lattice  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
+PART = ROOT.parent / "shared" / "parts" / "voron-0" / "step" / "Hotend_Mount_Dragon.step"
 
 
 def exact_image(result, levels: int = 3):
@@ -70,8 +79,9 @@ def facing(tris: np.ndarray) -> np.ndarray:
     return n @ eye > 0
 
 
-def faces(tris: np.ndarray, colour, **kw) -> Poly3DCollection:
-    """The camera-facing triangles, shaded by their angle to the light."""
+def faces(tris: np.ndarray, colour, seamless: bool = False, **kw) -> Poly3DCollection:
+    """The camera-facing triangles, shaded by their angle to the light (``seamless``:
+    edged in their own colour, so that a fine triangulation shows no seams)."""
     keep = facing(tris)
     tris = tris[keep]
     colour = np.asarray(matplotlib.colors.to_rgba_array(colour))
@@ -82,6 +92,8 @@ def faces(tris: np.ndarray, colour, **kw) -> Poly3DCollection:
     shade = 0.55 + 0.45 * np.clip(n @ light, 0, 1)
     colour = colour.copy()
     colour[:, :3] *= shade[:, None]
+    if seamless:
+        kw = {**kw, "edgecolor": colour}
     return Poly3DCollection(tris, facecolor=colour, **kw)
 
 
@@ -189,10 +201,97 @@ def panels_figure() -> Path:
     return path
 
 
-def main() -> None:
+def triangulated(shape, deflection: float) -> tuple[np.ndarray, np.ndarray]:
+    """Open CASCADE's triangulation of a shape's faces: triangles (t, 3, 3), outward,
+    and the index of each one's face."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+    from OCP.TopAbs import TopAbs_FACE, TopAbs_REVERSED
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS
+
+    BRepMesh_IncrementalMesh(shape, deflection, False, 0.2, True)
+    tris, ids = [], []
+    e, i = TopExp_Explorer(shape, TopAbs_FACE), 0
+    while e.More():
+        face = TopoDS.Face_s(e.Current())
+        loc = TopLoc_Location()
+        t = BRep_Tool.Triangulation_s(face, loc)
+        if t is not None:
+            trsf = loc.Transformation()
+            nodes = np.array(
+                [[p.X(), p.Y(), p.Z()] for p in (t.Node(k).Transformed(trsf) for k in range(1, t.NbNodes() + 1))]
+            )
+            idx = np.array([t.Triangle(k).Get() for k in range(1, t.NbTriangles() + 1)]) - 1
+            if face.Orientation() == TopAbs_REVERSED:
+                idx = idx[:, ::-1]
+            tris.append(nodes[idx])
+            ids.append(np.full(len(idx), i))
+        e.Next()
+        i += 1
+    return np.concatenate(tris), np.concatenate(ids)
+
+
+def part_figure() -> Path | None:
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+
+    from ffd2step.app.cad_conversion import convert_part, part_lattice
+    from ffd2step.occ_impl.inspection import faces_of
+    from ffd2step.settings import Settings
+
+    if not PART.exists():
+        print(f"{PART} is absent: docs/cad-part.png not redrawn")
+        return None
+    settings = Settings(deformations=(("twist", "z:30"), ("bend", "x:20")))
+    c = convert_part(PART, settings=settings)
+    kinds = [str(BRepAdaptor_Surface(f).GetType()).split("_")[-1] for f in faces_of(c.shape)]
+    palette = {"Plane": "#c8d3e6", "Cylinder": "#e6c88c", "Cone": "#9fd49f", "Torus": "#e6a0a0",
+               "Sphere": "#c0a0e6", "BSplineSurface": "#e6e08c"}  # fmt: skip
+    names = {"Plane": "planes", "Cylinder": "cylinders", "Cone": "cones", "Torus": "tori", "Sphere": "spheres",
+             "BSplineSurface": "B-splines"}  # fmt: skip
+    counts = ", ".join(f"{kinds.count(k)} {names[k]}" for k in palette if k in kinds)
+    net = lattice_lines(part_lattice(c.shape, Settings()))
+    diag = float(np.linalg.norm(np.ptp(c.lattice.control_points.reshape(-1, 3), axis=0)))
+    before, ib = triangulated(c.shape, 2e-4 * diag)
+    after, ia = triangulated(c.result.shape, 2e-4 * diag)
+    lines = lattice_lines(c.lattice)
+    every = np.concatenate([lines.reshape(-1, 3), net.reshape(-1, 3)])
+    bounds = np.array([every.min(axis=0), every.max(axis=0)])
+    col = np.array([matplotlib.colors.to_rgba(palette.get(k, "#cccccc")) for k in kinds])
+    fig = plt.figure(figsize=(12, 5), dpi=100)
+    for k, (tris, ids, net_lines, title) in enumerate(
+        (
+            (before, ib, net, f"(a) {PART.name}: {len(kinds)} faces ({counts})"),
+            (after, ia, lines, f"(b) twisted 30° about z, bent 20° about x: {len(kinds)} exact B-spline faces"),
+        )
+    ):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        ax.add_collection3d(faces(tris, col[ids], seamless=True, linewidth=0.3))
+        ax.add_collection3d(Line3DCollection(net_lines, colors="#c03030", lw=0.5, alpha=0.6))
+        style(ax, bounds, title)
+        ax.set_box_aspect(None, zoom=1.35)
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.94, wspace=0)
+    path = DOCS / "cad-part.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+FIGURES = {"exact-vs-vertex": cube_figure, "panels": panels_figure, "cad-part": part_figure}
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Every figure, or those named (``python scripts/figures.py cad-part``)."""
+    names = sys.argv[1:] if argv is None else argv
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise SystemExit(f"unknown figure {unknown[0]!r}; choose from {', '.join(FIGURES)}")
     DOCS.mkdir(exist_ok=True)
-    for path in (cube_figure(), panels_figure()):
-        print(path)
+    for name in names or FIGURES:
+        path = FIGURES[name]()
+        if path is not None:
+            print(path)
 
 
 if __name__ == "__main__":

@@ -382,12 +382,18 @@ def run_step(path: Path, cases: CadCases, tmp: Path) -> CadRow:
 
 def run_stl(path: Path, stl: Path, cases: CadCases, tmp: Path) -> CadRow:
     from ffd2step.io.lattice_json import write_lattice
-    from ffd2step.occ_impl.cad import read_part
+    from ffd2step.occ_impl.cad import part_bounds, read_part
 
     shape = read_part(path)
     rng = np.random.default_rng(1)
     v, f, pts, placed = align(stl, shape, rng)
     lattice = lattice_of(shape, cases)
+    # the facets stand out of the part's box (the lattice's) by up to their own error:
+    # those vertices are moved onto the box, a lattice's moved face being no place to cross
+    box = part_bounds(shape)
+    inside = np.clip(v, box[0], box[1])
+    clamped = float(np.abs(inside - v).max())
+    v = inside
     mesh, lat = tmp / f"{stl.stem}.obj", tmp / f"{stl.stem}.lattice.json"
     write_obj(mesh, v, f)
     write_lattice(lattice, lat)
@@ -401,6 +407,7 @@ def run_stl(path: Path, stl: Path, cases: CadCases, tmp: Path) -> CadRow:
         "source": stl.stem,
         "triangles": len(f),
         "placed_rel": placed / diagonal(shape),
+        "clamped_rel": clamped / diagonal(shape),
         "rc": got.get("rc"),
         "seconds": got.get("wall_s"),
         "peak_rss_mb": got.get("peak_rss_mb"),
@@ -444,7 +451,7 @@ def run(cases: CadCases, repeat: int) -> list[CadRow]:
                 r = rows[-1]
                 progress(
                     f"cad {r.part} STL: exit {r.rc}, {sum((r.faces_out or {}).values())} faces, placed to "
-                    f"{r.placed_rel:.1e}, deviation {r.deviation_rel:.1e}, {r.seconds or 0:.1f} s"
+                    f"{r.placed_rel:.1e}, clamped {r.clamped_rel:.1e}, deviation {r.deviation_rel:.1e}, {r.seconds or 0:.1f} s"
                 )
     return rows
 
@@ -511,7 +518,8 @@ def render(rows: list[CadRow]) -> str:
         "part's box: no knot plane crosses a face, so nothing is split or fitted); beside it (*STL*) the same part "
         "through its STL export, the mesh path, under the very same lattice (the STL placed in the STEP part's "
         "frame first: Fusion exports them in another placement; *placed*: the median distance of points of the "
-        "part's faces from the placed STL, over the diagonal). Everything but *s* and *peak MB* is read from the "
+        "part's faces from the placed STL, over the diagonal; its vertices outside the part's box, the lattice's, "
+        "moved onto it: by at most *clamped*, over the diagonal, less than the facets' own error). Everything but *s* and *peak MB* is read from the "
         "files here with Open CASCADE directly (`scripts/bench/cad.py`), not from the converter's report: *faces "
         "in* and *faces out* by surface type (`BRepAdaptor_Surface::GetType`: P plane, C cylinder, K cone, T "
         "torus, S sphere, B B-spline; every deformed face is a B-spline), *exact* the input faces whose image is "
@@ -539,12 +547,13 @@ def render(rows: list[CadRow]) -> str:
              "-" if r.path == "STL" else r.fitted, "-" if r.max_degree is None else "x".join(map(str, r.max_degree)),
              "-" if r.step_mb is None else f"{r.step_mb:.2f}", f"{r.seconds or 0:.1f}", f"{r.peak_rss_mb or 0:.0f}",
              "-" if r.deviation_rel is None else f"{r.deviation_rel:.1e}",
-             "-" if r.placed_rel is None else f"{r.placed_rel:.1e}", _yes(r.valid), _yes(r.closed),
+             "-" if r.placed_rel is None else f"{r.placed_rel:.1e}",
+             "-" if r.clamped_rel is None else f"{r.clamped_rel:.1e}", _yes(r.valid), _yes(r.closed),
              f"{r.solids}/{r.input_solids}", fc, check_cell(r.freecad_check, r.freecad_check_kinds),
              check_cell(r.input_check, r.input_check_kinds), "yes" if _right(r) else "NO"]
         )  # fmt: skip
     out += table(
-        "part|path|faces in|faces out|exact>|split>|fitted>|max degree>|STEP MB>|s>|peak MB>|deviation>|placed>|"
+        "part|path|faces in|faces out|exact>|split>|fitted>|max degree>|STEP MB>|s>|peak MB>|deviation>|placed>|clamped>|"
         "valid|closed|solids>|FreeCAD|check(True)|input's check(True)|right",
         cells,
     )

@@ -220,6 +220,8 @@ class CadRow(Row):
     source: str | None = optional()
     triangles: int | None = optional()
     placed_rel: float | None = optional()
+    #: how far (over the diagonal) its vertices outside the lattice's box were moved onto it
+    clamped_rel: float | None = optional()
     error: str | None = None
 
 

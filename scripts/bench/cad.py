@@ -531,8 +531,9 @@ def render(rows: list[CadRow]) -> str:
         "distances over the diagonal (STL: |F(p) − F(q)| over points p of the part's faces, q the STL's point "
         "nearest p, F the lattice: the facets' error carried through it, an upper bound on the distance to the "
         "deformed facets); *valid* BRepCheck, *closed* every shell closed (`BRep_Tool::IsClosed`), *solids* read "
-        "back against the input's; *FreeCAD*: FreeCAD 0.20's `Part.read`, `isValid` and solids, and "
-        "`check(True)` on two parts. PyGeM's CAD FFD (`pygem.cad`) is not measured: it needs pythonocc-core, "
+        "back against the input's; *FreeCAD*: FreeCAD 0.20's `Part.read`, `isValid` and solids; *check(True)* "
+        f"FreeCAD's full BOPAlgo check on {len(cases.freecad)} parts, its faults counted, and beside it the same "
+        "check of the input part itself. PyGeM's CAD FFD (`pygem.cad`) is not measured: it needs pythonocc-core, "
         "which is not on the package index (`pip download pythonocc-core`: no matching distribution; it is "
         "published on conda-forge only)."
     )

@@ -245,7 +245,11 @@ class CadCases:
             "FS_Hotend_Mount_Drop_Effect_XG": "Toolheads_Hotend_Mounts_Fan_Saver_FS_Hotend_Mount_Drop_Effect_XG",
         }
     )
-    freecad: tuple[str, ...] = ("Hotend_Mount_Dragonfly_BMS_7_FINS", "Hotend_Mount_Drop_Effect_XG")
+    freecad: tuple[str, ...] = (
+        "Hotend_Mount_Dragon",
+        "Hotend_Mount_Dragonfly_BMS_7_FINS",
+        "Hotend_Mount_Drop_Effect_XG",
+    )
 
 
 #: The meshes of the methods section: the samples and the public meshes (beetle-alt and

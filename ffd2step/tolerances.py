@@ -32,6 +32,9 @@ KINK_ERROR = 0.5 * OCC_CONFUSION
 #: shorter ones are joined (``polygons.join_short_edges``); no C^0 plane's band is
 #: narrower (docs/design.md, "Tolerances", where the value is measured).
 WELD_FLOOR_FACTOR = 1.5
+#: ... that length (world, model units): the weld's, and cleaning's, which runs before
+#: any lattice (``RunTolerances.weld`` is the same length).
+WELD_LENGTH = WELD_FLOOR_FACTOR * OCC_CONFUSION
 
 #: A face's parameter rectangle is at least this many OCC_CONFUSION long along each
 #: side in the world (``faces.widen_thin_rectangles``): Open CASCADE's reader makes
@@ -259,7 +262,7 @@ class RunTolerances:
     diagonal : world, the mesh's bounding-box diagonal
     min_scale : the frame's axes' smallest singular value (1 for a rotated box)
     snap : world, :func:`snap_distance` of the diagonal
-    weld : world, ``WELD_FLOOR_FACTOR`` confusions: the shortest edge the weld leaves
+    weld : world, ``WELD_LENGTH`` (``WELD_FLOOR_FACTOR`` confusions): the shortest edge the weld leaves
     local_diagonal, local_snap : the diagonal and the snap distance, local
     local_weld : local, the weld's length: no C^0 plane's band is narrower
     local_thin_side : local, ``THIN_RECTANGLE_FACTOR`` confusions: the shortest side
@@ -285,7 +288,7 @@ class RunTolerances:
     def of(cls, diagonal: float, min_scale: float) -> RunTolerances:
         """The tolerances of a run on a mesh of bounding-box diagonal ``diagonal``
         (world) in a lattice whose frame has smallest scale ``min_scale``."""
-        weld = WELD_FLOOR_FACTOR * OCC_CONFUSION
+        weld = WELD_LENGTH
         local_diagonal = diagonal / min_scale
         return cls(
             diagonal=diagonal,

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import tolerances as tol
-from ..core.local import clamp_to_box
+from ..core.local import clamp_to_box, run_tolerances
 from ..core.result import CoreResult
 from ..facts import ShapeFacts
 from ..geometry import polygons as pg
@@ -281,12 +281,13 @@ class InputAreaCheck:
     notes: list[str]
 
 
-def input_area_check(mesh: PolygonMesh, fp: FacePlanes, uv_area: np.ndarray) -> InputAreaCheck:
+def input_area_check(mesh: PolygonMesh, fp: FacePlanes, uv_area: np.ndarray, snap: float) -> InputAreaCheck:
     """Compare, per plane of the input, the input polygons' Newell area with the areas
     of the faces that lie in it (``docs/design.md``, "Verification").
 
     fp : the faces' pre-image planes and the input planes they lie in (:func:`face_planes`)
     uv_area : (f,) float, the signed (u, v) area of each face's wires (read from the file)
+    snap : the run's snap distance (world, ``RunTolerances.snap``)
 
     Each face's pre-image P (S = R o P) gives its area in the plane, ``uv_area *
     |P_u x P_v|``. Neither cleaning nor the cut moves a point but where they join the
@@ -321,11 +322,7 @@ def input_area_check(mesh: PolygonMesh, fp: FacePlanes, uv_area: np.ndarray) -> 
     got = np.bincount(where[at], weights=face_area[at], minlength=planes.count)
     expected = planes.area
     diag = mesh.diagonal
-    allowed = (
-        planes.perimeter * tol.snap_distance(diag)
-        + tol.INPUT_AREA_REL * expected
-        + planes.polygons * tol.AREA_REL * diag * diag
-    )
+    allowed = planes.perimeter * snap + tol.INPUT_AREA_REL * expected + planes.polygons * tol.AREA_REL * diag * diag
     # a corner set written in both windings may be covered 0, 1 or 2 times
     low, high = expected - planes.reversed_area, expected + planes.reversed_area
     diff = np.maximum(np.maximum(low - got, got - high), 0.0)
@@ -451,6 +448,7 @@ def check_shape(
     method = Method(method or Method.EXACT)
     exact = method is Method.EXACT
     diag = image_diagonal(mesh, lattice)
+    lengths = run_tolerances(mesh, lattice)
     pad = tolerance * diag
     faces = faces_of(shape)
     f = facts(shape, faces, area_volume(shape), is_valid(shape))
@@ -483,7 +481,7 @@ def check_shape(
                     "invariant is not checked"
                 )
             else:
-                area_check = input_area_check(mesh, fp, uv_area)
+                area_check = input_area_check(mesh, fp, uv_area, lengths.snap)
                 failures += area_check.failures
                 notes += area_check.notes
         if core is not None and core.method == Method.EXACT:
@@ -503,7 +501,7 @@ def check_shape(
                 # the cut and cleaning may move a surface by up to the snap distance (a
                 # weld; a face a hair across a C^0 knot plane): the volume by that times the area
                 vol_rel = abs(f.volume - volume) / volume
-                allowed = tol.CHECK_MEASURE_REL * volume + tol.snap_distance(mesh.diagonal) * abs(f.area)
+                allowed = tol.CHECK_MEASURE_REL * volume + lengths.snap * abs(f.area)
                 if not abs(f.volume - volume) <= allowed:
                     failures.append(
                         f"the volume of the file's solids, {f.volume:.12g}, is not the input's, {volume:.12g} "

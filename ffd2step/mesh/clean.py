@@ -95,9 +95,7 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
         raise InputError(f"{where}: all vertices coincide")
     # Join the ends of edges shorter than Open CASCADE holds apart (its reader
     # collapses them): each cluster becomes its centroid, a move of up to its extent.
-    vertices, indices, joined = pg.join_short_edges(
-        vertices, indices, offsets, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
-    )
+    vertices, indices, joined = pg.join_short_edges(vertices, indices, offsets, tol.WELD_LENGTH)
     report.merged_vertices += joined
 
     # Drop repeated consecutive corners, then polygons with fewer than 3 corners.
@@ -134,7 +132,7 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
     used = vertices[np.unique(indices)]
     coincident = tol.coincident_distance(float(np.abs(used).max()))
     indices, offsets, origin, report.split_at_t_junctions = repair_t_junctions(
-        vertices, indices, offsets, coincident, tol.WELD_FLOOR_FACTOR * tol.OCC_CONFUSION
+        vertices, indices, offsets, coincident, tol.WELD_LENGTH
     )
     source = source[origin]
 

@@ -69,64 +69,18 @@ def load(source, faces=None, *, unit: Unit | str = Unit.MM) -> PolygonMesh:
 
 
 def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where: str = "mesh") -> PolygonMesh:
-    """Merge, drop, split and orient: see the module docstring."""
-    report = MeshReport(input_vertices=len(vertices), input_polygons=len(offsets) - 1)
-    if len(offsets) < 2 or len(vertices) == 0:
-        raise InputError(f"{where}: the mesh is empty")
-    if vertices.ndim != 2 or vertices.shape[1] != 3:
-        raise InputError(f"{where}: vertices must have shape (n, 3), got {vertices.shape}")
-    if len(indices) and (indices.min() < 0 or indices.max() >= len(vertices)):
-        raise InputError(f"{where}: a face refers to a vertex that does not exist")
-    bad = ~np.all(np.isfinite(vertices), axis=1)
-    if np.any(bad[indices]):
-        v = int(np.nonzero(bad)[0][0])
-        raise InputError(f"{where}: vertex {v} has a NaN or infinite coordinate")
+    """Merge, drop, split and orient: see the module docstring.
 
+    vertices : (n, 3) float; indices, offsets : the polygons, ragged (:mod:`.polygons`).
+    """
+    report = MeshReport(input_vertices=len(vertices), input_polygons=len(offsets) - 1)
+    _check_arrays(vertices, indices, offsets, where)
     measured = _measure_input(vertices, indices, offsets)
     raw = RawPolygons(vertices=vertices.copy(), indices=indices.astype(np.int64), offsets=offsets.astype(np.int64))
     source = np.arange(len(offsets) - 1)
-
-    # Merge duplicate vertices (exact copies: STL repeats each vertex per triangle).
-    uniq, inverse = np.unique(vertices, axis=0, return_inverse=True)
-    report.merged_vertices = int(len(np.unique(indices)) - len(np.unique(inverse.ravel()[indices])))
-    vertices, indices = uniq, inverse.ravel()[indices]
-    diag = float(np.linalg.norm(np.ptp(vertices[indices], axis=0)))
-    if diag == 0:
-        raise InputError(f"{where}: all vertices coincide")
-    # Join the ends of edges shorter than Open CASCADE holds apart (its reader
-    # collapses them): each cluster becomes its centroid, a move of up to its extent.
-    vertices, indices, joined = pg.join_short_edges(vertices, indices, offsets, tol.WELD_LENGTH)
-    report.merged_vertices += joined
-
-    # Drop repeated consecutive corners, then polygons with fewer than 3 corners.
-    indices, offsets, ok = pg.drop_repeated_corners(indices, offsets)
-    report.dropped_degenerate += int((~ok).sum())
-    source = source[ok]
-
-    indices, offsets, report.split_polygons, order = _split_unfit(vertices, indices, offsets, diag)
-    source = source[order]
-
-    area = 0.5 * np.linalg.norm(pg.newell_normals(vertices, indices, offsets), axis=1)
-    ok = area > tol.AREA_REL * diag * diag
-    report.dropped_degenerate += int((~ok).sum())
-    indices, offsets = pg.select(indices, offsets, ok)
-    source = source[ok]
-
-    # True duplicates (the same corners in the same cyclic order) count once; a face
-    # written twice in opposite orientations is two bodies touching there and stays
-    ok = _first_of_duplicates(indices, offsets)
-    report.dropped_duplicate = int((~ok).sum())
-    indices, offsets = pg.select(indices, offsets, ok)
-    source = source[ok]
-    if len(offsets) < 2:
-        raise InputError(f"{where}: no face with a non-zero area")
-
-    # a face folded onto its own reverse (sharing an edge with it alone) on a body is a
-    # fin of no thickness: both go
-    ok = _folded_twins(indices, offsets, len(vertices))
-    report.dropped_folded = int((~ok).sum())
-    indices, offsets = pg.select(indices, offsets, ok)
-    source = source[ok]
+    vertices, indices, diag = _merge_vertices(vertices, indices, offsets, report, where)
+    indices, offsets, source = _drop_degenerate(vertices, indices, offsets, source, diag, report)
+    indices, offsets, source = _drop_duplicates(vertices, indices, offsets, source, report, where)
 
     # close the holes dropped faces left and the T-junctions of the input
     used = vertices[np.unique(indices)]
@@ -152,6 +106,77 @@ def clean(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where:
         input=measured,
         raw=raw,
     )
+
+
+def _check_arrays(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, where: str) -> None:
+    """Raise :class:`InputError` for an empty mesh, vertices not of shape (n, 3), a
+    corner of no vertex, or a used vertex with a coordinate that is not finite."""
+    if len(offsets) < 2 or len(vertices) == 0:
+        raise InputError(f"{where}: the mesh is empty")
+    if vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise InputError(f"{where}: vertices must have shape (n, 3), got {vertices.shape}")
+    if len(indices) and (indices.min() < 0 or indices.max() >= len(vertices)):
+        raise InputError(f"{where}: a face refers to a vertex that does not exist")
+    bad = ~np.all(np.isfinite(vertices), axis=1)
+    if np.any(bad[indices]):
+        v = int(np.nonzero(bad)[0][0])
+        raise InputError(f"{where}: vertex {v} has a NaN or infinite coordinate")
+
+
+def _merge_vertices(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, report: MeshReport, where: str):
+    """Duplicate vertices merged and the ends of edges shorter than ``WELD_LENGTH``
+    joined, counted in ``report``: (vertices (n', 3), indices, the used vertices'
+    bounding-box diagonal)."""
+    # Merge duplicate vertices (exact copies: STL repeats each vertex per triangle).
+    uniq, inverse = np.unique(vertices, axis=0, return_inverse=True)
+    report.merged_vertices = int(len(np.unique(indices)) - len(np.unique(inverse.ravel()[indices])))
+    vertices, indices = uniq, inverse.ravel()[indices]
+    diag = float(np.linalg.norm(np.ptp(vertices[indices], axis=0)))
+    if diag == 0:
+        raise InputError(f"{where}: all vertices coincide")
+    # Join the ends of edges shorter than Open CASCADE holds apart (its reader
+    # collapses them): each cluster becomes its centroid, a move of up to its extent.
+    vertices, indices, joined = pg.join_short_edges(vertices, indices, offsets, tol.WELD_LENGTH)
+    report.merged_vertices += joined
+    return vertices, indices, diag
+
+
+def _drop_degenerate(vertices, indices, offsets, source, diag: float, report: MeshReport):
+    """Repeated corners and polygons of no area dropped, unfit polygons split:
+    (indices, offsets, source), ``source`` (p',) int the input polygon of each."""
+    # Drop repeated consecutive corners, then polygons with fewer than 3 corners.
+    indices, offsets, ok = pg.drop_repeated_corners(indices, offsets)
+    report.dropped_degenerate += int((~ok).sum())
+    source = source[ok]
+
+    indices, offsets, report.split_polygons, order = _split_unfit(vertices, indices, offsets, diag)
+    source = source[order]
+
+    area = 0.5 * np.linalg.norm(pg.newell_normals(vertices, indices, offsets), axis=1)
+    ok = area > tol.AREA_REL * diag * diag
+    report.dropped_degenerate += int((~ok).sum())
+    indices, offsets = pg.select(indices, offsets, ok)
+    return indices, offsets, source[ok]
+
+
+def _drop_duplicates(vertices, indices, offsets, source, report: MeshReport, where: str):
+    """True duplicates and folded twins dropped (:func:`_first_of_duplicates`,
+    :func:`_folded_twins`): (indices, offsets, source)."""
+    # True duplicates (the same corners in the same cyclic order) count once; a face
+    # written twice in opposite orientations is two bodies touching there and stays
+    ok = _first_of_duplicates(indices, offsets)
+    report.dropped_duplicate = int((~ok).sum())
+    indices, offsets = pg.select(indices, offsets, ok)
+    source = source[ok]
+    if len(offsets) < 2:
+        raise InputError(f"{where}: no face with a non-zero area")
+
+    # a face folded onto its own reverse (sharing an edge with it alone) on a body is a
+    # fin of no thickness: both go
+    ok = _folded_twins(indices, offsets, len(vertices))
+    report.dropped_folded = int((~ok).sum())
+    indices, offsets = pg.select(indices, offsets, ok)
+    return indices, offsets, source[ok]
 
 
 def _folded_twins(indices: np.ndarray, offsets: np.ndarray, nvert: int) -> np.ndarray:

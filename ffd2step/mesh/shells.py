@@ -118,13 +118,37 @@ def radial_pairs(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
             group=[none] * 3,
             complete=[np.zeros(0, dtype=bool)] * 3,
         )
-    poly = pg.polygon_of_corner(offsets)
-    size = pg.sizes(offsets)
-    centroid = (
-        np.stack([np.bincount(poly, weights=vertices[indices, a], minlength=len(size)) for a in range(3)], axis=1)
-        / size[:, None]
+    forward, theta, reach = _wings(vertices, indices, offsets, edges[corners], corners)
+    group = inv[corners]
+    order = np.lexsort((theta, group))
+    gr, cluster, rot, size_g = _radial_order(group[order], theta[order], reach[order], coincident)
+    fwd = forward[order][rot]
+    uses = corners[order][rot]
+    edge_ids = np.unique(gr)
+    found = [
+        _pairing(gr, fwd, cluster, uses, size_g, lead_forward=True, ties_forward_first=True),
+        _pairing(gr, fwd, cluster, uses, size_g, lead_forward=False, ties_forward_first=True),
+        _pairing(gr, fwd, cluster, uses, size_g, lead_forward=False, ties_forward_first=False),
+    ]
+    return RadialPairs(
+        edges=edge_ids,
+        corners=uses[np.argsort(gr, kind="stable")],
+        start=np.searchsorted(np.sort(gr), edge_ids),
+        pairs=[f[0] for f in found],
+        group=[f[1] for f in found],
+        complete=[f[2] for f in found],
     )
-    e = edges[corners]
+
+
+def _wings(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, e: np.ndarray, corners: np.ndarray):
+    """Each use's wing about its edge (see :func:`radial_pairs`).
+
+    e : (k, 2) int, the directed edges of the uses ``corners`` (k,) int.
+    Returns (forward (k,) bool: the use runs from the edge's lower vertex id, theta
+    (k,) float: the wing's angle counter-clockwise about the edge, reach (k,) float:
+    the wing's length)."""
+    poly = pg.polygon_of_corner(offsets)
+    centroid = _centroids(vertices, indices, offsets)
     lo, hi = np.minimum(e[:, 0], e[:, 1]), np.maximum(e[:, 0], e[:, 1])
     forward = e[:, 0] == lo
     d = vertices[hi] - vertices[lo]
@@ -134,11 +158,27 @@ def radial_pairs(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     reach = np.linalg.norm(wing, axis=1)
     frame = pg.plane_frames(d)  # e1 x e2 = d: angles grow counter-clockwise about the edge
     theta = np.arctan2(np.einsum("ij,ij->i", wing, frame[:, 1]), np.einsum("ij,ij->i", wing, frame[:, 0]))
+    return forward, theta, reach
 
-    group = inv[corners]
-    order = np.lexsort((theta, group))
-    g, th, ln = group[order], theta[order], reach[order]
-    n = len(order)
+
+def _centroids(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(p, 3) float: the mean of each polygon's corners."""
+    poly = pg.polygon_of_corner(offsets)
+    size = pg.sizes(offsets)
+    return (
+        np.stack([np.bincount(poly, weights=vertices[indices, a], minlength=len(size)) for a in range(3)], axis=1)
+        / size[:, None]
+    )
+
+
+def _radial_order(g: np.ndarray, th: np.ndarray, ln: np.ndarray, coincident: float):
+    """The uses' cyclic order about each edge, started after its widest gap.
+
+    g, th, ln : (k,) the uses' edge group, angle and wing length, sorted by group then
+    angle. Returns (group (k,) int in the rotated order, cluster (k,) int: uses of one
+    angle within ``coincident`` share one, rot (k,) int: the rotated order as
+    positions in the sorted one, size (edges,) int: the uses of each group)."""
+    n = len(g)
     first = np.r_[True, g[1:] != g[:-1]]
     start = np.maximum.accumulate(np.where(first, np.arange(n), 0))
     last = np.r_[g[1:] != g[:-1], True]
@@ -157,32 +197,23 @@ def radial_pairs(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     new = np.r_[True, gr[1:] != gr[:-1]]
     step = np.r_[np.inf, np.diff(unwrapped)] * np.minimum(lnr, np.r_[np.inf, lnr[:-1]])
     cluster = np.cumsum(new | (step > coincident))
-    fwd = forward[order][rot]
-    uses = corners[order][rot]
+    return gr, cluster, rot, size_g
 
-    def attempt(lead_forward: bool, ties_forward_first: bool):
-        """Pairs where a use of the leading kind is followed by one of the other."""
-        o = np.lexsort((fwd != ties_forward_first, cluster, gr))
-        gg, ff, uu = gr[o], fwd[o], uses[o]
-        head = np.r_[True, gg[1:] != gg[:-1]]
-        tail = np.r_[gg[1:] != gg[:-1], True]
-        beg = np.maximum.accumulate(np.where(head, np.arange(n), 0))
-        after = np.where(tail, beg, np.arange(n) + 1)
-        take = (ff == (not lead_forward)) & (ff[after] == lead_forward)
-        done = np.zeros(len(begin), dtype=np.int64)
-        np.add.at(done, gg[take], 2)
-        return np.stack([uu[take], uu[after[take]]], axis=1), gg[take], done == size_g
 
-    edge_ids = np.unique(g)
-    found = [attempt(True, True), attempt(False, True), attempt(False, False)]
-    return RadialPairs(
-        edges=edge_ids,
-        corners=uses[np.argsort(gr, kind="stable")],
-        start=np.searchsorted(np.sort(gr), edge_ids),
-        pairs=[f[0] for f in found],
-        group=[f[1] for f in found],
-        complete=[f[2] for f in found],
-    )
+def _pairing(gr, fwd, cluster, uses, size_g, *, lead_forward: bool, ties_forward_first: bool):
+    """Pairs where a use of the leading kind is followed by one of the other: (pairs
+    (m, 2) int corners, their edge groups (m,) int, complete (edges,) bool)."""
+    n = len(gr)
+    o = np.lexsort((fwd != ties_forward_first, cluster, gr))
+    gg, ff, uu = gr[o], fwd[o], uses[o]
+    head = np.r_[True, gg[1:] != gg[:-1]]
+    tail = np.r_[gg[1:] != gg[:-1], True]
+    beg = np.maximum.accumulate(np.where(head, np.arange(n), 0))
+    after = np.where(tail, beg, np.arange(n) + 1)
+    take = (ff == (not lead_forward)) & (ff[after] == lead_forward)
+    done = np.zeros(len(size_g), dtype=np.int64)
+    np.add.at(done, gg[take], 2)
+    return np.stack([uu[take], uu[after[take]]], axis=1), gg[take], done == size_g
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -518,50 +549,12 @@ def nest(
         straddles=np.zeros((0, 2), dtype=np.int64),
         unnested=np.zeros(ncomp, dtype=bool),
     )
-    shut = np.nonzero(closed)[0]
-    if len(shut) < 2:
+    if np.count_nonzero(closed) < 2:
         return none
-    npoly = len(offsets) - 1
-    poly = pg.polygon_of_corner(offsets)
-    size = pg.sizes(offsets)
-    centroid = np.stack([np.bincount(poly, weights=vertices[indices, a], minlength=npoly) for a in range(3)], axis=1)
-    centroid /= size[:, None]
-    area = 0.5 * np.linalg.norm(pg.newell_normals(vertices, indices, offsets), axis=1)
-    # test points: centroids of each closed component's largest polygons, those with a
-    # twin in another body last (a point on a face two bodies share is on both)
-    shared = (twin >= 0) & (component[np.maximum(twin, 0)] != component)
-    cand = np.nonzero(closed[component])[0]
-    cand = cand[np.lexsort((-area[cand], shared[cand], component[cand]))]
-    rank = pg.rank_in_runs(np.bincount(component[cand], minlength=ncomp)[np.unique(component[cand])])
-    cand = cand[rank < TEST_POINTS]
-    points, owner = centroid[cand], component[cand]
-
-    lo = np.full((ncomp, 3), np.inf)
-    hi = np.full((ncomp, 3), -np.inf)
-    np.minimum.at(lo, component[poly], vertices[indices])
-    np.maximum.at(hi, component[poly], vertices[indices])
-    tri, tri_poly = pg.fan_triangles(indices, offsets)
-    tri_comp = component[tri_poly]
-    by_comp = np.argsort(tri_comp, kind="stable")
-    bounds = np.searchsorted(tri_comp[by_comp], np.arange(ncomp + 1))
-
-    rows: list[np.ndarray] = []  # (point, component, vote): vote 1 inside, 0 outside, -1 on it
-    for d in shut.tolist():
-        inbox = np.all((points >= lo[d] - slack) & (points <= hi[d] + slack), axis=1) & (owner != d)
-        q = np.nonzero(inbox)[0]
-        if len(q) == 0:
-            continue
-        own = vertices[tri[by_comp[bounds[d] : bounds[d + 1]]]]
-        if len(q) * len(own) <= _EXACT_PAIRS:
-            w, touch = winding_numbers(points[q], own, slack)
-        else:
-            w, touch = WindingTree(own)(points[q], slack)
-        r = np.rint(w)
-        vote = np.where(touch | (np.abs(w - r) > _ON_SURFACE), -1, (r != 0).astype(np.int64))
-        rows.append(np.stack([q, np.full(len(q), d), vote], axis=1))
-    if not rows:
+    points, owner = _test_points(vertices, indices, offsets, component, closed, twin)
+    table = _votes(vertices, indices, offsets, component, closed, points, owner, slack)
+    if table is None:
         return none
-    table = np.concatenate(rows)
     pair = np.stack([owner[table[:, 0]], table[:, 1]], axis=1)
     ukey, _, inv = pg.unique_rows(pair)
     inside = np.bincount(inv, weights=table[:, 2] == 1, minlength=len(ukey)) > 0
@@ -583,6 +576,54 @@ def nest(
     unnested = np.zeros(ncomp, dtype=bool)
     unnested[has] = depth[parent[has]] != depth[has] - 1
     return Nesting(volume=volume, depth=depth, parent=parent, straddles=straddles, unnested=unnested)
+
+
+def _test_points(vertices, indices, offsets, component: np.ndarray, closed: np.ndarray, twin: np.ndarray):
+    """The test points of the closed components: the centroids of each one's
+    ``TEST_POINTS`` largest polygons, those with a twin in another body last (a point
+    on a face two bodies share is on both). Returns (points (t, 3) float, owner (t,)
+    int: the component of each)."""
+    ncomp = len(closed)
+    centroid = _centroids(vertices, indices, offsets)
+    area = 0.5 * np.linalg.norm(pg.newell_normals(vertices, indices, offsets), axis=1)
+    shared = (twin >= 0) & (component[np.maximum(twin, 0)] != component)
+    cand = np.nonzero(closed[component])[0]
+    cand = cand[np.lexsort((-area[cand], shared[cand], component[cand]))]
+    rank = pg.rank_in_runs(np.bincount(component[cand], minlength=ncomp)[np.unique(component[cand])])
+    cand = cand[rank < TEST_POINTS]
+    return centroid[cand], component[cand]
+
+
+def _votes(vertices, indices, offsets, component, closed, points, owner, slack: float) -> np.ndarray | None:
+    """Each test point against each closed component whose box (widened by
+    ``slack``) holds it: (r, 3) int rows (point, component, vote), vote 1 inside, 0
+    outside, -1 on its surface; None where no point is in another's box."""
+    ncomp = len(closed)
+    poly = pg.polygon_of_corner(offsets)
+    lo = np.full((ncomp, 3), np.inf)
+    hi = np.full((ncomp, 3), -np.inf)
+    np.minimum.at(lo, component[poly], vertices[indices])
+    np.maximum.at(hi, component[poly], vertices[indices])
+    tri, tri_poly = pg.fan_triangles(indices, offsets)
+    tri_comp = component[tri_poly]
+    by_comp = np.argsort(tri_comp, kind="stable")
+    bounds = np.searchsorted(tri_comp[by_comp], np.arange(ncomp + 1))
+
+    rows: list[np.ndarray] = []
+    for d in np.nonzero(closed)[0].tolist():
+        inbox = np.all((points >= lo[d] - slack) & (points <= hi[d] + slack), axis=1) & (owner != d)
+        q = np.nonzero(inbox)[0]
+        if len(q) == 0:
+            continue
+        own = vertices[tri[by_comp[bounds[d] : bounds[d + 1]]]]
+        if len(q) * len(own) <= _EXACT_PAIRS:
+            w, touch = winding_numbers(points[q], own, slack)
+        else:
+            w, touch = WindingTree(own)(points[q], slack)
+        r = np.rint(w)
+        vote = np.where(touch | (np.abs(w - r) > _ON_SURFACE), -1, (r != 0).astype(np.int64))
+        rows.append(np.stack([q, np.full(len(q), d), vote], axis=1))
+    return np.concatenate(rows) if rows else None
 
 
 def inside_out(nesting: Nesting, closed: np.ndarray) -> bool:

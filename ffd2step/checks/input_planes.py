@@ -318,6 +318,87 @@ def _in_sliver(
     return thin[label]
 
 
+def _copies(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray):
+    """Copies: the same corners (after merging identical vertices), either winding,
+    count once. Returns (vid (c,) int: each corner's merged vertex, original (s,) bool:
+    the first polygon of its corner set, reversed (s,) bool: an original whose corner
+    set is written in both windings)."""
+    count = len(offsets) - 1
+    size = pg.sizes(offsets)
+    poly = pg.polygon_of_corner(offsets)
+    _, vid = np.unique(vertices, axis=0, return_inverse=True)
+    vid = vid.ravel()[indices]
+    width = int(size.max()) if count else 3
+    key = np.full((count, width), -1, dtype=np.int64)
+    key[poly, np.arange(len(indices)) - np.repeat(offsets[:-1], size)] = vid
+    key.sort(axis=1)
+    _, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    group = group.ravel()
+    original = np.zeros(count, dtype=bool)
+    original[first] = True
+    # a corner set written in both windings: two bodies touching there (two faces), a
+    # fin of no thickness (none) or a sheet written twice (one side): 0 to 2 copies
+    wind = _winding(vid, offsets)
+    windings = np.zeros((len(first), 2), dtype=bool)
+    windings[group, wind.astype(np.int64)] = True
+    return vid, original, original & windings.all(axis=1)[group]
+
+
+def _bent_planes(v, indices, offsets, bent, diag: float, plane_poly, plane_n, plane_d, plane_area, plane_point) -> bool:
+    """The planes of every three corners of each non-planar polygon ``bent`` (b,) int,
+    appended to the lists (polygon, normal, offset, area, point per plane), by corner
+    count: False where a polygon has more than ``MAX_UNPLANAR_CORNERS`` (not searched)."""
+    size = pg.sizes(offsets)
+    complete = True
+    for k in np.unique(size[bent]).tolist():
+        if k > MAX_UNPLANAR_CORNERS:
+            complete = False
+            continue
+        which = bent[size[bent] == k]
+        trip = np.array(list(combinations(range(k), 3)), dtype=np.int64)
+        c = v[indices[offsets[which][:, None, None] + trip[None]]]  # (m, t, 3, 3)
+        cr = np.cross(c[:, :, 1] - c[:, :, 0], c[:, :, 2] - c[:, :, 0])
+        tri_area = 0.5 * np.linalg.norm(cr, axis=2)
+        ok = tri_area > tol.AREA_REL * diag * diag
+        m, t = np.nonzero(ok)
+        n = cr[m, t] / (2.0 * tri_area[m, t, None])
+        mid = c[m, t].mean(axis=1)
+        plane_poly.append(which[m])
+        plane_n.append(n)
+        plane_d.append(np.einsum("ij,ij->i", n, mid))
+        plane_area.append(tri_area[m, t])
+        plane_point.append(mid)
+    return complete
+
+
+def _cell_clusters(cells: _Cells, owner: np.ndarray) -> np.ndarray:
+    """(cells,) int, each cell's cluster: the union of every cell with its occupied
+    neighbours, and of the cells of one polygon's planes (``owner`` (e,) int, the
+    polygon of each entry)."""
+    cell_of = cells.of_entry
+    around = cells.around(cells.index)
+    near = np.stack([np.repeat(np.arange(cells.count), around.shape[1]), around.ravel()], axis=1)
+    order = np.argsort(owner, kind="stable")
+    same = np.nonzero(owner[order][1:] == owner[order][:-1])[0]
+    mine = np.stack([cell_of[order[same]], cell_of[order[same + 1]]], axis=1)
+    label = pg.connected_components(cells.count, np.concatenate([near[near[:, 1] >= 0], mine]))
+    _, cell_cluster = np.unique(label, return_inverse=True)
+    return cell_cluster.ravel()
+
+
+def _cell_planes(cells: _Cells, normal: np.ndarray, area: np.ndarray, point: np.ndarray):
+    """One plane per cell, that of its largest entry: (normal (cells, 3), point (cells,
+    3)) from the entries' normal, area and point ((e, 3), (e,), (e, 3))."""
+    cell_of = cells.of_entry
+    best = np.lexsort((-area, cell_of))
+    first_of_cell = best[np.r_[True, cell_of[best][1:] != cell_of[best][:-1]]] if len(best) else best
+    cell_normal = np.empty((cells.count, 3))
+    cell_point = np.empty((cells.count, 3))
+    cell_normal[cell_of[first_of_cell]] = normal[first_of_cell]
+    cell_point[cell_of[first_of_cell]] = point[first_of_cell]
+    return cell_normal, cell_point
+
+
 def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray, planar: np.ndarray) -> InputPlanes:
     """Cluster the input polygons as read by plane (see the module docstring).
 
@@ -340,23 +421,7 @@ def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     centroid = (
         np.stack([np.bincount(poly, weights=c, minlength=count) for c in p.T], axis=1) / np.maximum(size, 1)[:, None]
     )
-    # copies: the same corners (after merging identical vertices), either winding, count once
-    _, vid = np.unique(vertices, axis=0, return_inverse=True)
-    vid = vid.ravel()[indices]
-    width = int(size.max()) if count else 3
-    key = np.full((count, width), -1, dtype=np.int64)
-    key[poly, np.arange(len(indices)) - np.repeat(offsets[:-1], size)] = vid
-    key.sort(axis=1)
-    _, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    group = group.ravel()
-    original = np.zeros(count, dtype=bool)
-    original[first] = True
-    # a corner set written in both windings: two bodies touching there (two faces), a
-    # fin of no thickness (none) or a sheet written twice (one side): 0 to 2 copies
-    wind = _winding(vid, offsets)
-    windings = np.zeros((len(first), 2), dtype=bool)
-    windings[group, wind.astype(np.int64)] = True
-    reversed_copy = original & windings.all(axis=1)[group]
+    vid, original, reversed_copy = _copies(vertices, indices, offsets)
     has_plane = (
         original
         & (area > tol.AREA_REL * diag * diag)
@@ -371,40 +436,13 @@ def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     plane_area = [area[flat]]
     plane_point = [centroid[flat]]
     bent = np.nonzero(has_plane & ~planar)[0]
-    complete = True
-    for k in np.unique(size[bent]).tolist():  # the planes of every three corners of a non-planar polygon
-        if k > MAX_UNPLANAR_CORNERS:
-            complete = False
-            continue
-        which = bent[size[bent] == k]
-        trip = np.array(list(combinations(range(k), 3)), dtype=np.int64)
-        c = v[indices[offsets[which][:, None, None] + trip[None]]]  # (m, t, 3, 3)
-        cr = np.cross(c[:, :, 1] - c[:, :, 0], c[:, :, 2] - c[:, :, 0])
-        tri_area = 0.5 * np.linalg.norm(cr, axis=2)
-        ok = tri_area > tol.AREA_REL * diag * diag
-        m, t = np.nonzero(ok)
-        n = cr[m, t] / (2.0 * tri_area[m, t, None])
-        mid = c[m, t].mean(axis=1)
-        plane_poly.append(which[m])
-        plane_n.append(n)
-        plane_d.append(np.einsum("ij,ij->i", n, mid))
-        plane_area.append(tri_area[m, t])
-        plane_point.append(mid)
+    complete = _bent_planes(v, indices, offsets, bent, diag, plane_poly, plane_n, plane_d, plane_area, plane_point)
     plane_poly_a = np.concatenate(plane_poly)
     plane_bent = np.r_[np.zeros(len(flat), dtype=bool), np.ones(len(plane_poly_a) - len(flat), dtype=bool)]
     entry, n_e, d_e = _signed(np.concatenate(plane_n), np.concatenate(plane_d))
     cells = _Cells(_cell_index(n_e, d_e / diag))
     cell_of = cells.of_entry
-    # union: every cell with its occupied neighbours, and the cells of one polygon's planes
-    around = cells.around(cells.index)
-    near = np.stack([np.repeat(np.arange(cells.count), around.shape[1]), around.ravel()], axis=1)
-    owner = plane_poly_a[entry]
-    order = np.argsort(owner, kind="stable")
-    same = np.nonzero(owner[order][1:] == owner[order][:-1])[0]
-    mine = np.stack([cell_of[order[same]], cell_of[order[same + 1]]], axis=1)
-    label = pg.connected_components(cells.count, np.concatenate([near[near[:, 1] >= 0], mine]))
-    _, cell_cluster = np.unique(label, return_inverse=True)
-    cell_cluster = cell_cluster.ravel()
+    cell_cluster = _cell_clusters(cells, plane_poly_a[entry])
     nclu = int(cell_cluster.max()) + 1 if cells.count else 0
 
     entry_cluster = cell_cluster[cell_of]
@@ -414,14 +452,9 @@ def input_planes(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray,
     unplanar = np.zeros(nclu, dtype=bool)
     unplanar[entry_cluster[plane_bent[entry]]] = True
     counted = np.nonzero(cluster >= 0)[0]
-    # one plane per cell: that of its largest entry
-    e_area = np.concatenate(plane_area)[entry]
-    best = np.lexsort((-e_area, cell_of))
-    first_of_cell = best[np.r_[True, cell_of[best][1:] != cell_of[best][:-1]]] if len(best) else best
-    cell_normal = np.empty((cells.count, 3))
-    cell_point = np.empty((cells.count, 3))
-    cell_normal[cell_of[first_of_cell]] = n_e[first_of_cell]
-    cell_point[cell_of[first_of_cell]] = np.concatenate(plane_point)[entry[first_of_cell]] + centre
+    cell_normal, cell_point = _cell_planes(
+        cells, n_e, np.concatenate(plane_area)[entry], np.concatenate(plane_point)[entry] + centre
+    )
     return InputPlanes(
         cluster=cluster,
         area=np.bincount(cluster[counted], weights=area[counted], minlength=nclu),

@@ -434,79 +434,22 @@ def check_shape(
     diagonal, the input area invariant per plane, the input's volume, and no fold
     (``health``, unless ``allow_folded``).
     """
-    from ..occ_impl import FaceLocator, area_volume, faces_of, facts, is_valid
-    from ..occ_impl.inspection import face_uv_outlines, surface_values
+    from ..occ_impl import area_volume, faces_of, facts, is_valid
 
-    if isinstance(source, CoreResult):
-        core = source
-        mesh, lattice = core.mesh, core.lattice
-        method = core.method if method is None else method
-    else:
-        mesh = source
-        if lattice is None:
-            raise TypeError("check_shape needs the lattice with a mesh")
-    method = Method(method or Method.EXACT)
+    core, mesh, lattice, method = _what_is_checked(source, lattice, method, core)
     exact = method is Method.EXACT
     diag = image_diagonal(mesh, lattice)
     lengths = run_tolerances(mesh, lattice)
     pad = tolerance * diag
     faces = faces_of(shape)
     f = facts(shape, faces, area_volume(shape), is_valid(shape))
-    failures: list[str] = []
+    failures = _shape_failures(f, mesh)
     notes: list[str] = []
-    if not f.valid:
-        failures.append("the shape is not valid (BRepCheck)")
-    closed = mesh.closed
-    if np.all(closed) and f.free_edges:
-        failures.append(f"{f.free_edges} free edges in a closed model")
-    want = solids_expected(mesh)
-    if f.solids != want:
-        failures.append(f"{f.solids} solids for {want} outer shells of the mesh")
-
-    dist = np.zeros(0)
-    area_check = None
-    volume = vol_rel = None
+    ex = _ExactChecks()
     if exact:
-        locator = FaceLocator(shape, faces)
-        fp = None
-        if mesh.raw is None:
-            notes.append("the mesh holds no polygons as read: the input area and volume are not checked")
-        else:
-            uv_area, points, offsets = face_uv_outlines(faces)
-            uv, spread = three_points(points, offsets)
-            fp = face_planes(mesh, lattice, points, offsets, surface_values(faces, uv), uv, spread)
-            if health is not None and health.folded:
-                notes.append(
-                    "the lattice folds the mesh over, so its inverse is not unique there: the input area "
-                    "invariant is not checked"
-                )
-            else:
-                area_check = input_area_check(mesh, fp, uv_area, lengths.snap)
-                failures += area_check.failures
-                notes += area_check.notes
-        if core is not None and core.method == Method.EXACT:
-            smp = sampling.sample_mesh(core, samples, seed=seed)
-            position = np.empty(core.face_count, dtype=np.int64)
-            position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
-            dist = locator.distances(smp.images, pad, hint_face=position[smp.face], hint_uv=smp.uv)
-        else:
-            local, images, polygon = sampling.sample_polygons(mesh, lattice, samples, seed=seed)
-            hints = None if fp is None else plane_hints(mesh, lattice, fp, local, polygon)
-            dist = locator.distances(images, pad, hints=hints)
-        if mesh.raw is not None:
-            volume, why = input_volume(mesh, lattice)
-            if volume is None:
-                notes.append(f"the input's volume is not checked: {why}")
-            else:
-                # the cut and cleaning may move a surface by up to the snap distance (a
-                # weld; a face a hair across a C^0 knot plane): the volume by that times the area
-                vol_rel = abs(f.volume - volume) / volume
-                allowed = tol.CHECK_MEASURE_REL * volume + lengths.snap * abs(f.area)
-                if not abs(f.volume - volume) <= allowed:
-                    failures.append(
-                        f"the volume of the file's solids, {f.volume:.12g}, is not the input's, {volume:.12g} "
-                        f"(relative difference {vol_rel:.2e}, more than the {allowed / volume:.1e} allowed)"
-                    )
+        ex = _exact_checks(shape, faces, f, mesh, lattice, core, health, samples, seed, pad, lengths.snap)
+        failures += ex.failures
+        notes += ex.notes
     else:
         notes.append(
             f"a {method.value} file is not exact: its points, areas and volume are not checked against the input"
@@ -514,33 +457,12 @@ def check_shape(
     failures += fold_failures(health, allow_folded)
     area_err = vol_err = None
     if expected is not None:
-        built = expected.built
-        if f.faces != expected.core.face_count:
-            failures.append(f"{f.faces} faces read back, {expected.core.face_count} written")
-        if f.shells != built.shells or f.solids != built.solids:
-            failures.append(f"{f.shells} shells / {f.solids} solids read back, {built.shells} / {built.solids} written")
-        area0, vol0 = expected.area_volume()
-        area_err = abs(f.area - area0) / abs(area0)
-        if area_err > tol.CHECK_MEASURE_REL:
-            failures.append(f"area differs by {area_err:.2e} (relative)")
-        if built.solids:
-            vol_err = abs(f.volume - vol0) / abs(vol0)
-            if vol_err > tol.CHECK_MEASURE_REL:
-                failures.append(f"volume differs by {vol_err:.2e} (relative)")
-            if f.volume <= 0:
-                failures.append("the solid has a negative volume (inside out)")
-    max_dev = float(dist.max()) if len(dist) else (0.0 if exact else None)
-    if exact and not (max_dev is not None and max_dev <= pad):
-        far = int(np.sum(~(dist <= pad)))
-        lost = int(np.sum(~np.isfinite(dist)))
-        if lost:
-            failures.append(
-                f"{far} of {len(dist)} sampled points lie off the faces ({lost} found no face within "
-                f"{pad:.3g}, so the largest deviation is not known)"
-            )
-            max_dev = None
-        else:
-            failures.append(f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {pad:.3g})")
+        expected_failures, area_err, vol_err = _expected_checks(f, expected)
+        failures += expected_failures
+    dist, area_check = ex.dist, ex.area_check
+    max_dev, far = _deviation(dist, pad, exact)
+    failures += far
+    volume, vol_rel = ex.volume, ex.volume_rel
     return CheckReport(
         **f.as_dict(),
         passed=not failures,
@@ -559,3 +481,155 @@ def check_shape(
         image=None if health is None else health.as_dict(),
         notes=notes,
     )
+
+
+def _what_is_checked(source, lattice, method, core):
+    """(core or None, mesh, lattice, method) of :func:`check_shape`'s arguments."""
+    if isinstance(source, CoreResult):
+        core = source
+        mesh, lattice = core.mesh, core.lattice
+        method = core.method if method is None else method
+    else:
+        mesh = source
+        if lattice is None:
+            raise TypeError("check_shape needs the lattice with a mesh")
+    return core, mesh, lattice, Method(method or Method.EXACT)
+
+
+def _shape_failures(f: ShapeFacts, mesh: PolygonMesh) -> list[str]:
+    """Validity, closedness, and one solid per outer shell of the mesh."""
+    failures: list[str] = []
+    if not f.valid:
+        failures.append("the shape is not valid (BRepCheck)")
+    closed = mesh.closed
+    if np.all(closed) and f.free_edges:
+        failures.append(f"{f.free_edges} free edges in a closed model")
+    want = solids_expected(mesh)
+    if f.solids != want:
+        failures.append(f"{f.solids} solids for {want} outer shells of the mesh")
+    return failures
+
+
+@dataclass
+class _ExactChecks:
+    """What :func:`_exact_checks` found: the sampled points' distances (s,) float, the
+    input area invariant, the input's volume and the shape's relative difference."""
+
+    dist: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    area_check: InputAreaCheck | None = None
+    volume: float | None = None
+    volume_rel: float | None = None
+    failures: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def _exact_checks(shape, faces, f: ShapeFacts, mesh, lattice, core, health, samples, seed, pad, snap) -> _ExactChecks:
+    """The checks of an exact shape: the input area invariant, sampled points on the
+    faces, the input's volume (``snap``: the run's snap distance, world)."""
+    from ..occ_impl import FaceLocator
+
+    out = _ExactChecks()
+    locator = FaceLocator(shape, faces)
+    fp = None
+    if mesh.raw is None:
+        out.notes.append("the mesh holds no polygons as read: the input area and volume are not checked")
+    else:
+        fp = _area_invariant(out, faces, mesh, lattice, health, snap)
+    out.dist = _sampled_distances(locator, mesh, lattice, core, fp, samples, seed, pad)
+    if mesh.raw is not None:
+        _volume_check(out, f, mesh, lattice, snap)
+    return out
+
+
+def _area_invariant(out: _ExactChecks, faces, mesh, lattice, health, snap: float):
+    """The faces' pre-image planes (:func:`face_planes`), and the input area invariant
+    into ``out`` unless the lattice folds the mesh over."""
+    from ..occ_impl.inspection import face_uv_outlines, surface_values
+
+    uv_area, points, offsets = face_uv_outlines(faces)
+    uv, spread = three_points(points, offsets)
+    fp = face_planes(mesh, lattice, points, offsets, surface_values(faces, uv), uv, spread)
+    if health is not None and health.folded:
+        out.notes.append(
+            "the lattice folds the mesh over, so its inverse is not unique there: the input area "
+            "invariant is not checked"
+        )
+    else:
+        out.area_check = input_area_check(mesh, fp, uv_area, snap)
+        out.failures += out.area_check.failures
+        out.notes += out.area_check.notes
+    return fp
+
+
+def _sampled_distances(locator, mesh, lattice, core, fp, samples: int, seed: int, pad: float) -> np.ndarray:
+    """(s,) float: the distances of sampled mesh points' images from the faces, the
+    core's faces tried first where the core is at hand, else the pre-image planes'."""
+    if core is not None and core.method == Method.EXACT:
+        smp = sampling.sample_mesh(core, samples, seed=seed)
+        position = np.empty(core.face_count, dtype=np.int64)
+        position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
+        return locator.distances(smp.images, pad, hint_face=position[smp.face], hint_uv=smp.uv)
+    local, images, polygon = sampling.sample_polygons(mesh, lattice, samples, seed=seed)
+    hints = None if fp is None else plane_hints(mesh, lattice, fp, local, polygon)
+    return locator.distances(images, pad, hints=hints)
+
+
+def _volume_check(out: _ExactChecks, f: ShapeFacts, mesh, lattice, snap: float) -> None:
+    """The shape's volume against the input's (:func:`input_volume`), into ``out``."""
+    volume, why = input_volume(mesh, lattice)
+    out.volume = volume
+    if volume is None:
+        out.notes.append(f"the input's volume is not checked: {why}")
+        return
+    # the cut and cleaning may move a surface by up to the snap distance (a
+    # weld; a face a hair across a C^0 knot plane): the volume by that times the area
+    vol_rel = abs(f.volume - volume) / volume
+    out.volume_rel = vol_rel
+    allowed = tol.CHECK_MEASURE_REL * volume + snap * abs(f.area)
+    if not abs(f.volume - volume) <= allowed:
+        out.failures.append(
+            f"the volume of the file's solids, {f.volume:.12g}, is not the input's, {volume:.12g} "
+            f"(relative difference {vol_rel:.2e}, more than the {allowed / volume:.1e} allowed)"
+        )
+
+
+def _expected_checks(f: ShapeFacts, expected):
+    """Counts, area and volume read back against the in-memory shape's: (failures,
+    relative area error, relative volume error or None)."""
+    failures: list[str] = []
+    vol_err = None
+    built = expected.built
+    if f.faces != expected.core.face_count:
+        failures.append(f"{f.faces} faces read back, {expected.core.face_count} written")
+    if f.shells != built.shells or f.solids != built.solids:
+        failures.append(f"{f.shells} shells / {f.solids} solids read back, {built.shells} / {built.solids} written")
+    area0, vol0 = expected.area_volume()
+    area_err = abs(f.area - area0) / abs(area0)
+    if area_err > tol.CHECK_MEASURE_REL:
+        failures.append(f"area differs by {area_err:.2e} (relative)")
+    if built.solids:
+        vol_err = abs(f.volume - vol0) / abs(vol0)
+        if vol_err > tol.CHECK_MEASURE_REL:
+            failures.append(f"volume differs by {vol_err:.2e} (relative)")
+        if f.volume <= 0:
+            failures.append("the solid has a negative volume (inside out)")
+    return failures, area_err, vol_err
+
+
+def _deviation(dist: np.ndarray, pad: float, exact: bool):
+    """(the largest deviation or None where not known, failures): an exact shape's
+    sampled points must all lie within ``pad`` of its faces."""
+    max_dev = float(dist.max()) if len(dist) else (0.0 if exact else None)
+    failures: list[str] = []
+    if exact and not (max_dev is not None and max_dev <= pad):
+        far = int(np.sum(~(dist <= pad)))
+        lost = int(np.sum(~np.isfinite(dist)))
+        if lost:
+            failures.append(
+                f"{far} of {len(dist)} sampled points lie off the faces ({lost} found no face within "
+                f"{pad:.3g}, so the largest deviation is not known)"
+            )
+            max_dev = None
+        else:
+            failures.append(f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {pad:.3g})")
+    return max_dev, failures

@@ -759,7 +759,9 @@ def test_an_implausible_size_for_its_unit_is_noted(tmp_path, scale, unit, said):
     assert r.returncode == 0, r.stderr
     notes = [ln for ln in r.stderr.splitlines() if ln.startswith("ffd2step: note: ")]
     assert len(notes) == 1 and said in notes[0], r.stderr
-    assert any(said in n for n in json.loads((tmp_path / "p.json").read_text())["notes"])
+    # the report says the setting, the command line its option
+    in_report = said.replace("--unit ", "unit ")
+    assert any(in_report in n for n in json.loads((tmp_path / "p.json").read_text())["notes"])
     r = run("convert", CUBE, "-o", tmp_path / "c.step")  # 1.7 mm across: no note
     assert r.returncode == 0 and "note" not in r.stderr, r.stderr
 
@@ -816,7 +818,10 @@ def test_a_baselines_self_intersections_are_said(tmp_path):
     assert report["input_self_intersections"] == 0 and report["output_self_intersections"] > 0
     (warning,) = d["warnings"]
     assert warning.startswith(f"the result intersects itself ({report['output_self_intersections']} pairs of its flat")
-    assert "--method vertex moves the vertices only" in warning and report["warnings"] == [warning]
+    assert "method vertex moves the vertices only" in warning and report["warnings"] == [warning]
+    assert "--method" not in warning  # the report says the setting; the command line its option:
+    r = run("convert", BRACKET, "-o", tmp_path / "w.step", "--twist", "z:30", "--method", "vertex")
+    assert "--method vertex moves the vertices only" in r.stderr and "--method exact follows" in r.stderr
     r = run("convert", BRACKET, "-o", tmp_path / "e.step", "--twist", "z:30", "--report", tmp_path / "e.json")
     assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
     assert _strict((tmp_path / "e.json").read_text())["output_self_intersections"] is None

@@ -170,3 +170,42 @@ def test_the_help_and_the_package_load_no_numpy_trimesh_or_open_cascade():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["[]", "True"], out
+
+
+def _texts(tree: ast.AST) -> list[ast.Constant]:
+    """The string constants of a module that are not docstrings (f-strings' pieces too)."""
+    docs = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
+                docs.add(id(first.value))
+    return [n for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs]
+
+
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if layer(n) != "cli"))
+def test_the_library_names_no_command_line_option(name):
+    """Outside ``cli`` no text names an option: a line names the setting
+    (:class:`ffd2step.lines.Line`), the command line says its option there."""
+    import re
+
+    flagged = [
+        f"{name}:{n.lineno}: {n.value!r}"
+        for n in _texts(ast.parse(MODULES[name].read_text()))
+        if re.search(r"(^|[\s(])--[a-z]", n.value)
+    ]
+    assert not flagged, flagged
+
+
+def test_a_line_says_its_settings_as_options():
+    """The report's text names the setting; the command line's, its option."""
+    import pickle
+
+    from ffd2step.cli.output import spoken
+    from ffd2step.lines import Line, Setting
+
+    line = "failed: " + Line(Setting("require_solid"), ": o.step; ", Setting("unit", "m")) + "; kept"
+    assert line == "failed: require_solid: o.step; unit m; kept"
+    assert spoken(line) == "failed: --require-solid: o.step; --unit m; kept"
+    assert spoken(pickle.loads(pickle.dumps(line))) == spoken(line) and spoken("plain") == "plain"
+    assert spoken(Line.joined("; ", ["a", Line(Setting("allow_folded"))])) == "a; --allow-folded"

@@ -270,7 +270,7 @@ class Conversion:
                 if not report.passed:
                     bad = invalid_path(path)
                     publish(tmp, bad)
-                    raise VerificationError(f"{failure_text(path, report.failures)}; kept as {bad}", report.failures)
+                    raise VerificationError(failure_text(path, report.failures) + f"; kept as {bad}", report.failures)
             publish(tmp, path)
             return report
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ExitCode, InputError, VerificationError
+from ..lines import Line, Setting
 from ..settings import Settings, Unit
 from .lattice_setup import make_lattice
 
@@ -114,9 +115,9 @@ def _finite(data):
 PLAUSIBLE_SIZE_MM = (0.1, 1e5)
 
 
-def unit_note(diagonal: float, unit: str) -> str | None:
+def unit_note(diagonal: float, unit: str) -> Line | None:
     """A note where a part of ``diagonal`` (in ``unit``) is implausibly small or large
-    for that unit, suggesting the unit its numbers more likely mean."""
+    for that unit, suggesting the ``unit`` setting its numbers more likely mean."""
     u = Unit(unit)
     size_mm = diagonal * u.millimetres
     lo, hi = PLAUSIBLE_SIZE_MM
@@ -124,12 +125,12 @@ def unit_note(diagonal: float, unit: str) -> str | None:
         return None
     others = [v for v in Unit if v is not u and lo <= diagonal * v.millimetres <= hi]
     if others:
-        better = " or ".join(f"--unit {v.value} ({diagonal:.3g} {v.value})" for v in others)
-        hint = f"if its numbers are not {u.value}, give {better}"
+        better = Line.joined(" or ", [Line(Setting("unit", v.value), f" ({diagonal:.3g} {v.value})") for v in others])
+        hint = Line(f"if its numbers are not {u.value}, give ", better)
     else:
-        hint = "check the mesh's scale"
+        hint = Line("check the mesh's scale")
     size = "small" if size_mm < lo else "large"
-    return f"the part is {diagonal:.3g} {u.value} across (its bounding box's diagonal), unusually {size}: {hint}"
+    return Line(f"the part is {diagonal:.3g} {u.value} across (its bounding box's diagonal), unusually {size}: ", hint)
 
 
 def topology_notes(mesh) -> tuple[list[str], list[str]]:
@@ -279,10 +280,15 @@ def _warnings(result, settings: Settings) -> list[str]:
     crossing = result.output_self_intersections
     if crossing and crossing > result.input_self_intersections:
         warnings.append(
-            f"the result intersects itself ({crossing} pairs of its flat triangles cross"
-            + (f", {result.input_self_intersections} pairs in the input" if result.input_self_intersections else "")
-            + f"): --method {settings.method} moves the vertices only, and CAD checks (FreeCAD's check(True)) "
-            "will say so; --method exact follows the deformation"
+            Line(
+                f"the result intersects itself ({crossing} pairs of its flat triangles cross"
+                + (f", {result.input_self_intersections} pairs in the input" if result.input_self_intersections else "")
+                + "): ",
+                Setting("method", f"{settings.method}"),
+                " moves the vertices only, and CAD checks (FreeCAD's check(True)) will say so; ",
+                Setting("method", "exact"),
+                " follows the deformation",
+            )
         )
     if result.folded and (settings.allow_folded or not settings.verify):
         warnings.append(
@@ -310,11 +316,11 @@ def _write_and_verify(result, out: Path, outputs, settings: Settings, progress):
             progress=progress,
         )
     except VerificationError as exc:
-        return invalid_path(step), result.check, f"verification failed: {failure_text(out, exc.failures)}"
+        return invalid_path(step), result.check, "verification failed: " + failure_text(out, exc.failures)
     return step, check, None
 
 
-def _not_solid(mesh, stats: dict, open_notes: list[str], out: Path) -> str:
+def _not_solid(mesh, stats: dict, open_notes: list[str], out: Path) -> Line:
     """The failure of ``require_solid``: why not every component is one closed solid."""
     overlapping = mesh.overlap.nonzero()[0].tolist()
     why = "; ".join(open_notes) or (
@@ -322,7 +328,7 @@ def _not_solid(mesh, stats: dict, open_notes: list[str], out: Path) -> str:
         if overlapping
         else f"{stats['solids']} solids for {mesh.solid_count} closed bodies"
     )
-    return f"--require-solid: {out}: not one closed solid per component ({why})"
+    return Line(Setting("require_solid"), f": {out}: not one closed solid per component ({why})")
 
 
 def _report(result, stats: dict, check, failure, step: Path, warnings, solid_each: bool, settings) -> dict:

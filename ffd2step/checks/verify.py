@@ -40,6 +40,7 @@ from ..core.result import CoreResult
 from ..facts import ShapeFacts
 from ..geometry import polygons as pg
 from ..geometry.lattice import Lattice
+from ..lines import Line, Setting
 from ..mesh.polygon_mesh import PolygonMesh
 from ..settings import CHECK_SAMPLES, Method
 from . import sampling
@@ -59,9 +60,9 @@ def invalid_path(path: str | os.PathLike) -> Path:
     return path.with_name(path.stem + ".invalid.step")
 
 
-def failure_text(path: str | os.PathLike, failures: list[str]) -> str:
+def failure_text(path: str | os.PathLike, failures: list[str]) -> Line:
     """The one line that says why ``path`` failed its read-back check."""
-    return f"{path}: the read-back check failed ({'; '.join(failures)})"
+    return Line(f"{path}: the read-back check failed (", Line.joined("; ", failures), ")")
 
 
 def _strict(value):
@@ -391,14 +392,18 @@ def input_volume(mesh: PolygonMesh, lattice: Lattice) -> tuple[float | None, str
     return volume, None
 
 
-def fold_failures(health: ImageHealth | None, allow_folded: bool) -> list[str]:
-    """A fold is a failure unless the user allowed it."""
+def fold_failures(health: ImageHealth | None, allow_folded: bool) -> list[Line]:
+    """A fold is a failure unless the user allowed it (``allow_folded``)."""
     if health is None or not health.folded or allow_folded:
         return []
     x, y, z = health.fold_point.tolist()
     return [
-        f"the lattice folds the mesh over (Jacobian determinant {health.min_jacobian:.3g} at "
-        f"({x:.6g}, {y:.6g}, {z:.6g})): the result intersects itself (--allow-folded accepts it)"
+        Line(
+            f"the lattice folds the mesh over (Jacobian determinant {health.min_jacobian:.3g} at "
+            f"({x:.6g}, {y:.6g}, {z:.6g})): the result intersects itself (",
+            Setting("allow_folded"),
+            " accepts it)",
+        )
     ]
 
 

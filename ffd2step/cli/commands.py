@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import InputError, Interrupted, LatticeError, VerificationError
 from ..settings import SHAPE_OPTIONS, Settings
-from .output import EXIT_PIPE, Progress, failure, said
+from .output import EXIT_PIPE, Progress, failure, said, spoken
 from .parser import build_parser
 
 if TYPE_CHECKING:
@@ -186,7 +186,7 @@ def cmd_convert(args) -> int:
 
     def notify(kind: str, text: str) -> None:
         progress.done()
-        _say(args, f"ffd2step: {kind}: {text}")
+        _say(args, f"ffd2step: {kind}: {spoken(text)}")
 
     try:
         outcome = convert_file(
@@ -195,7 +195,7 @@ def cmd_convert(args) -> int:
     finally:
         progress.done()
     if outcome.code:
-        print(f"ffd2step: {outcome.error}", file=sys.stderr)
+        print(f"ffd2step: {spoken(outcome.error)}", file=sys.stderr)
         return outcome.code
     if not args.quiet and is_part(mesh):
         print(_part_line(args.output, outcome), file=sys.stderr)
@@ -277,7 +277,7 @@ def _convert_one_json(args, mesh: str) -> int:
 def _outcome_line(outcome) -> str:
     """One mesh's line as it finishes: ``ok NAME.step: ...`` or ``FAILED MESH: why``."""
     if outcome.code:
-        return f"FAILED {Path(outcome.mesh).name}: {outcome.error}"
+        return f"FAILED {Path(outcome.mesh).name}: {spoken(outcome.error)}"
     report = outcome.report or {}
     valid = "unchecked" if report.get("checks") is None else ("valid" if report.get("valid") else "INVALID")
     solids = f"{outcome.solids} solid{'' if outcome.solids == 1 else 's'}"
@@ -334,7 +334,7 @@ def _convert_batch(args) -> int:
             if not args.quiet:
                 said = [("note", n) for n in outcome.notes] + [("warning", w) for w in outcome.warnings]
                 for kind, text in said:
-                    print(f"  {kind}: {text}", file=sys.stderr, flush=True)
+                    print(f"  {kind}: {spoken(text)}", file=sys.stderr, flush=True)
         progress(f"{len(done)}/{len(jobs)} meshes", len(done) / len(jobs))
 
     if args.jobs is not None and args.jobs < 1:
@@ -464,7 +464,7 @@ def cmd_verify(args) -> int:
         data = {**rep.as_dict(), "unit": unit.value}
         atomic_write_text(args.report, strict_json(data, indent=1) + "\n")
     for note in rep.notes:
-        _say(args, f"{args.step}: note: {note}")
+        _say(args, f"{args.step}: note: {spoken(note)}")
     if rep.passed:
         _say(
             args,
@@ -473,7 +473,7 @@ def cmd_verify(args) -> int:
         )
         return 0
     for f in rep.failures:
-        print(f"{args.step}: {f}", file=sys.stderr)
+        print(f"{args.step}: {spoken(f)}", file=sys.stderr)
     return 1
 
 
@@ -492,7 +492,7 @@ def _verify_part(args, lattice) -> int:
         atomic_write_text(args.report, strict_json(data, indent=1) + "\n")
     if failures:
         for f in failures:
-            print(f"{args.step}: {f}", file=sys.stderr)
+            print(f"{args.step}: {spoken(f)}", file=sys.stderr)
         return 1
     _say(
         args,

@@ -8,8 +8,9 @@ Exit codes (:class:`.errors.ExitCode`): 0 success; 1 a verification failed (``FA
 signal when stopped by one (130 SIGINT, 143 SIGTERM, 141 a closed pipe).
 
 Owns: :data:`FAILURES`, :func:`failure`, :func:`said`, :data:`SIZE_HINTS`, the options
-named for a conflict of settings (:data:`LATTICE_OPTIONS`), and the
-progress display (:class:`Progress`). Layer ``cli``: may import every layer.
+named for a conflict of settings (:data:`LATTICE_OPTIONS`), a line's settings said as
+options (:data:`OPTIONS`, :func:`spoken`), and the progress display (:class:`Progress`).
+Layer ``cli``: may import every layer.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from ..errors import (
     SizeError,
     VerificationError,
 )
+from ..lines import Line, Setting
 
 #: Exit code for a closed stdout, as a shell reports a process killed by SIGPIPE.
 EXIT_PIPE = 128 + int(getattr(signal, "SIGPIPE", 13))
@@ -41,6 +43,23 @@ SIZE_HINTS = {
 
 #: The option that gives the lattice, by the setting's name (:class:`.errors.SettingsConflictError`).
 LATTICE_OPTIONS = {"lattice": "--lattice", "source": "--from"}
+
+
+#: The option of a setting a library line names (:class:`.lines.Line`), by the
+#: setting's name; one not listed is ``--`` and its name with dashes.
+OPTIONS = {"unit": "--unit", "method": "--method", "require_solid": "--require-solid", "allow_folded": "--allow-folded"}
+
+
+def _option(setting: Setting) -> str:
+    """A setting a line names, as the option that gives it (with its value)."""
+    flag = OPTIONS.get(setting.name, "--" + setting.name.replace("_", "-"))
+    return flag if setting.value is None else f"{flag} {setting.value}"
+
+
+def spoken(text: str) -> str:
+    """A library line (a note, a warning, a failure) as the command line says it: each
+    setting it names said as its option (``unit m`` -> ``--unit m``)."""
+    return text.said(_option) if isinstance(text, Line) else text
 
 
 def _conflict(exc: SettingsConflictError) -> str:
@@ -66,7 +85,7 @@ def _system(exc: OSError) -> str:
 #: (exception kind, exit code, its line), the first kind that matches; an OSError
 #: counts only with the system's reason (disk full, permissions: not a bug).
 FAILURES = (
-    (VerificationError, ExitCode.FAILED, lambda exc: f"verification failed: {exc}"),
+    (VerificationError, ExitCode.FAILED, lambda exc: f"verification failed: {spoken(exc.args[0] if exc.args else '')}"),
     (
         InternalError,
         ExitCode.INTERNAL,
@@ -93,6 +112,7 @@ def failure(exc: BaseException, *, traceback_hint: bool = False) -> tuple[int, s
 
 def said(code: int, line: str) -> str:
     """A failure's line as the command line says it after ``ffd2step:``."""
+    line = spoken(line)
     return f"error: {line}" if code == ExitCode.BAD_INPUT else line
 
 

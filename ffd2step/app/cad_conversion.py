@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..errors import ExitCode, InputError, VerificationError
+from ..errors import InputError, VerificationError
 from ..io.suffixes import CAD_SUFFIXES
 from ..settings import DEFAULTS, Method, Settings
 from .lattice_setup import make_lattice
@@ -231,7 +231,7 @@ def convert_part_file(
     (a knot plane across a face, a degree above 25) raises before the work."""
     from ..checks.verify import invalid_path
     from ..io.atomic import OutputSet
-    from .conversion import MeshOutcome, _publish, unit_note
+    from .conversion import _publish, outcome, unit_note
 
     t0 = time.perf_counter()
     conversion = convert_part(part_path, settings=settings, progress=progress)
@@ -252,19 +252,7 @@ def convert_part_file(
         conversion.timings["total"] = total
         report = part_report(conversion, settings, step, failure, notes)
         written = _publish(outputs, step, out if failure is None else invalid_path(out), report, report_path, out)
-    if failure is not None and written is not None:
-        failure += f"; kept as {invalid_path(out)}"
-    return MeshOutcome(
-        mesh=str(part_path),
-        output=None if written is None else str(written),
-        code=ExitCode.OK if failure is None else ExitCode.FAILED,
-        faces=report["faces"],
-        solids=report["solids"],
-        seconds=total,
-        error=failure,
-        report=report,
-        notes=tuple(notes),
-    )
+    return outcome(part_path, written, failure, invalid_path(out), report, total, notes)
 
 
 def _unitless(path: str | os.PathLike) -> bool:

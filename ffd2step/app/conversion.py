@@ -17,7 +17,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -219,15 +219,30 @@ def convert_file(
         stats["timings_s"]["total"] = total
         report = _report(result, stats, check, failure, step, warnings, solid_each, settings)
         written = _publish(outputs, step, out if failure is None else invalid, report, report_path, out)
+    return outcome(mesh_path, written, failure, invalid, report, total, notes, warnings)
+
+
+def outcome(
+    source: str | os.PathLike,
+    written: Path | None,
+    failure: str | None,
+    invalid: Path,
+    report: dict,
+    seconds: float,
+    notes: Sequence[str],
+    warnings: Sequence[str] = (),
+) -> MeshOutcome:
+    """A converted file's outcome (a mesh's or a CAD part's): code 1 with a failure,
+    whose line then says where the file was kept (``invalid``) if it was written."""
     if failure is not None and written is not None:
         failure += f"; kept as {invalid}"
     return MeshOutcome(
-        mesh=str(mesh_path),
+        mesh=str(source),
         output=None if written is None else str(written),
         code=ExitCode.OK if failure is None else ExitCode.FAILED,
-        faces=stats["faces"],
-        solids=stats["solids"],
-        seconds=total,
+        faces=report["faces"],
+        solids=report["solids"],
+        seconds=seconds,
         error=failure,
         report=report,
         notes=tuple(notes),

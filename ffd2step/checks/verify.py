@@ -35,11 +35,12 @@ from pathlib import Path
 import numpy as np
 
 from .. import tolerances as tol
-from ..core.local import clamp_to_box
+from ..core.local import clamp_to_box, run_tolerances
 from ..core.result import CoreResult
 from ..facts import ShapeFacts
 from ..geometry import polygons as pg
 from ..geometry.lattice import Lattice
+from ..lines import Line, Setting
 from ..mesh.polygon_mesh import PolygonMesh
 from ..settings import CHECK_SAMPLES, Method
 from . import sampling
@@ -59,9 +60,9 @@ def invalid_path(path: str | os.PathLike) -> Path:
     return path.with_name(path.stem + ".invalid.step")
 
 
-def failure_text(path: str | os.PathLike, failures: list[str]) -> str:
+def failure_text(path: str | os.PathLike, failures: list[str]) -> Line:
     """The one line that says why ``path`` failed its read-back check."""
-    return f"{path}: the read-back check failed ({'; '.join(failures)})"
+    return Line(f"{path}: the read-back check failed (", Line.joined("; ", failures), ")")
 
 
 def _strict(value):
@@ -281,12 +282,13 @@ class InputAreaCheck:
     notes: list[str]
 
 
-def input_area_check(mesh: PolygonMesh, fp: FacePlanes, uv_area: np.ndarray) -> InputAreaCheck:
+def input_area_check(mesh: PolygonMesh, fp: FacePlanes, uv_area: np.ndarray, snap: float) -> InputAreaCheck:
     """Compare, per plane of the input, the input polygons' Newell area with the areas
     of the faces that lie in it (``docs/design.md``, "Verification").
 
     fp : the faces' pre-image planes and the input planes they lie in (:func:`face_planes`)
     uv_area : (f,) float, the signed (u, v) area of each face's wires (read from the file)
+    snap : the run's snap distance (world, ``RunTolerances.snap``)
 
     Each face's pre-image P (S = R o P) gives its area in the plane, ``uv_area *
     |P_u x P_v|``. Neither cleaning nor the cut moves a point but where they join the
@@ -321,11 +323,7 @@ def input_area_check(mesh: PolygonMesh, fp: FacePlanes, uv_area: np.ndarray) -> 
     got = np.bincount(where[at], weights=face_area[at], minlength=planes.count)
     expected = planes.area
     diag = mesh.diagonal
-    allowed = (
-        planes.perimeter * tol.snap_distance(diag)
-        + tol.INPUT_AREA_REL * expected
-        + planes.polygons * tol.AREA_REL * diag * diag
-    )
+    allowed = planes.perimeter * snap + tol.INPUT_AREA_REL * expected + planes.polygons * tol.AREA_REL * diag * diag
     # a corner set written in both windings may be covered 0, 1 or 2 times
     low, high = expected - planes.reversed_area, expected + planes.reversed_area
     diff = np.maximum(np.maximum(low - got, got - high), 0.0)
@@ -394,14 +392,18 @@ def input_volume(mesh: PolygonMesh, lattice: Lattice) -> tuple[float | None, str
     return volume, None
 
 
-def fold_failures(health: ImageHealth | None, allow_folded: bool) -> list[str]:
-    """A fold is a failure unless the user allowed it."""
+def fold_failures(health: ImageHealth | None, allow_folded: bool) -> list[Line]:
+    """A fold is a failure unless the user allowed it (``allow_folded``)."""
     if health is None or not health.folded or allow_folded:
         return []
     x, y, z = health.fold_point.tolist()
     return [
-        f"the lattice folds the mesh over (Jacobian determinant {health.min_jacobian:.3g} at "
-        f"({x:.6g}, {y:.6g}, {z:.6g})): the result intersects itself (--allow-folded accepts it)"
+        Line(
+            f"the lattice folds the mesh over (Jacobian determinant {health.min_jacobian:.3g} at "
+            f"({x:.6g}, {y:.6g}, {z:.6g})): the result intersects itself (",
+            Setting("allow_folded"),
+            " accepts it)",
+        )
     ]
 
 
@@ -437,78 +439,22 @@ def check_shape(
     diagonal, the input area invariant per plane, the input's volume, and no fold
     (``health``, unless ``allow_folded``).
     """
-    from ..occ_impl import FaceLocator, area_volume, faces_of, facts, is_valid
-    from ..occ_impl.inspection import face_uv_outlines, surface_values
+    from ..occ_impl import area_volume, faces_of, facts, is_valid
 
-    if isinstance(source, CoreResult):
-        core = source
-        mesh, lattice = core.mesh, core.lattice
-        method = core.method if method is None else method
-    else:
-        mesh = source
-        if lattice is None:
-            raise TypeError("check_shape needs the lattice with a mesh")
-    method = Method(method or Method.EXACT)
+    core, mesh, lattice, method = _what_is_checked(source, lattice, method, core)
     exact = method is Method.EXACT
     diag = image_diagonal(mesh, lattice)
+    lengths = run_tolerances(mesh, lattice)
     pad = tolerance * diag
     faces = faces_of(shape)
     f = facts(shape, faces, area_volume(shape), is_valid(shape))
-    failures: list[str] = []
+    failures = _shape_failures(f, mesh)
     notes: list[str] = []
-    if not f.valid:
-        failures.append("the shape is not valid (BRepCheck)")
-    closed = mesh.closed
-    if np.all(closed) and f.free_edges:
-        failures.append(f"{f.free_edges} free edges in a closed model")
-    want = solids_expected(mesh)
-    if f.solids != want:
-        failures.append(f"{f.solids} solids for {want} outer shells of the mesh")
-
-    dist = np.zeros(0)
-    area_check = None
-    volume = vol_rel = None
+    ex = _ExactChecks()
     if exact:
-        locator = FaceLocator(shape, faces)
-        fp = None
-        if mesh.raw is None:
-            notes.append("the mesh holds no polygons as read: the input area and volume are not checked")
-        else:
-            uv_area, points, offsets = face_uv_outlines(faces)
-            uv, spread = three_points(points, offsets)
-            fp = face_planes(mesh, lattice, points, offsets, surface_values(faces, uv), uv, spread)
-            if health is not None and health.folded:
-                notes.append(
-                    "the lattice folds the mesh over, so its inverse is not unique there: the input area "
-                    "invariant is not checked"
-                )
-            else:
-                area_check = input_area_check(mesh, fp, uv_area)
-                failures += area_check.failures
-                notes += area_check.notes
-        if core is not None and core.method == Method.EXACT:
-            smp = sampling.sample_mesh(core, samples, seed=seed)
-            position = np.empty(core.face_count, dtype=np.int64)
-            position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
-            dist = locator.distances(smp.images, pad, hint_face=position[smp.face], hint_uv=smp.uv)
-        else:
-            local, images, polygon = sampling.sample_polygons(mesh, lattice, samples, seed=seed)
-            hints = None if fp is None else plane_hints(mesh, lattice, fp, local, polygon)
-            dist = locator.distances(images, pad, hints=hints)
-        if mesh.raw is not None:
-            volume, why = input_volume(mesh, lattice)
-            if volume is None:
-                notes.append(f"the input's volume is not checked: {why}")
-            else:
-                # the cut and cleaning may move a surface by up to the snap distance (a
-                # weld; a face a hair across a C^0 knot plane): the volume by that times the area
-                vol_rel = abs(f.volume - volume) / volume
-                allowed = tol.CHECK_MEASURE_REL * volume + tol.snap_distance(mesh.diagonal) * abs(f.area)
-                if not abs(f.volume - volume) <= allowed:
-                    failures.append(
-                        f"the volume of the file's solids, {f.volume:.12g}, is not the input's, {volume:.12g} "
-                        f"(relative difference {vol_rel:.2e}, more than the {allowed / volume:.1e} allowed)"
-                    )
+        ex = _exact_checks(shape, faces, f, mesh, lattice, core, health, samples, seed, pad, lengths.snap)
+        failures += ex.failures
+        notes += ex.notes
     else:
         notes.append(
             f"a {method.value} file is not exact: its points, areas and volume are not checked against the input"
@@ -516,33 +462,12 @@ def check_shape(
     failures += fold_failures(health, allow_folded)
     area_err = vol_err = None
     if expected is not None:
-        built = expected.built
-        if f.faces != expected.core.face_count:
-            failures.append(f"{f.faces} faces read back, {expected.core.face_count} written")
-        if f.shells != built.shells or f.solids != built.solids:
-            failures.append(f"{f.shells} shells / {f.solids} solids read back, {built.shells} / {built.solids} written")
-        area0, vol0 = expected.area_volume()
-        area_err = abs(f.area - area0) / abs(area0)
-        if area_err > tol.CHECK_MEASURE_REL:
-            failures.append(f"area differs by {area_err:.2e} (relative)")
-        if built.solids:
-            vol_err = abs(f.volume - vol0) / abs(vol0)
-            if vol_err > tol.CHECK_MEASURE_REL:
-                failures.append(f"volume differs by {vol_err:.2e} (relative)")
-            if f.volume <= 0:
-                failures.append("the solid has a negative volume (inside out)")
-    max_dev = float(dist.max()) if len(dist) else (0.0 if exact else None)
-    if exact and not (max_dev is not None and max_dev <= pad):
-        far = int(np.sum(~(dist <= pad)))
-        lost = int(np.sum(~np.isfinite(dist)))
-        if lost:
-            failures.append(
-                f"{far} of {len(dist)} sampled points lie off the faces ({lost} found no face within "
-                f"{pad:.3g}, so the largest deviation is not known)"
-            )
-            max_dev = None
-        else:
-            failures.append(f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {pad:.3g})")
+        expected_failures, area_err, vol_err = _expected_checks(f, expected)
+        failures += expected_failures
+    dist, area_check = ex.dist, ex.area_check
+    max_dev, far = _deviation(dist, pad, exact)
+    failures += far
+    volume, vol_rel = ex.volume, ex.volume_rel
     return CheckReport(
         **f.as_dict(),
         passed=not failures,
@@ -561,3 +486,155 @@ def check_shape(
         image=None if health is None else health.as_dict(),
         notes=notes,
     )
+
+
+def _what_is_checked(source, lattice, method, core):
+    """(core or None, mesh, lattice, method) of :func:`check_shape`'s arguments."""
+    if isinstance(source, CoreResult):
+        core = source
+        mesh, lattice = core.mesh, core.lattice
+        method = core.method if method is None else method
+    else:
+        mesh = source
+        if lattice is None:
+            raise TypeError("check_shape needs the lattice with a mesh")
+    return core, mesh, lattice, Method(method or Method.EXACT)
+
+
+def _shape_failures(f: ShapeFacts, mesh: PolygonMesh) -> list[str]:
+    """Validity, closedness, and one solid per outer shell of the mesh."""
+    failures: list[str] = []
+    if not f.valid:
+        failures.append("the shape is not valid (BRepCheck)")
+    closed = mesh.closed
+    if np.all(closed) and f.free_edges:
+        failures.append(f"{f.free_edges} free edges in a closed model")
+    want = solids_expected(mesh)
+    if f.solids != want:
+        failures.append(f"{f.solids} solids for {want} outer shells of the mesh")
+    return failures
+
+
+@dataclass
+class _ExactChecks:
+    """What :func:`_exact_checks` found: the sampled points' distances (s,) float, the
+    input area invariant, the input's volume and the shape's relative difference."""
+
+    dist: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    area_check: InputAreaCheck | None = None
+    volume: float | None = None
+    volume_rel: float | None = None
+    failures: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def _exact_checks(shape, faces, f: ShapeFacts, mesh, lattice, core, health, samples, seed, pad, snap) -> _ExactChecks:
+    """The checks of an exact shape: the input area invariant, sampled points on the
+    faces, the input's volume (``snap``: the run's snap distance, world)."""
+    from ..occ_impl import FaceLocator
+
+    out = _ExactChecks()
+    locator = FaceLocator(shape, faces)
+    fp = None
+    if mesh.raw is None:
+        out.notes.append("the mesh holds no polygons as read: the input area and volume are not checked")
+    else:
+        fp = _area_invariant(out, faces, mesh, lattice, health, snap)
+    out.dist = _sampled_distances(locator, mesh, lattice, core, fp, samples, seed, pad)
+    if mesh.raw is not None:
+        _volume_check(out, f, mesh, lattice, snap)
+    return out
+
+
+def _area_invariant(out: _ExactChecks, faces, mesh, lattice, health, snap: float):
+    """The faces' pre-image planes (:func:`face_planes`), and the input area invariant
+    into ``out`` unless the lattice folds the mesh over."""
+    from ..occ_impl.inspection import face_uv_outlines, surface_values
+
+    uv_area, points, offsets = face_uv_outlines(faces)
+    uv, spread = three_points(points, offsets)
+    fp = face_planes(mesh, lattice, points, offsets, surface_values(faces, uv), uv, spread)
+    if health is not None and health.folded:
+        out.notes.append(
+            "the lattice folds the mesh over, so its inverse is not unique there: the input area "
+            "invariant is not checked"
+        )
+    else:
+        out.area_check = input_area_check(mesh, fp, uv_area, snap)
+        out.failures += out.area_check.failures
+        out.notes += out.area_check.notes
+    return fp
+
+
+def _sampled_distances(locator, mesh, lattice, core, fp, samples: int, seed: int, pad: float) -> np.ndarray:
+    """(s,) float: the distances of sampled mesh points' images from the faces, the
+    core's faces tried first where the core is at hand, else the pre-image planes'."""
+    if core is not None and core.method == Method.EXACT:
+        smp = sampling.sample_mesh(core, samples, seed=seed)
+        position = np.empty(core.face_count, dtype=np.int64)
+        position[core.shape_face_order()] = np.arange(core.face_count)  # core face -> explorer index
+        return locator.distances(smp.images, pad, hint_face=position[smp.face], hint_uv=smp.uv)
+    local, images, polygon = sampling.sample_polygons(mesh, lattice, samples, seed=seed)
+    hints = None if fp is None else plane_hints(mesh, lattice, fp, local, polygon)
+    return locator.distances(images, pad, hints=hints)
+
+
+def _volume_check(out: _ExactChecks, f: ShapeFacts, mesh, lattice, snap: float) -> None:
+    """The shape's volume against the input's (:func:`input_volume`), into ``out``."""
+    volume, why = input_volume(mesh, lattice)
+    out.volume = volume
+    if volume is None:
+        out.notes.append(f"the input's volume is not checked: {why}")
+        return
+    # the cut and cleaning may move a surface by up to the snap distance (a
+    # weld; a face a hair across a C^0 knot plane): the volume by that times the area
+    vol_rel = abs(f.volume - volume) / volume
+    out.volume_rel = vol_rel
+    allowed = tol.CHECK_MEASURE_REL * volume + snap * abs(f.area)
+    if not abs(f.volume - volume) <= allowed:
+        out.failures.append(
+            f"the volume of the file's solids, {f.volume:.12g}, is not the input's, {volume:.12g} "
+            f"(relative difference {vol_rel:.2e}, more than the {allowed / volume:.1e} allowed)"
+        )
+
+
+def _expected_checks(f: ShapeFacts, expected):
+    """Counts, area and volume read back against the in-memory shape's: (failures,
+    relative area error, relative volume error or None)."""
+    failures: list[str] = []
+    vol_err = None
+    built = expected.built
+    if f.faces != expected.core.face_count:
+        failures.append(f"{f.faces} faces read back, {expected.core.face_count} written")
+    if f.shells != built.shells or f.solids != built.solids:
+        failures.append(f"{f.shells} shells / {f.solids} solids read back, {built.shells} / {built.solids} written")
+    area0, vol0 = expected.area_volume()
+    area_err = abs(f.area - area0) / abs(area0)
+    if area_err > tol.CHECK_MEASURE_REL:
+        failures.append(f"area differs by {area_err:.2e} (relative)")
+    if built.solids:
+        vol_err = abs(f.volume - vol0) / abs(vol0)
+        if vol_err > tol.CHECK_MEASURE_REL:
+            failures.append(f"volume differs by {vol_err:.2e} (relative)")
+        if f.volume <= 0:
+            failures.append("the solid has a negative volume (inside out)")
+    return failures, area_err, vol_err
+
+
+def _deviation(dist: np.ndarray, pad: float, exact: bool):
+    """(the largest deviation or None where not known, failures): an exact shape's
+    sampled points must all lie within ``pad`` of its faces."""
+    max_dev = float(dist.max()) if len(dist) else (0.0 if exact else None)
+    failures: list[str] = []
+    if exact and not (max_dev is not None and max_dev <= pad):
+        far = int(np.sum(~(dist <= pad)))
+        lost = int(np.sum(~np.isfinite(dist)))
+        if lost:
+            failures.append(
+                f"{far} of {len(dist)} sampled points lie off the faces ({lost} found no face within "
+                f"{pad:.3g}, so the largest deviation is not known)"
+            )
+            max_dev = None
+        else:
+            failures.append(f"{far} of {len(dist)} sampled points lie off the faces (max {max_dev:.3g} > {pad:.3g})")
+    return max_dev, failures

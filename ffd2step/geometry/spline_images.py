@@ -212,7 +212,19 @@ def surface_images(
     if knots_u.shape[1] == 2 * (p + 1) and knots_v.shape[1] == 2 * (q + 1):
         assert np.all(fixed >= 0), "a Bézier patch lies in one knot box"
         return bezier_images.interpolate_surfaces(lattice, corner, du, dv, fixed, bidegree)
-    return _collocated_surfaces(lattice, corner, du, dv, fixed, bidegree, knots_u, knots_v)
+    su, sv = greville(knots_u, p), greville(knots_v, q)
+    pts = (
+        corner[:, None, None, :]
+        + su[:, :, None, None] * du[:, None, None, :]
+        + sv[:, None, :, None] * dv[:, None, None, :]
+    )
+    about = lattice.local_centre
+    spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, None, :], pts.shape), about)
+    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3), about=about, relative=True)
+    inv_u = np.linalg.inv(collocation(knots_u, p, su))
+    inv_v = np.linalg.inv(collocation(knots_v, q, sv))
+    poles = np.einsum("gia,gabx,gjb->gijx", inv_u, samples.reshape(pts.shape), inv_v, optimize=True)
+    return placement.shift(poles, lattice.centre)
 
 
 def segment_images(
@@ -237,59 +249,6 @@ def segment_images(
     if knots.shape[1] == 2 * (degree + 1):
         box = spans_where_free(lattice, 0.5 * (start + end), fixed)
         return bezier_images.interpolate_segments(lattice, start, end, box, degree, start_image, end_image)
-    return _collocated_segments(lattice, start, end, fixed, degree, knots, start_image, end_image)
-
-
-def _collocated_surfaces(
-    lattice: Lattice,
-    corner: np.ndarray,
-    du: np.ndarray,
-    dv: np.ndarray,
-    fixed: np.ndarray,
-    bidegree: tuple[int, int],
-    knots_u: np.ndarray,
-    knots_v: np.ndarray,
-) -> np.ndarray:
-    """Control points of the images of parallelograms as B-spline surfaces.
-
-    corner, du, dv : (g, 3) float, the parallelogram (u, v over [0, 1]), ``corner``
-        as an offset from the lattice's :attr:`~.Lattice.local_centre`
-    fixed : (g, 3) int, the knot span of each axis the surface keeps (-1: follow the point)
-    knots_u : (g, mu), knots_v : (g, mv) clamped knot vectors, one length per call
-    Returns (g, mu - p - 1, mv - q - 1, 3) float.
-    """
-    p, q = bidegree
-    su, sv = greville(knots_u, p), greville(knots_v, q)
-    pts = (
-        corner[:, None, None, :]
-        + su[:, :, None, None] * du[:, None, None, :]
-        + sv[:, None, :, None] * dv[:, None, None, :]
-    )
-    about = lattice.local_centre
-    spans = spans_where_free(lattice, pts, np.broadcast_to(fixed[:, None, None, :], pts.shape), about)
-    samples = lattice.evaluate(pts.reshape(-1, 3), spans.reshape(-1, 3), about=about, relative=True)
-    inv_u = np.linalg.inv(collocation(knots_u, p, su))
-    inv_v = np.linalg.inv(collocation(knots_v, q, sv))
-    poles = np.einsum("gia,gabx,gjb->gijx", inv_u, samples.reshape(pts.shape), inv_v, optimize=True)
-    return placement.shift(poles, lattice.centre)
-
-
-def _collocated_segments(
-    lattice: Lattice,
-    start: np.ndarray,
-    end: np.ndarray,
-    fixed: np.ndarray,
-    degree: int,
-    knots: np.ndarray,
-    start_image: np.ndarray,
-    end_image: np.ndarray,
-) -> np.ndarray:
-    """Control points of the images of segments as B-spline curves.
-
-    start, end : (e, 3) float; fixed : (e, 3) int as for surfaces; knots : (e, m) clamped
-    start_image, end_image : (e, 3) float, the vertex images, set as the end poles
-    Returns (e, m - degree - 1, 3) float.
-    """
     t = greville(knots, degree)
     about, centre = lattice.local_centre, lattice.centre
     pts = placement.shift(start, -about)[:, None, :] + t[..., None] * (end - start)[:, None, :]

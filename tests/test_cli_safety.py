@@ -558,6 +558,9 @@ def _signalled_at_stage(tmp_path: Path, stage: str, signum: int, after: float = 
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         stderr=slave,
+        # as from a terminal: a suite started under nohup would pass SIGHUP on ignored,
+        # and the command keeps a signal it was started with ignored
+        preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL),
     )
     os.close(slave)
     seen, sent, child = b"", None, 0

@@ -90,6 +90,7 @@ def test_volume_matches_subdivision_limit(closed_results, name, kind, patches):
     assert abs(richardson - exact) / exact < 2e-2 * err[3]
 
 
+@pytest.mark.slow
 def test_open_mesh_is_a_shell(tmp_path):
     mesh = ffd2step.load(shared_mesh("teapot"))
     c = ffd2step.convert(mesh, random_lattice(mesh, amplitude=0.02, seed=1))

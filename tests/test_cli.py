@@ -109,6 +109,7 @@ def test_lattice_file_round_trip(tmp_path):
     assert [len(k) for k in data["knots"]] == [9, 7, 9]
 
 
+@pytest.mark.slow
 def test_verify_passes_and_fails(tmp_path):
     lat, other = tmp_path / "lat.json", tmp_path / "other.json"
     assert run("lattice", CUBE, "-o", lat, "--twist", "z:25").returncode == 0

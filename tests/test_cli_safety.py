@@ -95,6 +95,7 @@ CLASHES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CLASHES))
 def test_an_output_that_is_an_input_or_another_output_is_refused(tmp_path, case):
     f = _inputs(tmp_path)
@@ -611,6 +612,7 @@ def _own_leftovers(directory: str, pid: int) -> list[str]:
         ("reading back", signal.SIGHUP),  # the terminal went away
     ],
 )
+@pytest.mark.slow
 def test_a_signal_takes_effect_within_a_second_at_every_stage(tmp_path, stage, signum):
     """Inside Open CASCADE's long calls too (before: up to 12.5 s for SIGINT and 19.7 s
     for SIGTERM in the read-back, which then exited 130): the exit code says which

@@ -108,6 +108,7 @@ def test_freecad_import_insert_labels_the_product(tmp_path, samples_dir):
     assert got["objects"] == ["Bracket 42"]
 
 
+@pytest.mark.slow
 @pytest.mark.freecad
 def test_freecad_open_mesh_is_shells_and_two_cubes_two_solids(tmp_path):
     import trimesh

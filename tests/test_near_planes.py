@@ -25,6 +25,7 @@ def near_plane_hulls(draw):
     return seed, exponent, 1, "region" if seed % 2 else "box"
 
 
+@pytest.mark.slow
 @settings(max_examples=60, **SETTINGS)
 @given(near_plane_hulls())
 def test_near_knot_planes_always_a_valid_closed_exact_solid(tmp_path_factory, case):
@@ -41,6 +42,7 @@ def convert_and_check(tmp_path_factory, hull, lattice, patches):
     assert rep.max_deviation <= 1e-7 * rep.bbox_diagonal  # the round-trip check's own bound
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scale", [1e-3, 1e3])
 def test_tolerances_hold_in_a_scaled_frame(tmp_path_factory, scale):
     """The same world lattice in a frame whose axes are ``scale`` times the world's

@@ -147,6 +147,7 @@ def test_edges_split_only_at_cutting_planes_and_carry_knots_at_the_others():
     assert edge_deviation(r, per_edge=4).max() <= TOL * mesh.diagonal
 
 
+@pytest.mark.slow
 def test_region_mode_has_fewer_faces_and_the_same_solid(tmp_path):
     mesh = load(shared_mesh("fandisk"))
     lat = random_lattice(mesh, (2, 2, 2), (6, 8, 6), amplitude=0.02, seed=2, twist_deg=20)

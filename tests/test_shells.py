@@ -445,6 +445,7 @@ def test_open_mesh_keeps_its_note():
     assert touching.closed.tolist() == [False, False]
 
 
+@pytest.mark.slow
 def test_a_real_part_under_twist_and_bend_verifies(tmp_path):
     """The faceplate's polygons of one face have float32 corners whose normals differ by
     a few 1e-6: before, faces of that face went to the wrong one of its planes and the

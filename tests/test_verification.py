@@ -111,6 +111,7 @@ def test_collapse_answers_in_seconds_with_exit_2(tmp_path):
     assert r.returncode == 2 and "collapses" in r.stderr, r.stderr
 
 
+@pytest.mark.slow
 def test_folds_fail_unless_allowed(tmp_path):
     lat = tmp_path / "fold.json"
     assert run("lattice", SAMPLES / "cube.stl", "-o", lat, "--noise", "1").returncode == 0

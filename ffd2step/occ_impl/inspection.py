@@ -17,6 +17,7 @@ from OCP.BRep import BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve2d
 from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepCheck import BRepCheck_Analyzer, BRepCheck_NoError, BRepCheck_Shell
+from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepTools import BRepTools
 from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
@@ -332,12 +333,17 @@ class FaceLocator:
         return best
 
     def _state(self, f: int, u: float, v: float, pad: float):
-        """Where (u, v) lies in face ``f`` (TopAbs_IN, ON or OUT) within ``pad``: one
-        classifier per face and tolerance, built on first use and kept (building it is
-        what a per-point ``BRepClass_FaceClassifier`` pays each time)."""
+        """Where (u, v) lies in face ``f`` (TopAbs_IN, ON or OUT) within ``pad``. A
+        face's first question goes to a ``BRepClass_FaceClassifier`` of its own; from
+        its second on, a ``BRepTopAdaptor_FClass2d`` built once for the face answers
+        (building one costs more than one classification, less than a few): a small
+        part's faces hold many samples each, a large mesh's mostly one."""
         key = (f, pad)
         cls = self._classifiers.get(key)
         if cls is None:
+            self._classifiers[key] = False
+            return BRepClass_FaceClassifier(self.faces[f], gp_Pnt2d(u, v), pad).State()
+        if cls is False:
             cls = self._classifiers[key] = BRepTopAdaptor_FClass2d(self.faces[f], pad)
         return cls.Perform(gp_Pnt2d(u, v))
 

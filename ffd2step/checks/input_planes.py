@@ -285,20 +285,16 @@ def _in_sliver(
     if not count:
         return np.zeros(0, dtype=bool)
     poly = pg.polygon_of_corner(offsets)
-    a, b = vid, vid[pg.next_corner(offsets)]
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    run = np.where(a < b, 1, -1)
-    _, edge, uses = np.unique(np.stack([lo, hi], axis=1), axis=0, return_inverse=True, return_counts=True)
+    edges = np.stack([vid, vid[pg.next_corner(offsets)]], axis=1)
+    run = np.where(edges[:, 0] < edges[:, 1], 1, -1)
+    _, edge, uses = np.unique(pg.edge_keys(edges, int(vid.max()) + 1), return_inverse=True, return_counts=True)
     edge = edge.ravel()
     net = np.bincount(edge, weights=run)
     two = np.nonzero((uses[edge] == 2) & (net[edge] == 0))[0]
     order = two[np.argsort(edge[two], kind="stable")]
-    links = poly[order].reshape(-1, 2)
-    label = pg.connected_components(count, links)
-    _, label = np.unique(label, return_inverse=True)
-    label = label.ravel()
+    label = pg.connected_components(count, poly[order].reshape(-1, 2))
     ncomp = int(label.max()) + 1
-    _, group = np.unique(np.stack([label[poly], lo, hi], axis=1), axis=0, return_inverse=True)
+    _, group = np.unique(pg.row_keys(np.stack([label[poly], edge], axis=1)), return_inverse=True)
     group = group.ravel()
     balanced = np.bincount(group, weights=run) == 0
     closed = np.ones(ncomp, dtype=bool)

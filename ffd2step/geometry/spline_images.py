@@ -74,8 +74,7 @@ class Knots:
 
     def full(self, i: int, degree: int) -> np.ndarray:
         """The clamped knot vector of item ``i``: (degree + 1 + extra + degree + 1,) float."""
-        values, mults = self.of(i)
-        return np.concatenate([np.zeros(degree + 1), np.repeat(values, mults), np.ones(degree + 1)])
+        return self.stacked(np.array([i]), degree)[0]
 
     def stacked(self, items: np.ndarray, degree: int) -> np.ndarray:
         """The clamped knot vectors of ``items`` (k,) int, all of one ``extra``:

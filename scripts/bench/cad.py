@@ -39,7 +39,7 @@ from .cases import CadCases
 from .common import freecad_probe, progress
 from .large import CHILD
 from .markdown import lines, section, table
-from .parts import PARTS
+from .parts import PARTS, files_named
 from .schema import CadRow
 
 STEPS = PARTS / "step"
@@ -67,8 +67,7 @@ SURFACE_NAMES = {
 
 def step_files(cases: CadCases) -> list[Path]:
     """The STEP parts of the cases that are present, sorted by name."""
-    found = sorted(STEPS.glob("*.step"))
-    return [p for p in found if not cases.parts or p.stem in cases.parts]
+    return files_named(STEPS, "*.step", cases.parts)
 
 
 def plan(cases: CadCases, repeat: int) -> list[str]:

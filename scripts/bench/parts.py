@@ -28,10 +28,15 @@ from .truth import mesh_truth
 PARTS = Path(__file__).resolve().parents[2].parent / "shared" / "parts" / "voron-0"
 
 
+def files_named(directory: Path, pattern: str, stems: tuple[str, ...]) -> list[Path]:
+    """The files of ``directory`` matching ``pattern`` whose stem is one of ``stems``
+    (all of them where ``stems`` is empty), sorted by name."""
+    return [p for p in sorted(directory.glob(pattern)) if not stems or p.stem in stems]
+
+
 def part_files(cases: PartsCases) -> list[Path]:
     """The part files of the cases that are present, sorted by name."""
-    found = sorted(PARTS.glob("*.stl"))
-    return [p for p in found if not cases.parts or p.stem in cases.parts]
+    return files_named(PARTS, "*.stl", cases.parts)
 
 
 def plan(cases: PartsCases, repeat: int) -> list[str]:

@@ -22,6 +22,18 @@ def _values(choices) -> list[str]:
     return [c.value for c in choices]
 
 
+def _choice(p: argparse.ArgumentParser, flag: str, choices, text: str) -> None:
+    """An option taking one of ``choices`` (enum members), its default the settings'."""
+    p.add_argument(flag, choices=_values(choices), default=getattr(DEFAULTS, flag[2:]).value, help=text)
+
+
+def _samples(p: argparse.ArgumentParser, text: str) -> None:
+    """``--samples N``, how many points a check samples."""
+    p.add_argument(
+        "--samples", type=int, default=DEFAULTS.samples, metavar="N", help=f"{text} (default {DEFAULTS.samples})"
+    )
+
+
 def _spaced(values) -> str:
     """A default of several values as the option takes them: ``2 2 2``."""
     return " ".join(map(str, values))
@@ -138,20 +150,17 @@ def _add_lattice_options(p: argparse.ArgumentParser, source: str) -> None:
             help="deform this lattice file's lattice instead of making one for a MESH (JSON, or a PyGeM FFD "
             "parameter file if it ends in .prm)",
         )
-    g.add_argument(
-        "--degree",
-        nargs=3,
-        type=int,
-        metavar=("KU", "KV", "KW"),
-        help=f"degrees of a new lattice (default {_spaced(DEFAULTS.degree)})",
-    )
-    g.add_argument(
-        "--points",
-        nargs=3,
-        type=int,
-        metavar=("NU", "NV", "NW"),
-        help=f"control points per axis of a new lattice (default {_spaced(DEFAULTS.points)})",
-    )
+    for flag, letter, text, default in (
+        ("--degree", "K", "degrees of a new lattice", DEFAULTS.degree),
+        ("--points", "N", "control points per axis of a new lattice", DEFAULTS.points),
+    ):
+        g.add_argument(
+            flag,
+            nargs=3,
+            type=int,
+            metavar=tuple(letter + axis for axis in "UVW"),
+            help=f"{text} (default {_spaced(default)})",
+        )
     g.add_argument(
         "--margin",
         type=float,
@@ -263,40 +272,30 @@ def _convert_parser(command) -> None:
 
 def _convert_method_options(p: argparse.ArgumentParser) -> None:
     """How ``convert`` makes the surfaces and the file: frames, patches, method, schema, unit, name."""
-    p.add_argument(
-        "--frames",
-        choices=_values(FrameKind),
-        default=DEFAULTS.frames.value,
-        help="surface frames: skew (lower degree, default) or paper (Table 1)",
-    )
-    p.add_argument(
+    _choice(p, "--frames", FrameKind, "surface frames: skew (lower degree, default) or paper (Table 1)")
+    _choice(
+        p,
         "--patches",
-        choices=_values(PATCH_MODES),
-        default=DEFAULTS.patches.value,
-        help="region: one B-spline face per planar region and slab (default); "
+        PATCH_MODES,
+        "region: one B-spline face per planar region and slab (default); "
         "box: one Bezier patch per knot box, as in the paper",
     )
-    p.add_argument(
+    _choice(
+        p,
         "--method",
-        choices=_values(Method),
-        default=DEFAULTS.method.value,
-        help="exact (default); baselines for comparison: vertex (vertices moved, a flat face per "
+        Method,
+        "exact (default); baselines for comparison: vertex (vertices moved, a flat face per "
         "triangle) or uniform (midpoint subdivision --levels times, then vertex)",
     )
     p.add_argument(
         "--levels", type=int, metavar="L", help=f"subdivisions, with --method uniform only (default {DEFAULTS.levels})"
     )
-    p.add_argument(
-        "--schema",
-        choices=_values(Schema),
-        default=DEFAULTS.schema.value,
-        help=f"STEP schema (default {DEFAULTS.schema})",
-    )
-    p.add_argument(
+    _choice(p, "--schema", Schema, f"STEP schema (default {DEFAULTS.schema})")
+    _choice(
+        p,
         "--unit",
-        choices=_values(Unit),
-        default=DEFAULTS.unit.value,
-        help=f"what the mesh's numbers mean, and the file's unit (default {DEFAULTS.unit}); a GLB/glTF mesh is in "
+        Unit,
+        f"what the mesh's numbers mean, and the file's unit (default {DEFAULTS.unit}); a GLB/glTF mesh is in "
         "metres (the glTF specification) and is converted to this unit",
     )
     p.add_argument("--name", help="STEP product name (default: the mesh file's name)")
@@ -328,13 +327,7 @@ def _convert_output_options(p: argparse.ArgumentParser) -> None:
         help="fail (exit 1, the file kept as NAME.invalid.step) unless every component of the mesh is closed "
         "and becomes one solid",
     )
-    p.add_argument(
-        "--samples",
-        type=int,
-        default=DEFAULTS.samples,
-        metavar="N",
-        help=f"points sampled for the check, at least 1 (default {DEFAULTS.samples})",
-    )
+    _samples(p, "points sampled for the check, at least 1")
     p.add_argument("--quiet", action="store_true", help="no progress, notes, warnings or summary")
 
 
@@ -368,11 +361,11 @@ def _lattice_parser(command) -> None:
         help="also draw MESH (if given) and the lattice's control net, before and after, as a PNG "
         '(needs matplotlib: pip install "ffd2step[preview]")',
     )
-    p.add_argument(
+    _choice(
+        p,
         "--unit",
-        choices=_values(Unit),
-        default=DEFAULTS.unit.value,
-        help=f"the unit of the lattice's numbers, as convert's --unit (default {DEFAULTS.unit}): a GLB/glTF MESH's "
+        Unit,
+        f"the unit of the lattice's numbers, as convert's --unit (default {DEFAULTS.unit}): a GLB/glTF MESH's "
         "metres are converted to it; other meshes' numbers are taken as they are",
     )
     p.add_argument("--quiet", action="store_true", help="no summary line")
@@ -410,13 +403,7 @@ def _verify_parser(command) -> None:
         choices=_values(Unit),
         help="what the mesh's numbers mean: the file is read in this unit (default: the unit the file declares)",
     )
-    p.add_argument(
-        "--samples",
-        type=int,
-        default=DEFAULTS.samples,
-        metavar="N",
-        help=f"points sampled on the mesh, at least 1 (default {DEFAULTS.samples})",
-    )
+    _samples(p, "points sampled on the mesh, at least 1")
     p.add_argument("--allow-folded", action="store_true", help="accept a lattice that folds the mesh over")
     p.add_argument("--report", metavar="REPORT.json", help="write the check report as JSON")
     p.add_argument("--quiet", action="store_true", help="say nothing when the check passes")

@@ -339,6 +339,23 @@ def _children(shape: TopoDS_Shape) -> int:
     return n
 
 
+def _parsed(path: str | os.PathLike) -> STEPControl_Reader:
+    """A reader that has parsed the STEP file at ``path`` (nothing transferred yet);
+    :class:`InputError` where there is no such file or it does not parse."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a STEP file")
+    _init()
+    reader = STEPControl_Reader()
+    with occ_messages() as log:
+        status = reader.ReadFile(str(path))
+    if status != IFSelect_RetDone:
+        raise InputError(f"{path}: not a readable STEP file ({log.summary(status.name)})")
+    return reader
+
+
 def read_step(
     path: str | os.PathLike, unit: Unit | str = Unit.MM, progress: StepProgress | None = None
 ) -> TopoDS_Shape:
@@ -356,16 +373,7 @@ def read_step_as(
     hears after the file is parsed and after its shapes are transferred.
     """
     path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, not a STEP file")
-    _init()
-    reader = STEPControl_Reader()
-    with occ_messages() as log:
-        status = reader.ReadFile(str(path))
-    if status != IFSelect_RetDone:
-        raise InputError(f"{path}: not a readable STEP file ({log.summary(status.name)})")
+    reader = _parsed(path)
     if progress is not None:
         progress(FIRST_STEP_SHARE)
     unit = file_unit(reader, path) if unit is None else Unit(unit)
@@ -397,12 +405,7 @@ def file_unit(reader: STEPControl_Reader, path: str | os.PathLike) -> Unit:
 
 def product_names(path: str | os.PathLike) -> list[str]:
     """The names of the products in a STEP file."""
-    _init()
-    reader = STEPControl_Reader()
-    with occ_messages() as log:
-        status = reader.ReadFile(str(path))
-    if status != IFSelect_RetDone:
-        raise InputError(f"{path}: not a readable STEP file ({log.summary(status.name)})")
+    reader = _parsed(path)  # the model's entities live as long as their reader
     model = reader.StepModel()
     out = []
     for i in range(1, model.NbEntities() + 1):

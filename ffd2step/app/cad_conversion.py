@@ -90,13 +90,15 @@ def part_lattice(shape, settings: Settings) -> Lattice:
 @dataclass(kw_only=True)
 class PartConversion:
     """A deformed part: ``shape`` the input's B-rep, ``result`` the deformed one
-    (:class:`.cad.CadResult`), ``lattice``, ``name`` the STEP product name, ``check``
-    the read-back check once written (:class:`.cad.CadCheck`)."""
+    (:class:`.cad.CadResult`), ``lattice``, ``name`` the STEP product name (None: a
+    STEP part's products keep the names in ``names``, :class:`.occ_impl.names.PartNames`),
+    ``check`` the read-back check once written (:class:`.cad.CadCheck`)."""
 
     shape: object
     result: object
     lattice: object
-    name: str
+    name: str | None
+    names: object = None
     timings: dict = field(default_factory=dict)
     check: object = None
 
@@ -144,7 +146,7 @@ class PartConversion:
         from ..occ_impl.cad import check_part, write_part
 
         t0 = time.perf_counter()
-        write_part(self.result, tmp, self.name, schema=schema, unit=unit, file_name=file_name)
+        write_part(self.result, tmp, self.name, schema=schema, unit=unit, file_name=file_name, names=self.names)
         self.timings["step_write"] = time.perf_counter() - t0
         if not verify:
             return []
@@ -195,17 +197,18 @@ def convert_part(
     crosses a face, :class:`.errors.DegreeError` where a degree would be above 25,
     :class:`.errors.InputError` where the part reaches outside the lattice's box.
     """
-    from ..occ_impl.cad import deform_part, read_part
+    from ..occ_impl.cad import deform_part, read_named_part
 
     if settings.method is not Method.EXACT:
         raise InputError(f"a CAD part is deformed exactly only (the method {settings.method.value} is for meshes)")
     t0 = time.perf_counter()
     progress("reading the part", 0.0)
     if isinstance(part, (str, os.PathLike)):
-        shape = read_part(part, settings.unit)
-        name = name or settings.name or Path(part).stem
+        shape, names = read_named_part(part, settings.unit)
+        # a STEP part's products keep their names unless one is given
+        name = name or settings.name or (None if names is not None else Path(part).stem)
     else:
-        shape = getattr(part, "wrapped", part)
+        shape, names = getattr(part, "wrapped", part), None
         name = name or settings.name or "ffd2step"
     t1 = time.perf_counter()
     if lattice is None:
@@ -213,7 +216,7 @@ def convert_part(
     progress("exact deformation", 0.1)
     result = deform_part(shape, lattice)
     timings = {"read": t1 - t0, "deform": result.seconds}
-    return PartConversion(shape=shape, result=result, lattice=lattice, name=name, timings=timings)
+    return PartConversion(shape=shape, result=result, lattice=lattice, name=name, names=names, timings=timings)
 
 
 def convert_part_file(

@@ -124,7 +124,8 @@ from ..tolerances import (
     TOLERANCE_SAMPLES,
 )
 from .inspection import FaceLocator, area_volume, bounding_box, faces_of, free_edge_count, is_valid, subshapes
-from .step import occ_messages, read_step_as, set_static, write_step
+from .names import PartNames, named_step_reader, read_named_step
+from .step import _parsed, file_unit, occ_messages, read_step_as, set_static, write_step
 
 #: File suffixes read as each format.
 FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges", ".brep": "brep", ".brp": "brep"}
@@ -134,6 +135,12 @@ def read_part(path: str | os.PathLike, unit: Unit | str | None = None) -> TopoDS
     """A STEP, IGES or BREP file's shape (by suffix): in ``unit`` (STEP and IGES
     scaled into it on transfer), or None for the unit a STEP file declares (IGES:
     millimetres); a BREP file has no unit, its numbers are taken as they are."""
+    return read_named_part(path, unit)[0]
+
+
+def read_named_part(path: str | os.PathLike, unit: Unit | str | None = None) -> tuple[TopoDS_Shape, PartNames | None]:
+    """:func:`read_part`'s shape, and a STEP file's product names and assemblies
+    (:mod:`.names`; None for IGES and BREP, which name no products)."""
     path = Path(path)
     kind = FORMATS.get(path.suffix.lower())
     if kind is None:
@@ -143,7 +150,9 @@ def read_part(path: str | os.PathLike, unit: Unit | str | None = None) -> TopoDS
     if path.is_dir():
         raise InputError(f"{path}: is a directory, not a CAD file")
     if kind == "step":
-        return read_step_as(path, unit)[0]
+        reader = _parsed(path, named_step_reader())
+        _read_unit(reader.ChangeReader(), path, unit)
+        return read_named_step(reader, path)
     if kind == "iges":
         reader = IGESControl_Reader()
         with occ_messages() as log:
@@ -156,13 +165,19 @@ def read_part(path: str | os.PathLike, unit: Unit | str | None = None) -> TopoDS
         shape = reader.OneShape()
         if shape.IsNull():
             raise InputError(f"{path}: the IGES file holds no shape")
-        return shape
+        return shape, None
     shape = TopoDS_Shape()
     with occ_messages() as log:
         ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
     if not ok or shape.IsNull():
         raise InputError(f"{path}: not a readable BREP file ({log.summary('no shape')})")
-    return shape
+    return shape, None
+
+
+def _read_unit(reader, path: Path, unit: Unit | str | None) -> None:
+    """Set the unit a parsed STEP file is transferred in: ``unit``, or the file's own."""
+    unit = file_unit(reader, path) if unit is None else Unit(unit)
+    set_static("xstep.cascade.unit", unit.occ_name)
 
 
 # --- geometry as numpy -------------------------------------------------------------
@@ -1002,14 +1017,19 @@ def _kinds(shape: TopoDS_Shape) -> dict:
 def write_part(
     result: CadResult,
     path: str | os.PathLike,
-    name: str = "deformed",
+    name: str | None = "deformed",
     schema: str = "AP214",
     unit: Unit | str = Unit.MM,
     file_name: str | None = None,
+    names: PartNames | None = None,
 ) -> None:
     """The deformed part as STEP (``write_step``: 17 significant digits), its numbers
-    in ``unit``; ``file_name`` the name recorded in the header."""
-    write_step(result.shape, path, name, schema=schema, unit=unit, file_name=file_name)
+    in ``unit``; ``file_name`` the name recorded in the header; ``names`` the input's
+    product names and assemblies (``name`` then renames the top product; None keeps
+    the input's)."""
+    if name is None:
+        name = names.name if names is not None and names.name else "deformed"
+    write_step(result.shape, path, name, schema=schema, unit=unit, file_name=file_name, names=names)
 
 
 __all__ = [

@@ -43,6 +43,7 @@ from OCP.IFSelect import IFSelect_RetDone
 from OCP.Interface import Interface_CheckIterator, Interface_HArray1OfHAsciiString, Interface_Static
 from OCP.Message import Message, Message_Gravity, Message_PrinterOStream
 from OCP.Standard import Standard_Failure
+from OCP.STEPCAFControl import STEPCAFControl_Writer
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Controller, STEPControl_Reader, STEPControl_Writer
 from OCP.StepData import StepData_StepWriter
 from OCP.TCollection import TCollection_HAsciiString
@@ -54,6 +55,7 @@ from .. import __version__
 from ..errors import InputError, OccError
 from ..io.atomic import discard, new_temporary
 from ..settings import Schema, Unit
+from .names import PartNames, named_document
 
 #: The length unit names ``STEPControl_Reader.FileUnits`` gives (lower-cased): SI
 #: units by prefix and "metre", conversion-based ones by the name in the file.
@@ -178,8 +180,11 @@ def write_step(
     file_name: str | None = None,
     progress: StepProgress | None = None,
     descriptions: list[str] | None = None,
+    names: PartNames | None = None,
 ) -> None:
     """Write ``shape`` to ``path`` (the caller handles temporary names and renames);
+    ``names``: a CAD part's product names and assemblies, ``shape`` rebuilt in their
+    tree (``product_name`` then renames the top product only);
     ``file_name`` is the name recorded in the header (default: ``path``'s);
     ``descriptions`` the header's FILE_DESCRIPTION strings (default: Open CASCADE's
     one, "Open CASCADE Model"); ``progress`` hears after the transfer and after the
@@ -190,29 +195,10 @@ def write_step(
     set_static("xstep.cascade.unit", unit.occ_name)  # the shape's numbers are in this unit: no scaling
     set_static("write.surfacecurve.mode", 1)  # keep pcurves (FreeCAD needs them)
     set_static("write.precision.mode", 0)
-    writer = STEPControl_Writer()
-    with occ_messages() as log:
-        status = writer.Transfer(shape, STEPControl_AsIs)
-    if status != IFSelect_RetDone:
-        raise OccError(f"STEP transfer failed ({log.summary(status.name)})")
+    writer, _owner = _transferred(shape, product_name, names)
     if progress is not None:
         progress(FIRST_STEP_SHARE)
     model = writer.Model()
-    name = TCollection_HAsciiString(product_name)
-    # one product per part, and one for the assembly of a compound's parts; each comes
-    # before its part's geometry, so the scan stops at the last one
-    expected = 1 + _children(shape) if shape.ShapeType() == TopAbs_COMPOUND else 1
-    named = 0
-    for i in range(1, model.NbEntities() + 1):
-        ent = model.Value(i)
-        if type(ent).__name__ == "StepBasic_Product":
-            ent.SetName(name)
-            ent.SetId(name)
-            named += 1
-            if named == expected:
-                break
-    if named == 0:
-        raise OccError("the STEP model has no product to name")
     header = APIHeaderSection_MakeHeader(model)
     if not header.IsDone():
         raise OccError("cannot edit the STEP header")
@@ -226,6 +212,61 @@ def write_step(
         _write_model(writer, path)
     if progress is not None:
         progress(1.0)
+
+
+def _transferred(shape: TopoDS_Shape, product_name: str, names: PartNames | None):
+    """(the writer holding ``shape`` transferred, with its products named; what must
+    live as long as the writer)."""
+    if names is not None:
+        caf = STEPCAFControl_Writer()
+        caf.SetNameMode(True)
+        doc = named_document(shape, names, product_name)
+        with occ_messages() as log:
+            ok = caf.Transfer(doc, STEPControl_AsIs)
+        if not ok:
+            raise OccError(f"STEP transfer failed ({log.summary('the document writer refused the part')})")
+        writer = caf.ChangeWriter()
+        _number_usages(writer.Model())
+        return writer, (caf, doc)
+    writer = STEPControl_Writer()
+    with occ_messages() as log:
+        status = writer.Transfer(shape, STEPControl_AsIs)
+    if status != IFSelect_RetDone:
+        raise OccError(f"STEP transfer failed ({log.summary(status.name)})")
+    _name_products(writer.Model(), shape, product_name)
+    return writer, None
+
+
+def _number_usages(model) -> None:
+    """Number the assembly usages 1, 2, ... in file order: Open CASCADE numbers them
+    by a counter of the process, so a second file written would differ."""
+    count = 0
+    for i in range(1, model.NbEntities() + 1):
+        ent = model.Value(i)
+        if type(ent).__name__ == "StepRepr_NextAssemblyUsageOccurrence":
+            count += 1
+            ent.SetId(TCollection_HAsciiString(str(count)))
+            if ent.Id().ToCString() != str(count):
+                raise OccError("cannot number the STEP file's assembly usages")
+
+
+def _name_products(model, shape: TopoDS_Shape, product_name: str) -> None:
+    """Give the model's products ``product_name``: one product per part, and one for
+    the assembly of a compound's parts; each comes before its part's geometry, so the
+    scan stops at the last one."""
+    name = TCollection_HAsciiString(product_name)
+    expected = 1 + _children(shape) if shape.ShapeType() == TopAbs_COMPOUND else 1
+    named = 0
+    for i in range(1, model.NbEntities() + 1):
+        ent = model.Value(i)
+        if type(ent).__name__ == "StepBasic_Product":
+            ent.SetName(name)
+            ent.SetId(name)
+            named += 1
+            if named == expected:
+                break
+    if named == 0:
+        raise OccError("the STEP model has no product to name")
 
 
 def set_descriptions(header: APIHeaderSection_MakeHeader, strings: list[str]) -> None:
@@ -339,8 +380,9 @@ def _children(shape: TopoDS_Shape) -> int:
     return n
 
 
-def _parsed(path: str | os.PathLike) -> STEPControl_Reader:
-    """A reader that has parsed the STEP file at ``path`` (nothing transferred yet);
+def _parsed(path: str | os.PathLike, reader=None):
+    """A reader (by default a new ``STEPControl_Reader``; or a ``STEPCAFControl_Reader``)
+    that has parsed the STEP file at ``path``, nothing transferred yet;
     :class:`InputError` where there is no such file or it does not parse."""
     path = Path(path)
     if not path.exists():
@@ -348,7 +390,7 @@ def _parsed(path: str | os.PathLike) -> STEPControl_Reader:
     if path.is_dir():
         raise InputError(f"{path}: is a directory, not a STEP file")
     _init()
-    reader = STEPControl_Reader()
+    reader = STEPControl_Reader() if reader is None else reader
     with occ_messages() as log:
         status = reader.ReadFile(str(path))
     if status != IFSelect_RetDone:

@@ -92,6 +92,9 @@ class Settings:
     verify, samples, allow_folded : read the file back and check it, at ``samples``
         points; accept a lattice that folds the mesh over
     require_solid : fail unless every component is closed and becomes one solid
+    approximate : a CAD part's faces and edges whose exact images would be above Open
+        CASCADE's degree are fitted to this length (model units) and named in the
+        report; None refuses them (docs/design.md, "CAD parts")
     """
 
     lattice: str | None = None
@@ -114,6 +117,7 @@ class Settings:
     allow_folded: bool = False
     require_solid: bool = False
     samples: int = CHECK_SAMPLES
+    approximate: float | None = None
 
     def __post_init__(self):
         for name, kind in (

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import files, run
+from conftest import ROOT, files, run
 
 import ffd2step
 from ffd2step.app.conversion import convert_file
@@ -175,3 +175,33 @@ def test_verify_a_part(part_step, tmp_path):
     assert r.returncode == 0 and "OK (" in r.stderr, r.stderr
     check, failures, unit = verify_part_file(out, part_step, read_lattice(other))
     assert unit == "mm" and check.valid and len(failures) == 1 and "off its face" in failures[0]
+
+
+def test_cli_degree_overflow_refused_then_approximated(tmp_path):
+    """A loft from a rectangle to a circle (B-spline faces of degree 7 and 8 in u)
+    under the default lattice: refused naming ``--approximate``, exit 2, no file;
+    with ``--approximate`` written, its fitted faces named in the report; a mesh
+    refuses the option."""
+    with bd.BuildPart() as p:
+        with bd.BuildSketch():
+            bd.Rectangle(8, 6)
+        with bd.BuildSketch(bd.Plane.XY.offset(10)):
+            bd.Circle(2.5)
+        bd.loft()
+    src = tmp_path / "loft.step"
+    bd.export_step(p.part, str(src))
+    out = tmp_path / "out" / "loft.step"
+    out.parent.mkdir()
+    r = run("convert", src, "-o", out, "--twist", "z:30")
+    assert r.returncode == 2 and "above Open CASCADE's degree 25" in r.stderr and "--approximate TOL" in r.stderr
+    assert files(out.parent) == []
+    rep = out.parent / "loft.json"
+    r = run("convert", src, "-o", out, "--twist", "z:30", "--approximate", "1e-4", "--report", rep)
+    assert r.returncode == 0, r.stderr
+    assert "3 faces and 0 edges fitted to 0.0001" in r.stderr
+    report = json.loads(rep.read_text())
+    assert report["verified"] and report["valid"] and len(report["fitted"]) == 3
+    assert report["faces_by_type"]["BSplineSurface"]["fitted"] == 3
+    assert 0 < report["fitted_deviation"] <= 1e-4 and max(report["max_degree"]) <= 25
+    r = run("convert", ROOT / "samples" / "bracket.obj", "-o", tmp_path / "b.step", "--approximate", "1e-4")
+    assert r.returncode == 2 and "CAD parts only" in r.stderr

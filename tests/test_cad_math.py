@@ -390,3 +390,32 @@ def test_fitted_pcurve_is_within_its_tolerance(seed):
     sig = np.linspace(edge[0], edge[-1], 4001)
     err = np.abs(curve.evaluate(sig) - exact(sig)) / tol
     assert err.max() <= 2.0  # the fit checks between its nodes; the maximum lies close by
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fit_surface_within_tolerance(seed):
+    """A random rational bicubic patch raised to degree 30 x 28 (its weights 0.5 to 2:
+    no polynomial), two pieces per parameter, fitted: degree 7, the same parameter
+    domain, within the tolerance at random points (not the fit's own check points);
+    the same for a curve."""
+    from ffd2step.cad.approximate import APPROX_DEGREE, fit_curve, fit_surface
+    from ffd2step.cad.conics import RationalCurve, RationalSurface
+
+    rng = np.random.default_rng(seed)
+    low = rng.normal(size=(2, 2, 4, 4, 4))
+    low[..., 3] = rng.uniform(0.5, 2.0, size=low.shape[:-1])
+    low[..., :3] *= low[..., 3:]
+    hom = np.stack([np.stack([bz.elevate(low[i, j], (30, 28), 2) for j in range(2)]) for i in range(2)])
+    surface = RationalSurface(ubreaks=np.array([0.0, 0.4, 1.0]), vbreaks=np.array([-1.0, 0.0, 2.0]), coefficients=hom)
+    tol = 1e-7
+    fitted, err = fit_surface(surface, tol)
+    assert fitted.degrees == (APPROX_DEGREE, APPROX_DEGREE) and err <= tol
+    assert (fitted.ubreaks[0], fitted.ubreaks[-1], fitted.vbreaks[0], fitted.vbreaks[-1]) == (0.0, 1.0, -1.0, 2.0)
+    assert set(surface.ubreaks) <= set(fitted.ubreaks) and set(surface.vbreaks) <= set(fitted.vbreaks)
+    uv = np.stack([rng.uniform(0, 1, 500), rng.uniform(-1, 2, 500)], -1)
+    assert np.linalg.norm(fitted.evaluate(uv) - surface.evaluate(uv), axis=1).max() <= 2 * tol
+    curve = RationalCurve(breaks=np.array([0.0, 1.0]), coefficients=hom[:1, 0, :, 0])
+    fitted_curve, cerr = fit_curve(curve, tol)
+    t = rng.uniform(0, 1, 500)
+    assert fitted_curve.degree == APPROX_DEGREE and cerr <= tol
+    assert np.linalg.norm(fitted_curve.evaluate(t) - curve.evaluate(t), axis=1).max() <= 2 * tol

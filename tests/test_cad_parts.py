@@ -240,3 +240,37 @@ def test_faces_in_one_knot_box():
     assert faces_in_one_box(big, lat) == {"Plane": [0, 6]}
     small = bd.Pos(-4, -3, -2) * bd.Cylinder(0.5, 1)
     assert faces_in_one_box(small.wrapped, lat) == {"CylindricalSurface": [1, 1], "Plane": [2, 2]}
+
+
+def test_degree_above_25_is_fitted_with_approximate(tmp_path):
+    """The same loft with an approximation tolerance: its three faces above degree 25
+    fitted (degree 7 polynomial B-splines over the same parameters), named; the file
+    valid and closed; the points sampled on the fitted faces (through the input's
+    own surfaces, mapped by the lattice) within the tolerance, those on the others
+    still exact."""
+    from OCP.BRep import BRep_Tool
+
+    from ffd2step.cad.approximate import APPROX_DEGREE
+    from ffd2step.occ_impl.inspection import faces_of
+
+    def surface_degrees_of(face):
+        s = BRep_Tool.Surface_s(face)
+        return (s.UDegree(), s.VDegree())
+
+    shape = _loft(lambda: bd.Rectangle(8, 6), (lambda: bd.Circle(2.5),)).wrapped
+    _, lat = lattices(shape)
+    diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
+    for rel in (1e-3, 1e-7):
+        tol = rel * diag
+        result = deform_part(shape, lat, approximate=tol)
+        assert [f.split(" (")[0] for f in result.fitted] == ["face 1", "face 2", "face 5"]
+        assert result.fitted_faces == {"BSplineSurface": 3} and 0 < result.approximation_error <= tol / 2
+        path = tmp_path / f"loft-{rel:g}.step"
+        write_part(result, path)
+        check, back = check_part(shape, path, lat, fitted=(result.fitted_face_indices, tol))
+        assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+        assert check.max_deviation < POINT_REL * diag
+        assert check.fitted_points >= 3 and 0 < check.fitted_deviation <= tol
+        degrees = [surface_degrees_of(f) for f in faces_of(back)]
+        assert max(max(d) for d in degrees) <= 25
+        assert [degrees[i - 1] for i in sorted(result.fitted_face_indices)] == [(APPROX_DEGREE, APPROX_DEGREE)] * 3

@@ -99,13 +99,17 @@ class PartConversion:
     lattice: object
     name: str | None
     names: object = None
+    approximate: float | None = None
     timings: dict = field(default_factory=dict)
     check: object = None
 
     def statistics(self) -> dict:
         """Faces per surface type (exact, split, fitted), the degrees made, the pcurves."""
         r = self.result
-        kinds = {k: {"exact": n, "split": 0, "fitted": 0} for k, n in sorted(r.faces.items())}
+        kinds = {
+            k: {"exact": n - r.fitted_faces.get(k, 0), "split": 0, "fitted": r.fitted_faces.get(k, 0)}
+            for k, n in sorted(r.faces.items())
+        }
         degrees = {k: list(d) for k, d in sorted(r.degrees.items())}
         top = [max((d[0] for d in r.degrees.values()), default=0), max((d[1] for d in r.degrees.values()), default=0)]
         return {
@@ -117,6 +121,8 @@ class PartConversion:
             "curve_degree": r.curve_degree,
             "pcurves": dict(sorted(r.pcurves.items())),
             "fit_error": r.fit_error,
+            "fitted": list(r.fitted),
+            "approximation_error": r.approximation_error,
             "raised_tolerances": {"edges": r.raised_edges, "vertices": r.raised_vertices},
             "timings_s": dict(self.timings),
         }
@@ -151,16 +157,17 @@ class PartConversion:
         if not verify:
             return []
         t1 = time.perf_counter()
-        self.check, _ = check_part(self.shape, tmp, self.lattice)
+        fitted = (self.result.fitted_face_indices, self.approximate) if self.result.fitted else None
+        self.check, _ = check_part(self.shape, tmp, self.lattice, fitted=fitted)
         self.timings["checks"] = time.perf_counter() - t1
-        return part_failures(self.check)
+        return part_failures(self.check, approximate=self.approximate)
 
 
-def part_failures(check: CadCheck, tolerance: float | None = None) -> list[str]:
+def part_failures(check: CadCheck, tolerance: float | None = None, approximate: float | None = None) -> list[str]:
     """What the file read back fails of the checks rooted in the input (docs/design.md,
     "CAD parts"): valid, no more free edges and as many solids as the input, sampled
     points on its faces to ``tolerance`` of the diagonal (by default
-    :data:`.tolerances.CAD_POINT_REL`)."""
+    :data:`.tolerances.CAD_POINT_REL`), those on fitted faces to ``approximate``."""
     from ..tolerances import CAD_POINT_REL
 
     rel = CAD_POINT_REL if tolerance is None else tolerance
@@ -175,6 +182,11 @@ def part_failures(check: CadCheck, tolerance: float | None = None) -> list[str]:
         out.append(
             f"a sampled point is {check.max_deviation:.3g} off its face ({check.max_deviation / check.diagonal:.3g}"
             f" of the diagonal, more than {rel:g})"
+        )
+    if check.fitted_points and not check.fitted_deviation <= (approximate or 0.0):
+        out.append(
+            f"a point sampled on a fitted face is {check.fitted_deviation:.3g} off its face, more than the "
+            f"approximation's {approximate or 0.0:g}"
         )
     return out
 
@@ -214,9 +226,17 @@ def convert_part(
     if lattice is None:
         lattice = part_lattice(shape, settings)
     progress("exact deformation", 0.1)
-    result = deform_part(shape, lattice)
+    result = deform_part(shape, lattice, settings.approximate)
     timings = {"read": t1 - t0, "deform": result.seconds}
-    return PartConversion(shape=shape, result=result, lattice=lattice, name=name, names=names, timings=timings)
+    return PartConversion(
+        shape=shape,
+        result=result,
+        lattice=lattice,
+        name=name,
+        names=names,
+        approximate=settings.approximate,
+        timings=timings,
+    )
 
 
 def convert_part_file(
@@ -292,6 +312,8 @@ def part_report(conversion: PartConversion, settings: Settings, step: Path, fail
         "schema": settings.schema,
         "unit": settings.unit,
         "lattice": {"degree": list(lattice.degree), "points": list(lattice.counts)},
+        "approximate": conversion.approximate,
+        "fitted_deviation": None if check is None or not check.fitted_points else check.fitted_deviation,
     }
 
 

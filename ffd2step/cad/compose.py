@@ -264,13 +264,17 @@ def surface_degrees(surface: RationalSurface, box: BoxMap) -> tuple[int, int]:
     return tuple(int(max(d[k] for d in degs)) for k in range(2))  # type: ignore[return-value]
 
 
-def compose_surface(surface: RationalSurface, box: BoxMap, what: str = "a surface") -> RationalSurface:
+def compose_surface(
+    surface: RationalSurface, box: BoxMap, what: str = "a surface", limited: bool = True
+) -> RationalSurface:
     """The image of a surface under one knot box's polynomial, patch by patch, all
     patches at one degree (:func:`surface_degrees`, checked against
-    :data:`OCC_MAX_DEGREE` before any product is formed): same breaks, same
-    parameters (``angular`` kept)."""
+    :data:`OCC_MAX_DEGREE` before any product is formed unless not ``limited``: an
+    image to be fitted, :mod:`.approximate`): same breaks, same parameters
+    (``angular`` kept)."""
     degrees = surface_degrees(surface, box)
-    check_degrees(degrees, what)
+    if limited:
+        check_degrees(degrees, what)
     mu, mv = surface.coefficients.shape[:2]
     out = np.empty((mu, mv, degrees[0] + 1, degrees[1] + 1, 4))
     for i in range(mu):
@@ -284,12 +288,13 @@ def curve_degree(curve: RationalCurve, box: BoxMap) -> int:
     return int(max(predicted_degrees(c, box, 1)[0] for c in curve.coefficients))
 
 
-def compose_curve(curve: RationalCurve, box: BoxMap, what: str = "a curve") -> RationalCurve:
+def compose_curve(curve: RationalCurve, box: BoxMap, what: str = "a curve", limited: bool = True) -> RationalCurve:
     """The image of a 3-D curve under one knot box's polynomial, as :func:`compose_surface`."""
     if curve.coefficients.shape[-1] != 4:
         raise GeometryError("only a 3-D curve has an image under the lattice")
     degree = curve_degree(curve, box)
-    check_degrees((degree,), what)
+    if limited:
+        check_degrees((degree,), what)
     out = np.stack([bz.elevate(compose(c, box, 1), (degree,), 1) for c in curve.coefficients])
     return RationalCurve(breaks=curve.breaks, coefficients=out, angular=curve.angular)
 

@@ -99,12 +99,12 @@ def mobius_line(
     return RationalCurve(breaks=sig, coefficients=pieces)
 
 
-def _lobatto(n: int) -> np.ndarray:
+def lobatto_nodes(n: int) -> np.ndarray:
     """(n + 1,) Chebyshev-Lobatto nodes on [0, 1], ends included, increasing."""
     return 0.5 * (1.0 - np.cos(np.pi * np.arange(n + 1) / n))
 
 
-def _bernstein_matrix(x: np.ndarray, n: int) -> np.ndarray:
+def bernstein_matrix(x: np.ndarray, n: int) -> np.ndarray:
     """(len(x), n + 1): B_i^n(x)."""
     i = np.arange(n + 1)
     return binomials(n) * x[:, None] ** i * (1.0 - x[:, None]) ** (n - i)
@@ -129,8 +129,8 @@ def fit(
     tol = np.asarray(tol, dtype=float)
     cuts = [lo, hi] if breaks is None else sorted({lo, hi, *[float(b) for b in breaks if lo < b < hi]})
     todo = [(a, b) for a, b in zip(cuts[:-1], cuts[1:])][::-1]
-    nodes = _lobatto(degree)
-    inv = np.linalg.inv(_bernstein_matrix(nodes, degree))
+    nodes = lobatto_nodes(degree)
+    inv = np.linalg.inv(bernstein_matrix(nodes, degree))
     probe = 0.5 * (nodes[:-1] + nodes[1:])
     done: list[tuple[float, float, np.ndarray]] = []
     worst = 0.0

@@ -68,7 +68,7 @@ def _settings(args) -> Settings:
         **{name: getattr(args, name, None) for name in ("frames", "patches", "method", "levels", "schema", "unit")},
         "name": getattr(args, "name", None),
         "verify": not args.no_verify if hasattr(args, "no_verify") else None,
-        **{name: getattr(args, name, None) for name in ("allow_folded", "require_solid", "samples")},
+        **{name: getattr(args, name, None) for name in ("allow_folded", "require_solid", "samples", "approximate")},
     }
     return Settings(**{name: value for name, value in given.items() if value is not None})
 
@@ -173,6 +173,8 @@ def cmd_convert(args) -> int:
     )
     if is_part(mesh):
         _check_part_options(args)
+    elif args.approximate is not None:
+        raise InputError("--approximate applies to CAD parts only (STEP, IGES, BREP): a mesh's faces are exact")
     if args.json:
         return _convert_one_json(args, mesh)
     if args.preview and not is_part(mesh):  # before the long conversion, so that the user sees it early
@@ -245,8 +247,19 @@ def _part_line(output: str, outcome) -> str:
         state = "valid" if report["valid"] else "INVALID"
         state += f", max deviation {report['max_deviation'] / report['bbox_diagonal']:.1e} of the diagonal"
     du, dv = report["max_degree"]
+    fitted = sum(row["fitted"] for row in report["faces_by_type"].values())
+    exact = report["faces"] - fitted
+    if report.get("fitted"):
+        edges = sum(item.startswith("edge") for item in report["fitted"])
+        state += (
+            f"; {len(report['fitted']) - edges} faces and {edges} edges fitted to {report['approximate']:g} (largest"
+            " fit error "
+            f"{report['approximation_error']:.2g}"
+            + ("" if report.get("fitted_deviation") is None else f", read back {report['fitted_deviation']:.2g}")
+            + ")"
+        )
     return (
-        f"wrote {output}: {report['faces']} faces exact ({kinds}), max degree {du} x {dv}, "
+        f"wrote {output}: {exact} faces exact ({kinds}), max degree {du} x {dv}, "
         f"{report['solids']} solid(s), {state}, {(report['step_bytes'] or 0) / 1e3:.1f} kB in {outcome.seconds:.1f} s"
     )
 

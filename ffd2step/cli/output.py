@@ -77,6 +77,12 @@ def _conflict(exc: SettingsConflictError) -> str:
     )
 
 
+def _text(exc: BaseException) -> str:
+    """An error's line, a :class:`.lines.Line` where it was raised with one (so that
+    its settings are said as options)."""
+    return exc.args[0] if len(exc.args) == 1 and isinstance(exc.args[0], Line) else str(exc)
+
+
 def _system(exc: OSError) -> str:
     where = f"{exc.filename}: " if exc.filename else ""
     return f"{where}{exc.strerror}"
@@ -94,7 +100,7 @@ FAILURES = (
     (SizeError, ExitCode.BAD_INPUT, lambda exc: f"{exc}; {SIZE_HINTS[exc.kind]}"),
     (DeformationError, ExitCode.BAD_INPUT, lambda exc: f"--{exc}"),  # its kind is its option's name
     (SettingsConflictError, ExitCode.BAD_INPUT, _conflict),
-    (Ffd2stepError, ExitCode.BAD_INPUT, str),
+    (Ffd2stepError, ExitCode.BAD_INPUT, lambda exc: _text(exc)),
     (OSError, ExitCode.BAD_INPUT, _system),
 )
 

@@ -298,7 +298,16 @@ def _convert_method_options(p: argparse.ArgumentParser) -> None:
         f"what the mesh's numbers mean, and the file's unit (default {DEFAULTS.unit}); a GLB/glTF mesh is in "
         "metres (the glTF specification) and is converted to this unit",
     )
-    p.add_argument("--name", help="STEP product name (default: the mesh file's name)")
+    p.add_argument(
+        "--name", help="STEP product name (default: the mesh file's name; a STEP part's products keep their names)"
+    )
+    p.add_argument(
+        "--approximate",
+        type=float,
+        metavar="TOL",
+        help="a CAD part only: fit the faces and edges whose exact images would be above Open CASCADE's degree 25 "
+        "to TOL (a length, in the unit), and name them in the report; by default such a part is refused",
+    )
 
 
 def _convert_output_options(p: argparse.ArgumentParser) -> None:

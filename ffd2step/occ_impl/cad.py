@@ -97,6 +97,7 @@ from OCP.TopoDS import (
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
 from ..cad import conics
+from ..cad.approximate import APPROX_FIT_SHARE, fit_curve, fit_surface
 from ..cad.compose import (
     OCC_MAX_DEGREE,
     BoxMap,
@@ -113,6 +114,7 @@ from ..cad.extraction import from_pieces
 from ..cad.pcurves import face_map, fit, mobius_line
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
+from ..lines import Line, Setting
 from ..settings import Unit
 from ..tolerances import (
     FIT_REL,
@@ -421,6 +423,10 @@ class CadResult:
     seconds : time to build
     raised_edges, raised_vertices : how many got a larger tolerance than the input's
         (``_Rebuild._tolerances``), and the largest factor an edge's grew by
+    fitted : the faces and edges fitted to the approximation tolerance (their exact
+        images above Open CASCADE's degree), as ``face 3 (BSplineSurface 7x8): degree
+        42 x 48``; fitted_faces : their number per surface kind;
+        approximation_error : the largest error of a fit found, in model units
     """
 
     shape: TopoDS_Shape
@@ -433,6 +439,10 @@ class CadResult:
     raised_edges: int = 0
     raised_vertices: int = 0
     tolerance_ratio: float = 1.0
+    fitted: list = field(default_factory=list)
+    fitted_faces: dict = field(default_factory=dict)
+    fitted_face_indices: set = field(default_factory=set)
+    approximation_error: float = 0.0
 
 
 def part_bounds(shape: TopoDS_Shape) -> np.ndarray:
@@ -563,9 +573,17 @@ class _Rebuild:
     """The input's topology with the deformed geometry (see the module docstring)."""
 
     def __init__(
-        self, shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol: float, lipschitz: float, diag: float
+        self,
+        shape: TopoDS_Shape,
+        boxes: KnotBoxes,
+        intervals: list,
+        fit_tol: float,
+        lipschitz: float,
+        diag: float,
+        approximate: float | None = None,
     ):
         self.input = shape
+        self.approximate = approximate
         self.knot_boxes = boxes
         self.face_box = [boxes.box(i) for i in intervals]
         self.fit_tol = fit_tol
@@ -580,6 +598,8 @@ class _Rebuild:
         self.result = CadResult(shape=TopoDS_Shape())
         self._boxes()
         self._inputs()
+        if self.fit_faces or self.fit_edges:  # a fitted face lies up to its tolerance off its edges
+            self.gap_floor += 2.0 * float(approximate)
         self.vertices = [self._vertex(TopoDS.Vertex_s(self.vmap.FindKey(i))) for i in range(1, self.vmap.Extent() + 1)]
         self.edge_data = [self._edge(TopoDS.Edge_s(self.emap.FindKey(i))) for i in range(1, self.emap.Extent() + 1)]
         self.faces = [self._face(TopoDS.Face_s(self.fmap.FindKey(i)), i) for i in range(1, self.fmap.Extent() + 1)]
@@ -672,22 +692,36 @@ class _Rebuild:
                 self.curves.append(_curve_pieces(curve, *BRep_Tool.Range_s(e), 3))
             except GeometryError as exc:
                 raise GeometryError(f"edge {i}: {exc}") from None
-        faces, edges = [], []
+        self._degrees()
+
+    def _degrees(self) -> None:
+        """The faces and edges whose images would be above :data:`OCC_MAX_DEGREE`: a
+        :class:`DegreeError` naming them, or, with an approximation tolerance, the
+        ones to fit (``fit_faces``, ``fit_edges``: 1-based indices)."""
+        faces, edges = {}, {}
         for i, (surface, kind) in enumerate(self.surfaces, 1):
             d = surface_degrees(surface, self.face_box[i - 1])
             if max(d) > OCC_MAX_DEGREE:
                 p, q = surface.degrees
-                faces.append(f"face {i} ({kind} {p}x{q}): degree {d[0]} x {d[1]}")
+                faces[i] = f"face {i} ({kind} {p}x{q}): degree {d[0]} x {d[1]}"
         for i, curve in enumerate(self.curves, 1):
             if curve is not None and (d := curve_degree(curve, self.edge_box[i - 1])) > OCC_MAX_DEGREE:
-                edges.append(f"edge {i} (degree {curve.degree}): degree {d}")
-        if faces or edges:
-            shown = "; ".join((faces + edges)[:4]) + ("; ..." if len(faces) + len(edges) > 4 else "")
+                edges[i] = f"edge {i} (degree {curve.degree}): degree {d}"
+        named = [*faces.values(), *edges.values()]
+        if named and self.approximate is None:
+            shown = "; ".join(named[:4]) + ("; ..." if len(named) > 4 else "")
             raise DegreeError(
-                f"{len(faces)} of {len(self.surfaces)} faces and {len(edges)} of {len(self.curves)} edges would have"
-                f" images above Open CASCADE's degree {OCC_MAX_DEGREE} under this lattice ({shown}); a lattice of"
-                " lower degree keeps them below it"
+                Line(
+                    f"{len(faces)} of {len(self.surfaces)} faces and {len(edges)} of {len(self.curves)} edges would "
+                    f"have images above Open CASCADE's degree {OCC_MAX_DEGREE} under this lattice ({shown}); a lattice "
+                    "of lower degree keeps them below it, or ",
+                    Setting("approximate", "TOL"),
+                    " fits those to a tolerance TOL (a length) and names them in the report",
+                )
             )
+        self.fit_faces, self.fit_edges = set(faces), set(edges)
+        self.result.fitted_face_indices = set(faces)
+        self.result.fitted = named
 
     def _boxes(self) -> None:
         """The knot box of every edge and vertex: that of the first face they bound
@@ -734,7 +768,11 @@ class _Rebuild:
             self.builder.MakeEdge(out)
             self.builder.Degenerated(out, True)
         else:
-            image = compose_curve(pieces, self.edge_box[self.emap.FindIndex(e) - 1])
+            fitted = self.emap.FindIndex(e) in self.fit_edges
+            image = compose_curve(pieces, self.edge_box[self.emap.FindIndex(e) - 1], limited=not fitted)
+            if fitted:
+                image, err = fit_curve(image, APPROX_FIT_SHARE * float(self.approximate))
+                self.result.approximation_error = max(self.result.approximation_error, err)
             self.result.curve_degree = max(self.result.curve_degree, image.degree)
             self.builder.MakeEdge(out, make_curve(image), tol)
         it = TopoDS_Iterator(e, False, True)
@@ -750,7 +788,11 @@ class _Rebuild:
     def _face(self, f: TopoDS_Face, index: int) -> TopoDS_Face:
         f = TopoDS.Face_s(f.Oriented(TopAbs_FORWARD))
         surface, kind = self.surfaces[index - 1]
-        image = compose_surface(surface, self.face_box[index - 1], f"face {index}")
+        image = compose_surface(surface, self.face_box[index - 1], f"face {index}", limited=index not in self.fit_faces)
+        if index in self.fit_faces:
+            image, err = fit_surface(image, APPROX_FIT_SHARE * float(self.approximate))
+            self.result.approximation_error = max(self.result.approximation_error, err)
+            self._count(self.result.fitted_faces, kind)
         self._count(self.result.faces, kind)
         old = self.result.degrees.get(kind, (0, 0))
         self.result.degrees[kind] = (max(old[0], image.degrees[0]), max(old[1], image.degrees[1]))
@@ -890,16 +932,18 @@ class _Rebuild:
         return out
 
 
-def deform_part(shape: TopoDS_Shape, lattice: Lattice) -> CadResult:
+def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None = None) -> CadResult:
     """The exact image of a CAD part under a lattice whose knot planes cross none of
     its faces (a Bézier lattice, of one knot span per axis, crosses none): each face
     composed with the polynomial of the knot box that holds it (:func:`face_boxes`),
-    refused before any work where a face is in none or its degree would be too high."""
+    refused before any work where a face is in none or its degree would be too high,
+    unless ``approximate`` (a length) is given: such faces and edges are then fitted
+    to it (:mod:`ffd2step.cad.approximate`) and named in the result's ``fitted``."""
     start = time.perf_counter()
     boxes = KnotBoxes(shape, lattice)
     intervals = face_boxes(shape, lattice, boxes)
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
-    rebuild = _Rebuild(shape, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag)
+    rebuild = _Rebuild(shape, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate)
     rebuild.result.seconds = time.perf_counter() - start
     return rebuild.result
 
@@ -951,6 +995,10 @@ class CadCheck:
     megabytes: float = 0.0
     #: the faces of the file read back, per surface kind
     faces: dict = field(default_factory=dict)
+    #: the largest deviation of the points sampled on the input faces whose images
+    #: were fitted (``fitted``, 1-based), held to the approximation tolerance instead
+    fitted_deviation: float = 0.0
+    fitted_points: int = 0
 
 
 def check_part(
@@ -961,10 +1009,13 @@ def check_part(
     seed: int = 0,
     fine: float | None = None,
     back: TopoDS_Shape | None = None,
+    fitted: tuple[set[int], float] | None = None,
 ) -> tuple[CadCheck, TopoDS_Shape]:
     """Read the written file back and hold it to the input (see the module docstring).
     ``fine``: also integrate area and volume adaptively to this relative error;
-    ``back``: the file as already read (in the input's unit)."""
+    ``back``: the file as already read (in the input's unit); ``fitted``: (the input
+    faces, 1-based, whose images were fitted, the tolerance they were fitted to):
+    their points are measured apart (``fitted_deviation``)."""
     back = read_step_as(path)[0] if back is None else back
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape_in)), axis=0)))
     pts, fidx, uv = sample_faces(shape_in, per_face, seed)
@@ -977,7 +1028,8 @@ def check_part(
             surface, _ = face_surface(f)
             hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
     locator = FaceLocator(back)
-    dist = locator.distances(mapped, 1e-6 * diag, fidx, hint_uv)
+    dist = locator.distances(mapped, max(1e-6 * diag, 4.0 * fitted[1] if fitted else 0.0), fidx, hint_uv)
+    loose = np.isin(fidx + 1, list(fitted[0])) if fitted else np.zeros(len(dist), dtype=bool)
     area, volume = area_volume(back)
     ia, iv = area_volume(shape_in)
     out = CadCheck(
@@ -986,8 +1038,10 @@ def check_part(
         input_free_edges=free_edge_count(shape_in),
         solids=len(subshapes(back, TopAbs_SOLID)),
         input_solids=len(subshapes(shape_in, TopAbs_SOLID)),
-        max_deviation=float(dist.max()) if len(dist) else 0.0,
-        points=len(dist),
+        max_deviation=float(dist[~loose].max()) if (~loose).any() else 0.0,
+        points=int((~loose).sum()),
+        fitted_deviation=float(dist[loose].max()) if loose.any() else 0.0,
+        fitted_points=int(loose.sum()),
         diagonal=diag,
         area=area,
         volume=volume,

@@ -5,10 +5,11 @@ same :func:`.lattice_setup.make_lattice` as for a mesh), deform it exactly
 (:func:`.cad.deform_part`), write the STEP file, read it back and check it, report
 (docs/design.md, "CAD parts").
 
-A face that a knot plane of the lattice crosses, or whose image would be above Open
-CASCADE's degree, is refused before the work, never approximated. As long as
-knot-plane splitting is not built, a new lattice over a part without given control
-point counts is a Bézier one (as many points as the degree plus one per axis).
+A face that a knot plane of the lattice crosses is split along it first
+(:mod:`.occ_impl.knot_split`), each piece composed exactly; a face whose image would
+be above Open CASCADE's degree is refused before the work, never approximated. A new
+lattice over a part without given control point counts is a Bézier one (as many
+points as the degree plus one per axis: no face is split).
 
 Owns: :func:`is_part`, :func:`convert_part`, :class:`PartConversion`,
 :func:`convert_part_file` and the CAD report. Layer ``app``: may import every layer
@@ -101,13 +102,25 @@ class PartConversion:
     check: object = None
 
     def statistics(self) -> dict:
-        """Faces per surface type (exact, split, fitted), the degrees made, the pcurves."""
+        """Faces per surface type (``exact``: the faces written, every one exact;
+        ``split``: the input's faces split along knot planes, ``pieces``: the faces
+        they became; ``fitted``: none), the degrees made, the pcurves, the split's
+        new edges per curve type with their largest tolerance."""
         r = self.result
-        kinds = {k: {"exact": n, "split": 0, "fitted": 0} for k, n in sorted(r.faces.items())}
+        kinds = {
+            k: {"exact": n, "split": r.split.get(k, [0, 0])[0], "pieces": r.split.get(k, [0, 0])[1], "fitted": 0}
+            for k, n in sorted(r.faces.items())
+        }
         degrees = {k: list(d) for k, d in sorted(r.degrees.items())}
         top = [max((d[0] for d in r.degrees.values()), default=0), max((d[1] for d in r.degrees.values()), default=0)]
         return {
-            "input": {"faces": sum(r.faces.values())},
+            "input": {"faces": sum(r.input_faces.values()) or sum(r.faces.values())},
+            "split": {
+                "faces": sum(n for n, _ in r.split.values()),
+                "pieces": sum(m for _, m in r.split.values()),
+                "section_edges": {k: {"count": n, "max_tolerance": t} for k, (n, t) in sorted(r.section_edges.items())},
+                "seconds": r.split_seconds,
+            },
             "faces": sum(r.faces.values()),
             "faces_by_type": kinds,
             "degrees": degrees,
@@ -191,8 +204,8 @@ def convert_part(
         shape (``TopoDS_Shape``; a build123d or CadQuery object's ``wrapped``)
     lattice : the lattice; by default the one ``settings`` describe over the part's
         box (:func:`part_lattice`)
-    Raises, before the work: :class:`.errors.KnotPlaneError` where a knot plane
-    crosses a face, :class:`.errors.DegreeError` where a degree would be above 25,
+    Raises, before the work: :class:`.errors.KnotPlaneError` where a face crossed by
+    a knot plane cannot be split along it, :class:`.errors.DegreeError` where a degree would be above 25,
     :class:`.errors.InputError` where the part reaches outside the lattice's box.
     """
     from ..occ_impl.cad import deform_part, read_part
@@ -228,7 +241,8 @@ def convert_part_file(
     """Convert one CAD part file to ``output`` (and its report to ``report_path``, both
     or neither), as ``ffd2step convert`` does: a :class:`.conversion.MeshOutcome`,
     code 1 where a check failed (the file kept as ``NAME.invalid.step``); bad input
-    (a knot plane across a face, a degree above 25) raises before the work."""
+    (a face that cannot be split along a knot plane, a degree above 25) raises
+    before the work."""
     from ..checks.verify import invalid_path
     from ..io.atomic import OutputSet
     from .conversion import _publish, outcome, unit_note

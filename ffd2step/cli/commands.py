@@ -235,7 +235,9 @@ def _part_line(output: str, outcome) -> str:
     """A CAD part's line once written: faces per surface type, degree, check."""
     report = outcome.report or {}
     kinds = ", ".join(
-        f"{k} {row['exact']}" + "".join(f" +{row[w]} {w}" for w in ("split", "fitted") if row[w])
+        f"{k} {row['exact']}"
+        + (f" ({row['split']} split into {row['pieces']})" if row.get("split") else "")
+        + (f" +{row['fitted']} fitted" if row.get("fitted") else "")
         for k, row in report["faces_by_type"].items()
     )
     checks = report.get("checks")

@@ -406,6 +406,11 @@ class CadResult:
     seconds : time to build
     raised_edges, raised_vertices : how many got a larger tolerance than the input's
         (``_Rebuild._tolerances``), and the largest factor an edge's grew by
+    input_faces : per surface kind, the input's faces (``faces`` counts the pieces)
+    split : per surface kind, [input faces split along knot planes, pieces they
+        became] (:class:`.knot_split.Split`); empty where no knot plane crosses a face
+    section_edges : per curve kind, [new edges on the knot planes, largest tolerance]
+    split_seconds : time to split
     """
 
     shape: TopoDS_Shape
@@ -418,6 +423,10 @@ class CadResult:
     raised_edges: int = 0
     raised_vertices: int = 0
     tolerance_ratio: float = 1.0
+    input_faces: dict = field(default_factory=dict)
+    split: dict = field(default_factory=dict)
+    section_edges: dict = field(default_factory=dict)
+    split_seconds: float = 0.0
 
 
 def part_bounds(shape: TopoDS_Shape) -> np.ndarray:
@@ -498,8 +507,8 @@ class KnotBoxes:
         interval = self.interval(shape)
         if interval is None:
             raise KnotPlaneError(
-                "an edge on no face crosses a knot plane of the lattice: knot-plane splitting is not yet supported; "
-                "use a Bézier lattice, one knot span per axis"
+                "an edge on no face crosses a knot plane of the lattice: loose edges are not split along knot "
+                "planes; use a Bézier lattice, one knot span per axis"
             )
         if -1 in interval:
             raise InputError("an edge or vertex on no face reaches outside the lattice's box")
@@ -509,8 +518,8 @@ class KnotBoxes:
 def face_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes | None = None) -> list[tuple[int, int, int]]:
     """The knot interval (one index per axis, between the lattice's breakpoints) of
     every face (``TopExp::MapShapes`` order), each face inside one knot box: a
-    :class:`KnotPlaneError` naming the faces a knot plane crosses (splitting them is
-    not built, docs/design.md, "CAD parts"), an :class:`InputError` where the part
+    :class:`KnotPlaneError` naming the faces a knot plane crosses (:func:`deform_part`
+    splits those first, :mod:`.knot_split`), an :class:`InputError` where the part
     reaches outside the lattice's box."""
     boxes = KnotBoxes(shape, lattice) if boxes is None else boxes
     fmap = TopTools_IndexedMapOfShape()
@@ -534,13 +543,25 @@ def face_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes | None = 
         degree = " x ".join(map(str, lattice.degree))
         counts = " x ".join(str(k + 1) for k in lattice.degree)
         raise KnotPlaneError(
-            f"{len(crossing)} of {fmap.Extent()} faces cross a knot plane of the lattice ({shown}): knot-plane "
-            "splitting of curved faces (and of a CAD part's planar ones) is not yet supported; use a Bézier "
-            f"lattice, one knot span per axis ({counts} control points for degree {degree}), or one whose knot "
-            "planes miss the part's faces"
+            f"{len(crossing)} of {fmap.Extent()} faces cross a knot plane of the lattice ({shown}): split them "
+            "along the knot planes first (deform_part does), or use a Bézier lattice, one knot span per axis "
+            f"({counts} control points for degree {degree})"
         )
     if outside:
         raise InputError(f"{outside} of {fmap.Extent()} faces reach outside the lattice's box")
+    return out
+
+
+def _edge_uses(face: TopoDS_Face, emap: TopTools_IndexedMapOfShape) -> list[set]:
+    """(k,) per edge of ``emap`` (the face's), the orientations it bounds the face with."""
+    from OCP.TopExp import TopExp_Explorer
+
+    out: list[set] = [set() for _ in range(emap.Extent())]
+    ex = TopExp_Explorer(face, TopAbs_EDGE)
+    while ex.More():
+        e = ex.Current()
+        out[emap.FindIndex(e) - 1].add(e.Orientation())
+        ex.Next()
     return out
 
 
@@ -759,10 +780,16 @@ class _Rebuild:
             it.Next()
         emap = TopTools_IndexedMapOfShape()
         TopExp.MapShapes_s(f, TopAbs_EDGE, emap)
+        uses = _edge_uses(f, emap)
         for k in range(1, emap.Extent() + 1):
             e = TopoDS.Edge_s(emap.FindKey(k))
             ne, pieces, (t0, t1), tol = self.edge_data[self.emap.FindIndex(e) - 1]
-            if BRep_Tool.IsClosed_s(e, f):
+            if BRep_Tool.IsClosed_s(e, f) and len(uses[k - 1]) == 1:
+                # a seam of the surface bounding this face once (a piece split off a
+                # closed face): the one pcurve of its side
+                c = self._pcurve(TopoDS.Edge_s(e.Oriented(uses[k - 1].pop())), f, surface, pieces, t0, t1, image)
+                self.builder.UpdateEdge(ne, c, out, tol)
+            elif BRep_Tool.IsClosed_s(e, f):
                 c1 = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image)
                 c2 = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_REVERSED)), f, surface, pieces, t0, t1, image)
                 self.builder.UpdateEdge(ne, c1, c2, out, tol)
@@ -876,17 +903,62 @@ class _Rebuild:
 
 
 def deform_part(shape: TopoDS_Shape, lattice: Lattice) -> CadResult:
-    """The exact image of a CAD part under a lattice whose knot planes cross none of
-    its faces (a Bézier lattice, of one knot span per axis, crosses none): each face
-    composed with the polynomial of the knot box that holds it (:func:`face_boxes`),
-    refused before any work where a face is in none or its degree would be too high."""
+    """The exact image of a CAD part under a lattice: each face composed with the
+    polynomial of the knot box that holds it (:func:`face_boxes`); where knot planes
+    cross faces, the faces are split along them first (:mod:`.knot_split`) and each
+    piece composed in its box. Refused before any work where a face is outside the
+    lattice's box or its degree would be too high."""
+    from .knot_split import split_part
+
     start = time.perf_counter()
     boxes = KnotBoxes(shape, lattice)
-    intervals = face_boxes(shape, lattice, boxes)
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
-    rebuild = _Rebuild(shape, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag)
+    split = split_part(shape, lattice, boxes)
+    if split is None:
+        intervals = face_boxes(shape, lattice, boxes)
+        rebuilt = shape
+    else:
+        rebuilt = split.shape
+        intervals = _piece_boxes(rebuilt, lattice, boxes)
+    rebuild = _Rebuild(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag)
+    if split is not None:
+        rebuild.result.split = split.split
+        rebuild.result.section_edges = split.section_edges
+        rebuild.result.split_seconds = split.seconds
+    rebuild.result.input_faces = _input_faces(shape)
     rebuild.result.seconds = time.perf_counter() - start
     return rebuild.result
+
+
+def _input_faces(shape: TopoDS_Shape) -> dict:
+    """Per surface kind, the number of faces of ``shape``."""
+    fmap = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_FACE, fmap)
+    out: dict = {}
+    for i in range(1, fmap.Extent() + 1):
+        kind = type(BRep_Tool.Surface_s(TopoDS.Face_s(fmap.FindKey(i)))).__name__.removeprefix("Geom_")
+        out[kind] = out.get(kind, 0) + 1
+    return out
+
+
+def _piece_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> list[tuple[int, int, int]]:
+    """The knot interval of every face of a part split along the knot planes
+    (:func:`.knot_split.piece_intervals`): a :class:`KnotPlaneError` naming the pieces
+    still across a plane, an :class:`InputError` where one reaches outside the box."""
+    from .knot_split import piece_intervals
+
+    intervals = piece_intervals(shape, lattice, boxes)
+    crossing = [f"face {i}" for i, box in enumerate(intervals, 1) if box is None]
+    if crossing:
+        shown = ", ".join(crossing[:4]) + (", ..." if len(crossing) > 4 else "")
+        raise KnotPlaneError(
+            f"{len(crossing)} of {len(intervals)} faces still cross a knot plane of the lattice after splitting"
+            f" ({shown}): use a Bézier lattice, one knot span per axis"
+        )
+    outside = sum(-1 in box for box in intervals)
+    if outside:
+        raise InputError(f"{outside} of {len(intervals)} faces reach outside the lattice's box")
+    return intervals  # type: ignore[return-value]
 
 
 # --- checks -----------------------------------------------------------------------
@@ -955,14 +1027,17 @@ def check_part(
     pts, fidx, uv = sample_faces(shape_in, per_face, seed)
     mapped = lattice.deform(pts)
     in_faces = faces_of(shape_in)
-    hint_uv = np.empty_like(uv)
-    for i, f in enumerate(in_faces):
-        sel = fidx == i
-        if sel.any():
-            surface, _ = face_surface(f)
-            hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
     locator = FaceLocator(back)
-    dist = locator.distances(mapped, 1e-6 * diag, fidx, hint_uv)
+    if len(locator.faces) == len(in_faces):  # the same faces: each point first tried on its own
+        hint_uv = np.empty_like(uv)
+        for i, f in enumerate(in_faces):
+            sel = fidx == i
+            if sel.any():
+                surface, _ = face_surface(f)
+                hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
+        dist = locator.distances(mapped, 1e-6 * diag, fidx, hint_uv)
+    else:  # faces split along knot planes: every point searched on every face near it
+        dist = locator.distances(mapped, 1e-6 * diag)
     area, volume = area_volume(back)
     ia, iv = area_volume(shape_in)
     out = CadCheck(

@@ -1,0 +1,396 @@
+"""A CAD part's faces split along the knot planes of a lattice that cross them, by
+Open CASCADE's splitter (docs/design.md, "CAD parts"): after it every face lies in
+one knot box, where the lattice is one polynomial, and is composed as any other.
+
+The knot planes are world planes (the lattice's frame is affine). The part's shells
+(not its solids: a solid would be split into several) and its loose faces are the
+splitter's arguments, bounded planar faces on the knot planes its tools; every solid
+is rebuilt from its shells' images, inner shells and orientations kept, one solid
+per input solid. Plane-plane and plane-quadric sections are exact lines and conics;
+a plane across a B-spline face gets Open CASCADE's approximation, its tolerance
+recorded (:class:`Split`).
+
+Owns: :func:`crossing_planes`, :func:`split_part`, :func:`piece_intervals`,
+:class:`Split`. Layer ``occ_impl``: may import base, ``geometry``, ``cad`` and OCP.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from OCP.BOPAlgo import BOPAlgo_GlueOff, BOPAlgo_Splitter
+from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+from OCP.BRepClass import BRepClass_FaceClassifier
+from OCP.BRepLib import BRepLib
+from OCP.BRepTools import BRepTools
+from OCP.Geom import Geom_Hyperbola, Geom_Parabola, Geom_TrimmedCurve
+from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+from OCP.GeomConvert import GeomConvert
+from OCP.GeomLProp import GeomLProp_SLProps
+from OCP.gp import gp_Ax3, gp_Dir, gp_Pln, gp_Pnt, gp_Pnt2d
+from OCP.Message import Message_Gravity
+from OCP.TopAbs import (
+    TopAbs_COMPOUND,
+    TopAbs_COMPSOLID,
+    TopAbs_EDGE,
+    TopAbs_FACE,
+    TopAbs_FORWARD,
+    TopAbs_IN,
+    TopAbs_REVERSED,
+    TopAbs_SHELL,
+    TopAbs_SOLID,
+)
+from OCP.TopExp import TopExp
+from OCP.TopoDS import (
+    TopoDS,
+    TopoDS_Compound,
+    TopoDS_CompSolid,
+    TopoDS_Face,
+    TopoDS_Iterator,
+    TopoDS_Shape,
+    TopoDS_Shell,
+    TopoDS_Solid,
+)
+from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape, TopTools_ListOfShape
+
+from ..errors import KnotPlaneError
+from ..geometry.lattice import Lattice
+
+#: The tool planes reach this many part diagonals from the part's centre.
+PLANE_REACH = 1.0
+#: The splitter's warnings this module settles itself: the orientation of a face's
+#: pieces, taken from their normals (:func:`_oriented_piece`).
+SETTLED_WARNINGS = ("BOPAlgo_AlertUnableToOrientTheShape",)
+#: A piece's boundary may reach past its knot plane by this many of its edges'
+#: tolerances (the section's own tolerance, Open CASCADE's).
+PIECE_TOLERANCES = 2.0
+#: (u, v) grid per axis searched for a point inside a piece.
+_INSIDE_GRID = 17
+
+
+@dataclass(kw_only=True)
+class Split:
+    """What :func:`split_part` made.
+
+    shape : the part with its faces split (its solids, shells and loose faces as the
+        input's, in the same order)
+    planes : the knot planes used, (axis, local value) each
+    split : per surface kind, [input faces split, pieces they became]
+    section_edges : per curve kind of the new edges on the knot planes, [count,
+        largest tolerance]; a ``BSplineCurve`` there is Open CASCADE's approximation
+    seconds : time to split
+    """
+
+    shape: TopoDS_Shape
+    planes: list = field(default_factory=list)
+    split: dict = field(default_factory=dict)
+    section_edges: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+def _map(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
+    out = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, kind, out)
+    return out
+
+
+def _kind(face: TopoDS_Face) -> str:
+    return type(BRep_Tool.Surface_s(face)).__name__.removeprefix("Geom_")
+
+
+def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes) -> list[tuple[int, float]]:
+    """The knot planes (axis, local value) that cross the interior of some face's
+    bounding box (``boxes``: the part's :class:`.cad.KnotBoxes`), sorted; empty for a
+    Bézier lattice."""
+    from .cad import _local_bounds
+
+    inner = [b[1:-1] for b in boxes.breaks]
+    if not any(len(b) for b in inner):
+        return []
+    found: set[tuple[int, float]] = set()
+    fmap = _map(shape, TopAbs_FACE)
+    for i in range(1, fmap.Extent() + 1):
+        bounds = _local_bounds(fmap.FindKey(i), lattice)
+        for a in range(3):
+            hit = inner[a][(inner[a] > bounds[0, a] + boxes.eps[a]) & (inner[a] < bounds[1, a] - boxes.eps[a])]
+            found.update((a, float(c)) for c in hit)
+    return sorted(found)
+
+
+def plane_face(lattice: Lattice, axis: int, value: float, centre: np.ndarray, reach: float) -> TopoDS_Face:
+    """A square face on the world plane of local coordinate ``axis`` = ``value``,
+    centred at the foot of ``centre`` (3,) on it, ``reach`` from it each way."""
+    frame = lattice.frame
+    local = frame.to_local(centre[None])[0]
+    local[axis] = value
+    b, c = (axis + 1) % 3, (axis + 2) % 3
+    corners = np.array([local, local, local])
+    corners[1, b] += 1.0
+    corners[2, c] += 1.0
+    w = frame.to_world(corners)
+    normal = np.cross(w[1] - w[0], w[2] - w[0])
+    origin = w[0] + normal * np.dot(centre - w[0], normal) / np.dot(normal, normal)
+    ax = gp_Ax3(gp_Pnt(*origin.tolist()), gp_Dir(*normal.tolist()))
+    maker = BRepBuilderAPI_MakeFace(gp_Pln(ax), -reach, reach, -reach, reach)
+    return maker.Face()
+
+
+def _alerts(splitter: BOPAlgo_Splitter, gravity) -> list[str]:
+    report = splitter.GetReport()
+    out = []
+    for alert in report.GetAlerts(gravity):
+        out.append(alert.GetMessageKey())
+    return out
+
+
+def _crossing_faces(shape: TopoDS_Shape, boxes, planes) -> str:
+    """The faces a knot plane crosses, named (the first four) for an error."""
+    fmap = _map(shape, TopAbs_FACE)
+    names = []
+    for i in range(1, fmap.Extent() + 1):
+        f = TopoDS.Face_s(fmap.FindKey(i))
+        if boxes.interval(f) is None:
+            names.append(f"face {i} ({_kind(f)})")
+    shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
+    return f"{len(names)} of {fmap.Extent()} faces across {len(planes)} knot planes: {shown}"
+
+
+def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes) -> Split | None:
+    """The part with its faces split along the knot planes that cross them
+    (:func:`crossing_planes`), None where none does. A :class:`KnotPlaneError`
+    where Open CASCADE's splitter reports an error or a warning (but those of
+    :data:`SETTLED_WARNINGS`), deletes a face or leaves a piece it cannot orient."""
+    start = time.perf_counter()
+    planes = crossing_planes(shape, lattice, boxes)
+    if not planes:
+        return None
+    from .cad import part_bounds
+
+    bounds = part_bounds(shape)
+    centre = bounds.mean(axis=0)
+    reach = PLANE_REACH * float(np.linalg.norm(bounds[1] - bounds[0])) + 1.0
+    arguments, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
+    shells = _map(shape, TopAbs_SHELL)
+    for i in range(1, shells.Extent() + 1):
+        arguments.Append(shells.FindKey(i))
+    for face in _loose_faces(shape):
+        arguments.Append(face)
+    for axis, value in planes:
+        tools.Append(plane_face(lattice, axis, value, centre, reach))
+    splitter = BOPAlgo_Splitter()
+    splitter.SetArguments(arguments)
+    splitter.SetTools(tools)
+    splitter.SetRunParallel(False)
+    splitter.SetGlue(BOPAlgo_GlueOff)
+    splitter.SetNonDestructive(True)
+    splitter.Perform()
+    if splitter.HasErrors():
+        where = _crossing_faces(shape, boxes, planes)
+        raise KnotPlaneError(
+            f"Open CASCADE's splitter failed on the part's knot planes ({where}):"
+            f" {', '.join(_alerts(splitter, Message_Gravity.Message_Fail)) or 'no result'}"
+        )
+    warned = [w for w in _alerts(splitter, Message_Gravity.Message_Warning) if w not in SETTLED_WARNINGS]
+    if warned:
+        where = _crossing_faces(shape, boxes, planes)
+        raise KnotPlaneError(f"Open CASCADE's splitter warned on the part's knot planes ({where}): {', '.join(warned)}")
+    out = Split(shape=_image(shape, splitter), planes=planes)
+    _statistics(shape, splitter, out)
+    _rational_sections(out.shape)
+    out.seconds = time.perf_counter() - start
+    return out
+
+
+def _loose_faces(shape: TopoDS_Shape) -> list[TopoDS_Face]:
+    """The faces in no shell."""
+    in_shells = TopTools_IndexedDataMapOfShapeListOfShape()
+    TopExp.MapShapesAndAncestors_s(shape, TopAbs_FACE, TopAbs_SHELL, in_shells)
+    return [
+        TopoDS.Face_s(in_shells.FindKey(i))
+        for i in range(1, in_shells.Extent() + 1)
+        if in_shells.FindFromIndex(i).Size() == 0
+    ]
+
+
+def _images(s: TopoDS_Shape, splitter: BOPAlgo_Splitter) -> list[TopoDS_Shape]:
+    if splitter.IsDeleted(s):
+        raise KnotPlaneError(f"Open CASCADE's splitter deleted a {s.ShapeType().name.removeprefix('TopAbs_')}")
+    got = list(splitter.Modified(s))
+    return got or [s]
+
+
+def _normal(face: TopoDS_Face, p: np.ndarray) -> np.ndarray | None:
+    """(3,) the face's outward normal (its orientation taken into account) at the foot
+    of ``p`` (3,) on its surface, None where the surface has none there."""
+    s = BRep_Tool.Surface_s(face)
+    proj = GeomAPI_ProjectPointOnSurf(gp_Pnt(*p.tolist()), s)
+    if proj.NbPoints() == 0:
+        return None
+    u, v = proj.LowerDistanceParameters()
+    props = GeomLProp_SLProps(s, u, v, 1, 1e-12)
+    if not props.IsNormalDefined():
+        return None
+    n = props.Normal()
+    out = np.array([n.X(), n.Y(), n.Z()])
+    return -out if face.Orientation() == TopAbs_REVERSED else out
+
+
+def _oriented_piece(piece: TopoDS_Face, face: TopoDS_Face) -> TopoDS_Face:
+    """A piece of ``face`` oriented as ``face`` (as it is in its shell): by their normals
+    at a point inside the piece (the splitter's own orientation of the pieces is not
+    always settled: its warning ``UnableToOrientTheShape`` on a sphere's pieces)."""
+    p = inside_point(piece)
+    n0 = None if p is None else _normal(TopoDS.Face_s(piece.Oriented(TopAbs_FORWARD)), p)
+    n1 = None if p is None else _normal(face, p)
+    if n0 is None or n1 is None or abs(float(np.dot(n0, n1))) < 0.5:
+        raise KnotPlaneError(f"a piece of a {_kind(face)} face split along a knot plane could not be oriented")
+    return TopoDS.Face_s(piece.Oriented(TopAbs_FORWARD if np.dot(n0, n1) > 0 else TopAbs_REVERSED))
+
+
+def _shell(shell: TopoDS_Shape, splitter: BOPAlgo_Splitter) -> TopoDS_Shell:
+    """A shell of the split faces: each face's pieces, in the face's place and orientation."""
+    builder = BRep_Builder()
+    out = TopoDS_Shell()
+    builder.MakeShell(out)
+    it = TopoDS_Iterator(shell, False, True)
+    while it.More():
+        face = it.Value()
+        pieces = _images(face, splitter)
+        if len(pieces) == 1 and pieces[0].IsSame(face):
+            builder.Add(out, face)
+        else:
+            for piece in pieces:
+                builder.Add(out, _oriented_piece(TopoDS.Face_s(piece), TopoDS.Face_s(face)))
+        it.Next()
+    out.Closed(shell.Closed())
+    return TopoDS.Shell_s(out.Oriented(shell.Orientation()))
+
+
+def _image(s: TopoDS_Shape, splitter: BOPAlgo_Splitter) -> TopoDS_Shape:
+    """A container rebuilt from its children's images (:func:`_shell`; a loose face's
+    pieces oriented as the face), in the input's order and orientations."""
+    kind = s.ShapeType()
+    if kind == TopAbs_SHELL:
+        return _shell(s, splitter)
+    if kind not in (TopAbs_COMPOUND, TopAbs_COMPSOLID, TopAbs_SOLID):
+        return s
+    builder = BRep_Builder()
+    out = {TopAbs_COMPOUND: TopoDS_Compound, TopAbs_COMPSOLID: TopoDS_CompSolid, TopAbs_SOLID: TopoDS_Solid}[kind]()
+    {TopAbs_COMPOUND: builder.MakeCompound, TopAbs_COMPSOLID: builder.MakeCompSolid, TopAbs_SOLID: builder.MakeSolid}[
+        kind
+    ](out)
+    it = TopoDS_Iterator(s, False, True)
+    while it.More():
+        child = it.Value()
+        if child.ShapeType() == TopAbs_FACE:
+            for piece in _images(child, splitter):
+                builder.Add(out, _oriented_piece(TopoDS.Face_s(piece), TopoDS.Face_s(child)))
+        else:
+            builder.Add(out, _image(child, splitter))
+        it.Next()
+    out.Closed(s.Closed())
+    return out.Oriented(s.Orientation())
+
+
+def _statistics(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, out: Split) -> None:
+    """Faces split per kind, and the section edges per curve kind with their largest tolerance."""
+    fmap = _map(shape, TopAbs_FACE)
+    for i in range(1, fmap.Extent() + 1):
+        f = TopoDS.Face_s(fmap.FindKey(i))
+        n = len(_images(f, splitter))
+        if n > 1:
+            row = out.split.setdefault(_kind(f), [0, 0])
+            row[0] += 1
+            row[1] += n
+    edges = _map(out.shape, TopAbs_EDGE)
+    section = TopTools_IndexedMapOfShape()
+    for i in range(1, fmap.Extent() + 1):
+        for e in splitter.Generated(fmap.FindKey(i)):
+            if e.ShapeType() == TopAbs_EDGE and edges.Contains(e):
+                section.Add(e)
+    for k in range(1, section.Extent() + 1):
+        e = section.FindKey(k)
+        kind = BRepAdaptor_Curve(TopoDS.Edge_s(e)).GetType().name.removeprefix("GeomAbs_")
+        row = out.section_edges.setdefault(kind, [0, 0.0])
+        row[0] += 1
+        row[1] = max(row[1], BRep_Tool.Tolerance_s(TopoDS.Edge_s(e)))
+
+
+def _rational_sections(shape: TopoDS_Shape) -> None:
+    """Section edges on a hyperbola or parabola (a plane along a cone's axis) given
+    the same curve as an exact rational B-spline (``GeomConvert``), which the
+    composition reads (a hyperbola in its own parameter is not rational); their
+    pcurves re-made to its parameter by ``BRepLib::SameParameter`` (Open CASCADE's
+    approximation, the edge's tolerance raised where it needs)."""
+    builder = BRep_Builder()
+    edges = _map(shape, TopAbs_EDGE)
+    for k in range(1, edges.Extent() + 1):
+        e = TopoDS.Edge_s(edges.FindKey(k))
+        curve = None if BRep_Tool.Degenerated_s(e) else BRep_Tool.Curve_s(e, 0.0, 0.0)
+        while isinstance(curve, Geom_TrimmedCurve):
+            curve = curve.BasisCurve()
+        if not isinstance(curve, (Geom_Hyperbola, Geom_Parabola)):
+            continue
+        t0, t1 = BRep_Tool.Range_s(e)
+        tol = BRep_Tool.Tolerance_s(e)
+        bs = GeomConvert.CurveToBSplineCurve_s(Geom_TrimmedCurve(curve, t0, t1))
+        builder.UpdateEdge(e, bs, tol)
+        builder.Range(e, bs.FirstParameter(), bs.LastParameter(), True)
+        builder.SameRange(e, False)
+        builder.SameParameter(e, False)
+        BRepLib.SameParameter_s(e, tol)
+        if not BRep_Tool.SameParameter_s(e):
+            raise KnotPlaneError("a section edge on a hyperbola or parabola could not be given a rational curve")
+
+
+def inside_point(face: TopoDS_Face) -> np.ndarray | None:
+    """(3,) a point inside a face (the face classifier's IN on a (u, v) grid over its
+    bounds), None where the grid finds none."""
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    s = BRep_Tool.Surface_s(face)
+    t = (np.arange(_INSIDE_GRID) + 0.5) / _INSIDE_GRID
+    order = np.argsort(np.abs(t - 0.5))
+    for i in order.tolist():
+        for j in order.tolist():
+            u, v = u0 + t[i] * (u1 - u0), v0 + t[j] * (v1 - v0)
+            if BRepClass_FaceClassifier(face, gp_Pnt2d(u, v), 1e-9).State() == TopAbs_IN:
+                p = s.Value(u, v)
+                return np.array([p.X(), p.Y(), p.Z()])
+    return None
+
+
+def piece_intervals(shape: TopoDS_Shape, lattice: Lattice, boxes) -> list[tuple[int, int, int] | None]:
+    """(f,) the knot interval of every face of a split part (``TopExp::MapShapes``
+    order): by its bounding box as :func:`.cad.face_boxes` places a face; where that
+    box meets a knot plane (a curved piece: its surface over its (u, v) bounds reaches
+    past its trim), by the box of its edges and one point inside it (a piece lies in
+    one slab between knot planes, its boundary and interior with it). None where
+    that too meets a knot plane."""
+    from .cad import _interval, _local_bounds
+
+    fmap = _map(shape, TopAbs_FACE)
+    out = []
+    for i in range(1, fmap.Extent() + 1):
+        f = TopoDS.Face_s(fmap.FindKey(i))
+        box = boxes.interval(f)
+        if box is None:
+            edges = _map(f, TopAbs_EDGE)
+            parts = [_local_bounds(edges.FindKey(k), lattice) for k in range(1, edges.Extent() + 1)]
+            p = inside_point(f)
+            if p is not None:
+                q = lattice.frame.to_local(p[None])
+                parts.append(np.concatenate([q, q]))
+            if parts and p is not None:
+                stacked = np.concatenate(parts)
+                tol = max(BRep_Tool.Tolerance_s(TopoDS.Edge_s(edges.FindKey(k))) for k in range(1, edges.Extent() + 1))
+                eps = boxes.eps + PIECE_TOLERANCES * tol / lattice.frame.min_scale
+                box = _interval(np.array([stacked.min(axis=0), stacked.max(axis=0)]), boxes.breaks, eps)
+        out.append(box)
+    return out
+
+
+__all__ = ["Split", "crossing_planes", "inside_point", "piece_intervals", "plane_face", "split_part"]

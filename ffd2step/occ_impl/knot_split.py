@@ -27,9 +27,10 @@ from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
 from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepLib import BRepLib
 from OCP.BRepTools import BRepTools
-from OCP.Geom import Geom_Hyperbola, Geom_Parabola, Geom_TrimmedCurve
+from OCP.Geom import Geom_BSplineCurve, Geom_Hyperbola, Geom_Parabola, Geom_TrimmedCurve
+from OCP.GeomAbs import GeomAbs_C2
 from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
-from OCP.GeomConvert import GeomConvert
+from OCP.GeomConvert import GeomConvert, GeomConvert_ApproxCurve
 from OCP.GeomLProp import GeomLProp_SLProps
 from OCP.gp import gp_Ax3, gp_Dir, gp_Pln, gp_Pnt, gp_Pnt2d
 from OCP.Message import Message_Gravity
@@ -68,6 +69,11 @@ SETTLED_WARNINGS = ("BOPAlgo_AlertUnableToOrientTheShape",)
 #: A piece's boundary may reach past its knot plane by this many of its edges'
 #: tolerances (the section's own tolerance, Open CASCADE's).
 PIECE_TOLERANCES = 2.0
+#: The largest degree of a section edge's B-spline: the composition multiplies it by
+#: up to the lattice's total degree (degree 3 under a degree-2 lattice: 18).
+SECTION_DEGREE = 3
+#: At most this many spans when a section B-spline is approximated again.
+SECTION_SEGMENTS = 200
 #: (u, v) grid per axis searched for a point inside a piece.
 _INSIDE_GRID = 17
 
@@ -82,6 +88,9 @@ class Split:
     split : per surface kind, [input faces split, pieces they became]
     section_edges : per curve kind of the new edges on the knot planes, [count,
         largest tolerance]; a ``BSplineCurve`` there is Open CASCADE's approximation
+    section_kinds : (e,) the curve kind of each section edge
+    lowered : section B-splines re-approximated at a lower degree
+        (:func:`_rational_sections`)
     seconds : time to split
     """
 
@@ -89,6 +98,8 @@ class Split:
     planes: list = field(default_factory=list)
     split: dict = field(default_factory=dict)
     section_edges: dict = field(default_factory=dict)
+    section_kinds: list = field(default_factory=list)
+    lowered: int = 0
     seconds: float = 0.0
 
 
@@ -133,7 +144,7 @@ def plane_face(lattice: Lattice, axis: int, value: float, centre: np.ndarray, re
     corners[2, c] += 1.0
     w = frame.to_world(corners)
     normal = np.cross(w[1] - w[0], w[2] - w[0])
-    origin = w[0] + normal * np.dot(centre - w[0], normal) / np.dot(normal, normal)
+    origin = centre - normal * np.dot(centre - w[0], normal) / np.dot(normal, normal)
     ax = gp_Ax3(gp_Pnt(*origin.tolist()), gp_Dir(*normal.tolist()))
     maker = BRepBuilderAPI_MakeFace(gp_Pln(ax), -reach, reach, -reach, reach)
     return maker.Face()
@@ -199,8 +210,10 @@ def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes) -> Split | None:
         where = _crossing_faces(shape, boxes, planes)
         raise KnotPlaneError(f"Open CASCADE's splitter warned on the part's knot planes ({where}): {', '.join(warned)}")
     out = Split(shape=_image(shape, splitter), planes=planes)
-    _statistics(shape, splitter, out)
-    _rational_sections(out.shape)
+    section = _section_edges(shape, splitter, out.shape)
+    _statistics(shape, splitter, section, out)
+    out.lowered = _rational_sections(section)
+    _tolerances(section, out)
     out.seconds = time.perf_counter() - start
     return out
 
@@ -296,8 +309,22 @@ def _image(s: TopoDS_Shape, splitter: BOPAlgo_Splitter) -> TopoDS_Shape:
     return out.Oriented(s.Orientation())
 
 
-def _statistics(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, out: Split) -> None:
-    """Faces split per kind, and the section edges per curve kind with their largest tolerance."""
+def _section_edges(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, split: TopoDS_Shape):
+    """The new edges on the knot planes: those the input's faces generated (their
+    sections with the tool planes) that are in the split part."""
+    fmap = _map(shape, TopAbs_FACE)
+    edges = _map(split, TopAbs_EDGE)
+    out = TopTools_IndexedMapOfShape()
+    for i in range(1, fmap.Extent() + 1):
+        for e in splitter.Generated(fmap.FindKey(i)):
+            if e.ShapeType() == TopAbs_EDGE and edges.Contains(e):
+                out.Add(e)
+    return out
+
+
+def _statistics(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, section, out: Split) -> None:
+    """Faces split per kind, and the section edges per curve kind (as the splitter
+    made them) with their largest tolerance."""
     fmap = _map(shape, TopAbs_FACE)
     for i in range(1, fmap.Extent() + 1):
         f = TopoDS.Face_s(fmap.FindKey(i))
@@ -306,45 +333,64 @@ def _statistics(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, out: Split) -> 
             row = out.split.setdefault(_kind(f), [0, 0])
             row[0] += 1
             row[1] += n
-    edges = _map(out.shape, TopAbs_EDGE)
-    section = TopTools_IndexedMapOfShape()
-    for i in range(1, fmap.Extent() + 1):
-        for e in splitter.Generated(fmap.FindKey(i)):
-            if e.ShapeType() == TopAbs_EDGE and edges.Contains(e):
-                section.Add(e)
     for k in range(1, section.Extent() + 1):
-        e = section.FindKey(k)
-        kind = BRepAdaptor_Curve(TopoDS.Edge_s(e)).GetType().name.removeprefix("GeomAbs_")
+        e = TopoDS.Edge_s(section.FindKey(k))
+        kind = BRepAdaptor_Curve(e).GetType().name.removeprefix("GeomAbs_")
         row = out.section_edges.setdefault(kind, [0, 0.0])
         row[0] += 1
-        row[1] = max(row[1], BRep_Tool.Tolerance_s(TopoDS.Edge_s(e)))
+        out.section_kinds.append(kind)
 
 
-def _rational_sections(shape: TopoDS_Shape) -> None:
-    """Section edges on a hyperbola or parabola (a plane along a cone's axis) given
-    the same curve as an exact rational B-spline (``GeomConvert``), which the
-    composition reads (a hyperbola in its own parameter is not rational); their
-    pcurves re-made to its parameter by ``BRepLib::SameParameter`` (Open CASCADE's
-    approximation, the edge's tolerance raised where it needs)."""
+def _tolerances(section, out: Split) -> None:
+    """The largest tolerance per curve kind of :func:`_statistics`, once the
+    sections are final (:func:`_rational_sections`)."""
+    for k in range(1, section.Extent() + 1):
+        e = TopoDS.Edge_s(section.FindKey(k))
+        kind = out.section_kinds[k - 1]
+        row = out.section_edges[kind]
+        row[1] = max(row[1], BRep_Tool.Tolerance_s(e))
+
+
+def _rational_sections(section: TopTools_IndexedMapOfShape) -> int:
+    """Section edges whose curves the composition cannot take as they are, given new
+    ones: a hyperbola or parabola (a plane along a cone's axis) the same curve as an
+    exact rational B-spline (``GeomConvert``: a hyperbola in its own parameter is not
+    rational), its pcurves re-made to the new parameter by ``BRepLib::SameParameter``;
+    a B-spline (Open CASCADE's approximation of a plane across a B-spline face) above
+    degree :data:`SECTION_DEGREE` approximated again at that degree on the same
+    parameter (``GeomConvert_ApproxCurve``), its tolerance raised by the new error (the
+    composition multiplies a curve's degree by up to the lattice's total degree).
+    Returns how many B-splines were lowered."""
     builder = BRep_Builder()
-    edges = _map(shape, TopAbs_EDGE)
-    for k in range(1, edges.Extent() + 1):
-        e = TopoDS.Edge_s(edges.FindKey(k))
+    lowered = 0
+    for k in range(1, section.Extent() + 1):
+        e = TopoDS.Edge_s(section.FindKey(k))
         curve = None if BRep_Tool.Degenerated_s(e) else BRep_Tool.Curve_s(e, 0.0, 0.0)
         while isinstance(curve, Geom_TrimmedCurve):
             curve = curve.BasisCurve()
-        if not isinstance(curve, (Geom_Hyperbola, Geom_Parabola)):
-            continue
         t0, t1 = BRep_Tool.Range_s(e)
         tol = BRep_Tool.Tolerance_s(e)
-        bs = GeomConvert.CurveToBSplineCurve_s(Geom_TrimmedCurve(curve, t0, t1))
-        builder.UpdateEdge(e, bs, tol)
-        builder.Range(e, bs.FirstParameter(), bs.LastParameter(), True)
-        builder.SameRange(e, False)
+        if isinstance(curve, (Geom_Hyperbola, Geom_Parabola)):
+            bs = GeomConvert.CurveToBSplineCurve_s(Geom_TrimmedCurve(curve, t0, t1))
+            builder.UpdateEdge(e, bs, tol)
+            builder.Range(e, bs.FirstParameter(), bs.LastParameter(), True)
+            builder.SameRange(e, False)
+        elif isinstance(curve, Geom_BSplineCurve) and curve.Degree() > SECTION_DEGREE:
+            approx = GeomConvert_ApproxCurve(
+                Geom_TrimmedCurve(curve, t0, t1), tol, GeomAbs_C2, SECTION_SEGMENTS, SECTION_DEGREE
+            )
+            if not approx.HasResult():
+                raise KnotPlaneError("a section edge across a B-spline face could not be approximated again")
+            tol = tol + approx.MaxError()
+            builder.UpdateEdge(e, approx.Curve(), tol)
+            lowered += 1
+        else:
+            continue
         builder.SameParameter(e, False)
         BRepLib.SameParameter_s(e, tol)
         if not BRep_Tool.SameParameter_s(e):
-            raise KnotPlaneError("a section edge on a hyperbola or parabola could not be given a rational curve")
+            raise KnotPlaneError("a section edge could not be given a curve the composition reads")
+    return lowered
 
 
 def inside_point(face: TopoDS_Face) -> np.ndarray | None:

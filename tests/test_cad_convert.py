@@ -1,6 +1,6 @@
 """CAD parts through the conversion (docs/design.md, "CAD parts"): the library API
 (``convert_part``, ``convert_file``) and ``ffd2step convert PART.step``; the refusals
-(a knot plane across a face, a degree above 25, the mesh-only options) exit 2 with one
+(a knot plane across a loose edge, a degree above 25, the mesh-only options) exit 2 with one
 line and leave no file; a failed check keeps the file as ``NAME.invalid.step``."""
 
 import json
@@ -48,7 +48,7 @@ def test_convert_part_api(part_step, tmp_path):
     kinds = stats["faces_by_type"]
     assert {"Plane", "CylindricalSurface"} <= set(kinds)
     assert sum(row["exact"] for row in kinds.values()) == stats["faces"] == sum(check.faces.values())
-    assert all(row["split"] == row["fitted"] == 0 for row in kinds.values())
+    assert all(row["split"] == row["pieces"] == row["fitted"] == 0 for row in kinds.values())
     assert 2 <= max(stats["max_degree"]) <= 25
 
 
@@ -84,11 +84,26 @@ def test_faces_in_different_knot_boxes(tmp_path, centres):
     assert check.valid and check.solids == 2 and check.max_deviation < POINT_REL * check.diagonal
 
 
-def test_knot_plane_across_a_face_is_refused(part_step):
-    """A B-spline lattice whose knot planes cross the part: refused, naming the
-    faces and the way out (a Bézier lattice), before any work."""
-    with pytest.raises(KnotPlaneError, match=r"knot-plane splitting of curved faces .* use a Bézier"):
-        ffd2step.convert_part(part_step, settings=Settings(points=(4, 4, 4), shaped=("points",)))
+def test_knot_planes_across_faces_split_them(part_step, tmp_path):
+    """A B-spline lattice whose knot planes cross the part: its faces split along them
+    (tests/test_cad_split.py), every piece exact, the split counted per surface type."""
+    conversion = ffd2step.convert_part(
+        part_step, settings=Settings(points=(4, 4, 4), shaped=("points",), deformations=(("twist", "z:30"),))
+    )
+    check = conversion.write_step(tmp_path / "plate.step")
+    assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+    assert check.max_deviation < POINT_REL * check.diagonal
+    stats = conversion.statistics()
+    assert stats["split"]["faces"] > 0 and stats["faces"] > stats["input"]["faces"]
+    assert sum(row["split"] for row in stats["faces_by_type"].values()) == stats["split"]["faces"]
+
+
+def test_a_loose_edge_across_a_knot_plane_is_refused():
+    """What is not split (an edge on no face) a knot plane crosses: refused, naming
+    it and the way out (a Bézier lattice), before any work."""
+    shape = bd.Compound([_part(), bd.Edge.make_line((-6, 0, 0), (6, 0, 0))])
+    with pytest.raises(KnotPlaneError, match=r"an edge on no face crosses a knot plane .* use a Bézier"):
+        ffd2step.convert_part(shape.wrapped, settings=Settings(points=(4, 4, 4), shaped=("points",)))
 
 
 def test_a_part_outside_the_lattice_is_refused(part_step):
@@ -125,7 +140,6 @@ def test_cli_converts_a_part(part_step, tmp_path):
 @pytest.mark.parametrize(
     "options, says",
     [
-        (["--points", "4", "4", "4"], "knot-plane splitting of curved faces"),
         (["--degree", "5", "5", "5"], "above Open CASCADE's degree 25"),
         (["--method", "vertex"], "--method applies to meshes only"),
     ],
@@ -143,7 +157,7 @@ def test_brep_input(tmp_path):
     bd.export_brep(bd.Torus(6, 2), str(path))
     outcome = convert_file(path, tmp_path / "ring.step", Settings(deformations=(("twist", "z:20"),)))
     assert outcome.code == 0, outcome.error
-    assert outcome.report["faces_by_type"] == {"ToroidalSurface": {"exact": 1, "split": 0, "fitted": 0}}
+    assert outcome.report["faces_by_type"] == {"ToroidalSurface": {"exact": 1, "split": 0, "pieces": 0, "fitted": 0}}
 
 
 def test_cli_batch_of_parts(part_step, tmp_path):

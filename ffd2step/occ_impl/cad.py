@@ -115,6 +115,7 @@ from ..errors import DegreeError, GeometryError, InputError, InternalError, Knot
 from ..geometry.lattice import Lattice
 from ..settings import Unit
 from ..tolerances import (
+    CAD_POINT_REL,
     FIT_REL,
     GAP_FLOOR_REL,
     GAP_MARGIN,
@@ -1028,16 +1029,19 @@ def check_part(
     mapped = lattice.deform(pts)
     in_faces = faces_of(shape_in)
     locator = FaceLocator(back)
+    hint_uv = np.empty_like(uv)
+    for i, f in enumerate(in_faces):
+        sel = fidx == i
+        if sel.any():
+            surface, _ = face_surface(f)
+            hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
     if len(locator.faces) == len(in_faces):  # the same faces: each point first tried on its own
-        hint_uv = np.empty_like(uv)
-        for i, f in enumerate(in_faces):
-            sel = fidx == i
-            if sel.any():
-                surface, _ = face_surface(f)
-                hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
         dist = locator.distances(mapped, 1e-6 * diag, fidx, hint_uv)
-    else:  # faces split along knot planes: every point searched on every face near it
-        dist = locator.distances(mapped, 1e-6 * diag)
+    else:  # faces split along knot planes: no face index holds; every face near a point tried
+        dist = locator.distances_at(mapped, hint_uv, 1e-6 * diag)
+        far = dist > CAD_POINT_REL * diag
+        if far.any():  # and searched, where its (u, v) settles nothing
+            dist[far] = np.minimum(dist[far], locator.distances(mapped[far], 1e-6 * diag))
     area, volume = area_volume(back)
     ia, iv = area_volume(shape_in)
     out = CadCheck(

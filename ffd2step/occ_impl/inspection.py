@@ -347,6 +347,22 @@ class FaceLocator:
             cls = self._classifiers[key] = BRepTopAdaptor_FClass2d(self.faces[f], pad)
         return cls.Perform(gp_Pnt2d(u, v))
 
+    def distances_at(self, points: np.ndarray, uv: np.ndarray, pad: float) -> np.ndarray:
+        """(n, 3) float points, (n, 2) float (u, v) each should have on some face ->
+        (n,) float: the smallest distance from a point to a face near it (by bounding
+        box, ``pad`` around it) evaluated at that (u, v), where (u, v) is inside the
+        face; inf where no face near it holds it. No face index is assumed: every
+        face near the point is tried (a face split into pieces keeps its surface)."""
+        out = np.full(len(points), np.inf)
+        lo, hi = self.boxes[:, 0] - pad, self.boxes[:, 1] + pad
+        for k, (p, (u, v)) in enumerate(zip(points.tolist(), uv.tolist())):
+            for c in np.nonzero(np.all((lo <= p) & (p <= hi), axis=1))[0].tolist():
+                q = self.surfaces[c].Value(u, v)
+                d = float(np.linalg.norm(np.array([q.X(), q.Y(), q.Z()]) - p))
+                if d < out[k] and d <= pad and self._state(c, u, v, pad) in (TopAbs_IN, TopAbs_ON):
+                    out[k] = d
+        return out
+
     def _try_hints(self, points, pad, hint_face, hint_uv, out, where) -> np.ndarray:
         """Fill ``out[where[k]]`` where point k's hinted face and (u, v) hold; return
         the positions k of the others."""

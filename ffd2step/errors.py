@@ -65,8 +65,9 @@ class DegreeError(GeometryError):
 
 
 class KnotPlaneError(GeometryError):
-    """A face of a CAD part crosses a knot plane of the lattice: its image is not one
-    polynomial patch, and splitting it along the plane is not built yet."""
+    """A knot plane of the lattice crosses what cannot be split along it (an edge on
+    no face), or Open CASCADE's splitter failed on a part's faces: an image across a
+    knot plane is not one polynomial patch."""
 
 
 class InternalError(Ffd2stepError):

@@ -119,6 +119,7 @@ class PartConversion:
                 "faces": sum(n for n, _ in r.split.values()),
                 "pieces": sum(m for _, m in r.split.values()),
                 "section_edges": {k: {"count": n, "max_tolerance": t} for k, (n, t) in sorted(r.section_edges.items())},
+                "lowered": r.split_lowered,
                 "seconds": r.split_seconds,
             },
             "faces": sum(r.faces.values()),

@@ -412,6 +412,7 @@ class CadResult:
         became] (:class:`.knot_split.Split`); empty where no knot plane crosses a face
     section_edges : per curve kind, [new edges on the knot planes, largest tolerance]
     split_seconds : time to split
+    split_lowered : section B-splines approximated again at a lower degree
     """
 
     shape: TopoDS_Shape
@@ -428,6 +429,7 @@ class CadResult:
     split: dict = field(default_factory=dict)
     section_edges: dict = field(default_factory=dict)
     split_seconds: float = 0.0
+    split_lowered: int = 0
 
 
 def part_bounds(shape: TopoDS_Shape) -> np.ndarray:
@@ -926,6 +928,7 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice) -> CadResult:
         rebuild.result.split = split.split
         rebuild.result.section_edges = split.section_edges
         rebuild.result.split_seconds = split.seconds
+        rebuild.result.split_lowered = split.lowered
     rebuild.result.input_faces = _input_faces(shape)
     rebuild.result.seconds = time.perf_counter() - start
     return rebuild.result

@@ -192,3 +192,17 @@ def test_cli_splits_a_real_part(tmp_path):
     assert report["input"]["faces"] == 49 and report["faces"] > 49 and report["split"]["faces"] > 0
     assert report["checks"]["free_edges"] == 0
     assert report["max_deviation"] <= POINT_REL * report["bbox_diagonal"]
+
+
+def test_section_bsplines_are_lowered():
+    """Open CASCADE's sections of a plane across the lofted part's B-spline faces are
+    of degree 7 and 8 (28 and 32 once composed, above 25): approximated again at
+    degree 3, counted, every degree made within 25."""
+    from ffd2step.app.cad_conversion import convert_part
+
+    shape = PARTS["lofted"]().wrapped
+    _, lat = lattices(shape)
+    stats = convert_part(shape, lat).statistics()
+    assert stats["split"]["lowered"] >= 1
+    assert stats["split"]["section_edges"]["BSplineCurve"]["count"] >= stats["split"]["lowered"]
+    assert stats["curve_degree"] <= 25 and max(stats["max_degree"]) <= 25

@@ -43,6 +43,7 @@ def run(path: Path, out: Path, points: tuple[int, int, int]) -> dict:
         "split_faces": stats["split"]["faces"],
         "section_edges": stats["split"]["section_edges"],
         "lowered": stats["split"]["lowered"],
+        "split_s": stats["split"]["seconds"],
         "valid": check.valid,
         "free_edges": check.free_edges,
         "solids": [check.solids, check.input_solids],

@@ -206,3 +206,29 @@ def test_section_bsplines_are_lowered():
     assert stats["split"]["lowered"] >= 1
     assert stats["split"]["section_edges"]["BSplineCurve"]["count"] >= stats["split"]["lowered"]
     assert stats["curve_degree"] <= 25 and max(stats["max_degree"]) <= 25
+
+
+@pytest.mark.parametrize("shear", [0.0, 0.3], ids=["rotated", "sheared"])
+def test_oriented_lattice(shear, tmp_path):
+    """A lattice in a rotated (and a sheared) frame: its knot planes are oblique world
+    planes; the pieces are placed by their bounds in the frame's own coordinates."""
+    from ffd2step.geometry.box_frame import Frame
+
+    c, s = np.cos(np.radians(35)), np.sin(np.radians(35))
+    axes = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.array(
+        [[1.0, 0.0, 0.0], [0.0, np.cos(0.3), np.sin(0.3)], [0.0, -np.sin(0.3), np.cos(0.3)]]
+    )
+    axes[1] += shear * axes[0]
+    frame = Frame(origin=np.array([0.3, -0.2, 0.1]), axes=axes)
+    shape = (bd.Box(20, 15, 10) - bd.Cylinder(3, 10) + bd.Pos(0, 0, 5) * bd.Sphere(4)).wrapped
+    lo, hi = part_bounds(shape)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    local = frame.to_local(corners)
+    lat0 = identity_lattice(np.array([local.min(0), local.max(0)]), (2, 2, 2), (5, 4, 4), margin=0.05, frame=frame)
+    lat = Lattice(lat0.degree, lat0.knots, twist(lat0.control_points, lat0.box, 2, 25.0), frame=frame)
+    result = deform_part(shape, lat)
+    assert result.split
+    write_part(result, tmp_path / "oriented.step")
+    check, _ = check_part(shape, tmp_path / "oriented.step", lat)
+    assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+    assert check.max_deviation <= POINT_REL * check.diagonal

@@ -113,19 +113,52 @@ def _kind(face: TopoDS_Face) -> str:
     return type(BRep_Tool.Surface_s(face)).__name__.removeprefix("Geom_")
 
 
+def frame_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
+    """(2, 3): the bounds of a face or edge in the lattice's local coordinates, tight
+    for any affine frame: local coordinate a is ``d_a . (p - origin)``, ``d_a`` the
+    frame's inverse's column a, so its range is the shape's own bounding box
+    (``BRepBndLib::AddOptimal``, no tolerances) along ``d_a``, the shape moved by a
+    rotation taking ``d_a`` to x. The identity frame: :func:`.cad._local_bounds`."""
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+    from OCP.gp import gp_Trsf
+    from OCP.TopLoc import TopLoc_Location
+
+    from .cad import _local_bounds
+
+    frame = lattice.frame
+    if frame.is_identity:
+        return _local_bounds(shape, lattice)
+    inverse = np.linalg.inv(frame.axes)
+    out = np.empty((2, 3))
+    for a in range(3):
+        d = inverse[:, a]
+        length = float(np.linalg.norm(d))
+        e1 = d / length
+        e2 = np.cross(e1, np.eye(3)[int(np.argmin(np.abs(e1)))])
+        e2 /= np.linalg.norm(e2)
+        rot = np.array([e1, e2, np.cross(e1, e2)])
+        trsf = gp_Trsf()
+        trsf.SetValues(*rot[0].tolist(), 0.0, *rot[1].tolist(), 0.0, *rot[2].tolist(), 0.0)
+        box = Bnd_Box()
+        BRepBndLib.AddOptimal_s(shape.Moved(TopLoc_Location(trsf)), box, False, False)
+        x0, _, _, x1, _, _ = box.Get()
+        shift = float(np.dot(d, frame.origin))
+        out[:, a] = (length * x0 - shift, length * x1 - shift)
+    return out
+
+
 def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes) -> list[tuple[int, float]]:
     """The knot planes (axis, local value) that cross the interior of some face's
     bounding box (``boxes``: the part's :class:`.cad.KnotBoxes`), sorted; empty for a
     Bézier lattice."""
-    from .cad import _local_bounds
-
     inner = [b[1:-1] for b in boxes.breaks]
     if not any(len(b) for b in inner):
         return []
     found: set[tuple[int, float]] = set()
     fmap = _map(shape, TopAbs_FACE)
     for i in range(1, fmap.Extent() + 1):
-        bounds = _local_bounds(fmap.FindKey(i), lattice)
+        bounds = frame_bounds(fmap.FindKey(i), lattice)
         for a in range(3):
             hit = inner[a][(inner[a] > bounds[0, a] + boxes.eps[a]) & (inner[a] < bounds[1, a] - boxes.eps[a])]
             found.update((a, float(c)) for c in hit)
@@ -416,16 +449,16 @@ def piece_intervals(shape: TopoDS_Shape, lattice: Lattice, boxes) -> list[tuple[
     past its trim), by the box of its edges and one point inside it (a piece lies in
     one slab between knot planes, its boundary and interior with it). None where
     that too meets a knot plane."""
-    from .cad import _interval, _local_bounds
+    from .cad import _interval
 
     fmap = _map(shape, TopAbs_FACE)
     out = []
     for i in range(1, fmap.Extent() + 1):
         f = TopoDS.Face_s(fmap.FindKey(i))
-        box = boxes.interval(f)
+        box = _interval(frame_bounds(f, lattice), boxes.breaks, boxes.eps)
         if box is None:
             edges = _map(f, TopAbs_EDGE)
-            parts = [_local_bounds(edges.FindKey(k), lattice) for k in range(1, edges.Extent() + 1)]
+            parts = [frame_bounds(edges.FindKey(k), lattice) for k in range(1, edges.Extent() + 1)]
             p = inside_point(f)
             if p is not None:
                 q = lattice.frame.to_local(p[None])

@@ -176,6 +176,7 @@ def test_a_loose_edge_across_a_knot_plane_is_refused():
         deform_part(shape, lat)
 
 
+@pytest.mark.slow
 def test_cli_splits_a_real_part(tmp_path):
     """``ffd2step convert PART.step -o OUT.step --points 4 4 4 --twist z:30`` on the
     smallest shared Voron part: faces split, the file valid, closed, one solid, its
@@ -231,4 +232,20 @@ def test_oriented_lattice(shear, tmp_path):
     write_part(result, tmp_path / "oriented.step")
     check, _ = check_part(shape, tmp_path / "oriented.step", lat)
     assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+    assert check.max_deviation <= POINT_REL * check.diagonal
+
+
+@pytest.mark.parametrize("name", ["face", "open shell"])
+def test_open_parts_split(name, tmp_path):
+    """A loose face and an open shell: split along the knot planes, their free edges
+    are split too (more of them), their free boundaries not; the checks pass."""
+    from ffd2step.app.cad_conversion import convert_part
+
+    part = bd.Face.make_rect(10, 8) if name == "face" else bd.Shell(bd.Box(4, 4, 4).faces()[:3])
+    shape = bd.Compound([part]).wrapped
+    _, lat = lattices(shape)
+    conversion = convert_part(shape, lat)
+    assert conversion.result.split
+    check = conversion.write_step(tmp_path / "open.step")
+    assert check.free_edges > check.input_free_edges and check.free_boundaries == check.input_free_boundaries == 1
     assert check.max_deviation <= POINT_REL * check.diagonal

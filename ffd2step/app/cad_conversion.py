@@ -170,7 +170,8 @@ class PartConversion:
 
 def part_failures(check: CadCheck, tolerance: float | None = None) -> list[str]:
     """What the file read back fails of the checks rooted in the input (docs/design.md,
-    "CAD parts"): valid, no more free edges and as many solids as the input, sampled
+    "CAD parts"): valid, no more free edges (where no face was split: splitting splits
+    free edges) nor free boundaries and as many solids as the input, sampled
     points on its faces to ``tolerance`` of the diagonal (by default
     :data:`.tolerances.CAD_POINT_REL`)."""
     from ..tolerances import CAD_POINT_REL
@@ -179,8 +180,11 @@ def part_failures(check: CadCheck, tolerance: float | None = None) -> list[str]:
     out = []
     if not check.valid:
         out.append("the shape read back is not valid (BRepCheck)")
-    if check.free_edges > check.input_free_edges:
+    split = sum(check.faces.values()) != check.input_faces  # faces split along knot planes split free edges too
+    if check.free_edges > check.input_free_edges and not split:
         out.append(f"{check.free_edges} free edges, the input has {check.input_free_edges}")
+    if check.free_boundaries > check.input_free_boundaries:
+        out.append(f"{check.free_boundaries} free boundaries, the input has {check.input_free_boundaries}")
     if check.solids != check.input_solids:
         out.append(f"{check.solids} solids, the input has {check.input_solids}")
     if not check.max_deviation <= rel * check.diagonal:

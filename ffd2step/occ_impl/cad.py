@@ -124,7 +124,16 @@ from ..tolerances import (
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
 )
-from .inspection import FaceLocator, area_volume, bounding_box, faces_of, free_edge_count, is_valid, subshapes
+from .inspection import (
+    FaceLocator,
+    area_volume,
+    bounding_box,
+    faces_of,
+    free_boundary_count,
+    free_edge_count,
+    is_valid,
+    subshapes,
+)
 from .step import occ_messages, read_step_as, set_static, write_step
 
 #: File suffixes read as each format.
@@ -1012,6 +1021,12 @@ class CadCheck:
     megabytes: float = 0.0
     #: the faces of the file read back, per surface kind
     faces: dict = field(default_factory=dict)
+    #: the input's faces (the file has more where faces were split along knot planes)
+    input_faces: int = 0
+    #: free boundaries (wires of free edges) of the file and of the input: a face
+    #: split along a knot plane splits its free edges, never its free boundaries
+    free_boundaries: int = 0
+    input_free_boundaries: int = 0
 
 
 def check_part(
@@ -1062,6 +1077,9 @@ def check_part(
         input_volume=iv,
         megabytes=Path(path).stat().st_size / 1e6,
         faces=_kinds(back),
+        input_faces=len(in_faces),
+        free_boundaries=free_boundary_count(back, 1e-6 * diag),
+        input_free_boundaries=free_boundary_count(shape_in, 1e-6 * diag),
     )
     if fine is not None:
         out.area_fine, out.volume_fine = area_volume(back, fine)

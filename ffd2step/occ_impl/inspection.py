@@ -27,7 +27,7 @@ from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec, gp_Vec2d
 from OCP.GProp import GProp_GProps
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID
 from OCP.TopExp import TopExp, TopExp_Explorer
-from OCP.TopoDS import TopoDS, TopoDS_Shape
+from OCP.TopoDS import TopoDS, TopoDS_Iterator, TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
 
 from ..facts import ShapeFacts
@@ -76,6 +76,22 @@ def free_edge_count(shape: TopoDS_Shape) -> int:
         if len(uses) == 1 and not BRep_Tool.IsClosed_s(edge, TopoDS.Face_s(first)):
             free += 1
     return free
+
+
+def free_boundary_count(shape: TopoDS_Shape, tolerance: float) -> int:
+    """The free boundaries of a shape: the wires its free edges make, joined to
+    ``tolerance`` (``ShapeAnalysis_FreeBounds``): none for a closed shell, one for a
+    face or an open shell, however many edges a boundary is split into."""
+    from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
+
+    bounds = ShapeAnalysis_FreeBounds(shape, tolerance, False, False)
+    count = 0
+    for wires in (bounds.GetClosedWires(), bounds.GetOpenWires()):
+        it = TopoDS_Iterator(wires)
+        while it.More():
+            count += 1
+            it.Next()
+    return count
 
 
 def area_volume(shape: TopoDS_Shape, eps: float | None = None) -> tuple[float, float]:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from OCP.BOPAlgo import BOPAlgo_GlueOff, BOPAlgo_Splitter
@@ -60,6 +61,9 @@ from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_Ind
 
 from ..errors import KnotPlaneError
 from ..geometry.lattice import Lattice
+
+if TYPE_CHECKING:
+    from .cad import KnotBoxes
 
 #: The tool planes reach this many part diagonals from the part's centre.
 PLANE_REACH = 1.0
@@ -148,7 +152,7 @@ def frame_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
     return out
 
 
-def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes) -> list[tuple[int, float]]:
+def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> list[tuple[int, float]]:
     """The knot planes (axis, local value) that cross the interior of some face's
     bounding box (``boxes``: the part's :class:`.cad.KnotBoxes`), sorted; empty for a
     Bézier lattice."""
@@ -191,7 +195,7 @@ def _alerts(splitter: BOPAlgo_Splitter, gravity) -> list[str]:
     return out
 
 
-def _crossing_faces(shape: TopoDS_Shape, boxes, planes) -> str:
+def _crossing_faces(shape: TopoDS_Shape, boxes: KnotBoxes, planes: list) -> str:
     """The faces a knot plane crosses, named (the first four) for an error."""
     fmap = _map(shape, TopAbs_FACE)
     names = []
@@ -203,7 +207,7 @@ def _crossing_faces(shape: TopoDS_Shape, boxes, planes) -> str:
     return f"{len(names)} of {fmap.Extent()} faces across {len(planes)} knot planes: {shown}"
 
 
-def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes) -> Split | None:
+def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split | None:
     """The part with its faces split along the knot planes that cross them
     (:func:`crossing_planes`), None where none does. A :class:`KnotPlaneError`
     where Open CASCADE's splitter reports an error or a warning (but those of
@@ -442,7 +446,7 @@ def inside_point(face: TopoDS_Face) -> np.ndarray | None:
     return None
 
 
-def piece_intervals(shape: TopoDS_Shape, lattice: Lattice, boxes) -> list[tuple[int, int, int] | None]:
+def piece_intervals(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> list[tuple[int, int, int] | None]:
     """(f,) the knot interval of every face of a split part (``TopExp::MapShapes``
     order): by its bounding box as :func:`.cad.face_boxes` places a face; where that
     box meets a knot plane (a curved piece: its surface over its (u, v) bounds reaches

@@ -274,3 +274,22 @@ def test_degree_above_25_is_fitted_with_approximate(tmp_path):
         degrees = [surface_degrees_of(f) for f in faces_of(back)]
         assert max(max(d) for d in degrees) <= 25
         assert [degrees[i - 1] for i in sorted(result.fitted_face_indices)] == [(APPROX_DEGREE, APPROX_DEGREE)] * 3
+
+
+def test_split_and_approximated(tmp_path):
+    """The loft under a 4x4x4 lattice (degree 2): its faces split along the knot
+    planes, and the pieces of the three faces above degree 25 fitted; the points of
+    those input faces held to the tolerance, the rest exact; valid, closed, one solid."""
+    shape = _loft(lambda: bd.Rectangle(8, 6), (lambda: bd.Circle(2.5),)).wrapped
+    lat = identity_lattice(part_bounds(shape), (2, 2, 2), (4, 4, 4))
+    lat = Lattice(lat.degree, lat.knots, noise(twist(lat.control_points, lat.box, 2, 20.0), lat.box, 0.02, 3))
+    diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
+    tol = 1e-6 * diag
+    result = deform_part(shape, lat, approximate=tol)
+    assert result.split and result.fitted_face_indices == {1, 2, 5}
+    assert sum(result.faces.values()) > 7 and result.fitted_faces["BSplineSurface"] >= 3
+    path = tmp_path / "loft.step"
+    write_part(result, path)
+    check, _ = check_part(shape, path, lat, fitted=(result.fitted_face_indices, tol))
+    assert check.valid and check.free_edges == 0 and check.solids == 1
+    assert check.max_deviation < POINT_REL * diag and 0 < check.fitted_deviation <= tol

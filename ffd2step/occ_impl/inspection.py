@@ -27,7 +27,7 @@ from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec, gp_Vec2d
 from OCP.GProp import GProp_GProps
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID
 from OCP.TopExp import TopExp, TopExp_Explorer
-from OCP.TopoDS import TopoDS, TopoDS_Shape
+from OCP.TopoDS import TopoDS, TopoDS_Iterator, TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
 
 from ..facts import ShapeFacts
@@ -76,6 +76,22 @@ def free_edge_count(shape: TopoDS_Shape) -> int:
         if len(uses) == 1 and not BRep_Tool.IsClosed_s(edge, TopoDS.Face_s(first)):
             free += 1
     return free
+
+
+def free_boundary_count(shape: TopoDS_Shape, tolerance: float) -> int:
+    """The free boundaries of a shape: the wires its free edges make, joined to
+    ``tolerance`` (``ShapeAnalysis_FreeBounds``): none for a closed shell, one for a
+    face or an open shell, however many edges a boundary is split into."""
+    from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
+
+    bounds = ShapeAnalysis_FreeBounds(shape, tolerance, False, False)
+    count = 0
+    for wires in (bounds.GetClosedWires(), bounds.GetOpenWires()):
+        it = TopoDS_Iterator(wires)
+        while it.More():
+            count += 1
+            it.Next()
+    return count
 
 
 def area_volume(shape: TopoDS_Shape, eps: float | None = None) -> tuple[float, float]:
@@ -346,6 +362,22 @@ class FaceLocator:
         if cls is False:
             cls = self._classifiers[key] = BRepTopAdaptor_FClass2d(self.faces[f], pad)
         return cls.Perform(gp_Pnt2d(u, v))
+
+    def distances_at(self, points: np.ndarray, uv: np.ndarray, pad: float) -> np.ndarray:
+        """(n, 3) float points, (n, 2) float (u, v) each should have on some face ->
+        (n,) float: the smallest distance from a point to a face near it (by bounding
+        box, ``pad`` around it) evaluated at that (u, v), where (u, v) is inside the
+        face; inf where no face near it holds it. No face index is assumed: every
+        face near the point is tried (a face split into pieces keeps its surface)."""
+        out = np.full(len(points), np.inf)
+        lo, hi = self.boxes[:, 0] - pad, self.boxes[:, 1] + pad
+        for k, (p, (u, v)) in enumerate(zip(points.tolist(), uv.tolist())):
+            for c in np.nonzero(np.all((lo <= p) & (p <= hi), axis=1))[0].tolist():
+                q = self.surfaces[c].Value(u, v)
+                d = float(np.linalg.norm(np.array([q.X(), q.Y(), q.Z()]) - p))
+                if d < out[k] and d <= pad and self._state(c, u, v, pad) in (TopAbs_IN, TopAbs_ON):
+                    out[k] = d
+        return out
 
     def _try_hints(self, points, pad, hint_face, hint_uv, out, where) -> np.ndarray:
         """Fill ``out[where[k]]`` where point k's hinted face and (u, v) hold; return

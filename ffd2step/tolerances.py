@@ -238,6 +238,14 @@ GAP_MARGIN = 1.05
 #: of composition and evaluation at high degree.
 GAP_FLOOR_REL = 1e-12
 
+#: A composed curve or surface is written with each interior knot at the multiplicity
+#: its homogeneous continuity allows (``extraction.smooth_bspline``: degree minus the
+#: continuity, so that Open CASCADE's ``Continuity`` is C1 or better) where the
+#: B-spline of that knot vector reproduces the pieces' poles within this fraction of
+#: their largest coordinate; elsewhere the knot keeps the multiplicity of the degree.
+#: Rounding of the composition is some 1e-16 of it.
+KNOT_REMOVAL_REL = 1e-12
+
 #: A face (or edge) of a CAD part counts as inside a knot box where its bounding box
 #: reaches past the box's knot planes by at most this: it is then composed with that
 #: box's polynomial, which leaves the lattice's there by the derivative's jump at the

@@ -185,8 +185,9 @@ def test_composition_is_the_lattice_on_the_patch(seed, nvar):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_degrees_drop_where_a_box_coordinate_does_not_vary(seed):
     """The paper's Table 1, for rational patches: in an axis-aligned frame, a plane
-    spanned by x and y has bidegree (kx, ky); a cylinder along z (2 (kx + ky), kz) and
-    a sphere (2 (kx + ky), 2 n). Still exact (checked against the lattice)."""
+    spanned by x and y has bidegree (kx, ky); a cylinder along z (3 (kx + ky), kz) and
+    a sphere (3 (kx + ky), 3 n), its angles in C1 chains of cubic arcs. Still exact
+    (checked against the lattice)."""
     rng = np.random.default_rng(200 + seed)
     lat = random_lattice(rng, spans=(1, 1, 1), frame="identity")
     kx, ky, kz = lat.degree
@@ -195,10 +196,10 @@ def test_degrees_drop_where_a_box_coordinate_does_not_vary(seed):
     bm = box_map(lat, lat.degree)
     cases = [
         (conics.plane(c, [1, 0, 0], [0, 1, 0], (-r, r), (-r, r)), (kx, ky)),
-        (conics.cylinder(c, [1, 0, 0], [0, 1, 0], [0, 0, 1], r, (0.2, 5.0), (-r, r)), (2 * (kx + ky), kz)),
+        (conics.cylinder(c, [1, 0, 0], [0, 1, 0], [0, 0, 1], r, (0.2, 5.0), (-r, r)), (3 * (kx + ky), kz)),
         (
             conics.sphere(c, [1, 0, 0], [0, 1, 0], [0, 0, 1], r, (0.0, 2 * np.pi), (-1.5, 1.5)),
-            (2 * (kx + ky), 2 * (kx + ky + kz)),
+            (3 * (kx + ky), 3 * (kx + ky + kz)),
         ),
     ]
     for surface, expected in cases:

@@ -276,7 +276,45 @@ def compose_surface(surface: RationalSurface, box: BoxMap, what: str = "a surfac
     for i in range(mu):
         for j in range(mv):
             out[i, j] = bz.elevate(compose(surface.coefficients[i, j], box, 2), degrees, 2)
-    return RationalSurface(ubreaks=surface.ubreaks, vbreaks=surface.vbreaks, coefficients=out, angular=surface.angular)
+    return RationalSurface(
+        ubreaks=surface.ubreaks,
+        vbreaks=surface.vbreaks,
+        coefficients=_matched_scales(out),
+        angular=surface.angular,
+        ucontinuity=surface.ucontinuity,
+        vcontinuity=surface.vcontinuity,
+    )
+
+
+def _ratio(a: np.ndarray, b: np.ndarray) -> float | None:
+    """The constant c with b = c a (homogeneous coefficients along the last axis, the
+    weight last), None where the weights are not in one ratio to rounding."""
+    r = b[..., -1] / a[..., -1]
+    c = float(np.median(r))
+    return c if np.all(np.abs(r - c) <= 1e-12 * abs(c)) else None
+
+
+def _matched_scales(out: np.ndarray) -> np.ndarray:
+    """Composed patches (mu, mv, P + 1, Q + 1, 4), each scaled by a constant so that it
+    meets its neighbours with the same homogeneous coefficients, not only the same
+    points: :func:`analyse` divides each patch's box coordinates by its own weight
+    factors, which differ between patches by a constant (the weight of the other
+    parameter where a patch starts), and its power scales the composed patch. Scaling
+    a rational patch does not change it; the junctions then keep the homogeneous
+    continuity of the input. Patches are matched along u in the first row of
+    patches, then along v; a pair not in one ratio is left as it is."""
+    out = out.copy()
+    mu, mv = out.shape[:2]
+    for i in range(1, mu):
+        c = _ratio(out[i - 1, 0, -1, :], out[i, 0, 0, :])
+        if c is not None:
+            out[i] /= c
+    for j in range(1, mv):
+        for i in range(mu):
+            c = _ratio(out[i, j - 1, :, -1], out[i, j, :, 0])
+            if c is not None:
+                out[i, j] /= c
+    return out
 
 
 def curve_degree(curve: RationalCurve, box: BoxMap) -> int:
@@ -291,7 +329,11 @@ def compose_curve(curve: RationalCurve, box: BoxMap, what: str = "a curve") -> R
     degree = curve_degree(curve, box)
     check_degrees((degree,), what)
     out = np.stack([bz.elevate(compose(c, box, 1), (degree,), 1) for c in curve.coefficients])
-    return RationalCurve(breaks=curve.breaks, coefficients=out, angular=curve.angular)
+    for i in range(1, len(out)):  # as _matched_scales
+        c = _ratio(out[i - 1, -1], out[i, 0])
+        if c is not None:
+            out[i] /= c
+    return RationalCurve(breaks=curve.breaks, coefficients=out, angular=curve.angular, continuity=curve.continuity)
 
 
 def lipschitz_bound(lattice: Lattice) -> float:

@@ -17,6 +17,21 @@ tests/test_cad_math.py). ``t = a_i + 2 alpha tau`` runs over [a_i, a_i + 2 alpha
 :func:`angle_to_param` and :func:`param_to_angle` are the two directions. A curve
 or surface in ``t`` is the same point set as the original, exactly.
 
+The quadratic pieces meet with G1 but their homogeneous forms only C0, and Open
+CASCADE calls a B-spline with such knots ``GeomAbs_C0``. No chain of rational
+quadratics is homogeneously C1 over a whole turn (such a chain is ``Q(v(t))``,
+``Q(p, q) = (p^2 - q^2, 2 p q, p^2 + q^2)``, with ``v`` one straight line in the
+plane, whose direction turns by less than half a turn), so each piece is multiplied
+by a positive linear factor ``l_i`` (:func:`arc_factors`): a cubic, the same points
+at the same parameters (the angle map above is unchanged), and C1 in homogeneous
+form at every junction. With ``H = l Q(v)``, ``H' = B(v, l' v + 2 l v')`` (B the
+polar form of Q, injective in its second argument), so C1 needs
+``l' v + 2 l v'`` continuous: its part across v holds for equal pieces, its part
+along v gives ``r_(i+1) = 2 + 2 k - 1 / r_i`` for the factors' ratios
+``r_i = l_i(1) / l_i(0)``, ``k = 2 (1 - cos alpha)``; the symmetric solution
+(``r_i r_(m-1-i) = 1``) keeps every factor positive and the weights within a factor
+of about 4.
+
 Owns: :class:`RationalCurve`, :class:`RationalSurface`; conics and elementary surfaces
 in a rational parameter and its angle map. Layer ``cad``: may import base, ``geometry``,
 ``io``, ``mesh``, ``core`` and ``cad`` (numpy only, no Open CASCADE).
@@ -46,17 +61,64 @@ def arc_breaks(a: float, b: float) -> np.ndarray:
     return out
 
 
+def arc_chain(m: int, half: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Möbius factors (m,) and linear factors (m, 2) (l_i(0), l_i(1)) of a chain of
+    m equal cubic arcs of half angle ``half``, homogeneously C1 at every junction (see
+    the module docstring): lambda and 1 / lambda in turn, with
+    ``lambda + 1 / lambda = (8 + 4 c^2) / (6 c)``, ``c = cos(half / 2)``... of the half
+    angle's cosine ``c``; the factors' ratios rho = 3 - 2 c lambda and 1 / rho in turn;
+    l_0(0) = 1 and each l_(i+1)(0) = l_i(1) lambda_i^2 (the pieces meet). One piece is
+    the symmetric arc (lambda = 1, l = 1)."""
+    if m == 1:
+        return np.ones(1), np.ones((1, 2)), np.ones(2)
+    c = float(np.cos(half))
+    s = (8.0 + 4.0 * c * c) / (6.0 * c)
+    lam = 0.5 * (s + np.sqrt(s * s - 4.0))
+    rho = 3.0 - 2.0 * c * lam
+    even = np.arange(m) % 2 == 0
+    lams = np.where(even, lam, 1.0 / lam)
+    ratios = np.where(even, rho, 1.0 / rho)
+    # the weights where the pieces meet: 1, rho lambda^2, 1, ... (exactly 1 again after
+    # every second piece, as rho lambda^2 / (rho lambda^2) is)
+    starts = np.where(np.arange(m + 1) % 2 == 0, 1.0, rho * lam * lam)
+    lf = np.stack([starts[:-1], starts[:-1] * ratios], axis=-1)
+    return lams, lf, starts
+
+
+def arc_mobius(breaks: np.ndarray) -> np.ndarray:
+    """(m,): the Möbius factor of each piece of :func:`unit_circle`'s chain over
+    ``breaks`` (m + 1,)."""
+    return arc_chain(len(breaks) - 1, 0.5 * float(breaks[1] - breaks[0]))[0]
+
+
 def unit_circle(breaks: np.ndarray) -> np.ndarray:
-    """(m, 3, 3): the homogeneous coefficients (cos w, sin w, w) of the unit circle's
-    pieces between consecutive angles of ``breaks``."""
+    """(m, 4, 3): the homogeneous cubic coefficients (cos w, sin w, w) of the unit
+    circle's pieces between consecutive angles of ``breaks`` (equal pieces), the chain
+    of :func:`arc_chain`: piece i is ``l_i Q(v_i)``, v_i running from the unit vector
+    at half its first angle to lambda_i times that at half its last."""
     a, b = breaks[:-1], breaks[1:]
     mid, half = 0.5 * (a + b), 0.5 * (b - a)
     c = np.cos(half)
-    out = np.empty((len(a), 3, 3))
-    out[:, 0] = np.stack([np.cos(a), np.sin(a), np.ones_like(a)], axis=-1)
-    out[:, 1] = np.stack([np.cos(mid), np.sin(mid), c], axis=-1)
-    out[:, 2] = np.stack([np.cos(b), np.sin(b), np.ones_like(b)], axis=-1)
+    lam, lf, starts = arc_chain(len(a), 0.5 * float(breaks[1] - breaks[0]))
+    lw = lam[:, None]
+    quad = np.empty((len(a), 3, 3))
+    quad[:, 0] = np.stack([np.cos(a), np.sin(a), np.ones_like(a)], axis=-1)
+    quad[:, 1] = lw * np.stack([np.cos(mid), np.sin(mid), c], axis=-1)
+    quad[:, 2] = lw**2 * np.stack([np.cos(b), np.sin(b), np.ones_like(b)], axis=-1)
+    lo, hi = lf[:, :1], lf[:, 1:]  # (m, 1)
+    out = np.empty((len(a), 4, 3))
+    out[:, 0] = lo * quad[:, 0]
+    out[:, 1] = (2.0 * lo * quad[:, 1] + hi * quad[:, 0]) / 3.0
+    out[:, 2] = (lo * quad[:, 2] + 2.0 * hi * quad[:, 1]) / 3.0
+    # hi lambda^2 is the next piece's start: that, exactly, so that the pieces meet
+    out[:, 3] = starts[1:, None] * np.stack([np.cos(b), np.sin(b), np.ones_like(b)], axis=-1)
     return out
+
+
+def arc_continuity(breaks: np.ndarray) -> np.ndarray:
+    """(m - 1,) int: the homogeneous continuity of :func:`unit_circle`'s chain at its
+    interior breaks, 1 at each."""
+    return np.ones(len(breaks) - 2, dtype=np.int64)
 
 
 def _piece_of(x: np.ndarray, breaks: np.ndarray) -> np.ndarray:
@@ -71,7 +133,9 @@ def angle_to_param(phi: np.ndarray, breaks: np.ndarray) -> np.ndarray:
     i = _piece_of(phi, breaks)
     a, b = breaks[i], breaks[i + 1]
     mid, half = 0.5 * (a + b), 0.5 * (b - a)
-    tau = 0.5 + np.tan(0.5 * (phi - mid)) / (2.0 * np.tan(0.5 * half))
+    lam = arc_mobius(breaks)[i]
+    sym = 0.5 + np.tan(0.5 * (phi - mid)) / (2.0 * np.tan(0.5 * half))
+    tau = sym / (lam - (lam - 1.0) * sym)
     return a + (b - a) * tau
 
 
@@ -81,8 +145,16 @@ def param_to_angle(t: np.ndarray, breaks: np.ndarray) -> np.ndarray:
     i = _piece_of(t, breaks)
     a, b = breaks[i], breaks[i + 1]
     mid, half = 0.5 * (a + b), 0.5 * (b - a)
+    lam = arc_mobius(breaks)[i]
     tau = (t - a) / (b - a)
-    return mid + 2.0 * np.arctan((2.0 * tau - 1.0) * np.tan(0.5 * half))
+    sym = lam * tau / (1.0 + (lam - 1.0) * tau)
+    return mid + 2.0 * np.arctan((2.0 * sym - 1.0) * np.tan(0.5 * half))
+
+
+def _smoothness(continuity: np.ndarray | None, nbreaks: int) -> np.ndarray:
+    if continuity is None:
+        return np.zeros(max(nbreaks - 2, 0), dtype=np.int64)
+    return np.asarray(continuity, dtype=np.int64)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -94,11 +166,20 @@ class RationalCurve:
     angular : bool
         The parameter is :func:`angle_to_param` of the original curve's angle
         (breaks are angles), not the original parameter itself.
+    continuity : (m - 1,) int or None
+        How many derivatives of the homogeneous form are continuous at each interior
+        break (None: 0 at each, the pieces only meet).
     """
 
     breaks: np.ndarray
     coefficients: np.ndarray
     angular: bool = False
+    continuity: np.ndarray | None = None
+
+    @property
+    def smoothness(self) -> np.ndarray:
+        """(m - 1,) int: :attr:`continuity`, zeros where not given."""
+        return _smoothness(self.continuity, len(self.breaks))
 
     @property
     def degree(self) -> int:
@@ -126,12 +207,21 @@ class RationalSurface:
     ubreaks : (mu + 1,); vbreaks : (mv + 1,)
     coefficients : (mu, mv, p + 1, q + 1, 4) float
     angular : (bool, bool), per parameter as in :class:`RationalCurve`
+    ucontinuity : (mu - 1,) int or None; vcontinuity : (mv - 1,) int or None
+        Per parameter as :attr:`RationalCurve.continuity`.
     """
 
     ubreaks: np.ndarray
     vbreaks: np.ndarray
     coefficients: np.ndarray
     angular: tuple[bool, bool] = (False, False)
+    ucontinuity: np.ndarray | None = None
+    vcontinuity: np.ndarray | None = None
+
+    @property
+    def smoothness(self) -> tuple[np.ndarray, np.ndarray]:
+        """((mu - 1,), (mv - 1,)) int: the continuity per parameter, zeros where not given."""
+        return _smoothness(self.ucontinuity, len(self.ubreaks)), _smoothness(self.vcontinuity, len(self.vbreaks))
 
     @property
     def degrees(self) -> tuple[int, int]:
@@ -175,11 +265,14 @@ def ellipse(centre, xdir, ydir, rx: float, ry: float, a: float, b: float) -> Rat
     breaks = arc_breaks(a, b)
     unit = unit_circle(breaks)  # (m, 3, 3)
     pts = c * unit[..., 2:] + rx * unit[..., :1] * x + ry * unit[..., 1:2] * y
-    return RationalCurve(breaks=breaks, coefficients=np.concatenate([pts, unit[..., 2:]], -1), angular=True)
+    hom = np.concatenate([pts, unit[..., 2:]], -1)
+    return RationalCurve(breaks=breaks, coefficients=hom, angular=True, continuity=arc_continuity(breaks))
 
 
-def _grid(ubreaks, vbreaks, hom, angular) -> RationalSurface:
-    return RationalSurface(ubreaks=ubreaks, vbreaks=vbreaks, coefficients=hom, angular=angular)
+def _grid(ubreaks, vbreaks, hom, angular, ucont=None, vcont=None) -> RationalSurface:
+    return RationalSurface(
+        ubreaks=ubreaks, vbreaks=vbreaks, coefficients=hom, angular=angular, ucontinuity=ucont, vcontinuity=vcont
+    )
 
 
 def plane(origin, xdir, ydir, u: tuple[float, float], v: tuple[float, float]) -> RationalSurface:
@@ -202,19 +295,19 @@ def cone(origin, xdir, ydir, zdir, radius: float, semi_angle: float, u, v) -> Ra
     o = np.asarray(origin, dtype=float)
     x, y, z = _frame(xdir, ydir, zdir)
     ub = arc_breaks(*u)
-    unit = unit_circle(ub)  # (mu, 3, 3): cos w, sin w, w
+    unit = unit_circle(ub)  # (mu, 4, 3): cos w, sin w, w
     vv = np.array(v, dtype=float)
     rv = radius + vv * np.sin(semi_angle)  # (2,)
-    cw, sw, w = unit[..., 0], unit[..., 1], unit[..., 2]  # (mu, 3)
-    pts = (
+    cw, sw, w = unit[..., 0], unit[..., 1], unit[..., 2]  # (mu, 4)
+    pts = (  # (mu, 4, 2, 3)
         o * w[:, :, None, None]
         + (rv[None, None, :, None] * cw[:, :, None, None]) * x
         + (rv[None, None, :, None] * sw[:, :, None, None]) * y
         + (np.cos(semi_angle) * vv[None, None, :, None] * w[:, :, None, None]) * z
-    )  # (mu, 3, 2, 3)
+    )
     weight = np.broadcast_to(w[:, :, None, None], pts.shape[:3] + (1,))
-    hom = np.concatenate([pts, weight], -1)[:, None]  # (mu, 1, 3, 2, 4)
-    return _grid(ub, vv, hom, (True, False))
+    hom = np.concatenate([pts, weight], -1)[:, None]  # (mu, 1, 4, 2, 4)
+    return _grid(ub, vv, hom, (True, False), arc_continuity(ub))
 
 
 def sphere(origin, xdir, ydir, zdir, radius: float, u, v) -> RationalSurface:
@@ -228,18 +321,18 @@ def torus(origin, xdir, ydir, zdir, major: float, minor: float, u, v) -> Rationa
     o = np.asarray(origin, dtype=float)
     x, y, z = _frame(xdir, ydir, zdir)
     ub, vb = arc_breaks(*u), arc_breaks(*v)
-    cu, cv = unit_circle(ub), unit_circle(vb)  # (mu, 3, 3), (mv, 3, 3)
-    # homogeneous A(v) = R w_v + r cos_v, and r sin_v, w_v: (mv, 3)
+    cu, cv = unit_circle(ub), unit_circle(vb)  # (mu, 4, 3), (mv, 4, 3)
+    # homogeneous A(v) = R w_v + r cos_v, and r sin_v, w_v: (mv, 4)
     av = major * cv[..., 2] + minor * cv[..., 0]
     sv, wv = minor * cv[..., 1], cv[..., 2]
-    cwu, swu, wu = cu[..., 0], cu[..., 1], cu[..., 2]  # (mu, 3)
+    cwu, swu, wu = cu[..., 0], cu[..., 1], cu[..., 2]  # (mu, 4)
 
-    def outer(f, g):  # (mu, 3) x (mv, 3) -> (mu, mv, 3, 3, 1)
+    def outer(f, g):  # (mu, 4) x (mv, 4) -> (mu, mv, 4, 4, 1)
         return np.einsum("ai,bj->abij", f, g)[..., None]
 
     pts = outer(wu, wv) * o + outer(cwu, av) * x + outer(swu, av) * y + outer(wu, sv) * z
     hom = np.concatenate([pts, outer(wu, wv)], -1)
-    return _grid(ub, vb, hom, (True, True))
+    return _grid(ub, vb, hom, (True, True), arc_continuity(ub), arc_continuity(vb))
 
 
 def bspline_surface(uknots, vknots, p: int, q: int, poles, weights=None, u=None, v=None) -> RationalSurface:
@@ -258,7 +351,7 @@ def bspline_surface(uknots, vknots, p: int, q: int, poles, weights=None, u=None,
     pu = bezier_pieces(uknots, p, hom, axis=0, lo=u[0], hi=u[1])  # (mu, p + 1, nv, 4)
     pv = bezier_pieces(vknots, q, pu.coefficients, axis=2, lo=v[0], hi=v[1])  # (mv, q + 1, mu, p + 1, 4)
     coeffs = np.ascontiguousarray(pv.coefficients.transpose(2, 0, 3, 1, 4))
-    return _grid(pu.breaks, pv.breaks, coeffs, (False, False))
+    return _grid(pu.breaks, pv.breaks, coeffs, (False, False), pu.continuity, pv.continuity)
 
 
 def bspline_curve(knots, degree: int, poles, weights=None, t0=None, t1=None) -> RationalCurve:
@@ -269,7 +362,7 @@ def bspline_curve(knots, degree: int, poles, weights=None, t0=None, t1=None) -> 
     w = np.ones(len(poles)) if weights is None else np.asarray(weights, dtype=float)
     hom = np.concatenate([poles * w[:, None], w[:, None]], -1)
     pieces = bezier_pieces(knots, degree, hom, axis=0, lo=t0, hi=t1)
-    return RationalCurve(breaks=pieces.breaks, coefficients=pieces.coefficients)
+    return RationalCurve(breaks=pieces.breaks, coefficients=pieces.coefficients, continuity=pieces.continuity)
 
 
 def extrusion(curve: RationalCurve, direction, v: tuple[float, float]) -> RationalSurface:
@@ -280,7 +373,7 @@ def extrusion(curve: RationalCurve, direction, v: tuple[float, float]) -> Ration
     pts = c[:, :, None, :3] + vv[None, None, :, None] * dvec * c[:, :, None, 3:]
     w = np.broadcast_to(c[:, :, None, 3:], pts.shape[:3] + (1,))
     hom = np.concatenate([pts, w], -1)[:, None]  # (m, 1, d + 1, 2, 4)
-    return _grid(curve.breaks, vv, hom, (curve.angular, False))
+    return _grid(curve.breaks, vv, hom, (curve.angular, False), curve.smoothness)
 
 
 def revolution(curve: RationalCurve, origin, axis, u: tuple[float, float]) -> RationalSurface:
@@ -290,17 +383,18 @@ def revolution(curve: RationalCurve, origin, axis, u: tuple[float, float]) -> Ra
     z = np.asarray(axis, dtype=float)
     z = z / np.linalg.norm(z)
     ub = arc_breaks(*u)
-    cu = unit_circle(ub)  # (mu, 3, 3)
+    cu = unit_circle(ub)  # (mu, 4, 3)
     c = curve.coefficients  # (mv, d + 1, 4)
     dh = c[..., :3] - o * c[..., 3:]  # homogeneous offset from the axis origin
     axial = (dh @ z)[..., None] * z
     radial = dh - axial
     perp = np.cross(z, dh)
 
-    def outer(f, g):  # (mu, 3) x (mv, d + 1, 3) -> (mu, mv, 3, d + 1, 3)
+    def outer(f, g):  # (mu, 4) x (mv, d + 1, 3) -> (mu, mv, 4, d + 1, 3)
         return np.einsum("ai,bjx->abijx", f, g)
 
     wc = c[..., 3:]
     pts = outer(cu[..., 2], o * wc + axial) + outer(cu[..., 0], radial) + outer(cu[..., 1], perp)
     w = np.einsum("ai,bj->abij", cu[..., 2], c[..., 3])[..., None]
-    return _grid(ub, curve.breaks, np.concatenate([pts, w], -1), (True, curve.angular))
+    hom = np.concatenate([pts, w], -1)
+    return _grid(ub, curve.breaks, hom, (True, curve.angular), arc_continuity(ub), curve.smoothness)

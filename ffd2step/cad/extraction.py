@@ -9,6 +9,11 @@ range) are inserted the same way, so that the pieces kept are exactly those insi
 them. :func:`from_pieces` writes pieces back as a B-spline with knots of
 multiplicity equal to the degree: the same parameter, C^0 between pieces in the
 representation (the function itself keeps the smoothness it has).
+:func:`smooth_bspline` writes them with the multiplicity their homogeneous
+continuity allows (degree minus continuity), the poles the least-squares solution
+of knot insertion back to the pieces (exact where the pieces are that smooth),
+checked against the pieces; a break the check fails at keeps the multiplicity of
+the degree.
 
 Owns: Bézier extraction of B-splines, knot insertion, pieces back to a B-spline. Layer
 ``cad``: may import base, ``geometry``, ``io``, ``mesh``, ``core`` and ``cad`` (numpy
@@ -34,10 +39,15 @@ class Pieces:
     coefficients : (m, degree + 1, *rest) float
         The Bernstein coefficients of each piece (the rest of the pole array's axes
         after the one extracted).
+
+    continuity : (m - 1,) int
+        At each interior break, the degree minus the multiplicity the break had as a
+        knot of the B-spline: how many derivatives are continuous there.
     """
 
     breaks: np.ndarray
     coefficients: np.ndarray
+    continuity: np.ndarray | None = None
 
     @property
     def degree(self) -> int:
@@ -110,7 +120,8 @@ def bezier_pieces(
     hi = b if hi is None else float(hi)
     if not (a <= lo < hi <= b):
         raise GeometryError(f"the range [{lo}, {hi}] is not inside the B-spline's domain [{a}, {b}]")
-    values = np.unique(knots)
+    values, counts = np.unique(knots, return_counts=True)
+    given = dict(zip(values.tolist(), counts.tolist()))
     inner = [v for v in values.tolist() if a < v < b]
     for extra in (lo, hi):
         if a < extra < b and extra not in inner:
@@ -125,7 +136,9 @@ def bezier_pieces(
     keep = (breaks[:-1] >= lo) & (breaks[1:] <= hi)
     first = int(np.argmax(keep))
     count = int(keep.sum())
-    return Pieces(breaks=breaks[first : first + count + 1], coefficients=coeffs[first : first + count])
+    kept = breaks[first : first + count + 1]
+    continuity = np.array([degree - given.get(x, 0) for x in kept[1:-1].tolist()], dtype=np.int64)
+    return Pieces(breaks=kept, coefficients=coeffs[first : first + count], continuity=continuity)
 
 
 def from_pieces(breaks: np.ndarray, coefficients: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -146,6 +159,89 @@ def from_pieces(breaks: np.ndarray, coefficients: np.ndarray) -> tuple[np.ndarra
     breaks = np.asarray(breaks, dtype=float)
     knots = np.concatenate([np.full(p + 1, breaks[0]), np.repeat(breaks[1:-1], p), np.full(p + 1, breaks[-1])])
     return knots, poles
+
+
+def _insertion_matrix(knots: np.ndarray, degree: int, extra: list[float]) -> np.ndarray:
+    """(n + len(extra), n): the poles after inserting ``extra`` into a B-spline of
+    ``knots`` (n poles) as a linear map of the poles before."""
+    n = len(knots) - degree - 1
+    k, t = np.asarray(knots, dtype=float), np.eye(n)
+    for x in extra:
+        k, t = insert_knot(k, degree, t, x, 1)
+    return t
+
+
+def _pole_errors(rebuilt: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """(n,): per pole row (rest axes, homogeneous last: (x w, ..., w)), an upper bound
+    of how far the rebuilt point lies from the pole's point."""
+    w = poles[..., -1]
+    pts = poles[..., :-1] / w[..., None]
+    d = rebuilt - poles
+    err = (np.linalg.norm(d[..., :-1], axis=-1) + np.linalg.norm(pts, axis=-1) * np.abs(d[..., -1])) / np.abs(w)
+    return err.reshape(len(poles), -1).max(axis=1)
+
+
+def smooth_bspline(
+    breaks: np.ndarray, coefficients: np.ndarray, continuity: np.ndarray | None, rel: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bézier pieces -> (knots, poles, multiplicities) of one B-spline whose interior
+    knot j has multiplicity ``degree - continuity[j]`` (at least 1), where it holds:
+    the poles solve knot insertion back to the pieces in least squares, and where a
+    rebuilt pole lies farther than ``rel`` of the largest coordinate from the piece's,
+    the breaks around it keep the multiplicity of the degree and the rest are solved
+    again.
+
+    breaks : (m + 1,); coefficients : (m, p + 1, *rest), homogeneous along the last
+    axis (weight last); continuity : (m - 1,) int or None (0)
+    Returns knots (n + p + 1,), poles (n, *rest), multiplicities (m + 1,) int.
+    """
+    knots, full = from_pieces(breaks, coefficients)
+    p = int(coefficients.shape[1]) - 1
+    breaks = np.asarray(breaks, dtype=float)
+    inner = len(breaks) - 2
+    cont = np.zeros(inner, dtype=np.int64) if continuity is None else np.asarray(continuity, dtype=np.int64)
+    target = np.clip(p - cont, 1, p)
+    pts = full[..., :-1] / full[..., -1:]
+    tol = rel * max(float(np.abs(pts).max()), 1e-300)
+    flat = full.reshape(len(full), -1)
+    while True:
+        mult = np.concatenate([[p + 1], target, [p + 1]])
+        if np.all(target == p):
+            return knots, full, mult
+        reduced = np.repeat(breaks, mult)
+        extra = [float(x) for x, r in zip(breaks[1:-1], target) for _ in range(p - int(r))]
+        t = _insertion_matrix(reduced, p, sorted(extra))
+        poles = np.linalg.lstsq(t, flat, rcond=None)[0]
+        err = _pole_errors((t @ poles).reshape(full.shape), full)
+        bad = np.nonzero(err > tol)[0]
+        if not len(bad):
+            return reduced, poles.reshape((len(poles),) + full.shape[1:]), mult
+        junction = np.arange(1, inner + 1) * p  # the pole index of each interior break
+        near = np.abs(bad[:, None] - junction[None, :]).min(axis=0) < p + 1
+        if not np.any(near & (target < p)):
+            target[:] = p
+        target[near] = p
+
+
+def closed_ends(poles: np.ndarray, axis: int, rel: float) -> np.ndarray:
+    """The poles with the last row along ``axis`` made the first, bitwise, where the two
+    lie within ``rel`` of the largest coordinate (points and weights; a surface closed
+    round on itself: Open CASCADE's ``IsUClosed`` asks for equal weights to the last
+    bit, and the composition's rounding and the knot removal leave some 1e-15).
+
+    poles : (..., 4) homogeneous, weight last -> the same shape
+    """
+    first = np.take(poles, 0, axis=axis)
+    last = np.take(poles, -1, axis=axis)
+    pts = poles[..., :-1] / poles[..., -1:]
+    tol = rel * max(float(np.abs(pts).max()), 1e-300)
+    if _pole_errors(last[None], first[None]).max() > tol:
+        return poles
+    out = np.array(poles)
+    index = [slice(None)] * out.ndim
+    index[axis] = -1
+    out[tuple(index)] = first
+    return out
 
 
 def evaluate_bspline(knots: np.ndarray, degree: int, poles: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import GeometryError
 from ..tolerances import BREAK_MERGE_REL
+from . import conics
 from .bernstein import binomials, evaluate
 from .conics import RationalCurve, angle_to_param, param_to_angle
 
@@ -45,6 +46,19 @@ def _piece(x: float, breaks: np.ndarray) -> int:
     return int(np.clip(np.searchsorted(breaks, x, side="right") - 1, 0, len(breaks) - 2))
 
 
+def _arc_matrices(breaks: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """Piece i of an angle chain (:mod:`.conics`) as two 2x2 matrices on homogeneous
+    columns (x, 1): the parameter t -> tan((phi - m_i) / 2), and its inverse."""
+    a0, a1 = float(breaks[i]), float(breaks[i + 1])
+    lam = float(conics.arc_mobius(breaks)[i])
+    tb = np.tan(0.25 * (a1 - a0))
+    local = np.array([[1.0, -a0], [0.0, a1 - a0]])  # t -> tau (scaled)
+    sym = np.array([[lam, 0.0], [lam - 1.0, 1.0]])  # tau -> the symmetric arc's tau
+    tangent = np.array([[2.0 * tb, -tb], [0.0, 1.0]])  # symmetric tau -> tan
+    forward = tangent @ sym @ local
+    return forward, np.linalg.inv(forward)
+
+
 def mobius_line(
     edge_breaks: np.ndarray,
     face_breaks: np.ndarray,
@@ -57,6 +71,11 @@ def mobius_line(
     coordinate ``axis`` is the angle ``c + d s`` (d = +-1) of the face and the other
     coordinate the constant ``other`` (already in the face's parameter), on a conic
     edge whose rational parameter sigma runs over ``edge_breaks`` (angles s there).
+
+    On an interval where the edge's piece j and the face's piece i are fixed, sigma ->
+    tan((s - mu_j) / 2) -> tan((c + d s - m_i) / 2) -> t are Möbius maps (the
+    middle one ``tan(d theta + B) = (d T cos B + sin B) / (cos B - d T sin B)``), so
+    their product is one, a rational piece of degree 1.
 
     Returns a 2-D rational curve of degree 1 (homogeneous (m, 2, 3)) on
     [edge_breaks[0], edge_breaks[-1]], its breaks the edge's and the sigma where the
@@ -77,25 +96,25 @@ def mobius_line(
         lo, hi = float(sig[k]), float(sig[k + 1])
         mid = 0.5 * (lo + hi)
         j = _piece(mid, edge_breaks)
-        e0, e1 = float(edge_breaks[j]), float(edge_breaks[j + 1])
-        mu, beta = 0.5 * (e0 + e1), 0.5 * (e1 - e0)
         i = _piece(c + d * float(param_to_angle(np.array([mid]), edge_breaks)[0]), face_breaks)
-        a0, a1 = float(face_breaks[i]), float(face_breaks[i + 1])
-        m, alpha = 0.5 * (a0 + a1), 0.5 * (a1 - a0)
+        edge, _ = _arc_matrices(edge_breaks, j)
+        _, face = _arc_matrices(face_breaks, i)
+        mu = 0.5 * float(edge_breaks[j] + edge_breaks[j + 1])
+        m = 0.5 * float(face_breaks[i] + face_breaks[i + 1])
         b = 0.5 * (c + d * mu - m)
-        cb, sb = np.cos(b), np.sin(b)
-        for r, x in enumerate((lo, hi)):
-            tt = (2.0 * (x - e0) / (e1 - e0) - 1.0) * np.tan(0.5 * beta)  # tan((s - mu) / 2)
-            num = d * tt * cb + sb
-            den = cb - d * tt * sb  # cos(psi) / cos(theta) > 0
-            t_hom = (a0 + 0.5 * (a1 - a0)) * den + (a1 - a0) / (2.0 * np.tan(0.5 * alpha)) * num
-            row = [0.0, 0.0, den]
-            row[axis] = t_hom
-            row[1 - axis] = other * den
+        turn = np.array([[d * np.cos(b), np.sin(b)], [-d * np.sin(b), np.cos(b)]])
+        total = face @ turn @ edge @ np.array([[hi - lo, lo], [0.0, 1.0]])  # local rho -> t
+        ends = total @ np.array([[0.0, 1.0], [1.0, 1.0]])  # columns: (t w, w) at rho = 0, 1
+        ends = ends / ends[1, 0] if k == 0 else ends * (pieces[k - 1, 1, 2] / ends[1, 0])
+        for r in range(2):
+            row = [0.0, 0.0, float(ends[1, r])]
+            row[axis] = float(ends[0, r])
+            row[1 - axis] = other * float(ends[1, r])
             pieces[k, r] = row
-    # the weight cos(psi) / cos(theta) is continuous at every break (the half angles
-    # change sign there, their cosines do not), so the pieces already share their end
-    # coefficients: one rational B-spline of degree 1
+    if not np.all(pieces[..., 2] > 0):
+        raise GeometryError("a Möbius pcurve with a pole inside its range")
+    # each piece is scaled to start with the weight the one before ends with: they share
+    # their end coefficients, one rational B-spline of degree 1
     return RationalCurve(breaks=sig, coefficients=pieces)
 
 

@@ -109,7 +109,7 @@ from ..cad.compose import (
     surface_degrees,
 )
 from ..cad.conics import RationalCurve, RationalSurface
-from ..cad.extraction import from_pieces
+from ..cad.extraction import closed_ends, smooth_bspline
 from ..cad.pcurves import face_map, fit, mobius_line
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
@@ -119,6 +119,7 @@ from ..tolerances import (
     GAP_FLOOR_REL,
     GAP_MARGIN,
     KNOT_BOX_REL,
+    KNOT_REMOVAL_REL,
     PAD_REL,
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
@@ -331,28 +332,32 @@ def _curve_range(c, lo: float, hi: float) -> tuple[float, float]:
 # --- Open CASCADE objects from pieces ---------------------------------------------
 
 
-def _knots(breaks: np.ndarray, degree: int, periodic_mult: int | None = None):
+def _knots(breaks: np.ndarray, mults: np.ndarray):
     k = TColStd_Array1OfReal(1, len(breaks))
     m = TColStd_Array1OfInteger(1, len(breaks))
-    for i, b in enumerate(breaks.tolist()):
+    for i, (b, r) in enumerate(zip(breaks.tolist(), np.asarray(mults).tolist())):
         k.SetValue(i + 1, b)
-        m.SetValue(i + 1, degree + 1 if i in (0, len(breaks) - 1) else degree)
+        m.SetValue(i + 1, int(r))
     return k, m
 
 
-def surface_poles(surface: RationalSurface) -> np.ndarray:
-    """(mu p + 1, mv q + 1, 4): the homogeneous poles of the patches as one B-spline."""
+def surface_poles(surface: RationalSurface) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The patches as one B-spline, each interior knot at the multiplicity its
+    continuity allows (``smooth_bspline``): (homogeneous poles (nu, nv, 4), the u and
+    the v multiplicities (mu + 1,), (mv + 1,))."""
     c = surface.coefficients  # (mu, mv, p+1, q+1, 4)
-    _, along_v = from_pieces(surface.vbreaks, c.transpose(1, 3, 0, 2, 4))  # (mv q + 1, mu, p + 1, 4)
-    _, poles = from_pieces(surface.ubreaks, along_v.transpose(1, 2, 0, 3))  # (mu p + 1, mv q + 1, 4)
-    return poles
+    ucont, vcont = surface.smoothness
+    _, along_v, vm = smooth_bspline(surface.vbreaks, c.transpose(1, 3, 0, 2, 4), vcont, KNOT_REMOVAL_REL)
+    # along_v: (nv, mu, p + 1, 4)
+    _, poles, um = smooth_bspline(surface.ubreaks, along_v.transpose(1, 2, 0, 3), ucont, KNOT_REMOVAL_REL)
+    return closed_ends(closed_ends(poles, 0, KNOT_REMOVAL_REL), 1, KNOT_REMOVAL_REL), um, vm
 
 
 def make_surface(surface: RationalSurface) -> Geom_BSplineSurface:
-    """A rational (or polynomial) B-spline surface with the patches' breaks as knots of
-    multiplicity equal to the degree."""
+    """A rational (or polynomial) B-spline surface with the patches' breaks as knots,
+    of the multiplicity their continuity allows (:func:`surface_poles`)."""
     p, q = surface.degrees
-    hom = surface_poles(surface)
+    hom, um, vm = surface_poles(surface)
     w = hom[..., 3]
     pts = hom[..., :3] / w[..., None]
     nu, nv = w.shape
@@ -362,22 +367,23 @@ def make_surface(surface: RationalSurface) -> Geom_BSplineSurface:
         for j in range(nv):
             poles.SetValue(i + 1, j + 1, gp_Pnt(*pts[i, j].tolist()))
             weights.SetValue(i + 1, j + 1, float(w[i, j]))
-    uk, um = _knots(surface.ubreaks, p)
-    vk, vm = _knots(surface.vbreaks, q)
+    uk, um = _knots(surface.ubreaks, um)
+    vk, vm = _knots(surface.vbreaks, vm)
     return Geom_BSplineSurface(poles, weights, uk, vk, um, vm, p, q)
 
 
 def make_curve(curve: RationalCurve):
-    """A Geom_BSplineCurve (3-D) or Geom2d_BSplineCurve (2-D) of the pieces."""
+    """A Geom_BSplineCurve (3-D) or Geom2d_BSplineCurve (2-D) of the pieces, its knots
+    of the multiplicity their continuity allows."""
     d = curve.degree
-    knots, hom = from_pieces(curve.breaks, curve.coefficients)
+    _, hom, mults = smooth_bspline(curve.breaks, curve.coefficients, curve.smoothness, KNOT_REMOVAL_REL)
     w = hom[:, -1]
     pts = hom[:, :-1] / w[:, None]
     n = len(w)
     weights = TColStd_Array1OfReal(1, n)
     for i in range(n):
         weights.SetValue(i + 1, float(w[i]))
-    k, m = _knots(curve.breaks, d)
+    k, m = _knots(curve.breaks, mults)
     if pts.shape[1] == 3:
         poles = TColgp_Array1OfPnt(1, n)
         for i in range(n):

@@ -1,0 +1,73 @@
+"""FreeCAD 0.20's ``check(True)`` on deformed CAD parts (docs/design.md, "CAD parts"):
+BRepCheck and Open CASCADE's argument analyzer, whose continuity test flags every
+edge curve and face surface of ``GeomAbs_C0``. The composed curves and surfaces are
+C1 or better (angles in C1 chains of cubic arcs, B-spline breakpoints at the
+multiplicity the input's continuity allows), so a result is clean where its input
+is: build123d parts with circular holes, fillets, a cylinder and a revolved part,
+and the one shared Voron part whose input file is clean itself, all converted as a
+user does (``ffd2step convert IN -o OUT --twist z:30 --bend x:20``)."""
+
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, freecad_read, missing, run
+
+bd = pytest.importorskip("build123d")
+
+#: The shared Voron part whose input passes ``check(True)`` (the other five fail it
+#: as read: Fusion's loose pcurves, self-intersections).
+CLEAN_INPUT = ROOT.parent / "shared" / "parts" / "voron-0" / "step" / "Hotend_Mount_Dragon.step"
+OPTIONS = ("--twist", "z:30", "--bend", "x:20")
+#: One worker runs these one after another: FreeCAD's check takes both cores.
+GROUP = pytest.mark.xdist_group("freecad-cad")
+
+
+def _plate():
+    """A plate with two circular holes, its vertical edges filleted."""
+    plate = bd.fillet(bd.Box(40, 24, 6).edges().filter_by(bd.Axis.Z), 4.0)
+    for x in (-10.0, 10.0):
+        plate -= bd.Pos(x, 0, 0) * bd.Cylinder(4, 6)
+    return plate
+
+
+def _revolved():
+    with bd.BuildPart() as p:
+        with bd.BuildSketch(bd.Plane.XZ):
+            with bd.BuildLine():
+                bd.Polyline((0, 0), (4, 0), (4, 2), (2.5, 3.5), (2.5, 6), (0, 6), close=True)
+            bd.make_face()
+        bd.revolve(axis=bd.Axis.Z)
+    return p.part
+
+
+PARTS = {"plate": _plate, "cylinder": lambda: bd.Cylinder(5, 12), "revolved": _revolved}
+
+
+def _converted(src: Path, out: Path) -> dict:
+    r = run("convert", src, "-o", out, *OPTIONS, timeout=1200)
+    assert r.returncode == 0, r.stderr
+    return freecad_read(out)
+
+
+@pytest.mark.slow
+@pytest.mark.freecad
+@GROUP
+@pytest.mark.parametrize("name", sorted(PARTS))
+def test_check_true_is_clean_on_a_built_part(name, tmp_path):
+    src = tmp_path / f"{name}.step"
+    bd.export_step(PARTS[name](), str(src))
+    assert freecad_read(src)["check"] == "ok"  # the input, as a reference
+    got = _converted(src, tmp_path / f"{name}_out.step")
+    assert got["valid"] and got["solids"] == 1
+    assert got["check"] == "ok", got.get("check_kinds")
+
+
+@pytest.mark.slow
+@pytest.mark.freecad
+@GROUP
+def test_check_true_is_clean_on_the_clean_voron_part(tmp_path):
+    if not CLEAN_INPUT.exists():
+        missing(f"{CLEAN_INPUT} is absent (the shared CAD parts live in ../shared/parts)")
+    got = _converted(CLEAN_INPUT, tmp_path / "dragon.step")
+    assert got["valid"] and got["solids"] == 1 and got["faces"] == 154
+    assert got["check"] == "ok", got.get("check_kinds")

@@ -391,3 +391,81 @@ def test_fitted_pcurve_is_within_its_tolerance(seed):
     sig = np.linspace(edge[0], edge[-1], 4001)
     err = np.abs(curve.evaluate(sig) - exact(sig)) / tol
     assert err.max() <= 2.0  # the fit checks between its nodes; the maximum lies close by
+
+
+# --- C1 chains and knot multiplicities ------------------------------------------
+
+
+def junction_derivatives(breaks: np.ndarray, coefficients: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The homogeneous first derivatives (in the global parameter) at the end of each
+    piece but the last and at the start of each but the first: (m - 1, D) twice."""
+    p = coefficients.shape[1] - 1
+    h = np.diff(breaks)[:, None]
+    end = p * (coefficients[:-1, -1] - coefficients[:-1, -2]) / h[:-1]
+    start = p * (coefficients[1:, 1] - coefficients[1:, 0]) / h[1:]
+    return end, start
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_arc_chain_is_homogeneously_c1(seed):
+    """Random arcs up to a whole turn, an ellipse in 3-D on them: the pieces meet with
+    equal homogeneous coefficients and equal homogeneous first derivatives at every
+    junction, every weight positive and within a factor 1.5; the points are on the
+    ellipse at the angle param_to_angle(t), t equals the angle at the breaks, and
+    angle_to_param inverts it. Under a random lattice the composed curve is C1 at
+    the same junctions (products and sums of C1 pieces)."""
+    rng = np.random.default_rng(900 + seed)
+    a = rng.uniform(-4, 4)
+    b = a + (2 * np.pi if seed % 3 == 0 else rng.uniform(0.05, 2 * np.pi))
+    c, q = rng.normal(size=3), np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    rx, ry = rng.uniform(0.1, 5, 2)
+    curve = conics.ellipse(c, q[0], q[1], rx, ry, a, b)
+    hom = curve.coefficients
+    assert curve.degree == 3 and np.all(curve.smoothness == 1)
+    assert np.all(hom[..., 3] > 0) and hom[..., 3].max() / hom[..., 3].min() < 1.5
+    size = np.abs(hom).max()
+    if len(hom) > 1:
+        assert np.abs(hom[:-1, -1] - hom[1:, 0]).max() <= 1e-15 * 10 * size
+        end, start = junction_derivatives(curve.breaks, hom)
+        assert np.abs(end - start).max() <= 1e-13 * np.abs(end).max()
+    t = np.concatenate([curve.breaks, rng.uniform(a, b, 300)])
+    phi = conics.param_to_angle(t, curve.breaks)
+    assert np.abs(phi[: len(curve.breaks)] - curve.breaks).max() <= 1e-14 * 10
+    assert np.abs(conics.angle_to_param(phi, curve.breaks) - t).max() <= 1e-13
+    expected = c + rx * np.cos(phi)[:, None] * q[0] + ry * np.sin(phi)[:, None] * q[1]
+    assert np.abs(curve.evaluate(t) - expected).max() <= 1e-14 * 10 * (1 + np.abs(c).max() + rx + ry)
+    lat = random_lattice(rng, degree=tuple(rng.integers(1, 3, 3)), spans=(1, 1, 1))
+    image = compose_curve(curve, box_map(lat, lat.degree))
+    if len(hom) > 1:
+        end, start = junction_derivatives(image.breaks, image.coefficients)
+        assert np.abs(end - start).max() <= 1e-12 * np.abs(end).max()
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_smooth_bspline_recovers_the_input_bspline(seed):
+    """A random rational B-spline cut into Bézier pieces and written back by
+    smooth_bspline with the pieces' continuity is the input again: its knots of the
+    input's multiplicities and its poles, to rounding. Pieces only C0 where they are
+    said to be C1 keep the multiplicity of the degree there."""
+    from ffd2step.cad.extraction import smooth_bspline
+
+    rng = np.random.default_rng(1000 + seed)
+    p = int(rng.integers(2, 6))
+    n = p + 2 + int(rng.integers(0, 6))
+    t = random_knots(rng, p, n, -1.0, 2.0)
+    w = rng.uniform(0.3, 3.0, n)
+    hom = np.concatenate([rng.normal(size=(n, 3)) * w[:, None], w[:, None]], -1)
+    pieces = bezier_pieces(t, p, hom)
+    knots, poles, mult = smooth_bspline(pieces.breaks, pieces.coefficients, pieces.continuity, 1e-12)
+    assert np.array_equal(knots, t)
+    assert np.abs(poles - hom).max() <= 1e-12 * np.abs(hom).max()
+    assert mult.sum() == len(t)
+    bent = pieces.coefficients.copy()
+    bent[0, -2] += 0.1  # the first junction only C0 now
+    if len(bent) > 1:
+        _, _, mult = smooth_bspline(pieces.breaks, bent, np.ones(len(bent) - 1, dtype=int), 1e-12)
+        assert mult[1] == p
+        x = rng.uniform(pieces.breaks[0], pieces.breaks[-1], 200)
+        k2, h2, _ = smooth_bspline(pieces.breaks, bent, np.ones(len(bent) - 1, dtype=int), 1e-12)
+        direct = conics.RationalCurve(breaks=pieces.breaks, coefficients=bent).evaluate(x)
+        assert np.abs(bz.rational_points(evaluate_bspline(k2, p, h2, x)) - direct).max() <= 1e-11

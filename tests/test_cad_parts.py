@@ -95,6 +95,22 @@ def lattices(shape, seed: int = 0):
     return lat, Lattice(lat.degree, lat.knots, cp)
 
 
+def c0_count(shape) -> int:
+    """How many edge curves and face surfaces Open CASCADE calls ``GeomAbs_C0`` (what
+    the argument analyzer's continuity test, run by FreeCAD's ``check(True)``, flags)."""
+    from OCP.BRep import BRep_Tool
+    from OCP.GeomAbs import GeomAbs_C0
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
+    from OCP.TopoDS import TopoDS
+
+    from ffd2step.occ_impl.inspection import subshapes
+
+    edges = [TopoDS.Edge_s(e) for e in subshapes(shape, TopAbs_EDGE)]
+    curves = [BRep_Tool.Curve_s(e, 0.0, 0.0) for e in edges if not BRep_Tool.Degenerated_s(e)]
+    surfaces = [BRep_Tool.Surface_s(TopoDS.Face_s(f)) for f in subshapes(shape, TopAbs_FACE)]
+    return sum(g.Continuity() == GeomAbs_C0 for g in curves + surfaces)
+
+
 @pytest.mark.parametrize("name", sorted(PARTS))
 def test_part_deformed_exactly(name, tmp_path):
     shape = PARTS[name]().wrapped
@@ -103,13 +119,15 @@ def test_part_deformed_exactly(name, tmp_path):
     assert is_valid(result.shape)
     path = tmp_path / f"{name}.step"
     write_part(result, path)
-    check, _ = check_part(shape, path, lat)
+    check, back = check_part(shape, path, lat)
     assert check.valid
     assert check.free_edges == check.input_free_edges == 0
     assert check.solids == check.input_solids == 1
     assert check.points >= 10
     assert check.faces == {"BSplineSurface": sum(result.faces.values())}
     assert check.max_deviation <= POINT_REL * check.diagonal
+    # C1 or better everywhere, as the input (arc chains, breakpoints at the input's continuity)
+    assert c0_count(shape) == c0_count(result.shape) == c0_count(back) == 0
 
 
 @pytest.mark.parametrize("name", sorted(PARTS))

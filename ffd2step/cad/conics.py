@@ -5,32 +5,32 @@ No rational parametrization of a circle is linear in the angle, so a cylinder,
 cone, sphere or torus (whose (u, v) are angles, Open CASCADE's ``ElSLib``) cannot be
 a NURBS in its own (u, v): its image is built in a parameter ``t`` that equals the
 angle at the pieces' ends. An arc [a, b] is cut into m equal pieces of at most
-:data:`MAX_PIECE_ANGLE`; piece i, [a_i, a_i + 2 alpha], is the quadratic with
-homogeneous coefficients ``(cos a_i, sin a_i, 1), (cos m_i, sin m_i, cos alpha),
+:data:`MAX_PIECE_ANGLE`. The symmetric quadratic arc on piece i, [a_i, a_i + 2 alpha],
+has homogeneous coefficients ``(cos a_i, sin a_i, 1), (cos m_i, sin m_i, cos alpha),
 (cos b_i, sin b_i, 1)`` (m_i its middle angle; Piegl and Tiller Sect. 7.3), and its
-point at local parameter tau is at the angle phi with::
+point at local parameter s at the angle phi with::
 
-    tan((phi - m_i) / 2) = (2 tau - 1) tan(alpha / 2)
+    tan((phi - m_i) / 2) = (2 s - 1) tan(alpha / 2)
 
-(the symmetric arc: a Möbius map of tan of the half angle; checked in
-tests/test_cad_math.py). ``t = a_i + 2 alpha tau`` runs over [a_i, a_i + 2 alpha]:
+(a Möbius map of tan of the half angle). Those pieces meet with G1 but their
+homogeneous forms only C0, which Open CASCADE calls ``GeomAbs_C0``; and no chain of
+rational quadratics is homogeneously C1 over a whole turn (a rational quadratic circle
+is ``Q(v) = (p^2 - q^2, 2 p q, p^2 + q^2)`` of a linear ``v = (p, q)``, a C1 chain of
+them one line ``v(t)``, whose direction turns by less than half a turn). So piece i is
+the cubic ``l_i Q(v_i)`` (:func:`unit_circle`, :func:`arc_chain`): ``v_i`` runs from
+the unit vector at half its first angle to lambda_i times the one at half its last
+(a Möbius reparametrization of the symmetric arc, ``s = lambda tau / (1 + (lambda -
+1) tau)`` at its own parameter tau), ``l_i`` is a positive linear factor (the same
+points). With ``H = l Q(v)``, ``H' = B(v, l' v + 2 l v')`` (B the polar form of Q,
+injective in its second argument), so the chain is C1 in homogeneous form where
+``l' v + 2 l v'`` is continuous: its part across v gives ``lambda_i lambda_(i+1) = 1``,
+its part along v ``rho_(i+1) = 6 - 4 c / lambda_i - 1 / rho_i`` for the factors'
+ratios ``rho_i = l_i(1) / l_i(0)`` (c = cos alpha). Taking lambda, 1 / lambda, ... and
+rho, 1 / rho, ... in turn solves both with ``lambda + 1 / lambda = (8 + 4 c^2) / (6
+c)``, ``rho = 3 - 2 c lambda``: the chain repeats after two pieces, its weights within
+[1, 1.47] (checked in tests/test_cad_math.py). ``t = a_i + 2 alpha tau``:
 :func:`angle_to_param` and :func:`param_to_angle` are the two directions. A curve
 or surface in ``t`` is the same point set as the original, exactly.
-
-The quadratic pieces meet with G1 but their homogeneous forms only C0, and Open
-CASCADE calls a B-spline with such knots ``GeomAbs_C0``. No chain of rational
-quadratics is homogeneously C1 over a whole turn (such a chain is ``Q(v(t))``,
-``Q(p, q) = (p^2 - q^2, 2 p q, p^2 + q^2)``, with ``v`` one straight line in the
-plane, whose direction turns by less than half a turn), so each piece is multiplied
-by a positive linear factor ``l_i`` (:func:`arc_factors`): a cubic, the same points
-at the same parameters (the angle map above is unchanged), and C1 in homogeneous
-form at every junction. With ``H = l Q(v)``, ``H' = B(v, l' v + 2 l v')`` (B the
-polar form of Q, injective in its second argument), so C1 needs
-``l' v + 2 l v'`` continuous: its part across v holds for equal pieces, its part
-along v gives ``r_(i+1) = 2 + 2 k - 1 / r_i`` for the factors' ratios
-``r_i = l_i(1) / l_i(0)``, ``k = 2 (1 - cos alpha)``; the symmetric solution
-(``r_i r_(m-1-i) = 1``) keeps every factor positive and the weights within a factor
-of about 4.
 
 Owns: :class:`RationalCurve`, :class:`RationalSurface`; conics and elementary surfaces
 in a rational parameter and its angle map. Layer ``cad``: may import base, ``geometry``,
@@ -45,7 +45,7 @@ import numpy as np
 
 from ..errors import GeometryError
 
-#: The largest angle of one rational quadratic piece: a quarter turn keeps the middle
+#: The largest angle of one arc: a quarter turn keeps the symmetric arc's middle
 #: weight at cos 45 degrees or more, so no weight is small.
 MAX_PIECE_ANGLE = 0.5 * np.pi
 
@@ -62,13 +62,11 @@ def arc_breaks(a: float, b: float) -> np.ndarray:
 
 
 def arc_chain(m: int, half: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The Möbius factors (m,) and linear factors (m, 2) (l_i(0), l_i(1)) of a chain of
-    m equal cubic arcs of half angle ``half``, homogeneously C1 at every junction (see
-    the module docstring): lambda and 1 / lambda in turn, with
-    ``lambda + 1 / lambda = (8 + 4 c^2) / (6 c)``, ``c = cos(half / 2)``... of the half
-    angle's cosine ``c``; the factors' ratios rho = 3 - 2 c lambda and 1 / rho in turn;
-    l_0(0) = 1 and each l_(i+1)(0) = l_i(1) lambda_i^2 (the pieces meet). One piece is
-    the symmetric arc (lambda = 1, l = 1)."""
+    """The chain of m equal cubic arcs of half angle ``half``, homogeneously C1 at every
+    junction (see the module docstring): the Möbius factors (m,), lambda and 1 / lambda
+    in turn; the linear factors (m, 2), (l_i(0), l_i(1)); the weights where the pieces
+    meet (m + 1,), 1 and rho lambda^2 in turn, each ``l_(i+1)(0) = l_i(1) lambda_i^2``.
+    One piece is the symmetric arc (lambda = 1, l = 1)."""
     if m == 1:
         return np.ones(1), np.ones((1, 2)), np.ones(2)
     c = float(np.cos(half))

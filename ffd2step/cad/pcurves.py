@@ -9,9 +9,10 @@ gets the rational parameter of its own angle; each pcurve follows:
 - a coordinate that is constant stays constant (its angle mapped): exact;
 - a line pcurve ``u = c + d s`` (d = +-1) in an angle of the face, on a conic edge in
   its rational parameter ``sigma``: on each interval where the edge's piece and the
-  face's piece are fixed, ``tan((s - mu_j)/2)`` is linear in sigma and ``t`` is a
-  Möbius function of it (``tan(d theta + B) = (d T cos B + sin B) / (cos B - d T sin
-  B)``), so the pcurve is a rational curve of degree 1 (:func:`mobius_line`): exact;
+  face's piece are fixed, ``tan((s - mu_j)/2)`` is a Möbius function of sigma (the
+  piece's factor lambda), and ``t`` one of it (``tan(d theta + B) = (d T cos B + sin
+  B) / (cos B - d T sin B)``, then the face piece's inverse map), so the pcurve is a
+  rational curve of degree 1 (:func:`mobius_line`): exact;
 - a circle or ellipse pcurve of a conic edge on a face that keeps its parameters is
   the conic in the edge's rational parameter (:func:`.conics.ellipse` over the same
   range, the same pieces): exact;

@@ -181,15 +181,35 @@ def _pole_errors(rebuilt: np.ndarray, poles: np.ndarray) -> np.ndarray:
     return err.reshape(len(poles), -1).max(axis=1)
 
 
+def _single_removals(breaks: np.ndarray, full: np.ndarray, p: int, target: np.ndarray, tol: float) -> np.ndarray:
+    """Where each knot is lowered from p to at most p - 1: a knot of multiplicity p - 1
+    inserted once more adds one pole, ``J = (h_B A + h_A B) / (h_A + h_B)`` between its
+    neighbours A and B (h_A, h_B the spans beside it) and changes no other, so lowering
+    it only drops J, where J is that blend to ``tol``. Returns the targets (m - 1,)
+    with p where it is not; the poles are ``full`` without the dropped rows."""
+    h = np.diff(breaks)
+    j = np.nonzero(target == p - 1)[0]
+    if not len(j):
+        return target
+    at = (j + 1) * p  # the pole of each such break
+    ha, hb = h[j], h[j + 1]
+    shape = (-1,) + (1,) * (full.ndim - 1)
+    blend = (hb.reshape(shape) * full[at - 1] + ha.reshape(shape) * full[at + 1]) / (ha + hb).reshape(shape)
+    out = target.copy()
+    out[j[_pole_errors(blend, full[at]) > tol]] = p
+    return out
+
+
 def smooth_bspline(
     breaks: np.ndarray, coefficients: np.ndarray, continuity: np.ndarray | None, rel: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bézier pieces -> (knots, poles, multiplicities) of one B-spline whose interior
     knot j has multiplicity ``degree - continuity[j]`` (at least 1), where it holds:
-    the poles solve knot insertion back to the pieces in least squares, and where a
-    rebuilt pole lies farther than ``rel`` of the largest coordinate from the piece's,
-    the breaks around it keep the multiplicity of the degree and the rest are solved
-    again.
+    lowered by one, the knot's pole is dropped (:func:`_single_removals`); lowered by
+    more, the poles solve knot insertion back to the pieces in least squares, and
+    where a rebuilt pole lies farther than ``rel`` of the largest coordinate from the
+    piece's, the breaks around it keep the multiplicity of the degree and the rest are
+    solved again.
 
     breaks : (m + 1,); coefficients : (m, p + 1, *rest), homogeneous along the last
     axis (weight last); continuity : (m - 1,) int or None (0)
@@ -203,6 +223,12 @@ def smooth_bspline(
     target = np.clip(p - cont, 1, p)
     pts = full[..., :-1] / full[..., -1:]
     tol = rel * max(float(np.abs(pts).max()), 1e-300)
+    if np.all(target >= p - 1):
+        target = _single_removals(breaks, full, p, target, tol)
+        mult = np.concatenate([[p + 1], target, [p + 1]])
+        keep = np.ones(len(full), dtype=bool)
+        keep[(np.nonzero(target == p - 1)[0] + 1) * p] = False
+        return np.repeat(breaks, mult), full[keep], mult
     flat = full.reshape(len(full), -1)
     while True:
         mult = np.concatenate([[p + 1], target, [p + 1]])

@@ -532,8 +532,9 @@ def render(rows: list[CadRow]) -> str:
         "deformed facets); *valid* BRepCheck, *closed* every shell closed (`BRep_Tool::IsClosed`), *solids* read "
         "back against the input's; *FreeCAD*: FreeCAD 0.20's `Part.read`, `isValid` and solids; *check(True)* "
         f"FreeCAD's full BOPAlgo check on {len(cases.freecad)} parts, its faults counted, and beside it the same "
-        "check of the input part itself (`GeomAbs_C0`: B-spline knots of full multiplicity, where the "
-        "composed curves' and surfaces' Bézier pieces join; `docs/design.md`, \"CAD parts\"). PyGeM's CAD FFD (`pygem.cad`) is not measured: it needs pythonocc-core, "
+        "check of the input part itself (`GeomAbs_C0`: B-spline knots of full multiplicity; the composed "
+        "curves and surfaces are C1 or better, so a result has only its input's: `docs/design.md`, \"CAD "
+        'parts", "Continuity"). PyGeM\'s CAD FFD (`pygem.cad`) is not measured: it needs pythonocc-core, '
         "which is not on the package index (`pip download pythonocc-core`: no matching distribution; it is "
         "published on conda-forge only)."
     )

@@ -95,6 +95,22 @@ def lattices(shape, seed: int = 0):
     return lat, Lattice(lat.degree, lat.knots, cp)
 
 
+def c0_count(shape) -> int:
+    """How many edge curves and face surfaces Open CASCADE calls ``GeomAbs_C0`` (what
+    the argument analyzer's continuity test, run by FreeCAD's ``check(True)``, flags)."""
+    from OCP.BRep import BRep_Tool
+    from OCP.GeomAbs import GeomAbs_C0
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
+    from OCP.TopoDS import TopoDS
+
+    from ffd2step.occ_impl.inspection import subshapes
+
+    edges = [TopoDS.Edge_s(e) for e in subshapes(shape, TopAbs_EDGE)]
+    curves = [BRep_Tool.Curve_s(e, 0.0, 0.0) for e in edges if not BRep_Tool.Degenerated_s(e)]
+    surfaces = [BRep_Tool.Surface_s(TopoDS.Face_s(f)) for f in subshapes(shape, TopAbs_FACE)]
+    return sum(g.Continuity() == GeomAbs_C0 for g in curves + surfaces)
+
+
 @pytest.mark.parametrize("name", sorted(PARTS))
 def test_part_deformed_exactly(name, tmp_path):
     shape = PARTS[name]().wrapped
@@ -103,13 +119,15 @@ def test_part_deformed_exactly(name, tmp_path):
     assert is_valid(result.shape)
     path = tmp_path / f"{name}.step"
     write_part(result, path)
-    check, _ = check_part(shape, path, lat)
+    check, back = check_part(shape, path, lat)
     assert check.valid
     assert check.free_edges == check.input_free_edges == 0
     assert check.solids == check.input_solids == 1
     assert check.points >= 10
     assert check.faces == {"BSplineSurface": sum(result.faces.values())}
     assert check.max_deviation <= POINT_REL * check.diagonal
+    # C1 or better everywhere, as the input (arc chains, breakpoints at the input's continuity)
+    assert c0_count(shape) == c0_count(result.shape) == c0_count(back) == 0
 
 
 @pytest.mark.parametrize("name", sorted(PARTS))
@@ -293,3 +311,21 @@ def test_split_and_approximated(tmp_path):
     check, _ = check_part(shape, path, lat, fitted=(result.fitted_face_indices, tol))
     assert check.valid and check.free_edges == 0 and check.solids == 1
     assert check.max_deviation < POINT_REL * diag and 0 < check.fitted_deviation <= tol
+
+
+def test_degree_3_lattice_falls_back_to_quadratic_arcs(tmp_path):
+    """A sphere under a degree-3 lattice: with the C1 (cubic) arcs its image would be
+    18 x 27, above 25; it is built with quadratic arcs instead (12 x 18, C0 joins),
+    exact, and says so."""
+    shape = bd.Sphere(5).wrapped
+    lat = identity_lattice(part_bounds(shape), (3, 3, 3), (4, 4, 4))
+    lat = Lattice(lat.degree, lat.knots, noise(twist(lat.control_points, lat.box, 2, 20.0), lat.box, 0.02, 5))
+    result = deform_part(shape, lat)
+    assert result.quadratic_arcs and result.degrees["SphericalSurface"] == (12, 18)
+    path = tmp_path / "sphere.step"
+    write_part(result, path)
+    check, _ = check_part(shape, path, lat, quadratic_arcs=True)
+    assert check.valid and check.solids == 1 and check.max_deviation < POINT_REL * check.diagonal
+    # a degree-2 lattice keeps the C1 arcs
+    _, lat2 = lattices(shape)
+    assert not deform_part(shape, lat2).quadratic_arcs

@@ -138,6 +138,7 @@ class PartConversion:
             "pcurves": dict(sorted(r.pcurves.items())),
             "fit_error": r.fit_error,
             "fitted": list(r.fitted),
+            "quadratic_arcs": r.quadratic_arcs,
             "approximation_error": r.approximation_error,
             "raised_tolerances": {"edges": r.raised_edges, "vertices": r.raised_vertices},
             "timings_s": dict(self.timings),
@@ -174,7 +175,9 @@ class PartConversion:
             return []
         t1 = time.perf_counter()
         fitted = (self.result.fitted_face_indices, self.approximate) if self.result.fitted else None
-        self.check, _ = check_part(self.shape, tmp, self.lattice, fitted=fitted)
+        self.check, _ = check_part(
+            self.shape, tmp, self.lattice, fitted=fitted, quadratic_arcs=self.result.quadratic_arcs
+        )
         self.timings["checks"] = time.perf_counter() - t1
         return part_failures(self.check, approximate=self.approximate)
 
@@ -281,6 +284,11 @@ def convert_part_file(
     t0 = time.perf_counter()
     conversion = convert_part(part_path, settings=settings, progress=progress)
     notes = []
+    if conversion.result.quadratic_arcs:
+        notes.append(
+            "arcs and angles are written as quadratic arcs, joined C0 (FreeCAD's check(True) flags such joins), "
+            "because their C1 form would be above Open CASCADE's degree 25 under this lattice"
+        )
     # a STEP or IGES file declares its unit (read into the one asked for); a BREP file has none
     note = unit_note(PartBox(_bounds(conversion.shape)).diagonal, settings.unit) if _unitless(part_path) else None
     if note:

@@ -5,15 +5,30 @@ No rational parametrization of a circle is linear in the angle, so a cylinder,
 cone, sphere or torus (whose (u, v) are angles, Open CASCADE's ``ElSLib``) cannot be
 a NURBS in its own (u, v): its image is built in a parameter ``t`` that equals the
 angle at the pieces' ends. An arc [a, b] is cut into m equal pieces of at most
-:data:`MAX_PIECE_ANGLE`; piece i, [a_i, a_i + 2 alpha], is the quadratic with
-homogeneous coefficients ``(cos a_i, sin a_i, 1), (cos m_i, sin m_i, cos alpha),
+:data:`MAX_PIECE_ANGLE`. The symmetric quadratic arc on piece i, [a_i, a_i + 2 alpha],
+has homogeneous coefficients ``(cos a_i, sin a_i, 1), (cos m_i, sin m_i, cos alpha),
 (cos b_i, sin b_i, 1)`` (m_i its middle angle; Piegl and Tiller Sect. 7.3), and its
-point at local parameter tau is at the angle phi with::
+point at local parameter s at the angle phi with::
 
-    tan((phi - m_i) / 2) = (2 tau - 1) tan(alpha / 2)
+    tan((phi - m_i) / 2) = (2 s - 1) tan(alpha / 2)
 
-(the symmetric arc: a Möbius map of tan of the half angle; checked in
-tests/test_cad_math.py). ``t = a_i + 2 alpha tau`` runs over [a_i, a_i + 2 alpha]:
+(a Möbius map of tan of the half angle). Those pieces meet with G1 but their
+homogeneous forms only C0, which Open CASCADE calls ``GeomAbs_C0``; and no chain of
+rational quadratics is homogeneously C1 over a whole turn (a rational quadratic circle
+is ``Q(v) = (p^2 - q^2, 2 p q, p^2 + q^2)`` of a linear ``v = (p, q)``, a C1 chain of
+them one line ``v(t)``, whose direction turns by less than half a turn). So piece i is
+the cubic ``l_i Q(v_i)`` (:func:`unit_circle`, :func:`arc_chain`): ``v_i`` runs from
+the unit vector at half its first angle to lambda_i times the one at half its last
+(a Möbius reparametrization of the symmetric arc, ``s = lambda tau / (1 + (lambda -
+1) tau)`` at its own parameter tau), ``l_i`` is a positive linear factor (the same
+points). With ``H = l Q(v)``, ``H' = B(v, l' v + 2 l v')`` (B the polar form of Q,
+injective in its second argument), so the chain is C1 in homogeneous form where
+``l' v + 2 l v'`` is continuous: its part across v gives ``lambda_i lambda_(i+1) = 1``,
+its part along v ``rho_(i+1) = 6 - 4 c / lambda_i - 1 / rho_i`` for the factors'
+ratios ``rho_i = l_i(1) / l_i(0)`` (c = cos alpha). Taking lambda, 1 / lambda, ... and
+rho, 1 / rho, ... in turn solves both with ``lambda + 1 / lambda = (8 + 4 c^2) / (6
+c)``, ``rho = 3 - 2 c lambda``: the chain repeats after two pieces, its weights within
+[1, 1.47] (checked in tests/test_cad_math.py). ``t = a_i + 2 alpha tau``:
 :func:`angle_to_param` and :func:`param_to_angle` are the two directions. A curve
 or surface in ``t`` is the same point set as the original, exactly.
 
@@ -24,15 +39,40 @@ in a rational parameter and its angle map. Layer ``cad``: may import base, ``geo
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import GeometryError
 
-#: The largest angle of one rational quadratic piece: a quarter turn keeps the middle
+#: The largest angle of one arc: a quarter turn keeps the symmetric arc's middle
 #: weight at cos 45 degrees or more, so no weight is small.
 MAX_PIECE_ANGLE = 0.5 * np.pi
+
+
+#: Whether arcs are the C1 cubic chain (the default) or symmetric quadratics, C0 at
+#: their joins but one degree lower per angle (:func:`quadratic_arcs`).
+_SMOOTH_ARCS: ContextVar[bool] = ContextVar("smooth_arcs", default=True)
+
+
+@contextmanager
+def quadratic_arcs() -> Iterator[None]:
+    """Within it, every arc is the symmetric quadratic (its Möbius factor 1): images
+    one degree lower per angle parameter than the C1 chain's, joined only C0 (a part
+    whose C1 images would be above Open CASCADE's degree; ``occ_impl.cad.deform_part``)."""
+    token = _SMOOTH_ARCS.set(False)
+    try:
+        yield
+    finally:
+        _SMOOTH_ARCS.reset(token)
+
+
+def smooth_arcs() -> bool:
+    """Whether arcs are the C1 chain here (not within :func:`quadratic_arcs`)."""
+    return _SMOOTH_ARCS.get()
 
 
 def arc_breaks(a: float, b: float) -> np.ndarray:
@@ -46,17 +86,71 @@ def arc_breaks(a: float, b: float) -> np.ndarray:
     return out
 
 
+def arc_chain(m: int, half: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The chain of m equal cubic arcs of half angle ``half``, homogeneously C1 at every
+    junction (see the module docstring): the Möbius factors (m,), lambda and 1 / lambda
+    in turn; the linear factors (m, 2), (l_i(0), l_i(1)); the weights where the pieces
+    meet (m + 1,), 1 and rho lambda^2 in turn, each ``l_(i+1)(0) = l_i(1) lambda_i^2``.
+    One piece is the symmetric arc (lambda = 1, l = 1)."""
+    if m == 1:
+        return np.ones(1), np.ones((1, 2)), np.ones(2)
+    c = float(np.cos(half))
+    s = (8.0 + 4.0 * c * c) / (6.0 * c)
+    lam = 0.5 * (s + np.sqrt(s * s - 4.0))
+    rho = 3.0 - 2.0 * c * lam
+    even = np.arange(m) % 2 == 0
+    lams = np.where(even, lam, 1.0 / lam)
+    ratios = np.where(even, rho, 1.0 / rho)
+    # the weights where the pieces meet: 1, rho lambda^2, 1, ... (exactly 1 again after
+    # every second piece, as rho lambda^2 / (rho lambda^2) is)
+    starts = np.where(np.arange(m + 1) % 2 == 0, 1.0, rho * lam * lam)
+    lf = np.stack([starts[:-1], starts[:-1] * ratios], axis=-1)
+    return lams, lf, starts
+
+
+def arc_mobius(breaks: np.ndarray) -> np.ndarray:
+    """(m,): the Möbius factor of each piece of :func:`unit_circle`'s chain over
+    ``breaks`` (m + 1,)."""
+    if not smooth_arcs():
+        return np.ones(len(breaks) - 1)
+    return arc_chain(len(breaks) - 1, 0.5 * float(breaks[1] - breaks[0]))[0]
+
+
 def unit_circle(breaks: np.ndarray) -> np.ndarray:
-    """(m, 3, 3): the homogeneous coefficients (cos w, sin w, w) of the unit circle's
-    pieces between consecutive angles of ``breaks``."""
+    """(m, 4, 3): the homogeneous cubic coefficients (cos w, sin w, w) of the unit
+    circle's pieces between consecutive angles of ``breaks`` (equal pieces), the chain
+    of :func:`arc_chain`: piece i is ``l_i Q(v_i)``, v_i running from the unit vector
+    at half its first angle to lambda_i times that at half its last. One arc, or any
+    within :func:`quadratic_arcs`: (m, 3, 3), the symmetric quadratics."""
     a, b = breaks[:-1], breaks[1:]
     mid, half = 0.5 * (a + b), 0.5 * (b - a)
     c = np.cos(half)
-    out = np.empty((len(a), 3, 3))
-    out[:, 0] = np.stack([np.cos(a), np.sin(a), np.ones_like(a)], axis=-1)
-    out[:, 1] = np.stack([np.cos(mid), np.sin(mid), c], axis=-1)
-    out[:, 2] = np.stack([np.cos(b), np.sin(b), np.ones_like(b)], axis=-1)
+    if len(a) == 1 or not smooth_arcs():
+        out = np.empty((len(a), 3, 3))
+        out[:, 0] = np.stack([np.cos(a), np.sin(a), np.ones_like(a)], axis=-1)
+        out[:, 1] = np.stack([np.cos(mid), np.sin(mid), c], axis=-1)
+        out[:, 2] = np.stack([np.cos(b), np.sin(b), np.ones_like(b)], axis=-1)
+        return out
+    lam, lf, starts = arc_chain(len(a), 0.5 * float(breaks[1] - breaks[0]))
+    lw = lam[:, None]
+    quad = np.empty((len(a), 3, 3))
+    quad[:, 0] = np.stack([np.cos(a), np.sin(a), np.ones_like(a)], axis=-1)
+    quad[:, 1] = lw * np.stack([np.cos(mid), np.sin(mid), c], axis=-1)
+    quad[:, 2] = lw**2 * np.stack([np.cos(b), np.sin(b), np.ones_like(b)], axis=-1)
+    lo, hi = lf[:, :1], lf[:, 1:]  # (m, 1)
+    out = np.empty((len(a), 4, 3))
+    out[:, 0] = lo * quad[:, 0]
+    out[:, 1] = (2.0 * lo * quad[:, 1] + hi * quad[:, 0]) / 3.0
+    out[:, 2] = (lo * quad[:, 2] + 2.0 * hi * quad[:, 1]) / 3.0
+    # hi lambda^2 is the next piece's start: that, exactly, so that the pieces meet
+    out[:, 3] = starts[1:, None] * np.stack([np.cos(b), np.sin(b), np.ones_like(b)], axis=-1)
     return out
+
+
+def arc_continuity(breaks: np.ndarray) -> np.ndarray:
+    """(m - 1,) int: the homogeneous continuity of :func:`unit_circle`'s chain at its
+    interior breaks, 1 at each (0 within :func:`quadratic_arcs`)."""
+    return np.full(len(breaks) - 2, 1 if smooth_arcs() else 0, dtype=np.int64)
 
 
 def _piece_of(x: np.ndarray, breaks: np.ndarray) -> np.ndarray:
@@ -71,7 +165,9 @@ def angle_to_param(phi: np.ndarray, breaks: np.ndarray) -> np.ndarray:
     i = _piece_of(phi, breaks)
     a, b = breaks[i], breaks[i + 1]
     mid, half = 0.5 * (a + b), 0.5 * (b - a)
-    tau = 0.5 + np.tan(0.5 * (phi - mid)) / (2.0 * np.tan(0.5 * half))
+    lam = arc_mobius(breaks)[i]
+    sym = 0.5 + np.tan(0.5 * (phi - mid)) / (2.0 * np.tan(0.5 * half))
+    tau = sym / (lam - (lam - 1.0) * sym)
     return a + (b - a) * tau
 
 
@@ -81,8 +177,16 @@ def param_to_angle(t: np.ndarray, breaks: np.ndarray) -> np.ndarray:
     i = _piece_of(t, breaks)
     a, b = breaks[i], breaks[i + 1]
     mid, half = 0.5 * (a + b), 0.5 * (b - a)
+    lam = arc_mobius(breaks)[i]
     tau = (t - a) / (b - a)
-    return mid + 2.0 * np.arctan((2.0 * tau - 1.0) * np.tan(0.5 * half))
+    sym = lam * tau / (1.0 + (lam - 1.0) * tau)
+    return mid + 2.0 * np.arctan((2.0 * sym - 1.0) * np.tan(0.5 * half))
+
+
+def _smoothness(continuity: np.ndarray | None, nbreaks: int) -> np.ndarray:
+    if continuity is None:
+        return np.zeros(max(nbreaks - 2, 0), dtype=np.int64)
+    return np.asarray(continuity, dtype=np.int64)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -94,11 +198,20 @@ class RationalCurve:
     angular : bool
         The parameter is :func:`angle_to_param` of the original curve's angle
         (breaks are angles), not the original parameter itself.
+    continuity : (m - 1,) int or None
+        How many derivatives of the homogeneous form are continuous at each interior
+        break (None: 0 at each, the pieces only meet).
     """
 
     breaks: np.ndarray
     coefficients: np.ndarray
     angular: bool = False
+    continuity: np.ndarray | None = None
+
+    @property
+    def smoothness(self) -> np.ndarray:
+        """(m - 1,) int: :attr:`continuity`, zeros where not given."""
+        return _smoothness(self.continuity, len(self.breaks))
 
     @property
     def degree(self) -> int:
@@ -126,12 +239,21 @@ class RationalSurface:
     ubreaks : (mu + 1,); vbreaks : (mv + 1,)
     coefficients : (mu, mv, p + 1, q + 1, 4) float
     angular : (bool, bool), per parameter as in :class:`RationalCurve`
+    ucontinuity : (mu - 1,) int or None; vcontinuity : (mv - 1,) int or None
+        Per parameter as :attr:`RationalCurve.continuity`.
     """
 
     ubreaks: np.ndarray
     vbreaks: np.ndarray
     coefficients: np.ndarray
     angular: tuple[bool, bool] = (False, False)
+    ucontinuity: np.ndarray | None = None
+    vcontinuity: np.ndarray | None = None
+
+    @property
+    def smoothness(self) -> tuple[np.ndarray, np.ndarray]:
+        """((mu - 1,), (mv - 1,)) int: the continuity per parameter, zeros where not given."""
+        return _smoothness(self.ucontinuity, len(self.ubreaks)), _smoothness(self.vcontinuity, len(self.vbreaks))
 
     @property
     def degrees(self) -> tuple[int, int]:
@@ -175,11 +297,14 @@ def ellipse(centre, xdir, ydir, rx: float, ry: float, a: float, b: float) -> Rat
     breaks = arc_breaks(a, b)
     unit = unit_circle(breaks)  # (m, 3, 3)
     pts = c * unit[..., 2:] + rx * unit[..., :1] * x + ry * unit[..., 1:2] * y
-    return RationalCurve(breaks=breaks, coefficients=np.concatenate([pts, unit[..., 2:]], -1), angular=True)
+    hom = np.concatenate([pts, unit[..., 2:]], -1)
+    return RationalCurve(breaks=breaks, coefficients=hom, angular=True, continuity=arc_continuity(breaks))
 
 
-def _grid(ubreaks, vbreaks, hom, angular) -> RationalSurface:
-    return RationalSurface(ubreaks=ubreaks, vbreaks=vbreaks, coefficients=hom, angular=angular)
+def _grid(ubreaks, vbreaks, hom, angular, ucont=None, vcont=None) -> RationalSurface:
+    return RationalSurface(
+        ubreaks=ubreaks, vbreaks=vbreaks, coefficients=hom, angular=angular, ucontinuity=ucont, vcontinuity=vcont
+    )
 
 
 def plane(origin, xdir, ydir, u: tuple[float, float], v: tuple[float, float]) -> RationalSurface:
@@ -202,19 +327,19 @@ def cone(origin, xdir, ydir, zdir, radius: float, semi_angle: float, u, v) -> Ra
     o = np.asarray(origin, dtype=float)
     x, y, z = _frame(xdir, ydir, zdir)
     ub = arc_breaks(*u)
-    unit = unit_circle(ub)  # (mu, 3, 3): cos w, sin w, w
+    unit = unit_circle(ub)  # (mu, 4, 3): cos w, sin w, w
     vv = np.array(v, dtype=float)
     rv = radius + vv * np.sin(semi_angle)  # (2,)
-    cw, sw, w = unit[..., 0], unit[..., 1], unit[..., 2]  # (mu, 3)
-    pts = (
+    cw, sw, w = unit[..., 0], unit[..., 1], unit[..., 2]  # (mu, 4)
+    pts = (  # (mu, 4, 2, 3)
         o * w[:, :, None, None]
         + (rv[None, None, :, None] * cw[:, :, None, None]) * x
         + (rv[None, None, :, None] * sw[:, :, None, None]) * y
         + (np.cos(semi_angle) * vv[None, None, :, None] * w[:, :, None, None]) * z
-    )  # (mu, 3, 2, 3)
+    )
     weight = np.broadcast_to(w[:, :, None, None], pts.shape[:3] + (1,))
-    hom = np.concatenate([pts, weight], -1)[:, None]  # (mu, 1, 3, 2, 4)
-    return _grid(ub, vv, hom, (True, False))
+    hom = np.concatenate([pts, weight], -1)[:, None]  # (mu, 1, 4, 2, 4)
+    return _grid(ub, vv, hom, (True, False), arc_continuity(ub))
 
 
 def sphere(origin, xdir, ydir, zdir, radius: float, u, v) -> RationalSurface:
@@ -228,18 +353,18 @@ def torus(origin, xdir, ydir, zdir, major: float, minor: float, u, v) -> Rationa
     o = np.asarray(origin, dtype=float)
     x, y, z = _frame(xdir, ydir, zdir)
     ub, vb = arc_breaks(*u), arc_breaks(*v)
-    cu, cv = unit_circle(ub), unit_circle(vb)  # (mu, 3, 3), (mv, 3, 3)
-    # homogeneous A(v) = R w_v + r cos_v, and r sin_v, w_v: (mv, 3)
+    cu, cv = unit_circle(ub), unit_circle(vb)  # (mu, 4, 3), (mv, 4, 3)
+    # homogeneous A(v) = R w_v + r cos_v, and r sin_v, w_v: (mv, 4)
     av = major * cv[..., 2] + minor * cv[..., 0]
     sv, wv = minor * cv[..., 1], cv[..., 2]
-    cwu, swu, wu = cu[..., 0], cu[..., 1], cu[..., 2]  # (mu, 3)
+    cwu, swu, wu = cu[..., 0], cu[..., 1], cu[..., 2]  # (mu, 4)
 
-    def outer(f, g):  # (mu, 3) x (mv, 3) -> (mu, mv, 3, 3, 1)
+    def outer(f, g):  # (mu, 4) x (mv, 4) -> (mu, mv, 4, 4, 1)
         return np.einsum("ai,bj->abij", f, g)[..., None]
 
     pts = outer(wu, wv) * o + outer(cwu, av) * x + outer(swu, av) * y + outer(wu, sv) * z
     hom = np.concatenate([pts, outer(wu, wv)], -1)
-    return _grid(ub, vb, hom, (True, True))
+    return _grid(ub, vb, hom, (True, True), arc_continuity(ub), arc_continuity(vb))
 
 
 def bspline_surface(uknots, vknots, p: int, q: int, poles, weights=None, u=None, v=None) -> RationalSurface:
@@ -258,7 +383,7 @@ def bspline_surface(uknots, vknots, p: int, q: int, poles, weights=None, u=None,
     pu = bezier_pieces(uknots, p, hom, axis=0, lo=u[0], hi=u[1])  # (mu, p + 1, nv, 4)
     pv = bezier_pieces(vknots, q, pu.coefficients, axis=2, lo=v[0], hi=v[1])  # (mv, q + 1, mu, p + 1, 4)
     coeffs = np.ascontiguousarray(pv.coefficients.transpose(2, 0, 3, 1, 4))
-    return _grid(pu.breaks, pv.breaks, coeffs, (False, False))
+    return _grid(pu.breaks, pv.breaks, coeffs, (False, False), pu.continuity, pv.continuity)
 
 
 def bspline_curve(knots, degree: int, poles, weights=None, t0=None, t1=None) -> RationalCurve:
@@ -269,7 +394,7 @@ def bspline_curve(knots, degree: int, poles, weights=None, t0=None, t1=None) -> 
     w = np.ones(len(poles)) if weights is None else np.asarray(weights, dtype=float)
     hom = np.concatenate([poles * w[:, None], w[:, None]], -1)
     pieces = bezier_pieces(knots, degree, hom, axis=0, lo=t0, hi=t1)
-    return RationalCurve(breaks=pieces.breaks, coefficients=pieces.coefficients)
+    return RationalCurve(breaks=pieces.breaks, coefficients=pieces.coefficients, continuity=pieces.continuity)
 
 
 def extrusion(curve: RationalCurve, direction, v: tuple[float, float]) -> RationalSurface:
@@ -280,7 +405,7 @@ def extrusion(curve: RationalCurve, direction, v: tuple[float, float]) -> Ration
     pts = c[:, :, None, :3] + vv[None, None, :, None] * dvec * c[:, :, None, 3:]
     w = np.broadcast_to(c[:, :, None, 3:], pts.shape[:3] + (1,))
     hom = np.concatenate([pts, w], -1)[:, None]  # (m, 1, d + 1, 2, 4)
-    return _grid(curve.breaks, vv, hom, (curve.angular, False))
+    return _grid(curve.breaks, vv, hom, (curve.angular, False), curve.smoothness)
 
 
 def revolution(curve: RationalCurve, origin, axis, u: tuple[float, float]) -> RationalSurface:
@@ -290,17 +415,18 @@ def revolution(curve: RationalCurve, origin, axis, u: tuple[float, float]) -> Ra
     z = np.asarray(axis, dtype=float)
     z = z / np.linalg.norm(z)
     ub = arc_breaks(*u)
-    cu = unit_circle(ub)  # (mu, 3, 3)
+    cu = unit_circle(ub)  # (mu, 4, 3)
     c = curve.coefficients  # (mv, d + 1, 4)
     dh = c[..., :3] - o * c[..., 3:]  # homogeneous offset from the axis origin
     axial = (dh @ z)[..., None] * z
     radial = dh - axial
     perp = np.cross(z, dh)
 
-    def outer(f, g):  # (mu, 3) x (mv, d + 1, 3) -> (mu, mv, 3, d + 1, 3)
+    def outer(f, g):  # (mu, 4) x (mv, d + 1, 3) -> (mu, mv, 4, d + 1, 3)
         return np.einsum("ai,bjx->abijx", f, g)
 
     wc = c[..., 3:]
     pts = outer(cu[..., 2], o * wc + axial) + outer(cu[..., 0], radial) + outer(cu[..., 1], perp)
     w = np.einsum("ai,bj->abij", cu[..., 2], c[..., 3])[..., None]
-    return _grid(ub, curve.breaks, np.concatenate([pts, w], -1), (True, curve.angular))
+    hom = np.concatenate([pts, w], -1)
+    return _grid(ub, curve.breaks, hom, (True, curve.angular), arc_continuity(ub), curve.smoothness)

@@ -22,6 +22,7 @@ Owns: :func:`read_part`, :func:`deform_part`, :func:`check_part`, :func:`write_p
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from dataclasses import dataclass, field
@@ -110,7 +111,7 @@ from ..cad.compose import (
     surface_degrees,
 )
 from ..cad.conics import RationalCurve, RationalSurface
-from ..cad.extraction import from_pieces
+from ..cad.extraction import closed_ends, smooth_bspline
 from ..cad.pcurves import face_map, fit, mobius_line
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
@@ -122,6 +123,7 @@ from ..tolerances import (
     GAP_FLOOR_REL,
     GAP_MARGIN,
     KNOT_BOX_REL,
+    KNOT_REMOVAL_REL,
     PAD_REL,
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
@@ -358,28 +360,32 @@ def _curve_range(c, lo: float, hi: float) -> tuple[float, float]:
 # --- Open CASCADE objects from pieces ---------------------------------------------
 
 
-def _knots(breaks: np.ndarray, degree: int, periodic_mult: int | None = None):
+def _knots(breaks: np.ndarray, mults: np.ndarray):
     k = TColStd_Array1OfReal(1, len(breaks))
     m = TColStd_Array1OfInteger(1, len(breaks))
-    for i, b in enumerate(breaks.tolist()):
+    for i, (b, r) in enumerate(zip(breaks.tolist(), np.asarray(mults).tolist())):
         k.SetValue(i + 1, b)
-        m.SetValue(i + 1, degree + 1 if i in (0, len(breaks) - 1) else degree)
+        m.SetValue(i + 1, int(r))
     return k, m
 
 
-def surface_poles(surface: RationalSurface) -> np.ndarray:
-    """(mu p + 1, mv q + 1, 4): the homogeneous poles of the patches as one B-spline."""
+def surface_poles(surface: RationalSurface) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The patches as one B-spline, each interior knot at the multiplicity its
+    continuity allows (``smooth_bspline``): (homogeneous poles (nu, nv, 4), the u and
+    the v multiplicities (mu + 1,), (mv + 1,))."""
     c = surface.coefficients  # (mu, mv, p+1, q+1, 4)
-    _, along_v = from_pieces(surface.vbreaks, c.transpose(1, 3, 0, 2, 4))  # (mv q + 1, mu, p + 1, 4)
-    _, poles = from_pieces(surface.ubreaks, along_v.transpose(1, 2, 0, 3))  # (mu p + 1, mv q + 1, 4)
-    return poles
+    ucont, vcont = surface.smoothness
+    _, along_v, vm = smooth_bspline(surface.vbreaks, c.transpose(1, 3, 0, 2, 4), vcont, KNOT_REMOVAL_REL)
+    # along_v: (nv, mu, p + 1, 4)
+    _, poles, um = smooth_bspline(surface.ubreaks, along_v.transpose(1, 2, 0, 3), ucont, KNOT_REMOVAL_REL)
+    return closed_ends(closed_ends(poles, 0, KNOT_REMOVAL_REL), 1, KNOT_REMOVAL_REL), um, vm
 
 
 def make_surface(surface: RationalSurface) -> Geom_BSplineSurface:
-    """A rational (or polynomial) B-spline surface with the patches' breaks as knots of
-    multiplicity equal to the degree."""
+    """A rational (or polynomial) B-spline surface with the patches' breaks as knots,
+    of the multiplicity their continuity allows (:func:`surface_poles`)."""
     p, q = surface.degrees
-    hom = surface_poles(surface)
+    hom, um, vm = surface_poles(surface)
     w = hom[..., 3]
     pts = hom[..., :3] / w[..., None]
     nu, nv = w.shape
@@ -389,22 +395,23 @@ def make_surface(surface: RationalSurface) -> Geom_BSplineSurface:
         for j in range(nv):
             poles.SetValue(i + 1, j + 1, gp_Pnt(*pts[i, j].tolist()))
             weights.SetValue(i + 1, j + 1, float(w[i, j]))
-    uk, um = _knots(surface.ubreaks, p)
-    vk, vm = _knots(surface.vbreaks, q)
+    uk, um = _knots(surface.ubreaks, um)
+    vk, vm = _knots(surface.vbreaks, vm)
     return Geom_BSplineSurface(poles, weights, uk, vk, um, vm, p, q)
 
 
 def make_curve(curve: RationalCurve):
-    """A Geom_BSplineCurve (3-D) or Geom2d_BSplineCurve (2-D) of the pieces."""
+    """A Geom_BSplineCurve (3-D) or Geom2d_BSplineCurve (2-D) of the pieces, its knots
+    of the multiplicity their continuity allows."""
     d = curve.degree
-    knots, hom = from_pieces(curve.breaks, curve.coefficients)
+    _, hom, mults = smooth_bspline(curve.breaks, curve.coefficients, curve.smoothness, KNOT_REMOVAL_REL)
     w = hom[:, -1]
     pts = hom[:, :-1] / w[:, None]
     n = len(w)
     weights = TColStd_Array1OfReal(1, n)
     for i in range(n):
         weights.SetValue(i + 1, float(w[i]))
-    k, m = _knots(curve.breaks, d)
+    k, m = _knots(curve.breaks, mults)
     if pts.shape[1] == 3:
         poles = TColgp_Array1OfPnt(1, n)
         for i in range(n):
@@ -433,6 +440,8 @@ class CadResult:
     seconds : time to build
     raised_edges, raised_vertices : how many got a larger tolerance than the input's
         (``_Rebuild._tolerances``), and the largest factor an edge's grew by
+    quadratic_arcs : the arcs are quadratics joined C0 (the C1 cubic chain would have
+        been above Open CASCADE's degree; :func:`deform_part`)
     fitted : the faces and edges fitted to the approximation tolerance (their exact
         images above Open CASCADE's degree), as ``face 3 (BSplineSurface 7x8): degree
         42 x 48``; fitted_faces : their number per surface kind;
@@ -459,6 +468,7 @@ class CadResult:
     fitted_faces: dict = field(default_factory=dict)
     fitted_face_indices: set = field(default_factory=set)
     approximation_error: float = 0.0
+    quadratic_arcs: bool = False
     input_faces: dict = field(default_factory=dict)
     split: dict = field(default_factory=dict)
     section_edges: dict = field(default_factory=dict)
@@ -978,7 +988,12 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     piece composed in its box. Refused before any work where a face is outside the
     lattice's box or its degree would be too high, unless ``approximate`` (a length)
     is given: such faces and edges are then fitted to it
-    (:mod:`ffd2step.cad.approximate`) and named in the result's ``fitted``."""
+    (:mod:`ffd2step.cad.approximate`) and named in the result's ``fitted``.
+
+    Arcs are the C1 cubic chain (:mod:`ffd2step.cad.conics`); where that takes a face
+    or edge above the degree and the quadratic arcs do not, the part is built with
+    quadratic arcs (``quadratic_arcs`` in the result: C0 joins), before anything is
+    fitted."""
     from .knot_split import split_part
 
     start = time.perf_counter()
@@ -991,7 +1006,7 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     else:
         rebuilt = split.shape
         intervals = _piece_boxes(rebuilt, lattice, boxes)
-    rebuild = _Rebuild(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate)
+    rebuild = _rebuilt(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate)
     if split is not None:
         # the input faces the fitted pieces come from, for the check
         rebuild.result.fitted_face_indices = {split.origins[i - 1] for i in rebuild.result.fitted_face_indices}
@@ -1002,6 +1017,24 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     rebuild.result.input_faces = _input_faces(shape)
     rebuild.result.seconds = time.perf_counter() - start
     return rebuild.result
+
+
+def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate):
+    """The :class:`_Rebuild` of the part with the C1 arcs; else, where those are above
+    the degree, with the quadratic arcs; else (still above) with the C1 arcs and the
+    faces and edges above fitted to ``approximate`` (or the first refusal)."""
+    try:
+        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag)
+    except DegreeError as smooth_refusal:
+        try:
+            with conics.quadratic_arcs():
+                rebuild = _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag)
+            rebuild.result.quadratic_arcs = True
+            return rebuild
+        except DegreeError:
+            if approximate is None:
+                raise smooth_refusal from None
+        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, approximate)
 
 
 def _input_faces(shape: TopoDS_Shape) -> dict:
@@ -1103,12 +1136,14 @@ def check_part(
     fine: float | None = None,
     back: TopoDS_Shape | None = None,
     fitted: tuple[set[int], float] | None = None,
+    quadratic_arcs: bool = False,
 ) -> tuple[CadCheck, TopoDS_Shape]:
     """Read the written file back and hold it to the input (see the module docstring).
     ``fine``: also integrate area and volume adaptively to this relative error;
     ``back``: the file as already read (in the input's unit); ``fitted``: (the input
     faces, 1-based, whose images were fitted, the tolerance they were fitted to):
-    their points are measured apart (``fitted_deviation``)."""
+    their points are measured apart (``fitted_deviation``); ``quadratic_arcs``: the
+    part was built with them (:func:`deform_part`), for the points' first (u, v)."""
     back = read_step_as(path)[0] if back is None else back
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape_in)), axis=0)))
     pts, fidx, uv = sample_faces(shape_in, per_face, seed)
@@ -1116,11 +1151,12 @@ def check_part(
     in_faces = faces_of(shape_in)
     locator = FaceLocator(back)
     hint_uv = np.empty_like(uv)
-    for i, f in enumerate(in_faces):
-        sel = fidx == i
-        if sel.any():
-            surface, _ = face_surface(f)
-            hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
+    with conics.quadratic_arcs() if quadratic_arcs else contextlib.nullcontext():  # the parameters the file has
+        for i, f in enumerate(in_faces):
+            sel = fidx == i
+            if sel.any():
+                surface, _ = face_surface(f)
+                hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
     pad = max(1e-6 * diag, 4.0 * fitted[1] if fitted else 0.0)
     loose = np.isin(fidx + 1, list(fitted[0])) if fitted else np.zeros(len(fidx), dtype=bool)
     if len(locator.faces) == len(in_faces):  # the same faces: each point first tried on its own

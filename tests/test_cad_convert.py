@@ -42,7 +42,7 @@ def test_convert_part_api(part_step, tmp_path):
     out = tmp_path / "plate.step"
     check = conversion.write_step(out)
     assert files(tmp_path) == ["plate.step"]
-    assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == check.input.solids == 1
     assert check.max_deviation < POINT_REL * check.diagonal
     stats = conversion.statistics()
     kinds = stats["faces_by_type"]
@@ -81,7 +81,7 @@ def test_faces_in_different_knot_boxes(tmp_path, centres):
     lattice = Lattice(lat0.degree, lat0.knots, cp)
     conversion = ffd2step.convert_part(two.wrapped, lattice)
     check = conversion.write_step(tmp_path / "two.step")
-    assert check.valid and check.solids == 2 and check.max_deviation < POINT_REL * check.diagonal
+    assert check.valid and check.file.solids == 2 and check.max_deviation < POINT_REL * check.diagonal
 
 
 def test_knot_planes_across_faces_split_them(part_step, tmp_path):
@@ -91,7 +91,7 @@ def test_knot_planes_across_faces_split_them(part_step, tmp_path):
         part_step, settings=Settings(points=(4, 4, 4), shaped=("points",), deformations=(("twist", "z:30"),))
     )
     check = conversion.write_step(tmp_path / "plate.step")
-    assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == check.input.solids == 1
     assert check.max_deviation < POINT_REL * check.diagonal
     stats = conversion.statistics()
     assert stats["split"]["faces"] > 0 and stats["faces"] > stats["input"]["faces"]

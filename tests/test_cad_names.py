@@ -52,7 +52,7 @@ def test_assembly_names_kept(assembly_step, tmp_path):
     settings = Settings(deformations=(("twist", "z:20"),))
     out = tmp_path / "out.step"
     check = ffd2step.convert_part(assembly_step, settings=settings).write_step(out)
-    assert check.valid and check.solids == check.input_solids == 3
+    assert check.valid and check.file.solids == check.input.solids == 3
     assert sorted(products(out)) == sorted(want)
     assert usages(out) == usages(assembly_step) == 3
     again = tmp_path / "again" / "out.step"

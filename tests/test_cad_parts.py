@@ -121,8 +121,8 @@ def test_part_deformed_exactly(name, tmp_path):
     write_part(result, path)
     check, back = check_part(shape, path, lat)
     assert check.valid
-    assert check.free_edges == check.input_free_edges == 0
-    assert check.solids == check.input_solids == 1
+    assert check.file.free_edges == check.input.free_edges == 0
+    assert check.file.solids == check.input.solids == 1
     assert check.points >= 10
     assert check.faces == {"BSplineSurface": sum(result.faces.values())}
     assert check.max_deviation <= POINT_REL * check.diagonal
@@ -219,7 +219,7 @@ def test_brep_and_iges_are_read(suffix, tmp_path):
     _, lat = lattices(read)
     write_part(deform_part(read, lat), tmp_path / "out.step")
     check, _ = check_part(read, tmp_path / "out.step", lat)
-    assert check.valid and check.free_edges == 0 and check.solids == 1
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == 1
     assert check.max_deviation <= POINT_REL * check.diagonal
 
 
@@ -235,7 +235,7 @@ def test_shared_voron_part(tmp_path):
     path = tmp_path / "part.step"
     write_part(result, path)
     check, _ = check_part(shape, path, lat)
-    assert check.valid and check.free_edges == 0 and check.solids == 1
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == 1
     assert check.max_deviation <= POINT_REL * check.diagonal
 
 
@@ -286,7 +286,7 @@ def test_degree_above_25_is_fitted_with_approximate(tmp_path):
         path = tmp_path / f"loft-{rel:g}.step"
         write_part(result, path)
         check, back = check_part(shape, path, lat, fitted=(result.fitted_face_indices, tol))
-        assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+        assert check.valid and check.file.free_edges == 0 and check.file.solids == check.input.solids == 1
         assert check.max_deviation < POINT_REL * diag
         assert check.fitted_points >= 3 and 0 < check.fitted_deviation <= tol
         degrees = [surface_degrees_of(f) for f in faces_of(back)]
@@ -309,7 +309,7 @@ def test_split_and_approximated(tmp_path):
     path = tmp_path / "loft.step"
     write_part(result, path)
     check, _ = check_part(shape, path, lat, fitted=(result.fitted_face_indices, tol))
-    assert check.valid and check.free_edges == 0 and check.solids == 1
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == 1
     assert check.max_deviation < POINT_REL * diag and 0 < check.fitted_deviation <= tol
 
 
@@ -325,7 +325,7 @@ def test_degree_3_lattice_falls_back_to_quadratic_arcs(tmp_path):
     path = tmp_path / "sphere.step"
     write_part(result, path)
     check, _ = check_part(shape, path, lat, quadratic_arcs=True)
-    assert check.valid and check.solids == 1 and check.max_deviation < POINT_REL * check.diagonal
+    assert check.valid and check.file.solids == 1 and check.max_deviation < POINT_REL * check.diagonal
     # a degree-2 lattice keeps the C1 arcs
     _, lat2 = lattices(shape)
     assert not deform_part(shape, lat2).quadratic_arcs

@@ -85,8 +85,8 @@ def test_split_part_deformed_exactly(name, tmp_path):
     write_part(result, path)
     check, back = check_part(shape, path, lat)
     assert check.valid and is_valid(back)
-    assert check.free_edges == check.input_free_edges == free_edge_count(back) == 0
-    assert check.solids == check.input_solids == 1
+    assert check.file.free_edges == check.input.free_edges == free_edge_count(back) == 0
+    assert check.file.solids == check.input.solids == 1
     assert check.points >= 10
     assert check.max_deviation <= POINT_REL * check.diagonal
 
@@ -157,7 +157,7 @@ def test_bezier_lattice_splits_nothing(tmp_path):
     boxes = KnotBoxes(shape, lat)
     assert split_part(shape, lat, boxes) is None
     result = deform_part(shape, lat)
-    assert result.split == {} and result.section_edges == {}
+    assert result.split == {} and result.knot_split is None
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
     plain = _Rebuild(shape, boxes, face_boxes(shape, lat, boxes), FIT_REL * diag, lipschitz_bound(lat), diag)
     for d, r in (("a", result), ("b", plain.result)):
@@ -191,7 +191,7 @@ def test_cli_splits_a_real_part(tmp_path):
     report = json.loads(rep.read_text())
     assert report["verified"] and report["valid"] and report["solids"] == report["input_solids"] == 1
     assert report["input"]["faces"] == 49 and report["faces"] > 49 and report["split"]["faces"] > 0
-    assert report["checks"]["free_edges"] == 0
+    assert report["checks"]["file"]["free_edges"] == 0
     assert report["max_deviation"] <= POINT_REL * report["bbox_diagonal"]
 
 
@@ -231,7 +231,7 @@ def test_oriented_lattice(shear, tmp_path):
     assert result.split
     write_part(result, tmp_path / "oriented.step")
     check, _ = check_part(shape, tmp_path / "oriented.step", lat)
-    assert check.valid and check.free_edges == 0 and check.solids == check.input_solids == 1
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == check.input.solids == 1
     assert check.max_deviation <= POINT_REL * check.diagonal
 
 
@@ -247,5 +247,8 @@ def test_open_parts_split(name, tmp_path):
     conversion = convert_part(shape, lat)
     assert conversion.result.split
     check = conversion.write_step(tmp_path / "open.step")
-    assert check.free_edges > check.input_free_edges and check.free_boundaries == check.input_free_boundaries == 1
+    assert (
+        check.file.free_edges > check.input.free_edges
+        and check.file.free_boundaries == check.input.free_boundaries == 1
+    )
     assert check.max_deviation <= POINT_REL * check.diagonal

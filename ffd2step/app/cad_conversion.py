@@ -121,14 +121,17 @@ class PartConversion:
         }
         degrees = {k: list(d) for k, d in sorted(r.degrees.items())}
         top = [max((d[0] for d in r.degrees.values()), default=0), max((d[1] for d in r.degrees.values()), default=0)]
+        cut = r.knot_split
         return {
             "input": {"faces": sum(r.input_faces.values()) or sum(r.faces.values())},
             "split": {
                 "faces": sum(n for n, _ in r.split.values()),
                 "pieces": sum(m for _, m in r.split.values()),
-                "section_edges": {k: {"count": n, "max_tolerance": t} for k, (n, t) in sorted(r.section_edges.items())},
-                "lowered": r.split_lowered,
-                "seconds": r.split_seconds,
+                "section_edges": {}
+                if cut is None
+                else {k: {"count": n, "max_tolerance": t} for k, (n, t) in sorted(cut.section_edges.items())},
+                "lowered": 0 if cut is None else cut.lowered,
+                "seconds": 0.0 if cut is None else cut.seconds,
             },
             "faces": sum(r.faces.values()),
             "faces_by_type": kinds,
@@ -140,7 +143,7 @@ class PartConversion:
             "fitted": list(r.fitted),
             "quadratic_arcs": r.quadratic_arcs,
             "approximation_error": r.approximation_error,
-            "raised_tolerances": {"edges": r.raised_edges, "vertices": r.raised_vertices},
+            "raised_tolerances": {"edges": r.raised.edges, "vertices": r.raised.vertices},
             "timings_s": dict(self.timings),
         }
 
@@ -195,13 +198,13 @@ def part_failures(check: CadCheck, tolerance: float | None = None, approximate: 
     if not check.valid:
         out.append("the shape read back is not valid (BRepCheck)")
     # faces split along knot planes split an open part's free edges too; a closed part has none
-    split = sum(check.faces.values()) != check.input_faces and check.input_free_edges > 0
-    if check.free_edges > check.input_free_edges and not split:
-        out.append(f"{check.free_edges} free edges, the input has {check.input_free_edges}")
-    if check.free_boundaries > check.input_free_boundaries:
-        out.append(f"{check.free_boundaries} free boundaries, the input has {check.input_free_boundaries}")
-    if check.solids != check.input_solids:
-        out.append(f"{check.solids} solids, the input has {check.input_solids}")
+    split = check.file.faces != check.input.faces and check.input.free_edges > 0
+    if check.file.free_edges > check.input.free_edges and not split:
+        out.append(f"{check.file.free_edges} free edges, the input has {check.input.free_edges}")
+    if check.file.free_boundaries > check.input.free_boundaries:
+        out.append(f"{check.file.free_boundaries} free boundaries, the input has {check.input.free_boundaries}")
+    if check.file.solids != check.input.solids:
+        out.append(f"{check.file.solids} solids, the input has {check.input.solids}")
     if not check.max_deviation <= rel * check.diagonal:
         out.append(
             f"a sampled point is {check.max_deviation:.3g} off its face ({check.max_deviation / check.diagonal:.3g}"
@@ -331,7 +334,7 @@ def part_report(conversion: PartConversion, settings: Settings, step: Path, fail
         **conversion.statistics(),
         "solids": solids,
         "shells": shells,
-        "input_solids": None if check is None else check.input_solids,
+        "input_solids": None if check is None else check.input.solids,
         "valid": None if check is None else check.valid,
         "max_deviation": None if check is None else check.max_deviation,
         "bbox_diagonal": None if check is None else check.diagonal,

@@ -511,7 +511,7 @@ def _verify_part(args, lattice) -> int:
         return 1
     _say(
         args,
-        f"{args.step}: OK ({sum(check.faces.values())} faces, {check.solids} solid(s), valid, "
+        f"{args.step}: OK ({check.file.faces} faces, {check.file.solids} solid(s), valid, "
         f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal)",
     )
     return 0

@@ -138,6 +138,7 @@ from .inspection import (
     is_valid,
     subshapes,
 )
+from .knot_split import Split
 from .names import PartNames, named_step_reader, read_named_step
 from .step import _parsed, file_unit, occ_messages, read_step_as, set_static, write_step
 
@@ -427,6 +428,16 @@ def make_curve(curve: RationalCurve):
 
 
 @dataclass(kw_only=True)
+class RaisedTolerances:
+    """How many edges and vertices got a larger tolerance than the input's
+    (``_Rebuild._tolerances``), and the largest factor an edge's grew by."""
+
+    edges: int = 0
+    vertices: int = 0
+    ratio: float = 1.0
+
+
+@dataclass(kw_only=True)
 class CadResult:
     """A deformed part and what went into it.
 
@@ -438,8 +449,8 @@ class CadResult:
     fit_error : the largest error of a fitted pcurve found by the fit, in model units
     curve_degree : the largest degree of an edge curve made
     seconds : time to build
-    raised_edges, raised_vertices : how many got a larger tolerance than the input's
-        (``_Rebuild._tolerances``), and the largest factor an edge's grew by
+    raised : the edges and vertices given a larger tolerance than the input's
+        (:class:`RaisedTolerances`)
     quadratic_arcs : the arcs are quadratics joined C0 (the C1 cubic chain would have
         been above Open CASCADE's degree; :func:`deform_part`)
     fitted : the faces and edges fitted to the approximation tolerance (their exact
@@ -447,11 +458,9 @@ class CadResult:
         42 x 48``; fitted_faces : their number per surface kind;
         approximation_error : the largest error of a fit found, in model units
     input_faces : per surface kind, the input's faces (``faces`` counts the pieces)
-    split : per surface kind, [input faces split along knot planes, pieces they
-        became] (:class:`.knot_split.Split`); empty where no knot plane crosses a face
-    section_edges : per curve kind, [new edges on the knot planes, largest tolerance]
-    split_seconds : time to split
-    split_lowered : section B-splines approximated again at a lower degree
+    knot_split : what splitting the faces along knot planes made
+        (:class:`.knot_split.Split`: counts, section edges, seconds), None where no
+        knot plane crosses a face
     """
 
     shape: TopoDS_Shape
@@ -461,19 +470,20 @@ class CadResult:
     fit_error: float = 0.0
     curve_degree: int = 0
     seconds: float = 0.0
-    raised_edges: int = 0
-    raised_vertices: int = 0
-    tolerance_ratio: float = 1.0
+    raised: RaisedTolerances = field(default_factory=RaisedTolerances)
     fitted: list = field(default_factory=list)
     fitted_faces: dict = field(default_factory=dict)
     fitted_face_indices: set = field(default_factory=set)
     approximation_error: float = 0.0
     quadratic_arcs: bool = False
     input_faces: dict = field(default_factory=dict)
-    split: dict = field(default_factory=dict)
-    section_edges: dict = field(default_factory=dict)
-    split_seconds: float = 0.0
-    split_lowered: int = 0
+    knot_split: Split | None = None
+
+    @property
+    def split(self) -> dict:
+        """Per surface kind, [input faces split along knot planes, pieces they became];
+        empty where no knot plane crosses a face."""
+        return {} if self.knot_split is None else self.knot_split.split
 
 
 def part_bounds(shape: TopoDS_Shape) -> np.ndarray:
@@ -700,10 +710,10 @@ class _Rebuild:
                 gap = BRep_Tool.Pnt_s(v).Distance(c.Value(t))
                 if gap > BRep_Tool.Tolerance_s(v):
                     self.builder.UpdateVertex(v, TOLERANCE_MARGIN * gap)
-                    self.result.raised_vertices += 1
+                    self.result.raised.vertices += 1
                 it.Next()
-        self.result.raised_edges = raised
-        self.result.tolerance_ratio = ratio
+        self.result.raised.edges = raised
+        self.result.raised.ratio = ratio
 
     def emap_new(self) -> TopTools_IndexedMapOfShape:
         """The new edges, indexed as the input's."""
@@ -1010,10 +1020,7 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     if split is not None:
         # the input faces the fitted pieces come from, for the check
         rebuild.result.fitted_face_indices = {split.origins[i - 1] for i in rebuild.result.fitted_face_indices}
-        rebuild.result.split = split.split
-        rebuild.result.section_edges = split.section_edges
-        rebuild.result.split_seconds = split.seconds
-        rebuild.result.split_lowered = split.lowered
+        rebuild.result.knot_split = split
     rebuild.result.input_faces = _input_faces(shape)
     rebuild.result.seconds = time.perf_counter() - start
     return rebuild.result
@@ -1094,37 +1101,59 @@ def sample_faces(shape: TopoDS_Shape, per_face: int, seed: int = 0):
     return np.array(pts).reshape(-1, 3), np.array(idx, dtype=np.int64), np.array(uvs).reshape(-1, 2)
 
 
+@dataclass(frozen=True, kw_only=True)
+class PartFacts:
+    """What a part is, measured the same way on the input and on the file read back
+    (:func:`part_facts`).
+
+    solids, faces : how many; free_edges : edges on one face only; free_boundaries :
+    the wires they make (a face split along a knot plane splits its free edges, never
+    its free boundaries); area, volume : ``BRepGProp``'s default integration
+    """
+
+    solids: int
+    faces: int
+    free_edges: int
+    free_boundaries: int
+    area: float
+    volume: float
+
+
+def part_facts(shape: TopoDS_Shape, diagonal: float) -> PartFacts:
+    """:class:`PartFacts` of ``shape`` (free boundaries joined within 1e-6 of ``diagonal``)."""
+    area, volume = area_volume(shape)
+    return PartFacts(
+        solids=len(subshapes(shape, TopAbs_SOLID)),
+        faces=len(faces_of(shape)),
+        free_edges=free_edge_count(shape),
+        free_boundaries=free_boundary_count(shape, 1e-6 * diagonal),
+        area=area,
+        volume=volume,
+    )
+
+
 @dataclass(kw_only=True)
 class CadCheck:
-    """What the file read back is, against the input."""
+    """What the file read back is, against the input: ``file`` and ``input``, their
+    :class:`PartFacts`; ``valid`` BRepCheck on the file; ``max_deviation`` the largest
+    distance of the ``points`` sampled on the input's faces (mapped by the lattice)
+    from the file's faces, ``fitted_deviation`` that of the ``fitted_points`` on faces
+    whose images were fitted (held to the approximation tolerance instead);
+    ``faces`` the file's faces per surface kind; ``area_fine``, ``volume_fine`` the
+    file's by adaptive integration, where asked for."""
 
     valid: bool
-    free_edges: int
-    input_free_edges: int
-    solids: int
-    input_solids: int
+    file: PartFacts
+    input: PartFacts
     max_deviation: float
     points: int
     diagonal: float
-    area: float
-    volume: float
-    input_area: float
-    input_volume: float
-    area_fine: float | None = None
-    volume_fine: float | None = None
-    megabytes: float = 0.0
-    #: the faces of the file read back, per surface kind
-    faces: dict = field(default_factory=dict)
-    #: the input's faces (the file has more where faces were split along knot planes)
-    input_faces: int = 0
-    #: free boundaries (wires of free edges) of the file and of the input: a face
-    #: split along a knot plane splits its free edges, never its free boundaries
-    free_boundaries: int = 0
-    input_free_boundaries: int = 0
-    #: the largest deviation of the points sampled on the input faces whose images
-    #: were fitted (``fitted``, 1-based), held to the approximation tolerance instead
     fitted_deviation: float = 0.0
     fitted_points: int = 0
+    faces: dict = field(default_factory=dict)
+    megabytes: float = 0.0
+    area_fine: float | None = None
+    volume_fine: float | None = None
 
 
 def check_part(
@@ -1166,28 +1195,17 @@ def check_part(
         far = dist > np.where(loose, fitted[1] if fitted else 0.0, CAD_POINT_REL * diag)
         if far.any():  # and searched, where its (u, v) settles nothing
             dist[far] = np.minimum(dist[far], locator.distances(mapped[far], pad))
-    area, volume = area_volume(back)
-    ia, iv = area_volume(shape_in)
     out = CadCheck(
         valid=is_valid(back),
-        free_edges=free_edge_count(back),
-        input_free_edges=free_edge_count(shape_in),
-        solids=len(subshapes(back, TopAbs_SOLID)),
-        input_solids=len(subshapes(shape_in, TopAbs_SOLID)),
+        file=part_facts(back, diag),
+        input=part_facts(shape_in, diag),
         max_deviation=float(dist[~loose].max()) if (~loose).any() else 0.0,
         points=int((~loose).sum()),
         fitted_deviation=float(dist[loose].max()) if loose.any() else 0.0,
         fitted_points=int(loose.sum()),
         diagonal=diag,
-        area=area,
-        volume=volume,
-        input_area=ia,
-        input_volume=iv,
-        megabytes=Path(path).stat().st_size / 1e6,
         faces=_kinds(back),
-        input_faces=len(in_faces),
-        free_boundaries=free_boundary_count(back, 1e-6 * diag),
-        input_free_boundaries=free_boundary_count(shape_in, 1e-6 * diag),
+        megabytes=Path(path).stat().st_size / 1e6,
     )
     if fine is not None:
         out.area_fine, out.volume_fine = area_volume(back, fine)
@@ -1227,6 +1245,7 @@ def write_part(
 
 __all__ = [
     "CadCheck",
+    "PartFacts",
     "CadResult",
     "KnotBoxes",
     "check_part",

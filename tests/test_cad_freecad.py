@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT, freecad_read, missing, run
+from test_cad_parts import _revolved  # the same revolved part as the exactness tests
 
 bd = pytest.importorskip("build123d")
 
@@ -28,16 +29,6 @@ def _plate():
     for x in (-10.0, 10.0):
         plate -= bd.Pos(x, 0, 0) * bd.Cylinder(4, 6)
     return plate
-
-
-def _revolved():
-    with bd.BuildPart() as p:
-        with bd.BuildSketch(bd.Plane.XZ):
-            with bd.BuildLine():
-                bd.Polyline((0, 0), (4, 0), (4, 2), (2.5, 3.5), (2.5, 6), (0, 6), close=True)
-            bd.make_face()
-        bd.revolve(axis=bd.Axis.Z)
-    return p.part
 
 
 PARTS = {"plate": _plate, "cylinder": lambda: bd.Cylinder(5, 12), "revolved": _revolved}

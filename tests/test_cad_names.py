@@ -94,3 +94,29 @@ def test_real_assembly_names(tmp_path):
     assert r.returncode == 0, r.stderr
     assert sorted(products(out)) == sorted(products(src)) == ["DIN Clips (3)", "SKR Bracket", "SKR Bracket (1)"]
     assert usages(out) == usages(src) == 2
+
+
+def test_several_free_parts_keep_their_names(tmp_path):
+    """A file of two free parts (no assembly over them), as a document writer makes
+    one: both come out as free parts with their names."""
+    from OCP.STEPCAFControl import STEPCAFControl_Writer
+    from OCP.STEPControl import STEPControl_AsIs
+    from OCP.TCollection import TCollection_ExtendedString
+    from OCP.TDataStd import TDataStd_Name
+    from OCP.TDocStd import TDocStd_Document
+    from OCP.XCAFDoc import XCAFDoc_DocumentTool
+
+    doc = TDocStd_Document(TCollection_ExtendedString("XmlXCAF"))
+    tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    for name, part in (("left", bd.Box(5, 5, 5)), ("right", bd.Pos(10, 0, 0) * bd.Cylinder(2, 5))):
+        TDataStd_Name.Set_s(tool.AddShape(part.wrapped, False, False), TCollection_ExtendedString(name))
+    writer = STEPCAFControl_Writer()
+    writer.SetNameMode(True)
+    assert writer.Transfer(doc, STEPControl_AsIs)
+    src = tmp_path / "two.step"
+    writer.Write(str(src))
+    out = tmp_path / "out.step"
+    check = ffd2step.convert_part(src, settings=Settings(deformations=(("twist", "z:20"),))).write_step(out)
+    assert check.valid and check.file.solids == 2
+    assert sorted(products(out)) == sorted(products(src)) and {"left", "right"} <= set(products(out))
+    assert usages(out) == usages(src)

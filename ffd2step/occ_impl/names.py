@@ -132,8 +132,10 @@ def named_document(shape: TopoDS_Shape, names: PartNames, top_name: str | None =
 def _add(tool: XCAFDoc_ShapeTool, shape: TopoDS_Shape, names: PartNames, top_name: str | None) -> TDF_Label | None:
     """Add ``shape`` as a free shape or, for a node that is no product, its children;
     the label made, or None."""
+    if names.name is None and not names.children:  # no product of its own: a part without a name
+        return tool.AddShape(shape, False, False)
     if names.name is None:
-        children = _children(shape) if names.children else []
+        children = _children(shape)
         if len(children) != len(names.children):
             raise OccError("the deformed part's tree of compounds is not the input's")
         for child, child_names in zip(children, names.children, strict=True):

@@ -140,7 +140,7 @@ from .inspection import (
 )
 from .knot_split import Split
 from .names import PartNames, named_step_reader, read_named_step
-from .step import _parsed, file_unit, occ_messages, read_step_as, set_static, write_step
+from .step import _parsed, occ_messages, read_step_as, set_read_unit, set_static, write_step
 
 #: File suffixes read as each format.
 FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges", ".brep": "brep", ".brp": "brep"}
@@ -166,7 +166,7 @@ def read_named_part(path: str | os.PathLike, unit: Unit | str | None = None) -> 
         raise InputError(f"{path}: is a directory, not a CAD file")
     if kind == "step":
         reader = _parsed(path, named_step_reader())
-        _read_unit(reader.ChangeReader(), path, unit)
+        set_read_unit(reader.ChangeReader(), path, unit)
         return read_named_step(reader, path)
     if kind == "iges":
         reader = IGESControl_Reader()
@@ -187,12 +187,6 @@ def read_named_part(path: str | os.PathLike, unit: Unit | str | None = None) -> 
     if not ok or shape.IsNull():
         raise InputError(f"{path}: not a readable BREP file ({log.summary('no shape')})")
     return shape, None
-
-
-def _read_unit(reader, path: Path, unit: Unit | str | None) -> None:
-    """Set the unit a parsed STEP file is transferred in: ``unit``, or the file's own."""
-    unit = file_unit(reader, path) if unit is None else Unit(unit)
-    set_static("xstep.cascade.unit", unit.occ_name)
 
 
 # --- geometry as numpy -------------------------------------------------------------

@@ -418,8 +418,7 @@ def read_step_as(
     reader = _parsed(path)
     if progress is not None:
         progress(FIRST_STEP_SHARE)
-    unit = file_unit(reader, path) if unit is None else Unit(unit)
-    set_static("xstep.cascade.unit", unit.occ_name)
+    unit = set_read_unit(reader, path, unit)
     with occ_messages() as log:
         roots = reader.TransferRoots()
     if roots == 0:
@@ -427,6 +426,14 @@ def read_step_as(
     if progress is not None:
         progress(1.0)
     return reader.OneShape(), unit
+
+
+def set_read_unit(reader: STEPControl_Reader, path: str | os.PathLike, unit: Unit | str | None) -> Unit:
+    """Set the unit a parsed (not yet transferred) STEP file is transferred in:
+    ``unit``, or where None the unit the file declares; returns it."""
+    unit = file_unit(reader, path) if unit is None else Unit(unit)
+    set_static("xstep.cascade.unit", unit.occ_name)
+    return unit
 
 
 def file_unit(reader: STEPControl_Reader, path: str | os.PathLike) -> Unit:

@@ -137,6 +137,8 @@ from .inspection import (
     free_edge_count,
     is_valid,
     subshapes,
+    surface_kind,
+    surface_kinds,
 )
 from .knot_split import Split
 from .names import PartNames, named_step_reader, read_named_step
@@ -584,8 +586,7 @@ def face_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes | None = 
         f = TopoDS.Face_s(fmap.FindKey(i))
         box = boxes.interval(f)
         if box is None:
-            kind = type(BRep_Tool.Surface_s(f)).__name__.removeprefix("Geom_")
-            crossing.append(f"face {i} ({kind})")
+            crossing.append(f"face {i} ({surface_kind(f)})")
             continue
         outside += -1 in box
         out.append(box)
@@ -1015,7 +1016,9 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
         # the input faces the fitted pieces come from, for the check
         rebuild.result.fitted_face_indices = {split.origins[i - 1] for i in rebuild.result.fitted_face_indices}
         rebuild.result.knot_split = split
-    rebuild.result.input_faces = _input_faces(shape)
+    fmap = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_FACE, fmap)
+    rebuild.result.input_faces = surface_kinds([TopoDS.Face_s(fmap.FindKey(i)) for i in range(1, fmap.Extent() + 1)])
     rebuild.result.seconds = time.perf_counter() - start
     return rebuild.result
 
@@ -1036,17 +1039,6 @@ def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, li
             if approximate is None:
                 raise smooth_refusal from None
         return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, approximate)
-
-
-def _input_faces(shape: TopoDS_Shape) -> dict:
-    """Per surface kind, the number of faces of ``shape``."""
-    fmap = TopTools_IndexedMapOfShape()
-    TopExp.MapShapes_s(shape, TopAbs_FACE, fmap)
-    out: dict = {}
-    for i in range(1, fmap.Extent() + 1):
-        kind = type(BRep_Tool.Surface_s(TopoDS.Face_s(fmap.FindKey(i)))).__name__.removeprefix("Geom_")
-        out[kind] = out.get(kind, 0) + 1
-    return out
 
 
 def _piece_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> list[tuple[int, int, int]]:
@@ -1198,7 +1190,7 @@ def check_part(
         fitted_deviation=float(dist[loose].max()) if loose.any() else 0.0,
         fitted_points=int(loose.sum()),
         diagonal=diag,
-        faces=_kinds(back),
+        faces=surface_kinds(faces_of(back)),
         megabytes=Path(path).stat().st_size / 1e6,
     )
     if fine is not None:
@@ -1209,14 +1201,6 @@ def check_part(
 def solids_and_shells(shape: TopoDS_Shape) -> tuple[int, int]:
     """How many solids and shells a shape holds."""
     return len(subshapes(shape, TopAbs_SOLID)), len(subshapes(shape, TopAbs_SHELL))
-
-
-def _kinds(shape: TopoDS_Shape) -> dict:
-    out: dict = {}
-    for f in faces_of(shape):
-        kind = type(BRep_Tool.Surface_s(f)).__name__.removeprefix("Geom_")
-        out[kind] = out.get(kind, 0) + 1
-    return out
 
 
 def write_part(
@@ -1305,8 +1289,7 @@ def faces_in_one_box(shape: TopoDS_Shape, lattice: Lattice) -> dict:
     boxes = KnotBoxes(shape, lattice)
     out: dict = {}
     for f in faces_of(shape):
-        kind = type(BRep_Tool.Surface_s(f)).__name__.removeprefix("Geom_")
-        row = out.setdefault(kind, [0, 0])
+        row = out.setdefault(surface_kind(f), [0, 0])
         row[0] += int(boxes.interval(f) is not None)
         row[1] += 1
     return out

@@ -48,6 +48,20 @@ def faces_of(shape: TopoDS_Shape) -> list:
     return [TopoDS.Face_s(f) for f in subshapes(shape, TopAbs_FACE)]
 
 
+def surface_kind(face) -> str:
+    """The name of a face's surface class without ``Geom_`` ("Plane", "BSplineSurface")."""
+    return type(BRep_Tool.Surface_s(face)).__name__.removeprefix("Geom_")
+
+
+def surface_kinds(faces: list) -> dict:
+    """Per :func:`surface_kind`, how many of ``faces``."""
+    out: dict = {}
+    for f in faces:
+        kind = surface_kind(f)
+        out[kind] = out.get(kind, 0) + 1
+    return out
+
+
 def is_valid(shape: TopoDS_Shape) -> bool:
     """BRepCheck validity, including the orientation of every shell."""
     if not BRepCheck_Analyzer(shape, True, True).IsValid():  # geometric controls, in parallel

@@ -61,6 +61,7 @@ from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_Ind
 
 from ..errors import KnotPlaneError
 from ..geometry.lattice import Lattice
+from .inspection import surface_kind
 
 if TYPE_CHECKING:
     from .cad import KnotBoxes
@@ -114,10 +115,6 @@ def _map(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
     out = TopTools_IndexedMapOfShape()
     TopExp.MapShapes_s(shape, kind, out)
     return out
-
-
-def _kind(face: TopoDS_Face) -> str:
-    return type(BRep_Tool.Surface_s(face)).__name__.removeprefix("Geom_")
 
 
 def frame_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
@@ -205,7 +202,7 @@ def _crossing_faces(shape: TopoDS_Shape, boxes: KnotBoxes, planes: list) -> str:
     for i in range(1, fmap.Extent() + 1):
         f = TopoDS.Face_s(fmap.FindKey(i))
         if boxes.interval(f) is None:
-            names.append(f"face {i} ({_kind(f)})")
+            names.append(f"face {i} ({surface_kind(f)})")
     shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
     return f"{len(names)} of {fmap.Extent()} faces across {len(planes)} knot planes: {shown}"
 
@@ -315,7 +312,7 @@ def _oriented_piece(piece: TopoDS_Face, face: TopoDS_Face) -> TopoDS_Face:
     n0 = None if p is None else _normal(TopoDS.Face_s(piece.Oriented(TopAbs_FORWARD)), p)
     n1 = None if p is None else _normal(face, p)
     if n0 is None or n1 is None or abs(float(np.dot(n0, n1))) < 0.5:
-        raise KnotPlaneError(f"a piece of a {_kind(face)} face split along a knot plane could not be oriented")
+        raise KnotPlaneError(f"a piece of a {surface_kind(face)} face split along a knot plane could not be oriented")
     return TopoDS.Face_s(piece.Oriented(TopAbs_FORWARD if np.dot(n0, n1) > 0 else TopAbs_REVERSED))
 
 
@@ -385,7 +382,7 @@ def _statistics(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, section, out: S
         f = TopoDS.Face_s(fmap.FindKey(i))
         n = len(_images(f, splitter))
         if n > 1:
-            row = out.split.setdefault(_kind(f), [0, 0])
+            row = out.split.setdefault(surface_kind(f), [0, 0])
             row[0] += 1
             row[1] += n
     for k in range(1, section.Extent() + 1):

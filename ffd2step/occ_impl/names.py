@@ -124,40 +124,41 @@ def named_document(shape: TopoDS_Shape, names: PartNames, top_name: str | None =
     tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     if top_name is not None and names.name is not None:
         names = PartNames(name=top_name, assembly=names.assembly, children=names.children)
-    _add(tool, shape, names, top_name)
+    _add(tool, shape, names)
     tool.UpdateAssemblies()
     return doc
 
 
-def _add(tool: XCAFDoc_ShapeTool, shape: TopoDS_Shape, names: PartNames, top_name: str | None) -> TDF_Label | None:
-    """Add ``shape`` as a free shape or, for a node that is no product, its children;
-    the label made, or None."""
+def _paired(shape: TopoDS_Shape, names: PartNames):
+    """``shape``'s children with their names; an :class:`OccError` where the deformed
+    part's tree of compounds is not the input's."""
+    children = _children(shape)
+    if len(children) != len(names.children):
+        raise OccError("the deformed part's tree of compounds is not the input's")
+    return zip(children, names.children, strict=True)
+
+
+def _add(tool: XCAFDoc_ShapeTool, shape: TopoDS_Shape, names: PartNames) -> None:
+    """Add ``shape`` as a free shape or, for a node that is no product, its children."""
     if names.name is None and not names.children:  # no product of its own: a part without a name
-        return tool.AddShape(shape, False, False)
-    if names.name is None:
-        children = _children(shape)
-        if len(children) != len(names.children):
-            raise OccError("the deformed part's tree of compounds is not the input's")
-        for child, child_names in zip(children, names.children, strict=True):
-            _add(tool, child, child_names, top_name)
-        return None
-    label = _label(tool, shape, names)
-    TDataStd_Name.Set_s(label, TCollection_ExtendedString(names.name))
-    return label
+        tool.AddShape(shape, False, False)
+    elif names.name is None:
+        for child, child_names in _paired(shape, names):
+            _add(tool, child, child_names)
+    else:
+        _label(tool, shape, names)
 
 
 def _label(tool: XCAFDoc_ShapeTool, shape: TopoDS_Shape, names: PartNames) -> TDF_Label:
-    """The label of a product node: a part, or an assembly of its children's labels."""
-    if not names.assembly:
-        return tool.AddShape(shape, False, False)
-    children = _children(shape)
-    if len(children) != len(names.children):
-        raise OccError("the deformed part's assembly does not have the input's components")
-    assembly = tool.NewShape()
-    for child, child_names in zip(children, names.children, strict=True):
-        if child_names.name is None:
-            child_names = PartNames(name="", children=())
-        part = _label(tool, child, child_names)
-        TDataStd_Name.Set_s(part, TCollection_ExtendedString(child_names.name))
-        tool.AddComponent(assembly, part, TopLoc_Location())
-    return assembly
+    """The named label of a product node: a part, or an assembly of its children's
+    labels (a child that is no product a part named "")."""
+    if names.assembly:
+        label = tool.NewShape()
+        for child, child_names in _paired(shape, names):
+            if child_names.name is None:
+                child_names = PartNames(name="")
+            tool.AddComponent(label, _label(tool, child, child_names), TopLoc_Location())
+    else:
+        label = tool.AddShape(shape, False, False)
+    TDataStd_Name.Set_s(label, TCollection_ExtendedString(names.name))
+    return label

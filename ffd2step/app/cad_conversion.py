@@ -7,7 +7,8 @@ same :func:`.lattice_setup.make_lattice` as for a mesh), deform it exactly
 
 A face that a knot plane of the lattice crosses is split along it first
 (:mod:`.occ_impl.knot_split`), each piece composed exactly; a face whose image would
-be above Open CASCADE's degree is refused before the work, never approximated. A new
+be above Open CASCADE's degree is refused before the work, or, with the setting
+``approximate``, fitted to it and named in the report, never silently. A new
 lattice over a part without given control point counts is a Bézier one (as many
 points as the degree plus one per axis: no face is split).
 
@@ -105,10 +106,10 @@ class PartConversion:
     check: object = None
 
     def statistics(self) -> dict:
-        """Faces per surface type (``exact``: the faces written, every one exact;
-        ``split``: the input's faces split along knot planes, ``pieces``: the faces
-        they became; ``fitted``: none), the degrees made, the pcurves, the split's
-        new edges per curve type with their largest tolerance."""
+        """Faces per surface type (``exact``: the faces written as exact images;
+        ``fitted``: those fitted to ``approximate``; ``split``: the input's faces split
+        along knot planes, ``pieces``: the faces they became), the degrees made, the
+        pcurves, the split's new edges per curve type with their largest tolerance."""
         r = self.result
         kinds = {
             k: {
@@ -233,7 +234,8 @@ def convert_part(
     lattice : the lattice; by default the one ``settings`` describe over the part's
         box (:func:`part_lattice`)
     Raises, before the work: :class:`.errors.KnotPlaneError` where a face crossed by
-    a knot plane cannot be split along it, :class:`.errors.DegreeError` where a degree would be above 25,
+    a knot plane cannot be split along it, :class:`.errors.DegreeError` where a degree would be above 25
+    (unless ``settings.approximate``),
     :class:`.errors.InputError` where the part reaches outside the lattice's box.
     """
     from ..occ_impl.cad import deform_part, read_named_part

@@ -81,7 +81,6 @@ from OCP.TopAbs import (
     TopAbs_VERTEX,
     TopAbs_WIRE,
 )
-from OCP.TopExp import TopExp
 from OCP.TopoDS import (
     TopoDS,
     TopoDS_Compound,
@@ -136,6 +135,7 @@ from .inspection import (
     free_boundary_count,
     free_edge_count,
     is_valid,
+    shape_map,
     subshapes,
     surface_kind,
     surface_kinds,
@@ -575,8 +575,7 @@ def face_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes | None = 
     splits those first, :mod:`.knot_split`), an :class:`InputError` where the part
     reaches outside the lattice's box."""
     boxes = KnotBoxes(shape, lattice) if boxes is None else boxes
-    fmap = TopTools_IndexedMapOfShape()
-    TopExp.MapShapes_s(shape, TopAbs_FACE, fmap)
+    fmap = shape_map(shape, TopAbs_FACE)
     if all(len(b) == 2 for b in boxes.breaks):  # one knot box (a Bézier lattice): the part's box alone decides
         whole = boxes.interval(shape)
         if whole is not None and -1 not in whole:
@@ -639,10 +638,7 @@ class _Rebuild:
         # what the composition's rounding and the fit may add to a gap
         self.gap_floor = 2.0 * fit_tol + GAP_FLOOR_REL * diag
         self.builder = BRep_Builder()
-        self.vmap, self.emap, self.fmap = (TopTools_IndexedMapOfShape() for _ in range(3))
-        TopExp.MapShapes_s(shape, TopAbs_VERTEX, self.vmap)
-        TopExp.MapShapes_s(shape, TopAbs_EDGE, self.emap)
-        TopExp.MapShapes_s(shape, TopAbs_FACE, self.fmap)
+        self.vmap, self.emap, self.fmap = (shape_map(shape, k) for k in (TopAbs_VERTEX, TopAbs_EDGE, TopAbs_FACE))
         self.result = CadResult(shape=TopoDS_Shape())
         self._boxes()
         self._inputs()
@@ -785,8 +781,7 @@ class _Rebuild:
                 (TopAbs_EDGE, self.edge_box, self.emap),
                 (TopAbs_VERTEX, self.vertex_box, self.vmap),
             ):
-                sub = TopTools_IndexedMapOfShape()
-                TopExp.MapShapes_s(f, kind, sub)
+                sub = shape_map(f, kind)
                 for k in range(1, sub.Extent() + 1):
                     j = index.FindIndex(sub.FindKey(k)) - 1
                     if table[j] is None:
@@ -862,8 +857,7 @@ class _Rebuild:
             nw.Closed(w.Closed())
             self.builder.Add(out, nw.Oriented(w.Orientation()))
             it.Next()
-        emap = TopTools_IndexedMapOfShape()
-        TopExp.MapShapes_s(f, TopAbs_EDGE, emap)
+        emap = shape_map(f, TopAbs_EDGE)
         uses = _edge_uses(f, emap)
         for k in range(1, emap.Extent() + 1):
             e = TopoDS.Edge_s(emap.FindKey(k))
@@ -1016,8 +1010,7 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
         # the input faces the fitted pieces come from, for the check
         rebuild.result.fitted_face_indices = {split.origins[i - 1] for i in rebuild.result.fitted_face_indices}
         rebuild.result.knot_split = split
-    fmap = TopTools_IndexedMapOfShape()
-    TopExp.MapShapes_s(shape, TopAbs_FACE, fmap)
+    fmap = shape_map(shape, TopAbs_FACE)
     rebuild.result.input_faces = surface_kinds([TopoDS.Face_s(fmap.FindKey(i)) for i in range(1, fmap.Extent() + 1)])
     rebuild.result.seconds = time.perf_counter() - start
     return rebuild.result
@@ -1252,14 +1245,12 @@ def pcurve_deviations(
     parameters; with ``validate_above``, where that is above this share of the edge's
     tolerance, the larger of it and ``BRepLib_ValidateEdge``'s estimate."""
     if emap is None:
-        emap = TopTools_IndexedMapOfShape()
-        TopExp.MapShapes_s(shape, TopAbs_EDGE, emap)
+        emap = shape_map(shape, TopAbs_EDGE)
     rows = []
     for i, f in enumerate(faces_of(shape)):
         f = TopoDS.Face_s(f.Oriented(TopAbs_FORWARD))
         s = BRep_Tool.Surface_s(f)
-        fe = TopTools_IndexedMapOfShape()
-        TopExp.MapShapes_s(f, TopAbs_EDGE, fe)
+        fe = shape_map(f, TopAbs_EDGE)
         for k in range(1, fe.Extent() + 1):
             e = TopoDS.Edge_s(fe.FindKey(k))
             if BRep_Tool.Degenerated_s(e):

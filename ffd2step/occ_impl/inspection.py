@@ -28,7 +28,7 @@ from OCP.GProp import GProp_GProps
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID
 from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Iterator, TopoDS_Shape
-from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
+from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
 
 from ..facts import ShapeFacts
 from ..tolerances import CHECK_PROJECTIONS_PER_POINT
@@ -46,6 +46,13 @@ def subshapes(shape: TopoDS_Shape, kind) -> list:
 
 def faces_of(shape: TopoDS_Shape) -> list:
     return [TopoDS.Face_s(f) for f in subshapes(shape, TopAbs_FACE)]
+
+
+def shape_map(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
+    """The distinct sub-shapes of a kind, indexed from 1 (``TopExp::MapShapes`` order)."""
+    out = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, kind, out)
+    return out
 
 
 def surface_kind(face) -> str:

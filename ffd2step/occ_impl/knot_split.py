@@ -61,7 +61,7 @@ from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_Ind
 
 from ..errors import KnotPlaneError
 from ..geometry.lattice import Lattice
-from .inspection import surface_kind
+from .inspection import shape_map, surface_kind
 
 if TYPE_CHECKING:
     from .cad import KnotBoxes
@@ -111,12 +111,6 @@ class Split:
     seconds: float = 0.0
 
 
-def _map(shape: TopoDS_Shape, kind) -> TopTools_IndexedMapOfShape:
-    out = TopTools_IndexedMapOfShape()
-    TopExp.MapShapes_s(shape, kind, out)
-    return out
-
-
 def frame_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
     """(2, 3): the bounds of a face or edge in the lattice's local coordinates, tight
     for any affine frame: local coordinate a is ``d_a . (p - origin)``, ``d_a`` the
@@ -160,7 +154,7 @@ def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> 
     if not any(len(b) for b in inner):
         return []
     found: set[tuple[int, float]] = set()
-    fmap = _map(shape, TopAbs_FACE)
+    fmap = shape_map(shape, TopAbs_FACE)
     for i in range(1, fmap.Extent() + 1):
         bounds = frame_bounds(fmap.FindKey(i), lattice)
         for a in range(3):
@@ -197,7 +191,7 @@ def _alerts(splitter: BOPAlgo_Splitter, gravity) -> list[str]:
 
 def _crossing_faces(shape: TopoDS_Shape, boxes: KnotBoxes, planes: list) -> str:
     """The faces a knot plane crosses, named (the first four) for an error."""
-    fmap = _map(shape, TopAbs_FACE)
+    fmap = shape_map(shape, TopAbs_FACE)
     names = []
     for i in range(1, fmap.Extent() + 1):
         f = TopoDS.Face_s(fmap.FindKey(i))
@@ -222,7 +216,7 @@ def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split
     centre = bounds.mean(axis=0)
     reach = PLANE_REACH * float(np.linalg.norm(bounds[1] - bounds[0])) + 1.0
     arguments, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
-    shells = _map(shape, TopAbs_SHELL)
+    shells = shape_map(shape, TopAbs_SHELL)
     for i in range(1, shells.Extent() + 1):
         arguments.Append(shells.FindKey(i))
     for face in _loose_faces(shape):
@@ -258,7 +252,7 @@ def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split
 
 def _origins(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, split: TopoDS_Shape) -> list[int]:
     """Per face of ``split``, the face of ``shape`` it is a piece of (1-based)."""
-    before, after = _map(shape, TopAbs_FACE), _map(split, TopAbs_FACE)
+    before, after = shape_map(shape, TopAbs_FACE), shape_map(split, TopAbs_FACE)
     out = [0] * after.Extent()
     for i in range(1, before.Extent() + 1):
         for piece in _images(before.FindKey(i), splitter):
@@ -364,8 +358,8 @@ def _image(s: TopoDS_Shape, splitter: BOPAlgo_Splitter) -> TopoDS_Shape:
 def _section_edges(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, split: TopoDS_Shape):
     """The new edges on the knot planes: those the input's faces generated (their
     sections with the tool planes) that are in the split part."""
-    fmap = _map(shape, TopAbs_FACE)
-    edges = _map(split, TopAbs_EDGE)
+    fmap = shape_map(shape, TopAbs_FACE)
+    edges = shape_map(split, TopAbs_EDGE)
     out = TopTools_IndexedMapOfShape()
     for i in range(1, fmap.Extent() + 1):
         for e in splitter.Generated(fmap.FindKey(i)):
@@ -377,7 +371,7 @@ def _section_edges(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, split: TopoD
 def _statistics(shape: TopoDS_Shape, splitter: BOPAlgo_Splitter, section, out: Split) -> None:
     """Faces split per kind, and the section edges per curve kind (as the splitter
     made them) with their largest tolerance."""
-    fmap = _map(shape, TopAbs_FACE)
+    fmap = shape_map(shape, TopAbs_FACE)
     for i in range(1, fmap.Extent() + 1):
         f = TopoDS.Face_s(fmap.FindKey(i))
         n = len(_images(f, splitter))
@@ -470,13 +464,13 @@ def piece_intervals(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> 
     that too meets a knot plane."""
     from .cad import _interval
 
-    fmap = _map(shape, TopAbs_FACE)
+    fmap = shape_map(shape, TopAbs_FACE)
     out = []
     for i in range(1, fmap.Extent() + 1):
         f = TopoDS.Face_s(fmap.FindKey(i))
         box = _interval(frame_bounds(f, lattice), boxes.breaks, boxes.eps)
         if box is None:
-            edges = _map(f, TopAbs_EDGE)
+            edges = shape_map(f, TopAbs_EDGE)
             parts = [frame_bounds(edges.FindKey(k), lattice) for k in range(1, edges.Extent() + 1)]
             p = inside_point(f)
             if p is not None:

@@ -431,3 +431,17 @@ def test_planes_a_face_cannot_tell_apart_are_joined():
     assert joined.polygons.sum() == 4 and joined.area.sum() == pytest.approx(planes.area.sum(), rel=1e-15)
     # the plane 1e-3 above, farther than the match distance, stays apart
     assert label[planes.cluster[3]] != label[planes.cluster[0]]
+
+
+def test_a_file_of_other_counts_fails_against_the_conversion_that_wrote_it(tmp_path):
+    """``expected=``: the faces, shells and solids read back are those the core made;
+    a box-mode file checked as the region-mode conversion's is not."""
+    region, _, lat = bracket(tmp_path, "region")
+    box = ffd2step.convert(ffd2step.load(BRACKET), lat, patches="box")
+    out = tmp_path / "box.step"
+    box.write_step(out, verify=False)
+    shape = read_step(out)
+    assert check_shape(shape, box.core, expected=box, samples=200).passed
+    rep = check_shape(shape, box.core, expected=region, samples=200)
+    assert f"{box.core.face_count} faces read back, {region.core.face_count} written" in rep.failures
+    assert region.core.shell_counts() == (1, 1, 0) == box.core.shell_counts()

@@ -19,7 +19,8 @@ data: not its face order, its face count or its planar regions (``docs/design.md
   the lattice directly (:func:`.measure.triangles_volume`): a void made a solid, a
   solid lost or doubled changes it;
 - *not folded*: det J of the lattice is positive on the mesh (:mod:`.folds`);
-- and, for a file just written, counts, area and volume as in memory.
+- and, for a file just written, its counts of faces, shells and solids as the core
+  made them.
 
 Owns: :class:`CheckReport`, :func:`check_shape`. Layer ``checks``: may import base,
 ``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
@@ -83,8 +84,6 @@ class CheckReport(ShapeFacts):
 
     passed: bool
     failures: list[str]
-    area_rel_error: float | None
-    volume_rel_error: float | None
     #: the largest distance of a sampled point from the faces; None where a point
     #: found no face within the search distance (a failure says so)
     max_deviation: float | None
@@ -431,8 +430,8 @@ def check_shape(
     core : the core that made the shape, if at hand: its face and (u, v) of each
         sampled point are tried first by the point search (a speed-up only: a wrong
         hint falls back to the full search)
-    expected : the :class:`~ffd2step.app.api.Conversion` that wrote the file: counts,
-        area and volume of the in-memory shape must be those read back
+    expected : the :class:`~ffd2step.app.api.Conversion` that wrote the file: the
+        counts of faces, shells and solids its core made must be those read back
 
     Validity, closedness, one solid per outer shell, sampled mesh points mapped through
     the lattice directly lying on the shape's faces within ``tolerance`` times the
@@ -460,10 +459,8 @@ def check_shape(
             f"a {method.value} file is not exact: its points, areas and volume are not checked against the input"
         )
     failures += fold_failures(health, allow_folded)
-    area_err = vol_err = None
     if expected is not None:
-        expected_failures, area_err, vol_err = _expected_checks(f, expected)
-        failures += expected_failures
+        failures += _expected_checks(f, expected.core)
     dist, area_check = ex.dist, ex.area_check
     max_dev, far = _deviation(dist, pad, exact)
     failures += far
@@ -472,8 +469,6 @@ def check_shape(
         **f.as_dict(),
         passed=not failures,
         failures=failures,
-        area_rel_error=area_err,
-        volume_rel_error=vol_err,
         max_deviation=max_dev,
         bbox_diagonal=diag,
         samples=len(dist),
@@ -598,27 +593,20 @@ def _volume_check(out: _ExactChecks, f: ShapeFacts, mesh, lattice, snap: float) 
         )
 
 
-def _expected_checks(f: ShapeFacts, expected):
-    """Counts, area and volume read back against the in-memory shape's: (failures,
-    relative area error, relative volume error or None)."""
+def _expected_checks(f: ShapeFacts, core: CoreResult) -> list[str]:
+    """The counts read back against those the core made. Area and volume are not
+    compared with the shape in memory: the reals are written to be read back bit for
+    bit, and the file's own faces are checked against the input above (points, the
+    input area per plane, the input's volume)."""
     failures: list[str] = []
-    vol_err = None
-    built = expected.built
-    if f.faces != expected.core.face_count:
-        failures.append(f"{f.faces} faces read back, {expected.core.face_count} written")
-    if f.shells != built.shells or f.solids != built.solids:
-        failures.append(f"{f.shells} shells / {f.solids} solids read back, {built.shells} / {built.solids} written")
-    area0, vol0 = expected.area_volume()
-    area_err = abs(f.area - area0) / abs(area0)
-    if area_err > tol.CHECK_MEASURE_REL:
-        failures.append(f"area differs by {area_err:.2e} (relative)")
-    if built.solids:
-        vol_err = abs(f.volume - vol0) / abs(vol0)
-        if vol_err > tol.CHECK_MEASURE_REL:
-            failures.append(f"volume differs by {vol_err:.2e} (relative)")
-        if f.volume <= 0:
-            failures.append("the solid has a negative volume (inside out)")
-    return failures, area_err, vol_err
+    if f.faces != core.face_count:
+        failures.append(f"{f.faces} faces read back, {core.face_count} written")
+    shells, solids, _ = core.shell_counts()
+    if f.shells != shells or f.solids != solids:
+        failures.append(f"{f.shells} shells / {f.solids} solids read back, {shells} / {solids} written")
+    if solids and f.volume <= 0:
+        failures.append("the solid has a negative volume (inside out)")
+    return failures
 
 
 def _deviation(dist: np.ndarray, pad: float, exact: bool):

@@ -74,6 +74,13 @@ class CoreResult:
         first[biggest[np.r_[True, comp[biggest[1:]] != comp[biggest[:-1]]]]] = True
         return np.lexsort((np.arange(faces.count), ~first, comp))
 
+    def shell_counts(self) -> tuple[int, int, int]:
+        """(shells, solids, voids) of the B-rep: a shell per component that has faces;
+        of those, a solid per outward closed one, a void per inward closed one."""
+        comp = np.unique(self.faces.groups.component[self.faces.face_group])
+        closed, void = self.mesh.closed[comp], self.mesh.void[comp]
+        return len(comp), int(np.sum(closed & ~void)), int(np.sum(closed & void))
+
     def statistics(self) -> dict:
         """Counts as the report JSON names them. In box mode ``sub_polygons`` and
         ``patches`` are the paper's (Table 2); in region mode the pieces after

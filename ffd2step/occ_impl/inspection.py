@@ -90,12 +90,9 @@ def free_edge_count(shape: TopoDS_Shape) -> int:
         edge = TopoDS.Edge_s(amap.FindKey(i))
         if BRep_Tool.Degenerated_s(edge):
             continue
-        uses = list(amap.FindFromIndex(i))
-        first = uses[0] if uses else None
-        if first is None or any(not f.IsSame(first) for f in uses):
-            continue  # shared by two or more faces (or by none: not a face's edge)
-        if len(uses) == 1 and not BRep_Tool.IsClosed_s(edge, TopoDS.Face_s(first)):
-            free += 1
+        uses = amap.FindFromIndex(i)  # a list's Size and First only: OCP's iteration costs 0.2 ms an edge
+        if uses.Size() == 1 and not BRep_Tool.IsClosed_s(edge, TopoDS.Face_s(uses.First())):
+            free += 1  # two uses: two faces, or one face's seam twice; none: not a face's edge
     return free
 
 

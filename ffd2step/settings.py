@@ -70,6 +70,10 @@ class Method(StrEnum):
 
 #: Points sampled on the mesh for the read-back check.
 CHECK_SAMPLES = 2000
+#: Input polygons from which a verified conversion computes the input's side of its
+#: checks in a second process while the file is written and read back (below, the
+#: process's start costs more than it saves).
+SIDE_CHECKS_FROM = 4000
 #: The options of a new lattice's shape, in the order an error names them.
 SHAPE_OPTIONS = ("degree", "points", "margin", "rotate", "box")
 

@@ -17,6 +17,7 @@ import os
 import time
 import warnings
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from .. import __version__
 from .. import tolerances as tol
 from ..checks import measure, sampling
 from ..checks.folds import ImageHealth, image_health
-from ..checks.verify import CheckReport, check_shape, failure_text, invalid_path
+from ..checks.verify import CheckReport, check_shape, failure_text, input_facts, invalid_path
 from ..core import pipeline
 from ..core.baselines import vertex_deform
 from ..core.local import OverMesh, clamp_to_box, lattice_over, run_tolerances
@@ -36,8 +37,9 @@ from ..io.atomic import atomic_write, publish, temporary_beside
 from ..io.provenance import Provenance, lattice_digest, mesh_digest, read_provenance
 from ..mesh.clean import load
 from ..mesh.polygon_mesh import PolygonMesh
-from ..settings import DEFAULTS, FrameKind, Method, PatchMode, Unit
+from ..settings import DEFAULTS, SIDE_CHECKS_FROM, FrameKind, Method, PatchMode, Unit
 from ..sizes import check_conversion
+from .workers import SideJob, SideJobError
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
 #: as parts of it end (the end of building the B-rep, each Open CASCADE step of
@@ -223,13 +225,14 @@ class Conversion:
         only when complete (and verified): ``path`` is never left partial. A
         failed check (a fold counts as one unless ``allow_folded``) keeps the file
         as ``NAME.invalid.step`` and raises :class:`VerificationError`. Returns the
-        check report (None without verify).
+        check report (None without verify). From :data:`SIDE_CHECKS_FROM` polygons the
+        input's side of the checks runs in a second process meanwhile.
         """
         from ..occ_impl import read_step, write_step
 
         path = Path(path)
         made_from = self.provenance(unit)
-        with temporary_beside(path, ".tmp.step") as tmp:
+        with temporary_beside(path, ".tmp.step") as tmp, self._input_side(verify) as side:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
             write_step(
@@ -251,6 +254,10 @@ class Conversion:
                 t2 = time.perf_counter()
                 self.timings["reload"] = t2 - t1
                 _stage(progress, "checking")
+                try:
+                    given = None if side is None else side.result()
+                except SideJobError:
+                    given = None  # computed here instead
                 report = check_shape(
                     shape,
                     self.mesh,
@@ -261,6 +268,7 @@ class Conversion:
                     expected=self,
                     health=self.health,
                     allow_folded=allow_folded,
+                    given=given,
                 )
                 report.provenance = None if made_from is None else made_from.as_dict()
                 if self.core.method != Method.EXACT:
@@ -273,6 +281,15 @@ class Conversion:
                     raise VerificationError(failure_text(path, report.failures) + f"; kept as {bad}", report.failures)
             publish(tmp, path)
             return report
+
+    def _input_side(self, verify: bool):
+        """A context holding the input's side of the exact checks
+        (:func:`.verify.input_facts`) started in a second process (a :class:`SideJob`,
+        stopped on exit), for a verified mesh large enough to gain by it; else None."""
+        big = self.mesh.raw is not None and self.mesh.polygon_count >= SIDE_CHECKS_FROM
+        if verify and big and self.core.method == Method.EXACT:
+            return SideJob(input_facts, self.mesh, self.lattice)
+        return nullcontext()
 
 
 def write_control_net(lattice: Lattice, path: str | os.PathLike, *, unit: str = DEFAULTS.unit) -> int:

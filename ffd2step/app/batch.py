@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 import signal
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -23,81 +22,25 @@ from pathlib import Path
 from ..errors import ExitCode, InputError
 from ..io.meshes import MESH_SUFFIXES
 from ..settings import Settings
+from . import workers as worker_processes
 from .conversion import MeshOutcome, convert_file
 
-#: prctl's option that sends the process a signal when its parent dies (linux/prctl.h).
-PR_SET_PDEATHSIG = 1
 #: failure(exc) -> (code, line): a mesh's exception as its outcome (:func:`.output.failure`).
 Failure = Callable[[BaseException], tuple[int, str]]
 
 
-#: True in a worker while it converts a mesh (:func:`_terminated`).
-_busy = False
-
-
-def _terminated(signum, frame):
-    """SIGTERM in a worker: interrupt a conversion (its temporaries are removed on the
-    way out, then the worker ends); an idle worker ends at once, quietly."""
-    if _busy:
-        raise KeyboardInterrupt
-    os._exit(128 + signum)
-
-
-class _Fd:
-    """A file descriptor handed to a spawned worker: multiprocessing passes it on while
-    it starts the process (``reduction.DupFd``), and the worker gets it back."""
-
-    def __init__(self, fd: int):
-        self.fd = fd
-
-    def __reduce__(self):
-        from multiprocessing.reduction import DupFd
-
-        return _Fd._rebuild, (DupFd(self.fd),)
-
-    @staticmethod
-    def _rebuild(duplicate) -> _Fd:
-        return _Fd(duplicate.detach())
-
-
-def _worker_init(parent: int, registry: _Fd | None = None) -> None:
-    """In each worker: die with the parent (even on its SIGKILL); leave Ctrl-C and
-    SIGHUP to the parent, which stops the workers with SIGTERM (:func:`_terminated`),
-    then SIGKILL; announce temporaries where the parent does
-    (:func:`.atomic.set_registry`: the supervisor removes them if the worker is killed).
-
-    A parent that died before the prctl sends no signal, and the worker would wait
-    for work for ever (its siblings hold the queue open): it ends at once instead."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-        if os.getppid() != parent:
-            os._exit(1)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C and a closed terminal reach the whole group
-    signal.signal(signal.SIGHUP, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _terminated)
-    if registry is not None:
-        from ..io import atomic
-
-        atomic.set_registry(registry.fd)
-
-
 def _convert_job(job: tuple[str, str, str | None, Settings, Failure]) -> MeshOutcome:
     """One mesh of a batch, in a worker: every failure becomes the outcome."""
-    global _busy
     mesh, output, report, settings, failure = job
     t0 = time.perf_counter()
-    _busy = True
     try:
-        return convert_file(mesh, output, settings, report_path=report)
+        with worker_processes.busy():
+            return convert_file(mesh, output, settings, report_path=report)
     except KeyboardInterrupt:  # the parent stopped the batch: the temporaries are gone by now
         os._exit(128 + signal.SIGTERM)
     except Exception as exc:
         code, line = failure(exc)
         return MeshOutcome(mesh=mesh, output=None, code=code, seconds=time.perf_counter() - t0, error=line)
-    finally:
-        _busy = False
 
 
 class BatchInterrupted(KeyboardInterrupt):
@@ -214,23 +157,6 @@ def plan(
     return [(m, out_dir / f"{m.stem}.step", out_dir / f"{m.stem}.json" if reports else None) for m in meshes]
 
 
-def _pool(count: int):
-    """``count`` worker processes, spawned (:func:`_worker_init`: they die with this
-    one and announce their temporaries where it does)."""
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_context
-
-    from ..io import atomic
-
-    registry = atomic.registry()
-    return ProcessPoolExecutor(
-        max_workers=count,
-        mp_context=get_context("spawn"),
-        initializer=_worker_init,
-        initargs=(os.getpid(), None if registry is None else _Fd(registry)),
-    )
-
-
 def _stop_pool(pool, jobs: Sequence[tuple[Path, Path, Path | None]]) -> None:
     """Stop every worker of ``pool`` (:func:`_stop`) and remove what the killed ones
     left in the jobs' directories and the temporary one."""
@@ -276,7 +202,7 @@ def convert_many(
     outcomes: list[MeshOutcome | None] = [None] * len(jobs)
     targets = [(Path(out), invalid_path(out)) for _, out, _ in jobs]
     before = [[_file_state(path) for path in pair] for pair in targets]
-    pool = _pool(count)
+    pool = worker_processes.pool(count)
     pending: dict = {}
 
     def finish(future, n: int) -> None:

@@ -188,7 +188,7 @@ class FacePlanes:
 
 
 def face_planes(
-    mesh: PolygonMesh,
+    planes: InputPlanes,
     lattice: Lattice,
     points: np.ndarray,
     offsets: np.ndarray,
@@ -198,13 +198,12 @@ def face_planes(
 ) -> FacePlanes:
     """Recover each face's pre-image plane and find the input plane it lies in.
 
+    planes : the planes of the input polygons as read (:func:`.input_planes.input_planes`)
     points, offsets : the faces' boundary points in (u, v) (:func:`.occ_impl.checks.face_uv_outlines`)
     uv : (f, 3, 2) float, three points of each face (:func:`three_points`), with
     spread : (f,) bool, not on one line; images : (f, 3, 3) float, the face's surface there
     lattice : the lattice over the mesh
     """
-    raw = mesh.raw
-    planes = input_planes(raw.vertices, raw.indices, raw.offsets, mesh.input.planar)
     pre = preimage_planes(lattice, uv, images)
     found = pre.converged & spread
     where = np.full(len(uv), -1, dtype=np.int64)
@@ -391,6 +390,32 @@ def input_volume(mesh: PolygonMesh, lattice: Lattice) -> tuple[float | None, str
     return volume, None
 
 
+@dataclass(frozen=True, kw_only=True)
+class InputFacts:
+    """What the exact checks take from the input alone, the polygons as read and the
+    lattice: known before the file is read, so computable in another process while it
+    is written and read back (:func:`input_facts`).
+
+    planes : the input polygons' planes (:func:`.input_planes.input_planes`)
+    volume : the exact volume of the input's image (:func:`input_volume`), or None and
+    volume_note : why it is not checked
+    """
+
+    planes: InputPlanes
+    volume: float | None
+    volume_note: str | None
+
+
+def input_facts(mesh: PolygonMesh, lattice: Lattice) -> InputFacts | None:
+    """The input's side of the exact checks; None for a mesh that holds no polygons as read."""
+    raw = mesh.raw
+    if raw is None:
+        return None
+    volume, why = input_volume(mesh, lattice)
+    planes = input_planes(raw.vertices, raw.indices, raw.offsets, mesh.input.planar)
+    return InputFacts(planes=planes, volume=volume, volume_note=why)
+
+
 def fold_failures(health: ImageHealth | None, allow_folded: bool) -> list[Line]:
     """A fold is a failure unless the user allowed it (``allow_folded``)."""
     if health is None or not health.folded or allow_folded:
@@ -419,6 +444,7 @@ def check_shape(
     health: ImageHealth | None = None,
     allow_folded: bool = False,
     core: CoreResult | None = None,
+    given: InputFacts | None = None,
 ) -> CheckReport:
     """Check a (reloaded) shape against the exact deformation of the mesh.
 
@@ -430,6 +456,8 @@ def check_shape(
     core : the core that made the shape, if at hand: its face and (u, v) of each
         sampled point are tried first by the point search (a speed-up only: a wrong
         hint falls back to the full search)
+    given : the input's side of the checks (:func:`input_facts` of the mesh and
+        lattice), where it was computed beforehand (in another process)
     expected : the :class:`~ffd2step.app.api.Conversion` that wrote the file: the
         counts of faces, shells and solids its core made must be those read back
 
@@ -451,7 +479,8 @@ def check_shape(
     notes: list[str] = []
     ex = _ExactChecks()
     if exact:
-        ex = _exact_checks(shape, faces, f, mesh, lattice, core, health, samples, seed, pad, lengths.snap)
+        given = input_facts(mesh, lattice) if given is None else given
+        ex = _exact_checks(shape, faces, f, given, mesh, lattice, core, health, samples, seed, pad, lengths.snap)
         failures += ex.failures
         notes += ex.notes
     else:
@@ -523,32 +552,35 @@ class _ExactChecks:
     notes: list[str] = field(default_factory=list)
 
 
-def _exact_checks(shape, faces, f: ShapeFacts, mesh, lattice, core, health, samples, seed, pad, snap) -> _ExactChecks:
+def _exact_checks(
+    shape, faces, f: ShapeFacts, given: InputFacts | None, mesh, lattice, core, health, samples, seed, pad, snap
+) -> _ExactChecks:
     """The checks of an exact shape: the input area invariant, sampled points on the
-    faces, the input's volume (``snap``: the run's snap distance, world)."""
+    faces, the input's volume (``given``: the input's side of them, None for a mesh
+    that holds no polygons as read; ``snap``: the run's snap distance, world)."""
     from ..occ_impl import FaceLocator
 
     out = _ExactChecks()
     locator = FaceLocator(shape, faces)
     fp = None
-    if mesh.raw is None:
+    if given is None:
         out.notes.append("the mesh holds no polygons as read: the input area and volume are not checked")
     else:
-        fp = _area_invariant(out, faces, mesh, lattice, health, snap)
+        fp = _area_invariant(out, faces, given.planes, mesh, lattice, health, snap)
     out.dist = _sampled_distances(locator, mesh, lattice, core, fp, samples, seed, pad)
-    if mesh.raw is not None:
-        _volume_check(out, f, mesh, lattice, snap)
+    if given is not None:
+        _volume_check(out, f, given, snap)
     return out
 
 
-def _area_invariant(out: _ExactChecks, faces, mesh, lattice, health, snap: float):
+def _area_invariant(out: _ExactChecks, faces, planes: InputPlanes, mesh, lattice, health, snap: float):
     """The faces' pre-image planes (:func:`face_planes`), and the input area invariant
     into ``out`` unless the lattice folds the mesh over."""
     from ..occ_impl.inspection import face_uv_outlines, surface_values
 
     uv_area, points, offsets = face_uv_outlines(faces)
     uv, spread = three_points(points, offsets)
-    fp = face_planes(mesh, lattice, points, offsets, surface_values(faces, uv), uv, spread)
+    fp = face_planes(planes, lattice, points, offsets, surface_values(faces, uv), uv, spread)
     if health is not None and health.folded:
         out.notes.append(
             "the lattice folds the mesh over, so its inverse is not unique there: the input area "
@@ -574,12 +606,11 @@ def _sampled_distances(locator, mesh, lattice, core, fp, samples: int, seed: int
     return locator.distances(images, pad, hints=hints)
 
 
-def _volume_check(out: _ExactChecks, f: ShapeFacts, mesh, lattice, snap: float) -> None:
+def _volume_check(out: _ExactChecks, f: ShapeFacts, given: InputFacts, snap: float) -> None:
     """The shape's volume against the input's (:func:`input_volume`), into ``out``."""
-    volume, why = input_volume(mesh, lattice)
-    out.volume = volume
+    volume = out.volume = given.volume
     if volume is None:
-        out.notes.append(f"the input's volume is not checked: {why}")
+        out.notes.append(f"the input's volume is not checked: {given.volume_note}")
         return
     # the cut and cleaning may move a surface by up to the snap distance (a
     # weld; a face a hair across a C^0 knot plane): the volume by that times the area

@@ -37,8 +37,8 @@ def test_the_input_side_in_a_second_process_gives_the_same_report(tmp_path, monk
     reports = []
     for start in (10**9, 0):  # never, always
         monkeypatch.setattr(api, "SIDE_CHECKS_FROM", start)
-        started = []
-        monkeypatch.setattr(api, "SideJob", lambda *a: started.append(a) or SideJob(*a))
+        started: list = []
+        monkeypatch.setattr(api, "SideJob", lambda *a, seen=started: seen.append(a) or SideJob(*a))
         rep = ffd2step.convert(mesh, lat).write_step(tmp_path / f"b{start}.step", samples=300)
         assert rep.passed, rep.failures
         assert len(started) == (start == 0)

@@ -219,3 +219,27 @@ def test_cli_degree_overflow_refused_then_approximated(tmp_path):
     assert 0 < report["fitted_deviation"] <= 1e-4 and max(report["max_degree"]) <= 25
     r = run("convert", ROOT / "samples" / "bracket.obj", "-o", tmp_path / "b.step", "--approximate", "1e-4")
     assert r.returncode == 2 and "CAD parts only" in r.stderr
+
+
+def test_info_of_a_part_in_each_format(part_step, tmp_path):
+    """``ffd2step info`` reads a part as ``convert`` does: STEP, IGES, BREP; a mesh is
+    refused with a line saying what info reads."""
+    from OCP.IGESControl import IGESControl_Writer
+
+    shape = _part()
+    brep, iges = tmp_path / "plate.brep", tmp_path / "plate.igs"
+    bd.export_brep(shape, str(brep))
+    writer = IGESControl_Writer("MM", 1)
+    writer.AddShape(shape.wrapped)
+    writer.ComputeModel()
+    assert writer.Write(str(iges))
+    said = {}
+    for path, unit in ((part_step, "as the file declares"), (iges, "an IGES file"), (brep, "a BREP file has no unit")):
+        r = run("info", path)
+        assert r.returncode == 0 and unit in r.stdout, r.stdout + r.stderr
+        said[path.suffix] = json.loads(run("info", path, "--json").stdout)
+    for data in said.values():
+        assert (data["faces"], data["solids"], data["valid"]) == (said[".step"]["faces"], 1, True)
+        assert data["volume"] == pytest.approx(shape.volume, rel=1e-6)
+    r = run("info", ROOT / "samples" / "cube.stl")
+    assert r.returncode == 2 and "a mesh; info describes CAD files" in r.stderr

@@ -27,8 +27,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import InputError, VerificationError
+from ..facts import ShapeFacts
 from ..io.suffixes import CAD_SUFFIXES
-from ..settings import DEFAULTS, Method, Settings
+from ..settings import DEFAULTS, Method, Settings, Unit
 from .lattice_setup import make_lattice
 
 if TYPE_CHECKING:
@@ -377,3 +378,35 @@ def verify_part_file(
     shape = read_part(part, read_unit)
     check, _ = check_part(shape, step, lattice, back=back)
     return check, part_failures(check, tolerance), read_unit.value
+
+
+@dataclass(frozen=True, kw_only=True)
+class FileFacts:
+    """What ``ffd2step info`` says of a CAD file: its shape's facts, the unit its
+    lengths are in, and where that unit came from ("declared", "asked", "IGES default",
+    "none": a BREP file's numbers as they are)."""
+
+    facts: ShapeFacts
+    unit: str
+    unit_source: str
+
+
+def file_facts(path: str | os.PathLike, unit: str | None = None) -> FileFacts:
+    """Counts, validity, measures and degrees of a STEP, IGES or BREP file, in ``unit``
+    (default: the unit a STEP file declares; IGES files in millimetres; a BREP file's
+    numbers as they are). A mesh is refused with a line saying so."""
+    from ..io.suffixes import MESH_SUFFIXES
+    from ..occ_impl import facts
+    from ..occ_impl.cad import read_part
+    from ..occ_impl.step import read_step_as
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix in MESH_SUFFIXES:
+        raise InputError(f"{path}: a mesh; info describes CAD files (STEP, IGES, BREP), such as a converted one")
+    if suffix in CAD_SUFFIXES and suffix not in (".step", ".stp"):
+        shape = read_part(path, unit)
+        source = "asked" if unit else ("none" if _unitless(path) else "IGES default")
+        return FileFacts(facts=facts(shape), unit=Unit(unit or Unit.MM).value, unit_source=source)
+    shape, read_unit = read_step_as(path, unit)  # any other suffix: read as STEP
+    return FileFacts(facts=facts(shape), unit=read_unit.value, unit_source="asked" if unit else "declared")

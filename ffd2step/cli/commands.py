@@ -524,19 +524,25 @@ def _default_tolerance() -> float:
     return CHECK_POINT_REL
 
 
+#: How ``info`` says where a file's unit came from (:class:`.cad_conversion.FileFacts`).
+UNIT_SOURCES = {
+    "declared": " (as the file declares)",
+    "asked": "",
+    "IGES default": " (an IGES file is read in mm)",
+    "none": " (a BREP file has no unit: its numbers as they are)",
+}
+
+
 def cmd_info(args) -> int:
-    from ..occ_impl import facts
-    from ..occ_impl.step import read_step_as
+    from ..app.cad_conversion import file_facts
 
     progress = Progress(True)
     try:
         progress("reading the file", 0.0)
-        shape, unit = read_step_as(args.step, args.unit, lambda share: progress("reading the file", share / 2))
-        progress("checking", 1 / 2)
-        f = facts(shape)
+        got = file_facts(args.step, args.unit)
     finally:
         progress.done()
-    u = unit.value
+    f, u = got.facts, got.unit
     if args.json:
         from ..app.conversion import strict_json
 
@@ -546,7 +552,7 @@ def cmd_info(args) -> int:
         print(f"{args.step}")
         print(f"  faces {f.faces}, shells {f.shells}, solids {f.solids}, free edges {f.free_edges}")
         print(f"  valid {'yes' if f.valid else 'NO'}")
-        print(f"  unit {u}" + ("" if args.unit else " (as the file declares)"))
+        print(f"  unit {u}{UNIT_SOURCES[got.unit_source]}")
         print(f"  area {f.area:.10g} {u}^2, volume {f.volume:.10g} {u}^3")
         print(f"  bounding box ({x0:.6g}, {y0:.6g}, {z0:.6g}) - ({x1:.6g}, {y1:.6g}, {z1:.6g}) {u}")
         print(f"  surface degrees {', '.join(f'{k}: {v}' for k, v in f.degrees.items())}")

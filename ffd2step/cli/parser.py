@@ -102,6 +102,7 @@ examples:
   ffd2step info part.step
   ffd2step info part.step --json
   ffd2step info part.step --unit in      # lengths in inches, whatever unit the file declares
+  ffd2step info part.iges                # an IGES or BREP part too
 """
 
 DEFORMATION_HELP = {
@@ -420,8 +421,8 @@ def _verify_parser(command) -> None:
 
 def _info_parser(command) -> None:
     """``ffd2step info``: what a STEP file holds."""
-    p = command("info", "counts, validity, measures and degrees of a STEP file", INFO_EXAMPLES)
-    p.add_argument("step", metavar="FILE.step", help="the STEP file")
+    p = command("info", "counts, validity, measures and degrees of a STEP, IGES or BREP file", INFO_EXAMPLES)
+    p.add_argument("step", metavar="FILE.step", help="the STEP file (or an IGES or BREP part)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--unit",

@@ -391,10 +391,13 @@ class FileFacts:
     unit_source: str
 
 
-def file_facts(path: str | os.PathLike, unit: str | None = None) -> FileFacts:
+def file_facts(
+    path: str | os.PathLike, unit: str | None = None, progress: Callable[[str, float], None] = _quiet
+) -> FileFacts:
     """Counts, validity, measures and degrees of a STEP, IGES or BREP file, in ``unit``
     (default: the unit a STEP file declares; IGES files in millimetres; a BREP file's
-    numbers as they are). A mesh is refused with a line saying so."""
+    numbers as they are). A mesh is refused with a line saying so. ``progress(stage,
+    fraction)`` hears "reading the file" (within it, for STEP) and "checking"."""
     from ..io.suffixes import MESH_SUFFIXES
     from ..occ_impl import facts
     from ..occ_impl.cad import read_part
@@ -404,9 +407,12 @@ def file_facts(path: str | os.PathLike, unit: str | None = None) -> FileFacts:
     suffix = path.suffix.lower()
     if suffix in MESH_SUFFIXES:
         raise InputError(f"{path}: a mesh; info describes CAD files (STEP, IGES, BREP), such as a converted one")
+    progress("reading the file", 0.0)
     if suffix in CAD_SUFFIXES and suffix not in (".step", ".stp"):
         shape = read_part(path, unit)
-        source = "asked" if unit else ("none" if _unitless(path) else "IGES default")
-        return FileFacts(facts=facts(shape), unit=Unit(unit or Unit.MM).value, unit_source=source)
-    shape, read_unit = read_step_as(path, unit)  # any other suffix: read as STEP
-    return FileFacts(facts=facts(shape), unit=read_unit.value, unit_source="asked" if unit else "declared")
+        read_unit, source = Unit(unit or Unit.MM), "asked" if unit else ("none" if _unitless(path) else "IGES default")
+    else:  # any other suffix: read as STEP
+        shape, read_unit = read_step_as(path, unit, lambda share: progress("reading the file", share / 2))
+        source = "asked" if unit else "declared"
+    progress("checking", 1 / 2)
+    return FileFacts(facts=facts(shape), unit=read_unit.value, unit_source=source)

@@ -538,8 +538,7 @@ def cmd_info(args) -> int:
 
     progress = Progress(True)
     try:
-        progress("reading the file", 0.0)
-        got = file_facts(args.step, args.unit)
+        got = file_facts(args.step, args.unit, progress)
     finally:
         progress.done()
     f, u = got.facts, got.unit

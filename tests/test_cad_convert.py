@@ -243,3 +243,27 @@ def test_info_of_a_part_in_each_format(part_step, tmp_path):
         assert data["volume"] == pytest.approx(shape.volume, rel=1e-6)
     r = run("info", ROOT / "samples" / "cube.stl")
     assert r.returncode == 2 and "a mesh; info describes CAD files" in r.stderr
+
+
+def test_a_lattice_that_folds_a_part_fails_unless_allowed(tmp_path):
+    """As for meshes: a control point of the face x = 0 pushed through the opposite face
+    folds the part over (its image intersects itself, which BRepCheck does not see):
+    exit 1, the file kept as .invalid.step; ``--allow-folded`` accepts it and says so;
+    ``verify`` holds it to the same rule."""
+    part = tmp_path / "box.step"
+    bd.export_step(bd.Box(10, 8, 6), str(part))
+    lat = tmp_path / "fold.json"
+    assert run("lattice", part, "-o", lat, "--move", "0,1,1:60,0,0").returncode == 0
+    out = tmp_path / "out.step"
+    r = run("convert", part, "-o", out, "--lattice", lat)
+    assert r.returncode == 1 and "folds the part over" in r.stderr, r.stderr
+    assert sorted(files(tmp_path)) == ["box.step", "fold.json", "out.invalid.step"]
+    r = run("convert", part, "-o", out, "--lattice", lat, "--allow-folded")
+    assert r.returncode == 0 and "folds the part over" in r.stderr, r.stderr
+    verify = ["verify", out, "--mesh", part, "--lattice", lat]
+    r = run(*verify)
+    assert r.returncode == 1 and "folds the part over" in r.stderr, r.stderr
+    assert run(*verify, "--allow-folded").returncode == 0
+    # the unmoved lattice does not fold it
+    assert run("lattice", part, "-o", lat).returncode == 0
+    assert run("convert", part, "-o", tmp_path / "plain.step", "--lattice", lat).returncode == 0

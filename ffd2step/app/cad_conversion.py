@@ -33,6 +33,7 @@ from ..settings import DEFAULTS, Method, Settings, Unit
 from .lattice_setup import make_lattice
 
 if TYPE_CHECKING:
+    from ..checks.folds import PointsFold
     from ..geometry.lattice import Lattice
     from ..occ_impl.cad import CadCheck
     from .conversion import MeshOutcome
@@ -90,6 +91,14 @@ def part_lattice(shape, settings: Settings) -> Lattice:
     return make_lattice(PartBox(part_bounds(shape)), settings)
 
 
+def part_file_lattice(path: str | os.PathLike, settings: Settings) -> Lattice:
+    """:func:`part_lattice` over the part in a STEP, IGES or BREP file (read in
+    ``settings.unit``): the lattice ``convert`` makes for it (``ffd2step lattice PART``)."""
+    from ..occ_impl.cad import read_part
+
+    return part_lattice(read_part(path, settings.unit), settings)
+
+
 @dataclass(kw_only=True)
 class PartConversion:
     """A deformed part: ``shape`` the input's B-rep, ``result`` the deformed one
@@ -103,6 +112,9 @@ class PartConversion:
     name: str | None
     names: object = None
     approximate: float | None = None
+    #: det J of the lattice over points sampled on the part's faces (:func:`.folds.fold_on_points`)
+    fold: PointsFold | None = None
+    allow_folded: bool = False
     timings: dict = field(default_factory=dict)
     check: object = None
 
@@ -184,15 +196,23 @@ class PartConversion:
             self.shape, tmp, self.lattice, fitted=fitted, quadratic_arcs=self.result.quadratic_arcs
         )
         self.timings["checks"] = time.perf_counter() - t1
-        return part_failures(self.check, approximate=self.approximate)
+        return part_failures(self.check, approximate=self.approximate, fold=self.fold, allow_folded=self.allow_folded)
 
 
-def part_failures(check: CadCheck, tolerance: float | None = None, approximate: float | None = None) -> list[str]:
+def part_failures(
+    check: CadCheck,
+    tolerance: float | None = None,
+    approximate: float | None = None,
+    fold: PointsFold | None = None,
+    allow_folded: bool = False,
+) -> list[str]:
     """What the file read back fails of the checks rooted in the input (docs/design.md,
     "CAD parts"): valid, no more free edges (where no face was split: splitting splits
     free edges) nor free boundaries and as many solids as the input, sampled
     points on its faces to ``tolerance`` of the diagonal (by default
-    :data:`.tolerances.CAD_POINT_REL`), those on fitted faces to ``approximate``."""
+    :data:`.tolerances.CAD_POINT_REL`), those on fitted faces to ``approximate``; and
+    no fold of the lattice on the part (``fold``), unless ``allow_folded``."""
+    from ..checks.verify import fold_failures
     from ..tolerances import CAD_POINT_REL
 
     rel = CAD_POINT_REL if tolerance is None else tolerance
@@ -217,7 +237,7 @@ def part_failures(check: CadCheck, tolerance: float | None = None, approximate: 
             f"a point sampled on a fitted face is {check.fitted_deviation:.3g} off its face, more than the "
             f"approximation's {approximate or 0.0:g}"
         )
-    return out
+    return out + fold_failures(fold, allow_folded, "part")
 
 
 def convert_part(
@@ -255,6 +275,7 @@ def convert_part(
     t1 = time.perf_counter()
     if lattice is None:
         lattice = part_lattice(shape, settings)
+    fold = part_fold(shape, lattice)
     progress("exact deformation", 0.1)
     result = deform_part(shape, lattice, settings.approximate)
     timings = {"read": t1 - t0, "deform": result.seconds}
@@ -265,8 +286,27 @@ def convert_part(
         name=name,
         names=names,
         approximate=settings.approximate,
+        fold=fold,
+        allow_folded=settings.allow_folded,
         timings=timings,
     )
+
+
+#: Points sampled on each face of a part for the fold check (:func:`part_fold`).
+FOLD_POINTS_PER_FACE = 12
+
+
+def part_fold(shape, lattice: Lattice) -> PointsFold:
+    """det J of the lattice over points sampled on the part's faces (through their own
+    surfaces, :func:`.cad.sample_faces`) and at its vertices: below 0 the lattice folds
+    the part over, and the result intersects itself, which BRepCheck does not see."""
+    import numpy as np
+
+    from ..checks.folds import fold_on_points
+    from ..occ_impl.cad import part_vertices, sample_faces
+
+    points = np.concatenate([sample_faces(shape, FOLD_POINTS_PER_FACE, seed=1)[0], part_vertices(shape)])
+    return fold_on_points(lattice, points)
 
 
 def convert_part_file(
@@ -294,6 +334,12 @@ def convert_part_file(
         notes.append(
             "arcs and angles are written as quadratic arcs, joined C0 (FreeCAD's check(True) flags such joins), "
             "because their C1 form would be above Open CASCADE's degree 25 under this lattice"
+        )
+    fold = conversion.fold
+    if fold is not None and fold.folded and (settings.allow_folded or not settings.verify):
+        notes.append(
+            f"the lattice folds the part over (Jacobian determinant down to {fold.min_jacobian:.3g}); the result "
+            "intersects itself"
         )
     # a STEP or IGES file declares its unit (read into the one asked for); a BREP file has none
     note = unit_note(PartBox(_bounds(conversion.shape)).diagonal, settings.unit) if _unitless(part_path) else None
@@ -366,6 +412,7 @@ def verify_part_file(
     *,
     unit: str | None = None,
     tolerance: float | None = None,
+    allow_folded: bool = False,
 ) -> tuple[CadCheck, list[str], str]:
     """Check an existing STEP file against the exact deformation of a CAD part by a
     lattice (what ``ffd2step verify`` does for a part): the file read in ``unit`` (by
@@ -377,7 +424,11 @@ def verify_part_file(
     back, read_unit = read_step_as(step, unit)
     shape = read_part(part, read_unit)
     check, _ = check_part(shape, step, lattice, back=back)
-    return check, part_failures(check, tolerance), read_unit.value
+    return (
+        check,
+        part_failures(check, tolerance, fold=part_fold(shape, lattice), allow_folded=allow_folded),
+        read_unit.value,
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -13,8 +13,9 @@ with a x b = n), and ``det J`` says whether R keeps the orientation of space the
 Both are evaluated at every corner of every mesh polygon and at random points
 inside the polygons, from the cleaned mesh and the lattice alone.
 
-Owns: :class:`ImageHealth`, :func:`image_health`. Layer ``checks``: may import base,
-``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
+Owns: :class:`ImageHealth`, :func:`image_health`, :class:`PointsFold`,
+:func:`fold_on_points`. Layer ``checks``: may import base, ``geometry``, ``io``,
+``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
 """
 
 from __future__ import annotations
@@ -68,6 +69,45 @@ class ImageHealth:
         }
 
 
+def oriented_determinants(lattice: Lattice, jac: np.ndarray) -> np.ndarray:
+    """(n,) float: det J of the lattice's Jacobians ``jac`` (n, 3, 3) (local points),
+    as world orientation sees it: d(image)/d(local) times d(local)/d(world), so a
+    left-handed frame is no fold."""
+    return np.linalg.det(jac) / np.linalg.det(lattice.frame.axes)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PointsFold:
+    """The lattice's det J over a set of surface points (a CAD part's sampled ones):
+    the fold half of :class:`ImageHealth`, under the same names."""
+
+    min_jacobian: float
+    fold_point: np.ndarray
+    points: int
+
+    @property
+    def folded(self) -> bool:
+        return self.min_jacobian < 0
+
+
+def fold_on_points(lattice: Lattice, points: np.ndarray) -> PointsFold:
+    """The smallest det J over ``points`` (n, 3) float world, and where; points
+    outside the lattice's box count as det J = 1 (the deformation leaves them as
+    they are)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    local = lattice.frame.to_local(points)
+    inside = np.all((local >= lattice.box[0]) & (local <= lattice.box[1]), axis=1)
+    det = np.ones(len(local))
+    if inside.any():
+        det[inside] = oriented_determinants(lattice, lattice.jacobian(local[inside]))
+    f = int(np.argmin(det)) if len(det) else -1
+    return PointsFold(
+        min_jacobian=float(det[f]) if len(det) else 1.0,
+        fold_point=points[f] if len(det) else np.zeros(3),
+        points=len(points),
+    )
+
+
 def image_health(mesh: PolygonMesh, lattice: Lattice, vertices: np.ndarray, per_polygon: int = 2, seed: int = 0):
     """det J and the area element at every polygon corner and ``per_polygon`` random
     points in each polygon of ``mesh`` (its vertices replaced by ``vertices`` (n, 3),
@@ -87,8 +127,7 @@ def image_health(mesh: PolygonMesh, lattice: Lattice, vertices: np.ndarray, per_
     n = normal[poly]
 
     jac = lattice.jacobian(points)
-    # d(image)/d(local) times d(local)/d(world): a left-handed frame is no fold
-    det = np.linalg.det(jac) / np.linalg.det(lattice.frame.axes)
+    det = oriented_determinants(lattice, jac)
     e1, e2 = pg.plane_frames(n).transpose(1, 0, 2)
     stretch = np.linalg.norm(np.cross(np.einsum("nij,nj->ni", jac, e1), np.einsum("nij,nj->ni", jac, e2)), axis=1)
     scale = float(np.median(stretch)) or 1.0

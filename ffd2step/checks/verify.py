@@ -45,7 +45,7 @@ from ..lines import Line, Setting
 from ..mesh.polygon_mesh import PolygonMesh
 from ..settings import CHECK_SAMPLES, Method
 from . import sampling
-from .folds import ImageHealth
+from .folds import ImageHealth, PointsFold
 from .input_planes import InputPlanes, input_planes
 from .measure import triangles_volume
 from .preimage import PreimagePlanes, preimage_planes
@@ -416,14 +416,15 @@ def input_facts(mesh: PolygonMesh, lattice: Lattice) -> InputFacts | None:
     return InputFacts(planes=planes, volume=volume, volume_note=why)
 
 
-def fold_failures(health: ImageHealth | None, allow_folded: bool) -> list[Line]:
-    """A fold is a failure unless the user allowed it (``allow_folded``)."""
+def fold_failures(health: ImageHealth | PointsFold | None, allow_folded: bool, what: str = "mesh") -> list[Line]:
+    """A fold is a failure unless the user allowed it (``allow_folded``); ``health``
+    of a mesh, or of a CAD part's sampled points (``what``: "part")."""
     if health is None or not health.folded or allow_folded:
         return []
     x, y, z = health.fold_point.tolist()
     return [
         Line(
-            f"the lattice folds the mesh over (Jacobian determinant {health.min_jacobian:.3g} at "
+            f"the lattice folds the {what} over (Jacobian determinant {health.min_jacobian:.3g} at "
             f"({x:.6g}, {y:.6g}, {z:.6g})): the result intersects itself (",
             Setting("allow_folded"),
             " accepts it)",

@@ -224,7 +224,6 @@ def _check_part_options(args) -> None:
             ("--method", args.method != "exact"),
             ("--levels", args.levels is not None),
             ("--require-solid", getattr(args, "require_solid", False)),
-            ("--allow-folded", getattr(args, "allow_folded", False)),
         )
         if used
     ]
@@ -400,8 +399,13 @@ def cmd_lattice(args) -> int:
         from ..app.preview import check_available
 
         check_available()  # before anything is written
-    mesh = load(args.mesh, unit=args.unit) if args.mesh else None
-    lattice = _make_lattice(args, mesh)
+    from ..app.cad_conversion import is_part, part_file_lattice
+
+    if args.mesh and is_part(args.mesh):  # a CAD part: the lattice convert makes over it
+        mesh, lattice = None, part_file_lattice(args.mesh, _settings(args))
+    else:
+        mesh = load(args.mesh, unit=args.unit) if args.mesh else None
+        lattice = _make_lattice(args, mesh)
     write_lattice(lattice, args.output)
     _say(
         args,
@@ -501,7 +505,9 @@ def _verify_part(args, lattice) -> int:
     from ..io.atomic import atomic_write_text
 
     tolerance = None if args.tolerance == _default_tolerance() else args.tolerance
-    check, failures, unit = verify_part_file(args.step, args.mesh, lattice, unit=args.unit, tolerance=tolerance)
+    check, failures, unit = verify_part_file(
+        args.step, args.mesh, lattice, unit=args.unit, tolerance=tolerance, allow_folded=args.allow_folded
+    )
     if args.report:
         data = {**asdict(check), "passed": not failures, "failures": failures, "unit": unit}
         atomic_write_text(args.report, strict_json(data, indent=1) + "\n")

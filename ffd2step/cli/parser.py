@@ -85,6 +85,7 @@ examples:
   ffd2step lattice part.stl -o l.json --twist z:30 --preview l.png          # a picture: before and after
   ffd2step lattice --from ffd.prm -o ffd.json                               # a PyGeM FFD parameter file as JSON
   ffd2step lattice part.stl -o ffd.prm --points 3 3 3 --bend x:20           # write PyGeM's .prm (Bezier: degree 2)
+  ffd2step lattice part.step -o l.json --twist z:30                         # over a CAD part, as convert makes it
   ffd2step convert part.stl -o part.step --lattice twisted.json
 """
 
@@ -348,7 +349,8 @@ def _lattice_parser(command) -> None:
         "mesh",
         metavar="MESH",
         nargs="?",
-        help="the mesh whose bounding box a new lattice spans (or give --from, or --box)",
+        help="the mesh whose bounding box a new lattice spans, or a CAD part (STEP, IGES, BREP: the lattice convert "
+        "makes over it, a Bezier one unless --points is given); or give --from, or --box",
     )
     p.add_argument(
         "-o",

@@ -496,6 +496,14 @@ def part_bounds(shape: TopoDS_Shape) -> np.ndarray:
     return np.array([[x0, y0, z0], [x1, y1, z1]])
 
 
+def part_vertices(shape: TopoDS_Shape) -> np.ndarray:
+    """(v, 3) float: the part's distinct vertices (world)."""
+    vmap = shape_map(shape, TopAbs_VERTEX)
+    return np.array(
+        [_xyz(BRep_Tool.Pnt_s(TopoDS.Vertex_s(vmap.FindKey(i)))) for i in range(1, vmap.Extent() + 1)]
+    ).reshape(-1, 3)
+
+
 def _local_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
     """(2, 3): the bounds of a face or edge in the lattice's local coordinates, from
     its geometry's own bounding box (``BRepBndLib::AddOptimal``, no tolerances); for a

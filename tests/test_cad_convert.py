@@ -267,3 +267,53 @@ def test_a_lattice_that_folds_a_part_fails_unless_allowed(tmp_path):
     # the unmoved lattice does not fold it
     assert run("lattice", part, "-o", lat).returncode == 0
     assert run("convert", part, "-o", tmp_path / "plain.step", "--lattice", lat).returncode == 0
+
+
+def _compsolid(path):
+    """Two boxes sharing a face, as one compsolid (general fuse), written as BREP."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_BuilderAlgo
+    from OCP.BRepTools import BRepTools
+    from OCP.TopAbs import TopAbs_SOLID
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS_CompSolid
+    from OCP.TopTools import TopTools_ListOfShape
+
+    arguments = TopTools_ListOfShape()
+    arguments.Append(bd.Box(10, 10, 10).wrapped)
+    arguments.Append((bd.Pos(10, 0, 0) * bd.Box(10, 10, 10)).wrapped)
+    fuse = BRepAlgoAPI_BuilderAlgo()
+    fuse.SetArguments(arguments)
+    fuse.Build()
+    out, builder = TopoDS_CompSolid(), BRep_Builder()
+    builder.MakeCompSolid(out)
+    exp = TopExp_Explorer(fuse.Shape(), TopAbs_SOLID)
+    while exp.More():
+        builder.Add(out, exp.Current())
+        exp.Next()
+    BRepTools.Write_s(out, str(path))
+
+
+@pytest.mark.parametrize("options", [[], ["--twist", "z:20", "--points", "4", "4", "4"]])
+def test_a_compsolid_becomes_its_two_solids(tmp_path, options):
+    """Two solids sharing a face (a compsolid): two valid closed solids out, each with
+    its own copy of the shared face (split along the knot planes that cross it), as
+    Open CASCADE's STEP writer writes the input itself (STEP's solids share no face);
+    the identity gives the input's faces and volume back."""
+    from ffd2step.occ_impl.cad import read_part
+    from ffd2step.occ_impl.step import write_step
+
+    part, out, plain = tmp_path / "two.brep", tmp_path / "two.step", tmp_path / "plain.step"
+    _compsolid(part)
+    r = run("convert", part, "-o", out, *options)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(run("info", out, "--json").stdout)
+    assert data["solids"] == 2 and data["shells"] == 2 and data["valid"] and data["free_edges"] == 0
+    write_step(read_part(part), plain, "two")
+    faces = out.read_text().count("ADVANCED_FACE(")
+    if options:
+        assert faces > plain.read_text().count("ADVANCED_FACE(")  # split
+        assert data["volume"] == pytest.approx(2000.0, rel=0.05)
+    else:
+        assert faces == plain.read_text().count("ADVANCED_FACE(") == 12
+        assert data["volume"] == pytest.approx(2000.0, rel=1e-9)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import trimesh
-from conftest import shared_mesh, unit_cube
+from conftest import SAMPLES, shared_mesh, unit_cube
 
 from ffd2step import load
 from ffd2step.errors import InputError
@@ -150,3 +150,35 @@ def test_join_short_edges_keeps_fixed_vertices_and_shared_coordinates():
     assert out[1][1] == pytest.approx(2e-9 / 3) and out[1][2] == pytest.approx(1e-9 / 3)
     out, idx2, joined = pg.join_short_edges(v, idx, off, 1e-8, fixed=2)
     assert joined == 2 and np.array_equal(out[1], v[1])  # vertex 1 is fixed: the cluster stays there
+
+
+def test_stl_is_read_as_trimesh_reads_it_without_importing_it(tmp_path):
+    """Binary and one-solid ASCII STL are parsed here (no trimesh import: half a second
+    of start-up), to the very arrays trimesh gives; several solids go to trimesh."""
+    import subprocess
+    import sys
+
+    from ffd2step.io.meshes import read_mesh
+
+    m = trimesh.creation.icosphere(2)
+    m.apply_translation([1000.123456789, -3.5e-7, 12])
+    binary, ascii_, two = tmp_path / "b.stl", tmp_path / "a.stl", tmp_path / "two.stl"
+    binary.write_bytes(trimesh.exchange.stl.export_stl(m))
+    text = trimesh.exchange.stl.export_stl_ascii(m)
+    ascii_.write_text(text)
+    two.write_text(text + "\n" + text.replace("solid", "solid second", 1))
+    for path in (binary, ascii_, two, SAMPLES / "cube.stl"):
+        theirs = trimesh.load(str(path), process=False, force="mesh")
+        v, idx, off = read_mesh(path)
+        assert np.array_equal(v, theirs.vertices) and np.array_equal(idx.reshape(-1, 3), theirs.faces)
+        assert np.array_equal(off, 3 * np.arange(len(theirs.faces) + 1))
+    probe = (
+        "import sys; from ffd2step.io.meshes import read_mesh; read_mesh(sys.argv[1]); print('trimesh' in sys.modules)"
+    )
+    for path in (binary, ascii_):
+        out = subprocess.run([sys.executable, "-c", probe, str(path)], capture_output=True, text=True, check=True)
+        assert out.stdout.strip() == "False"
+    bad = tmp_path / "bad.stl"
+    bad.write_text("solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 zero\n  endloop\n endfacet\nendsolid x\n")
+    with pytest.raises(InputError, match="cannot read the mesh"):
+        read_mesh(bad)

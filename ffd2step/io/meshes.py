@@ -21,8 +21,10 @@ from .suffixes import MESH_SUFFIXES, METRE_SUFFIXES
 def read_mesh(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Read a mesh file -> (vertices (n, 3) float, indices, offsets), in ``unit``.
 
-    OBJ is parsed here so that its quads and n-gons stay polygons; the other
-    formats go through trimesh (which gives triangles). A glTF file's metres
+    OBJ is parsed here so that its quads and n-gons stay polygons, and STL (binary,
+    or ASCII of one solid) so that reading a part does not import trimesh (half a
+    second with its scipy); the other formats go through trimesh (which gives
+    triangles), and the STL read here gives the arrays trimesh gives. A glTF file's metres
     (:data:`METRE_SUFFIXES`) are converted to ``unit``; the other formats have no
     unit and their numbers are taken to be in ``unit``.
     """
@@ -67,6 +69,9 @@ def read_mesh(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> tuple[np.n
         binary = size == 84 + 50 * promised
         if not binary and not head.lstrip().lower().startswith(b"solid"):
             raise InputError(f"{path}: not an STL file ({looks_like(head)})")
+        read = _read_binary_stl(path, promised) if binary else _read_ascii_stl(path)
+        if read is not None:
+            return read
     import trimesh
 
     try:
@@ -110,3 +115,44 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if indices.min() < 0 or indices.max() >= len(v):
         raise InputError(f"{path}: a face refers to a vertex that does not exist")
     return v, indices, offsets
+
+
+#: A binary STL triangle: normal, three corners, attribute bytes.
+_STL_RECORD = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attributes", "<u2")])
+
+
+def _triangle_soup(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(vertices (3t, 3) float, indices, offsets) of t triangles given by their corners
+    (t, 3, 3): a vertex per corner, as trimesh reads STL without processing (the
+    cleaning merges them)."""
+    verts = np.asarray(corners, dtype=np.float64).reshape(-1, 3)
+    return (verts, *pg.from_triangles(np.arange(len(verts), dtype=np.int64).reshape(-1, 3)))
+
+
+def _read_binary_stl(path: Path, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A binary STL of ``count`` triangles (its size already checked)."""
+    if count == 0:
+        raise InputError(f"{path}: the mesh has no faces")
+    records = np.fromfile(path, dtype=_STL_RECORD, count=count, offset=84)
+    return _triangle_soup(records["corners"])
+
+
+def _read_ascii_stl(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """An ASCII STL of one solid: the numbers after each ``vertex`` (as trimesh parses
+    them); None for a file of several solids (trimesh joins those)."""
+    text = path.read_bytes().decode("utf-8", errors="replace").strip().lower()
+    start, end = text.find("solid"), text.find("endsolid")
+    if start < 0 or end < 0 or text.find("endsolid", end + len("endsolid")) >= 0:
+        return None
+    solid = text[start:end]
+    numbers = " ".join(line[: line.find("\n")] for line in solid.split("vertex")[1:])
+    values = np.array(numbers.split(), dtype=str)
+    try:
+        corners = values.astype(np.float64)
+    except ValueError as exc:
+        raise InputError(f"{path}: cannot read the mesh ({exc})") from None
+    if len(corners) == 0:
+        raise InputError(f"{path}: the mesh has no faces")
+    if len(corners) % 9:
+        raise InputError(f"{path}: cannot read the mesh (incorrect number of vertices)")
+    return _triangle_soup(corners.reshape(-1, 3, 3))

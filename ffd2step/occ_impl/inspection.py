@@ -11,6 +11,8 @@ and OCP (the only layer that may).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Tool
@@ -392,7 +394,7 @@ class FaceLocator:
         for k, (p, (u, v)) in enumerate(zip(points.tolist(), uv.tolist())):
             for c in np.nonzero(np.all((lo <= p) & (p <= hi), axis=1))[0].tolist():
                 q = self.surfaces[c].Value(u, v)
-                d = float(np.linalg.norm(np.array([q.X(), q.Y(), q.Z()]) - p))
+                d = math.dist((q.X(), q.Y(), q.Z()), p)
                 if d < out[k] and d <= pad and self._state(c, u, v, pad) in (TopAbs_IN, TopAbs_ON):
                     out[k] = d
         return out
@@ -407,7 +409,7 @@ class FaceLocator:
                 rest.append(k)
                 continue
             q = self.surfaces[f].Value(u, v)
-            d = float(np.linalg.norm(np.array([q.X(), q.Y(), q.Z()]) - p))
+            d = math.dist((q.X(), q.Y(), q.Z()), p)  # per point: numpy's norm would cost ten times more
             state = self._state(f, u, v, pad) if d <= pad else None
             if state in (TopAbs_IN, TopAbs_ON):
                 out[where[k]] = d

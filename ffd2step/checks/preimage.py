@@ -34,6 +34,9 @@ from ..geometry.lattice import Lattice
 #: Newton steps at most, and step halvings at most within one.
 MAX_STEPS = 60
 MAX_HALVINGS = 30
+#: A point stops once its residual is this share of :func:`residual_bound` (1e-15 of
+#: the box's scale: rounding), where further steps only move its last digits.
+ROUNDING_SHARE = 1e-3
 #: Grid points per knot span and axis for the starting guesses (ends shared).
 GRID_PER_SPAN = 3
 #: Starting points tried at most per point, nearest first.
@@ -122,6 +125,7 @@ def _newton(lattice: Lattice, x: np.ndarray, points: np.ndarray) -> tuple[np.nda
     polynomials', not R's, and has not converged."""
     box = lattice.box
     room = np.array([box[0] - (box[1] - box[0]), box[1] + (box[1] - box[0])])
+    settled = ROUNDING_SHARE * residual_bound(lattice)  # Newton's steps beyond move rounding only
     x = x.copy()
     r = lattice.evaluate(x) - points
     err = np.linalg.norm(r, axis=1)
@@ -151,7 +155,8 @@ def _newton(lattice: Lattice, x: np.ndarray, points: np.ndarray) -> tuple[np.nda
             todo = todo[~better]
             scale[todo] *= 0.5
         x[active], r[active], err[active] = trial_x, trial_r, trial_e
-        active = active[improved]  # a point whose residual no longer falls has stopped
+        # a point whose residual no longer falls has stopped; so has one at rounding
+        active = active[improved & (trial_e > settled)]
     # the box's own rounding: its coordinates' magnitude counts, not only its size
     slack = tol.BOX_SLACK_REL * (float(np.linalg.norm(box[1] - box[0])) + float(np.abs(box).max()))
     within = np.all((x >= box[0] - slack) & (x <= box[1] + slack), axis=1)

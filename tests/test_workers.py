@@ -43,7 +43,10 @@ def test_the_input_side_in_a_second_process_gives_the_same_report(tmp_path, monk
         assert rep.passed, rep.failures
         assert len(started) == (start == 0)
         reports.append(rep.as_dict())
-    assert reports[0] == reports[1]
+        again, _ = ffd2step.verify_file(tmp_path / f"b{start}.step", mesh, lat, samples=300)
+        assert len(started) == 2 * (start == 0)  # verify's read-back too
+        reports.append({**again.as_dict(), "provenance": None, "notes": None})
+    assert reports[0] == reports[2] and reports[1] == reports[3]
 
 
 def test_a_failed_side_job_is_done_here_instead(tmp_path, monkeypatch):

@@ -232,7 +232,8 @@ class Conversion:
 
         path = Path(path)
         made_from = self.provenance(unit)
-        with temporary_beside(path, ".tmp.step") as tmp, self._input_side(verify) as side:
+        side_job = _input_side(self.mesh, self.lattice, self.core.method) if verify else nullcontext()
+        with temporary_beside(path, ".tmp.step") as tmp, side_job as side:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
             write_step(
@@ -254,10 +255,6 @@ class Conversion:
                 t2 = time.perf_counter()
                 self.timings["reload"] = t2 - t1
                 _stage(progress, "checking")
-                try:
-                    given = None if side is None else side.result()
-                except SideJobError:
-                    given = None  # computed here instead
                 report = check_shape(
                     shape,
                     self.mesh,
@@ -268,7 +265,7 @@ class Conversion:
                     expected=self,
                     health=self.health,
                     allow_folded=allow_folded,
-                    given=given,
+                    given=_side_result(side),
                 )
                 report.provenance = None if made_from is None else made_from.as_dict()
                 if self.core.method != Method.EXACT:
@@ -282,14 +279,23 @@ class Conversion:
             publish(tmp, path)
             return report
 
-    def _input_side(self, verify: bool):
-        """A context holding the input's side of the exact checks
-        (:func:`.verify.input_facts`) started in a second process (a :class:`SideJob`,
-        stopped on exit), for a verified mesh large enough to gain by it; else None."""
-        big = self.mesh.raw is not None and self.mesh.polygon_count >= SIDE_CHECKS_FROM
-        if verify and big and self.core.method == Method.EXACT:
-            return SideJob(input_facts, self.mesh, self.lattice)
-        return nullcontext()
+
+def _input_side(mesh: PolygonMesh, lattice: Lattice, method: Method | str):
+    """A context holding the input's side of the exact checks
+    (:func:`.verify.input_facts`) started in a second process (a :class:`SideJob`,
+    stopped on exit), for an exact check of a mesh large enough to gain by it; else None."""
+    if mesh.raw is not None and mesh.polygon_count >= SIDE_CHECKS_FROM and Method(method) is Method.EXACT:
+        return SideJob(input_facts, mesh, lattice)
+    return nullcontext()
+
+
+def _side_result(side: SideJob | None):
+    """The side job's :class:`.verify.InputFacts`, or None (then computed in this
+    process) where there is none or its process failed."""
+    try:
+        return None if side is None else side.result()
+    except SideJobError:
+        return None
 
 
 def write_control_net(lattice: Lattice, path: str | os.PathLike, *, unit: str = DEFAULTS.unit) -> int:
@@ -402,18 +408,20 @@ def verify_file(
     progress("exact deformation", 1 / 4)
     over, health = lattice_on_mesh(pm, lattice)
     progress("reading the file", 2 / 4)
-    shape, unit = read_step_as(step, unit, lambda share: progress("reading the file", (2 + share) / 4))
-    progress("checking", 3 / 4)
-    report = check_shape(
-        shape,
-        pm,
-        over.lattice,
-        method=method,
-        samples=samples,
-        tolerance=tolerance,
-        health=health,
-        allow_folded=allow_folded,
-    )
+    with _input_side(pm, over.lattice, method) as side:
+        shape, unit = read_step_as(step, unit, lambda share: progress("reading the file", (2 + share) / 4))
+        progress("checking", 3 / 4)
+        report = check_shape(
+            shape,
+            pm,
+            over.lattice,
+            method=method,
+            samples=samples,
+            tolerance=tolerance,
+            health=health,
+            allow_folded=allow_folded,
+            given=_side_result(side),
+        )
     if made_from is None:
         report.notes.insert(
             0, f"{step.name} does not say what it was made from (an older-style file): checked as exact"

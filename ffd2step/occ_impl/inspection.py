@@ -23,7 +23,8 @@ from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepTools import BRepTools
 from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
-from OCP.GeomAbs import GeomAbs_BezierCurve, GeomAbs_BSplineCurve, GeomAbs_Line
+from OCP.Geom2d import Geom2d_BezierCurve, Geom2d_BSplineCurve, Geom2d_Line
+from OCP.GeomAbs import GeomAbs_BSplineCurve
 from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
 from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec, gp_Vec2d
 from OCP.GProp import GProp_GProps
@@ -158,42 +159,63 @@ def face_uv_outlines(faces: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     area : the signed area the wires enclose, 1/2 of the loop integral of u dv - v du
     (Green), counter-clockwise outer wires positive, holes negative, negated for a
-    reversed face. A straight pcurve (a line, or a degree-1 Bézier or B-spline)
-    contributes its end points' cross product exactly; any other is integrated by an
-    8-point Gauss rule per span.
+    reversed face. A straight pcurve (a line, or a degree-1 Bézier or B-spline of two
+    poles) contributes its end points' cross product exactly; any other is
+    integrated by an 8-point Gauss rule.
     points : both ends of every pcurve of face f (and the middle of one that is not
     straight), in ``points[offsets[f]:offsets[f + 1]]``: points of the face's boundary.
     """
     out = np.zeros(len(faces))
-    nodes, weights = _GAUSS
     pts: list[tuple[float, float]] = []
     offsets = np.zeros(len(faces) + 1, dtype=np.int64)
+    p, q = gp_Pnt2d(), gp_Pnt2d()
     for i, face in enumerate(faces):
         total = 0.0
         exp = TopExp_Explorer(face, TopAbs_EDGE)
         while exp.More():
             edge = TopoDS.Edge_s(exp.Current())
-            c = BRepAdaptor_Curve2d(edge, face)
-            t0, t1 = c.FirstParameter(), c.LastParameter()
-            kind = c.GetType()
-            straight = kind == GeomAbs_Line or (kind in (GeomAbs_BezierCurve, GeomAbs_BSplineCurve) and c.Degree() == 1)
-            p, q = c.Value(t0), c.Value(t1)
-            pts += [(p.X(), p.Y()), (q.X(), q.Y())]
-            if straight:
-                part = p.X() * q.Y() - p.Y() * q.X()
+            if _straight(BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)):
+                BRep_Tool.UVPoints_s(edge, face, p, q)  # the pcurve at the edge's range ends
+                (px, py), (qx, qy) = (p.X(), p.Y()), (q.X(), q.Y())
+                pts += [(px, py), (qx, qy)]
+                part = px * qy - py * qx
             else:
-                m = c.Value(0.5 * (t0 + t1))
-                pts.append((m.X(), m.Y()))
-                part = 0.0
-                for x, w in zip(nodes, weights):
-                    pnt, vec = gp_Pnt2d(), gp_Vec2d()
-                    c.D1(t0 + x * (t1 - t0), pnt, vec)
-                    part += w * (pnt.X() * vec.Y() - pnt.Y() * vec.X()) * (t1 - t0)
+                part = _curved_part(BRepAdaptor_Curve2d(edge, face), pts)
             total += -part if edge.Orientation() == TopAbs_REVERSED else part
             exp.Next()
         out[i] = 0.5 * (-total if face.Orientation() == TopAbs_REVERSED else total)
         offsets[i + 1] = len(pts)
     return out, np.array(pts, dtype=float).reshape(-1, 2), offsets
+
+
+def _straight(curve) -> bool:
+    """Whether a pcurve is a straight segment: a line, or a degree-1 Bézier or
+    B-spline of two poles (what the core writes and the STEP reader makes of it)."""
+    if isinstance(curve, Geom2d_Line):
+        return True
+    return isinstance(curve, (Geom2d_BezierCurve, Geom2d_BSplineCurve)) and curve.Degree() == 1 and curve.NbPoles() == 2
+
+
+def _curved_part(c: BRepAdaptor_Curve2d, pts: list) -> float:
+    """A pcurve that is not straight: its ends and middle into ``pts``, and its
+    integral of u dv - v du: exact over the corners of a polyline (degree 1), by the
+    8-point Gauss rule over its range otherwise."""
+    nodes, weights = _GAUSS
+    t0, t1 = c.FirstParameter(), c.LastParameter()
+    for t in (t0, t1, 0.5 * (t0 + t1)):
+        m = c.Value(t)
+        pts.append((m.X(), m.Y()))
+    if c.GetType() == GeomAbs_BSplineCurve and c.Degree() == 1:
+        knots = c.BSpline().Knots()
+        ts = [t0, *(k for k in (knots.Value(i) for i in range(knots.Lower(), knots.Upper() + 1)) if t0 < k < t1), t1]
+        corners = [c.Value(t) for t in ts]
+        return sum(a.X() * b.Y() - a.Y() * b.X() for a, b in zip(corners[:-1], corners[1:]))
+    part = 0.0
+    for x, w in zip(nodes, weights):
+        pnt, vec = gp_Pnt2d(), gp_Vec2d()
+        c.D1(t0 + x * (t1 - t0), pnt, vec)
+        part += w * (pnt.X() * vec.Y() - pnt.Y() * vec.X()) * (t1 - t0)
+    return part
 
 
 def surface_values(faces: list, uv: np.ndarray) -> np.ndarray:

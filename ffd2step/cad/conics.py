@@ -52,6 +52,12 @@ from ..errors import GeometryError
 #: weight at cos 45 degrees or more, so no weight is small.
 MAX_PIECE_ANGLE = 0.5 * np.pi
 
+#: How far past :data:`MAX_PIECE_ANGLE` an arc may run: a face's angle range is
+#: padded by 1% of itself on each side (``occ_impl.cad``), and a padded quarter
+#: (a fillet's) stays one arc, one Bézier span without an interior knot, which Open
+#: CASCADE's default integration needs (docs/design.md, "CAD parts").
+ARC_SLACK = 1.025
+
 
 #: Whether arcs are the C1 cubic chain (the default) or symmetric quadratics, C0 at
 #: their joins but one degree lower per angle (:func:`quadratic_arcs`).
@@ -77,10 +83,10 @@ def smooth_arcs() -> bool:
 
 def arc_breaks(a: float, b: float) -> np.ndarray:
     """(m + 1,) float: [a, b] cut into the fewest equal pieces of at most
-    :data:`MAX_PIECE_ANGLE`."""
+    :data:`MAX_PIECE_ANGLE` times :data:`ARC_SLACK`."""
     if not b > a:
         raise GeometryError(f"an arc needs an increasing angle range, got [{a}, {b}]")
-    m = max(1, int(np.ceil((b - a) / MAX_PIECE_ANGLE - 1e-12)))
+    m = max(1, int(np.ceil((b - a) / (MAX_PIECE_ANGLE * ARC_SLACK) - 1e-12)))
     out = a + (b - a) * np.arange(m + 1) / m
     out[-1] = b
     return out

@@ -63,7 +63,7 @@ from OCP.Geom2d import (
 )
 from OCP.Geom2dAdaptor import Geom2dAdaptor_Curve
 from OCP.GeomAdaptor import GeomAdaptor_Curve, GeomAdaptor_Surface
-from OCP.gp import gp_Pnt, gp_Pnt2d
+from OCP.gp import gp_Dir2d, gp_Pnt, gp_Pnt2d
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.IGESControl import IGESControl_Reader
 from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
@@ -112,6 +112,7 @@ from ..cad.compose import (
 from ..cad.conics import RationalCurve, RationalSurface
 from ..cad.extraction import closed_ends, smooth_bspline
 from ..cad.pcurves import face_map, fit, mobius_line
+from ..cad.transpose import inner_breaks, reversal, transposed, transposes
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
 from ..lines import Line, Setting
@@ -127,6 +128,7 @@ from ..tolerances import (
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
 )
+from .edge_cuts import EDGE_CUT_REL, cut_edges, knot_crossings
 from .inspection import (
     FaceLocator,
     area_volume,
@@ -457,6 +459,10 @@ class CadResult:
     knot_split : what splitting the faces along knot planes made
         (:class:`.knot_split.Split`: counts, section edges, seconds), None where no
         knot plane crosses a face
+    transposed : the faces written with (u, v) swapped, their knots in v
+        (:mod:`ffd2step.cad.transpose`); cut_edges, edge_pieces : the edges cut where
+        their pcurves cross a knot line of a face or at their own arcs' junctions, and
+        the edges they became (:mod:`.edge_cuts`)
     """
 
     shape: TopoDS_Shape
@@ -474,6 +480,9 @@ class CadResult:
     quadratic_arcs: bool = False
     input_faces: dict = field(default_factory=dict)
     knot_split: Split | None = None
+    transposed: int = 0
+    cut_edges: int = 0
+    edge_pieces: int = 0
 
     @property
     def split(self) -> dict:
@@ -616,6 +625,41 @@ def _edge_uses(face: TopoDS_Face, emap: TopTools_IndexedMapOfShape) -> list[set]
     return out
 
 
+def face_bounds(face: TopoDS_Face, surface: RationalSurface) -> np.ndarray:
+    """(u0, u1, v0, v1): the face's parameter bounds (``BRepTools::UVBounds``) in its
+    deformed surface's parameters (angles mapped, :func:`.pcurves.face_map`)."""
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    lo, hi = face_map(np.array([[u0, v0], [u1, v1]]), (surface.ubreaks, surface.vbreaks), surface.angular)
+    return np.array([lo[0], hi[0], lo[1], hi[1]])
+
+
+def _knot_lines(surface: RationalSurface, bounds: np.ndarray) -> np.ndarray:
+    """The v-breaks inside the face where it has no u-break inside it (Open CASCADE's
+    inner rule over u is then smooth, and only the edges crossing these lines need
+    cutting); None where it has (no cut helps such a face)."""
+    if len(inner_breaks(surface.ubreaks, bounds[0], bounds[1])):
+        return None
+    return inner_breaks(surface.vbreaks, bounds[2], bounds[3])
+
+
+def _swapped_pcurve(c, s0: float):
+    """The pcurve under (x, y) -> (y, s0 - x) (:func:`.transpose.transposed_uv`),
+    exactly: its poles moved, or its line's point and direction; None for other kinds."""
+    if isinstance(c, Geom2d_TrimmedCurve):
+        basis = _swapped_pcurve(c.BasisCurve(), s0)
+        return None if basis is None else Geom2d_TrimmedCurve(basis, c.FirstParameter(), c.LastParameter())
+    if isinstance(c, (Geom2d_BSplineCurve, Geom2d_BezierCurve)):
+        out = c.Copy()
+        for i in range(1, out.NbPoles() + 1):
+            p = out.Pole(i)
+            out.SetPole(i, gp_Pnt2d(p.Y(), s0 - p.X()))
+        return out
+    if isinstance(c, Geom2d_Line):
+        p, d = c.Location(), c.Direction()
+        return Geom2d_Line(gp_Pnt2d(p.Y(), s0 - p.X()), gp_Dir2d(d.Y(), -d.X()))
+    return None
+
+
 class _Rebuild:
     """The input's topology with the deformed geometry (see the module docstring)."""
 
@@ -646,12 +690,22 @@ class _Rebuild:
             self.gap_floor += 2.0 * float(approximate)
         self.vertices = [self._vertex(TopoDS.Vertex_s(self.vmap.FindKey(i))) for i in range(1, self.vmap.Extent() + 1)]
         self.edge_data = [self._edge(TopoDS.Edge_s(self.emap.FindKey(i))) for i in range(1, self.emap.Extent() + 1)]
+        # where each edge is cut for the default integration (:mod:`.edge_cuts`)
+        self.cuts: list[list[float]] = [[] for _ in self.edge_data]
+        self.smooth = [False] * len(self.edge_data)  # on a face without u-knots inside
         self.faces = [self._face(TopoDS.Face_s(self.fmap.FindKey(i)), i) for i in range(1, self.fmap.Extent() + 1)]
         for data in self.edge_data:
             e, (t0, t1) = data[0], data[2]
             self.builder.Range(e, t0, t1)
         self.result.shape = self._container(shape).Oriented(shape.Orientation())
         self._tolerances()
+        for k, (_, pieces, (t0, t1), _) in enumerate(self.edge_data):
+            if pieces is not None and pieces.angular and self.smooth[k]:
+                self.cuts[k].extend(float(b) for b in pieces.breaks[1:-1] if t0 < b < t1)
+        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c]
+        self.result.shape, self.result.cut_edges, self.result.edge_pieces = cut_edges(
+            self.result.shape, cuts, EDGE_CUT_REL * diag
+        )
 
     def _tolerances(self) -> None:
         """Raise an edge's tolerance where its curve and a pcurve are farther apart than
@@ -839,8 +893,36 @@ class _Rebuild:
         self._count(self.result.faces, kind)
         old = self.result.degrees.get(kind, (0, 0))
         self.result.degrees[kind] = (max(old[0], image.degrees[0]), max(old[1], image.degrees[1]))
+        emap = shape_map(f, TopAbs_EDGE)
+        uses = _edge_uses(f, emap)
+        attach = []  # (new edge, its pcurve or the seam's two, tolerance, range)
+        edges = []  # their indices
+        for k in range(1, emap.Extent() + 1):
+            e = TopoDS.Edge_s(emap.FindKey(k))
+            ne, pieces, (t0, t1), tol = self.edge_data[self.emap.FindIndex(e) - 1]
+            if BRep_Tool.IsClosed_s(e, f) and len(uses[k - 1]) == 1:
+                # a seam of the surface bounding this face once (a piece split off a
+                # closed face): the one pcurve of its side
+                c = (self._pcurve(TopoDS.Edge_s(e.Oriented(uses[k - 1].pop())), f, surface, pieces, t0, t1, image),)
+            elif BRep_Tool.IsClosed_s(e, f):
+                c = tuple(
+                    self._pcurve(TopoDS.Edge_s(e.Oriented(o)), f, surface, pieces, t0, t1, image)
+                    for o in (TopAbs_FORWARD, TopAbs_REVERSED)
+                )
+            else:
+                c = (self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image),)
+            attach.append((ne, c, tol, t0, t1))
+            edges.append(self.emap.FindIndex(e) - 1)
+        written = image
+        if transposes(surface, face_bounds(f, surface)):
+            s0 = reversal(surface)
+            swapped = [tuple(_swapped_pcurve(x, s0) for x in c) for _, c, _, _, _ in attach]
+            if all(x is not None for c in swapped for x in c):
+                written = transposed(image)
+                attach = [(ne, c, tol, t0, t1) for (ne, _, tol, t0, t1), c in zip(attach, swapped)]
+                self.result.transposed += 1
         out = TopoDS_Face()
-        self.builder.MakeFace(out, make_surface(image), BRep_Tool.Tolerance_s(f))
+        self.builder.MakeFace(out, make_surface(written), BRep_Tool.Tolerance_s(f))
         it = TopoDS_Iterator(f, False, True)
         while it.More():
             w = it.Value()
@@ -857,24 +939,21 @@ class _Rebuild:
             nw.Closed(w.Closed())
             self.builder.Add(out, nw.Oriented(w.Orientation()))
             it.Next()
-        emap = shape_map(f, TopAbs_EDGE)
-        uses = _edge_uses(f, emap)
-        for k in range(1, emap.Extent() + 1):
-            e = TopoDS.Edge_s(emap.FindKey(k))
-            ne, pieces, (t0, t1), tol = self.edge_data[self.emap.FindIndex(e) - 1]
-            if BRep_Tool.IsClosed_s(e, f) and len(uses[k - 1]) == 1:
-                # a seam of the surface bounding this face once (a piece split off a
-                # closed face): the one pcurve of its side
-                c = self._pcurve(TopoDS.Edge_s(e.Oriented(uses[k - 1].pop())), f, surface, pieces, t0, t1, image)
-                self.builder.UpdateEdge(ne, c, out, tol)
-            elif BRep_Tool.IsClosed_s(e, f):
-                c1 = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image)
-                c2 = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_REVERSED)), f, surface, pieces, t0, t1, image)
-                self.builder.UpdateEdge(ne, c1, c2, out, tol)
+        bounds = face_bounds(f, surface)
+        if written is not image:
+            s0 = reversal(surface)
+            bounds = np.array([bounds[2], bounds[3], s0 - bounds[1], s0 - bounds[0]])
+        vbreaks = _knot_lines(written, bounds)
+        for j, (ne, c, tol, t0, t1) in zip(edges, attach):
+            if len(c) == 2:
+                self.builder.UpdateEdge(ne, c[0], c[1], out, tol)
             else:
-                c = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image)
-                self.builder.UpdateEdge(ne, c, out, tol)
+                self.builder.UpdateEdge(ne, c[0], out, tol)
             self.builder.Range(ne, out, t0, t1)
+            if vbreaks is not None:
+                self.smooth[j] = True
+                for x in c:
+                    self.cuts[j].extend(knot_crossings(x, t0, t1, vbreaks))
         return out
 
     def _pcurve(self, e, f, surface: RationalSurface, pieces, t0, t1, image: RationalSurface):

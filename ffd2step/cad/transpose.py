@@ -1,0 +1,64 @@
+"""A deformed face's parameters arranged for Open CASCADE's default integration
+(docs/design.md, "CAD parts", "Open CASCADE facts").
+
+``BRepGProp``'s default integration takes one Gauss rule over u, from the face's
+u-minimum to each point of its edges' rules: where the surface has a u-knot inside
+the face, that rule runs across it, where the integrand is only C1 (the arcs'
+junctions, a B-spline's breakpoints), and converges slowly. A face whose knots are all
+in one parameter is written with that parameter as v (:func:`transposed`): the new u
+is the old v, the new v the old u reversed (``T(a, b) = S(s0 - b, a)``, ``s0`` the sum
+of the old u range's ends), so ``T_a x T_b = S_u x S_v``: the same normal, the face's
+orientation kept, its pcurves mapped by the same rotation (:func:`transposed_uv`).
+
+Owns: which faces are transposed, and the map. Layer ``cad``: numpy only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .conics import RationalSurface
+
+#: A break this close to a face's bound (relative to the range) is not inside it.
+INSIDE_REL = 1e-9
+
+
+def inner_breaks(breaks: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The breaks strictly inside [lo, hi] (by :data:`INSIDE_REL` of its length)."""
+    eps = INSIDE_REL * (hi - lo)
+    b = np.asarray(breaks, dtype=float)[1:-1]
+    return b[(b > lo + eps) & (b < hi - eps)]
+
+
+def transposes(surface: RationalSurface, bounds: np.ndarray) -> bool:
+    """Whether the face over ``bounds`` ((u0, u1, v0, v1) in the surface's parameters)
+    has breaks inside it in u and none in v: it is then written transposed."""
+    u0, u1, v0, v1 = (float(x) for x in bounds)
+    return len(inner_breaks(surface.ubreaks, u0, u1)) > 0 and len(inner_breaks(surface.vbreaks, v0, v1)) == 0
+
+
+def reversal(surface: RationalSurface) -> float:
+    """``s0``: the old u of new v is ``s0 - v``."""
+    return float(surface.ubreaks[0] + surface.ubreaks[-1])
+
+
+def transposed(surface: RationalSurface) -> RationalSurface:
+    """The surface with (u, v) -> (v, s0 - u): patches and coefficients swapped, the new
+    v (the old u) reversed, continuities and angular flags following."""
+    s0 = reversal(surface)
+    c = surface.coefficients.transpose(1, 0, 3, 2, 4)[:, ::-1, :, ::-1]
+    ucont, vcont = surface.ucontinuity, surface.vcontinuity
+    return RationalSurface(
+        ubreaks=np.array(surface.vbreaks, dtype=float),
+        vbreaks=s0 - np.asarray(surface.ubreaks, dtype=float)[::-1],
+        coefficients=np.ascontiguousarray(c),
+        angular=(surface.angular[1], surface.angular[0]),
+        ucontinuity=None if vcont is None else np.array(vcont),
+        vcontinuity=None if ucont is None else np.array(ucont)[::-1].copy(),
+    )
+
+
+def transposed_uv(uv: np.ndarray, s0: float) -> np.ndarray:
+    """(n, 2) parameters of the surface -> those of its :func:`transposed`."""
+    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+    return np.stack([uv[:, 1], s0 - uv[:, 0]], -1)

@@ -6,9 +6,10 @@ u-minimum to each point of its edges' rules: where the surface has a u-knot insi
 the face, that rule runs across it, where the integrand is only C1 (the arcs'
 junctions, a B-spline's breakpoints), and converges slowly. A face whose knots are all
 in one parameter is written with that parameter as v (:func:`transposed`): the new u
-is the old v, the new v the old u reversed (``T(a, b) = S(s0 - b, a)``, ``s0`` the sum
-of the old u range's ends), so ``T_a x T_b = S_u x S_v``: the same normal, the face's
-orientation kept, its pcurves mapped by the same rotation (:func:`transposed_uv`).
+is the old v, the new v the old u negated (``T(a, b) = S(-b, a)``), so ``T_a x T_b =
+S_u x S_v``: the same normal, the face's orientation kept, its pcurves mapped by the
+same quarter turn (:func:`transposed_uv`), which needs no face's range: the check
+makes the same (u, v) of a point on a piece of a split face as on a whole one.
 
 Owns: which faces are transposed, and the map. Layer ``cad``: numpy only.
 """
@@ -37,20 +38,14 @@ def transposes(surface: RationalSurface, bounds: np.ndarray) -> bool:
     return len(inner_breaks(surface.ubreaks, u0, u1)) > 0 and len(inner_breaks(surface.vbreaks, v0, v1)) == 0
 
 
-def reversal(surface: RationalSurface) -> float:
-    """``s0``: the old u of new v is ``s0 - v``."""
-    return float(surface.ubreaks[0] + surface.ubreaks[-1])
-
-
 def transposed(surface: RationalSurface) -> RationalSurface:
-    """The surface with (u, v) -> (v, s0 - u): patches and coefficients swapped, the new
-    v (the old u) reversed, continuities and angular flags following."""
-    s0 = reversal(surface)
+    """The surface with (u, v) -> (v, -u): patches and coefficients swapped, the new v
+    (the old u) reversed, continuities and angular flags following."""
     c = surface.coefficients.transpose(1, 0, 3, 2, 4)[:, ::-1, :, ::-1]
     ucont, vcont = surface.ucontinuity, surface.vcontinuity
     return RationalSurface(
         ubreaks=np.array(surface.vbreaks, dtype=float),
-        vbreaks=s0 - np.asarray(surface.ubreaks, dtype=float)[::-1],
+        vbreaks=-np.asarray(surface.ubreaks, dtype=float)[::-1],
         coefficients=np.ascontiguousarray(c),
         angular=(surface.angular[1], surface.angular[0]),
         ucontinuity=None if vcont is None else np.array(vcont),
@@ -58,7 +53,7 @@ def transposed(surface: RationalSurface) -> RationalSurface:
     )
 
 
-def transposed_uv(uv: np.ndarray, s0: float) -> np.ndarray:
-    """(n, 2) parameters of the surface -> those of its :func:`transposed`."""
+def transposed_uv(uv: np.ndarray) -> np.ndarray:
+    """(n, 2) parameters of a surface -> those of its :func:`transposed`."""
     uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-    return np.stack([uv[:, 1], s0 - uv[:, 0]], -1)
+    return np.stack([uv[:, 1], -uv[:, 0]], -1)

@@ -112,7 +112,7 @@ from ..cad.compose import (
 from ..cad.conics import RationalCurve, RationalSurface
 from ..cad.extraction import closed_ends, smooth_bspline
 from ..cad.pcurves import face_map, fit, mobius_line
-from ..cad.transpose import inner_breaks, reversal, transposed, transposes
+from ..cad.transpose import inner_breaks, transposed, transposed_uv, transposes
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
 from ..lines import Line, Setting
@@ -642,21 +642,21 @@ def _knot_lines(surface: RationalSurface, bounds: np.ndarray) -> np.ndarray:
     return inner_breaks(surface.vbreaks, bounds[2], bounds[3])
 
 
-def _swapped_pcurve(c, s0: float):
-    """The pcurve under (x, y) -> (y, s0 - x) (:func:`.transpose.transposed_uv`),
+def _swapped_pcurve(c):
+    """The pcurve under (x, y) -> (y, -x) (:func:`.transpose.transposed_uv`),
     exactly: its poles moved, or its line's point and direction; None for other kinds."""
     if isinstance(c, Geom2d_TrimmedCurve):
-        basis = _swapped_pcurve(c.BasisCurve(), s0)
+        basis = _swapped_pcurve(c.BasisCurve())
         return None if basis is None else Geom2d_TrimmedCurve(basis, c.FirstParameter(), c.LastParameter())
     if isinstance(c, (Geom2d_BSplineCurve, Geom2d_BezierCurve)):
         out = c.Copy()
         for i in range(1, out.NbPoles() + 1):
             p = out.Pole(i)
-            out.SetPole(i, gp_Pnt2d(p.Y(), s0 - p.X()))
+            out.SetPole(i, gp_Pnt2d(p.Y(), -p.X()))
         return out
     if isinstance(c, Geom2d_Line):
         p, d = c.Location(), c.Direction()
-        return Geom2d_Line(gp_Pnt2d(p.Y(), s0 - p.X()), gp_Dir2d(d.Y(), -d.X()))
+        return Geom2d_Line(gp_Pnt2d(p.Y(), -p.X()), gp_Dir2d(d.Y(), -d.X()))
     return None
 
 
@@ -915,8 +915,7 @@ class _Rebuild:
             edges.append(self.emap.FindIndex(e) - 1)
         written = image
         if transposes(surface, face_bounds(f, surface)):
-            s0 = reversal(surface)
-            swapped = [tuple(_swapped_pcurve(x, s0) for x in c) for _, c, _, _, _ in attach]
+            swapped = [tuple(_swapped_pcurve(x) for x in c) for _, c, _, _, _ in attach]
             if all(x is not None for c in swapped for x in c):
                 written = transposed(image)
                 attach = [(ne, c, tol, t0, t1) for (ne, _, tol, t0, t1), c in zip(attach, swapped)]
@@ -941,8 +940,7 @@ class _Rebuild:
             it.Next()
         bounds = face_bounds(f, surface)
         if written is not image:
-            s0 = reversal(surface)
-            bounds = np.array([bounds[2], bounds[3], s0 - bounds[1], s0 - bounds[0]])
+            bounds = np.array([bounds[2], bounds[3], -bounds[1], -bounds[0]])
         vbreaks = _knot_lines(written, bounds)
         for j, (ne, c, tol, t0, t1) in zip(edges, attach):
             if len(c) == 2:
@@ -1238,12 +1236,19 @@ def check_part(
     in_faces = faces_of(shape_in)
     locator = FaceLocator(back)
     hint_uv = np.empty_like(uv)
+    swap = np.zeros(len(uv), dtype=bool)
     with conics.quadratic_arcs() if quadratic_arcs else contextlib.nullcontext():  # the parameters the file has
         for i, f in enumerate(in_faces):
             sel = fidx == i
             if sel.any():
                 surface, _ = face_surface(f)
                 hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
+                swap[sel] = transposes(surface, face_bounds(f, surface))  # as the face was written
+    # (u, v) on the face as written, and as it would be the other way round
+    hint_uv, other_uv = (
+        np.where(swap[:, None], transposed_uv(hint_uv), hint_uv),
+        np.where(swap[:, None], hint_uv, transposed_uv(hint_uv)),
+    )
     pad = max(1e-6 * diag, 4.0 * fitted[1] if fitted else 0.0)
     loose = np.isin(fidx + 1, list(fitted[0])) if fitted else np.zeros(len(fidx), dtype=bool)
     if len(locator.faces) == len(in_faces):  # the same faces: each point first tried on its own
@@ -1251,6 +1256,9 @@ def check_part(
     else:  # faces split along knot planes: no face index holds; every face near a point tried
         dist = locator.distances_at(mapped, hint_uv, pad)
         far = dist > np.where(loose, fitted[1] if fitted else 0.0, CAD_POINT_REL * diag)
+        if far.any():  # a piece is transposed or not by its own knots, not its face's
+            dist[far] = np.minimum(dist[far], locator.distances_at(mapped[far], other_uv[far], pad))
+            far = dist > np.where(loose, fitted[1] if fitted else 0.0, CAD_POINT_REL * diag)
         if far.any():  # and searched, where its (u, v) settles nothing
             dist[far] = np.minimum(dist[far], locator.distances(mapped[far], pad))
     out = CadCheck(

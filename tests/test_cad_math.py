@@ -265,7 +265,7 @@ def test_conics_are_exact_in_their_rational_parameter(seed):
     assert np.allclose(conics.angle_to_param(phi, curve.breaks), t, atol=1e-13)
     expected = c + rx * np.cos(phi)[:, None] * x + ry * np.sin(phi)[:, None] * y
     assert np.abs(curve.evaluate(t) - expected).max() <= 1e-14 * 10
-    assert np.all(np.diff(curve.breaks) <= conics.MAX_PIECE_ANGLE + 1e-15)
+    assert np.all(np.diff(curve.breaks) <= conics.MAX_PIECE_ANGLE * conics.ARC_SLACK + 1e-15)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -292,6 +292,48 @@ def test_elementary_surfaces_are_exact_in_their_rational_parameters(seed, kind):
     uu, vv = rng.uniform(*u, 300), rng.uniform(*v, 300)
     uv = pcurves.face_map(np.stack([uu, vv], -1), (s.ubreaks, s.vbreaks), s.angular)
     assert np.abs(s.evaluate(uv) - elslib(kind, uu, vv, o, x, y, z, a, b)).max() <= 1e-13 * 10
+
+
+def test_a_padded_quarter_is_one_arc():
+    """A fillet's quarter turn, padded by 1% on each side, stays one arc (one Bézier
+    span, no knot inside the face); a padded half turn two."""
+    pad = 0.01 * 0.5 * np.pi
+    assert len(conics.arc_breaks(-pad, 0.5 * np.pi + pad)) == 2
+    assert len(conics.arc_breaks(-2 * pad, np.pi + 2 * pad)) == 3
+    assert len(conics.arc_breaks(0.0, 2 * np.pi)) == 5
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("kind", ["cylinder", "torus", "bspline"])
+def test_transposed_surface_is_the_same_surface(seed, kind):
+    """``transpose.transposed`` at ``transposed_uv`` of a point is the surface at the
+    point, with the same normal (the face's orientation kept)."""
+    from ffd2step.cad.transpose import transposed, transposed_uv
+
+    rng = np.random.default_rng(1400 + seed)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    o, (x, y, z) = rng.normal(size=3), q.T
+    u = tuple(sorted(rng.uniform(-3, 6, 2)))
+    if kind == "cylinder":
+        s = conics.cylinder(o, x, y, z, 1.5, u, (-1.0, 2.0))
+    elif kind == "torus":
+        s = conics.torus(o, x, y, z, 3.0, 1.0, u, tuple(sorted(rng.uniform(-3, 6, 2))))
+    else:
+        uk, vk = random_knots(rng, 3, 9), random_knots(rng, 2, 5)
+        s = conics.bspline_surface(uk, vk, 3, 2, rng.normal(size=(9, 5, 3)), rng.uniform(0.5, 2, (9, 5)))
+    t = transposed(s)
+    assert t.degrees == s.degrees[::-1] and t.angular == s.angular[::-1]
+    uv = np.stack([rng.uniform(s.ubreaks[0], s.ubreaks[-1], 200), rng.uniform(s.vbreaks[0], s.vbreaks[-1], 200)], -1)
+    ab = transposed_uv(uv)
+    assert np.abs(t.evaluate(ab) - s.evaluate(uv)).max() <= 1e-12
+    h = 1e-6
+    du = (s.evaluate(uv + [h, 0]) - s.evaluate(uv - [h, 0])) / (2 * h)
+    dv = (s.evaluate(uv + [0, h]) - s.evaluate(uv - [0, h])) / (2 * h)
+    da = (t.evaluate(ab + [h, 0]) - t.evaluate(ab - [h, 0])) / (2 * h)
+    db = (t.evaluate(ab + [0, h]) - t.evaluate(ab - [0, h])) / (2 * h)
+    n0, n1 = np.cross(du, dv), np.cross(da, db)
+    assert np.all(np.einsum("ij,ij->i", n0, n1) > 0)
+    assert np.abs(n1 - n0).max() <= 1e-6 * np.abs(n0).max()
 
 
 @pytest.mark.parametrize("seed", SEEDS)

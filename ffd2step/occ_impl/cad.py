@@ -625,6 +625,10 @@ def _edge_uses(face: TopoDS_Face, emap: TopTools_IndexedMapOfShape) -> list[set]
     return out
 
 
+#: ``math::GaussPointsMax()``: the most points of one Gauss rule in Open CASCADE.
+GAUSS_POINTS_MAX = 61
+
+
 def face_bounds(face: TopoDS_Face, surface: RationalSurface) -> np.ndarray:
     """(u0, u1, v0, v1): the face's parameter bounds (``BRepTools::UVBounds``) in its
     deformed surface's parameters (angles mapped, :func:`.pcurves.face_map`)."""
@@ -640,6 +644,28 @@ def _knot_lines(surface: RationalSurface, bounds: np.ndarray) -> np.ndarray:
     if len(inner_breaks(surface.ubreaks, bounds[0], bounds[1])):
         return None
     return inner_breaks(surface.vbreaks, bounds[2], bounds[3])
+
+
+def _integration_order(degree: int, spans: int) -> int:
+    """The points of Open CASCADE's default rule in one parameter of a B-spline surface
+    (``BRepGProp_Face::UIntegrationOrder``, ``VIntegrationOrder``), before its cap."""
+    return max(8, 2 * max(4, (degree + 1) * spans))
+
+
+def _gauss_knots(s: Geom_BSplineSurface) -> None:
+    """Knots inserted in u, evenly (the surface unchanged), where the surface has none
+    inside and neither parameter gives Open CASCADE's default integration its most
+    points (:data:`GAUSS_POINTS_MAX`): its inner rule over u and its edges' rules take
+    the larger of the two, and the area's integrand (not a polynomial) converges."""
+    spans_u, spans_v = s.NbUKnots() - 1, s.NbVKnots() - 1
+    if spans_u > 1:
+        return
+    if max(_integration_order(s.UDegree(), 1), _integration_order(s.VDegree(), spans_v)) >= GAUSS_POINTS_MAX:
+        return
+    need = int(np.ceil(GAUSS_POINTS_MAX / (2 * (s.UDegree() + 1))))
+    u0, u1 = s.UKnot(1), s.UKnot(2)
+    for k in range(1, need):
+        s.InsertUKnot(u0 + (u1 - u0) * k / need, 1, 0.0, True)
 
 
 def _swapped_pcurve(c):
@@ -920,8 +946,15 @@ class _Rebuild:
                 written = transposed(image)
                 attach = [(ne, c, tol, t0, t1) for (ne, _, tol, t0, t1), c in zip(attach, swapped)]
                 self.result.transposed += 1
+        geom = make_surface(written)
+        bounds = face_bounds(f, surface)
+        if written is not image:
+            bounds = np.array([bounds[2], bounds[3], -bounds[1], -bounds[0]])
+        vbreaks = _knot_lines(written, bounds)
+        if vbreaks is not None:
+            _gauss_knots(geom)
         out = TopoDS_Face()
-        self.builder.MakeFace(out, make_surface(written), BRep_Tool.Tolerance_s(f))
+        self.builder.MakeFace(out, geom, BRep_Tool.Tolerance_s(f))
         it = TopoDS_Iterator(f, False, True)
         while it.More():
             w = it.Value()
@@ -938,10 +971,6 @@ class _Rebuild:
             nw.Closed(w.Closed())
             self.builder.Add(out, nw.Oriented(w.Orientation()))
             it.Next()
-        bounds = face_bounds(f, surface)
-        if written is not image:
-            bounds = np.array([bounds[2], bounds[3], -bounds[1], -bounds[0]])
-        vbreaks = _knot_lines(written, bounds)
         for j, (ne, c, tol, t0, t1) in zip(edges, attach):
             if len(c) == 2:
                 self.builder.UpdateEdge(ne, c[0], c[1], out, tol)

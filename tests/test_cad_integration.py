@@ -1,0 +1,93 @@
+"""Open CASCADE's default area and volume integration (``BRepGProp`` without an
+epsilon: FreeCAD's ``Volume``, CadQuery's ``Volume()``, build123d's ``volume``) on a
+deformed CAD part read back (docs/design.md, "CAD parts", "Open CASCADE facts").
+
+Its inner Gauss rule runs over u across the whole face and its outer rule over each
+edge's whole parameter: a face whose knots are all in one parameter is written with
+them in v, and each edge is cut where it crosses such a face's v-knot lines and at its
+own arcs' junctions; a fillet's quarter turn is one arc. On planes, cylinders, cones
+and fillets (the constructed parts here) the default integration then agrees with the
+adaptive one to 1e-10 or better, the scale of the shared parts' inputs' own
+differences (1.3e-9 to 9.1e-7 of the area); before, 2e-5 to 3.5e-2. The faces are the
+input's, one each."""
+
+import numpy as np
+import pytest
+
+from ffd2step.app.edits import bend, twist
+from ffd2step.geometry.lattice import Lattice, identity_lattice
+from ffd2step.occ_impl.cad import check_part, deform_part, part_bounds, write_part
+from ffd2step.occ_impl.inspection import area_volume, faces_of
+
+bd = pytest.importorskip("build123d")
+
+#: The default integration against the adaptive one, relative.
+DEFAULT_REL = 1e-10
+#: Points on the deformed faces, as for every part (tests/test_cad_parts.py).
+POINT_REL = 1e-9
+
+
+def _revolved():
+    with bd.BuildPart() as p:
+        with bd.BuildSketch(bd.Plane.XZ):
+            with bd.BuildLine():
+                bd.Polyline((0, 0), (4, 0), (4, 2), (2.5, 3.5), (2.5, 6), (0, 6), close=True)
+            bd.make_face()
+        bd.revolve(axis=bd.Axis.Z)
+    return p.part
+
+
+def _plate():
+    """A plate with two holes, its vertical edges filleted."""
+    plate = bd.Box(30, 20, 5) - bd.Pos(-7, 0, 0) * bd.Cylinder(3, 5) - bd.Pos(8, 3, 0) * bd.Cylinder(2, 5)
+    return bd.fillet(plate.edges().filter_by(bd.Axis.Z).group_by(bd.Axis.X)[0], 3.0)
+
+
+PARTS = {
+    "cylinder": lambda: bd.Cylinder(3, 10),
+    "cone": lambda: bd.Cone(4, 2, 6),
+    "holed_box": lambda: bd.Box(20, 15, 10) - bd.Cylinder(3, 10),
+    "revolved": _revolved,
+    "plate": _plate,
+    "filleted": lambda: bd.fillet(bd.Box(12, 10, 8).edges(), 2.0),
+}
+
+
+def _lattice(shape) -> Lattice:
+    """A 3x3x3 Bézier lattice (degree 2) over the part's box, twisted 30 degrees about
+    z and bent 20 degrees about x (the bench's CAD deformation)."""
+    lat = identity_lattice(part_bounds(shape), (2, 2, 2), (3, 3, 3))
+    cp = bend(twist(lat.control_points, lat.box, 2, 30.0), lat.box, 0, 20.0)
+    return Lattice(lat.degree, lat.knots, cp)
+
+
+def _difference(shape) -> np.ndarray:
+    """(area, volume): the default integration's relative difference from the adaptive one."""
+    coarse, fine = np.array(area_volume(shape)), np.array(area_volume(shape, 1e-11))
+    return np.abs(coarse - fine) / np.abs(fine)
+
+
+@pytest.mark.parametrize("name", sorted(PARTS))
+def test_default_integration_of_the_result(name, tmp_path):
+    shape = PARTS[name]().wrapped
+    lat = _lattice(shape)
+    result = deform_part(shape, lat)
+    path = tmp_path / f"{name}.step"
+    write_part(result, path)
+    check, back = check_part(shape, path, lat)
+    assert check.valid
+    assert check.max_deviation <= POINT_REL * check.diagonal
+    assert len(faces_of(back)) == len(faces_of(shape))
+    assert check.file.free_edges == 0
+    assert np.all(_difference(back) <= DEFAULT_REL), _difference(back)
+
+
+def test_faces_knotted_in_u_are_transposed_and_their_edges_cut():
+    """A cylinder (a whole turn: four arcs in its angle) is written with the angle as
+    v; its two circles are cut at the arcs' junctions, four edges each; the seam is
+    not cut. A fillet's quarter turns are one arc: nothing transposed, nothing cut."""
+    result = deform_part(bd.Cylinder(3, 10).wrapped, _lattice(bd.Cylinder(3, 10).wrapped))
+    assert (result.transposed, result.cut_edges, result.edge_pieces) == (1, 2, 8)
+    filleted = bd.fillet(bd.Box(12, 10, 8).edges(), 2.0).wrapped
+    result = deform_part(filleted, _lattice(filleted))
+    assert (result.transposed, result.cut_edges) == (0, 0)

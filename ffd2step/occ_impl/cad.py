@@ -698,8 +698,13 @@ class _Rebuild:
         lipschitz: float,
         diag: float,
         approximate: float | None = None,
+        pieces: frozenset = frozenset(),
     ):
         self.input = shape
+        # faces that are pieces of a face split along knot planes (1-based): they keep
+        # their (u, v), as the adaptive integration of their wires' gaps (the
+        # splitter's sections, up to their tolerance apart in (u, v)) depends on it
+        self.pieces = pieces
         self.approximate = approximate
         self.knot_boxes = boxes
         self.face_box = [boxes.box(i) for i in intervals]
@@ -940,7 +945,7 @@ class _Rebuild:
             attach.append((ne, c, tol, t0, t1))
             edges.append(self.emap.FindIndex(e) - 1)
         written = image
-        if transposes(surface, face_bounds(f, surface)):
+        if index not in self.pieces and transposes(surface, face_bounds(f, surface)):
             swapped = [tuple(_swapped_pcurve(x) for x in c) for _, c, _, _, _ in attach]
             if all(x is not None for c in swapped for x in c):
                 written = transposed(image)
@@ -1105,13 +1110,16 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     boxes = KnotBoxes(shape, lattice)
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
     split = split_part(shape, lattice, boxes)
+    pieces: frozenset = frozenset()
     if split is None:
         intervals = face_boxes(shape, lattice, boxes)
         rebuilt = shape
     else:
         rebuilt = split.shape
         intervals = _piece_boxes(rebuilt, lattice, boxes)
-    rebuild = _rebuilt(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate)
+        made = np.bincount(split.origins)
+        pieces = frozenset(i for i, o in enumerate(split.origins, 1) if made[o] > 1)
+    rebuild = _rebuilt(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate, pieces)
     if split is not None:
         # the input faces the fitted pieces come from, for the check
         rebuild.result.fitted_face_indices = {split.origins[i - 1] for i in rebuild.result.fitted_face_indices}
@@ -1122,22 +1130,22 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     return rebuild.result
 
 
-def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate):
+def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate, pieces):
     """The :class:`_Rebuild` of the part with the C1 arcs; else, where those are above
     the degree, with the quadratic arcs; else (still above) with the C1 arcs and the
     faces and edges above fitted to ``approximate`` (or the first refusal)."""
     try:
-        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag)
+        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, pieces=pieces)
     except DegreeError as smooth_refusal:
         try:
             with conics.quadratic_arcs():
-                rebuild = _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag)
+                rebuild = _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, pieces=pieces)
             rebuild.result.quadratic_arcs = True
             return rebuild
         except DegreeError:
             if approximate is None:
                 raise smooth_refusal from None
-        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, approximate)
+        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, approximate, pieces)
 
 
 def _piece_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> list[tuple[int, int, int]]:

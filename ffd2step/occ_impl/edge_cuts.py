@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.Geom import Geom_BSplineCurve
+from OCP.Geom2d import Geom2d_BSplineCurve
 from OCP.TopAbs import (
     TopAbs_COMPOUND,
     TopAbs_COMPSOLID,
@@ -76,6 +78,17 @@ def knot_crossings(pcurve, t0: float, t1: float, lines: np.ndarray) -> list[floa
                 else:
                     b = m
             out.append(0.5 * (a + b))
+    return out
+
+
+def _segment(c, a: float, b: float):
+    """A B-spline curve's part over [a, b], the same parameter (its poles there, so
+    that a cut edge's parts are written no larger than the edge); other curves as
+    they are."""
+    if not isinstance(c, (Geom_BSplineCurve, Geom2d_BSplineCurve)):
+        return c
+    out = c.Copy()
+    out.Segment(a, b)
     return out
 
 
@@ -152,14 +165,14 @@ class _Cutter:
         chain = []
         for a, b, va, vb in zip(ts[:-1], ts[1:], vertices[:-1], vertices[1:]):
             sub = TopoDS_Edge()
-            self.builder.MakeEdge(sub, c, tol)
+            self.builder.MakeEdge(sub, _segment(c, a, b), tol)
             self.builder.Add(sub, va.Oriented(TopAbs_FORWARD))
             self.builder.Add(sub, vb.Oriented(TopAbs_REVERSED))
             for f, c1, c2 in curves:
                 if c2 is None:
-                    self.builder.UpdateEdge(sub, c1, f, tol)
+                    self.builder.UpdateEdge(sub, _segment(c1, a, b), f, tol)
                 else:
-                    self.builder.UpdateEdge(sub, c1, c2, f, tol)
+                    self.builder.UpdateEdge(sub, _segment(c1, a, b), _segment(c2, a, b), f, tol)
                 self.builder.Range(sub, f, a, b)
             self.builder.Range(sub, a, b)
             self.builder.SameRange(sub, BRep_Tool.SameRange_s(e))

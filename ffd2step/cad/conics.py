@@ -5,10 +5,10 @@ No rational parametrization of a circle is linear in the angle, so a cylinder,
 cone, sphere or torus (whose (u, v) are angles, Open CASCADE's ``ElSLib``) cannot be
 a NURBS in its own (u, v): its image is built in a parameter ``t`` that equals the
 angle at the pieces' ends. An arc [a, b] is cut into m equal pieces of at most
-:data:`MAX_PIECE_ANGLE`. The symmetric quadratic arc on piece i, [a_i, a_i + 2 alpha],
-has homogeneous coefficients ``(cos a_i, sin a_i, 1), (cos m_i, sin m_i, cos alpha),
-(cos b_i, sin b_i, 1)`` (m_i its middle angle; Piegl and Tiller Sect. 7.3), and its
-point at local parameter s at the angle phi with::
+:data:`MAX_PIECE_ANGLE` (times :data:`ARC_SLACK`). The symmetric quadratic arc on
+piece i, [a_i, a_i + 2 alpha], has homogeneous coefficients ``(cos a_i, sin a_i, 1),
+(cos m_i, sin m_i, cos alpha), (cos b_i, sin b_i, 1)`` (m_i its middle angle; Piegl
+and Tiller Sect. 7.3), and its point at local parameter s at the angle phi with::
 
     tan((phi - m_i) / 2) = (2 s - 1) tan(alpha / 2)
 

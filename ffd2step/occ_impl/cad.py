@@ -128,7 +128,7 @@ from ..tolerances import (
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
 )
-from .edge_cuts import EDGE_CUT_REL, cut_edges, knot_crossings
+from .edge_cuts import EDGE_CUT_REL, GAUSS_POINTS_MAX, cut_edges, knot_crossings
 from .inspection import (
     FaceLocator,
     area_volume,
@@ -623,10 +623,6 @@ def _edge_uses(face: TopoDS_Face, emap: TopTools_IndexedMapOfShape) -> list[set]
         out[emap.FindIndex(e) - 1].add(e.Orientation())
         ex.Next()
     return out
-
-
-#: ``math::GaussPointsMax()``: the most points of one Gauss rule in Open CASCADE.
-GAUSS_POINTS_MAX = 61
 
 
 def face_bounds(face: TopoDS_Face, surface: RationalSurface) -> np.ndarray:

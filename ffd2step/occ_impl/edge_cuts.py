@@ -50,6 +50,8 @@ from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_Ind
 #: No cut closer than this fraction of the part's diagonal to an edge's end or to
 #: another cut (the STEP reader collapses edges below about 1e-7 model units).
 EDGE_CUT_REL = 1e-6
+#: ``math::GaussPointsMax()``: the most points of one Gauss rule in Open CASCADE.
+GAUSS_POINTS_MAX = 61
 #: Samples per edge where a crossing is looked for, before bisection.
 CROSSING_SAMPLES = 64
 
@@ -84,11 +86,22 @@ def knot_crossings(pcurve, t0: float, t1: float, lines: np.ndarray) -> list[floa
 def _segment(c, a: float, b: float):
     """A B-spline curve's part over [a, b], the same parameter (its poles there, so
     that a cut edge's parts are written no larger than the edge); other curves as
-    they are."""
+    they are. A pcurve's part keeps the default integration's points on it (twice its
+    degree plus one times its spans, ``BRepGProp_Face::IntegrationOrder``, up to
+    :data:`GAUSS_POINTS_MAX`): knots are inserted evenly where it has fewer spans."""
     if not isinstance(c, (Geom_BSplineCurve, Geom2d_BSplineCurve)):
         return c
     out = c.Copy()
+    order = min(GAUSS_POINTS_MAX, 2 * (c.Degree() + 1) * (c.NbKnots() - 1))
     out.Segment(a, b)
+    if isinstance(out, Geom2d_BSplineCurve):
+        spans = int(np.ceil(order / (2 * (c.Degree() + 1))))
+        if out.NbKnots() - 1 < spans:
+            knots = [out.Knot(i) for i in range(1, out.NbKnots() + 1)]
+            for k in range(1, spans):
+                t = a + (b - a) * k / spans
+                if min(abs(t - x) for x in knots) > 1e-9 * (b - a):
+                    out.InsertKnot(t, 1, 0.0)
     return out
 
 

@@ -128,7 +128,7 @@ from ..tolerances import (
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
 )
-from .edge_cuts import EDGE_CUT_REL, GAUSS_POINTS_MAX, cut_edges, knot_crossings
+from .edge_cuts import EDGE_CUT_REL, cut_edges, knot_crossings
 from .inspection import (
     FaceLocator,
     area_volume,
@@ -642,6 +642,13 @@ def _knot_lines(surface: RationalSurface, bounds: np.ndarray) -> np.ndarray:
     return inner_breaks(surface.vbreaks, bounds[2], bounds[3])
 
 
+#: The points of the default integration's rules on a face without u-knots, at least:
+#: a twisted and bent plate's planes at their 8 points are 1.6e-8 off in area, at 24
+#: 7e-16, at 61 the same with more bytes (the Dragon part's file under the bench's
+#: lattice: 2.6 MB before, 3.2 MB with these knots and the cut edges, 5.0 MB at 61).
+AREA_POINTS = 24
+
+
 def _integration_order(degree: int, spans: int) -> int:
     """The points of Open CASCADE's default rule in one parameter of a B-spline surface
     (``BRepGProp_Face::UIntegrationOrder``, ``VIntegrationOrder``), before its cap."""
@@ -650,15 +657,15 @@ def _integration_order(degree: int, spans: int) -> int:
 
 def _gauss_knots(s: Geom_BSplineSurface) -> None:
     """Knots inserted in u, evenly (the surface unchanged), where the surface has none
-    inside and neither parameter gives Open CASCADE's default integration its most
-    points (:data:`GAUSS_POINTS_MAX`): its inner rule over u and its edges' rules take
-    the larger of the two, and the area's integrand (not a polynomial) converges."""
+    inside and neither parameter gives Open CASCADE's default integration
+    :data:`AREA_POINTS`: its inner rule over u and its edges' rules take the larger of
+    the two, and the area's integrand (not a polynomial) converges."""
     spans_u, spans_v = s.NbUKnots() - 1, s.NbVKnots() - 1
     if spans_u > 1:
         return
-    if max(_integration_order(s.UDegree(), 1), _integration_order(s.VDegree(), spans_v)) >= GAUSS_POINTS_MAX:
+    if max(_integration_order(s.UDegree(), 1), _integration_order(s.VDegree(), spans_v)) >= AREA_POINTS:
         return
-    need = int(np.ceil(GAUSS_POINTS_MAX / (2 * (s.UDegree() + 1))))
+    need = int(np.ceil(AREA_POINTS / (2 * (s.UDegree() + 1))))
     u0, u1 = s.UKnot(1), s.UKnot(2)
     for k in range(1, need):
         s.InsertUKnot(u0 + (u1 - u0) * k / need, 1, 0.0, True)

@@ -5,10 +5,10 @@ No rational parametrization of a circle is linear in the angle, so a cylinder,
 cone, sphere or torus (whose (u, v) are angles, Open CASCADE's ``ElSLib``) cannot be
 a NURBS in its own (u, v): its image is built in a parameter ``t`` that equals the
 angle at the pieces' ends. An arc [a, b] is cut into m equal pieces of at most
-:data:`MAX_PIECE_ANGLE`. The symmetric quadratic arc on piece i, [a_i, a_i + 2 alpha],
-has homogeneous coefficients ``(cos a_i, sin a_i, 1), (cos m_i, sin m_i, cos alpha),
-(cos b_i, sin b_i, 1)`` (m_i its middle angle; Piegl and Tiller Sect. 7.3), and its
-point at local parameter s at the angle phi with::
+:data:`MAX_PIECE_ANGLE` (times :data:`ARC_SLACK`). The symmetric quadratic arc on
+piece i, [a_i, a_i + 2 alpha], has homogeneous coefficients ``(cos a_i, sin a_i, 1),
+(cos m_i, sin m_i, cos alpha), (cos b_i, sin b_i, 1)`` (m_i its middle angle; Piegl
+and Tiller Sect. 7.3), and its point at local parameter s at the angle phi with::
 
     tan((phi - m_i) / 2) = (2 s - 1) tan(alpha / 2)
 
@@ -52,6 +52,12 @@ from ..errors import GeometryError
 #: weight at cos 45 degrees or more, so no weight is small.
 MAX_PIECE_ANGLE = 0.5 * np.pi
 
+#: How far past :data:`MAX_PIECE_ANGLE` an arc may run: a face's angle range is
+#: padded by 1% of itself on each side (``occ_impl.cad``), and a padded quarter
+#: (a fillet's) stays one arc, one Bézier span without an interior knot, which Open
+#: CASCADE's default integration needs (docs/design.md, "CAD parts").
+ARC_SLACK = 1.025
+
 
 #: Whether arcs are the C1 cubic chain (the default) or symmetric quadratics, C0 at
 #: their joins but one degree lower per angle (:func:`quadratic_arcs`).
@@ -77,10 +83,10 @@ def smooth_arcs() -> bool:
 
 def arc_breaks(a: float, b: float) -> np.ndarray:
     """(m + 1,) float: [a, b] cut into the fewest equal pieces of at most
-    :data:`MAX_PIECE_ANGLE`."""
+    :data:`MAX_PIECE_ANGLE` times :data:`ARC_SLACK`."""
     if not b > a:
         raise GeometryError(f"an arc needs an increasing angle range, got [{a}, {b}]")
-    m = max(1, int(np.ceil((b - a) / MAX_PIECE_ANGLE - 1e-12)))
+    m = max(1, int(np.ceil((b - a) / (MAX_PIECE_ANGLE * ARC_SLACK) - 1e-12)))
     out = a + (b - a) * np.arange(m + 1) / m
     out[-1] = b
     return out

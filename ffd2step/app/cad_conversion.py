@@ -297,16 +297,21 @@ FOLD_POINTS_PER_FACE = 12
 
 
 def part_fold(shape, lattice: Lattice) -> PointsFold:
-    """det J of the lattice over points sampled on the part's faces (through their own
-    surfaces, :func:`.cad.sample_faces`) and at its vertices: below 0 the lattice folds
-    the part over, and the result intersects itself, which BRepCheck does not see."""
+    """det J of the lattice over points sampled on the faces of the part's solids
+    (through their own surfaces, :func:`.cad.sample_faces`) and at their vertices:
+    below 0 the lattice turns a solid inside out there, and its image intersects
+    itself, which BRepCheck does not see. Loose faces and open shells bound no
+    material, so no det J says they fold (their image's area element is what matters,
+    and the exact composition carries it)."""
     import numpy as np
 
     from ..checks.folds import fold_on_points
-    from ..occ_impl.cad import part_vertices, sample_faces
+    from ..occ_impl.cad import part_vertices, sample_faces, solids_of
 
-    points = np.concatenate([sample_faces(shape, FOLD_POINTS_PER_FACE, seed=1)[0], part_vertices(shape)])
-    return fold_on_points(lattice, points)
+    points = [np.zeros((0, 3))]
+    for solid in solids_of(shape):
+        points += [sample_faces(solid, FOLD_POINTS_PER_FACE, seed=1)[0], part_vertices(solid)]
+    return fold_on_points(lattice, np.concatenate(points))
 
 
 def convert_part_file(

@@ -100,7 +100,7 @@ def fold_on_points(lattice: Lattice, points: np.ndarray) -> PointsFold:
     det = np.ones(len(local))
     if inside.any():
         det[inside] = oriented_determinants(lattice, lattice.jacobian(local[inside]))
-    f = int(np.argmin(det)) if len(det) else -1
+    f = int(np.argmin(det)) if len(det) else -1  # no point: no fold
     return PointsFold(
         min_jacobian=float(det[f]) if len(det) else 1.0,
         fold_point=points[f] if len(det) else np.zeros(3),

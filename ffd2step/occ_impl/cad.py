@@ -1326,6 +1326,11 @@ def check_part(
     return out, back
 
 
+def solids_of(shape: TopoDS_Shape) -> list:
+    """The part's solids, in explorer order."""
+    return [TopoDS.Solid_s(s) for s in subshapes(shape, TopAbs_SOLID)]
+
+
 def solids_and_shells(shape: TopoDS_Shape) -> tuple[int, int]:
     """How many solids and shells a shape holds."""
     return len(subshapes(shape, TopAbs_SOLID)), len(subshapes(shape, TopAbs_SHELL))

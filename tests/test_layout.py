@@ -15,7 +15,7 @@ ROOT = Path(ffd2step.__file__).parent
 
 #: The layers in pipeline order. ``base`` is the package's top-level modules (errors,
 #: tolerances, settings, sizes, facts): the vocabulary every layer shares.
-LAYERS = ("base", "geometry", "io", "mesh", "core", "cad", "occ_impl", "checks", "app", "cli")
+LAYERS = ("base", "geometry", "io", "mesh", "core", "cad", "step", "occ_impl", "checks", "app", "cli")
 #: The core's modules in the order the pipeline runs them (docs/design.md, "Layout").
 CORE_STAGES = (
     "local",

@@ -9,8 +9,9 @@ one vertex per mesh vertex. Nothing is sewn or approximated: the pcurve composed
 with the surface *is* the edge curve, so SameParameter holds exactly.
 
 A segment that crosses knot planes (region mode) is several edges, split where it
-crosses them and where its line crosses an interior knot line of either face: each
-edge is then one Bézier piece, polynomial on both faces. Open CASCADE's default
+crosses them and where its line crosses an interior knot line of either face
+(:func:`ffd2step.step.topology.segment_splits`, shared with the STEP text writer):
+each edge is then one Bézier piece, polynomial on both faces. Open CASCADE's default
 integration (``BRepGProp::VolumeProperties``/``SurfaceProperties``, what FreeCAD,
 CadQuery and build123d report; ``BRepGProp_Gauss::Compute`` without an epsilon)
 integrates each edge of a face with one Gauss rule over the whole edge parameter and,
@@ -22,13 +23,12 @@ Each component of the mesh becomes one shell; each outward closed one a solid, w
 the inward shells inside it as its voids.
 
 Owns: :func:`build`: the B-rep of a :class:`CoreResult`, and the control net's
-wireframe. Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``
-and OCP (the only layer that may).
+wireframe. Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``,
+``step`` and OCP (the only layer that may).
 """
 
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,7 +54,8 @@ from OCP.TopoDS import (
 
 from ..core.result import CoreResult
 from ..errors import InternalError, OccError
-from ..tolerances import KNOT_MERGE, OCC_CONFUSION, SNAP_ABS_FACTOR
+from ..step import topology
+from ..tolerances import OCC_CONFUSION
 
 
 @dataclass
@@ -150,32 +151,6 @@ def segment_2d(p0, p1) -> Geom2d_BezierCurve:
     return Geom2d_BezierCurve(_SEGMENT)
 
 
-def _knot_line_crossings(p0, p1, u_knots: np.ndarray, v_knots: np.ndarray) -> np.ndarray:
-    """Parameters t in (0, 1) where the segment p0 -> p1 (in a face's (u, v)) crosses
-    the face's interior knot lines u = u_knots or v = v_knots."""
-    out = []
-    for c, ks in ((0, u_knots), (1, v_knots)):
-        d = p1[c] - p0[c]
-        if len(ks) and d != 0:
-            out.append((ks - p0[c]) / d)
-    return np.concatenate(out) if out else np.zeros(0)
-
-
-def _split_parameters(knots: np.ndarray, extra: np.ndarray, curve, min_length: float) -> list[float]:
-    """The edge's split parameters: its curve's knots, then the other crossings at
-    least KNOT_MERGE (parameter) and ``min_length`` (chord) from every split and end."""
-    ts = [0.0, *knots.tolist(), 1.0]
-    for t in np.sort(extra).tolist():
-        i = bisect.bisect(ts, t)
-        if i == 0 or i == len(ts) or t - ts[i - 1] <= KNOT_MERGE or ts[i] - t <= KNOT_MERGE:
-            continue
-        p = curve.Value(t)
-        if p.Distance(curve.Value(ts[i - 1])) < min_length or p.Distance(curve.Value(ts[i])) < min_length:
-            continue
-        ts.insert(i, t)
-    return ts
-
-
 def _bezier_pieces(curve, knots: np.ndarray, ts: list[float]) -> list:
     """The edge curve (with interior ``knots``) on [ts[k], ts[k+1]] as Bézier curves on
     [0, 1] (``ts`` holds the knots, so every piece is one polynomial)."""
@@ -216,51 +191,17 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
     progress : optional callable(share done, 0 to 1), called as edges and faces are made."""
     report = progress or (lambda share: None)
     bb = BRep_Builder()
-    face_loops = _face_loops(result)
-    crossings = _knot_line_crossings_of_edges(result, face_loops)
-    occ_edges = _build_edges(bb, result, crossings, tolerance, report)
+    face_loops = topology.face_loops(result)
+    splits = topology.segment_splits(result, face_loops, tolerance)
+    occ_edges = _build_edges(bb, result, splits, tolerance, report)
     occ_faces = _build_faces(bb, result, face_loops, occ_edges, tolerance, report)
     return _assemble(bb, result, occ_faces)
 
 
-def _face_loops(result: CoreResult) -> list[list[int]]:
-    """The loops of each face, by face: the outer one first, then holes."""
-    loops = result.faces.loops
-    face_loops: list[list[int]] = [[] for _ in range(result.face_count)]
-    for lid in np.lexsort((~loops.outer, loops.face)).tolist():
-        face_loops[int(loops.face[lid])].append(lid)
-    return face_loops
-
-
-def _knot_line_crossings_of_edges(result: CoreResult, face_loops: list[list[int]]) -> list[list[np.ndarray]]:
-    """Per boundary segment, where its line crosses an interior knot line of a face on
-    it: one array of curve parameters per face loop corner on it."""
-    edges, faces, surfaces = result.edges, result.faces, result.surfaces
-    uv = faces.loop_uv.tolist()
-    loop_edge = edges.loop_edge.tolist()
-    loop_fwd = edges.loop_forward.tolist()
-    offs = faces.loops.offsets.tolist()
-    crossings: list[list[np.ndarray]] = [[] for _ in range(edges.count)]
-    for f, lids in enumerate(face_loops):
-        g = int(faces.face_group[f])
-        uk, vk = surfaces.u_knots.of(g)[0], surfaces.v_knots.of(g)[0]
-        if len(uk) == 0 and len(vk) == 0:
-            continue
-        for lid in lids:
-            lo, hi = offs[lid], offs[lid + 1]
-            for c in range(lo, hi):
-                nxt = c + 1 if c + 1 < hi else lo
-                a, b = (uv[c], uv[nxt]) if loop_fwd[c] else (uv[nxt], uv[c])  # curve direction
-                crossings[loop_edge[c]].append(_knot_line_crossings(a, b, uk, vk))
-    return crossings
-
-
-def _build_edges(
-    bb: BRep_Builder, result: CoreResult, crossings: list[list[np.ndarray]], tolerance: float, report
-) -> list[list[tuple]]:
+def _build_edges(bb: BRep_Builder, result: CoreResult, splits: list, tolerance: float, report) -> list[list[tuple]]:
     """Per boundary segment, its pieces (edge, t0, t1) in curve direction: one edge, or
-    one per span between its knots and the knot lines it crosses; the vertices at its
-    ends shared by the component's segments."""
+    one per span between its split parameters (:func:`.topology.segment_splits`); the
+    vertices at its ends shared by the component's segments."""
     edges, images = result.edges, result.vertex_images
     vertex: dict[tuple[int, int], TopoDS_Vertex] = {}  # (component, vertex id)
 
@@ -272,7 +213,6 @@ def _build_edges(
             vertex[(comp, vid)] = v
         return v
 
-    min_length = SNAP_ABS_FACTOR * tolerance
     occ_edges = []
     total = edges.count + result.face_count
     for eid in range(edges.count):
@@ -282,11 +222,10 @@ def _build_edges(
         a, b = (int(x) for x in edges.ends[eid])
         knots = edges.knots.of(eid)[0]
         curve = _curve(edges, eid)
-        if len(knots) == 0 and not crossings[eid]:
+        ts = splits[eid]
+        if ts is None:
             ts, curves = [0.0, 1.0], [curve]
         else:
-            extra = np.concatenate(crossings[eid]) if crossings[eid] else np.zeros(0)
-            ts = _split_parameters(knots, extra, curve, min_length)
             curves = _bezier_pieces(curve, knots, ts)
         verts = [get_vertex(comp, a)]
         for cv in curves[:-1]:

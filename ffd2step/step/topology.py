@@ -1,0 +1,120 @@
+"""The B-rep of a core result as arrays: which edges a boundary segment becomes, the
+Bézier pieces of its curve, the faces' loops in order.
+
+A segment that crosses knot planes (region mode) is several edges, split at its
+curve's knots and where its line crosses an interior knot line of either face on it
+(docs/design.md, "Open CASCADE facts": Open CASCADE integrates each edge with one
+Gauss rule, so no edge may cross a knot line); each edge is then one Bézier piece,
+polynomial on both faces. Both B-reps of a core result, Open CASCADE's
+(:mod:`ffd2step.occ_impl.brep`) and the STEP text written directly
+(:mod:`.text`), take the splits from here, so the two have the same topology.
+
+Owns: :func:`face_loops`, :func:`segment_splits`, :func:`bezier_pieces`. Layer
+``step``: may import base, ``geometry``, ``io``, ``mesh``, ``core`` and ``cad`` (numpy
+only, no Open CASCADE).
+"""
+
+from __future__ import annotations
+
+import bisect
+from functools import partial
+
+import numpy as np
+
+from ..cad.extraction import evaluate_bspline, insert_knot
+from ..core.result import CoreResult
+from ..errors import InternalError
+from ..tolerances import KNOT_MERGE, OCC_CONFUSION, SNAP_ABS_FACTOR
+
+
+def face_loops(result: CoreResult) -> list[list[int]]:
+    """The loop ids of each face, by face: the outer one first, then its holes."""
+    loops = result.faces.loops
+    out: list[list[int]] = [[] for _ in range(result.face_count)]
+    for lid in np.lexsort((~loops.outer, loops.face)).tolist():
+        out[int(loops.face[lid])].append(lid)
+    return out
+
+
+def knot_line_crossings(p0, p1, u_knots: np.ndarray, v_knots: np.ndarray) -> np.ndarray:
+    """Parameters t in (0, 1) where the segment p0 -> p1 (in a face's (u, v)) crosses
+    the face's interior knot lines u = u_knots or v = v_knots (unsorted)."""
+    out = []
+    for c, ks in ((0, u_knots), (1, v_knots)):
+        d = p1[c] - p0[c]
+        if len(ks) and d != 0:
+            out.append((ks - p0[c]) / d)
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def knot_line_crossings_of_segments(result: CoreResult, loops_of_face: list[list[int]]) -> list[list[np.ndarray]]:
+    """Per boundary segment, where its line crosses an interior knot line of a face on
+    it: one array of curve parameters per loop corner on it (faces without interior
+    knots add none)."""
+    edges, faces, surfaces = result.edges, result.faces, result.surfaces
+    uv = faces.loop_uv.tolist()
+    loop_edge = edges.loop_edge.tolist()
+    loop_fwd = edges.loop_forward.tolist()
+    offs = faces.loops.offsets.tolist()
+    crossings: list[list[np.ndarray]] = [[] for _ in range(edges.count)]
+    for f, lids in enumerate(loops_of_face):
+        g = int(faces.face_group[f])
+        uk, vk = surfaces.u_knots.of(g)[0], surfaces.v_knots.of(g)[0]
+        if len(uk) == 0 and len(vk) == 0:
+            continue
+        for lid in lids:
+            lo, hi = offs[lid], offs[lid + 1]
+            for c in range(lo, hi):
+                nxt = c + 1 if c + 1 < hi else lo
+                a, b = (uv[c], uv[nxt]) if loop_fwd[c] else (uv[nxt], uv[c])  # curve direction
+                crossings[loop_edge[c]].append(knot_line_crossings(a, b, uk, vk))
+    return crossings
+
+
+def split_parameters(knots: np.ndarray, extra: np.ndarray, points, min_length: float) -> list[float]:
+    """One segment's split parameters: its curve's interior ``knots`` (k,) float, then
+    the ``extra`` crossings (m,) float at least KNOT_MERGE (parameter) and
+    ``min_length`` (chord) from every split and end. ``points(t)``: the curve at the
+    parameters t (s,) -> (s, 3)."""
+    ts = [0.0, *knots.tolist(), 1.0]
+    for t in np.sort(extra).tolist():
+        i = bisect.bisect(ts, t)
+        if i == 0 or i == len(ts) or t - ts[i - 1] <= KNOT_MERGE or ts[i] - t <= KNOT_MERGE:
+            continue
+        p, a, b = points(np.array([t, ts[i - 1], ts[i]]))
+        if np.linalg.norm(p - a) < min_length or np.linalg.norm(p - b) < min_length:
+            continue
+        ts.insert(i, t)
+    return ts
+
+
+def segment_splits(result: CoreResult, loops_of_face: list[list[int]], tolerance: float = OCC_CONFUSION) -> list:
+    """Per boundary segment, its split parameters in curve direction (a list of floats
+    from 0.0 to 1.0, its curve's knots among them), or None where it is one edge (no
+    knots, no knot line of a face crossed). A crossing closer than ``SNAP_ABS_FACTOR
+    tolerance`` (chord) to a split is not one: no edge shorter than that."""
+    edges = result.edges
+    crossings = knot_line_crossings_of_segments(result, loops_of_face)
+    min_length = SNAP_ABS_FACTOR * tolerance
+    out: list = [None] * edges.count
+    knotted = edges.knots.extra() > 0
+    for eid in np.nonzero(knotted | np.array([bool(c) for c in crossings], dtype=bool))[0].tolist():
+        knots = edges.knots.of(eid)[0]
+        extra = np.concatenate(crossings[eid]) if crossings[eid] else np.zeros(0)
+        degree = int(edges.degree[eid])
+        points = partial(evaluate_bspline, edges.knots.full(eid, degree), degree, edges.poles[eid])
+        out[eid] = split_parameters(knots, extra, points, min_length)
+    return out
+
+
+def bezier_pieces(poles: np.ndarray, knots: np.ndarray, degree: int, ts: list[float]) -> np.ndarray:
+    """The curve (clamped knot vector ``knots``, (n + degree + 1,) float; ``poles``
+    (n, 3) float) on each [ts[k], ts[k+1]] as a Bézier curve on [0, 1]: (len(ts) - 1,
+    degree + 1, 3) float. ``ts`` holds the curve's interior knots, so every piece is
+    one polynomial (knot insertion, Boehm's algorithm: :func:`.extraction.insert_knot`)."""
+    for x in ts[1:-1]:
+        knots, poles = insert_knot(knots, degree, poles, x, degree - int(np.sum(knots == x)))
+    pieces = len(ts) - 1
+    if len(poles) != pieces * degree + 1:
+        raise InternalError("a segment's split parameters do not hold its curve's knots")
+    return poles[np.arange(pieces)[:, None] * degree + np.arange(degree + 1)]

@@ -14,8 +14,9 @@ up to 5e-12 of itself; a flat solid's volume or a part far from the origin then
 fails a round-trip check of 1e-9. Its zero suppression looks for the exponent in
 the first 16 characters only, so more digits cannot simply be asked of it. The
 model is therefore sent through a ``StepData_StepWriter`` of its own with
-:data:`REAL_FORMAT` and no zero suppression: every double from 1e-99 to 1e100 in
-magnitude is read back bit for bit (docs/design.md, Open CASCADE facts).
+:data:`~ffd2step.step.text.REAL_FORMAT` (the STEP text writer's too) and no zero
+suppression: every double from 1e-99 to 1e100 in magnitude is read back bit for bit
+(docs/design.md, Open CASCADE facts).
 
 Open CASCADE's messages (its default printer writes them to stdout, in colour) are
 captured while a file is read or written (:func:`occ_messages`) and summarized in
@@ -27,7 +28,7 @@ reach Python. Writing and reading report instead after each of their Open CASCAD
 steps (transfer, file; file, transfer) to an optional ``progress(fraction)`` callback.
 
 Owns: STEP writing and reading, schema and unit settings. Layer ``occ_impl``: may import
-base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad`` and OCP (the only layer that may).
+base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``step`` and OCP (the only layer that may).
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ from .. import __version__
 from ..errors import InputError, OccError
 from ..io.atomic import discard, new_temporary
 from ..settings import Schema, Unit
+from ..step.text import REAL_FORMAT, REAL_FORMAT_OUTSIDE, REAL_FORMAT_RANGE, TIMESTAMP
 from .names import PartNames, named_document
 
 #: The length unit names ``STEPControl_Reader.FileUnits`` gives (lower-cased): SI
@@ -78,16 +80,6 @@ StepProgress = Callable[[float], None]
 #: parsing the file is (the rest: writing the file, transferring the shapes).
 FIRST_STEP_SHARE = 0.5
 
-#: How a real is written: 17 significant digits, what a binary64 needs to be read
-#: back exactly (IEEE 754-2008, 5.12.2), with no zero suppression, where its
-#: magnitude is in :data:`REAL_FORMAT_RANGE`. Open CASCADE formats each real into a
-#: buffer of 24 characters, and a negative one with a three-digit exponent takes 24
-#: and its terminating zero in this format: those (no geometry's numbers, which are
-#: of the model's size or exactly 0) and 0 itself get :data:`REAL_FORMAT_OUTSIDE`,
-#: 16 digits, 23 characters at most.
-REAL_FORMAT = "%.16E"
-REAL_FORMAT_OUTSIDE = "%.15E"
-REAL_FORMAT_RANGE = (1e-99, 1e100)
 #: How the STEP text reaches the file. OCP's ``Print`` collects all of it in one
 #: string and hands Python a copy: three copies of the text at once beside Open
 #: CASCADE's own lines, 1.4 times the writing's peak memory; taking the lines one by
@@ -98,9 +90,6 @@ REAL_FORMAT_RANGE = (1e-99, 1e100)
 #: :data:`LINES_PER_WRITE` lines at a time.
 LINES_PRINTED_WHOLE = 4_000_000
 LINES_PER_WRITE = 4096
-
-#: The header timestamp of every file: fixed, so output is reproducible.
-TIMESTAMP = "2000-01-01T00:00:00"
 
 _initialised = False
 

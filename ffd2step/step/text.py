@@ -124,7 +124,7 @@ def edge_pieces(result: CoreResult, loops_of_face: list[list[int]], tolerance: f
         poles[rows] = stacked
     for s in np.nonzero(split)[0].tolist():
         ts, d = splits[s], int(edges.degree[s])
-        pieces = topology.bezier_pieces(edges.poles[s], edges.knots.full(s, d), d, ts)
+        pieces = topology.bezier_pieces(edges.poles[s], topology.clamped(edges.knots, s, d), d, ts)
         lo = first[s]
         poles[pole_first[lo] : pole_first[lo + len(pieces)]] = pieces.reshape(-1, 3)
         t[lo : lo + len(pieces), 0], t[lo : lo + len(pieces), 1] = ts[:-1], ts[1:]

@@ -24,6 +24,7 @@ import numpy as np
 from ..cad.extraction import evaluate_bspline, insert_knot
 from ..core.result import CoreResult
 from ..errors import InternalError
+from ..geometry.spline_images import Knots
 from ..tolerances import KNOT_MERGE, OCC_CONFUSION, SNAP_ABS_FACTOR
 
 
@@ -102,9 +103,16 @@ def segment_splits(result: CoreResult, loops_of_face: list[list[int]], tolerance
         knots = edges.knots.of(eid)[0]
         extra = np.concatenate(crossings[eid]) if crossings[eid] else np.zeros(0)
         degree = int(edges.degree[eid])
-        points = partial(evaluate_bspline, edges.knots.full(eid, degree), degree, edges.poles[eid])
+        points = partial(evaluate_bspline, clamped(edges.knots, eid, degree), degree, edges.poles[eid])
         out[eid] = split_parameters(knots, extra, points, min_length)
     return out
+
+
+def clamped(knots: Knots, i: int, degree: int) -> np.ndarray:
+    """Item ``i``'s clamped knot vector, (2 degree + 2 + extra,) float: what
+    :meth:`.Knots.full` gives, without its pass over every item's knots."""
+    values, mults = knots.of(i)
+    return np.concatenate([np.zeros(degree + 1), np.repeat(values, mults), np.ones(degree + 1)])
 
 
 def bezier_pieces(poles: np.ndarray, knots: np.ndarray, degree: int, ts: list[float]) -> np.ndarray:

@@ -32,10 +32,11 @@ from ffd2step.occ_impl import brep, step  # noqa: E402
 from ffd2step.step import text  # noqa: E402
 
 
-def timed(fn) -> float:
+def timed(fn, *args):
+    """(seconds, what ``fn(*args)`` returns)."""
     t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
+    out = fn(*args)
+    return time.perf_counter() - t0, out
 
 
 def measure(name: str, repeat: int, tmp: Path) -> dict:
@@ -46,12 +47,12 @@ def measure(name: str, repeat: int, tmp: Path) -> dict:
     occ_file, text_file = tmp / f"{name}.occ.step", tmp / f"{name}.text.step"
     rows: dict[str, list[float]] = {k: [] for k in ("build", "occ_write", "text_write", "occ_read", "text_read")}
     for _ in range(repeat):  # in turn, so both see the same machine
-        built = []
-        rows["build"].append(timed(lambda: built.append(brep.build(core))))
-        rows["occ_write"].append(timed(lambda: step.write_step(built[0].shape, occ_file, name)))
-        rows["text_write"].append(timed(lambda: text.write_step(core, text_file, name)))
-        rows["occ_read"].append(timed(lambda: step.read_step(occ_file)))
-        rows["text_read"].append(timed(lambda: step.read_step(text_file)))
+        seconds, built = timed(brep.build, core)
+        rows["build"].append(seconds)
+        rows["occ_write"].append(timed(step.write_step, built.shape, occ_file, name)[0])
+        rows["text_write"].append(timed(text.write_step, core, text_file, name)[0])
+        rows["occ_read"].append(timed(step.read_step, occ_file)[0])
+        rows["text_read"].append(timed(step.read_step, text_file)[0])
     faces = core.face_count
     ms = {k: statistics.median(v) / faces * 1e3 for k, v in rows.items()}
     occ = [b + w for b, w in zip(rows["build"], rows["occ_write"])]

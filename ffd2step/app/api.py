@@ -38,6 +38,8 @@ from ..mesh.clean import load
 from ..mesh.polygon_mesh import PolygonMesh
 from ..settings import DEFAULTS, FrameKind, Method, PatchMode, Unit
 from ..sizes import check_conversion
+from ..step import text as step_text
+from ..step.topology import part_counts
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
 #: as parts of it end (the end of building the B-rep, each Open CASCADE step of
@@ -94,10 +96,12 @@ def _quiet(stage: str, fraction: float) -> None:
 
 @dataclass
 class Conversion:
-    """An exact conversion: the core's patches and edges and the B-rep built from them."""
+    """An exact conversion: the core's patches and edges, and the B-rep built from them
+    when first asked for (:attr:`built`, :attr:`shape`): its STEP file is written from
+    the core's arrays (docs/design.md, "The STEP writer"), so a conversion that is
+    only written needs no Open CASCADE."""
 
     core: CoreResult
-    built: object  # occ_impl.BuiltShape
     name: str
     timings: dict = field(default_factory=dict)
     #: det J and the area element of the lattice on the mesh (:mod:`.folds`)
@@ -118,10 +122,23 @@ class Conversion:
     #: the uniform baseline's subdivisions (0 for the other methods)
     levels: int = 0
     _area_volume: tuple[float, float] | None = field(default=None, repr=False)
+    _built: object | None = field(default=None, repr=False)  # occ_impl.BuiltShape
+
+    @property
+    def built(self):
+        """The Open CASCADE B-rep (:class:`~ffd2step.occ_impl.BuiltShape`), built on
+        first access; its time is ``timings["brep"]`` (0 until then)."""
+        if self._built is None:
+            from ..occ_impl import build
+
+            t0 = time.perf_counter()
+            self._built = build(self.core)
+            self.timings["brep"] = time.perf_counter() - t0
+        return self._built
 
     @property
     def shape(self):
-        """The OCCT shape (TopoDS_Solid, TopoDS_Shell or TopoDS_Compound)."""
+        """The OCCT shape (TopoDS_Solid, TopoDS_Shell or TopoDS_Compound), built on first access."""
         return self.built.shape
 
     @property
@@ -144,8 +161,7 @@ class Conversion:
 
     def statistics(self) -> dict:
         st = self.core.statistics()
-        st["shells"] = self.built.shells
-        st["solids"] = self.built.solids
+        st["shells"], st["solids"], _ = part_counts(self.core)
         st["timings_s"] = dict(self.timings)
         st["mesh_repairs"] = {k: v for k, v in asdict(self.mesh.report).items() if k != "notes"}
         st["notes"] = list(self.mesh.report.notes)
@@ -217,7 +233,8 @@ class Conversion:
         allow_folded: bool = DEFAULTS.allow_folded,
         progress: Progress = _quiet,
     ) -> CheckReport | None:
-        """Write the STEP file; with ``verify`` read it back and check it first.
+        """Write the STEP file (from the core's arrays: :mod:`ffd2step.step.text`);
+        with ``verify`` read it back through Open CASCADE and check it first.
 
         The file is written under a temporary name beside ``path`` and renamed
         only when complete (and verified): ``path`` is never left partial. A
@@ -225,27 +242,27 @@ class Conversion:
         as ``NAME.invalid.step`` and raises :class:`VerificationError`. Returns the
         check report (None without verify).
         """
-        from ..occ_impl import read_step, write_step
-
         path = Path(path)
         made_from = self.provenance(unit)
         with temporary_beside(path, ".tmp.step") as tmp:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
-            write_step(
-                self.shape,
+            step_text.write_step(
+                self.core,
                 tmp,
                 name or self.name,
                 schema,
                 unit,
                 file_name=path.name,
-                progress=_within(progress, "writing STEP"),
                 descriptions=None if made_from is None else made_from.descriptions(),
             )
+            _stage(progress, "writing STEP", 1.0)
             t1 = time.perf_counter()
             self.timings["step_write"] = t1 - t0
             report = None
             if verify:
+                from ..occ_impl import read_step
+
                 _stage(progress, "reading back")
                 shape = read_step(tmp, unit, _within(progress, "reading back"))
                 t2 = time.perf_counter()
@@ -425,7 +442,7 @@ def convert(
     name: str | None = None,
     progress: Progress = _quiet,
 ) -> Conversion:
-    """Deform a mesh exactly and build the B-rep.
+    """Deform a mesh exactly (the B-rep is built when first asked for: :attr:`Conversion.shape`).
 
     mesh : path, trimesh.Trimesh, :class:`PolygonMesh`, or (n, 3) vertices with ``faces``
     lattice : the deformed lattice; by default the identity over the mesh's box
@@ -438,8 +455,6 @@ def convert(
         (``levels`` midpoint subdivisions, then "vertex")
     name : the STEP product name; by default the input file's stem
     """
-    from ..occ_impl import build
-
     t0 = time.perf_counter()
     _stage(progress, "reading mesh")
     pm = mesh if isinstance(mesh, PolygonMesh) else load(mesh, faces)
@@ -469,14 +484,10 @@ def convert(
         # the flat faces can cross where the exact image does not: checked as the input is
         output_crossing = len(self_intersections(result.vertex_images, result.cut.indices.reshape(-1, 3)))
     t2 = time.perf_counter()
-    _stage(progress, "building B-rep")
-    built = build(result, progress=_within(progress, "building B-rep"))
-    _stage(progress, "building B-rep", 1.0)
-    t3 = time.perf_counter()
-    timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": t3 - t2}
+    _stage(progress, "building B-rep", 1.0)  # built when first asked for (Conversion.built)
+    timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": 0.0}
     return Conversion(
         result,
-        built,
         name,
         timings,
         health,

@@ -9,7 +9,8 @@ polynomial on both faces. Both B-reps of a core result, Open CASCADE's
 (:mod:`ffd2step.occ_impl.brep`) and the STEP text written directly
 (:mod:`.text`), take the splits from here, so the two have the same topology.
 
-Owns: :func:`face_loops`, :func:`segment_splits`, :func:`bezier_pieces`. Layer
+Owns: :func:`face_loops`, :func:`segment_splits`, :func:`bezier_pieces`,
+:func:`part_counts`. Layer
 ``step``: may import base, ``geometry``, ``io``, ``mesh``, ``core`` and ``cad`` (numpy
 only, no Open CASCADE).
 """
@@ -35,6 +36,14 @@ def face_loops(result: CoreResult) -> list[list[int]]:
     for lid in np.lexsort((~loops.outer, loops.face)).tolist():
         out[int(loops.face[lid])].append(lid)
     return out
+
+
+def part_counts(result: CoreResult) -> tuple[int, int, int]:
+    """(shells, solids, voids) of the B-rep: one shell per component with faces; a
+    solid per outward closed one, holding the voids (inward closed ones) inside it."""
+    comps = np.unique(result.faces.groups.component[result.faces.face_group])
+    closed, void = result.mesh.closed[comps], result.mesh.void[comps]
+    return len(comps), int(np.sum(closed & ~void)), int(np.sum(closed & void))
 
 
 def knot_line_crossings(p0, p1, u_knots: np.ndarray, v_knots: np.ndarray) -> np.ndarray:

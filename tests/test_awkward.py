@@ -127,20 +127,21 @@ def test_failure_at_any_stage_leaves_nothing(tmp_path, monkeypatch, stage):
     (the STEP writer raising half-way, the reader, the checks) leaves no file."""
     from ffd2step import occ_impl
     from ffd2step.app import api
+    from ffd2step.step import text
 
     reached = []
-    original = occ_impl.write_step
+    original = text.write_step  # a mesh conversion's writer (docs/design.md, "The STEP writer")
 
     def fail(*a, **k):
         reached.append(stage)
         raise ffd2step.OccError(f"simulated failure {stage}")
 
-    def write_then_fail(shape, path, *a, **k):
-        original(shape, path, *a, **k)  # the temporary file is complete on disk ...
+    def write_then_fail(core, path, *a, **k):
+        original(core, path, *a, **k)  # the temporary file is complete on disk ...
         fail()  # ... and then the stage fails
 
     if stage == "writing":
-        monkeypatch.setattr(occ_impl, "write_step", write_then_fail)
+        monkeypatch.setattr(text, "write_step", write_then_fail)
     elif stage == "reading back":
         monkeypatch.setattr(occ_impl, "read_step", fail)
     else:

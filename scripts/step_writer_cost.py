@@ -7,9 +7,12 @@ turn, its B-rep is built and written by Open CASCADE (``occ_impl.brep.build`` +
 ``occ_impl.step.write_step``) and its text written from the core's arrays
 (``step.text.write_step``), and each file read back by Open CASCADE
 (``occ_impl.step.read_step``). Prints the medians in ms per output face, their
-ratios, and the files' sizes.
+ratios, and the files' sizes. With ``--verified``, also a whole verified conversion
+(``convert`` + ``Conversion.write_step``, which writes the text and reads it back
+and checks it) against Open CASCADE's own write + read of the same shape
+(``bench.occt.plain_round_trip``, the yardstick of ``docs/benchmarks.md``), in turn.
 
-Run: python scripts/step_writer_cost.py [--meshes fandisk cow] [--repeat 5]
+Run: python scripts/step_writer_cost.py [--meshes fandisk cow] [--repeat 5] [--verified]
 """
 
 from __future__ import annotations
@@ -24,7 +27,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
 MESHES = ROOT.parent / "shared" / "meshes"
+
+from bench.occt import plain_round_trip  # noqa: E402
 
 import ffd2step  # noqa: E402
 from ffd2step.app.edits import apply_all, parse  # noqa: E402
@@ -39,10 +45,43 @@ def timed(fn, *args):
     return time.perf_counter() - t0, out
 
 
-def measure(name: str, repeat: int, tmp: Path) -> dict:
+def setup(name: str):
+    """(the mesh, the lattice): scripts/check_cost.py's."""
     mesh = ffd2step.load(MESHES / f"{name}.obj")
     edits = [parse("twist", "z:30"), parse("noise", "0.01:1")]
-    lattice = apply_all(ffd2step.default_lattice(mesh, (2, 2, 2), (6, 6, 6)), edits)
+    return mesh, apply_all(ffd2step.default_lattice(mesh, (2, 2, 2), (6, 6, 6)), edits)
+
+
+def verified(name: str, repeat: int, tmp: Path) -> dict:
+    """A verified conversion's total and stages against Open CASCADE's write + read of its shape."""
+    mesh, lattice = setup(name)
+    rows: dict[str, list[float]] = {k: [] for k in ("total", "step_write", "reload", "checks", "occ")}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        c = ffd2step.convert(mesh, lattice)
+        report = c.write_step(tmp / f"{name}.verified.step")
+        rows["total"].append(time.perf_counter() - t0)
+        assert report.passed, report.failures
+        for k in ("step_write", "reload", "checks"):
+            rows[k].append(c.timings[k])
+        rows["occ"].append(sum(plain_round_trip(c.shape, tmp / f"{name}.plain.step")))
+    faces = c.core.face_count
+    out = {
+        "mesh": name,
+        "faces": faces,
+        "ms_per_face": {k: statistics.median(v) / faces * 1e3 for k, v in rows.items()},
+        "ratio_total_to_occ": statistics.median(t / o for t, o in zip(rows["total"], rows["occ"])),
+    }
+    m = out["ms_per_face"]
+    print(
+        f"{name} verified: total {m['total']:.3f} ms/face (write {m['step_write']:.3f}, reload {m['reload']:.3f}, "
+        f"checks {m['checks']:.3f}); OCCT write + read {m['occ']:.3f}; ratio {out['ratio_total_to_occ']:.2f}"
+    )
+    return out
+
+
+def measure(name: str, repeat: int, tmp: Path) -> dict:
+    mesh, lattice = setup(name)
     core = ffd2step.convert(mesh, lattice).core
     occ_file, text_file = tmp / f"{name}.occ.step", tmp / f"{name}.text.step"
     rows: dict[str, list[float]] = {k: [] for k in ("build", "occ_write", "text_write", "occ_read", "text_read")}
@@ -80,9 +119,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--meshes", nargs="+", default=["fandisk", "cow"])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--verified", action="store_true", help="also time whole verified conversions")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         results = [measure(name, args.repeat, Path(tmp)) for name in args.meshes]
+        if args.verified:
+            results += [verified(name, args.repeat, Path(tmp)) for name in args.meshes]
     print(json.dumps(results))
 
 

@@ -77,72 +77,9 @@ SCHEMAS = {
 #: The uncertainty Open CASCADE's writer declares (its confusion, as it writes it).
 UNCERTAINTY = "1.0000000000000002E-07"
 
-_ZERO_LONG = (REAL_FORMAT % 0.0).encode()  # what REAL_FORMAT makes of 0 ...
+_ZERO_LONG = REAL_FORMAT % 0.0  # what REAL_FORMAT makes of 0 ...
 _ZERO = REAL_FORMAT_OUTSIDE % 0.0  # ... and what it is written as
 _BEZIER_KNOTS = ".PIECEWISE_BEZIER_KNOTS."
-
-
-@dataclass(frozen=True)
-class Pieces:
-    """The B-rep's edges: each boundary segment's Bézier pieces, in curve direction.
-
-    first : (e + 1,) int, segment s is pieces ``first[s]:first[s+1]``
-    t : (k, 2) float, a piece's parameter range on its segment's curve
-    degree : (k,) int; pole_first : (k + 1,) int, piece k's poles are
-        ``poles[pole_first[k]:pole_first[k+1]]``; poles : (n, 3) float
-    start, end : (k,) int, the B-rep vertex at each end (into ``vertices``)
-    vertices : (v, 3) float
-    """
-
-    first: np.ndarray
-    t: np.ndarray
-    degree: np.ndarray
-    pole_first: np.ndarray
-    poles: np.ndarray
-    start: np.ndarray
-    end: np.ndarray
-    vertices: np.ndarray
-
-
-def edge_pieces(result: CoreResult, loops_of_face: list[list[int]], tolerance: float = OCC_CONFUSION) -> Pieces:
-    """The pieces of every boundary segment (:func:`.topology.segment_splits`) and
-    their vertices: one per mesh vertex of a component at the segments' ends, one at
-    every split (the end of the piece before it)."""
-    edges = result.edges
-    splits = topology.segment_splits(result, loops_of_face, tolerance)
-    split = np.array([ts is not None for ts in splits], dtype=bool)
-    count = np.array([1 if ts is None else len(ts) - 1 for ts in splits], dtype=np.int64)
-    first = pg.offsets_from_sizes(count)
-    degree = np.repeat(edges.degree, count)
-    pole_first = pg.offsets_from_sizes(degree + 1)
-    poles = np.empty((int(pole_first[-1]), 3))
-    t = np.tile([0.0, 1.0], (int(first[-1]), 1))
-    whole = np.nonzero(~split)[0]
-    for pos, stacked in edges.poles.classes(whole):
-        d1 = stacked.shape[1]
-        rows = pole_first[first[whole[pos]]][:, None] + np.arange(d1)
-        poles[rows] = stacked
-    for s in np.nonzero(split)[0].tolist():
-        ts, d = splits[s], int(edges.degree[s])
-        pieces = topology.bezier_pieces(edges.poles[s], topology.clamped(edges.knots, s, d), d, ts)
-        lo = first[s]
-        poles[pole_first[lo] : pole_first[lo + len(pieces)]] = pieces.reshape(-1, 3)
-        t[lo : lo + len(pieces), 0], t[lo : lo + len(pieces), 1] = ts[:-1], ts[1:]
-    # the vertices: a segment's ends per (component, mesh vertex), then its splits
-    keys, inverse = np.unique(
-        np.stack([np.repeat(edges.component, 2), edges.ends.ravel()], axis=1), axis=0, return_inverse=True
-    )
-    ends = inverse.reshape(-1, 2)
-    start = np.empty(len(degree), dtype=np.int64)
-    end = np.empty(len(degree), dtype=np.int64)
-    start[first[:-1]], end[first[1:] - 1] = ends[:, 0], ends[:, 1]
-    inner = np.ones(len(degree), dtype=bool)
-    inner[first[1:] - 1] = False  # a piece that ends at a split
-    split_ids = len(keys) + np.arange(int(inner.sum()))
-    end[inner] = split_ids
-    start[np.nonzero(inner)[0] + 1] = split_ids
-    vertices = np.concatenate([result.vertex_images[keys[:, 1]], poles[pole_first[1:][inner] - 1]])
-    return Pieces(first, t, degree, pole_first, poles, start, end, vertices)
 
 
 class _Ids:
@@ -189,7 +126,7 @@ def _rows(template: str, ids: np.ndarray, values: np.ndarray) -> str:
     table = np.empty((n, 1 + values.shape[1]))
     table[:, 0], table[:, 1:] = ids, values
     text = (template * n) % tuple(table.ravel().tolist())
-    return text.replace(_ZERO_LONG.decode(), _ZERO)
+    return text.replace(_ZERO_LONG, _ZERO)  # no other real's text holds it: one digit before the point
 
 
 def _refs(template: str, ids: np.ndarray, refs: np.ndarray) -> str:
@@ -373,7 +310,7 @@ class _Body:
     def __init__(self, result: CoreResult, ids: _Ids, tolerance: float) -> None:
         self.result, self.ids = result, ids
         self.loops_of_face = topology.face_loops(result)
-        self.pieces = edge_pieces(result, self.loops_of_face, tolerance)
+        self.pieces = topology.edge_pieces(result, self.loops_of_face, tolerance)
         self.parts: list[tuple[str, int]] = []
 
     def text(self) -> str:
@@ -381,7 +318,7 @@ class _Body:
         vertex = self._vertices(out)
         curve = self._curves(out)
         surface = self._surfaces(out)
-        uses = self._uses()
+        uses = _uses(self.result, self.loops_of_face, self.pieces)
         pcurve = self._pcurves(out, uses, surface)
         edge = self._edges(out, vertex, curve, pcurve)
         face = self._faces(out, uses, edge, surface)
@@ -419,7 +356,7 @@ class _Body:
         used = np.zeros(s.count, dtype=bool)
         used[self.result.faces.face_group] = True
         number = np.zeros(s.count, dtype=np.int64)
-        for _, items in _classes(s, np.nonzero(used)[0]):
+        for items in _classes(s, np.nonzero(used)[0]):
             stacked = np.stack([s.poles[g] for g in items.tolist()])  # (k, nu, nv, 3)
             k, nu, nv = stacked.shape[:3]
             poles = self.ids.block(k * nu * nv)
@@ -452,9 +389,6 @@ class _Body:
                     f"({um}),({vm}),({uk}),({vk}),.UNSPECIFIED.);\n"
                 )
         return number
-
-    def _uses(self) -> _Uses:
-        return _uses(self.result, self.loops_of_face, self.pieces)
 
     def _pcurves(self, out: list[str], uses: _Uses, surface: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One pcurve per (piece, face) (a piece used twice by a face, the last use's,
@@ -573,7 +507,7 @@ class _Body:
 
 
 def _classes(surfaces, items: np.ndarray):
-    """``items`` (n,) by (pole grid shape, bidegree, knotted): yields (the class, its items)."""
+    """``items`` (n,) by (pole grid shape, bidegree, knotted): yields each class's items."""
     nu = surfaces.bidegree[items, 0] + 1 + surfaces.u_knots.extra()[items]
     nv = surfaces.bidegree[items, 1] + 1 + surfaces.v_knots.extra()[items]
     knotted = (surfaces.u_knots.extra() + surfaces.v_knots.extra())[items] > 0
@@ -581,7 +515,7 @@ def _classes(surfaces, items: np.ndarray):
     classes, inverse = np.unique(key, axis=0, return_inverse=True)
     inverse = inverse.ravel()
     for c in range(len(classes)):
-        yield classes[c], items[inverse == c]
+        yield items[inverse == c]
 
 
 @dataclass(frozen=True)
@@ -607,7 +541,7 @@ class _Uses:
     face_first: np.ndarray
 
 
-def _uses(result: CoreResult, loops_of_face: list[list[int]], pieces: Pieces) -> _Uses:
+def _uses(result: CoreResult, loops_of_face: list[list[int]], pieces: topology.Pieces) -> _Uses:
     """The loops' corners expanded to their segments' pieces (a reversed corner runs
     its pieces last to first), with each piece's pcurve on the face: the corner's
     (u, v) segment between the piece's parameters, its own ends exactly."""

@@ -10,6 +10,7 @@ polynomial on both faces. Both B-reps of a core result, Open CASCADE's
 (:mod:`.text`), take the splits from here, so the two have the same topology.
 
 Owns: :func:`face_loops`, :func:`segment_splits`, :func:`bezier_pieces`,
+:class:`Pieces` and :func:`edge_pieces` (the edges and vertices as arrays),
 :func:`part_counts`. Layer
 ``step``: may import base, ``geometry``, ``io``, ``mesh``, ``core`` and ``cad`` (numpy
 only, no Open CASCADE).
@@ -18,6 +19,7 @@ only, no Open CASCADE).
 from __future__ import annotations
 
 import bisect
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
@@ -25,6 +27,7 @@ import numpy as np
 from ..cad.extraction import evaluate_bspline, insert_knot
 from ..core.result import CoreResult
 from ..errors import InternalError
+from ..geometry import polygons as pg
 from ..geometry.spline_images import Knots
 from ..tolerances import KNOT_MERGE, OCC_CONFUSION, SNAP_ABS_FACTOR
 
@@ -135,3 +138,66 @@ def bezier_pieces(poles: np.ndarray, knots: np.ndarray, degree: int, ts: list[fl
     if len(poles) != pieces * degree + 1:
         raise InternalError("a segment's split parameters do not hold its curve's knots")
     return poles[np.arange(pieces)[:, None] * degree + np.arange(degree + 1)]
+
+
+@dataclass(frozen=True)
+class Pieces:
+    """The B-rep's edges: each boundary segment's Bézier pieces, in curve direction.
+
+    first : (e + 1,) int, segment s is pieces ``first[s]:first[s+1]``
+    t : (k, 2) float, a piece's parameter range on its segment's curve
+    degree : (k,) int; pole_first : (k + 1,) int, piece k's poles are
+        ``poles[pole_first[k]:pole_first[k+1]]``; poles : (n, 3) float
+    start, end : (k,) int, the B-rep vertex at each end (into ``vertices``)
+    vertices : (v, 3) float
+    """
+
+    first: np.ndarray
+    t: np.ndarray
+    degree: np.ndarray
+    pole_first: np.ndarray
+    poles: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    vertices: np.ndarray
+
+
+def edge_pieces(result: CoreResult, loops_of_face: list[list[int]], tolerance: float = OCC_CONFUSION) -> Pieces:
+    """The pieces of every boundary segment (:func:`segment_splits`) and
+    their vertices: one per mesh vertex of a component at the segments' ends, one at
+    every split (the end of the piece before it)."""
+    edges = result.edges
+    splits = segment_splits(result, loops_of_face, tolerance)
+    split = np.array([ts is not None for ts in splits], dtype=bool)
+    count = np.array([1 if ts is None else len(ts) - 1 for ts in splits], dtype=np.int64)
+    first = pg.offsets_from_sizes(count)
+    degree = np.repeat(edges.degree, count)
+    pole_first = pg.offsets_from_sizes(degree + 1)
+    poles = np.empty((int(pole_first[-1]), 3))
+    t = np.tile([0.0, 1.0], (int(first[-1]), 1))
+    whole = np.nonzero(~split)[0]
+    for pos, stacked in edges.poles.classes(whole):
+        d1 = stacked.shape[1]
+        rows = pole_first[first[whole[pos]]][:, None] + np.arange(d1)
+        poles[rows] = stacked
+    for s in np.nonzero(split)[0].tolist():
+        ts, d = splits[s], int(edges.degree[s])
+        pieces = bezier_pieces(edges.poles[s], clamped(edges.knots, s, d), d, ts)
+        lo = first[s]
+        poles[pole_first[lo] : pole_first[lo + len(pieces)]] = pieces.reshape(-1, 3)
+        t[lo : lo + len(pieces), 0], t[lo : lo + len(pieces), 1] = ts[:-1], ts[1:]
+    # the vertices: a segment's ends per (component, mesh vertex), then its splits
+    keys, inverse = np.unique(
+        np.stack([np.repeat(edges.component, 2), edges.ends.ravel()], axis=1), axis=0, return_inverse=True
+    )
+    ends = inverse.reshape(-1, 2)
+    start = np.empty(len(degree), dtype=np.int64)
+    end = np.empty(len(degree), dtype=np.int64)
+    start[first[:-1]], end[first[1:] - 1] = ends[:, 0], ends[:, 1]
+    inner = np.ones(len(degree), dtype=bool)
+    inner[first[1:] - 1] = False  # a piece that ends at a split
+    split_ids = len(keys) + np.arange(int(inner.sum()))
+    end[inner] = split_ids
+    start[np.nonzero(inner)[0] + 1] = split_ids
+    vertices = np.concatenate([result.vertex_images[keys[:, 1]], poles[pole_first[1:][inner] - 1]])
+    return Pieces(first, t, degree, pole_first, poles, start, end, vertices)

@@ -245,14 +245,18 @@ def test_progress_reports_each_stage_in_order(tmp_path):
 
 
 def test_progress_within_building_the_brep(samples_dir):
-    """Faces built are reported as they go, between the stage's start and end."""
-    from ffd2step.app.api import fraction_at
+    """Edges and faces built are reported as they go, between 0 and 1. (``convert``
+    builds no B-rep, and no stage of its progress is one: its file is written from
+    the core's arrays, and the B-rep is built when first asked for, docs/design.md,
+    "The STEP writer".)"""
+    from ffd2step.occ_impl import build
 
+    c = ffd2step.convert(samples_dir / "sphere.stl")
+    assert c._built is None and c.timings["brep"] == 0.0
     seen = []
-    ffd2step.convert(samples_dir / "sphere.stl", progress=lambda stage, f: seen.append((stage, f)))
-    inside = [f for s, f in seen if s == "building B-rep"]
-    lo, hi = fraction_at("building B-rep"), fraction_at("building B-rep", 1.0)
-    assert any(lo < f < hi for f in inside) and inside == sorted(inside)
+    build(c.core, progress=seen.append)
+    assert any(0 < f < 1 for f in seen) and seen == sorted(seen)
+    assert c.shape is c.built.shape and c.timings["brep"] > 0
 
 
 def _geometry_numbers(shape) -> list[float]:

@@ -42,17 +42,19 @@ from ..step import text as step_text
 from ..step.topology import part_counts
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
-#: as parts of it end (the end of building the B-rep, each Open CASCADE step of
-#: writing and reading STEP), with the share (0 to 1) of the whole job done by then
-#: (:func:`fraction_at`: the stages weighted by :data:`STAGE_WEIGHTS`).
+#: as parts of it end (the STEP text's geometry, each Open CASCADE step of reading
+#: STEP), with the share (0 to 1) of the whole job done by then (:func:`fraction_at`:
+#: the stages weighted by :data:`STAGE_WEIGHTS`).
 Progress = Callable[[str, float], None]
 
-#: The stages of a conversion and its STEP write, in order.
+#: The stages of a conversion and its STEP write, in order. No stage builds the
+#: B-rep: the file is written from the core's arrays, and the B-rep is built when
+#: first asked for (docs/design.md, "The STEP writer"; with verification, by the
+#: checks' comparison with the shape in memory).
 STAGES = (
     "reading mesh",
     "checking the input",
     "exact deformation",
-    "building B-rep",
     "writing STEP",
     "reading back",
     "checking",
@@ -61,17 +63,18 @@ STAGES = (
 
 #: Each stage's typical share of a conversion's time: ms per output face, the
 #: median over cow, fandisk and rocker-arm in ``docs/benchmarks.md`` ("Conversion
-#: cost per face"; reading the mesh and its check: the rest of the total). Only
+#: cost per face"; reading the mesh and its check: the rest of the total), and for
+#: the STEP text a quarter of what Open CASCADE's B-rep and writer took (0.50: ``python
+#: scripts/step_writer_cost.py``), the B-rep's building now among the checks. Only
 #: the ratios matter: they make the progress percentage and its estimate of the
-#: time left track the clock (writing and reading STEP are four fifths of it).
+#: time left track the clock.
 STAGE_WEIGHTS = {
     "reading mesh": 0.02,
     "checking the input": 0.02,
     "exact deformation": 0.03,
-    "building B-rep": 0.09,
-    "writing STEP": 0.41,
+    "writing STEP": 0.12,
     "reading back": 1.01,
-    "checking": 0.29,
+    "checking": 0.38,
 }
 
 
@@ -255,8 +258,8 @@ class Conversion:
                 unit,
                 file_name=path.name,
                 descriptions=None if made_from is None else made_from.descriptions(),
+                progress=_within(progress, "writing STEP"),
             )
-            _stage(progress, "writing STEP", 1.0)
             t1 = time.perf_counter()
             self.timings["step_write"] = t1 - t0
             report = None
@@ -483,8 +486,7 @@ def convert(
         result = vertex_deform(pm, lattice, levels, lengths)
         # the flat faces can cross where the exact image does not: checked as the input is
         output_crossing = len(self_intersections(result.vertex_images, result.cut.indices.reshape(-1, 3)))
-    t2 = time.perf_counter()
-    _stage(progress, "building B-rep", 1.0)  # built when first asked for (Conversion.built)
+    t2 = time.perf_counter()  # the B-rep: built when first asked for (Conversion.built)
     timings = {"read_and_input_check": t1 - t0, **result.timings, "core": t2 - t1, "brep": 0.0}
     return Conversion(
         result,

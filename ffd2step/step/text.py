@@ -31,6 +31,7 @@ every STEP file. Layer ``step``: may import base, ``geometry``, ``io``, ``mesh``
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,6 +74,10 @@ SCHEMAS = {
         "Managed model based 3d engineering",
     ),
 }
+
+#: The share of writing a file done once its points, curves and surfaces are formatted
+#: (their reals are most of the text: fandisk's profile).
+GEOMETRY_SHARE = 0.5
 
 #: The uncertainty Open CASCADE's writer declares (its confusion, as it writes it).
 UNCERTAINTY = "1.0000000000000002E-07"
@@ -166,9 +171,12 @@ def step_text(
     file_name: str = "",
     descriptions: list[str] | None = None,
     tolerance: float = OCC_CONFUSION,
+    progress: Callable[[float], None] | None = None,
 ) -> str:
     """The STEP file of ``result``'s B-rep, as text (see the module's docstring);
-    ``descriptions``: the header's FILE_DESCRIPTION strings (default: one empty)."""
+    ``descriptions``: the header's FILE_DESCRIPTION strings (default: one empty);
+    ``progress`` hears :data:`GEOMETRY_SHARE` once the points, curves and surfaces are
+    written."""
     schema, unit = Schema(schema), Unit(unit)
     ids = _Ids()
     name, protocol, year, context = SCHEMAS[schema]
@@ -178,7 +186,7 @@ def step_text(
     out.append(f"#{apd} = APPLICATION_PROTOCOL_DEFINITION('international standard','{protocol}',{year},#{app});\n")
     out.append(f"#{app} = APPLICATION_CONTEXT('{context}');\n")
     body = _Body(result, ids, tolerance)
-    geometry = body.text()
+    geometry = body.text(progress or (lambda share: None))
     parts = body.parts  # (kind, item id) per part
     placement = ids.one()
     out.append(_axis(placement, ids))
@@ -313,11 +321,12 @@ class _Body:
         self.pieces = topology.edge_pieces(result, self.loops_of_face, tolerance)
         self.parts: list[tuple[str, int]] = []
 
-    def text(self) -> str:
+    def text(self, progress: Callable[[float], None]) -> str:
         out: list[str] = []
         vertex = self._vertices(out)
         curve = self._curves(out)
         surface = self._surfaces(out)
+        progress(GEOMETRY_SHARE)
         uses = _uses(self.result, self.loops_of_face, self.pieces)
         pcurve = self._pcurves(out, uses, surface)
         edge = self._edges(out, vertex, curve, pcurve)
@@ -591,9 +600,14 @@ def write_step(
     file_name: str | None = None,
     descriptions: list[str] | None = None,
     tolerance: float = OCC_CONFUSION,
+    progress: Callable[[float], None] | None = None,
 ) -> None:
     """Write ``result``'s STEP file to ``path`` (the caller handles temporary names);
-    ``file_name``: the name in the header (default: ``path``'s)."""
-    text = step_text(result, product_name, schema, unit, file_name or Path(path).name, descriptions, tolerance)
+    ``file_name``: the name in the header (default: ``path``'s); ``progress`` hears
+    the share done (0 to 1) as parts of the text are made and once it is written."""
+    name = file_name or Path(path).name
+    text = step_text(result, product_name, schema, unit, name, descriptions, tolerance, progress)
     with open(path, "wb") as out:
         out.write(text.encode())
+    if progress is not None:
+        progress(1.0)

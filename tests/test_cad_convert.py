@@ -219,3 +219,101 @@ def test_cli_degree_overflow_refused_then_approximated(tmp_path):
     assert 0 < report["fitted_deviation"] <= 1e-4 and max(report["max_degree"]) <= 25
     r = run("convert", ROOT / "samples" / "bracket.obj", "-o", tmp_path / "b.step", "--approximate", "1e-4")
     assert r.returncode == 2 and "CAD parts only" in r.stderr
+
+
+def test_info_of_a_part_in_each_format(part_step, tmp_path):
+    """``ffd2step info`` reads a part as ``convert`` does: STEP, IGES, BREP; a mesh is
+    refused with a line saying what info reads."""
+    from OCP.IGESControl import IGESControl_Writer
+
+    shape = _part()
+    brep, iges = tmp_path / "plate.brep", tmp_path / "plate.igs"
+    bd.export_brep(shape, str(brep))
+    writer = IGESControl_Writer("MM", 1)
+    writer.AddShape(shape.wrapped)
+    writer.ComputeModel()
+    assert writer.Write(str(iges))
+    said = {}
+    for path, unit in ((part_step, "as the file declares"), (iges, "an IGES file"), (brep, "a BREP file has no unit")):
+        r = run("info", path)
+        assert r.returncode == 0 and unit in r.stdout, r.stdout + r.stderr
+        said[path.suffix] = json.loads(run("info", path, "--json").stdout)
+    for data in said.values():
+        assert (data["faces"], data["solids"], data["valid"]) == (said[".step"]["faces"], 1, True)
+        assert data["volume"] == pytest.approx(shape.volume, rel=1e-6)
+    r = run("info", ROOT / "samples" / "cube.stl")
+    assert r.returncode == 2 and "a mesh; info describes CAD files" in r.stderr
+
+
+def test_a_lattice_that_folds_a_part_fails_unless_allowed(tmp_path):
+    """As for meshes: a control point of the face x = 0 pushed through the opposite face
+    folds the part over (its image intersects itself, which BRepCheck does not see):
+    exit 1, the file kept as .invalid.step; ``--allow-folded`` accepts it and says so;
+    ``verify`` holds it to the same rule."""
+    part = tmp_path / "box.step"
+    bd.export_step(bd.Box(10, 8, 6), str(part))
+    lat = tmp_path / "fold.json"
+    assert run("lattice", part, "-o", lat, "--move", "0,1,1:60,0,0").returncode == 0
+    out = tmp_path / "out.step"
+    r = run("convert", part, "-o", out, "--lattice", lat)
+    assert r.returncode == 1 and "folds the part over" in r.stderr, r.stderr
+    assert sorted(files(tmp_path)) == ["box.step", "fold.json", "out.invalid.step"]
+    r = run("convert", part, "-o", out, "--lattice", lat, "--allow-folded")
+    assert r.returncode == 0 and "folds the part over" in r.stderr, r.stderr
+    verify = ["verify", out, "--mesh", part, "--lattice", lat]
+    r = run(*verify)
+    assert r.returncode == 1 and "folds the part over" in r.stderr, r.stderr
+    assert run(*verify, "--allow-folded").returncode == 0
+    # the unmoved lattice does not fold it
+    assert run("lattice", part, "-o", lat).returncode == 0
+    assert run("convert", part, "-o", tmp_path / "plain.step", "--lattice", lat).returncode == 0
+
+
+def _compsolid(path):
+    """Two boxes sharing a face, as one compsolid (general fuse), written as BREP."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_BuilderAlgo
+    from OCP.BRepTools import BRepTools
+    from OCP.TopAbs import TopAbs_SOLID
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS_CompSolid
+    from OCP.TopTools import TopTools_ListOfShape
+
+    arguments = TopTools_ListOfShape()
+    arguments.Append(bd.Box(10, 10, 10).wrapped)
+    arguments.Append((bd.Pos(10, 0, 0) * bd.Box(10, 10, 10)).wrapped)
+    fuse = BRepAlgoAPI_BuilderAlgo()
+    fuse.SetArguments(arguments)
+    fuse.Build()
+    out, builder = TopoDS_CompSolid(), BRep_Builder()
+    builder.MakeCompSolid(out)
+    exp = TopExp_Explorer(fuse.Shape(), TopAbs_SOLID)
+    while exp.More():
+        builder.Add(out, exp.Current())
+        exp.Next()
+    BRepTools.Write_s(out, str(path))
+
+
+@pytest.mark.parametrize("options", [[], ["--twist", "z:20", "--points", "4", "4", "4"]])
+def test_a_compsolid_becomes_its_two_solids(tmp_path, options):
+    """Two solids sharing a face (a compsolid): two valid closed solids out, each with
+    its own copy of the shared face (split along the knot planes that cross it), as
+    Open CASCADE's STEP writer writes the input itself (STEP's solids share no face);
+    the identity gives the input's faces and volume back."""
+    from ffd2step.occ_impl.cad import read_part
+    from ffd2step.occ_impl.step import write_step
+
+    part, out, plain = tmp_path / "two.brep", tmp_path / "two.step", tmp_path / "plain.step"
+    _compsolid(part)
+    r = run("convert", part, "-o", out, *options)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(run("info", out, "--json").stdout)
+    assert data["solids"] == 2 and data["shells"] == 2 and data["valid"] and data["free_edges"] == 0
+    write_step(read_part(part), plain, "two")
+    faces = out.read_text().count("ADVANCED_FACE(")
+    if options:
+        assert faces > plain.read_text().count("ADVANCED_FACE(")  # split
+        assert data["volume"] == pytest.approx(2000.0, rel=0.05)
+    else:
+        assert faces == plain.read_text().count("ADVANCED_FACE(") == 12
+        assert data["volume"] == pytest.approx(2000.0, rel=1e-9)

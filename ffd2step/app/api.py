@@ -17,6 +17,7 @@ import os
 import time
 import warnings
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from .. import __version__
 from .. import tolerances as tol
 from ..checks import measure, sampling
 from ..checks.folds import ImageHealth, image_health
-from ..checks.verify import CheckReport, check_shape, failure_text, invalid_path
+from ..checks.verify import CheckReport, check_shape, failure_text, input_facts, invalid_path
 from ..core import pipeline
 from ..core.baselines import vertex_deform
 from ..core.local import OverMesh, clamp_to_box, lattice_over, run_tolerances
@@ -36,10 +37,11 @@ from ..io.atomic import atomic_write, publish, temporary_beside
 from ..io.provenance import Provenance, lattice_digest, mesh_digest, read_provenance
 from ..mesh.clean import load
 from ..mesh.polygon_mesh import PolygonMesh
-from ..settings import DEFAULTS, FrameKind, Method, PatchMode, Unit
+from ..settings import DEFAULTS, SIDE_CHECKS_FROM, FrameKind, Method, PatchMode, Unit
 from ..sizes import check_conversion
 from ..step import text as step_text
 from ..step.topology import part_counts
+from .workers import SideJob, SideJobError
 
 #: progress(stage, fraction): called as each stage starts, and again within a stage
 #: as parts of it end (the STEP text's geometry, each Open CASCADE step of reading
@@ -243,11 +245,13 @@ class Conversion:
         only when complete (and verified): ``path`` is never left partial. A
         failed check (a fold counts as one unless ``allow_folded``) keeps the file
         as ``NAME.invalid.step`` and raises :class:`VerificationError`. Returns the
-        check report (None without verify).
+        check report (None without verify). From :data:`SIDE_CHECKS_FROM` polygons the
+        input's side of the checks runs in a second process meanwhile.
         """
         path = Path(path)
         made_from = self.provenance(unit)
-        with temporary_beside(path, ".tmp.step") as tmp:
+        side_job = _input_side(self.mesh, self.lattice, self.core.method) if verify else nullcontext()
+        with temporary_beside(path, ".tmp.step") as tmp, side_job as side:
             t0 = time.perf_counter()
             _stage(progress, "writing STEP")
             step_text.write_step(
@@ -281,6 +285,7 @@ class Conversion:
                     expected=self,
                     health=self.health,
                     allow_folded=allow_folded,
+                    given=_side_result(side),
                 )
                 report.provenance = None if made_from is None else made_from.as_dict()
                 if self.core.method != Method.EXACT:
@@ -293,6 +298,24 @@ class Conversion:
                     raise VerificationError(failure_text(path, report.failures) + f"; kept as {bad}", report.failures)
             publish(tmp, path)
             return report
+
+
+def _input_side(mesh: PolygonMesh, lattice: Lattice, method: Method | str):
+    """A context holding the input's side of the exact checks
+    (:func:`.verify.input_facts`) started in a second process (a :class:`SideJob`,
+    stopped on exit), for an exact check of a mesh large enough to gain by it; else None."""
+    if mesh.raw is not None and mesh.polygon_count >= SIDE_CHECKS_FROM and Method(method) is Method.EXACT:
+        return SideJob(input_facts, mesh, lattice)
+    return nullcontext()
+
+
+def _side_result(side: SideJob | None):
+    """The side job's :class:`.verify.InputFacts`, or None (then computed in this
+    process) where there is none or its process failed."""
+    try:
+        return None if side is None else side.result()
+    except SideJobError:
+        return None
 
 
 def write_control_net(lattice: Lattice, path: str | os.PathLike, *, unit: str = DEFAULTS.unit) -> int:
@@ -405,18 +428,20 @@ def verify_file(
     progress("exact deformation", 1 / 4)
     over, health = lattice_on_mesh(pm, lattice)
     progress("reading the file", 2 / 4)
-    shape, unit = read_step_as(step, unit, lambda share: progress("reading the file", (2 + share) / 4))
-    progress("checking", 3 / 4)
-    report = check_shape(
-        shape,
-        pm,
-        over.lattice,
-        method=method,
-        samples=samples,
-        tolerance=tolerance,
-        health=health,
-        allow_folded=allow_folded,
-    )
+    with _input_side(pm, over.lattice, method) as side:
+        shape, unit = read_step_as(step, unit, lambda share: progress("reading the file", (2 + share) / 4))
+        progress("checking", 3 / 4)
+        report = check_shape(
+            shape,
+            pm,
+            over.lattice,
+            method=method,
+            samples=samples,
+            tolerance=tolerance,
+            health=health,
+            allow_folded=allow_folded,
+            given=_side_result(side),
+        )
     if made_from is None:
         report.notes.insert(
             0, f"{step.name} does not say what it was made from (an older-style file): checked as exact"

@@ -19,7 +19,8 @@ data: not its face order, its face count or its planar regions (``docs/design.md
   the lattice directly (:func:`.measure.triangles_volume`): a void made a solid, a
   solid lost or doubled changes it;
 - *not folded*: det J of the lattice is positive on the mesh (:mod:`.folds`);
-- and, for a file just written, counts, area and volume as in memory.
+- and, for a file just written, its counts of faces, shells and solids as the core
+  made them.
 
 Owns: :class:`CheckReport`, :func:`check_shape`. Layer ``checks``: may import base,
 ``geometry``, ``io``, ``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
@@ -44,7 +45,7 @@ from ..lines import Line, Setting
 from ..mesh.polygon_mesh import PolygonMesh
 from ..settings import CHECK_SAMPLES, Method
 from . import sampling
-from .folds import ImageHealth
+from .folds import ImageHealth, PointsFold
 from .input_planes import InputPlanes, input_planes
 from .measure import triangles_volume
 from .preimage import PreimagePlanes, preimage_planes
@@ -83,8 +84,6 @@ class CheckReport(ShapeFacts):
 
     passed: bool
     failures: list[str]
-    area_rel_error: float | None
-    volume_rel_error: float | None
     #: the largest distance of a sampled point from the faces; None where a point
     #: found no face within the search distance (a failure says so)
     max_deviation: float | None
@@ -189,7 +188,7 @@ class FacePlanes:
 
 
 def face_planes(
-    mesh: PolygonMesh,
+    planes: InputPlanes,
     lattice: Lattice,
     points: np.ndarray,
     offsets: np.ndarray,
@@ -199,13 +198,12 @@ def face_planes(
 ) -> FacePlanes:
     """Recover each face's pre-image plane and find the input plane it lies in.
 
+    planes : the planes of the input polygons as read (:func:`.input_planes.input_planes`)
     points, offsets : the faces' boundary points in (u, v) (:func:`.occ_impl.checks.face_uv_outlines`)
     uv : (f, 3, 2) float, three points of each face (:func:`three_points`), with
     spread : (f,) bool, not on one line; images : (f, 3, 3) float, the face's surface there
     lattice : the lattice over the mesh
     """
-    raw = mesh.raw
-    planes = input_planes(raw.vertices, raw.indices, raw.offsets, mesh.input.planar)
     pre = preimage_planes(lattice, uv, images)
     found = pre.converged & spread
     where = np.full(len(uv), -1, dtype=np.int64)
@@ -392,14 +390,41 @@ def input_volume(mesh: PolygonMesh, lattice: Lattice) -> tuple[float | None, str
     return volume, None
 
 
-def fold_failures(health: ImageHealth | None, allow_folded: bool) -> list[Line]:
-    """A fold is a failure unless the user allowed it (``allow_folded``)."""
+@dataclass(frozen=True, kw_only=True)
+class InputFacts:
+    """What the exact checks take from the input alone, the polygons as read and the
+    lattice: known before the file is read, so computable in another process while it
+    is written and read back (:func:`input_facts`).
+
+    planes : the input polygons' planes (:func:`.input_planes.input_planes`)
+    volume : the exact volume of the input's image (:func:`input_volume`), or None and
+    volume_note : why it is not checked
+    """
+
+    planes: InputPlanes
+    volume: float | None
+    volume_note: str | None
+
+
+def input_facts(mesh: PolygonMesh, lattice: Lattice) -> InputFacts | None:
+    """The input's side of the exact checks; None for a mesh that holds no polygons as read."""
+    raw = mesh.raw
+    if raw is None:
+        return None
+    volume, why = input_volume(mesh, lattice)
+    planes = input_planes(raw.vertices, raw.indices, raw.offsets, mesh.input.planar)
+    return InputFacts(planes=planes, volume=volume, volume_note=why)
+
+
+def fold_failures(health: ImageHealth | PointsFold | None, allow_folded: bool, what: str = "mesh") -> list[Line]:
+    """A fold is a failure unless the user allowed it (``allow_folded``); ``health``
+    of a mesh, or of a CAD part's sampled points (``what``: "part")."""
     if health is None or not health.folded or allow_folded:
         return []
     x, y, z = health.fold_point.tolist()
     return [
         Line(
-            f"the lattice folds the mesh over (Jacobian determinant {health.min_jacobian:.3g} at "
+            f"the lattice folds the {what} over (Jacobian determinant {health.min_jacobian:.3g} at "
             f"({x:.6g}, {y:.6g}, {z:.6g})): the result intersects itself (",
             Setting("allow_folded"),
             " accepts it)",
@@ -420,6 +445,7 @@ def check_shape(
     health: ImageHealth | None = None,
     allow_folded: bool = False,
     core: CoreResult | None = None,
+    given: InputFacts | None = None,
 ) -> CheckReport:
     """Check a (reloaded) shape against the exact deformation of the mesh.
 
@@ -431,8 +457,10 @@ def check_shape(
     core : the core that made the shape, if at hand: its face and (u, v) of each
         sampled point are tried first by the point search (a speed-up only: a wrong
         hint falls back to the full search)
-    expected : the :class:`~ffd2step.app.api.Conversion` that wrote the file: counts,
-        area and volume of the in-memory shape must be those read back
+    given : the input's side of the checks (:func:`input_facts` of the mesh and
+        lattice), where it was computed beforehand (in another process)
+    expected : the :class:`~ffd2step.app.api.Conversion` that wrote the file: the
+        counts of faces, shells and solids its core made must be those read back
 
     Validity, closedness, one solid per outer shell, sampled mesh points mapped through
     the lattice directly lying on the shape's faces within ``tolerance`` times the
@@ -452,7 +480,8 @@ def check_shape(
     notes: list[str] = []
     ex = _ExactChecks()
     if exact:
-        ex = _exact_checks(shape, faces, f, mesh, lattice, core, health, samples, seed, pad, lengths.snap)
+        given = input_facts(mesh, lattice) if given is None else given
+        ex = _exact_checks(shape, faces, f, given, mesh, lattice, core, health, samples, seed, pad, lengths.snap)
         failures += ex.failures
         notes += ex.notes
     else:
@@ -460,10 +489,8 @@ def check_shape(
             f"a {method.value} file is not exact: its points, areas and volume are not checked against the input"
         )
     failures += fold_failures(health, allow_folded)
-    area_err = vol_err = None
     if expected is not None:
-        expected_failures, area_err, vol_err = _expected_checks(f, expected)
-        failures += expected_failures
+        failures += _expected_checks(f, expected.core)
     dist, area_check = ex.dist, ex.area_check
     max_dev, far = _deviation(dist, pad, exact)
     failures += far
@@ -472,8 +499,6 @@ def check_shape(
         **f.as_dict(),
         passed=not failures,
         failures=failures,
-        area_rel_error=area_err,
-        volume_rel_error=vol_err,
         max_deviation=max_dev,
         bbox_diagonal=diag,
         samples=len(dist),
@@ -528,32 +553,35 @@ class _ExactChecks:
     notes: list[str] = field(default_factory=list)
 
 
-def _exact_checks(shape, faces, f: ShapeFacts, mesh, lattice, core, health, samples, seed, pad, snap) -> _ExactChecks:
+def _exact_checks(
+    shape, faces, f: ShapeFacts, given: InputFacts | None, mesh, lattice, core, health, samples, seed, pad, snap
+) -> _ExactChecks:
     """The checks of an exact shape: the input area invariant, sampled points on the
-    faces, the input's volume (``snap``: the run's snap distance, world)."""
+    faces, the input's volume (``given``: the input's side of them, None for a mesh
+    that holds no polygons as read; ``snap``: the run's snap distance, world)."""
     from ..occ_impl import FaceLocator
 
     out = _ExactChecks()
     locator = FaceLocator(shape, faces)
     fp = None
-    if mesh.raw is None:
+    if given is None:
         out.notes.append("the mesh holds no polygons as read: the input area and volume are not checked")
     else:
-        fp = _area_invariant(out, faces, mesh, lattice, health, snap)
+        fp = _area_invariant(out, faces, given.planes, mesh, lattice, health, snap)
     out.dist = _sampled_distances(locator, mesh, lattice, core, fp, samples, seed, pad)
-    if mesh.raw is not None:
-        _volume_check(out, f, mesh, lattice, snap)
+    if given is not None:
+        _volume_check(out, f, given, snap)
     return out
 
 
-def _area_invariant(out: _ExactChecks, faces, mesh, lattice, health, snap: float):
+def _area_invariant(out: _ExactChecks, faces, planes: InputPlanes, mesh, lattice, health, snap: float):
     """The faces' pre-image planes (:func:`face_planes`), and the input area invariant
     into ``out`` unless the lattice folds the mesh over."""
     from ..occ_impl.inspection import face_uv_outlines, surface_values
 
     uv_area, points, offsets = face_uv_outlines(faces)
     uv, spread = three_points(points, offsets)
-    fp = face_planes(mesh, lattice, points, offsets, surface_values(faces, uv), uv, spread)
+    fp = face_planes(planes, lattice, points, offsets, surface_values(faces, uv), uv, spread)
     if health is not None and health.folded:
         out.notes.append(
             "the lattice folds the mesh over, so its inverse is not unique there: the input area "
@@ -579,12 +607,11 @@ def _sampled_distances(locator, mesh, lattice, core, fp, samples: int, seed: int
     return locator.distances(images, pad, hints=hints)
 
 
-def _volume_check(out: _ExactChecks, f: ShapeFacts, mesh, lattice, snap: float) -> None:
+def _volume_check(out: _ExactChecks, f: ShapeFacts, given: InputFacts, snap: float) -> None:
     """The shape's volume against the input's (:func:`input_volume`), into ``out``."""
-    volume, why = input_volume(mesh, lattice)
-    out.volume = volume
+    volume = out.volume = given.volume
     if volume is None:
-        out.notes.append(f"the input's volume is not checked: {why}")
+        out.notes.append(f"the input's volume is not checked: {given.volume_note}")
         return
     # the cut and cleaning may move a surface by up to the snap distance (a
     # weld; a face a hair across a C^0 knot plane): the volume by that times the area
@@ -598,27 +625,20 @@ def _volume_check(out: _ExactChecks, f: ShapeFacts, mesh, lattice, snap: float) 
         )
 
 
-def _expected_checks(f: ShapeFacts, expected):
-    """Counts, area and volume read back against the in-memory shape's: (failures,
-    relative area error, relative volume error or None)."""
+def _expected_checks(f: ShapeFacts, core: CoreResult) -> list[str]:
+    """The counts read back against those the core made. Area and volume are not
+    compared with the shape in memory: the reals are written to be read back bit for
+    bit, and the file's own faces are checked against the input above (points, the
+    input area per plane, the input's volume)."""
     failures: list[str] = []
-    vol_err = None
-    built = expected.built
-    if f.faces != expected.core.face_count:
-        failures.append(f"{f.faces} faces read back, {expected.core.face_count} written")
-    if f.shells != built.shells or f.solids != built.solids:
-        failures.append(f"{f.shells} shells / {f.solids} solids read back, {built.shells} / {built.solids} written")
-    area0, vol0 = expected.area_volume()
-    area_err = abs(f.area - area0) / abs(area0)
-    if area_err > tol.CHECK_MEASURE_REL:
-        failures.append(f"area differs by {area_err:.2e} (relative)")
-    if built.solids:
-        vol_err = abs(f.volume - vol0) / abs(vol0)
-        if vol_err > tol.CHECK_MEASURE_REL:
-            failures.append(f"volume differs by {vol_err:.2e} (relative)")
-        if f.volume <= 0:
-            failures.append("the solid has a negative volume (inside out)")
-    return failures, area_err, vol_err
+    if f.faces != core.face_count:
+        failures.append(f"{f.faces} faces read back, {core.face_count} written")
+    shells, solids, _ = core.shell_counts()
+    if f.shells != shells or f.solids != solids:
+        failures.append(f"{f.shells} shells / {f.solids} solids read back, {shells} / {solids} written")
+    if solids and f.volume <= 0:
+        failures.append("the solid has a negative volume (inside out)")
+    return failures
 
 
 def _deviation(dist: np.ndarray, pad: float, exact: bool):

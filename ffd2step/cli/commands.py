@@ -224,7 +224,6 @@ def _check_part_options(args) -> None:
             ("--method", args.method != "exact"),
             ("--levels", args.levels is not None),
             ("--require-solid", getattr(args, "require_solid", False)),
-            ("--allow-folded", getattr(args, "allow_folded", False)),
         )
         if used
     ]
@@ -400,8 +399,13 @@ def cmd_lattice(args) -> int:
         from ..app.preview import check_available
 
         check_available()  # before anything is written
-    mesh = load(args.mesh, unit=args.unit) if args.mesh else None
-    lattice = _make_lattice(args, mesh)
+    from ..app.cad_conversion import is_part, part_file_lattice
+
+    if args.mesh and is_part(args.mesh):  # a CAD part: the lattice convert makes over it
+        mesh, lattice = None, part_file_lattice(args.mesh, _settings(args))
+    else:
+        mesh = load(args.mesh, unit=args.unit) if args.mesh else None
+        lattice = _make_lattice(args, mesh)
     write_lattice(lattice, args.output)
     _say(
         args,
@@ -501,7 +505,9 @@ def _verify_part(args, lattice) -> int:
     from ..io.atomic import atomic_write_text
 
     tolerance = None if args.tolerance == _default_tolerance() else args.tolerance
-    check, failures, unit = verify_part_file(args.step, args.mesh, lattice, unit=args.unit, tolerance=tolerance)
+    check, failures, unit = verify_part_file(
+        args.step, args.mesh, lattice, unit=args.unit, tolerance=tolerance, allow_folded=args.allow_folded
+    )
     if args.report:
         data = {**asdict(check), "passed": not failures, "failures": failures, "unit": unit}
         atomic_write_text(args.report, strict_json(data, indent=1) + "\n")
@@ -524,19 +530,24 @@ def _default_tolerance() -> float:
     return CHECK_POINT_REL
 
 
+#: How ``info`` says where a file's unit came from (:class:`.cad_conversion.FileFacts`).
+UNIT_SOURCES = {
+    "declared": " (as the file declares)",
+    "asked": "",
+    "IGES default": " (an IGES file is read in mm)",
+    "none": " (a BREP file has no unit: its numbers as they are)",
+}
+
+
 def cmd_info(args) -> int:
-    from ..occ_impl import facts
-    from ..occ_impl.step import read_step_as
+    from ..app.cad_conversion import file_facts
 
     progress = Progress(True)
     try:
-        progress("reading the file", 0.0)
-        shape, unit = read_step_as(args.step, args.unit, lambda share: progress("reading the file", share / 2))
-        progress("checking", 1 / 2)
-        f = facts(shape)
+        got = file_facts(args.step, args.unit, progress)
     finally:
         progress.done()
-    u = unit.value
+    f, u = got.facts, got.unit
     if args.json:
         from ..app.conversion import strict_json
 
@@ -546,7 +557,7 @@ def cmd_info(args) -> int:
         print(f"{args.step}")
         print(f"  faces {f.faces}, shells {f.shells}, solids {f.solids}, free edges {f.free_edges}")
         print(f"  valid {'yes' if f.valid else 'NO'}")
-        print(f"  unit {u}" + ("" if args.unit else " (as the file declares)"))
+        print(f"  unit {u}{UNIT_SOURCES[got.unit_source]}")
         print(f"  area {f.area:.10g} {u}^2, volume {f.volume:.10g} {u}^3")
         print(f"  bounding box ({x0:.6g}, {y0:.6g}, {z0:.6g}) - ({x1:.6g}, {y1:.6g}, {z1:.6g}) {u}")
         print(f"  surface degrees {', '.join(f'{k}: {v}' for k, v in f.degrees.items())}")

@@ -85,6 +85,7 @@ examples:
   ffd2step lattice part.stl -o l.json --twist z:30 --preview l.png          # a picture: before and after
   ffd2step lattice --from ffd.prm -o ffd.json                               # a PyGeM FFD parameter file as JSON
   ffd2step lattice part.stl -o ffd.prm --points 3 3 3 --bend x:20           # write PyGeM's .prm (Bezier: degree 2)
+  ffd2step lattice part.step -o l.json --twist z:30                         # over a CAD part, as convert makes it
   ffd2step convert part.stl -o part.step --lattice twisted.json
 """
 
@@ -102,6 +103,7 @@ examples:
   ffd2step info part.step
   ffd2step info part.step --json
   ffd2step info part.step --unit in      # lengths in inches, whatever unit the file declares
+  ffd2step info part.iges                # an IGES or BREP part too
 """
 
 DEFORMATION_HELP = {
@@ -347,7 +349,8 @@ def _lattice_parser(command) -> None:
         "mesh",
         metavar="MESH",
         nargs="?",
-        help="the mesh whose bounding box a new lattice spans (or give --from, or --box)",
+        help="the mesh whose bounding box a new lattice spans, or a CAD part (STEP, IGES, BREP: the lattice convert "
+        "makes over it, a Bezier one unless --points is given); or give --from, or --box",
     )
     p.add_argument(
         "-o",
@@ -420,8 +423,8 @@ def _verify_parser(command) -> None:
 
 def _info_parser(command) -> None:
     """``ffd2step info``: what a STEP file holds."""
-    p = command("info", "counts, validity, measures and degrees of a STEP file", INFO_EXAMPLES)
-    p.add_argument("step", metavar="FILE.step", help="the STEP file")
+    p = command("info", "counts, validity, measures and degrees of a STEP, IGES or BREP file", INFO_EXAMPLES)
+    p.add_argument("step", metavar="FILE.step", help="the STEP file (or an IGES or BREP part)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument(
         "--unit",

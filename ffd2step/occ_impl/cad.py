@@ -63,7 +63,7 @@ from OCP.Geom2d import (
 )
 from OCP.Geom2dAdaptor import Geom2dAdaptor_Curve
 from OCP.GeomAdaptor import GeomAdaptor_Curve, GeomAdaptor_Surface
-from OCP.gp import gp_Pnt, gp_Pnt2d
+from OCP.gp import gp_Dir2d, gp_Pnt, gp_Pnt2d
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.IGESControl import IGESControl_Reader
 from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
@@ -112,6 +112,7 @@ from ..cad.compose import (
 from ..cad.conics import RationalCurve, RationalSurface
 from ..cad.extraction import closed_ends, smooth_bspline
 from ..cad.pcurves import face_map, fit, mobius_line
+from ..cad.transpose import inner_breaks, transposed, transposed_uv, transposes
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
 from ..lines import Line, Setting
@@ -127,6 +128,7 @@ from ..tolerances import (
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
 )
+from .edge_cuts import EDGE_CUT_REL, cut_edges, knot_crossings
 from .inspection import (
     FaceLocator,
     area_volume,
@@ -457,6 +459,10 @@ class CadResult:
     knot_split : what splitting the faces along knot planes made
         (:class:`.knot_split.Split`: counts, section edges, seconds), None where no
         knot plane crosses a face
+    transposed : the faces written with (u, v) swapped, their knots in v
+        (:mod:`ffd2step.cad.transpose`); cut_edges, edge_pieces : the edges cut where
+        their pcurves cross a knot line of a face or at their own arcs' junctions, and
+        the edges they became (:mod:`.edge_cuts`)
     """
 
     shape: TopoDS_Shape
@@ -474,6 +480,9 @@ class CadResult:
     quadratic_arcs: bool = False
     input_faces: dict = field(default_factory=dict)
     knot_split: Split | None = None
+    transposed: int = 0
+    cut_edges: int = 0
+    edge_pieces: int = 0
 
     @property
     def split(self) -> dict:
@@ -494,6 +503,14 @@ def part_bounds(shape: TopoDS_Shape) -> np.ndarray:
     BRepBndLib.AddOptimal_s(shape, box, False, False)
     x0, y0, z0, x1, y1, z1 = box.Get()
     return np.array([[x0, y0, z0], [x1, y1, z1]])
+
+
+def part_vertices(shape: TopoDS_Shape) -> np.ndarray:
+    """(v, 3) float: the part's distinct vertices (world)."""
+    vmap = shape_map(shape, TopAbs_VERTEX)
+    return np.array(
+        [_xyz(BRep_Tool.Pnt_s(TopoDS.Vertex_s(vmap.FindKey(i)))) for i in range(1, vmap.Extent() + 1)]
+    ).reshape(-1, 3)
 
 
 def _local_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
@@ -616,6 +633,70 @@ def _edge_uses(face: TopoDS_Face, emap: TopTools_IndexedMapOfShape) -> list[set]
     return out
 
 
+def face_bounds(face: TopoDS_Face, surface: RationalSurface) -> np.ndarray:
+    """(u0, u1, v0, v1): the face's parameter bounds (``BRepTools::UVBounds``) in its
+    deformed surface's parameters (angles mapped, :func:`.pcurves.face_map`)."""
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    lo, hi = face_map(np.array([[u0, v0], [u1, v1]]), (surface.ubreaks, surface.vbreaks), surface.angular)
+    return np.array([lo[0], hi[0], lo[1], hi[1]])
+
+
+def _knot_lines(surface: RationalSurface, bounds: np.ndarray) -> np.ndarray:
+    """The v-breaks inside the face where it has no u-break inside it (Open CASCADE's
+    inner rule over u is then smooth, and only the edges crossing these lines need
+    cutting); None where it has (no cut helps such a face)."""
+    if len(inner_breaks(surface.ubreaks, bounds[0], bounds[1])):
+        return None
+    return inner_breaks(surface.vbreaks, bounds[2], bounds[3])
+
+
+#: The points of the default integration's rules on a face without u-knots, at least:
+#: a twisted and bent plate's planes at their 8 points are 1.6e-8 off in area, at 24
+#: 7e-16, at 61 the same with more bytes (the Dragon part's file under the bench's
+#: lattice: 2.6 MB before, 3.2 MB with these knots and the cut edges, 5.0 MB at 61).
+AREA_POINTS = 24
+
+
+def _integration_order(degree: int, spans: int) -> int:
+    """The points of Open CASCADE's default rule in one parameter of a B-spline surface
+    (``BRepGProp_Face::UIntegrationOrder``, ``VIntegrationOrder``), before its cap."""
+    return max(8, 2 * max(4, (degree + 1) * spans))
+
+
+def _gauss_knots(s: Geom_BSplineSurface) -> None:
+    """Knots inserted in u, evenly (the surface unchanged), where the surface has none
+    inside and neither parameter gives Open CASCADE's default integration
+    :data:`AREA_POINTS`: its inner rule over u and its edges' rules take the larger of
+    the two, and the area's integrand (not a polynomial) converges."""
+    spans_u, spans_v = s.NbUKnots() - 1, s.NbVKnots() - 1
+    if spans_u > 1:
+        return
+    if max(_integration_order(s.UDegree(), 1), _integration_order(s.VDegree(), spans_v)) >= AREA_POINTS:
+        return
+    need = int(np.ceil(AREA_POINTS / (2 * (s.UDegree() + 1))))
+    u0, u1 = s.UKnot(1), s.UKnot(2)
+    for k in range(1, need):
+        s.InsertUKnot(u0 + (u1 - u0) * k / need, 1, 0.0, True)
+
+
+def _swapped_pcurve(c):
+    """The pcurve under (x, y) -> (y, -x) (:func:`.transpose.transposed_uv`),
+    exactly: its poles moved, or its line's point and direction; None for other kinds."""
+    if isinstance(c, Geom2d_TrimmedCurve):
+        basis = _swapped_pcurve(c.BasisCurve())
+        return None if basis is None else Geom2d_TrimmedCurve(basis, c.FirstParameter(), c.LastParameter())
+    if isinstance(c, (Geom2d_BSplineCurve, Geom2d_BezierCurve)):
+        out = c.Copy()
+        for i in range(1, out.NbPoles() + 1):
+            p = out.Pole(i)
+            out.SetPole(i, gp_Pnt2d(p.Y(), -p.X()))
+        return out
+    if isinstance(c, Geom2d_Line):
+        p, d = c.Location(), c.Direction()
+        return Geom2d_Line(gp_Pnt2d(p.Y(), -p.X()), gp_Dir2d(d.Y(), -d.X()))
+    return None
+
+
 class _Rebuild:
     """The input's topology with the deformed geometry (see the module docstring)."""
 
@@ -628,8 +709,13 @@ class _Rebuild:
         lipschitz: float,
         diag: float,
         approximate: float | None = None,
+        pieces: frozenset = frozenset(),
     ):
         self.input = shape
+        # faces that are pieces of a face split along knot planes (1-based): they keep
+        # their (u, v), as the adaptive integration of their wires' gaps (the
+        # splitter's sections, up to their tolerance apart in (u, v)) depends on it
+        self.pieces = pieces
         self.approximate = approximate
         self.knot_boxes = boxes
         self.face_box = [boxes.box(i) for i in intervals]
@@ -646,12 +732,22 @@ class _Rebuild:
             self.gap_floor += 2.0 * float(approximate)
         self.vertices = [self._vertex(TopoDS.Vertex_s(self.vmap.FindKey(i))) for i in range(1, self.vmap.Extent() + 1)]
         self.edge_data = [self._edge(TopoDS.Edge_s(self.emap.FindKey(i))) for i in range(1, self.emap.Extent() + 1)]
+        # where each edge is cut for the default integration (:mod:`.edge_cuts`)
+        self.cuts: list[list[float]] = [[] for _ in self.edge_data]
+        self.smooth = [False] * len(self.edge_data)  # on a face without u-knots inside
         self.faces = [self._face(TopoDS.Face_s(self.fmap.FindKey(i)), i) for i in range(1, self.fmap.Extent() + 1)]
         for data in self.edge_data:
             e, (t0, t1) = data[0], data[2]
             self.builder.Range(e, t0, t1)
         self.result.shape = self._container(shape).Oriented(shape.Orientation())
         self._tolerances()
+        for k, (_, pieces, (t0, t1), _) in enumerate(self.edge_data):
+            if pieces is not None and pieces.angular and self.smooth[k]:
+                self.cuts[k].extend(float(b) for b in pieces.breaks[1:-1] if t0 < b < t1)
+        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c]
+        self.result.shape, self.result.cut_edges, self.result.edge_pieces = cut_edges(
+            self.result.shape, cuts, EDGE_CUT_REL * diag
+        )
 
     def _tolerances(self) -> None:
         """Raise an edge's tolerance where its curve and a pcurve are farther apart than
@@ -839,8 +935,42 @@ class _Rebuild:
         self._count(self.result.faces, kind)
         old = self.result.degrees.get(kind, (0, 0))
         self.result.degrees[kind] = (max(old[0], image.degrees[0]), max(old[1], image.degrees[1]))
+        emap = shape_map(f, TopAbs_EDGE)
+        uses = _edge_uses(f, emap)
+        attach = []  # (new edge, its pcurve or the seam's two, tolerance, range)
+        edges = []  # their indices
+        for k in range(1, emap.Extent() + 1):
+            e = TopoDS.Edge_s(emap.FindKey(k))
+            ne, pieces, (t0, t1), tol = self.edge_data[self.emap.FindIndex(e) - 1]
+            if BRep_Tool.IsClosed_s(e, f) and len(uses[k - 1]) == 1:
+                # a seam of the surface bounding this face once (a piece split off a
+                # closed face): the one pcurve of its side
+                c = (self._pcurve(TopoDS.Edge_s(e.Oriented(uses[k - 1].pop())), f, surface, pieces, t0, t1, image),)
+            elif BRep_Tool.IsClosed_s(e, f):
+                c = tuple(
+                    self._pcurve(TopoDS.Edge_s(e.Oriented(o)), f, surface, pieces, t0, t1, image)
+                    for o in (TopAbs_FORWARD, TopAbs_REVERSED)
+                )
+            else:
+                c = (self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image),)
+            attach.append((ne, c, tol, t0, t1))
+            edges.append(self.emap.FindIndex(e) - 1)
+        written = image
+        if index not in self.pieces and transposes(surface, face_bounds(f, surface)):
+            swapped = [tuple(_swapped_pcurve(x) for x in c) for _, c, _, _, _ in attach]
+            if all(x is not None for c in swapped for x in c):
+                written = transposed(image)
+                attach = [(ne, c, tol, t0, t1) for (ne, _, tol, t0, t1), c in zip(attach, swapped)]
+                self.result.transposed += 1
+        geom = make_surface(written)
+        bounds = face_bounds(f, surface)
+        if written is not image:
+            bounds = np.array([bounds[2], bounds[3], -bounds[1], -bounds[0]])
+        vbreaks = _knot_lines(written, bounds)
+        if vbreaks is not None:
+            _gauss_knots(geom)
         out = TopoDS_Face()
-        self.builder.MakeFace(out, make_surface(image), BRep_Tool.Tolerance_s(f))
+        self.builder.MakeFace(out, geom, BRep_Tool.Tolerance_s(f))
         it = TopoDS_Iterator(f, False, True)
         while it.More():
             w = it.Value()
@@ -857,24 +987,16 @@ class _Rebuild:
             nw.Closed(w.Closed())
             self.builder.Add(out, nw.Oriented(w.Orientation()))
             it.Next()
-        emap = shape_map(f, TopAbs_EDGE)
-        uses = _edge_uses(f, emap)
-        for k in range(1, emap.Extent() + 1):
-            e = TopoDS.Edge_s(emap.FindKey(k))
-            ne, pieces, (t0, t1), tol = self.edge_data[self.emap.FindIndex(e) - 1]
-            if BRep_Tool.IsClosed_s(e, f) and len(uses[k - 1]) == 1:
-                # a seam of the surface bounding this face once (a piece split off a
-                # closed face): the one pcurve of its side
-                c = self._pcurve(TopoDS.Edge_s(e.Oriented(uses[k - 1].pop())), f, surface, pieces, t0, t1, image)
-                self.builder.UpdateEdge(ne, c, out, tol)
-            elif BRep_Tool.IsClosed_s(e, f):
-                c1 = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image)
-                c2 = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_REVERSED)), f, surface, pieces, t0, t1, image)
-                self.builder.UpdateEdge(ne, c1, c2, out, tol)
+        for j, (ne, c, tol, t0, t1) in zip(edges, attach):
+            if len(c) == 2:
+                self.builder.UpdateEdge(ne, c[0], c[1], out, tol)
             else:
-                c = self._pcurve(TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)), f, surface, pieces, t0, t1, image)
-                self.builder.UpdateEdge(ne, c, out, tol)
+                self.builder.UpdateEdge(ne, c[0], out, tol)
             self.builder.Range(ne, out, t0, t1)
+            if vbreaks is not None:
+                self.smooth[j] = True
+                for x in c:
+                    self.cuts[j].extend(knot_crossings(x, t0, t1, vbreaks))
         return out
 
     def _pcurve(self, e, f, surface: RationalSurface, pieces, t0, t1, image: RationalSurface):
@@ -999,13 +1121,16 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     boxes = KnotBoxes(shape, lattice)
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
     split = split_part(shape, lattice, boxes)
+    pieces: frozenset = frozenset()
     if split is None:
         intervals = face_boxes(shape, lattice, boxes)
         rebuilt = shape
     else:
         rebuilt = split.shape
         intervals = _piece_boxes(rebuilt, lattice, boxes)
-    rebuild = _rebuilt(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate)
+        made = np.bincount(split.origins)
+        pieces = frozenset(i for i, o in enumerate(split.origins, 1) if made[o] > 1)
+    rebuild = _rebuilt(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate, pieces)
     if split is not None:
         # the input faces the fitted pieces come from, for the check
         rebuild.result.fitted_face_indices = {split.origins[i - 1] for i in rebuild.result.fitted_face_indices}
@@ -1016,22 +1141,22 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     return rebuild.result
 
 
-def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate):
+def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate, pieces):
     """The :class:`_Rebuild` of the part with the C1 arcs; else, where those are above
     the degree, with the quadratic arcs; else (still above) with the C1 arcs and the
     faces and edges above fitted to ``approximate`` (or the first refusal)."""
     try:
-        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag)
+        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, pieces=pieces)
     except DegreeError as smooth_refusal:
         try:
             with conics.quadratic_arcs():
-                rebuild = _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag)
+                rebuild = _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, pieces=pieces)
             rebuild.result.quadratic_arcs = True
             return rebuild
         except DegreeError:
             if approximate is None:
                 raise smooth_refusal from None
-        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, approximate)
+        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, approximate, pieces)
 
 
 def _piece_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> list[tuple[int, int, int]]:
@@ -1159,12 +1284,19 @@ def check_part(
     in_faces = faces_of(shape_in)
     locator = FaceLocator(back)
     hint_uv = np.empty_like(uv)
+    swap = np.zeros(len(uv), dtype=bool)
     with conics.quadratic_arcs() if quadratic_arcs else contextlib.nullcontext():  # the parameters the file has
         for i, f in enumerate(in_faces):
             sel = fidx == i
             if sel.any():
                 surface, _ = face_surface(f)
                 hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
+                swap[sel] = transposes(surface, face_bounds(f, surface))  # as the face was written
+    # (u, v) on the face as written, and as it would be the other way round
+    hint_uv, other_uv = (
+        np.where(swap[:, None], transposed_uv(hint_uv), hint_uv),
+        np.where(swap[:, None], hint_uv, transposed_uv(hint_uv)),
+    )
     pad = max(1e-6 * diag, 4.0 * fitted[1] if fitted else 0.0)
     loose = np.isin(fidx + 1, list(fitted[0])) if fitted else np.zeros(len(fidx), dtype=bool)
     if len(locator.faces) == len(in_faces):  # the same faces: each point first tried on its own
@@ -1172,6 +1304,9 @@ def check_part(
     else:  # faces split along knot planes: no face index holds; every face near a point tried
         dist = locator.distances_at(mapped, hint_uv, pad)
         far = dist > np.where(loose, fitted[1] if fitted else 0.0, CAD_POINT_REL * diag)
+        if far.any():  # a piece is transposed or not by its own knots, not its face's
+            dist[far] = np.minimum(dist[far], locator.distances_at(mapped[far], other_uv[far], pad))
+            far = dist > np.where(loose, fitted[1] if fitted else 0.0, CAD_POINT_REL * diag)
         if far.any():  # and searched, where its (u, v) settles nothing
             dist[far] = np.minimum(dist[far], locator.distances(mapped[far], pad))
     out = CadCheck(

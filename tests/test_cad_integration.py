@@ -13,6 +13,7 @@ input's, one each."""
 
 import numpy as np
 import pytest
+from test_cad_parts import _revolved  # the same revolved part as the exactness tests
 
 from ffd2step.app.edits import bend, twist
 from ffd2step.geometry.lattice import Lattice, identity_lattice
@@ -25,16 +26,6 @@ bd = pytest.importorskip("build123d")
 DEFAULT_REL = 1e-10
 #: Points on the deformed faces, as for every part (tests/test_cad_parts.py).
 POINT_REL = 1e-9
-
-
-def _revolved():
-    with bd.BuildPart() as p:
-        with bd.BuildSketch(bd.Plane.XZ):
-            with bd.BuildLine():
-                bd.Polyline((0, 0), (4, 0), (4, 2), (2.5, 3.5), (2.5, 6), (0, 6), close=True)
-            bd.make_face()
-        bd.revolve(axis=bd.Axis.Z)
-    return p.part
 
 
 def _plate():

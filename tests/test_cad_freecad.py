@@ -18,6 +18,10 @@ bd = pytest.importorskip("build123d")
 #: The shared Voron part whose input passes ``check(True)`` (the other five fail it
 #: as read: Fusion's loose pcurves, self-intersections).
 CLEAN_INPUT = ROOT.parent / "shared" / "parts" / "voron-0" / "step" / "Hotend_Mount_Dragon.step"
+#: A shared part whose input fails ``check(True)`` only where Fusion's pcurves lie off
+#: their curves (6 edges of two cylinders, up to 1.2e-3) and at one C0 face: its result
+#: must fail it exactly there, no more (docs/design.md, "CAD parts").
+LOOSE_INPUT = CLEAN_INPUT.with_name("Hotend_Mount_Dragonfly_BMS_7_FINS.step")
 OPTIONS = ("--twist", "z:30", "--bend", "x:20")
 #: One worker runs these one after another: FreeCAD's check takes both cores.
 GROUP = pytest.mark.xdist_group("freecad-cad")
@@ -62,3 +66,23 @@ def test_check_true_is_clean_on_the_clean_voron_part(tmp_path):
     got = _converted(CLEAN_INPUT, tmp_path / "dragon.step")
     assert got["valid"] and got["solids"] == 1 and got["faces"] == 154
     assert got["check"] == "ok", got.get("check_kinds")
+
+
+@pytest.mark.slow
+@pytest.mark.freecad
+@GROUP
+def test_check_true_finds_only_the_inputs_own_faults_on_a_loose_voron_part(tmp_path):
+    """Edges whose pcurves lie off their curves are not cut for the default
+    integration: Open CASCADE's reader re-makes a cut part's pcurve from a few samples,
+    and FreeCAD found 14 such edges where the input has 6."""
+    if not LOOSE_INPUT.exists():
+        missing(f"{LOOSE_INPUT} is absent (the shared CAD parts live in ../shared/parts)")
+    given = freecad_read(LOOSE_INPUT)
+    got = _converted(LOOSE_INPUT, tmp_path / "dragonfly.step")
+    assert got["valid"] and got["solids"] == 1 and got["faces"] == given["faces"] == 49
+
+    def curve_on_surface(r):
+        return {k: n for k, n in (r.get("check_kinds") or {}).items() if "InvalidCurveOnSurface" in k}
+
+    assert curve_on_surface(given), given.get("check_kinds")  # the input's own faults are there
+    assert curve_on_surface(got) == curve_on_surface(given), (got.get("check_kinds"), given.get("check_kinds"))

@@ -128,7 +128,7 @@ from ..tolerances import (
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
 )
-from .edge_cuts import EDGE_CUT_REL, cut_edges, knot_crossings
+from .edge_cuts import EDGE_CUT_REL, UNCUT_GAP, cut_edges, knot_crossings
 from .inspection import (
     FaceLocator,
     area_volume,
@@ -744,7 +744,8 @@ class _Rebuild:
         for k, (_, pieces, (t0, t1), _) in enumerate(self.edge_data):
             if pieces is not None and pieces.angular and self.smooth[k]:
                 self.cuts[k].extend(float(b) for b in pieces.breaks[1:-1] if t0 < b < t1)
-        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c]
+        # an edge whose pcurve lies off its curve is left whole (:data:`UNCUT_GAP`)
+        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c and self.gaps[k] <= UNCUT_GAP]
         self.result.shape, self.result.cut_edges, self.result.edge_pieces = cut_edges(
             self.result.shape, cuts, EDGE_CUT_REL * diag
         )
@@ -772,6 +773,7 @@ class _Rebuild:
                     f" the lattice can make of the input's {allowed.get((int(f), int(e)), 0.0):.3g} ({limit:.3g})"
                 )
             worst[int(e)] = max(worst[int(e)], g)
+        self.gaps = worst
         raised = 0
         ratio = 1.0
         for k, (e, _, _, tol) in enumerate(self.edge_data):

@@ -82,3 +82,31 @@ def test_faces_knotted_in_u_are_transposed_and_their_edges_cut():
     filleted = bd.fillet(bd.Box(12, 10, 8).edges(), 2.0).wrapped
     result = deform_part(filleted, _lattice(filleted))
     assert (result.transposed, result.cut_edges) == (0, 0)
+
+
+def _split_lattice(shape) -> Lattice:
+    """A 4x4x4 degree-2 B-spline lattice over the part's box (knot planes at its
+    thirds: faces split along them), twisted and bent as :func:`_lattice`."""
+    lat = identity_lattice(part_bounds(shape), (2, 2, 2), (4, 4, 4))
+    cp = bend(twist(lat.control_points, lat.box, 2, 30.0), lat.box, 0, 20.0)
+    return Lattice(lat.degree, lat.knots, cp)
+
+
+@pytest.mark.parametrize("name", ["cylinder", "holed_box", "plate"])
+def test_default_integration_of_a_result_split_along_knot_planes(name, tmp_path):
+    """Pieces of faces split along knot planes are transposed as whole faces are (the
+    plate's fillet and hole pieces knotted in their angle only): before, the plate's
+    result was 2.1e-5 off in area and 1.7e-3 in volume by default, the Dragon's under
+    a 4x4x4 lattice 1.1e-4 and 1.3e-3. (The revolved part split so is 3.5e-10 off in
+    volume with or without: its plane pieces, nothing transposed or cut there.)"""
+    shape = PARTS[name]().wrapped
+    lat = _split_lattice(shape)
+    result = deform_part(shape, lat)
+    path = tmp_path / f"{name}.step"
+    write_part(result, path)
+    check, back = check_part(shape, path, lat)
+    assert check.valid
+    assert check.max_deviation <= POINT_REL * check.diagonal
+    assert len(faces_of(back)) > len(faces_of(shape))  # split
+    assert check.file.free_edges == 0
+    assert np.all(_difference(back) <= DEFAULT_REL), _difference(back)

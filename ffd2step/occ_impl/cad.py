@@ -650,6 +650,14 @@ def _knot_lines(surface: RationalSurface, bounds: np.ndarray) -> np.ndarray:
     return inner_breaks(surface.vbreaks, bounds[2], bounds[3])
 
 
+#: The surfaces whose sections by a knot plane the splitter makes exactly (lines,
+#: circles, ellipses): their pieces are transposed as whole faces are. A piece of
+#: another (a torus, a B-spline) keeps its (u, v): its wires have gaps in (u, v) up to
+#: the approximated sections' tolerance, and the adaptive integration of those gaps
+#: depends on the direction of its inner rule (a torus split by the identity lattice
+#: moved 2e-9 off the input's volume with its pieces transposed).
+EXACT_SECTION_KINDS = frozenset({"Plane", "CylindricalSurface", "ConicalSurface", "SphericalSurface"})
+
 #: The points of the default integration's rules on a face without u-knots, at least:
 #: a twisted and bent plate's planes at their 8 points are 1.6e-8 off in area, at 24
 #: 7e-16, at 61 the same with more bytes (the Dragon part's file under the bench's
@@ -712,9 +720,8 @@ class _Rebuild:
         pieces: frozenset = frozenset(),
     ):
         self.input = shape
-        # faces that are pieces of a face split along knot planes (1-based): they keep
-        # their (u, v), as the adaptive integration of their wires' gaps (the
-        # splitter's sections, up to their tolerance apart in (u, v)) depends on it
+        # faces that are pieces of a face split along knot planes (1-based): transposed
+        # only where the splitter's sections are exact (:data:`EXACT_SECTION_KINDS`)
         self.pieces = pieces
         self.approximate = approximate
         self.knot_boxes = boxes
@@ -958,7 +965,7 @@ class _Rebuild:
             attach.append((ne, c, tol, t0, t1))
             edges.append(self.emap.FindIndex(e) - 1)
         written = image
-        if index not in self.pieces and transposes(surface, face_bounds(f, surface)):
+        if (index not in self.pieces or kind in EXACT_SECTION_KINDS) and transposes(surface, face_bounds(f, surface)):
             swapped = [tuple(_swapped_pcurve(x) for x in c) for _, c, _, _, _ in attach]
             if all(x is not None for c in swapped for x in c):
                 written = transposed(image)

@@ -58,19 +58,22 @@ def _difference(shape) -> np.ndarray:
     return np.abs(coarse - fine) / np.abs(fine)
 
 
-@pytest.mark.parametrize("name", sorted(PARTS))
-def test_default_integration_of_the_result(name, tmp_path):
-    shape = PARTS[name]().wrapped
-    lat = _lattice(shape)
-    result = deform_part(shape, lat)
-    path = tmp_path / f"{name}.step"
-    write_part(result, path)
+def _deformed_and_checked(shape, lat: Lattice, path) -> int:
+    """Deform, write and read back the part: valid, exact, closed, and integrated by
+    default within :data:`DEFAULT_REL` of the adaptive rule; the faces read back."""
+    write_part(deform_part(shape, lat), path)
     check, back = check_part(shape, path, lat)
     assert check.valid
     assert check.max_deviation <= POINT_REL * check.diagonal
-    assert len(faces_of(back)) == len(faces_of(shape))
     assert check.file.free_edges == 0
     assert np.all(_difference(back) <= DEFAULT_REL), _difference(back)
+    return len(faces_of(back))
+
+
+@pytest.mark.parametrize("name", sorted(PARTS))
+def test_default_integration_of_the_result(name, tmp_path):
+    shape = PARTS[name]().wrapped
+    assert _deformed_and_checked(shape, _lattice(shape), tmp_path / f"{name}.step") == len(faces_of(shape))
 
 
 def test_faces_knotted_in_u_are_transposed_and_their_edges_cut():
@@ -100,13 +103,4 @@ def test_default_integration_of_a_result_split_along_knot_planes(name, tmp_path)
     a 4x4x4 lattice 1.1e-4 and 1.3e-3. (The revolved part split so is 3.5e-10 off in
     volume with or without: its plane pieces, nothing transposed or cut there.)"""
     shape = PARTS[name]().wrapped
-    lat = _split_lattice(shape)
-    result = deform_part(shape, lat)
-    path = tmp_path / f"{name}.step"
-    write_part(result, path)
-    check, back = check_part(shape, path, lat)
-    assert check.valid
-    assert check.max_deviation <= POINT_REL * check.diagonal
-    assert len(faces_of(back)) > len(faces_of(shape))  # split
-    assert check.file.free_edges == 0
-    assert np.all(_difference(back) <= DEFAULT_REL), _difference(back)
+    assert _deformed_and_checked(shape, _split_lattice(shape), tmp_path / f"{name}.step") > len(faces_of(shape))

@@ -157,7 +157,9 @@ def test_brep_input(tmp_path):
     bd.export_brep(bd.Torus(6, 2), str(path))
     outcome = convert_file(path, tmp_path / "ring.step", Settings(deformations=(("twist", "z:20"),)))
     assert outcome.code == 0, outcome.error
-    assert outcome.report["faces_by_type"] == {"ToroidalSurface": {"exact": 1, "split": 0, "pieces": 0, "fitted": 0}}
+    # a whole ring has arcs both ways: split along its four u-arcs (for the default integration)
+    assert outcome.report["faces_by_type"] == {"ToroidalSurface": {"exact": 4, "split": 1, "pieces": 4, "fitted": 0}}
+    assert outcome.report["split"]["along_arcs"] == 1
 
 
 def test_cli_batch_of_parts(part_step, tmp_path):

@@ -104,3 +104,27 @@ def test_default_integration_of_a_result_split_along_knot_planes(name, tmp_path)
     volume with or without: its plane pieces, nothing transposed or cut there.)"""
     shape = PARTS[name]().wrapped
     assert _deformed_and_checked(shape, _split_lattice(shape), tmp_path / f"{name}.step") > len(faces_of(shape))
+
+
+BALLS = {
+    "sphere": lambda: bd.Sphere(5),
+    "torus": lambda: bd.Torus(6, 2),
+    "holed_ball": lambda: bd.Sphere(5) - bd.Cylinder(2, 12),  # its sphere trimmed by two circles
+}
+
+
+@pytest.mark.parametrize("split", [False, True])
+@pytest.mark.parametrize("name", sorted(BALLS))
+def test_faces_with_arcs_both_ways_are_split_along_their_u_arcs(name, split, tmp_path):
+    """A whole sphere or torus has knots both ways (arcs in u and in v): no
+    transposition leaves its inner rule smooth, and by default its image was 2.3e-4
+    (the sphere) and 7.4e-4 (the torus) off in area. Split along its u-iso lines into
+    quarter turns, each piece has its knots in v only; the holed ball's sphere is cut
+    across its two circles, which its cylinder shares. The same under a lattice whose
+    knot planes split it further."""
+    shape = BALLS[name]().wrapped
+    lat = _split_lattice(shape) if split else _lattice(shape)
+    result = deform_part(shape, lat)
+    assert result.knot_split is not None and result.knot_split.arc_split == 1
+    faces = _deformed_and_checked(shape, lat, tmp_path / f"{name}.step")
+    assert faces >= len(faces_of(shape)) + 3

@@ -121,7 +121,9 @@ class PartConversion:
     def statistics(self) -> dict:
         """Faces per surface type (``exact``: the faces written as exact images;
         ``fitted``: those fitted to ``approximate``; ``split``: the input's faces split
-        along knot planes, ``pieces``: the faces they became), the degrees made, the
+        along knot planes or their own arcs, ``pieces``: the faces they became; of
+        those, ``along_arcs`` the faces split along their arcs, a whole sphere's or
+        torus's), the degrees made, the
         pcurves, the split's new edges per curve type with their largest tolerance."""
         r = self.result
         kinds = {
@@ -144,6 +146,7 @@ class PartConversion:
                 "section_edges": {}
                 if cut is None
                 else {k: {"count": n, "max_tolerance": t} for k, (n, t) in sorted(cut.section_edges.items())},
+                "along_arcs": 0 if cut is None else cut.arc_split,
                 "lowered": 0 if cut is None else cut.lowered,
                 "seconds": 0.0 if cut is None else cut.seconds,
             },

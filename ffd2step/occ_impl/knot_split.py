@@ -10,8 +10,13 @@ per input solid. Plane-plane and plane-quadric sections are exact lines and coni
 a plane across a B-spline face gets Open CASCADE's approximation, its tolerance
 recorded (:class:`Split`).
 
-Owns: :func:`crossing_planes`, :func:`split_part`, :func:`piece_intervals`,
-:class:`Split`. Layer ``occ_impl``: may import base, ``geometry``, ``cad`` and OCP.
+A sphere or torus face with arcs both ways (a whole ball or ring: knots inside it in
+u and v) is split along its own u-arcs too, by edges on its u-iso lines
+(:func:`arc_cuts`): Open CASCADE's default integration converges slowly on a face
+with u-knots inside it that cannot be transposed (docs/design.md, "CAD parts").
+
+Owns: :func:`crossing_planes`, :func:`arc_cuts`, :func:`split_part`,
+:func:`piece_intervals`, :class:`Split`. Layer ``occ_impl``: may import base, ``geometry``, ``cad`` and OCP.
 """
 
 from __future__ import annotations
@@ -24,11 +29,19 @@ import numpy as np
 from OCP.BOPAlgo import BOPAlgo_GlueOff, BOPAlgo_Splitter
 from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve
-from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace
 from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepLib import BRepLib
 from OCP.BRepTools import BRepTools
-from OCP.Geom import Geom_BSplineCurve, Geom_Hyperbola, Geom_Parabola, Geom_TrimmedCurve
+from OCP.Geom import (
+    Geom_BSplineCurve,
+    Geom_Hyperbola,
+    Geom_Parabola,
+    Geom_RectangularTrimmedSurface,
+    Geom_SphericalSurface,
+    Geom_ToroidalSurface,
+    Geom_TrimmedCurve,
+)
 from OCP.GeomAbs import GeomAbs_C2
 from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
 from OCP.GeomConvert import GeomConvert, GeomConvert_ApproxCurve
@@ -51,6 +64,7 @@ from OCP.TopoDS import (
     TopoDS,
     TopoDS_Compound,
     TopoDS_CompSolid,
+    TopoDS_Edge,
     TopoDS_Face,
     TopoDS_Iterator,
     TopoDS_Shape,
@@ -59,6 +73,7 @@ from OCP.TopoDS import (
 )
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape, TopTools_ListOfShape
 
+from ..cad.conics import MAX_PIECE_ANGLE
 from ..errors import KnotPlaneError
 from ..geometry.lattice import Lattice
 from .inspection import shape_map, surface_kind
@@ -94,6 +109,7 @@ class Split:
     section_edges : per curve kind of the new edges on the knot planes, [count,
         largest tolerance]; a ``BSplineCurve`` there is Open CASCADE's approximation
     section_kinds : (e,) the curve kind of each section edge
+    arc_split : input faces split along their own u-arcs (:func:`arc_cuts`)
     lowered : section B-splines re-approximated at a lower degree
         (:func:`_rational_sections`)
     origins : per face of ``shape`` (``TopExp::MapShapes`` order), the input face it
@@ -106,6 +122,7 @@ class Split:
     split: dict = field(default_factory=dict)
     section_edges: dict = field(default_factory=dict)
     section_kinds: list = field(default_factory=list)
+    arc_split: int = 0
     lowered: int = 0
     origins: list = field(default_factory=list)
     seconds: float = 0.0
@@ -163,6 +180,43 @@ def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> 
     return sorted(found)
 
 
+#: The surfaces split along their u-arcs where they have arcs both ways: their
+#: u-iso lines are circles, exact edges (a sphere's meridians, a torus's tube).
+ARC_SPLIT_KINDS = (Geom_SphericalSurface, Geom_ToroidalSurface)
+
+
+def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
+    """Edges on u-iso lines cutting each sphere or torus face of ``shape`` that has
+    knots of its rational form (:func:`.cad.face_surface`) inside it both in u and in
+    v into equal pieces of at most a quarter turn in u: each piece then has one arc
+    in u (its range padded stays within :data:`.conics.ARC_SLACK`), its knots in v
+    only, the case Open CASCADE's default integration converges on. Returns (the
+    edges, how many faces they cut)."""
+    from ..cad.transpose import inner_breaks
+    from .cad import face_bounds, face_surface
+
+    edges: list[TopoDS_Edge] = []
+    faces = 0
+    fmap = shape_map(shape, TopAbs_FACE)
+    for i in range(1, fmap.Extent() + 1):
+        f = TopoDS.Face_s(fmap.FindKey(i))
+        s = BRep_Tool.Surface_s(f)
+        basis = s.BasisSurface() if isinstance(s, Geom_RectangularTrimmedSurface) else s
+        if not isinstance(basis, ARC_SPLIT_KINDS):
+            continue
+        surface, _ = face_surface(f)
+        b = face_bounds(f, surface)
+        if not (len(inner_breaks(surface.ubreaks, b[0], b[1])) and len(inner_breaks(surface.vbreaks, b[2], b[3]))):
+            continue
+        u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
+        m = int(np.ceil((u1 - u0) / MAX_PIECE_ANGLE - 1e-9))
+        for k in range(1, m):
+            iso = s.UIso(u0 + (u1 - u0) * k / m)
+            edges.append(BRepBuilderAPI_MakeEdge(Geom_TrimmedCurve(iso, v0, v1)).Edge())
+        faces += 1
+    return edges, faces
+
+
 def plane_face(lattice: Lattice, axis: int, value: float, centre: np.ndarray, reach: float) -> TopoDS_Face:
     """A square face on the world plane of local coordinate ``axis`` = ``value``,
     centred at the foot of ``centre`` (3,) on it, ``reach`` from it each way."""
@@ -203,12 +257,14 @@ def _crossing_faces(shape: TopoDS_Shape, boxes: KnotBoxes, planes: list) -> str:
 
 def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split | None:
     """The part with its faces split along the knot planes that cross them
-    (:func:`crossing_planes`), None where none does. A :class:`KnotPlaneError`
+    (:func:`crossing_planes`) and along the arcs of :func:`arc_cuts`, None where
+    neither cuts any. A :class:`KnotPlaneError`
     where Open CASCADE's splitter reports an error or a warning (but those of
     :data:`SETTLED_WARNINGS`), deletes a face or leaves a piece it cannot orient."""
     start = time.perf_counter()
     planes = crossing_planes(shape, lattice, boxes)
-    if not planes:
+    arcs, arc_split = arc_cuts(shape)
+    if not planes and not arcs:
         return None
     from .cad import part_bounds
 
@@ -223,6 +279,8 @@ def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split
         arguments.Append(face)
     for axis, value in planes:
         tools.Append(plane_face(lattice, axis, value, centre, reach))
+    for edge in arcs:
+        tools.Append(edge)
     splitter = BOPAlgo_Splitter()
     splitter.SetArguments(arguments)
     splitter.SetTools(tools)
@@ -240,7 +298,7 @@ def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split
     if warned:
         where = _crossing_faces(shape, boxes, planes)
         raise KnotPlaneError(f"Open CASCADE's splitter warned on the part's knot planes ({where}): {', '.join(warned)}")
-    out = Split(shape=_image(shape, splitter), planes=planes)
+    out = Split(shape=_image(shape, splitter), planes=planes, arc_split=arc_split)
     out.origins = _origins(shape, splitter, out.shape)
     section = _section_edges(shape, splitter, out.shape)
     _statistics(shape, splitter, section, out)
@@ -485,4 +543,13 @@ def piece_intervals(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> 
     return out
 
 
-__all__ = ["Split", "crossing_planes", "inside_point", "piece_intervals", "plane_face", "split_part"]
+__all__ = [
+    "ARC_SPLIT_KINDS",
+    "Split",
+    "arc_cuts",
+    "crossing_planes",
+    "inside_point",
+    "piece_intervals",
+    "plane_face",
+    "split_part",
+]

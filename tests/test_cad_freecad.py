@@ -3,7 +3,8 @@ BRepCheck and Open CASCADE's argument analyzer, whose continuity test flags ever
 edge curve and face surface of ``GeomAbs_C0``. The composed curves and surfaces are
 C1 or better (angles in C1 chains of cubic arcs, B-spline breakpoints at the
 multiplicity the input's continuity allows), so a result is clean where its input
-is: build123d parts with circular holes, fillets, a cylinder and a revolved part,
+is: build123d parts with circular holes, fillets, a cylinder, a revolved part, a
+ring and a holed ball (the last two split along their arcs),
 and the one shared Voron part whose input file is clean itself, all converted as a
 user does (``ffd2step convert IN -o OUT --twist z:30 --bend x:20``)."""
 
@@ -35,7 +36,14 @@ def _plate():
     return plate
 
 
-PARTS = {"plate": _plate, "cylinder": lambda: bd.Cylinder(5, 12), "revolved": _revolved}
+PARTS = {
+    "plate": _plate,
+    "cylinder": lambda: bd.Cylinder(5, 12),
+    "revolved": _revolved,
+    # split along their u-arcs for the default integration (tests/test_cad_integration.py)
+    "ring": lambda: bd.Torus(6, 2),
+    "holed_ball": lambda: bd.Sphere(5) - bd.Cylinder(2, 12),
+}
 
 
 def _converted(src: Path, out: Path) -> dict:

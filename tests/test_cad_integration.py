@@ -107,7 +107,6 @@ def test_default_integration_of_a_result_split_along_knot_planes(name, tmp_path)
 
 
 BALLS = {
-    "sphere": lambda: bd.Sphere(5),
     "torus": lambda: bd.Torus(6, 2),
     "holed_ball": lambda: bd.Sphere(5) - bd.Cylinder(2, 12),  # its sphere trimmed by two circles
 }
@@ -116,15 +115,24 @@ BALLS = {
 @pytest.mark.parametrize("split", [False, True])
 @pytest.mark.parametrize("name", sorted(BALLS))
 def test_faces_with_arcs_both_ways_are_split_along_their_u_arcs(name, split, tmp_path):
-    """A whole sphere or torus has knots both ways (arcs in u and in v): no
-    transposition leaves its inner rule smooth, and by default its image was 2.3e-4
-    (the sphere) and 7.4e-4 (the torus) off in area. Split along its u-iso lines into
-    quarter turns, each piece has its knots in v only; the holed ball's sphere is cut
-    across its two circles, which its cylinder shares. The same under a lattice whose
-    knot planes split it further."""
+    """A whole torus, or a sphere with holes at its poles, has knots both ways (arcs
+    in u and in v): no transposition leaves its inner rule smooth, and by default the
+    torus's image was 7.4e-4 off in area. Split along its u-iso lines into quarter
+    turns, each piece has its knots in v only; the holed ball's sphere is cut across
+    its two circles, which its cylinder shares. The same under a lattice whose knot
+    planes split it further. (A sphere face at a pole is left whole: below.)"""
     shape = BALLS[name]().wrapped
     lat = _split_lattice(shape) if split else _lattice(shape)
     result = deform_part(shape, lat)
     assert result.knot_split is not None and result.knot_split.arc_split == 1
     faces = _deformed_and_checked(shape, lat, tmp_path / f"{name}.step")
     assert faces >= len(faces_of(shape)) + 3
+
+
+def test_a_sphere_at_its_poles_is_not_split_along_its_arcs():
+    """A whole sphere's four quarters would meet at its poles (FreeCAD 0.20's
+    ``check(True)`` found a self-intersection there), so it stays one face, and the
+    default integration 2.3e-4 off under a Bézier lattice (docs/design.md)."""
+    shape = bd.Sphere(5).wrapped
+    result = deform_part(shape, _lattice(shape))
+    assert result.knot_split is None and len(faces_of(result.shape)) == 1

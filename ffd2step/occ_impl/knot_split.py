@@ -10,9 +10,9 @@ per input solid. Plane-plane and plane-quadric sections are exact lines and coni
 a plane across a B-spline face gets Open CASCADE's approximation, its tolerance
 recorded (:class:`Split`).
 
-A sphere or torus face with arcs both ways (a whole ball or ring: knots inside it in
-u and v) is split along its own u-arcs too, by edges on its u-iso lines
-(:func:`arc_cuts`): Open CASCADE's default integration converges slowly on a face
+A torus or sphere face with arcs both ways (a whole ring, a ball with holes at its
+poles: knots inside it in u and v) is split along its own u-arcs too, by edges on
+its u-iso lines (:func:`arc_cuts`): Open CASCADE's default integration converges slowly on a face
 with u-knots inside it that cannot be transposed (docs/design.md, "CAD parts").
 
 Owns: :func:`crossing_planes`, :func:`arc_cuts`, :func:`split_part`,
@@ -183,14 +183,21 @@ def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> 
 #: The surfaces split along their u-arcs where they have arcs both ways: their
 #: u-iso lines are circles, exact edges (a sphere's meridians, a torus's tube).
 ARC_SPLIT_KINDS = (Geom_SphericalSurface, Geom_ToroidalSurface)
+#: A sphere face within this angle of a pole (radians) is not split: its pieces would
+#: meet at the pole (FreeCAD 0.20's ``check(True)`` found a self-intersection there
+#: on a deformed whole sphere cut into four), and split along its parallels instead,
+#: its halves transposed, each has a pole edge across its v-knots, which the STEP
+#: reader makes again whole (the default integration 2.1e-4 off, as unsplit).
+POLE_ANGLE = 1e-9
 
 
 def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
     """Edges on u-iso lines cutting each sphere or torus face of ``shape`` that has
-    knots of its rational form (:func:`.cad.face_surface`) inside it both in u and in
-    v into equal pieces of at most a quarter turn in u: each piece then has one arc
-    in u (its range padded stays within :data:`.conics.ARC_SLACK`), its knots in v
-    only, the case Open CASCADE's default integration converges on. Returns (the
+    knots of its rational form (:func:`.cad.face_surface`) inside it both in u and
+    in v (but a sphere face at a pole, :data:`POLE_ANGLE`) into equal pieces of at
+    most a quarter turn in u: each piece then has one arc in u (its range padded
+    stays within :data:`.conics.ARC_SLACK`) and its knots in v only, the case Open
+    CASCADE's default integration converges on, and keeps its (u, v). Returns (the
     edges, how many faces they cut)."""
     from ..cad.transpose import inner_breaks
     from .cad import face_bounds, face_surface
@@ -204,11 +211,13 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
         basis = s.BasisSurface() if isinstance(s, Geom_RectangularTrimmedSurface) else s
         if not isinstance(basis, ARC_SPLIT_KINDS):
             continue
+        u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
+        if isinstance(basis, Geom_SphericalSurface) and max(-v0, v1) >= 0.5 * np.pi - POLE_ANGLE:
+            continue
         surface, _ = face_surface(f)
         b = face_bounds(f, surface)
         if not (len(inner_breaks(surface.ubreaks, b[0], b[1])) and len(inner_breaks(surface.vbreaks, b[2], b[3]))):
             continue
-        u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
         m = int(np.ceil((u1 - u0) / MAX_PIECE_ANGLE - 1e-9))
         for k in range(1, m):
             iso = s.UIso(u0 + (u1 - u0) * k / m)

@@ -121,10 +121,10 @@ class PartConversion:
     def statistics(self) -> dict:
         """Faces per surface type (``exact``: the faces written as exact images;
         ``fitted``: those fitted to ``approximate``; ``split``: the input's faces split
-        along knot planes or their own arcs, ``pieces``: the faces they became; of
-        those, ``along_arcs`` the faces split along their arcs, a whole sphere's or
-        torus's), the degrees made, the
-        pcurves, the split's new edges per curve type with their largest tolerance."""
+        along knot planes or their own arcs, ``pieces``: the faces they became;
+        ``along_arcs`` those split along their arcs, a whole torus's), the degrees
+        made, the pcurves, the split's new edges per curve type with their largest
+        tolerance."""
         r = self.result
         kinds = {
             k: {

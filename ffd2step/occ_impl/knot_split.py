@@ -12,11 +12,13 @@ recorded (:class:`Split`).
 
 A torus or sphere face with arcs both ways (a whole ring, a ball with holes at its
 poles: knots inside it in u and v) is split along its own u-arcs too, by edges on
-its u-iso lines (:func:`arc_cuts`): Open CASCADE's default integration converges slowly on a face
-with u-knots inside it that cannot be transposed (docs/design.md, "CAD parts").
+its u-iso lines (:func:`arc_cuts`): Open CASCADE's default integration converges
+slowly on a face with u-knots inside it that cannot be transposed (docs/design.md,
+"CAD parts").
 
 Owns: :func:`crossing_planes`, :func:`arc_cuts`, :func:`split_part`,
-:func:`piece_intervals`, :class:`Split`. Layer ``occ_impl``: may import base, ``geometry``, ``cad`` and OCP.
+:func:`piece_intervals`, :class:`Split`. Layer ``occ_impl``: may import base,
+``geometry``, ``cad`` and OCP.
 """
 
 from __future__ import annotations

@@ -234,11 +234,6 @@ TOLERANCE_MARGIN = 1.2
 #: and otherwise makes the pcurve again from a few projected points, which lie off
 #: between them (docs/design.md, "CAD parts").
 UNCERTAINTY_MARGIN = 2.0
-#: The most a part's file declares, over the part's diagonal: a CAD system's own
-#: precision (Fusion 360 declares 0.01 mm, 1e-4 of a 100 mm part). A loose edge that
-#: would need more is left whole: declared 2e-2 and 5e-2 mm, two shared parts gained
-#: self-intersections and too small edges in FreeCAD's ``check(True)``.
-UNCERTAINTY_MAX_REL = 1e-4
 
 #: A deformed edge's gap between its curve and a pcurve may be at most the lattice's
 #: Lipschitz bound times the input's gap there, measured the same way, times this:

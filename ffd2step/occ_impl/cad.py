@@ -128,7 +128,6 @@ from ..tolerances import (
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
     UNCERTAINTY_MARGIN,
-    UNCERTAINTY_MAX_REL,
 )
 from .edge_cuts import CUT_UNCERTAINTIES, EDGE_CUT_REL, LOOSE_GAP, cut_edges, knot_crossings
 from .inspection import (
@@ -757,15 +756,9 @@ class _Rebuild:
         for k, (_, pieces, (t0, t1), _) in enumerate(self.edge_data):
             if pieces is not None and pieces.angular and self.smooth[k]:
                 self.cuts[k].extend(float(b) for b in pieces.breaks[1:-1] if t0 < b < t1)
-        # an edge whose pcurve lies off its curve is cut where the file's uncertainty
-        # can cover it (:data:`UNCERTAINTY_MAX_REL`), and then declares one that does
-        tols = [BRep_Tool.Tolerance_s(data[0]) for data in self.edge_data]
-        loose = [k for k, c in enumerate(self.cuts) if c and self.gaps[k] > LOOSE_GAP]
-        covered = [k for k in loose if UNCERTAINTY_MARGIN * tols[k] <= UNCERTAINTY_MAX_REL * diag]
-        if covered:
-            self.result.uncertainty = UNCERTAINTY_MARGIN * max(tols[k] for k in covered)
-        whole = set(loose) - set(covered)
-        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c and k not in whole]
+        if float(self.gaps.max(initial=0.0)) > LOOSE_GAP:  # loose pcurves: an uncertainty that covers them
+            self.result.uncertainty = UNCERTAINTY_MARGIN * max(data[3] for data in self.edge_data)
+        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c]
         min_gap = max(EDGE_CUT_REL * diag, CUT_UNCERTAINTIES * (self.result.uncertainty or 0.0))
         self.result.shape, self.result.cut_edges, self.result.edge_pieces = cut_edges(self.result.shape, cuts, min_gap)
 

@@ -227,13 +227,6 @@ BREAK_MERGE_REL = 1e-9
 #: for the maxima between the samples (and a vertex's, where its edges end farther).
 TOLERANCE_SAMPLES = 47
 TOLERANCE_MARGIN = 1.2
-#: A CAD part's file whose edges' curves and pcurves lie apart (the input's loose
-#: pcurves) declares this many times its largest edge tolerance as its uncertainty,
-#: the precision Open CASCADE's STEP reader works to: the reader keeps a pcurve
-#: whose ends lie within it of its curve's and whose deviation is within twice it,
-#: and otherwise makes the pcurve again from a few projected points, which lie off
-#: between them (docs/design.md, "CAD parts").
-UNCERTAINTY_MARGIN = 2.0
 
 #: A deformed edge's gap between its curve and a pcurve may be at most the lattice's
 #: Lipschitz bound times the input's gap there, measured the same way, times this:

@@ -21,8 +21,7 @@ bd = pytest.importorskip("build123d")
 CLEAN_INPUT = ROOT.parent / "shared" / "parts" / "voron-0" / "step" / "Hotend_Mount_Dragon.step"
 #: A shared part whose input fails ``check(True)`` only where Fusion's pcurves lie off
 #: their curves (6 edges of two cylinders, up to 1.2e-3) and at one C0 face: its result
-#: must fail it exactly there, no more (docs/design.md, "CAD parts"), though two of
-#: those edges are cut.
+#: must fail it exactly there, no more (docs/design.md, "CAD parts").
 LOOSE_INPUT = CLEAN_INPUT.with_name("Hotend_Mount_Dragonfly_BMS_7_FINS.step")
 OPTIONS = ("--twist", "z:30", "--bend", "x:20")
 #: One worker runs these one after another: FreeCAD's check takes both cores.
@@ -81,11 +80,9 @@ def test_check_true_is_clean_on_the_clean_voron_part(tmp_path):
 @pytest.mark.freecad
 @GROUP
 def test_check_true_finds_only_the_inputs_own_faults_on_a_loose_voron_part(tmp_path):
-    """Edges whose pcurves lie off their curves (Fusion's, up to 1.2e-3) are cut for
-    the default integration as any other, and the file declares an uncertainty that
-    covers their gaps: the reader keeps each part's pcurve, and FreeCAD finds the
-    input's faults (6 edges), no more. At the writer's default uncertainty (1e-7) the
-    reader made the cut parts' pcurves again from a few points, and FreeCAD found 14."""
+    """Edges whose pcurves lie off their curves are not cut for the default
+    integration: Open CASCADE's reader re-makes a cut part's pcurve from a few samples,
+    and FreeCAD found 14 such edges where the input has 6."""
     if not LOOSE_INPUT.exists():
         missing(f"{LOOSE_INPUT} is absent (the shared CAD parts live in ../shared/parts)")
     given = freecad_read(LOOSE_INPUT)

@@ -13,12 +13,11 @@ input's, one each."""
 
 import numpy as np
 import pytest
-from conftest import ROOT, missing
 from test_cad_parts import _revolved  # the same revolved part as the exactness tests
 
 from ffd2step.app.edits import bend, twist
 from ffd2step.geometry.lattice import Lattice, identity_lattice
-from ffd2step.occ_impl.cad import check_part, deform_part, part_bounds, read_part, write_part
+from ffd2step.occ_impl.cad import check_part, deform_part, part_bounds, write_part
 from ffd2step.occ_impl.inspection import area_volume, faces_of
 
 bd = pytest.importorskip("build123d")
@@ -137,25 +136,3 @@ def test_a_sphere_at_its_poles_is_not_split_along_its_arcs():
     shape = bd.Sphere(5).wrapped
     result = deform_part(shape, _lattice(shape))
     assert result.knot_split is None and len(faces_of(result.shape)) == 1
-
-
-LOOSE_PART = ROOT.parent / "shared" / "parts" / "voron-0" / "step" / "Hotend_Mount_Dragonfly_BMS_7_FINS.step"
-
-
-@pytest.mark.slow
-def test_a_part_with_loose_pcurves_is_measured_as_well_as_its_input(tmp_path):
-    """The Dragonfly's Fusion pcurves lie up to 1.2e-3 off their circles: its file
-    declares an uncertainty covering the gaps (so the STEP reader keeps the pcurves of
-    the cut edges' parts), and its edges are cut as any other's. By default its result
-    then integrates at least as well as its input does (4.5e-10 of the area against
-    the input's 3.8e-7; with those edges left whole, 1.9e-6)."""
-    if not LOOSE_PART.exists():
-        missing(f"{LOOSE_PART} is absent (the shared CAD parts live in ../shared/parts)")
-    shape = read_part(LOOSE_PART)
-    lat = _lattice(shape)
-    result = deform_part(shape, lat)
-    assert result.uncertainty is not None and result.uncertainty > 1e-4
-    write_part(result, tmp_path / "dragonfly.step")
-    check, back = check_part(shape, tmp_path / "dragonfly.step", lat)
-    assert check.valid and check.file.free_edges == 0 and check.max_deviation <= POINT_REL * check.diagonal
-    assert np.all(_difference(back) <= _difference(shape)), (_difference(back), _difference(shape))

@@ -124,7 +124,7 @@ class PartConversion:
         along knot planes or their own arcs, ``pieces``: the faces they became;
         ``along_arcs`` those split along their arcs, a whole torus's), the degrees
         made, the pcurves, the split's new edges per curve type with their largest
-        tolerance, the uncertainty the file declares (None: Open CASCADE's default)."""
+        tolerance."""
         r = self.result
         kinds = {
             k: {
@@ -161,7 +161,6 @@ class PartConversion:
             "quadratic_arcs": r.quadratic_arcs,
             "approximation_error": r.approximation_error,
             "raised_tolerances": {"edges": r.raised.edges, "vertices": r.raised.vertices},
-            "uncertainty": r.uncertainty,
             "timings_s": dict(self.timings),
         }
 

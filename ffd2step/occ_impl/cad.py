@@ -127,9 +127,8 @@ from ..tolerances import (
     PAD_REL,
     TOLERANCE_MARGIN,
     TOLERANCE_SAMPLES,
-    UNCERTAINTY_MARGIN,
 )
-from .edge_cuts import CUT_UNCERTAINTIES, EDGE_CUT_REL, LOOSE_GAP, cut_edges, knot_crossings
+from .edge_cuts import EDGE_CUT_REL, UNCUT_GAP, cut_edges, knot_crossings
 from .inspection import (
     FaceLocator,
     area_volume,
@@ -464,9 +463,6 @@ class CadResult:
         (:mod:`ffd2step.cad.transpose`); cut_edges, edge_pieces : the edges cut where
         their pcurves cross a knot line of a face or at their own arcs' junctions, and
         the edges they became (:mod:`.edge_cuts`)
-    uncertainty : what the file declares as its uncertainty, in model units, where an
-        edge's curve and pcurve lie apart (:data:`.edge_cuts.LOOSE_GAP`); None for
-        Open CASCADE's default
     """
 
     shape: TopoDS_Shape
@@ -487,7 +483,6 @@ class CadResult:
     transposed: int = 0
     cut_edges: int = 0
     edge_pieces: int = 0
-    uncertainty: float | None = None
 
     @property
     def split(self) -> dict:
@@ -756,11 +751,11 @@ class _Rebuild:
         for k, (_, pieces, (t0, t1), _) in enumerate(self.edge_data):
             if pieces is not None and pieces.angular and self.smooth[k]:
                 self.cuts[k].extend(float(b) for b in pieces.breaks[1:-1] if t0 < b < t1)
-        if float(self.gaps.max(initial=0.0)) > LOOSE_GAP:  # loose pcurves: an uncertainty that covers them
-            self.result.uncertainty = UNCERTAINTY_MARGIN * max(data[3] for data in self.edge_data)
-        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c]
-        min_gap = max(EDGE_CUT_REL * diag, CUT_UNCERTAINTIES * (self.result.uncertainty or 0.0))
-        self.result.shape, self.result.cut_edges, self.result.edge_pieces = cut_edges(self.result.shape, cuts, min_gap)
+        # an edge whose pcurve lies off its curve is left whole (:data:`UNCUT_GAP`)
+        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c and self.gaps[k] <= UNCUT_GAP]
+        self.result.shape, self.result.cut_edges, self.result.edge_pieces = cut_edges(
+            self.result.shape, cuts, EDGE_CUT_REL * diag
+        )
 
     def _tolerances(self) -> None:
         """Raise an edge's tolerance where its curve and a pcurve are farther apart than
@@ -1362,19 +1357,10 @@ def write_part(
     """The deformed part as STEP (``write_step``: 17 significant digits), its numbers
     in ``unit``; ``file_name`` the name recorded in the header; ``names`` the input's
     product names and assemblies (``name`` then renames the top product; None keeps
-    the input's); the result's ``uncertainty`` declared where it has one."""
+    the input's)."""
     if name is None:
         name = names.name if names is not None and names.name else "deformed"
-    write_step(
-        result.shape,
-        path,
-        name,
-        schema=schema,
-        unit=unit,
-        file_name=file_name,
-        names=names,
-        uncertainty=result.uncertainty,
-    )
+    write_step(result.shape, path, name, schema=schema, unit=unit, file_name=file_name, names=names)
 
 
 __all__ = [

@@ -48,18 +48,16 @@ from OCP.TopoDS import (
 from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_IndexedMapOfShape
 
 #: No cut closer than this fraction of the part's diagonal to an edge's end or to
-#: another cut (the STEP reader collapses edges below about 1e-7 model units), nor
-#: closer than :data:`CUT_UNCERTAINTIES` times the file's declared uncertainty.
+#: another cut (the STEP reader collapses edges below about 1e-7 model units).
 EDGE_CUT_REL = 1e-6
-CUT_UNCERTAINTIES = 4.0
 #: An edge whose 3-D curve and a pcurve are farther apart than this (model units,
-#: ``Precision::Confusion()``) is loose (Fusion 360's pcurves, up to 1.2e-3 off):
-#: its part's file then declares an uncertainty covering it
-#: (:data:`ffd2step.tolerances.UNCERTAINTY_MARGIN`). At the writer's default
-#: (1e-7), the reader dropped each cut part's pcurve (its end off the curve's) and
-#: made it again from a few projected points, 4e-5 off between them against a
-#: tolerance of 1.8e-7, which FreeCAD's ``check(True)`` counts.
-LOOSE_GAP = 1e-7
+#: ``Precision::Confusion()``, the tolerance Open CASCADE's STEP reader gives an edge
+#: before it checks it) is not cut: the reader re-makes each part's pcurve to the
+#: curve's parameter (``BRepLib::SameParameter``) from a few samples and sets the
+#: part's tolerance from them, and a re-made part lies off between its samples (on
+#: Fusion 360's loose pcurves: 4e-5 against a tolerance of 1.8e-7, which FreeCAD's
+#: ``check(True)`` counts); left whole, its tolerance covers its gap as in the input.
+UNCUT_GAP = 1e-7
 #: ``math::GaussPointsMax()``: the most points of one Gauss rule in Open CASCADE.
 GAUSS_POINTS_MAX = 61
 #: Samples per edge where a crossing is looked for, before bisection.

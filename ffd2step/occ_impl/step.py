@@ -149,14 +149,11 @@ def occ_messages() -> Iterator[MessageLog]:
                 log.lines.append(line)
 
 
-def set_static(name: str, value: str | int | float) -> None:
-    """Set an OCCT static and check it took (build123d-style: no silent failure); a
-    real is kept to 6 significant digits (Open CASCADE holds it as text)."""
+def set_static(name: str, value: str | int) -> None:
+    """Set an OCCT static and check it took (build123d-style: no silent failure)."""
     _init()
     if isinstance(value, int):
         ok = Interface_Static.SetIVal_s(name, value) and Interface_Static.IVal_s(name) == value
-    elif isinstance(value, float):
-        ok = Interface_Static.SetRVal_s(name, value) and abs(Interface_Static.RVal_s(name) - value) <= 1e-5 * abs(value)
     else:
         ok = Interface_Static.SetCVal_s(name, value) and Interface_Static.CVal_s(name) == value
     if not ok:
@@ -173,11 +170,8 @@ def write_step(
     progress: StepProgress | None = None,
     descriptions: list[str] | None = None,
     names: PartNames | None = None,
-    uncertainty: float | None = None,
 ) -> None:
     """Write ``shape`` to ``path`` (the caller handles temporary names and renames);
-    ``uncertainty`` the length the file declares as its precision (the STEP
-    reader's; default Open CASCADE's, the shape's average tolerance);
     ``names``: a CAD part's product names and assemblies, ``shape`` rebuilt in their
     tree (``product_name`` then renames the top product only);
     ``file_name`` is the name recorded in the header (default: ``path``'s);
@@ -189,11 +183,7 @@ def write_step(
     set_static("write.step.unit", unit.occ_name)
     set_static("xstep.cascade.unit", unit.occ_name)  # the shape's numbers are in this unit: no scaling
     set_static("write.surfacecurve.mode", 1)  # keep pcurves (FreeCAD needs them)
-    if uncertainty is None:
-        set_static("write.precision.mode", 0)
-    else:
-        set_static("write.precision.mode", 2)
-        set_static("write.precision.val", float(uncertainty))
+    set_static("write.precision.mode", 0)
     writer, _owner = _transferred(shape, product_name, names)
     if progress is not None:
         progress(FIRST_STEP_SHARE)

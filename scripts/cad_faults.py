@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from cad_integration import SETTINGS  # the bench's deformation
 from OCP.Adaptor3d import Adaptor3d_CurveOnSurface
 from OCP.BRep import BRep_Tool
 from OCP.Geom2dAdaptor import Geom2dAdaptor_Curve
@@ -34,9 +35,7 @@ from ffd2step.app.cad_conversion import convert_part
 from ffd2step.occ_impl.cad import part_bounds, read_part
 from ffd2step.occ_impl.inspection import area_volume, faces_of, surface_kind
 from ffd2step.occ_impl.step import read_step_as
-from ffd2step.settings import Settings
 
-SETTINGS = Settings(deformations=(("twist", "z:30"), ("bend", "x:20")))
 #: The adaptive integration's relative error.
 FINE = 1e-10
 #: Points along each faulty input edge, mapped, that a result edge's middle is held to.

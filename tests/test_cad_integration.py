@@ -17,7 +17,7 @@ from test_cad_parts import _revolved  # the same revolved part as the exactness 
 
 from ffd2step.app.edits import bend, twist
 from ffd2step.geometry.lattice import Lattice, identity_lattice
-from ffd2step.occ_impl.cad import check_part, deform_part, part_bounds, write_part
+from ffd2step.occ_impl.cad import CadResult, check_part, deform_part, part_bounds, write_part
 from ffd2step.occ_impl.inspection import area_volume, faces_of
 
 bd = pytest.importorskip("build123d")
@@ -58,22 +58,24 @@ def _difference(shape) -> np.ndarray:
     return np.abs(coarse - fine) / np.abs(fine)
 
 
-def _deformed_and_checked(shape, lat: Lattice, path) -> int:
+def _deformed_and_checked(shape, lat: Lattice, path) -> tuple[int, CadResult]:
     """Deform, write and read back the part: valid, exact, closed, and integrated by
-    default within :data:`DEFAULT_REL` of the adaptive rule; the faces read back."""
-    write_part(deform_part(shape, lat), path)
+    default within :data:`DEFAULT_REL` of the adaptive rule; (the faces read back,
+    the deformation's result)."""
+    result = deform_part(shape, lat)
+    write_part(result, path)
     check, back = check_part(shape, path, lat)
     assert check.valid
     assert check.max_deviation <= POINT_REL * check.diagonal
     assert check.file.free_edges == 0
     assert np.all(_difference(back) <= DEFAULT_REL), _difference(back)
-    return len(faces_of(back))
+    return len(faces_of(back)), result
 
 
 @pytest.mark.parametrize("name", sorted(PARTS))
 def test_default_integration_of_the_result(name, tmp_path):
     shape = PARTS[name]().wrapped
-    assert _deformed_and_checked(shape, _lattice(shape), tmp_path / f"{name}.step") == len(faces_of(shape))
+    assert _deformed_and_checked(shape, _lattice(shape), tmp_path / f"{name}.step")[0] == len(faces_of(shape))
 
 
 def test_faces_knotted_in_u_are_transposed_and_their_edges_cut():
@@ -103,7 +105,7 @@ def test_default_integration_of_a_result_split_along_knot_planes(name, tmp_path)
     a 4x4x4 lattice 1.1e-4 and 1.3e-3. (The revolved part split so is 3.5e-10 off in
     volume with or without: its plane pieces, nothing transposed or cut there.)"""
     shape = PARTS[name]().wrapped
-    assert _deformed_and_checked(shape, _split_lattice(shape), tmp_path / f"{name}.step") > len(faces_of(shape))
+    assert _deformed_and_checked(shape, _split_lattice(shape), tmp_path / f"{name}.step")[0] > len(faces_of(shape))
 
 
 BALLS = {
@@ -123,9 +125,8 @@ def test_faces_with_arcs_both_ways_are_split_along_their_u_arcs(name, split, tmp
     planes split it further. (A sphere face at a pole is left whole: below.)"""
     shape = BALLS[name]().wrapped
     lat = _split_lattice(shape) if split else _lattice(shape)
-    result = deform_part(shape, lat)
+    faces, result = _deformed_and_checked(shape, lat, tmp_path / f"{name}.step")
     assert result.knot_split is not None and result.knot_split.arc_split == 1
-    faces = _deformed_and_checked(shape, lat, tmp_path / f"{name}.step")
     assert faces >= len(faces_of(shape)) + 3
 
 

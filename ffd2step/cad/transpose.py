@@ -11,7 +11,7 @@ S_u x S_v``: the same normal, the face's orientation kept, its pcurves mapped by
 same quarter turn (:func:`transposed_uv`), which needs no face's range: the check
 makes the same (u, v) of a point on a piece of a split face as on a whole one.
 
-Owns: which faces are transposed, and the map. Layer ``cad``: numpy only.
+Owns: which faces are transposed (and which no transposition helps), and the map. Layer ``cad``: numpy only.
 """
 
 from __future__ import annotations
@@ -36,6 +36,14 @@ def transposes(surface: RationalSurface, bounds: np.ndarray) -> bool:
     has breaks inside it in u and none in v: it is then written transposed."""
     u0, u1, v0, v1 = (float(x) for x in bounds)
     return len(inner_breaks(surface.ubreaks, u0, u1)) > 0 and len(inner_breaks(surface.vbreaks, v0, v1)) == 0
+
+
+def knotted_both_ways(surface: RationalSurface, bounds: np.ndarray) -> bool:
+    """Whether the face over ``bounds`` has breaks inside it in u and in v: no
+    transposition then leaves its inner rule smooth (a whole torus; ``occ_impl``
+    splits such tori and spheres along their u-arcs first)."""
+    u0, u1, v0, v1 = (float(x) for x in bounds)
+    return len(inner_breaks(surface.ubreaks, u0, u1)) > 0 and len(inner_breaks(surface.vbreaks, v0, v1)) > 0
 
 
 def transposed(surface: RationalSurface) -> RationalSurface:

@@ -201,7 +201,7 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
     stays within :data:`.conics.ARC_SLACK`) and its knots in v only, the case Open
     CASCADE's default integration converges on, and keeps its (u, v). Returns (the
     edges, how many faces they cut)."""
-    from ..cad.transpose import inner_breaks
+    from ..cad.transpose import knotted_both_ways
     from .cad import face_bounds, face_surface
 
     edges: list[TopoDS_Edge] = []
@@ -217,8 +217,7 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
         if isinstance(basis, Geom_SphericalSurface) and max(-v0, v1) >= 0.5 * np.pi - POLE_ANGLE:
             continue
         surface, _ = face_surface(f)
-        b = face_bounds(f, surface)
-        if not (len(inner_breaks(surface.ubreaks, b[0], b[1])) and len(inner_breaks(surface.vbreaks, b[2], b[3]))):
+        if not knotted_both_ways(surface, face_bounds(f, surface)):
             continue
         m = int(np.ceil((u1 - u0) / MAX_PIECE_ANGLE - 1e-9))
         for k in range(1, m):
@@ -254,8 +253,9 @@ def _alerts(splitter: BOPAlgo_Splitter, gravity) -> list[str]:
     return out
 
 
-def _crossing_faces(shape: TopoDS_Shape, boxes: KnotBoxes, planes: list) -> str:
-    """The faces a knot plane crosses, named (the first four) for an error."""
+def _crossing_faces(shape: TopoDS_Shape, boxes: KnotBoxes, planes: list, arc_split: int = 0) -> str:
+    """The faces a knot plane crosses, named (the first four), and how many faces are
+    cut along their arcs (:func:`arc_cuts`), for an error."""
     fmap = shape_map(shape, TopAbs_FACE)
     names = []
     for i in range(1, fmap.Extent() + 1):
@@ -263,7 +263,8 @@ def _crossing_faces(shape: TopoDS_Shape, boxes: KnotBoxes, planes: list) -> str:
         if boxes.interval(f) is None:
             names.append(f"face {i} ({surface_kind(f)})")
     shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
-    return f"{len(names)} of {fmap.Extent()} faces across {len(planes)} knot planes: {shown}"
+    arcs = f"; {arc_split} sphere or torus faces cut along their arcs" if arc_split else ""
+    return f"{len(names)} of {fmap.Extent()} faces across {len(planes)} knot planes: {shown}{arcs}"
 
 
 def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split | None:
@@ -300,14 +301,14 @@ def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split
     splitter.SetNonDestructive(True)
     splitter.Perform()
     if splitter.HasErrors():
-        where = _crossing_faces(shape, boxes, planes)
+        where = _crossing_faces(shape, boxes, planes, arc_split)
         raise KnotPlaneError(
             f"Open CASCADE's splitter failed on the part's knot planes ({where}):"
             f" {', '.join(_alerts(splitter, Message_Gravity.Message_Fail)) or 'no result'}"
         )
     warned = [w for w in _alerts(splitter, Message_Gravity.Message_Warning) if w not in SETTLED_WARNINGS]
     if warned:
-        where = _crossing_faces(shape, boxes, planes)
+        where = _crossing_faces(shape, boxes, planes, arc_split)
         raise KnotPlaneError(f"Open CASCADE's splitter warned on the part's knot planes ({where}): {', '.join(warned)}")
     out = Split(shape=_image(shape, splitter), planes=planes, arc_split=arc_split)
     out.origins = _origins(shape, splitter, out.shape)

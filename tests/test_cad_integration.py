@@ -13,12 +13,21 @@ input's, one each."""
 
 import numpy as np
 import pytest
+from conftest import ROOT, missing
+from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Surface
+from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
+from OCP.GeomAbs import GeomAbs_Circle, GeomAbs_Cylinder
+from OCP.gp import gp_Vec2d
+from OCP.TopAbs import TopAbs_EDGE
+from OCP.TopExp import TopExp_Explorer
+from OCP.TopoDS import TopoDS
 from test_cad_parts import _revolved  # the same revolved part as the exactness tests
 
 from ffd2step.app.edits import bend, twist
 from ffd2step.geometry.lattice import Lattice, identity_lattice
-from ffd2step.occ_impl.cad import CadResult, check_part, deform_part, part_bounds, write_part
-from ffd2step.occ_impl.inspection import area_volume, faces_of
+from ffd2step.occ_impl.cad import CadResult, check_part, deform_part, part_bounds, read_part, write_part
+from ffd2step.occ_impl.inspection import area_volume, faces_of, surface_kind
 
 bd = pytest.importorskip("build123d")
 
@@ -26,6 +35,8 @@ bd = pytest.importorskip("build123d")
 DEFAULT_REL = 1e-10
 #: Points on the deformed faces, as for every part (tests/test_cad_parts.py).
 POINT_REL = 1e-9
+#: The smallest shared Voron part: Fusion 360's loose pcurves on its cylinders.
+LOOSE_PART = ROOT.parent / "shared" / "parts" / "voron-0" / "step" / "Hotend_Mount_Dragonfly_BMS_7_FINS.step"
 
 
 def _plate():
@@ -137,3 +148,70 @@ def test_a_sphere_at_its_poles_is_not_split_along_its_arcs():
     shape = bd.Sphere(5).wrapped
     result = deform_part(shape, _lattice(shape))
     assert result.knot_split is None and len(faces_of(result.shape)) == 1
+
+
+def _loose_slot(gap: float = 1e-4):
+    """A plate with a slot through it whose half-cylinders' pcurves of their
+    semicircles are moved ``gap`` along the axis, the edges' tolerances raised to
+    cover it: loose pcurves, as Fusion 360 writes them (docs/design.md, "CAD
+    parts"), on edges of two arcs each."""
+    part = bd.Box(30, 20, 5) - bd.extrude(bd.SlotOverall(16, 6), 5, both=True)
+    shape = BRepBuilderAPI_Copy(part.wrapped).Shape()
+    builder = BRep_Builder()
+    for face in faces_of(shape):
+        if BRepAdaptor_Surface(face).GetType() != GeomAbs_Cylinder:
+            continue
+        it = TopExp_Explorer(face, TopAbs_EDGE)
+        while it.More():
+            edge = TopoDS.Edge_s(it.Current())
+            if BRepAdaptor_Curve(edge).GetType() == GeomAbs_Circle:
+                pcurve = BRep_Tool.CurveOnSurface_s(edge, face, 0.0, 0.0)
+                builder.UpdateEdge(edge, pcurve.Translated(gp_Vec2d(0.0, gap)), face, 2.0 * gap)
+            it.Next()
+    return shape
+
+
+def _face_differences(shape) -> np.ndarray:
+    """(f,): per face, the default area integration minus the adaptive one, over the
+    part's area."""
+    total = area_volume(shape, 1e-11)[0]
+    return np.array([area_volume(f)[0] - area_volume(f, 1e-11)[0] for f in faces_of(shape)]) / total
+
+
+def test_loose_conic_edges_are_one_span(tmp_path):
+    """A loose edge is left whole (the STEP reader would re-make a cut part's pcurve
+    badly), so a circle of two arcs or more would keep their junction inside one Gauss
+    rule: the slot's two planes were 3.3e-5 of the area off by default. Written as
+    one span, each plane's pcurve of it (the conic) has no junction: within
+    DEFAULT_REL. (The half-cylinders' fitted pcurves of those edges still run across
+    their faces' v-knots, left uncut: 1.1e-5 each, before 3.4e-6.)"""
+    shape = _loose_slot()
+    lat = _lattice(shape)
+    result = deform_part(shape, lat)
+    assert result.one_span_edges == 4 and result.cut_edges == 0
+    path = tmp_path / "slot.step"
+    write_part(result, path)
+    check, back = check_part(shape, path, lat)
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == 1
+    assert check.max_deviation <= POINT_REL * check.diagonal
+    kinds = np.array([surface_kind(f) for f in faces_of(shape)])  # the result keeps the faces' order
+    planes = _face_differences(back)[kinds == "Plane"]
+    assert len(planes) == 8 and np.abs(planes).max() <= DEFAULT_REL, planes
+
+
+def test_the_loose_shared_part_integrates_as_well_as_its_input(tmp_path):
+    """The Dragonfly's loose circles (225 and 228 degrees, their pcurves on cylinders
+    1.2e-3 off) bound two planes: left whole as chains of arcs, its result was 1.9e-6
+    off in area by default (its input 3.8e-7); as one span each, at most its input's,
+    in area and in volume."""
+    if not LOOSE_PART.exists():
+        missing(f"{LOOSE_PART} is absent (the shared CAD parts live in ../shared/parts)")
+    shape = read_part(LOOSE_PART)
+    lat = _lattice(shape)
+    result = deform_part(shape, lat)
+    assert result.one_span_edges == 2
+    path = tmp_path / "part.step"
+    write_part(result, path)
+    check, back = check_part(shape, path, lat)
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == 1
+    assert np.all(_difference(back) <= _difference(shape)), (_difference(back), _difference(shape))

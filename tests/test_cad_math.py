@@ -23,6 +23,7 @@ from ffd2step.cad.compose import (
     predicted_degrees,
 )
 from ffd2step.cad.extraction import bezier_pieces, evaluate_bspline, from_pieces, insert_knot
+from ffd2step.errors import GeometryError
 from ffd2step.geometry.box_frame import Frame, rotation_frame
 from ffd2step.geometry.lattice import Lattice, identity_lattice
 
@@ -266,6 +267,36 @@ def test_conics_are_exact_in_their_rational_parameter(seed):
     expected = c + rx * np.cos(phi)[:, None] * x + ry * np.sin(phi)[:, None] * y
     assert np.abs(curve.evaluate(t) - expected).max() <= 1e-14 * 10
     assert np.all(np.diff(curve.breaks) <= conics.MAX_PIECE_ANGLE * conics.ARC_SLACK + 1e-15)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_a_conic_as_one_span_is_exact_in_its_parameter(seed):
+    """A circle or ellipse as one quartic span (a loose edge, left whole) is the conic
+    at the angle one_span_angle(t), t equal to the angle at its ends, the angle rising
+    with t; the two maps are inverse; every Bernstein weight is at least cos 45
+    degrees up to ONE_SPAN_MAX_ANGLE, past which the chain of arcs is kept; a whole
+    turn is refused (its weights would reach 0)."""
+    rng = np.random.default_rng(350 + seed)
+    a = rng.uniform(-4, 4)
+    b = a + rng.uniform(conics.MAX_PIECE_ANGLE * conics.ARC_SLACK, conics.ONE_SPAN_MAX_ANGLE)
+    c, x = rng.normal(size=2), rng.normal(size=2)
+    x /= np.linalg.norm(x)
+    y = np.array([-x[1], x[0]])
+    rx, ry = rng.uniform(0.1, 5, 2)
+    curve = conics.ellipse(c, x, y, rx, ry, a, b, one_span=True)
+    assert curve.one_span and curve.angular and curve.degree == 4 and len(curve.breaks) == 2
+    t = np.concatenate([[a, b], np.sort(rng.uniform(a, b, 300))])
+    phi = curve.angles(t)
+    assert np.allclose(phi[:2], [a, b], atol=1e-14)
+    assert np.all(np.diff(phi[2:]) > 0)
+    assert np.allclose(conics.one_span_param(phi, a, b), t, atol=1e-13)
+    expected = c + rx * np.cos(phi)[:, None] * x + ry * np.sin(phi)[:, None] * y
+    assert np.abs(curve.evaluate(t) - expected).max() <= 1e-14 * 10
+    assert curve.coefficients[..., -1].min() >= np.cos(0.25 * np.pi) - 1e-12
+    wide = conics.ellipse(c, x, y, rx, ry, a, a + conics.ONE_SPAN_MAX_ANGLE + 0.01, one_span=True)
+    assert not wide.one_span and len(wide.breaks) > 2
+    with pytest.raises(GeometryError, match="whole turn"):
+        conics.one_span_circle(a, a + 2 * np.pi)
 
 
 @pytest.mark.parametrize("seed", SEEDS)

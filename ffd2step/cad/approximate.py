@@ -104,5 +104,7 @@ def fit_curve(image: RationalCurve, tol: float) -> tuple[RationalCurve, float]:
     per = np.full(image.coefficients.shape[-1] - 1, tol / np.sqrt(image.coefficients.shape[-1] - 1))
     breaks = np.asarray(image.breaks, dtype=float)
     curve, worst = fit(image.evaluate, float(breaks[0]), float(breaks[-1]), per, breaks, APPROX_DEGREE)
-    curve = RationalCurve(breaks=curve.breaks, coefficients=curve.coefficients, angular=image.angular)
+    curve = RationalCurve(
+        breaks=curve.breaks, coefficients=curve.coefficients, angular=image.angular, one_span=image.one_span
+    )
     return curve, worst * float(per[0]) * np.sqrt(len(per))

@@ -30,7 +30,7 @@ Open CASCADE).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -338,7 +338,7 @@ def compose_curve(curve: RationalCurve, box: BoxMap, what: str = "a curve", limi
         c = _ratio(out[i - 1, -1], out[i, 0])
         if c is not None:
             out[i] /= c
-    return RationalCurve(breaks=curve.breaks, coefficients=out, angular=curve.angular, continuity=curve.continuity)
+    return replace(curve, coefficients=out)
 
 
 def lipschitz_bound(lattice: Lattice) -> float:

@@ -59,6 +59,12 @@ MAX_PIECE_ANGLE = 0.5 * np.pi
 ARC_SLACK = 1.025
 
 
+#: The largest angle of :func:`one_span_circle`: its smallest weight, ``c (2 - c)``
+#: with c the cosine of a quarter of the angle, stays at cos 45 degrees or more, as
+#: an arc's does (about 251 degrees; a whole turn would need a weight of 0).
+ONE_SPAN_MAX_ANGLE = 4.0 * float(np.arccos(1.0 - np.sqrt(1.0 - np.cos(0.25 * np.pi))))
+
+
 #: Whether arcs are the C1 cubic chain (the default) or symmetric quadratics, C0 at
 #: their joins but one degree lower per angle (:func:`quadratic_arcs`).
 _SMOOTH_ARCS: ContextVar[bool] = ContextVar("smooth_arcs", default=True)
@@ -189,6 +195,61 @@ def param_to_angle(t: np.ndarray, breaks: np.ndarray) -> np.ndarray:
     return mid + 2.0 * np.arctan((2.0 * sym - 1.0) * np.tan(0.5 * half))
 
 
+def one_span_circle(a: float, b: float) -> np.ndarray:
+    """(1, 5, 3): the homogeneous coefficients (cos w, sin w, w) of the unit circle
+    from the angle a to b (at most a whole turn) as one quartic span, no interior
+    break. ``Q(v) = (p^2 - q^2, 2 p q, p^2 + q^2)`` of a quadratic ``v = (p, q)``
+    whose direction turns from a / 2 to b / 2 (see the module docstring: a linear v
+    turns by less than half a turn, a quadratic one by up to a whole half turn):
+    v's Bézier points are the unit vectors at a / 2 and b / 2 and ``(2 - c)`` times
+    the one at their middle (c = cos((b - a) / 4)), which puts v's middle on the unit
+    circle. Its Bernstein weights are 1, ``c (2 - c)``, ..., so less than a whole turn
+    (:data:`ONE_SPAN_MAX_ANGLE`)."""
+    theta = b - a
+    if not 0.0 < theta < 2.0 * np.pi * (1.0 - 1e-9):
+        raise GeometryError(f"one span covers less than a whole turn, got [{a}, {b}]")
+    c = np.cos(0.25 * theta)
+    half = np.array([0.5 * a, 0.25 * (a + b), 0.5 * b])
+    scale = np.array([1.0, 2.0 - c, 1.0])
+    p, q = scale * np.cos(half), scale * np.sin(half)  # v's quadratic Bernstein coefficients
+
+    def product(f: np.ndarray, g: np.ndarray) -> np.ndarray:  # degree 2 x 2 -> 4, Bernstein
+        out = np.zeros(5)
+        for i, ci in enumerate((1.0, 2.0, 1.0)):
+            for j, cj in enumerate((1.0, 2.0, 1.0)):
+                out[i + j] += ci * cj * f[i] * g[j]
+        return out / np.array([1.0, 4.0, 6.0, 4.0, 1.0])
+
+    pp, qq, pq = product(p, p), product(q, q), product(p, q)
+    return np.stack([pp - qq, 2.0 * pq, pp + qq], axis=-1)[None]
+
+
+def one_span_angle(t: np.ndarray, a: float, b: float) -> np.ndarray:
+    """The angle at parameters t of :func:`one_span_circle` over [a, b], t equal to the
+    angle at both ends: (n,) -> (n,). In v's frame turned to its middle, with ``u = 2
+    tau - 1`` (tau the span's own parameter), ``v = (1 - (1 - c) u^2, s u)``, c and s
+    the cosine and sine of a quarter of b - a."""
+    t = np.asarray(t, dtype=float)
+    quarter = 0.25 * (b - a)
+    u = 2.0 * (t - a) / (b - a) - 1.0
+    gamma = np.arctan2(np.sin(quarter) * u, 1.0 - (1.0 - np.cos(quarter)) * u * u)
+    return 0.5 * (a + b) + 2.0 * gamma
+
+
+def one_span_param(phi: np.ndarray, a: float, b: float) -> np.ndarray:
+    """The parameter of angles phi on :func:`one_span_circle` over [a, b], the inverse
+    of :func:`one_span_angle`: (n,) -> (n,), from ``(1 - c) sin(g) u^2 + s cos(g) u -
+    sin(g) = 0`` (g half the angle from the middle), its root in [-1, 1] in a form
+    without cancellation."""
+    phi = np.asarray(phi, dtype=float)
+    quarter = 0.25 * (b - a)
+    c, s = np.cos(quarter), np.sin(quarter)
+    g = 0.5 * (phi - 0.5 * (a + b))
+    sg, cg = np.sin(g), np.cos(g)
+    u = 2.0 * sg / (s * cg + np.sqrt((s * cg) ** 2 + 4.0 * (1.0 - c) * sg * sg))
+    return a + (b - a) * 0.5 * (u + 1.0)
+
+
 def _smoothness(continuity: np.ndarray | None, nbreaks: int) -> np.ndarray:
     if continuity is None:
         return np.zeros(max(nbreaks - 2, 0), dtype=np.int64)
@@ -204,6 +265,9 @@ class RationalCurve:
     angular : bool
         The parameter is :func:`angle_to_param` of the original curve's angle
         (breaks are angles), not the original parameter itself.
+    one_span : bool
+        Angular as one quartic span over the whole range (:func:`one_span_circle`,
+        :func:`one_span_angle`), not the chain of arcs.
     continuity : (m - 1,) int or None
         How many derivatives of the homogeneous form are continuous at each interior
         break (None: 0 at each, the pieces only meet).
@@ -212,12 +276,21 @@ class RationalCurve:
     breaks: np.ndarray
     coefficients: np.ndarray
     angular: bool = False
+    one_span: bool = False
     continuity: np.ndarray | None = None
 
     @property
     def smoothness(self) -> np.ndarray:
         """(m - 1,) int: :attr:`continuity`, zeros where not given."""
         return _smoothness(self.continuity, len(self.breaks))
+
+    def angles(self, t: np.ndarray) -> np.ndarray:
+        """The original curve's angle at parameters t of an angular curve: (n,) -> (n,)."""
+        if not self.angular:
+            raise GeometryError("only an angular curve has angles")
+        if self.one_span:
+            return one_span_angle(t, float(self.breaks[0]), float(self.breaks[-1]))
+        return param_to_angle(t, self.breaks)
 
     @property
     def degree(self) -> int:
@@ -295,16 +368,23 @@ def line(origin, direction, t0: float, t1: float) -> RationalCurve:
     return RationalCurve(breaks=np.array([t0, t1]), coefficients=np.concatenate([pts, np.ones((2, 1))], -1)[None])
 
 
-def ellipse(centre, xdir, ydir, rx: float, ry: float, a: float, b: float) -> RationalCurve:
+def ellipse(centre, xdir, ydir, rx: float, ry: float, a: float, b: float, one_span: bool = False) -> RationalCurve:
     """``centre + rx cos s xdir + ry sin s ydir`` (Open CASCADE's circle with rx = ry,
-    its ellipse; 2-D or 3-D) on the angles [a, b], in the rational parameter."""
+    its ellipse; 2-D or 3-D) on the angles [a, b], in the rational parameter: the
+    chain of arcs, or with ``one_span`` (and more than one arc's angle) the one
+    quartic span of :func:`one_span_circle`."""
     c = np.asarray(centre, dtype=float)
     x, y = _frame(xdir, ydir)
     breaks = arc_breaks(a, b)
-    unit = unit_circle(breaks)  # (m, 3, 3)
+    one_span = one_span and len(breaks) > 2 and b - a <= ONE_SPAN_MAX_ANGLE
+    if one_span:
+        breaks = np.array([a, b], dtype=float)
+    unit = one_span_circle(a, b) if one_span else unit_circle(breaks)  # (m, d + 1, 3)
     pts = c * unit[..., 2:] + rx * unit[..., :1] * x + ry * unit[..., 1:2] * y
     hom = np.concatenate([pts, unit[..., 2:]], -1)
-    return RationalCurve(breaks=breaks, coefficients=hom, angular=True, continuity=arc_continuity(breaks))
+    return RationalCurve(
+        breaks=breaks, coefficients=hom, angular=True, one_span=one_span, continuity=arc_continuity(breaks)
+    )
 
 
 def _grid(ubreaks, vbreaks, hom, angular, ucont=None, vcont=None) -> RationalSurface:

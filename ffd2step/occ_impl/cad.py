@@ -244,9 +244,10 @@ def _bspline_surface_data(s: Geom_BSplineSurface, u=None, v=None) -> RationalSur
     return conics.bspline_surface(uk, vk, s.UDegree(), s.VDegree(), poles, weights, u, v)
 
 
-def _curve_pieces(c, t0: float, t1: float, dim: int) -> RationalCurve:
+def _curve_pieces(c, t0: float, t1: float, dim: int, one_span: bool = False) -> RationalCurve:
     """A 2-D or 3-D Open CASCADE curve on [t0, t1] as rational pieces (conics in their
-    rational parameter, ``angular``); a :class:`GeometryError` for other kinds."""
+    rational parameter, ``angular``: a chain of arcs, or with ``one_span`` one span
+    where :func:`.conics.ellipse` allows it); a :class:`GeometryError` for other kinds."""
     pt = _xyz if dim == 3 else _xy
     while isinstance(c, (Geom_TrimmedCurve, Geom2d_TrimmedCurve)):
         c = c.BasisCurve()
@@ -254,10 +255,10 @@ def _curve_pieces(c, t0: float, t1: float, dim: int) -> RationalCurve:
         return conics.line(pt(c.Location()) if dim == 2 else pt(c.Position().Location()), _dir(c, dim), t0, t1)
     if isinstance(c, (Geom_Circle, Geom2d_Circle)):
         o, x, y = _conic_frame(c, dim)
-        return conics.ellipse(o, x, y, c.Radius(), c.Radius(), t0, t1)
+        return conics.ellipse(o, x, y, c.Radius(), c.Radius(), t0, t1, one_span)
     if isinstance(c, (Geom_Ellipse, Geom2d_Ellipse)):
         o, x, y = _conic_frame(c, dim)
-        return conics.ellipse(o, x, y, c.MajorRadius(), c.MinorRadius(), t0, t1)
+        return conics.ellipse(o, x, y, c.MajorRadius(), c.MinorRadius(), t0, t1, one_span)
     if isinstance(c, (Geom_BSplineCurve, Geom2d_BSplineCurve)):
         c = c.Copy()
         if c.IsPeriodic():
@@ -462,7 +463,9 @@ class CadResult:
     transposed : the faces written with (u, v) swapped, their knots in v
         (:mod:`ffd2step.cad.transpose`); cut_edges, edge_pieces : the edges cut where
         their pcurves cross a knot line of a face or at their own arcs' junctions, and
-        the edges they became (:mod:`.edge_cuts`)
+        the edges they became (:mod:`.edge_cuts`); one_span_edges : the loose conic
+        edges (a pcurve off the curve in the input, so left whole) written as one
+        span, not a chain of arcs (:func:`.conics.one_span_circle`)
     """
 
     shape: TopoDS_Shape
@@ -483,6 +486,7 @@ class CadResult:
     transposed: int = 0
     cut_edges: int = 0
     edge_pieces: int = 0
+    one_span_edges: int = 0
 
     @property
     def split(self) -> dict:
@@ -733,6 +737,8 @@ class _Rebuild:
         self.builder = BRep_Builder()
         self.vmap, self.emap, self.fmap = (shape_map(shape, k) for k in (TopAbs_VERTEX, TopAbs_EDGE, TopAbs_FACE))
         self.result = CadResult(shape=TopoDS_Shape())
+        # the input's own gaps between curves and pcurves (:meth:`_tolerances`)
+        self.input_gaps = pcurve_deviations(shape, TOLERANCE_SAMPLES, self.emap, validate_above=0.5)
         self._boxes()
         self._inputs()
         if self.fit_faces or self.fit_edges:  # a fitted face lies up to its tolerance off its edges
@@ -766,9 +772,8 @@ class _Rebuild:
         Lipschitz bound times the input's gap, measured the same way, plus the fit's
         tolerance): beyond that a pcurve is wrong, an :class:`InternalError`."""
         dev = pcurve_deviations(self.result.shape, TOLERANCE_SAMPLES, self.emap_new(), validate_above=0.5)
-        ref = pcurve_deviations(self.input, TOLERANCE_SAMPLES, self.emap, validate_above=0.5)
         allowed = {}
-        for f, e, g in ref.tolist():
+        for f, e, g in self.input_gaps.tolist():
             key = (int(f), int(e))
             allowed[key] = max(allowed.get(key, 0.0), g)
         worst = np.zeros(len(self.edge_data))
@@ -829,6 +834,10 @@ class _Rebuild:
             except GeometryError as exc:
                 raise GeometryError(f"face {i}: {exc}") from None
         self.curves = []
+        # a loose edge (a pcurve off its curve in the input) is left whole (UNCUT_GAP):
+        # a conic one is one span, no arc junction inside a Gauss rule over its pcurves
+        loose = np.zeros(self.emap.Extent(), dtype=bool)
+        loose[self.input_gaps[self.input_gaps[:, 2] > UNCUT_GAP, 1].astype(int)] = True
         for i in range(1, self.emap.Extent() + 1):
             e = TopoDS.Edge_s(self.emap.FindKey(i))
             if BRep_Tool.Degenerated_s(e):
@@ -838,9 +847,13 @@ class _Rebuild:
             if curve is None:
                 raise GeometryError(f"edge {i}: no 3-D curve")
             try:
-                self.curves.append(_curve_pieces(curve, *BRep_Tool.Range_s(e), 3))
+                pieces = _curve_pieces(curve, *BRep_Tool.Range_s(e), 3, one_span=bool(loose[i - 1]))
+                if pieces.one_span and curve_degree(pieces, self.edge_box[i - 1]) > OCC_MAX_DEGREE:
+                    pieces = _curve_pieces(curve, *BRep_Tool.Range_s(e), 3)
             except GeometryError as exc:
                 raise GeometryError(f"edge {i}: {exc}") from None
+            self.result.one_span_edges += pieces.one_span
+            self.curves.append(pieces)
         self._degrees()
 
     def _degrees(self) -> None:
@@ -1039,7 +1052,7 @@ class _Rebuild:
                 self._count(table, "mapped")
                 seg = conics.line(mapped, d, t0, t1)
                 return make_curve(seg)
-            if edge_angular:
+            if edge_angular and not pieces.one_span:
                 moving = [k for k in range(2) if not still[k]]
                 if len(moving) == 1 and angular[moving[0]] and abs(abs(d[moving[0]]) - 1.0) <= 1e-12:
                     k = moving[0]
@@ -1048,7 +1061,7 @@ class _Rebuild:
                     return make_curve(mobius_line(pieces.breaks, breaks[k], float(o[k]), float(d[k]), other, k))
         if isinstance(base, (Geom2d_Circle, Geom2d_Ellipse)) and edge_angular and not any(angular):
             self._count(table, "conic")
-            return make_curve(_curve_pieces(base, t0, t1, 2))
+            return make_curve(_curve_pieces(base, t0, t1, 2, pieces.one_span))
         if isinstance(base, (Geom2d_BSplineCurve, Geom2d_BezierCurve)) and not edge_angular:
             pcp = _curve_pieces(base, t0, t1, 2)
             hom = pcp.coefficients
@@ -1065,7 +1078,7 @@ class _Rebuild:
         coordinate the 3-D tolerance over the deformed surface's speed there."""
 
         def exact(sig: np.ndarray) -> np.ndarray:
-            s = conics.param_to_angle(sig, pieces.breaks) if pieces.angular else sig
+            s = pieces.angles(sig) if pieces.angular else sig
             uv = np.array([_xy(pc.Value(float(x))) for x in s])
             return face_map(uv, breaks, angular)
 

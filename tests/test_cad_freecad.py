@@ -4,7 +4,8 @@ edge curve and face surface of ``GeomAbs_C0``. The composed curves and surfaces 
 C1 or better (angles in C1 chains of cubic arcs, B-spline breakpoints at the
 multiplicity the input's continuity allows), so a result is clean where its input
 is: build123d parts with circular holes, fillets, a cylinder, a revolved part, a
-ring and a holed ball (the last two split along their arcs),
+ring and a holed ball (the last two split along their arcs), a ball and a capsule
+(their spheres cut into halves at their poles),
 and the one shared Voron part whose input file is clean itself, all converted as a
 user does (``ffd2step convert IN -o OUT --twist z:30 --bend x:20``)."""
 
@@ -43,6 +44,9 @@ PARTS = {
     # split along their u-arcs for the default integration (tests/test_cad_integration.py)
     "ring": lambda: bd.Torus(6, 2),
     "holed_ball": lambda: bd.Sphere(5) - bd.Cylinder(2, 12),
+    # spheres reaching their poles, cut into halves with u as one span
+    "ball": lambda: bd.Sphere(5),
+    "capsule": lambda: bd.Cylinder(3, 10) + bd.Pos(0, 0, 5) * bd.Sphere(3) + bd.Pos(0, 0, -5) * bd.Sphere(3),
 }
 
 

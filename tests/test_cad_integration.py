@@ -141,13 +141,55 @@ def test_faces_with_arcs_both_ways_are_split_along_their_u_arcs(name, split, tmp
     assert faces >= len(faces_of(shape)) + 3
 
 
-def test_a_sphere_at_its_poles_is_not_split_along_its_arcs():
-    """A whole sphere's four quarters would meet at its poles (FreeCAD 0.20's
-    ``check(True)`` found a self-intersection there), so it stays one face, and the
-    default integration 2.3e-4 off under a Bézier lattice (docs/design.md)."""
+POLES = {
+    "sphere": lambda: bd.Sphere(5),
+    "dome": lambda: bd.Sphere(5, arc_size1=0),
+    "capsule": lambda: bd.Cylinder(3, 10) + bd.Pos(0, 0, 5) * bd.Sphere(3) + bd.Pos(0, 0, -5) * bd.Sphere(3),
+    "tilted": lambda: bd.Pos(1, 2, 3) * bd.Rot(30, 20, 10) * bd.Sphere(4),  # its u one span of degree 24
+    "sphere200": lambda: bd.Sphere(5, arc_size3=200),  # one span without a cut
+}
+
+
+@pytest.mark.parametrize("name", sorted(POLES))
+def test_sphere_faces_at_a_pole_are_halves_of_one_span_in_u(name, tmp_path):
+    """A sphere face reaching a pole has its pole edges along u, so its knots in u
+    cannot be moved to v (transposed, a pole edge would run across them, and the
+    STEP reader makes a degenerate edge anew, whole): by default a whole sphere's
+    image was 2.3e-4 off in area, a dome's 2.8e-4, a capsule's 6.7e-5. It is cut
+    into halves (two meet at a pole; four quarters made FreeCAD 0.20's ``check(True)``
+    find a self-intersection there), each with its u as one span: no knot in u."""
+    shape = POLES[name]().wrapped
+    faces, result = _deformed_and_checked(shape, _lattice(shape), tmp_path / f"{name}.step")
+    spheres = sum(surface_kind(f) == "SphericalSurface" for f in faces_of(shape))
+    halves = 0 if name == "sphere200" else spheres
+    cylinders = sum(surface_kind(f) == "CylindricalSurface" for f in faces_of(shape))
+    assert faces == len(faces_of(shape)) + halves and result.transposed == cylinders  # no sphere piece
+
+
+def test_a_sphere_at_its_poles_split_along_knot_planes(tmp_path):
+    """The same under a lattice whose knot planes split the sphere further: 8 pieces.
+    (A piece at a pole without a full u-range keeps its arcs where it has one, and
+    its degenerate edge is never cut: a 200-degree ball under this lattice used to
+    stop with an internal error there.)"""
     shape = bd.Sphere(5).wrapped
-    result = deform_part(shape, _lattice(shape))
-    assert result.knot_split is None and len(faces_of(result.shape)) == 1
+    assert _deformed_and_checked(shape, _split_lattice(shape), tmp_path / "sphere.step")[0] == 8
+    part = bd.Sphere(5, arc_size3=200).wrapped
+    result = deform_part(part, _split_lattice(part))
+    write_part(result, tmp_path / "sphere200.step")
+    check, _ = check_part(part, tmp_path / "sphere200.step", _split_lattice(part))
+    assert check.valid and check.file.free_edges == 0 and check.max_deviation <= POINT_REL * check.diagonal
+
+
+def test_a_degenerate_edge_is_never_cut(tmp_path):
+    """A pointed cone as read from a STEP file: its apex is a degenerate edge (no
+    curve), along u at the apex's v, across the v-knots of the cone written
+    transposed; cutting it there stopped the conversion with an internal error. It is
+    left whole (the STEP reader makes degenerate edges anew, whole, anyway)."""
+    src = tmp_path / "cone.step"
+    bd.export_step(bd.Cone(4, 0, 6), str(src))
+    shape = read_part(src)
+    faces, result = _deformed_and_checked(shape, _lattice(shape), tmp_path / "out.step")
+    assert faces == 2 and result.transposed == 1
 
 
 def _loose_slot(gap: float = 1e-4):

@@ -300,8 +300,11 @@ def test_a_conic_as_one_span_is_exact_in_its_parameter(seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("kind", ["cylinder", "cone", "sphere", "torus"])
+@pytest.mark.parametrize("kind", ["cylinder", "cone", "sphere", "torus", "one_span_sphere"])
 def test_elementary_surfaces_are_exact_in_their_rational_parameters(seed, kind):
+    """Each surface in its rational parameters is Open CASCADE's at the angles; a
+    sphere with its u as one span (a face reaching a pole) too, the span taken where
+    its angle allows (more than one arc, at most ONE_SPAN_MAX_ANGLE)."""
     rng = np.random.default_rng(400 + seed)
     q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     o, (x, y, z) = rng.normal(size=3), q.T
@@ -317,11 +320,18 @@ def test_elementary_surfaces_are_exact_in_their_rational_parameters(seed, kind):
     elif kind == "sphere":
         v, b = tuple(sorted(rng.uniform(-1.5, 1.5, 2))), 0.0
         s = conics.sphere(o, x, y, z, a, u, v)
+    elif kind == "one_span_sphere":
+        u = (u[0], u[0] + rng.uniform(0.5, 1.1) * conics.ONE_SPAN_MAX_ANGLE)
+        v, b, kind = (-0.5 * np.pi, rng.uniform(-1.5, 1.5)), 0.0, "sphere"
+        s = conics.sphere(o, x, y, z, a, u, v, one_span_u=True)
+        one = len(conics.arc_breaks(*u)) > 2 and u[1] - u[0] <= conics.ONE_SPAN_MAX_ANGLE
+        assert s.one_span == (one, False) and (len(s.ubreaks) == 2) == one
+        assert s.degrees[0] == (4 if one else 3)
     else:
         v, b = tuple(sorted(rng.uniform(-3, 6, 2))), float(rng.uniform(0.1, 0.9) * a)
         s = conics.torus(o, x, y, z, a, b, u, v)
     uu, vv = rng.uniform(*u, 300), rng.uniform(*v, 300)
-    uv = pcurves.face_map(np.stack([uu, vv], -1), (s.ubreaks, s.vbreaks), s.angular)
+    uv = s.params(np.stack([uu, vv], -1))
     assert np.abs(s.evaluate(uv) - elslib(kind, uu, vv, o, x, y, z, a, b)).max() <= 1e-13 * 10
 
 
@@ -405,7 +415,7 @@ def test_composed_elementary_surface_and_conic_under_a_lattice(seed):
     uu, vv = rng.uniform(0, 2 * np.pi, (2, 200))
     spans = np.broadcast_to(lat.degree, (200, 3))
     direct = lat.evaluate(lat.frame.to_local(elslib("torus", uu, vv, c, q[0], q[1], q[2], 2 * r, r)), spans)
-    uv = pcurves.face_map(np.stack([uu, vv], -1), (s.ubreaks, s.vbreaks), s.angular)
+    uv = s.params(np.stack([uu, vv], -1))
     assert np.abs(image.evaluate(uv) - direct).max() <= 1e-12 * scale_of(lat)
     arc = conics.ellipse(c, q[0], q[1], r, r, -1.0, 2.5)
     curve = compose_curve(arc, bm)

@@ -67,7 +67,8 @@ def fit_surface(image: RationalSurface, tol: float) -> tuple[RationalSurface, fl
             break
         ub, vb = _halved(ub, bad.any(axis=1)), _halved(vb, bad.any(axis=0))
     hom = np.concatenate([coeffs, np.ones(coeffs.shape[:-1] + (1,))], -1)
-    return RationalSurface(ubreaks=ub, vbreaks=vb, coefficients=hom, angular=image.angular), float(err.max())
+    fitted = RationalSurface(ubreaks=ub, vbreaks=vb, coefficients=hom, angular=image.angular, one_span=image.one_span)
+    return fitted, float(err.max())
 
 
 def _local(breaks: np.ndarray, parent: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -285,6 +285,7 @@ def compose_surface(
         vbreaks=surface.vbreaks,
         coefficients=_matched_scales(out),
         angular=surface.angular,
+        one_span=surface.one_span,
         ucontinuity=surface.ucontinuity,
         vcontinuity=surface.vcontinuity,
     )

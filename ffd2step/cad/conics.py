@@ -318,6 +318,7 @@ class RationalSurface:
     ubreaks : (mu + 1,); vbreaks : (mv + 1,)
     coefficients : (mu, mv, p + 1, q + 1, 4) float
     angular : (bool, bool), per parameter as in :class:`RationalCurve`
+    one_span : (bool, bool), per parameter as :attr:`RationalCurve.one_span`
     ucontinuity : (mu - 1,) int or None; vcontinuity : (mv - 1,) int or None
         Per parameter as :attr:`RationalCurve.continuity`.
     """
@@ -326,8 +327,21 @@ class RationalSurface:
     vbreaks: np.ndarray
     coefficients: np.ndarray
     angular: tuple[bool, bool] = (False, False)
+    one_span: tuple[bool, bool] = (False, False)
     ucontinuity: np.ndarray | None = None
     vcontinuity: np.ndarray | None = None
+
+    def params(self, uv: np.ndarray) -> np.ndarray:
+        """The original surface's (u, v) -> this one's parameters: angles through
+        :func:`angle_to_param` (or :func:`one_span_param`), the rest as they are.
+        (n, 2) -> (n, 2)."""
+        out = np.array(uv, dtype=float).reshape(-1, 2)
+        for k, breaks in enumerate((self.ubreaks, self.vbreaks)):
+            if self.one_span[k]:
+                out[:, k] = one_span_param(out[:, k], float(breaks[0]), float(breaks[-1]))
+            elif self.angular[k]:
+                out[:, k] = angle_to_param(out[:, k], breaks)
+        return out
 
     @property
     def smoothness(self) -> tuple[np.ndarray, np.ndarray]:
@@ -375,11 +389,7 @@ def ellipse(centre, xdir, ydir, rx: float, ry: float, a: float, b: float, one_sp
     quartic span of :func:`one_span_circle`."""
     c = np.asarray(centre, dtype=float)
     x, y = _frame(xdir, ydir)
-    breaks = arc_breaks(a, b)
-    one_span = one_span and len(breaks) > 2 and b - a <= ONE_SPAN_MAX_ANGLE
-    if one_span:
-        breaks = np.array([a, b], dtype=float)
-    unit = one_span_circle(a, b) if one_span else unit_circle(breaks)  # (m, d + 1, 3)
+    breaks, unit, one_span = _circle_pieces(a, b, one_span)  # unit: (m, d + 1, 3)
     pts = c * unit[..., 2:] + rx * unit[..., :1] * x + ry * unit[..., 1:2] * y
     hom = np.concatenate([pts, unit[..., 2:]], -1)
     return RationalCurve(
@@ -387,10 +397,27 @@ def ellipse(centre, xdir, ydir, rx: float, ry: float, a: float, b: float, one_sp
     )
 
 
-def _grid(ubreaks, vbreaks, hom, angular, ucont=None, vcont=None) -> RationalSurface:
+def _grid(ubreaks, vbreaks, hom, angular, ucont=None, vcont=None, one_span=(False, False)) -> RationalSurface:
     return RationalSurface(
-        ubreaks=ubreaks, vbreaks=vbreaks, coefficients=hom, angular=angular, ucontinuity=ucont, vcontinuity=vcont
+        ubreaks=ubreaks,
+        vbreaks=vbreaks,
+        coefficients=hom,
+        angular=angular,
+        one_span=one_span,
+        ucontinuity=ucont,
+        vcontinuity=vcont,
     )
+
+
+def _circle_pieces(a: float, b: float, one_span: bool = False) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The breaks and :func:`unit_circle` coefficients of the angles [a, b]; with
+    ``one_span`` (where more than one arc's angle and at most
+    :data:`ONE_SPAN_MAX_ANGLE`, and not within :func:`quadratic_arcs`) the one span
+    of :func:`one_span_circle` instead; and whether it is that."""
+    breaks = arc_breaks(a, b)
+    if one_span and len(breaks) > 2 and b - a <= ONE_SPAN_MAX_ANGLE and smooth_arcs():
+        return np.array([a, b], dtype=float), one_span_circle(a, b), True
+    return breaks, unit_circle(breaks), False
 
 
 def plane(origin, xdir, ydir, u: tuple[float, float], v: tuple[float, float]) -> RationalSurface:
@@ -428,18 +455,20 @@ def cone(origin, xdir, ydir, zdir, radius: float, semi_angle: float, u, v) -> Ra
     return _grid(ub, vv, hom, (True, False), arc_continuity(ub))
 
 
-def sphere(origin, xdir, ydir, zdir, radius: float, u, v) -> RationalSurface:
+def sphere(origin, xdir, ydir, zdir, radius: float, u, v, one_span_u: bool = False) -> RationalSurface:
     """``origin + r cos v (cos u xdir + sin u ydir) + r sin v zdir`` (``ElSLib::SphereValue``)."""
-    return torus(origin, xdir, ydir, zdir, 0.0, radius, u, v)
+    return torus(origin, xdir, ydir, zdir, 0.0, radius, u, v, one_span_u)
 
 
-def torus(origin, xdir, ydir, zdir, major: float, minor: float, u, v) -> RationalSurface:
+def torus(origin, xdir, ydir, zdir, major: float, minor: float, u, v, one_span_u: bool = False) -> RationalSurface:
     """``origin + (R + r cos v)(cos u xdir + sin u ydir) + r sin v zdir``
-    (``ElSLib::TorusValue``; the sphere is R = 0)."""
+    (``ElSLib::TorusValue``; the sphere is R = 0); with ``one_span_u`` its u as one
+    span where :func:`_circle_pieces` allows it."""
     o = np.asarray(origin, dtype=float)
     x, y, z = _frame(xdir, ydir, zdir)
-    ub, vb = arc_breaks(*u), arc_breaks(*v)
-    cu, cv = unit_circle(ub), unit_circle(vb)  # (mu, 4, 3), (mv, 4, 3)
+    ub, cu, span = _circle_pieces(*u, one_span_u)  # (mu, 4, 3), or (1, 5, 3) as one span
+    vb = arc_breaks(*v)
+    cv = unit_circle(vb)  # (mv, 4, 3)
     # homogeneous A(v) = R w_v + r cos_v, and r sin_v, w_v: (mv, 4)
     av = major * cv[..., 2] + minor * cv[..., 0]
     sv, wv = minor * cv[..., 1], cv[..., 2]
@@ -450,7 +479,7 @@ def torus(origin, xdir, ydir, zdir, major: float, minor: float, u, v) -> Rationa
 
     pts = outer(wu, wv) * o + outer(cwu, av) * x + outer(swu, av) * y + outer(wu, sv) * z
     hom = np.concatenate([pts, outer(wu, wv)], -1)
-    return _grid(ub, vb, hom, (True, True), arc_continuity(ub), arc_continuity(vb))
+    return _grid(ub, vb, hom, (True, True), arc_continuity(ub), arc_continuity(vb), (span, False))
 
 
 def bspline_surface(uknots, vknots, p: int, q: int, poles, weights=None, u=None, v=None) -> RationalSurface:

@@ -172,13 +172,3 @@ def fit(
     coeffs = np.stack([np.concatenate([c, np.ones((len(c), 1))], -1) for _, _, c in done])
     # the pieces interpolate the map at their ends: neighbours meet to rounding
     return RationalCurve(breaks=brk, coefficients=coeffs), worst
-
-
-def face_map(uv: np.ndarray, breaks: tuple[np.ndarray, np.ndarray], angular: tuple[bool, bool]) -> np.ndarray:
-    """A face's input (u, v) -> its deformed surface's parameters: angles through
-    :func:`.conics.angle_to_param`, the rest as they are. (n, 2) -> (n, 2)."""
-    out = np.array(uv, dtype=float).reshape(-1, 2)
-    for k in range(2):
-        if angular[k]:
-            out[:, k] = angle_to_param(out[:, k], breaks[k])
-    return out

@@ -56,6 +56,7 @@ def transposed(surface: RationalSurface) -> RationalSurface:
         vbreaks=-np.asarray(surface.ubreaks, dtype=float)[::-1],
         coefficients=np.ascontiguousarray(c),
         angular=(surface.angular[1], surface.angular[0]),
+        one_span=(surface.one_span[1], surface.one_span[0]),
         ucontinuity=None if vcont is None else np.array(vcont),
         vcontinuity=None if ucont is None else np.array(ucont)[::-1].copy(),
     )

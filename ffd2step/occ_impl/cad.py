@@ -111,7 +111,7 @@ from ..cad.compose import (
 )
 from ..cad.conics import RationalCurve, RationalSurface
 from ..cad.extraction import closed_ends, smooth_bspline
-from ..cad.pcurves import face_map, fit, mobius_line
+from ..cad.pcurves import fit, mobius_line
 from ..cad.transpose import inner_breaks, transposed, transposed_uv, transposes
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
@@ -291,10 +291,22 @@ def _conic_frame(c, dim: int):
     return _xyz(pos.Location()), _xyz(pos.XDirection()), _xyz(pos.YDirection())
 
 
+#: A sphere face within this angle (radians) of a pole reaches it.
+POLE_ANGLE = 1e-9
+
+
+def reaches_pole(v0: float, v1: float) -> bool:
+    """Whether a sphere face over the latitudes [v0, v1] reaches a pole (:data:`POLE_ANGLE`)."""
+    return max(-v0, v1) >= 0.5 * np.pi - POLE_ANGLE
+
+
 def face_surface(face: TopoDS_Face) -> tuple[RationalSurface, str]:
     """The face's surface (located) as rational patches over (a little more than) its
     parameter range, and the surface's kind; a :class:`GeometryError` for kinds without
-    an exact rational form here."""
+    an exact rational form here. A sphere face reaching a pole has its u as one span
+    where it can (:func:`.conics.torus`): its pole edges run along u, so no knot is
+    left in u for the default integration to cross, and none of them needs a cut
+    (docs/design.md, "Consumers' integration")."""
     s = BRep_Tool.Surface_s(face)
     while isinstance(s, Geom_RectangularTrimmedSurface):
         s = s.BasisSurface()
@@ -319,7 +331,7 @@ def face_surface(face: TopoDS_Face) -> tuple[RationalSurface, str]:
     if isinstance(s, Geom_SphericalSurface):
         o, x, y, z = _ax3(s.Position())
         v = _angles(v0, v1, (-0.5 * np.pi, 0.5 * np.pi))
-        return conics.sphere(o, x, y, z, s.Radius(), _angles(u0, u1), v), kind
+        return conics.sphere(o, x, y, z, s.Radius(), _angles(u0, u1), v, one_span_u=reaches_pole(v0, v1)), kind
     if isinstance(s, Geom_ToroidalSurface):
         o, x, y, z = _ax3(s.Position())
         return conics.torus(o, x, y, z, s.MajorRadius(), s.MinorRadius(), _angles(u0, u1), _angles(v0, v1)), kind
@@ -639,9 +651,9 @@ def _edge_uses(face: TopoDS_Face, emap: TopTools_IndexedMapOfShape) -> list[set]
 
 def face_bounds(face: TopoDS_Face, surface: RationalSurface) -> np.ndarray:
     """(u0, u1, v0, v1): the face's parameter bounds (``BRepTools::UVBounds``) in its
-    deformed surface's parameters (angles mapped, :func:`.pcurves.face_map`)."""
+    deformed surface's parameters (angles mapped, :meth:`.conics.RationalSurface.params`)."""
     u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
-    lo, hi = face_map(np.array([[u0, v0], [u1, v1]]), (surface.ubreaks, surface.vbreaks), surface.angular)
+    lo, hi = surface.params(np.array([[u0, v0], [u1, v1]]))
     return np.array([lo[0], hi[0], lo[1], hi[1]])
 
 
@@ -757,8 +769,13 @@ class _Rebuild:
         for k, (_, pieces, (t0, t1), _) in enumerate(self.edge_data):
             if pieces is not None and pieces.angular and self.smooth[k]:
                 self.cuts[k].extend(float(b) for b in pieces.breaks[1:-1] if t0 < b < t1)
-        # an edge whose pcurve lies off its curve is left whole (:data:`UNCUT_GAP`)
-        cuts = [(self.edge_data[k][0], c) for k, c in enumerate(self.cuts) if c and self.gaps[k] <= UNCUT_GAP]
+        # an edge whose pcurve lies off its curve is left whole (:data:`UNCUT_GAP`), and
+        # so is a degenerate one (no curve to cut; the STEP reader makes it anew, whole)
+        cuts = [
+            (data[0], c)
+            for data, c, gap in zip(self.edge_data, self.cuts, self.gaps)
+            if c and gap <= UNCUT_GAP and data[1] is not None
+        ]
         self.result.shape, self.result.cut_edges, self.result.edge_pieces = cut_edges(
             self.result.shape, cuts, EDGE_CUT_REL * diag
         )
@@ -1040,7 +1057,7 @@ class _Rebuild:
             self._count(table, "kept")
             return pc
         if pieces is None:  # degenerate: a straight segment between the mapped ends
-            ends = face_map(np.array([_xy(pc.Value(t0)), _xy(pc.Value(t1))]), breaks, angular)
+            ends = surface.params(np.array([_xy(pc.Value(t0)), _xy(pc.Value(t1))]))
             self._count(table, "degenerate")
             hom = np.concatenate([ends, np.ones((2, 1))], -1)[None]
             return make_curve(RationalCurve(breaks=np.array([t0, t1]), coefficients=hom))
@@ -1048,15 +1065,16 @@ class _Rebuild:
             o, d = _xy(base.Location()), _xy(base.Direction())
             still = np.abs(d) <= 1e-15
             if not edge_angular and all(still[k] for k in range(2) if angular[k]):
-                mapped = face_map(o[None], breaks, angular)[0]
+                mapped = surface.params(o[None])[0]
                 self._count(table, "mapped")
                 seg = conics.line(mapped, d, t0, t1)
                 return make_curve(seg)
             if edge_angular and not pieces.one_span:
                 moving = [k for k in range(2) if not still[k]]
-                if len(moving) == 1 and angular[moving[0]] and abs(abs(d[moving[0]]) - 1.0) <= 1e-12:
-                    k = moving[0]
-                    other = face_map(o[None], breaks, angular)[0][1 - k]
+                k = moving[0] if len(moving) == 1 else -1
+                # a Möbius function of the edge's arcs and the face's (not of one span)
+                if k >= 0 and angular[k] and not surface.one_span[k] and abs(abs(d[k]) - 1.0) <= 1e-12:
+                    other = surface.params(o[None])[0][1 - k]
                     self._count(table, "mobius")
                     return make_curve(mobius_line(pieces.breaks, breaks[k], float(o[k]), float(d[k]), other, k))
         if isinstance(base, (Geom2d_Circle, Geom2d_Ellipse)) and edge_angular and not any(angular):
@@ -1067,20 +1085,20 @@ class _Rebuild:
             hom = pcp.coefficients
             if all(np.ptp(hom[..., k] / hom[..., 2]) == 0.0 for k in range(2) if angular[k]):
                 aff = hom[..., :2] / hom[..., 2:]
-                mapped = face_map(aff.reshape(-1, 2), breaks, angular).reshape(aff.shape)
+                mapped = surface.params(aff.reshape(-1, 2)).reshape(aff.shape)
                 self._count(table, "mapped")
                 coeff = np.concatenate([mapped * hom[..., 2:], hom[..., 2:]], -1)
                 return make_curve(RationalCurve(breaks=pcp.breaks, coefficients=coeff))
-        return self._fitted(pc, t0, t1, pieces, breaks, angular, image)
+        return self._fitted(pc, t0, t1, pieces, surface, image)
 
-    def _fitted(self, pc, t0, t1, pieces: RationalCurve, breaks, angular, image: RationalSurface):
+    def _fitted(self, pc, t0, t1, pieces: RationalCurve, surface: RationalSurface, image: RationalSurface):
         """A pcurve fitted to the exact map (``pcurves.fit``), its tolerance per
         coordinate the 3-D tolerance over the deformed surface's speed there."""
 
         def exact(sig: np.ndarray) -> np.ndarray:
             s = pieces.angles(sig) if pieces.angular else sig
             uv = np.array([_xy(pc.Value(float(x))) for x in s])
-            return face_map(uv, breaks, angular)
+            return surface.params(uv)
 
         probe = exact(np.linspace(t0, t1, 33))
         h = 1e-6 * np.array([np.ptp(image.ubreaks), np.ptp(image.vbreaks)])
@@ -1312,7 +1330,7 @@ def check_part(
             sel = fidx == i
             if sel.any():
                 surface, _ = face_surface(f)
-                hint_uv[sel] = face_map(uv[sel], (surface.ubreaks, surface.vbreaks), surface.angular)
+                hint_uv[sel] = surface.params(uv[sel])
                 swap[sel] = transposes(surface, face_bounds(f, surface))  # as the face was written
     # (u, v) on the face as written, and as it would be the other way round
     hint_uv, other_uv = (

@@ -185,24 +185,24 @@ def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> 
 #: The surfaces split along their u-arcs where they have arcs both ways: their
 #: u-iso lines are circles, exact edges (a sphere's meridians, a torus's tube).
 ARC_SPLIT_KINDS = (Geom_SphericalSurface, Geom_ToroidalSurface)
-#: A sphere face within this angle of a pole (radians) is not split: its pieces would
-#: meet at the pole (FreeCAD 0.20's ``check(True)`` found a self-intersection there
-#: on a deformed whole sphere cut into four), and split along its parallels instead,
-#: its halves transposed, each has a pole edge across its v-knots, which the STEP
-#: reader makes again whole (the default integration 2.1e-4 off, as unsplit).
-POLE_ANGLE = 1e-9
+#: The largest u-range of a piece of a sphere face reaching a pole: a half turn, its
+#: u one span (:func:`.cad.face_surface`). Two halves meet at a pole; four quarters
+#: meeting there made FreeCAD 0.20's ``check(True)`` find a self-intersection on a
+#: deformed whole sphere (two halves: clean).
+POLE_PIECE_ANGLE = np.pi
 
 
 def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
     """Edges on u-iso lines cutting each sphere or torus face of ``shape`` that has
     knots of its rational form (:func:`.cad.face_surface`) inside it both in u and
-    in v (but a sphere face at a pole, :data:`POLE_ANGLE`) into equal pieces of at
-    most a quarter turn in u: each piece then has one arc in u (its range padded
-    stays within :data:`.conics.ARC_SLACK`) and its knots in v only, the case Open
-    CASCADE's default integration converges on, and keeps its (u, v). Returns (the
-    edges, how many faces they cut)."""
-    from ..cad.transpose import knotted_both_ways
-    from .cad import face_bounds, face_surface
+    in v into equal pieces of at most a quarter turn in u: each piece then has one
+    arc in u (its range padded stays within :data:`.conics.ARC_SLACK`) and its knots
+    in v only, the case Open CASCADE's default integration converges on, and keeps
+    its (u, v). A sphere face reaching a pole with knots in u is cut into pieces of
+    at most :data:`POLE_PIECE_ANGLE` instead, each with its u as one span. Returns
+    (the edges, how many faces they cut)."""
+    from ..cad.transpose import inner_breaks, knotted_both_ways
+    from .cad import face_bounds, face_surface, reaches_pole
 
     edges: list[TopoDS_Edge] = []
     faces = 0
@@ -214,12 +214,17 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
         if not isinstance(basis, ARC_SPLIT_KINDS):
             continue
         u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
-        if isinstance(basis, Geom_SphericalSurface) and max(-v0, v1) >= 0.5 * np.pi - POLE_ANGLE:
-            continue
         surface, _ = face_surface(f)
-        if not knotted_both_ways(surface, face_bounds(f, surface)):
+        bounds = face_bounds(f, surface)
+        if isinstance(basis, Geom_SphericalSurface) and reaches_pole(v0, v1):
+            if surface.one_span[0] or not len(inner_breaks(surface.ubreaks, bounds[0], bounds[1])):
+                continue  # no knot in u
+            piece = POLE_PIECE_ANGLE
+        elif knotted_both_ways(surface, bounds):
+            piece = MAX_PIECE_ANGLE
+        else:
             continue
-        m = int(np.ceil((u1 - u0) / MAX_PIECE_ANGLE - 1e-9))
+        m = int(np.ceil((u1 - u0) / piece - 1e-9))
         for k in range(1, m):
             iso = s.UIso(u0 + (u1 - u0) * k / m)
             edges.append(BRepBuilderAPI_MakeEdge(Geom_TrimmedCurve(iso, v0, v1)).Edge())

@@ -164,13 +164,28 @@ def test_sphere_faces_at_a_pole_are_halves_of_one_span_in_u(name, tmp_path):
     halves = 0 if name == "sphere200" else spheres
     cylinders = sum(surface_kind(f) == "CylindricalSurface" for f in faces_of(shape))
     assert faces == len(faces_of(shape)) + halves and result.transposed == cylinders  # no sphere piece
+    # u as one quartic span: 4 per lattice degree, of x and y only where the axis is z
+    assert result.degrees["SphericalSurface"][0] == (24 if name == "tilted" else 16)
+
+
+def test_a_pole_sphere_whose_one_span_is_above_the_degree_keeps_its_arcs(tmp_path):
+    """Under a lattice of degrees (2, 2, 3) a tilted sphere's u as one span would be
+    of degree 4 x 7 = 28, above Open CASCADE's 25: its halves keep their C1 arcs (3 x 7
+    = 21), and the part is not built with quadratic arcs (C0 joins) for it."""
+    shape = (bd.Pos(1, 2, 3) * bd.Rot(30, 20, 10) * bd.Sphere(4)).wrapped
+    lat = identity_lattice(part_bounds(shape), (2, 2, 3), (3, 3, 4))
+    lat = Lattice(lat.degree, lat.knots, twist(lat.control_points, lat.box, 2, 30.0))
+    result = deform_part(shape, lat)
+    assert not result.quadratic_arcs and result.degrees["SphericalSurface"][0] == 21
+    write_part(result, tmp_path / "sphere.step")
+    check, _ = check_part(shape, tmp_path / "sphere.step", lat)
+    assert check.valid and check.file.free_edges == 0 and check.max_deviation <= POINT_REL * check.diagonal
 
 
 def test_a_sphere_at_its_poles_split_along_knot_planes(tmp_path):
-    """The same under a lattice whose knot planes split the sphere further: 8 pieces.
-    (A piece at a pole without a full u-range keeps its arcs where it has one, and
-    its degenerate edge is never cut: a 200-degree ball under this lattice used to
-    stop with an internal error there.)"""
+    """The same under a lattice whose knot planes split the sphere further: 8 pieces;
+    and a 200-degree ball (which crashed there before its u was one span: its pole
+    edge was cut, and a degenerate edge has no curve to cut) valid and exact."""
     shape = bd.Sphere(5).wrapped
     assert _deformed_and_checked(shape, _split_lattice(shape), tmp_path / "sphere.step")[0] == 8
     part = bd.Sphere(5, arc_size3=200).wrapped
@@ -183,8 +198,9 @@ def test_a_sphere_at_its_poles_split_along_knot_planes(tmp_path):
 def test_a_degenerate_edge_is_never_cut(tmp_path):
     """A pointed cone as read from a STEP file: its apex is a degenerate edge (no
     curve), along u at the apex's v, across the v-knots of the cone written
-    transposed; cutting it there stopped the conversion with an internal error. It is
-    left whole (the STEP reader makes degenerate edges anew, whole, anyway)."""
+    transposed; cutting it there crashed the conversion (``AttributeError`` on the
+    missing curve). It is left whole (the STEP reader makes degenerate edges anew,
+    whole, anyway)."""
     src = tmp_path / "cone.step"
     bd.export_step(bd.Cone(4, 0, 6), str(src))
     shape = read_part(src)

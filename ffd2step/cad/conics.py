@@ -197,7 +197,7 @@ def param_to_angle(t: np.ndarray, breaks: np.ndarray) -> np.ndarray:
 
 def one_span_circle(a: float, b: float) -> np.ndarray:
     """(1, 5, 3): the homogeneous coefficients (cos w, sin w, w) of the unit circle
-    from the angle a to b (at most a whole turn) as one quartic span, no interior
+    from the angle a to b (less than a whole turn) as one quartic span, no interior
     break. ``Q(v) = (p^2 - q^2, 2 p q, p^2 + q^2)`` of a quadratic ``v = (p, q)``
     whose direction turns from a / 2 to b / 2 (see the module docstring: a linear v
     turns by less than half a turn, a quadratic one by up to a whole half turn):
@@ -213,12 +213,9 @@ def one_span_circle(a: float, b: float) -> np.ndarray:
     scale = np.array([1.0, 2.0 - c, 1.0])
     p, q = scale * np.cos(half), scale * np.sin(half)  # v's quadratic Bernstein coefficients
 
-    def product(f: np.ndarray, g: np.ndarray) -> np.ndarray:  # degree 2 x 2 -> 4, Bernstein
-        out = np.zeros(5)
-        for i, ci in enumerate((1.0, 2.0, 1.0)):
-            for j, cj in enumerate((1.0, 2.0, 1.0)):
-                out[i + j] += ci * cj * f[i] * g[j]
-        return out / np.array([1.0, 4.0, 6.0, 4.0, 1.0])
+    def product(f: np.ndarray, g: np.ndarray) -> np.ndarray:  # Bernstein, degree 2 x 2 -> 4
+        binomial = np.array([1.0, 2.0, 1.0])
+        return np.convolve(binomial * f, binomial * g) / np.array([1.0, 4.0, 6.0, 4.0, 1.0])
 
     pp, qq, pq = product(p, p), product(q, q), product(p, q)
     return np.stack([pp - qq, 2.0 * pq, pp + qq], axis=-1)[None]

@@ -300,13 +300,13 @@ def reaches_pole(v0: float, v1: float) -> bool:
     return max(-v0, v1) >= 0.5 * np.pi - POLE_ANGLE
 
 
-def face_surface(face: TopoDS_Face) -> tuple[RationalSurface, str]:
+def face_surface(face: TopoDS_Face, one_span: bool = True) -> tuple[RationalSurface, str]:
     """The face's surface (located) as rational patches over (a little more than) its
     parameter range, and the surface's kind; a :class:`GeometryError` for kinds without
     an exact rational form here. A sphere face reaching a pole has its u as one span
-    where it can (:func:`.conics.torus`): its pole edges run along u, so no knot is
-    left in u for the default integration to cross, and none of them needs a cut
-    (docs/design.md, "Consumers' integration")."""
+    where it can (:func:`.conics.torus`; not with ``one_span`` False): its pole edges
+    run along u, so no knot is left in u for the default integration to cross, and
+    none of them needs a cut (docs/design.md, "Consumers' integration")."""
     s = BRep_Tool.Surface_s(face)
     while isinstance(s, Geom_RectangularTrimmedSurface):
         s = s.BasisSurface()
@@ -331,7 +331,8 @@ def face_surface(face: TopoDS_Face) -> tuple[RationalSurface, str]:
     if isinstance(s, Geom_SphericalSurface):
         o, x, y, z = _ax3(s.Position())
         v = _angles(v0, v1, (-0.5 * np.pi, 0.5 * np.pi))
-        return conics.sphere(o, x, y, z, s.Radius(), _angles(u0, u1), v, one_span_u=reaches_pole(v0, v1)), kind
+        span = one_span and reaches_pole(v0, v1)
+        return conics.sphere(o, x, y, z, s.Radius(), _angles(u0, u1), v, one_span_u=span), kind
     if isinstance(s, Geom_ToroidalSurface):
         o, x, y, z = _ax3(s.Position())
         return conics.torus(o, x, y, z, s.MajorRadius(), s.MinorRadius(), _angles(u0, u1), _angles(v0, v1)), kind
@@ -846,10 +847,16 @@ class _Rebuild:
         every face and edge above :data:`OCC_MAX_DEGREE`."""
         self.surfaces = []
         for i in range(1, self.fmap.Extent() + 1):
+            face = TopoDS.Face_s(self.fmap.FindKey(i).Oriented(TopAbs_FORWARD))
             try:
-                self.surfaces.append(face_surface(TopoDS.Face_s(self.fmap.FindKey(i).Oriented(TopAbs_FORWARD))))
+                surface, kind = face_surface(face)
+                # one span is a degree more per lattice degree than the arcs: where that
+                # is above Open CASCADE's, the arcs (as for a loose conic edge below)
+                if any(surface.one_span) and max(surface_degrees(surface, self.face_box[i - 1])) > OCC_MAX_DEGREE:
+                    surface, kind = face_surface(face, one_span=False)
             except GeometryError as exc:
                 raise GeometryError(f"face {i}: {exc}") from None
+            self.surfaces.append((surface, kind))
         self.curves = []
         # a loose edge (a pcurve off its curve in the input) is left whole (UNCUT_GAP):
         # a conic one is one span, no arc junction inside a Gauss rule over its pcurves

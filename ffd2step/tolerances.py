@@ -162,6 +162,11 @@ COLLAPSE_REL = 1e-9
 #: and is then clamped onto it; further out is an error.
 BOX_SLACK_REL = 1e-12
 
+#: A range asked of a CAD B-spline may pass its domain by this share of it (rounding:
+#: Open CASCADE's splitter makes pcurves whose knots start 1e-15 inside their edge's
+#: range) and is then the domain (``cad.extraction.bezier_pieces``).
+DOMAIN_SLACK_REL = 1e-12
+
 
 def coincident_distance(magnitude: float) -> float:
     """The distance under which points coincide for the topology of a mesh whose

@@ -5,7 +5,7 @@ C1 or better (angles in C1 chains of cubic arcs, B-spline breakpoints at the
 multiplicity the input's continuity allows), so a result is clean where its input
 is: build123d parts with circular holes, fillets, a cylinder, a revolved part, a
 ring and a holed ball (the last two split along their arcs), a ball and a capsule
-(their spheres cut into halves at their poles),
+(their spheres cut into halves at their poles), a revolved spline knob,
 and the one shared Voron part whose input file is clean itself, all converted as a
 user does (``ffd2step convert IN -o OUT --twist z:30 --bend x:20``)."""
 
@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT, freecad_read, missing, run
+from test_cad_integration import _knob  # the same knob as the integration tests
 from test_cad_parts import _revolved  # the same revolved part as the exactness tests
 
 bd = pytest.importorskip("build123d")
@@ -47,6 +48,8 @@ PARTS = {
     # spheres reaching their poles, cut into halves with u as one span
     "ball": lambda: bd.Sphere(5),
     "capsule": lambda: bd.Cylinder(3, 10) + bd.Pos(0, 0, 5) * bd.Sphere(3) + bd.Pos(0, 0, -5) * bd.Sphere(3),
+    # a spline revolved to its axis, cut into halves with u as one span
+    "knob": _knob,
 }
 
 

@@ -22,7 +22,7 @@ from OCP.gp import gp_Vec2d
 from OCP.TopAbs import TopAbs_EDGE
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopoDS import TopoDS
-from test_cad_parts import _revolved  # the same revolved part as the exactness tests
+from test_cad_parts import _revolved, _revolved_spline  # the same parts as the exactness tests
 
 from ffd2step.app.edits import bend, twist
 from ffd2step.geometry.lattice import Lattice, identity_lattice
@@ -180,6 +180,28 @@ def test_a_pole_sphere_whose_one_span_is_above_the_degree_keeps_its_arcs(tmp_pat
     write_part(result, tmp_path / "sphere.step")
     check, _ = check_part(shape, tmp_path / "sphere.step", lat)
     assert check.valid and check.file.free_edges == 0 and check.max_deviation <= POINT_REL * check.diagonal
+
+
+def _knob(angle: float = 360.0):
+    """A spline profile revolved about the axis it reaches at both ends: one surface
+    of revolution with degenerate edges (an apex at each end), knots in v."""
+    profile = bd.Wire([bd.Spline((0, 0, 0), (2, 0, 1), (3, 0, 3), (0, 0, 6)), bd.Line((0, 0, 6), (0, 0, 0))])
+    return bd.revolve(bd.Face(profile), bd.Axis.Z, angle)
+
+
+REVOLVED = {"knob": _knob, "half_knob": lambda: _knob(180.0), "revolved_spline": _revolved_spline}
+
+
+@pytest.mark.parametrize("name", sorted(REVOLVED))
+def test_surfaces_of_revolution_are_one_span_in_u(name, tmp_path):
+    """A surface of revolution of a B-spline profile has knots both ways; its u as
+    one span leaves them in v only (a whole turn cut into halves first): by default
+    the knob was 4.4e-4 off, its half 8.7e-5, the revolved spline 1.4e-4 (its input
+    itself 3.7e-4)."""
+    shape = REVOLVED[name]().wrapped
+    faces, result = _deformed_and_checked(shape, _lattice(shape), tmp_path / f"{name}.step")
+    whole = name != "half_knob"
+    assert faces == len(faces_of(shape)) + whole and result.degrees["SurfaceOfRevolution"][0] == 16
 
 
 def test_a_sphere_at_its_poles_split_along_knot_planes(tmp_path):

@@ -124,6 +124,12 @@ def test_extraction_reproduces_a_rational_bspline(seed):
     assert np.allclose(curve.evaluate(x[inside]), ref[inside], atol=1e-12)
     knots, back = from_pieces(pieces.breaks, pieces.coefficients)
     assert np.allclose(bz.rational_points(evaluate_bspline(knots, p, back, x[inside])), ref[inside], atol=1e-12)
+    # a range past the domain by rounding is the domain, its ends kept; further, refused
+    rounding = 1e-15 * 3.0
+    whole = bezier_pieces(t, p, hom, lo=-1.0 - rounding, hi=2.0 + rounding)
+    assert whole.breaks[0] == -1.0 - rounding and whole.breaks[-1] == 2.0 + rounding
+    with pytest.raises(GeometryError, match="not inside"):
+        bezier_pieces(t, p, hom, lo=-1.0 - 1e-9)
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -520,14 +520,14 @@ def extrusion(curve: RationalCurve, direction, v: tuple[float, float]) -> Ration
     return _grid(curve.breaks, vv, hom, (curve.angular, False), curve.smoothness)
 
 
-def revolution(curve: RationalCurve, origin, axis, u: tuple[float, float]) -> RationalSurface:
+def revolution(curve: RationalCurve, origin, axis, u: tuple[float, float], one_span_u: bool = False) -> RationalSurface:
     """``curve(v)`` turned by the angle u about the axis through ``origin`` along
-    ``axis`` (Open CASCADE's surface of revolution: counter-clockwise about the axis)."""
+    ``axis`` (Open CASCADE's surface of revolution: counter-clockwise about the axis);
+    with ``one_span_u`` its u as one span where :func:`_circle_pieces` allows it."""
     o = np.asarray(origin, dtype=float)
     z = np.asarray(axis, dtype=float)
     z = z / np.linalg.norm(z)
-    ub = arc_breaks(*u)
-    cu = unit_circle(ub)  # (mu, 4, 3)
+    ub, cu, span = _circle_pieces(*u, one_span_u)  # (mu, 4, 3), or (1, 5, 3) as one span
     c = curve.coefficients  # (mv, d + 1, 4)
     dh = c[..., :3] - o * c[..., 3:]  # homogeneous offset from the axis origin
     axial = (dh @ z)[..., None] * z
@@ -541,4 +541,4 @@ def revolution(curve: RationalCurve, origin, axis, u: tuple[float, float]) -> Ra
     pts = outer(cu[..., 2], o * wc + axial) + outer(cu[..., 0], radial) + outer(cu[..., 1], perp)
     w = np.einsum("ai,bj->abij", cu[..., 2], c[..., 3])[..., None]
     hom = np.concatenate([pts, w], -1)
-    return _grid(ub, curve.breaks, hom, (True, curve.angular), arc_continuity(ub), curve.smoothness)
+    return _grid(ub, curve.breaks, hom, (True, curve.angular), arc_continuity(ub), curve.smoothness, (span, False))

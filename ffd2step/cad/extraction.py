@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import GeometryError
+from ..tolerances import DOMAIN_SLACK_REL
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -118,8 +119,13 @@ def bezier_pieces(
     a, b = float(knots[0]), float(knots[-1])
     lo = a if lo is None else float(lo)
     hi = b if hi is None else float(hi)
+    # a range past the domain by rounding (Open CASCADE's splitter makes such pcurves)
+    # is the domain, its ends kept as the pieces' ends: the curve moves by that rounding
+    slack = DOMAIN_SLACK_REL * (b - a)
+    ends = (lo, hi)
+    lo, hi = (a if a - slack <= lo < a else lo), (b if b < hi <= b + slack else hi)
     if not (a <= lo < hi <= b):
-        raise GeometryError(f"the range [{lo}, {hi}] is not inside the B-spline's domain [{a}, {b}]")
+        raise GeometryError(f"the range [{ends[0]}, {ends[1]}] is not inside the B-spline's domain [{a}, {b}]")
     values, counts = np.unique(knots, return_counts=True)
     given = dict(zip(values.tolist(), counts.tolist()))
     inner = [v for v in values.tolist() if a < v < b]
@@ -136,7 +142,8 @@ def bezier_pieces(
     keep = (breaks[:-1] >= lo) & (breaks[1:] <= hi)
     first = int(np.argmax(keep))
     count = int(keep.sum())
-    kept = breaks[first : first + count + 1]
+    kept = breaks[first : first + count + 1].copy()
+    kept[0], kept[-1] = min(kept[0], ends[0]), max(kept[-1], ends[1])
     continuity = np.array([degree - given.get(x, 0) for x in kept[1:-1].tolist()], dtype=np.int64)
     return Pieces(breaks=kept, coefficients=coeffs[first : first + count], continuity=continuity)
 

@@ -303,10 +303,12 @@ def reaches_pole(v0: float, v1: float) -> bool:
 def face_surface(face: TopoDS_Face, one_span: bool = True) -> tuple[RationalSurface, str]:
     """The face's surface (located) as rational patches over (a little more than) its
     parameter range, and the surface's kind; a :class:`GeometryError` for kinds without
-    an exact rational form here. A sphere face reaching a pole has its u as one span
-    where it can (:func:`.conics.torus`; not with ``one_span`` False): its pole edges
-    run along u, so no knot is left in u for the default integration to cross, and
-    none of them needs a cut (docs/design.md, "Consumers' integration")."""
+    an exact rational form here. A sphere face reaching a pole, and a surface of
+    revolution, have their u as one span where it can (:func:`.conics.torus`,
+    :func:`.conics.revolution`; not with ``one_span`` False): no knot is left in u for
+    the default integration to cross, so their knots in v (a profile's) need no
+    transposition, and their pole edges, along u, no cut (docs/design.md,
+    "Consumers' integration")."""
     s = BRep_Tool.Surface_s(face)
     while isinstance(s, Geom_RectangularTrimmedSurface):
         s = s.BasisSurface()
@@ -355,7 +357,8 @@ def face_surface(face: TopoDS_Face, one_span: bool = True) -> tuple[RationalSurf
     if isinstance(s, Geom_SurfaceOfRevolution):
         curve = _curve_pieces(s.BasisCurve(), *_curve_range(s.BasisCurve(), v0, v1), 3)
         axis = s.Axis()
-        return conics.revolution(curve, _xyz(axis.Location()), _xyz(axis.Direction()), _angles(u0, u1)), kind
+        where = (_xyz(axis.Location()), _xyz(axis.Direction()), _angles(u0, u1))
+        return conics.revolution(curve, *where, one_span_u=one_span), kind
     if isinstance(s, Geom_OffsetSurface):
         raise GeometryError("an offset surface has no exact rational form here")
     raise GeometryError(f"a {kind} surface has no exact rational form here")

@@ -41,6 +41,7 @@ from OCP.Geom import (
     Geom_Parabola,
     Geom_RectangularTrimmedSurface,
     Geom_SphericalSurface,
+    Geom_SurfaceOfRevolution,
     Geom_ToroidalSurface,
     Geom_TrimmedCurve,
 )
@@ -185,11 +186,18 @@ def crossing_planes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> 
 #: The surfaces split along their u-arcs where they have arcs both ways: their
 #: u-iso lines are circles, exact edges (a sphere's meridians, a torus's tube).
 ARC_SPLIT_KINDS = (Geom_SphericalSurface, Geom_ToroidalSurface)
-#: The largest u-range of a piece of a sphere face reaching a pole: a half turn, its
-#: u one span (:func:`.cad.face_surface`). Two halves meet at a pole; four quarters
-#: meeting there made FreeCAD 0.20's ``check(True)`` find a self-intersection on a
-#: deformed whole sphere (two halves: clean).
+#: The largest u-range of a piece of a sphere face reaching a pole, or of a surface
+#: of revolution with knots in v or reaching its axis: a half turn, its u one span
+#: (:func:`.cad.face_surface`). Two halves meet at a pole; four quarters meeting
+#: there made FreeCAD 0.20's ``check(True)`` find a self-intersection on a deformed
+#: whole sphere (two halves: clean).
 POLE_PIECE_ANGLE = np.pi
+
+
+def _degenerate_edge(face: TopoDS_Face) -> bool:
+    """Whether the face has a degenerate edge (a pole, an apex)."""
+    edges = shape_map(face, TopAbs_EDGE)
+    return any(BRep_Tool.Degenerated_s(TopoDS.Edge_s(edges.FindKey(k))) for k in range(1, edges.Extent() + 1))
 
 
 def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
@@ -198,9 +206,10 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
     in v into equal pieces of at most a quarter turn in u: each piece then has one
     arc in u (its range padded stays within :data:`.conics.ARC_SLACK`) and its knots
     in v only, the case Open CASCADE's default integration converges on, and keeps
-    its (u, v). A sphere face reaching a pole with knots in u is cut into pieces of
-    at most :data:`POLE_PIECE_ANGLE` instead, each with its u as one span. Returns
-    (the edges, how many faces they cut)."""
+    its (u, v). A sphere face reaching a pole, or a surface of revolution knotted
+    both ways or reaching its axis, with knots in u is cut into pieces of at most
+    :data:`POLE_PIECE_ANGLE` instead, each with its u as one span. Returns (the
+    edges, how many faces they cut)."""
     from ..cad.transpose import inner_breaks, knotted_both_ways
     from .cad import face_bounds, face_surface, reaches_pole
 
@@ -211,23 +220,32 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
         f = TopoDS.Face_s(fmap.FindKey(i))
         s = BRep_Tool.Surface_s(f)
         basis = s.BasisSurface() if isinstance(s, Geom_RectangularTrimmedSurface) else s
-        if not isinstance(basis, ARC_SPLIT_KINDS):
+        revolved = isinstance(basis, Geom_SurfaceOfRevolution)
+        if not (revolved or isinstance(basis, ARC_SPLIT_KINDS)):
             continue
         u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
         surface, _ = face_surface(f)
         bounds = face_bounds(f, surface)
-        if isinstance(basis, Geom_SphericalSurface) and reaches_pole(v0, v1):
+        both = knotted_both_ways(surface, bounds)
+        if (
+            isinstance(basis, Geom_SphericalSurface)
+            and reaches_pole(v0, v1)
+            or revolved
+            and (both or _degenerate_edge(f))
+        ):
             if surface.one_span[0] or not len(inner_breaks(surface.ubreaks, bounds[0], bounds[1])):
                 continue  # no knot in u
             piece = POLE_PIECE_ANGLE
-        elif knotted_both_ways(surface, bounds):
+        elif both and not revolved:
             piece = MAX_PIECE_ANGLE
         else:
             continue
         m = int(np.ceil((u1 - u0) / piece - 1e-9))
         for k in range(1, m):
             iso = s.UIso(u0 + (u1 - u0) * k / m)
-            edges.append(BRepBuilderAPI_MakeEdge(Geom_TrimmedCurve(iso, v0, v1)).Edge())
+            # a face's v-range may pass its profile's domain by rounding (a B-spline's)
+            lo, hi = (v0, v1) if iso.IsPeriodic() else (max(v0, iso.FirstParameter()), min(v1, iso.LastParameter()))
+            edges.append(BRepBuilderAPI_MakeEdge(Geom_TrimmedCurve(iso, lo, hi)).Edge())
         faces += 1
     return edges, faces
 

@@ -204,6 +204,36 @@ def test_surfaces_of_revolution_are_one_span_in_u(name, tmp_path):
     assert faces == len(faces_of(shape)) + whole and result.degrees["SurfaceOfRevolution"][0] == 16
 
 
+def test_a_revolved_circle_is_not_cut(tmp_path):
+    """A surface of revolution of a circle to its axis (a ball as some exporters write
+    it), its v-range shifted by a half turn: the splitter did not use u-iso edges of
+    it (a knot-plane error under a 4x4x4 lattice). It is not cut into halves, and
+    splits along the knot planes as before: valid, exact."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+    from OCP.Geom import Geom_Circle, Geom_SurfaceOfRevolution
+    from OCP.gp import gp_Ax1, gp_Ax2, gp_Dir, gp_Pnt
+    from OCP.ShapeFix import ShapeFix_Shape
+    from OCP.TopoDS import TopoDS_Shell, TopoDS_Solid
+
+    circle = Geom_Circle(gp_Ax2(gp_Pnt(0, 0, 0), gp_Dir(0, -1, 0), gp_Dir(0, 0, 1)), 3.0)
+    surface = Geom_SurfaceOfRevolution(circle, gp_Ax1(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1)))
+    face = BRepBuilderAPI_MakeFace(surface, 0.0, 2 * np.pi, np.pi, 2 * np.pi, 1e-7).Face()
+    builder, shell, solid = BRep_Builder(), TopoDS_Shell(), TopoDS_Solid()
+    builder.MakeShell(shell)
+    builder.Add(shell, face)
+    builder.MakeSolid(solid)
+    builder.Add(solid, shell)
+    fix = ShapeFix_Shape(solid)
+    fix.Perform()
+    shape = fix.Shape()
+    lat = _split_lattice(shape)
+    result = deform_part(shape, lat)
+    assert result.knot_split.arc_split == 0
+    write_part(result, tmp_path / "ball.step")
+    check, _ = check_part(shape, tmp_path / "ball.step", lat)
+    assert check.valid and check.file.free_edges == 0 and check.max_deviation <= POINT_REL * check.diagonal
+
+
 def test_a_sphere_at_its_poles_split_along_knot_planes(tmp_path):
     """The same under a lattice whose knot planes split the sphere further: 8 pieces;
     and a 200-degree ball (which crashed there before its u was one span: its pole

@@ -36,6 +36,7 @@ from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepLib import BRepLib
 from OCP.BRepTools import BRepTools
 from OCP.Geom import (
+    Geom_BezierCurve,
     Geom_BSplineCurve,
     Geom_Hyperbola,
     Geom_Parabola,
@@ -194,6 +195,16 @@ ARC_SPLIT_KINDS = (Geom_SphericalSurface, Geom_ToroidalSurface)
 POLE_PIECE_ANGLE = np.pi
 
 
+def _spline_profile(surface: Geom_SurfaceOfRevolution) -> bool:
+    """Whether a surface of revolution turns a B-spline or Bézier profile (the ones its
+    cut into halves was measured on; a circle profile's u-iso edges, on a v-range
+    shifted by a period, were not used by the splitter)."""
+    c = surface.BasisCurve()
+    while isinstance(c, Geom_TrimmedCurve):
+        c = c.BasisCurve()
+    return isinstance(c, (Geom_BSplineCurve, Geom_BezierCurve))
+
+
 def _degenerate_edge(face: TopoDS_Face) -> bool:
     """Whether the face has a degenerate edge (a pole, an apex)."""
     edges = shape_map(face, TopAbs_EDGE)
@@ -206,8 +217,8 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
     in v into equal pieces of at most a quarter turn in u: each piece then has one
     arc in u (its range padded stays within :data:`.conics.ARC_SLACK`) and its knots
     in v only, the case Open CASCADE's default integration converges on, and keeps
-    its (u, v). A sphere face reaching a pole, or a surface of revolution knotted
-    both ways or reaching its axis, with knots in u is cut into pieces of at most
+    its (u, v). A sphere face reaching a pole, or a surface of revolution of a spline
+    profile knotted both ways or reaching its axis, with knots in u is cut into pieces of at most
     :data:`POLE_PIECE_ANGLE` instead, each with its u as one span. Returns (the
     edges, how many faces they cut)."""
     from ..cad.transpose import inner_breaks, knotted_both_ways
@@ -220,7 +231,7 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
         f = TopoDS.Face_s(fmap.FindKey(i))
         s = BRep_Tool.Surface_s(f)
         basis = s.BasisSurface() if isinstance(s, Geom_RectangularTrimmedSurface) else s
-        revolved = isinstance(basis, Geom_SurfaceOfRevolution)
+        revolved = isinstance(basis, Geom_SurfaceOfRevolution) and _spline_profile(basis)
         if not (revolved or isinstance(basis, ARC_SPLIT_KINDS)):
             continue
         u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
@@ -286,7 +297,7 @@ def _crossing_faces(shape: TopoDS_Shape, boxes: KnotBoxes, planes: list, arc_spl
         if boxes.interval(f) is None:
             names.append(f"face {i} ({surface_kind(f)})")
     shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
-    arcs = f"; {arc_split} sphere or torus faces cut along their arcs" if arc_split else ""
+    arcs = f"; {arc_split} sphere, torus or revolution faces cut along their arcs" if arc_split else ""
     return f"{len(names)} of {fmap.Extent()} faces across {len(planes)} knot planes: {shown}{arcs}"
 
 

@@ -218,9 +218,9 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
     arc in u (its range padded stays within :data:`.conics.ARC_SLACK`) and its knots
     in v only, the case Open CASCADE's default integration converges on, and keeps
     its (u, v). A sphere face reaching a pole, or a surface of revolution of a spline
-    profile knotted both ways or reaching its axis, with knots in u is cut into pieces of at most
-    :data:`POLE_PIECE_ANGLE` instead, each with its u as one span. Returns (the
-    edges, how many faces they cut)."""
+    profile knotted both ways or reaching its axis, with knots in u is cut into
+    pieces of at most :data:`POLE_PIECE_ANGLE` instead, each with its u as one span.
+    Returns (the edges, how many faces they cut)."""
     from ..cad.transpose import inner_breaks, knotted_both_ways
     from .cad import face_bounds, face_surface, reaches_pole
 
@@ -238,12 +238,8 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
         surface, _ = face_surface(f)
         bounds = face_bounds(f, surface)
         both = knotted_both_ways(surface, bounds)
-        if (
-            isinstance(basis, Geom_SphericalSurface)
-            and reaches_pole(v0, v1)
-            or revolved
-            and (both or _degenerate_edge(f))
-        ):
+        at_pole = isinstance(basis, Geom_SphericalSurface) and reaches_pole(v0, v1)
+        if at_pole or (revolved and (both or _degenerate_edge(f))):
             if surface.one_span[0] or not len(inner_breaks(surface.ubreaks, bounds[0], bounds[1])):
                 continue  # no knot in u
             piece = POLE_PIECE_ANGLE

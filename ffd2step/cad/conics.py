@@ -205,6 +205,8 @@ def one_span_circle(a: float, b: float) -> np.ndarray:
     the one at their middle (c = cos((b - a) / 4)), which puts v's middle on the unit
     circle. Its Bernstein weights are 1, ``c (2 - c)``, ..., so less than a whole turn
     (:data:`ONE_SPAN_MAX_ANGLE`)."""
+    from .bernstein import product
+
     theta = b - a
     if not 0.0 < theta < 2.0 * np.pi * (1.0 - 1e-9):
         raise GeometryError(f"one span covers less than a whole turn, got [{a}, {b}]")
@@ -212,12 +214,7 @@ def one_span_circle(a: float, b: float) -> np.ndarray:
     half = np.array([0.5 * a, 0.25 * (a + b), 0.5 * b])
     scale = np.array([1.0, 2.0 - c, 1.0])
     p, q = scale * np.cos(half), scale * np.sin(half)  # v's quadratic Bernstein coefficients
-
-    def product(f: np.ndarray, g: np.ndarray) -> np.ndarray:  # Bernstein, degree 2 x 2 -> 4
-        binomial = np.array([1.0, 2.0, 1.0])
-        return np.convolve(binomial * f, binomial * g) / np.array([1.0, 4.0, 6.0, 4.0, 1.0])
-
-    pp, qq, pq = product(p, p), product(q, q), product(p, q)
+    pp, qq, pq = product(p, p, 1), product(q, q, 1), product(p, q, 1)
     return np.stack([pp - qq, 2.0 * pq, pp + qq], axis=-1)[None]
 
 

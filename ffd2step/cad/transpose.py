@@ -11,7 +11,7 @@ S_u x S_v``: the same normal, the face's orientation kept, its pcurves mapped by
 same quarter turn (:func:`transposed_uv`), which needs no face's range: the check
 makes the same (u, v) of a point on a piece of a split face as on a whole one.
 
-Owns: which faces are transposed (and which no transposition helps), and the map. Layer ``cad``: numpy only.
+Owns: which faces are knotted and which are transposed, and the map. Layer ``cad``: numpy only.
 """
 
 from __future__ import annotations
@@ -31,19 +31,19 @@ def inner_breaks(breaks: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return b[(b > lo + eps) & (b < hi - eps)]
 
 
-def transposes(surface: RationalSurface, bounds: np.ndarray) -> bool:
+def knotted(surface: RationalSurface, bounds: np.ndarray) -> tuple[bool, bool]:
     """Whether the face over ``bounds`` ((u0, u1, v0, v1) in the surface's parameters)
-    has breaks inside it in u and none in v: it is then written transposed."""
+    has breaks inside it in u, and in v. Both: no transposition leaves its inner rule
+    smooth (a whole torus; ``occ_impl.knot_split`` splits such faces first)."""
     u0, u1, v0, v1 = (float(x) for x in bounds)
-    return len(inner_breaks(surface.ubreaks, u0, u1)) > 0 and len(inner_breaks(surface.vbreaks, v0, v1)) == 0
+    return len(inner_breaks(surface.ubreaks, u0, u1)) > 0, len(inner_breaks(surface.vbreaks, v0, v1)) > 0
 
 
-def knotted_both_ways(surface: RationalSurface, bounds: np.ndarray) -> bool:
-    """Whether the face over ``bounds`` has breaks inside it in u and in v: no
-    transposition then leaves its inner rule smooth (a whole torus; ``occ_impl``
-    splits such tori and spheres along their u-arcs first)."""
-    u0, u1, v0, v1 = (float(x) for x in bounds)
-    return len(inner_breaks(surface.ubreaks, u0, u1)) > 0 and len(inner_breaks(surface.vbreaks, v0, v1)) > 0
+def transposes(surface: RationalSurface, bounds: np.ndarray) -> bool:
+    """Whether the face over ``bounds`` has breaks inside it in u and none in v
+    (:func:`knotted`): it is then written transposed."""
+    in_u, in_v = knotted(surface, bounds)
+    return in_u and not in_v
 
 
 def transposed(surface: RationalSurface) -> RationalSurface:

@@ -221,7 +221,7 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
     profile knotted both ways or reaching its axis, with knots in u is cut into
     pieces of at most :data:`POLE_PIECE_ANGLE` instead, each with its u as one span.
     Returns (the edges, how many faces they cut)."""
-    from ..cad.transpose import inner_breaks, knotted_both_ways
+    from ..cad.transpose import knotted
     from .cad import face_bounds, face_surface, reaches_pole
 
     edges: list[TopoDS_Edge] = []
@@ -237,11 +237,12 @@ def arc_cuts(shape: TopoDS_Shape) -> tuple[list[TopoDS_Edge], int]:
         u0, u1, v0, v1 = BRepTools.UVBounds_s(f)
         surface, _ = face_surface(f)
         bounds = face_bounds(f, surface)
-        both = knotted_both_ways(surface, bounds)
+        in_u, in_v = knotted(surface, bounds)
+        both = in_u and in_v
         at_pole = isinstance(basis, Geom_SphericalSurface) and reaches_pole(v0, v1)
         if at_pole or (revolved and (both or _degenerate_edge(f))):
-            if surface.one_span[0] or not len(inner_breaks(surface.ubreaks, bounds[0], bounds[1])):
-                continue  # no knot in u
+            if not in_u:
+                continue  # its u one span already, or one arc
             piece = POLE_PIECE_ANGLE
         elif both and not revolved:
             piece = MAX_PIECE_ANGLE

@@ -16,6 +16,7 @@ import trimesh
 from conftest import ROOT, SAMPLES, random_lattice, shared_mesh
 from OCP.BRep import BRep_Tool
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_SHELL, TopAbs_SOLID, TopAbs_VERTEX
+from OCP.TopoDS import TopoDS
 
 import ffd2step
 from ffd2step.checks.verify import check_shape
@@ -58,6 +59,21 @@ def surface_data(face) -> tuple:
     return s.UDegree(), s.VDegree(), uk, vk, poles
 
 
+def edge_data(shape) -> list[np.ndarray]:
+    """Every edge's curve poles (n, 3) and every vertex's point (1, 3), in the
+    shape's map order (faces, wires, edges)."""
+    edges, vertices = shape_map(shape, TopAbs_EDGE), shape_map(shape, TopAbs_VERTEX)
+    out = []
+    for k in range(1, edges.Extent() + 1):
+        c = BRep_Tool.Curve_s(TopoDS.Edge_s(edges.FindKey(k)), 0.0, 0.0)
+        out.append(np.array([c.Pole(i).Coord() for i in range(1, c.NbPoles() + 1)]))
+    out += [
+        np.array([BRep_Tool.Pnt_s(TopoDS.Vertex_s(vertices.FindKey(k))).Coord()])
+        for k in range(1, vertices.Extent() + 1)
+    ]
+    return out
+
+
 def _conversion(name, patches, method):
     mesh = _mesh(name)
     return ffd2step.convert(mesh, _lattice(mesh), patches=patches, method=method, levels=1)
@@ -70,7 +86,9 @@ def _conversion(name, patches, method):
 def test_the_text_is_open_cascades_b_rep(tmp_path, name, patches, method):
     """Read back, the text writer's file and Open CASCADE's have the same counts and
     the same surfaces, poles and knots bit for bit, face by face in file order (both
-    the core's, in :meth:`CoreResult.shape_face_order`); the text's passes the checks."""
+    the core's, in :meth:`CoreResult.shape_face_order`), and the same edge poles and
+    vertices bit for bit (both from :func:`.topology.edge_pieces`, split edges too);
+    the text's passes the checks."""
     c = _conversion(name, patches, method)
     ours, theirs = tmp_path / "text.step", tmp_path / "occ.step"
     text.write_step(c.core, ours, c.name)
@@ -84,6 +102,9 @@ def test_the_text_is_open_cascades_b_rep(tmp_path, name, patches, method):
         assert np.array_equal(sa[4], sb[4]), k
         g = int(c.core.faces.face_group[order[k]])
         assert np.array_equal(sa[4], c.core.surfaces.poles[g]), k
+    ours_edges, theirs_edges = edge_data(got), edge_data(want)
+    assert len(ours_edges) == len(theirs_edges)
+    assert all(np.array_equal(a, b) for a, b in zip(ours_edges, theirs_edges))
     report = check_shape(got, c.mesh, c.lattice, method=method, core=c.core, samples=200)
     assert report.passed, report.failures
     assert report.valid and report.free_edges == 0

@@ -10,8 +10,8 @@ with the surface *is* the edge curve, so SameParameter holds exactly.
 
 A segment that crosses knot planes (region mode) is several edges, split where it
 crosses them and where its line crosses an interior knot line of either face
-(:func:`ffd2step.step.topology.segment_splits`, shared with the STEP text writer):
-each edge is then one Bézier piece, polynomial on both faces. Open CASCADE's default
+(:func:`ffd2step.step.topology.edge_pieces`, the STEP text writer's pieces and
+vertices): each edge is then one Bézier piece, polynomial on both faces. Open CASCADE's default
 integration (``BRepGProp::VolumeProperties``/``SurfaceProperties``, what FreeCAD,
 CadQuery and build123d report; ``BRepGProp_Gauss::Compute`` without an epsilon)
 integrates each edge of a face with one Gauss rule over the whole edge parameter and,
@@ -34,9 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 from OCP.BRep import BRep_Builder
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
-from OCP.Geom import Geom_BezierCurve, Geom_BezierSurface, Geom_BSplineCurve, Geom_BSplineSurface
+from OCP.Geom import Geom_BezierCurve, Geom_BezierSurface, Geom_BSplineSurface
 from OCP.Geom2d import Geom2d_BezierCurve
-from OCP.GeomConvert import GeomConvert_BSplineCurveToBezierCurve
 from OCP.gp import gp_Pnt, gp_Pnt2d
 from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
 from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
@@ -121,24 +120,11 @@ def bezier_curve(poles: np.ndarray) -> Geom_BezierCurve:
     return Geom_BezierCurve(_pole_row(poles))
 
 
-def bspline_curve(poles: np.ndarray, knots, degree: int) -> Geom_BSplineCurve:
-    """poles : (n, 3) float; knots : (values, mults) interior knots on [0, 1]."""
-    k, m = _knot_arrays(*knots, degree)
-    return Geom_BSplineCurve(_pole_row(poles), k, m, degree)
-
-
 def _surface(surfaces, g: int):
     uk, vk = surfaces.u_knots.of(g), surfaces.v_knots.of(g)
     if len(uk[0]) == 0 and len(vk[0]) == 0:
         return bezier_surface(surfaces.poles[g])
     return bspline_surface(surfaces.poles[g], uk, vk, tuple(int(x) for x in surfaces.bidegree[g]))
-
-
-def _curve(edges, e: int):
-    knots = edges.knots.of(e)
-    if len(knots[0]) == 0:
-        return bezier_curve(edges.poles[e])
-    return bspline_curve(edges.poles[e], knots, int(edges.degree[e]))
 
 
 _SEGMENT = TColgp_Array1OfPnt2d(1, 2)  # Geom2d_BezierCurve copies its poles: reused
@@ -149,36 +135,6 @@ def segment_2d(p0, p1) -> Geom2d_BezierCurve:
     _SEGMENT.SetValue(1, gp_Pnt2d(*p0))
     _SEGMENT.SetValue(2, gp_Pnt2d(*p1))
     return Geom2d_BezierCurve(_SEGMENT)
-
-
-def _bezier_pieces(curve, knots: np.ndarray, ts: list[float]) -> list:
-    """The edge curve (with interior ``knots``) on [ts[k], ts[k+1]] as Bézier curves on
-    [0, 1] (``ts`` holds the knots, so every piece is one polynomial)."""
-    if len(knots) == 0:
-        arcs, bounds = [curve], [0.0, 1.0]
-    else:
-        conv = GeomConvert_BSplineCurveToBezierCurve(curve)  # works on a copy
-        arcs = [conv.Arc(i) for i in range(1, conv.NbArcs() + 1)]
-        bounds = [0.0, *knots.tolist(), 1.0]
-        if len(arcs) != len(bounds) - 1:
-            raise InternalError(f"an edge curve has {len(arcs)} Bézier arcs for {len(knots)} interior knots")
-    out = []
-    k = 0
-    for arc, a0, a1 in zip(arcs, bounds[:-1], bounds[1:]):
-        while k + 1 < len(ts) and ts[k + 1] <= a1:
-            t0, t1 = ts[k], ts[k + 1]
-            if t0 == a0 and t1 == a1:
-                out.append(arc)
-            else:
-                poles = TColgp_Array1OfPnt(1, arc.NbPoles())
-                arc.Poles(poles)
-                piece = Geom_BezierCurve(poles)
-                piece.Segment((t0 - a0) / (a1 - a0), (t1 - a0) / (a1 - a0))
-                out.append(piece)
-            k += 1
-    if len(out) != len(ts) - 1:
-        raise InternalError("an edge's split parameters do not hold its curve's knots")
-    return out
 
 
 #: Faces built between two progress reports.
@@ -192,59 +148,42 @@ def build(result: CoreResult, tolerance: float = OCC_CONFUSION, progress=None) -
     report = progress or (lambda share: None)
     bb = BRep_Builder()
     face_loops = topology.face_loops(result)
-    splits = topology.segment_splits(result, face_loops, tolerance)
-    occ_edges = _build_edges(bb, result, splits, tolerance, report)
+    pieces = topology.edge_pieces(result, face_loops, tolerance)
+    occ_edges = _build_edges(bb, result, pieces, tolerance, report)
     occ_faces = _build_faces(bb, result, face_loops, occ_edges, tolerance, report)
     return _assemble(bb, result, occ_faces)
 
 
-def _build_edges(bb: BRep_Builder, result: CoreResult, splits: list, tolerance: float, report) -> list[list[tuple]]:
-    """Per boundary segment, its pieces (edge, t0, t1) in curve direction: one edge, or
-    one per span between its split parameters (:func:`.topology.segment_splits`); the
-    vertices at its ends shared by the component's segments."""
-    edges, images = result.edges, result.vertex_images
-    vertex: dict[tuple[int, int], TopoDS_Vertex] = {}  # (component, vertex id)
-
-    def get_vertex(comp: int, vid: int) -> TopoDS_Vertex:
-        v = vertex.get((comp, vid))
-        if v is None:
-            v = TopoDS_Vertex()
-            bb.MakeVertex(v, gp_Pnt(*images[vid].tolist()), tolerance)
-            vertex[(comp, vid)] = v
-        return v
-
+def _build_edges(
+    bb: BRep_Builder, result: CoreResult, pieces: topology.Pieces, tolerance: float, report
+) -> list[list[tuple]]:
+    """Per boundary segment, its pieces (edge, t0, t1) in curve direction: one Bézier
+    edge per piece of :func:`.topology.edge_pieces` (the STEP writer's), on its shared
+    vertices."""
+    vertices = []
+    for p in pieces.vertices.tolist():
+        v = TopoDS_Vertex()
+        bb.MakeVertex(v, gp_Pnt(*p), tolerance)
+        vertices.append(v)
+    first, pole_first = pieces.first.tolist(), pieces.pole_first.tolist()
+    start, end, t = pieces.start.tolist(), pieces.end.tolist(), pieces.t.tolist()
+    total = result.edges.count + result.face_count
     occ_edges = []
-    total = edges.count + result.face_count
-    for eid in range(edges.count):
-        if eid % _PROGRESS_EVERY == 0:
-            report(eid / total)
-        comp = int(edges.component[eid])
-        a, b = (int(x) for x in edges.ends[eid])
-        knots = edges.knots.of(eid)[0]
-        curve = _curve(edges, eid)
-        ts = splits[eid]
-        if ts is None:
-            ts, curves = [0.0, 1.0], [curve]
-        else:
-            curves = _bezier_pieces(curve, knots, ts)
-        verts = [get_vertex(comp, a)]
-        for cv in curves[:-1]:
-            v = TopoDS_Vertex()
-            bb.MakeVertex(v, cv.EndPoint(), tolerance)
-            verts.append(v)
-        verts.append(get_vertex(comp, b))
-        pieces = []
-        for k, cv in enumerate(curves):
+    for s in range(result.edges.count):
+        if s % _PROGRESS_EVERY == 0:
+            report(s / total)
+        out = []
+        for k in range(first[s], first[s + 1]):
             e = TopoDS_Edge()
-            bb.MakeEdge(e, cv, tolerance)
-            va, vb = verts[k], verts[k + 1]
+            bb.MakeEdge(e, bezier_curve(pieces.poles[pole_first[k] : pole_first[k + 1]]), tolerance)
+            va, vb = vertices[start[k]], vertices[end[k]]
             bb.Add(e, va.Oriented(TopAbs_FORWARD))
             bb.Add(e, vb.Oriented(TopAbs_REVERSED))
             bb.UpdateVertex(va, 0.0, e, tolerance)
             bb.UpdateVertex(vb, 1.0, e, tolerance)
             bb.Range(e, 0.0, 1.0)
-            pieces.append((e, ts[k], ts[k + 1]))
-        occ_edges.append(pieces)
+            out.append((e, *t[k]))
+        occ_edges.append(out)
     return occ_edges
 
 

@@ -7,7 +7,8 @@ curve's knots and where its line crosses an interior knot line of either face on
 Gauss rule, so no edge may cross a knot line); each edge is then one Bézier piece,
 polynomial on both faces. Both B-reps of a core result, Open CASCADE's
 (:mod:`ffd2step.occ_impl.brep`) and the STEP text written directly
-(:mod:`.text`), take the splits from here, so the two have the same topology.
+(:mod:`.text`), take their edges' pieces and vertices from here
+(:func:`edge_pieces`), so the two have the same topology and the same doubles.
 
 Owns: :func:`face_loops`, :func:`segment_splits`, :func:`bezier_pieces`,
 :class:`Pieces` and :func:`edge_pieces` (the edges and vertices as arrays),

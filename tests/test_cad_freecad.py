@@ -5,8 +5,9 @@ C1 or better (angles in C1 chains of cubic arcs, B-spline breakpoints at the
 multiplicity the input's continuity allows), so a result is clean where its input
 is: build123d parts with circular holes, fillets, a cylinder, a revolved part, a
 ring and a holed ball (the last two split along their arcs), a ball and a capsule
-(their spheres cut into halves at their poles), a revolved spline knob,
-and the one shared Voron part whose input file is clean itself, all converted as a
+(their spheres cut into halves at their poles), a revolved spline knob, a torus
+elbow and knobs split by the knot planes of a 4x4x4 lattice, and the one shared
+Voron part whose input file is clean itself, all converted as a
 user does (``ffd2step convert IN -o OUT --twist z:30 --bend x:20``)."""
 
 from pathlib import Path
@@ -68,6 +69,29 @@ def test_check_true_is_clean_on_a_built_part(name, tmp_path):
     bd.export_step(PARTS[name](), str(src))
     assert freecad_read(src)["check"] == "ok"  # the input, as a reference
     got = _converted(src, tmp_path / f"{name}_out.step")
+    assert got["valid"] and got["solids"] == 1
+    assert got["check"] == "ok", got.get("check_kinds")
+
+
+#: Split by the knot planes of a 4x4x4 lattice: faces without exact sections.
+SPLIT_PARTS = {"elbow": lambda: bd.Torus(10, 2, major_angle=90), "knob": _knob, "half_knob": lambda: _knob(180.0)}
+
+
+@pytest.mark.slow
+@pytest.mark.freecad
+@GROUP
+@pytest.mark.parametrize("name", sorted(SPLIT_PARTS))
+def test_check_true_is_clean_on_split_tori_and_revolutions(name, tmp_path):
+    """A torus or a surface of revolution split by knot planes: the splitter's
+    sections lay 5.5e-7 off the faces, FreeCAD found 8 (the elbow), 16 (the knob)
+    and 20 (its half) InvalidCurveOnSurface edges; the sections made anew on the
+    true section (``knot_split._smooth_sections``): clean."""
+    src = tmp_path / f"{name}.step"
+    bd.export_step(SPLIT_PARTS[name](), str(src))
+    out = tmp_path / f"{name}_out.step"
+    r = run("convert", src, "-o", out, "--points", "4", "4", "4", *OPTIONS, timeout=1200)
+    assert r.returncode == 0, r.stderr
+    got = freecad_read(out)
     assert got["valid"] and got["solids"] == 1
     assert got["check"] == "ok", got.get("check_kinds")
 

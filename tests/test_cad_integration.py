@@ -37,6 +37,8 @@ DEFAULT_REL = 1e-10
 POINT_REL = 1e-9
 #: The smallest shared Voron part: Fusion 360's loose pcurves on its cylinders.
 LOOSE_PART = ROOT.parent / "shared" / "parts" / "voron-0" / "step" / "Hotend_Mount_Dragonfly_BMS_7_FINS.step"
+#: The shared Voron part whose pcurves lie on their curves.
+CLEAN_PART = ROOT.parent / "shared" / "parts" / "voron-0" / "step" / "Hotend_Mount_Dragon.step"
 
 
 def _plate():
@@ -307,6 +309,28 @@ def test_loose_conic_edges_are_one_span(tmp_path):
     kinds = np.array([surface_kind(f) for f in faces_of(shape)])  # the result keeps the faces' order
     planes = _face_differences(back)[kinds == "Plane"]
     assert len(planes) == 8 and np.abs(planes).max() <= DEFAULT_REL, planes
+
+
+@pytest.mark.slow
+def test_tight_spline_edges_are_cut_at_their_knots(tmp_path):
+    """The Dragon (tight pcurves; faces split by the knot planes of a 4x4x4 lattice)
+    has B-spline edges on faces without u-knots: left whole at their own knots its
+    result was 6.9e-10 off in area and 2.2e-9 in volume by default (its input 3.3e-7
+    and 3.1e-7); cut there too, each part one polynomial piece, within
+    :data:`DEFAULT_REL` of the adaptive rule."""
+    if not CLEAN_PART.exists():
+        missing(f"{CLEAN_PART} is absent (the shared CAD parts live in ../shared/parts)")
+    shape = read_part(CLEAN_PART)
+    lat = identity_lattice(part_bounds(shape), (2, 2, 2), (4, 4, 4))
+    lat = Lattice(lat.degree, lat.knots, bend(twist(lat.control_points, lat.box, 2, 30.0), lat.box, 0, 20.0))
+    result = deform_part(shape, lat)
+    assert result.knot_split is not None
+    path = tmp_path / "part.step"
+    write_part(result, path)
+    check, back = check_part(shape, path, lat)
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == 1
+    assert check.max_deviation <= POINT_REL * check.diagonal
+    assert np.all(_difference(back) <= DEFAULT_REL), _difference(back)
 
 
 def test_the_loose_shared_part_integrates_as_well_as_its_input(tmp_path):

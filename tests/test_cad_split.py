@@ -209,6 +209,87 @@ def test_section_bsplines_are_lowered():
     assert stats["curve_degree"] <= 25 and max(stats["max_degree"]) <= 25
 
 
+def _torus_distance(points: np.ndarray, torus) -> np.ndarray:
+    """(n, 3) -> (n,): the distance to a ``gp_Torus`` (the input face's own), from its
+    equation."""
+    position = torus.Position()
+    centre, axis = np.array(position.Location().Coord()), np.array(position.Direction().Coord())
+    rel = points - centre
+    height = rel @ axis
+    rho = np.linalg.norm(rel - height[:, None] * axis, axis=1)
+    return np.abs(np.hypot(rho - torus.MajorRadius(), height) - torus.MinorRadius())
+
+
+def test_torus_sections_are_made_on_the_torus_and_the_plane():
+    """The splitter's sections of a torus are C1 B-splines 5.5e-7 off it; made anew
+    (:func:`.knot_split._smooth_sections`), every one lies on the torus (its own
+    equation) and on a knot plane to 1e-9 of the diagonal, its pcurve within
+    Open CASCADE's confusion of its curve, and it is C2."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.GeomAbs import GeomAbs_C2, GeomAbs_Torus
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
+    from OCP.TopExp import TopExp
+    from OCP.TopoDS import TopoDS
+    from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
+
+    from ffd2step.occ_impl.cad import KnotBoxes
+    from ffd2step.occ_impl.inspection import shape_map
+    from ffd2step.occ_impl.knot_split import split_part
+
+    shape = bd.Torus(6, 2, major_angle=90).wrapped
+    adaptors = [BRepAdaptor_Surface(f) for f in faces_of(shape)]
+    torus = next(a.Torus() for a in adaptors if a.GetType() == GeomAbs_Torus)
+    _, lat = lattices(shape)
+    split = split_part(shape, lat, KnotBoxes(shape, lat))
+    assert split is not None and len(split.smoothed) >= 2
+    lo, hi = part_bounds(shape)
+    diag = float(np.linalg.norm(hi - lo))
+    frame = lat.frame
+    gradient = frame.to_local(np.eye(3)) - frame.to_local(np.zeros((1, 3)))  # (3 world, 3 local)
+    edges = shape_map(split.shape, TopAbs_EDGE)
+    faces_of_edge = TopTools_IndexedDataMapOfShapeListOfShape()
+    TopExp.MapShapesAndAncestors_s(split.shape, TopAbs_EDGE, TopAbs_FACE, faces_of_edge)
+    for k in sorted(split.smoothed):
+        e = TopoDS.Edge_s(edges.FindKey(k))
+        curve = BRep_Tool.Curve_s(e, 0.0, 0.0)
+        t0, t1 = BRep_Tool.Range_s(e)
+        ts = np.linspace(t0, t1, 101)
+        pts = np.array([curve.Value(float(t)).Coord() for t in ts])
+        assert _torus_distance(pts, torus).max() <= 1e-9 * diag
+        local = frame.to_local(pts)
+        planes = [
+            np.abs(local[:, axis] - value).max() / np.linalg.norm(gradient[:, axis]) for axis, value in split.planes
+        ]
+        assert min(planes) <= 1e-9 * diag
+        assert curve.Continuity().value >= GeomAbs_C2.value
+        for f in faces_of_edge.FindFromKey(e):
+            face = TopoDS.Face_s(f)
+            surface, pcurve = BRepAdaptor_Surface(face), BRep_Tool.CurveOnSurface_s(e, face, 0.0, 0.0)
+            on = np.array([surface.Value(*pcurve.Value(float(t)).Coord()).Coord() for t in ts])
+            assert np.linalg.norm(on - pts, axis=1).max() <= 1e-7
+
+
+def test_a_torus_split_by_knot_planes_integrates_by_default(tmp_path):
+    """A quarter torus under a 4x4x4 lattice: with the splitter's sections (C1, the
+    pcurves in their parameter) Open CASCADE's default integration was 1e-7 off its
+    adaptive one; with the sections made anew within 1e-10 (its input: 1e-16)."""
+    from ffd2step.app.cad_conversion import convert_part
+
+    shape = bd.Torus(6, 2, major_angle=90).wrapped
+    _, lat = lattices(shape)
+    conversion = convert_part(shape, lat)
+    result = conversion.result
+    assert len(result.knot_split.smoothed) == conversion.statistics()["split"]["smoothed"] >= 2
+    path = tmp_path / "torus.step"
+    write_part(result, path)
+    check, back = check_part(shape, path, lat)
+    assert check.valid and check.file.free_edges == 0 and check.file.solids == 1
+    assert check.max_deviation <= POINT_REL * check.diagonal
+    (a0, v0), (a1, v1) = area_volume(back), area_volume(back, 1e-11)
+    assert abs(a0 - a1) <= 1e-10 * a1 and abs(v0 - v1) <= 1e-10 * v1, (a0 / a1 - 1, v0 / v1 - 1)
+
+
 @pytest.mark.parametrize("shear", [0.0, 0.3], ids=["rotated", "sheared"])
 def test_oriented_lattice(shear, tmp_path):
     """A lattice in a rotated (and a sheared) frame: its knot planes are oblique world

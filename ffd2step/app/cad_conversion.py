@@ -148,6 +148,7 @@ class PartConversion:
                 else {k: {"count": n, "max_tolerance": t} for k, (n, t) in sorted(cut.section_edges.items())},
                 "along_arcs": 0 if cut is None else cut.arc_split,
                 "lowered": 0 if cut is None else cut.lowered,
+                "smoothed": 0 if cut is None else len(cut.smoothed),
                 "seconds": 0.0 if cut is None else cut.seconds,
             },
             "faces": sum(r.faces.values()),

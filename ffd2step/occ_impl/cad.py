@@ -478,7 +478,7 @@ class CadResult:
         knot plane crosses a face
     transposed : the faces written with (u, v) swapped, their knots in v
         (:mod:`ffd2step.cad.transpose`); cut_edges, edge_pieces : the edges cut where
-        their pcurves cross a knot line of a face or at their own arcs' junctions, and
+        their pcurves cross a knot line of a face or at their own pieces' junctions, and
         the edges they became (:mod:`.edge_cuts`); one_span_edges : the loose conic
         edges (a pcurve off the curve in the input, so left whole) written as one
         span, not a chain of arcs (:func:`.conics.one_span_circle`)
@@ -738,11 +738,14 @@ class _Rebuild:
         diag: float,
         approximate: float | None = None,
         pieces: frozenset = frozenset(),
+        smooth_sections: frozenset = frozenset(),
     ):
         self.input = shape
         # faces that are pieces of a face split along knot planes (1-based): transposed
         # only where the splitter's sections are exact (:data:`EXACT_SECTION_KINDS`)
         self.pieces = pieces
+        # the section edges made anew, C2 fits (1-based): not cut at their own knots
+        self.smooth_sections = smooth_sections
         self.approximate = approximate
         self.knot_boxes = boxes
         self.face_box = [boxes.box(i) for i in intervals]
@@ -770,8 +773,11 @@ class _Rebuild:
             self.builder.Range(e, t0, t1)
         self.result.shape = self._container(shape).Oriented(shape.Orientation())
         self._tolerances()
+        # an edge on a face without u-knots is cut at its own pieces' junctions too (a
+        # conic's arcs, a B-spline's knots; not a section made anew, smooth across its
+        # many knots): each part one polynomial piece
         for k, (_, pieces, (t0, t1), _) in enumerate(self.edge_data):
-            if pieces is not None and pieces.angular and self.smooth[k]:
+            if pieces is not None and self.smooth[k] and k + 1 not in self.smooth_sections:
                 self.cuts[k].extend(float(b) for b in pieces.breaks[1:-1] if t0 < b < t1)
         # an edge whose pcurve lies off its curve is left whole (:data:`UNCUT_GAP`), and
         # so is a degenerate one (no curve to cut; the STEP reader makes it anew, whole)
@@ -1172,6 +1178,7 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
     split = split_part(shape, lattice, boxes)
     pieces: frozenset = frozenset()
+    smoothed: frozenset = frozenset()
     if split is None:
         intervals = face_boxes(shape, lattice, boxes)
         rebuilt = shape
@@ -1180,7 +1187,10 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
         intervals = _piece_boxes(rebuilt, lattice, boxes)
         made = np.bincount(split.origins)
         pieces = frozenset(i for i, o in enumerate(split.origins, 1) if made[o] > 1)
-    rebuild = _rebuilt(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate, pieces)
+        smoothed = split.smoothed
+    rebuild = _rebuilt(
+        rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate, pieces, smoothed
+    )
     if split is not None:
         # the input faces the fitted pieces come from, for the check
         rebuild.result.fitted_face_indices = {split.origins[i - 1] for i in rebuild.result.fitted_face_indices}
@@ -1191,22 +1201,25 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     return rebuild.result
 
 
-def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate, pieces):
+def _rebuilt(
+    shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate, pieces, smoothed
+):
     """The :class:`_Rebuild` of the part with the C1 arcs; else, where those are above
     the degree, with the quadratic arcs; else (still above) with the C1 arcs and the
     faces and edges above fitted to ``approximate`` (or the first refusal)."""
+    common = (shape, boxes, intervals, fit_tol, lipschitz, diag)
     try:
-        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, pieces=pieces)
+        return _Rebuild(*common, pieces=pieces, smooth_sections=smoothed)
     except DegreeError as smooth_refusal:
         try:
             with conics.quadratic_arcs():
-                rebuild = _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, pieces=pieces)
+                rebuild = _Rebuild(*common, pieces=pieces, smooth_sections=smoothed)
             rebuild.result.quadratic_arcs = True
             return rebuild
         except DegreeError:
             if approximate is None:
                 raise smooth_refusal from None
-        return _Rebuild(shape, boxes, intervals, fit_tol, lipschitz, diag, approximate, pieces)
+        return _Rebuild(*common, approximate, pieces, smoothed)
 
 
 def _piece_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> list[tuple[int, int, int]]:

@@ -3,8 +3,8 @@
 
 ``BRepGProp``'s default integration takes one Gauss rule over each edge's whole
 parameter: where the edge's pcurve crosses a v-knot line of its face, or has a
-junction of its own (a circle's arcs), the integrand is only C1 there and the rule
-converges slowly. Each such edge is cut there into edges on the same curve and
+junction of its own (a circle's arcs, a B-spline's knots), the integrand is only C1
+or C2 there and the rule converges slowly. Each such edge is cut there into edges on the same curve and
 pcurves over the parts of its range, with a vertex at each cut: more edges and
 vertices, the same faces and geometry.
 

@@ -8,7 +8,8 @@ splitter's arguments, bounded planar faces on the knot planes its tools; every s
 is rebuilt from its shells' images, inner shells and orientations kept, one solid
 per input solid. Plane-plane and plane-quadric sections are exact lines and conics;
 a plane across a B-spline face gets Open CASCADE's approximation, its tolerance
-recorded (:class:`Split`).
+recorded (:class:`Split`); across a torus or a surface of revolution the
+approximation is made anew on the true section, C2 (:func:`_smooth_sections`).
 
 A torus or sphere face with arcs both ways (a whole ring, a ball with holes at its
 poles: knots inside it in u and v) is split along its own u-arcs too, by edges on
@@ -30,11 +31,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from OCP.BOPAlgo import BOPAlgo_GlueOff, BOPAlgo_Splitter
 from OCP.BRep import BRep_Builder, BRep_Tool
-from OCP.BRepAdaptor import BRepAdaptor_Curve
+from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Surface
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace
 from OCP.BRepClass import BRepClass_FaceClassifier
 from OCP.BRepLib import BRepLib
 from OCP.BRepTools import BRepTools
+from OCP.BSplCLib import BSplCLib
 from OCP.Geom import (
     Geom_BezierCurve,
     Geom_BSplineCurve,
@@ -46,12 +48,16 @@ from OCP.Geom import (
     Geom_ToroidalSurface,
     Geom_TrimmedCurve,
 )
+from OCP.Geom2dAPI import Geom2dAPI_PointsToBSpline
 from OCP.GeomAbs import GeomAbs_C2
-from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+from OCP.GeomAPI import GeomAPI_PointsToBSpline, GeomAPI_ProjectPointOnSurf
 from OCP.GeomConvert import GeomConvert, GeomConvert_ApproxCurve
 from OCP.GeomLProp import GeomLProp_SLProps
-from OCP.gp import gp_Ax3, gp_Dir, gp_Pln, gp_Pnt, gp_Pnt2d
+from OCP.gp import gp_Ax3, gp_Dir, gp_Pln, gp_Pnt, gp_Pnt2d, gp_Vec
 from OCP.Message import Message_Gravity
+from OCP.ShapeFix import ShapeFix_ShapeTolerance
+from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d
+from OCP.TColStd import TColStd_Array1OfReal
 from OCP.TopAbs import (
     TopAbs_COMPOUND,
     TopAbs_COMPSOLID,
@@ -80,6 +86,7 @@ from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape, TopTools_Ind
 from ..cad.conics import MAX_PIECE_ANGLE
 from ..errors import KnotPlaneError
 from ..geometry.lattice import Lattice
+from ..tolerances import OCC_CONFUSION, TOLERANCE_MARGIN
 from .inspection import shape_map, surface_kind
 
 if TYPE_CHECKING:
@@ -100,6 +107,20 @@ SECTION_DEGREE = 3
 SECTION_SEGMENTS = 200
 #: (u, v) grid per axis searched for a point inside a piece.
 _INSIDE_GRID = 17
+#: A section B-spline made anew (:func:`_smooth_sections`): points on the true
+#: section at this many equal steps of the splitter's parameter, fitted in 3-D to
+#: this share of the part's diagonal, in (u, v) to :data:`SECTION_FIT_UV`.
+SECTION_SAMPLES = 200
+SECTION_FIT_REL = 1e-9
+SECTION_FIT_UV = 1e-12
+#: The faces whose B-spline sections are made anew: a B-spline face's, lowered
+#: (:func:`_rational_sections`) and cut at their knots in the rebuild, integrated
+#: better as they were (the Dragon under a 4x4x4 lattice: 5.0e-11 of the volume,
+#: made anew 1.1e-10).
+SMOOTHED_SECTION_KINDS = frozenset({"ToroidalSurface", "SurfaceOfRevolution"})
+#: Newton steps onto the section from the splitter's (u, v) (it is within its
+#: tolerance already: two or three steps settle it to rounding).
+SECTION_NEWTON = 6
 
 
 @dataclass(kw_only=True)
@@ -116,6 +137,8 @@ class Split:
     arc_split : input faces split along their own u-arcs (:func:`arc_cuts`)
     lowered : section B-splines re-approximated at a lower degree
         (:func:`_rational_sections`)
+    smoothed : the section B-splines made anew on the true section
+        (:func:`_smooth_sections`), 1-based in ``shape``'s ``TopExp::MapShapes`` order
     origins : per face of ``shape`` (``TopExp::MapShapes`` order), the input face it
         is a piece of (1-based, the input's order)
     seconds : time to split
@@ -128,6 +151,7 @@ class Split:
     section_kinds: list = field(default_factory=list)
     arc_split: int = 0
     lowered: int = 0
+    smoothed: frozenset = frozenset()
     origins: list = field(default_factory=list)
     seconds: float = 0.0
 
@@ -346,6 +370,9 @@ def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split
     section = _section_edges(shape, splitter, out.shape)
     _statistics(shape, splitter, section, out)
     out.lowered = _rational_sections(section)
+    smoothed = _smooth_sections(out.shape, section, out, lattice, float(np.linalg.norm(bounds[1] - bounds[0])))
+    edges = shape_map(out.shape, TopAbs_EDGE)
+    out.smoothed = frozenset(edges.FindIndex(e) for e in smoothed)
     _tolerances(section, out)
     out.seconds = time.perf_counter() - start
     return out
@@ -538,6 +565,138 @@ def _rational_sections(section: TopTools_IndexedMapOfShape) -> int:
         if not BRep_Tool.SameParameter_s(e):
             raise KnotPlaneError("a section edge could not be given a curve the composition reads")
     return lowered
+
+
+def _section_plane(curve, t0: float, t1: float, tol: float, lattice: Lattice, planes: list) -> tuple[int, float] | None:
+    """The knot plane (axis, local value) of ``planes`` a section curve lies on, within
+    ``tol`` (a length); None for a curve on none (a section with an arc cut's edge)."""
+    frame = lattice.frame
+    pts = np.array([curve.Value(float(t)).Coord() for t in np.linspace(t0, t1, 9)])
+    local = frame.to_local(pts)
+    gradient = frame.to_local(np.eye(3)) - frame.to_local(np.zeros((1, 3)))  # (world, local)
+    for axis, value in planes:
+        if np.abs(local[:, axis] - value).max() <= tol * np.linalg.norm(gradient[:, axis]):
+            return axis, value
+    return None
+
+
+def _onto_section(surface: BRepAdaptor_Surface, uv: np.ndarray, lattice: Lattice, planes: list) -> np.ndarray:
+    """(n, 2) float (u, v) near the section of ``surface`` by one knot plane, or the
+    point where two meet it -> (n, 2) on it: Newton's steps on the planes' local
+    coordinates (one plane: along the gradient in (u, v))."""
+    frame = lattice.frame
+    gradient = frame.to_local(np.eye(3)) - frame.to_local(np.zeros((1, 3)))  # d local / d world
+    axes = [axis for axis, _ in planes]
+    values = np.array([value for _, value in planes])
+    rows = gradient[:, axes].T  # (k, 3)
+    out = uv.copy()
+    p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
+    for i in range(len(out)):
+        for _ in range(SECTION_NEWTON):
+            surface.D1(float(out[i, 0]), float(out[i, 1]), p, du, dv)
+            g = frame.to_local(np.array([p.Coord()]))[0, axes] - values  # (k,)
+            jac = rows @ np.array([du.Coord(), dv.Coord()]).T  # (k, 2)
+            out[i] -= np.linalg.lstsq(jac, g, rcond=None)[0]  # one plane: along the gradient
+    return out
+
+
+def _smooth_sections(shape: TopoDS_Shape, section, out: Split, lattice: Lattice, diag: float) -> list[TopoDS_Edge]:
+    """Make the B-spline section edges on tori and surfaces of revolution
+    (:data:`SMOOTHED_SECTION_KINDS`) anew (:func:`_remade_section`), in place. The
+    splitter's are C1 B-splines, 5.5e-7 off a torus, and their pcurves take that
+    parameter, which Open CASCADE's default integration converges on slowly
+    (docs/design.md, "CAD parts"). Returns the edges made anew."""
+    faces_of_edge = TopTools_IndexedDataMapOfShapeListOfShape()
+    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, faces_of_edge)
+    builder = BRep_Builder()
+    made = []
+    for k in range(1, section.Extent() + 1):
+        e = TopoDS.Edge_s(section.FindKey(k))
+        curve = None if BRep_Tool.Degenerated_s(e) else BRep_Tool.Curve_s(e, 0.0, 0.0)
+        if not isinstance(curve, Geom_BSplineCurve) or not faces_of_edge.Contains(e):
+            continue
+        faces = [TopoDS.Face_s(f) for f in faces_of_edge.FindFromKey(e)]
+        if any(BRep_Tool.IsClosed_s(e, f) for f in faces):
+            continue  # a seam: two pcurves on one face
+        if surface_kind(faces[0]) not in SMOOTHED_SECTION_KINDS:
+            continue
+        remade = _remade_section(e, curve, faces, out.planes, lattice, SECTION_FIT_REL * diag)
+        if remade is None:
+            continue
+        new_pcurve, new_curve, tol = remade
+        t0, t1 = BRep_Tool.Range_s(e)
+        builder.UpdateEdge(e, new_curve, tol)
+        for f in faces:
+            builder.UpdateEdge(e, new_pcurve, f, tol)
+        builder.Range(e, t0, t1)
+        ShapeFix_ShapeTolerance().SetTolerance(e, tol, TopAbs_EDGE)  # UpdateEdge only raises it
+        made.append(e)
+    return made
+
+
+def _remade_section(e: TopoDS_Edge, curve, faces: list, planes: list, lattice: Lattice, fit: float):
+    """(pcurve, 3-D curve, tolerance) of a section edge on the true section, or None
+    (kept as it is): its (u, v) on its first face at :data:`SECTION_SAMPLES` equal
+    steps of its parameter moved onto the section by its knot plane
+    (:func:`_onto_section`; an end where a second knot plane meets it onto both), a C2
+    pcurve and a C2 3-D curve of degree :data:`SECTION_DEGREE` at most fitted through
+    them (the 3-D one to ``fit``, a length) on one chord-length parameter over the
+    edge's range, holding on every face of the edge (pieces of one face: one
+    surface). None where the section is on no knot plane, Newton's steps stray from
+    the splitter's curve, or the fit lies farther off than the edge's tolerance."""
+    t0, t1 = BRep_Tool.Range_s(e)
+    tol = BRep_Tool.Tolerance_s(e)
+    reach = PIECE_TOLERANCES * tol
+    plane = _section_plane(curve, t0, t1, reach, lattice, planes)
+    if plane is None:
+        return None
+    surface = BRepAdaptor_Surface(faces[0])
+    pcurve = BRep_Tool.CurveOnSurface_s(e, faces[0], 0.0, 0.0)
+    ts = np.linspace(t0, t1, SECTION_SAMPLES + 1)
+    uv = _onto_section(surface, np.array([pcurve.Value(float(t)).Coord() for t in ts]), lattice, [plane])
+    for end, t in ((0, t0), (-1, t1)):
+        other = _section_plane(curve, t, t, reach, lattice, [q for q in planes if q != plane])
+        if other is not None:
+            uv[end] = _onto_section(surface, uv[end][None], lattice, [plane, other])[0]
+    pts = np.array([surface.Value(float(u), float(v)).Coord() for u, v in uv])
+    old = np.array([curve.Value(float(t)).Coord() for t in ts])
+    if np.linalg.norm(pts - old, axis=1).max() > reach:
+        return None  # Newton's steps went astray (near a pole, where (u, v) degenerates)
+    chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+    new_pcurve, new_curve = _fitted_section(uv, pts, t0 + (t1 - t0) * chord / chord[-1], fit)
+    if new_pcurve is None:
+        return None
+    probe = [float(t) for t in np.linspace(t0, t1, 4 * SECTION_SAMPLES + 1)]
+    gap = max(
+        new_curve.Value(t).Distance(BRepAdaptor_Surface(f).Value(*new_pcurve.Value(t).Coord()))
+        for f in faces
+        for t in probe
+    )
+    if gap > tol:
+        return None
+    return new_pcurve, new_curve, max(OCC_CONFUSION, TOLERANCE_MARGIN * gap)
+
+
+def _fitted_section(uv: np.ndarray, pts: np.ndarray, params: np.ndarray, tol: float):
+    """(pcurve, 3-D curve): C2 B-splines through (u, v) (n, 2) and points (n, 3) at
+    ``params`` (n,), or (None, None) where Open CASCADE's fit fails."""
+    n = len(params)
+    a2, a3, ap = TColgp_Array1OfPnt2d(1, n), TColgp_Array1OfPnt(1, n), TColStd_Array1OfReal(1, n)
+    for i in range(n):
+        a2.SetValue(i + 1, gp_Pnt2d(*uv[i].tolist()))
+        a3.SetValue(i + 1, gp_Pnt(*pts[i].tolist()))
+        ap.SetValue(i + 1, float(params[i]))
+    fit2 = Geom2dAPI_PointsToBSpline(a2, ap, 3, 8, GeomAbs_C2, SECTION_FIT_UV)
+    fit3 = GeomAPI_PointsToBSpline(a3, ap, 3, SECTION_DEGREE, GeomAbs_C2, tol)
+    if not (fit2.IsDone() and fit3.IsDone()):
+        return None, None
+    pcurve, curve = fit2.Curve(), fit3.Curve()
+    # the 2-D fit puts its parameters on [0, 1] (linearly): its knots back on the range
+    knots = TColStd_Array1OfReal(1, pcurve.NbKnots())
+    pcurve.Knots(knots)
+    BSplCLib.Reparametrize_s(float(params[0]), float(params[-1]), knots)
+    pcurve.SetKnots(knots)
+    return pcurve, curve
 
 
 def inside_point(face: TopoDS_Face) -> np.ndarray | None:

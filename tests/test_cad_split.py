@@ -267,7 +267,9 @@ def test_torus_sections_are_made_on_the_torus_and_the_plane():
             face = TopoDS.Face_s(f)
             surface, pcurve = BRepAdaptor_Surface(face), BRep_Tool.CurveOnSurface_s(e, face, 0.0, 0.0)
             on = np.array([surface.Value(*pcurve.Value(float(t)).Coord()).Coord() for t in ts])
-            assert np.linalg.norm(on - pts, axis=1).max() <= 1e-7
+            assert np.linalg.norm(on - pts, axis=1).max() <= min(1e-7, BRep_Tool.Tolerance_s(e))
+        for v, t in ((TopExp.FirstVertex_s(e), t0), (TopExp.LastVertex_s(e), t1)):  # the ends covered
+            assert BRep_Tool.Pnt_s(v).Distance(curve.Value(t)) <= BRep_Tool.Tolerance_s(v)
 
 
 def test_a_torus_split_by_knot_planes_integrates_by_default(tmp_path):

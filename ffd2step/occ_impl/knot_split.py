@@ -113,14 +113,17 @@ _INSIDE_GRID = 17
 SECTION_SAMPLES = 200
 SECTION_FIT_REL = 1e-9
 SECTION_FIT_UV = 1e-12
-#: The faces whose B-spline sections are made anew: a B-spline face's, lowered
-#: (:func:`_rational_sections`) and cut at their knots in the rebuild, integrated
-#: better as they were (the Dragon under a 4x4x4 lattice: 5.0e-11 of the volume,
-#: made anew 1.1e-10).
+#: The faces whose B-spline sections are made anew (tori, surfaces of revolution).
+#: Not a B-spline face's: its sections, approximated again (:func:`_rational_sections`)
+#: and cut at their knots in the rebuild, integrated better as they were (the Dragon
+#: under a 4x4x4 lattice: 5.0e-11 of the volume, made anew 1.1e-10; FreeCAD's
+#: ``check(True)`` clean either way).
 SMOOTHED_SECTION_KINDS = frozenset({"ToroidalSurface", "SurfaceOfRevolution"})
 #: Newton steps onto the section from the splitter's (u, v) (it is within its
-#: tolerance already: two or three steps settle it to rounding).
+#: tolerance already: two or three steps settle it to rounding), and the largest
+#: residual off the plane they may leave, of the diagonal.
 SECTION_NEWTON = 6
+SECTION_NEWTON_REL = 1e-12
 
 
 @dataclass(kw_only=True)
@@ -369,10 +372,10 @@ def split_part(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> Split
     out.origins = _origins(shape, splitter, out.shape)
     section = _section_edges(shape, splitter, out.shape)
     _statistics(shape, splitter, section, out)
-    out.lowered = _rational_sections(section)
-    smoothed = _smooth_sections(out.shape, section, out, lattice, float(np.linalg.norm(bounds[1] - bounds[0])))
+    smoothed = _smooth_sections(out.shape, section, out.planes, lattice, float(np.linalg.norm(bounds[1] - bounds[0])))
     edges = shape_map(out.shape, TopAbs_EDGE)
     out.smoothed = frozenset(edges.FindIndex(e) for e in smoothed)
+    out.lowered = _rational_sections(section)  # the rest (the sections made anew are cubics)
     _tolerances(section, out)
     out.seconds = time.perf_counter() - start
     return out
@@ -567,13 +570,17 @@ def _rational_sections(section: TopTools_IndexedMapOfShape) -> int:
     return lowered
 
 
-def _section_plane(curve, t0: float, t1: float, tol: float, lattice: Lattice, planes: list) -> tuple[int, float] | None:
-    """The knot plane (axis, local value) of ``planes`` a section curve lies on, within
-    ``tol`` (a length); None for a curve on none (a section with an arc cut's edge)."""
-    frame = lattice.frame
-    pts = np.array([curve.Value(float(t)).Coord() for t in np.linspace(t0, t1, 9)])
-    local = frame.to_local(pts)
-    gradient = frame.to_local(np.eye(3)) - frame.to_local(np.zeros((1, 3)))  # (world, local)
+def _local_gradient(lattice: Lattice) -> np.ndarray:
+    """(3, 3): column a the gradient of the lattice's local coordinate a in the world
+    (the frame is affine)."""
+    return np.linalg.inv(lattice.frame.axes)
+
+
+def _section_plane(points: np.ndarray, tol: float, lattice: Lattice, planes: list) -> tuple[int, float] | None:
+    """The knot plane (axis, local value) of ``planes`` that ``points`` (n, 3) lie on
+    within ``tol`` (a length); None for none (a section with an arc cut's edge)."""
+    local = lattice.frame.to_local(points)
+    gradient = _local_gradient(lattice)
     for axis, value in planes:
         if np.abs(local[:, axis] - value).max() <= tol * np.linalg.norm(gradient[:, axis]):
             return axis, value
@@ -582,29 +589,38 @@ def _section_plane(curve, t0: float, t1: float, tol: float, lattice: Lattice, pl
 
 def _onto_section(surface: BRepAdaptor_Surface, uv: np.ndarray, lattice: Lattice, planes: list) -> np.ndarray:
     """(n, 2) float (u, v) near the section of ``surface`` by one knot plane, or the
-    point where two meet it -> (n, 2) on it: Newton's steps on the planes' local
-    coordinates (one plane: along the gradient in (u, v))."""
+    point where two meet it -> (n, 2) on it, and (n,) the planes' largest residual
+    there (a length): Newton's steps on the planes' local coordinates, each the
+    shortest in 3-D (the surface's metric), so a point moves across the section, not
+    along it."""
     frame = lattice.frame
-    gradient = frame.to_local(np.eye(3)) - frame.to_local(np.zeros((1, 3)))  # d local / d world
+    gradient = _local_gradient(lattice)
     axes = [axis for axis, _ in planes]
     values = np.array([value for _, value in planes])
     rows = gradient[:, axes].T  # (k, 3)
+    scale = np.linalg.norm(rows, axis=1)  # local units per length
     out = uv.copy()
+    residual = np.empty(len(out))
     p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
     for i in range(len(out)):
         for _ in range(SECTION_NEWTON):
             surface.D1(float(out[i, 0]), float(out[i, 1]), p, du, dv)
             g = frame.to_local(np.array([p.Coord()]))[0, axes] - values  # (k,)
-            jac = rows @ np.array([du.Coord(), dv.Coord()]).T  # (k, 2)
-            out[i] -= np.linalg.lstsq(jac, g, rcond=None)[0]  # one plane: along the gradient
-    return out
+            jac = np.array([du.Coord(), dv.Coord()]).T  # (3, 2)
+            a = rows @ jac  # (k, 2)
+            metric = np.linalg.pinv(jac.T @ jac)  # at a pole S_u = 0: the residual says if it settles
+            out[i] -= metric @ a.T @ np.linalg.lstsq(a @ metric @ a.T, g, rcond=None)[0]
+        surface.D0(float(out[i, 0]), float(out[i, 1]), p)
+        residual[i] = float(np.max(np.abs(frame.to_local(np.array([p.Coord()]))[0, axes] - values) / scale))
+    return out, residual
 
 
-def _smooth_sections(shape: TopoDS_Shape, section, out: Split, lattice: Lattice, diag: float) -> list[TopoDS_Edge]:
+def _smooth_sections(shape: TopoDS_Shape, section, planes: list, lattice: Lattice, diag: float) -> list[TopoDS_Edge]:
     """Make the B-spline section edges on tori and surfaces of revolution
-    (:data:`SMOOTHED_SECTION_KINDS`) anew (:func:`_remade_section`), in place. The
-    splitter's are C1 B-splines, 5.5e-7 off a torus, and their pcurves take that
-    parameter, which Open CASCADE's default integration converges on slowly
+    (:data:`SMOOTHED_SECTION_KINDS`) anew (:func:`_remade_section`), in place, their
+    vertices' tolerances raised where the new ends need it. The splitter's are
+    degree-5 B-splines, C1 at their knots, 5.5e-7 off a torus, and their pcurves take
+    that parameter, which Open CASCADE's default integration converges on slowly
     (docs/design.md, "CAD parts"). Returns the edges made anew."""
     faces_of_edge = TopTools_IndexedDataMapOfShapeListOfShape()
     TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, faces_of_edge)
@@ -620,7 +636,7 @@ def _smooth_sections(shape: TopoDS_Shape, section, out: Split, lattice: Lattice,
             continue  # a seam: two pcurves on one face
         if surface_kind(faces[0]) not in SMOOTHED_SECTION_KINDS:
             continue
-        remade = _remade_section(e, curve, faces, out.planes, lattice, SECTION_FIT_REL * diag)
+        remade = _remade_section(e, curve, faces, planes, lattice, diag)
         if remade is None:
             continue
         new_pcurve, new_curve, tol = remade
@@ -630,48 +646,61 @@ def _smooth_sections(shape: TopoDS_Shape, section, out: Split, lattice: Lattice,
             builder.UpdateEdge(e, new_pcurve, f, tol)
         builder.Range(e, t0, t1)
         ShapeFix_ShapeTolerance().SetTolerance(e, tol, TopAbs_EDGE)  # UpdateEdge only raises it
+        it = TopoDS_Iterator(e)
+        while it.More():
+            v = TopoDS.Vertex_s(it.Value())
+            end = new_curve.Value(t0 if v.Orientation() == TopAbs_FORWARD else t1)
+            builder.UpdateVertex(v, TOLERANCE_MARGIN * BRep_Tool.Pnt_s(v).Distance(end))  # only raises it
+            it.Next()
         made.append(e)
     return made
 
 
-def _remade_section(e: TopoDS_Edge, curve, faces: list, planes: list, lattice: Lattice, fit: float):
+def _remade_section(e: TopoDS_Edge, curve, faces: list, planes: list, lattice: Lattice, diag: float):
     """(pcurve, 3-D curve, tolerance) of a section edge on the true section, or None
     (kept as it is): its (u, v) on its first face at :data:`SECTION_SAMPLES` equal
     steps of its parameter moved onto the section by its knot plane
     (:func:`_onto_section`; an end where a second knot plane meets it onto both), a C2
     pcurve and a C2 3-D curve of degree :data:`SECTION_DEGREE` at most fitted through
-    them (the 3-D one to ``fit``, a length) on one chord-length parameter over the
-    edge's range, holding on every face of the edge (pieces of one face: one
-    surface). None where the section is on no knot plane, Newton's steps stray from
-    the splitter's curve, or the fit lies farther off than the edge's tolerance."""
+    them on one chord-length parameter over the edge's range (:func:`_fitted_section`;
+    :data:`SECTION_FIT_REL` of the part's diagonal ``diag``),
+    holding on every face of the edge (pieces of one face: one surface). None where the
+    section is on no knot plane, Newton's steps do not settle or stray from the
+    splitter's curve, a fit misses its tolerance, or the curves lie farther apart than
+    the edge's tolerance."""
     t0, t1 = BRep_Tool.Range_s(e)
     tol = BRep_Tool.Tolerance_s(e)
     reach = PIECE_TOLERANCES * tol
-    plane = _section_plane(curve, t0, t1, reach, lattice, planes)
+    ts = np.linspace(t0, t1, SECTION_SAMPLES + 1)
+    old = np.array([curve.Value(float(t)).Coord() for t in ts])
+    plane = _section_plane(old, reach, lattice, planes)
     if plane is None:
         return None
     surface = BRepAdaptor_Surface(faces[0])
     pcurve = BRep_Tool.CurveOnSurface_s(e, faces[0], 0.0, 0.0)
-    ts = np.linspace(t0, t1, SECTION_SAMPLES + 1)
-    uv = _onto_section(surface, np.array([pcurve.Value(float(t)).Coord() for t in ts]), lattice, [plane])
-    for end, t in ((0, t0), (-1, t1)):
-        other = _section_plane(curve, t, t, reach, lattice, [q for q in planes if q != plane])
+    uv, residual = _onto_section(surface, np.array([pcurve.Value(float(t)).Coord() for t in ts]), lattice, [plane])
+    for end in (0, -1):
+        other = _section_plane(old[end][None], reach, lattice, [q for q in planes if q != plane])
         if other is not None:
-            uv[end] = _onto_section(surface, uv[end][None], lattice, [plane, other])[0]
+            uv[end], residual[end] = (x[0] for x in _onto_section(surface, uv[end][None], lattice, [plane, other]))
+    if residual.max() > SECTION_NEWTON_REL * diag:
+        return None
     pts = np.array([surface.Value(float(u), float(v)).Coord() for u, v in uv])
-    old = np.array([curve.Value(float(t)).Coord() for t in ts])
     if np.linalg.norm(pts - old, axis=1).max() > reach:
         return None  # Newton's steps went astray (near a pole, where (u, v) degenerates)
-    chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
-    new_pcurve, new_curve = _fitted_section(uv, pts, t0 + (t1 - t0) * chord / chord[-1], fit)
-    if new_pcurve is None:
+    steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    if not np.all(steps > 0.0):
         return None
+    chord = np.r_[0.0, np.cumsum(steps)]
+    fitted = _fitted_section(uv, pts, t0 + (t1 - t0) * chord / chord[-1], SECTION_FIT_REL * diag)
+    if fitted is None:
+        return None
+    new_pcurve, new_curve = fitted
     probe = [float(t) for t in np.linspace(t0, t1, 4 * SECTION_SAMPLES + 1)]
-    gap = max(
-        new_curve.Value(t).Distance(BRepAdaptor_Surface(f).Value(*new_pcurve.Value(t).Coord()))
-        for f in faces
-        for t in probe
-    )
+    gap = 0.0
+    for f in faces:
+        on = BRepAdaptor_Surface(f)
+        gap = max(gap, max(new_curve.Value(t).Distance(on.Value(*new_pcurve.Value(t).Coord())) for t in probe))
     if gap > tol:
         return None
     return new_pcurve, new_curve, max(OCC_CONFUSION, TOLERANCE_MARGIN * gap)
@@ -679,23 +708,30 @@ def _remade_section(e: TopoDS_Edge, curve, faces: list, planes: list, lattice: L
 
 def _fitted_section(uv: np.ndarray, pts: np.ndarray, params: np.ndarray, tol: float):
     """(pcurve, 3-D curve): C2 B-splines through (u, v) (n, 2) and points (n, 3) at
-    ``params`` (n,), or (None, None) where Open CASCADE's fit fails."""
+    ``params`` (n,), the pcurve of degree 8 at most, the curve of
+    :data:`SECTION_DEGREE`; None where Open CASCADE's fit fails or misses ``tol``
+    (the curve, a length) or :data:`SECTION_FIT_UV` (the pcurve) at a point."""
     n = len(params)
     a2, a3, ap = TColgp_Array1OfPnt2d(1, n), TColgp_Array1OfPnt(1, n), TColStd_Array1OfReal(1, n)
     for i in range(n):
         a2.SetValue(i + 1, gp_Pnt2d(*uv[i].tolist()))
         a3.SetValue(i + 1, gp_Pnt(*pts[i].tolist()))
         ap.SetValue(i + 1, float(params[i]))
-    fit2 = Geom2dAPI_PointsToBSpline(a2, ap, 3, 8, GeomAbs_C2, SECTION_FIT_UV)
-    fit3 = GeomAPI_PointsToBSpline(a3, ap, 3, SECTION_DEGREE, GeomAbs_C2, tol)
-    if not (fit2.IsDone() and fit3.IsDone()):
-        return None, None
-    pcurve, curve = fit2.Curve(), fit3.Curve()
+    try:
+        pcurve = Geom2dAPI_PointsToBSpline(a2, ap, 3, 8, GeomAbs_C2, SECTION_FIT_UV).Curve()
+        curve = GeomAPI_PointsToBSpline(a3, ap, 3, SECTION_DEGREE, GeomAbs_C2, tol).Curve()
+    except Exception:  # an Open CASCADE failure: the section stays as the splitter made it
+        return None
     # the 2-D fit puts its parameters on [0, 1] (linearly): its knots back on the range
     knots = TColStd_Array1OfReal(1, pcurve.NbKnots())
     pcurve.Knots(knots)
     BSplCLib.Reparametrize_s(float(params[0]), float(params[-1]), knots)
     pcurve.SetKnots(knots)
+    at = [float(t) for t in params]
+    if max(np.linalg.norm(np.array(pcurve.Value(t).Coord()) - q) for t, q in zip(at, uv)) > SECTION_FIT_UV:
+        return None
+    if max(np.linalg.norm(np.array(curve.Value(t).Coord()) - q) for t, q in zip(at, pts)) > tol:
+        return None
     return pcurve, curve
 
 

@@ -102,6 +102,8 @@ def test_the_text_is_open_cascades_b_rep(tmp_path, name, patches, method):
         assert np.array_equal(sa[4], sb[4]), k
         g = int(c.core.faces.face_group[order[k]])
         assert np.array_equal(sa[4], c.core.surfaces.poles[g]), k
+    if (patches, method) == ("region", "exact"):  # segments across knot lines: split edges compared too
+        assert counts(got)["edges"] > c.core.edges.count
     ours_edges, theirs_edges = edge_data(got), edge_data(want)
     assert len(ours_edges) == len(theirs_edges)
     assert all(np.array_equal(a, b) for a, b in zip(ours_edges, theirs_edges))

@@ -61,6 +61,12 @@ class Frame:
         return float(np.linalg.svd(self.axes, compute_uv=False)[-1])
 
     @property
+    def inverse(self) -> np.ndarray:
+        """(3, 3) float, read-only: ``inv(axes)``; column a is the world gradient of
+        local coordinate a."""
+        return self._inverse  # type: ignore[attr-defined]
+
+    @property
     def is_identity(self) -> bool:
         """Local coordinates are world coordinates (origin 0, axes the identity, exactly)."""
         return self._identity  # type: ignore[attr-defined]

@@ -737,15 +737,14 @@ class _Rebuild:
         lipschitz: float,
         diag: float,
         approximate: float | None = None,
-        pieces: frozenset = frozenset(),
-        smooth_sections: frozenset = frozenset(),
+        split: Split | None = None,
     ):
         self.input = shape
         # faces that are pieces of a face split along knot planes (1-based): transposed
         # only where the splitter's sections are exact (:data:`EXACT_SECTION_KINDS`)
-        self.pieces = pieces
+        self.pieces = frozenset() if split is None else split.pieces
         # the section edges made anew, C2 fits (1-based): not cut at their own knots
-        self.smooth_sections = smooth_sections
+        self.smooth_sections = frozenset() if split is None else split.smoothed
         self.approximate = approximate
         self.knot_boxes = boxes
         self.face_box = [boxes.box(i) for i in intervals]
@@ -1177,20 +1176,13 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     boxes = KnotBoxes(shape, lattice)
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape)), axis=0)))
     split = split_part(shape, lattice, boxes)
-    pieces: frozenset = frozenset()
-    smoothed: frozenset = frozenset()
     if split is None:
         intervals = face_boxes(shape, lattice, boxes)
         rebuilt = shape
     else:
         rebuilt = split.shape
         intervals = _piece_boxes(rebuilt, lattice, boxes)
-        made = np.bincount(split.origins)
-        pieces = frozenset(i for i, o in enumerate(split.origins, 1) if made[o] > 1)
-        smoothed = split.smoothed
-    rebuild = _rebuilt(
-        rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate, pieces, smoothed
-    )
+    rebuild = _rebuilt(rebuilt, boxes, intervals, FIT_REL * diag, lipschitz_bound(lattice), diag, approximate, split)
     if split is not None:
         # the input faces the fitted pieces come from, for the check
         rebuild.result.fitted_face_indices = {split.origins[i - 1] for i in rebuild.result.fitted_face_indices}
@@ -1201,25 +1193,23 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
     return rebuild.result
 
 
-def _rebuilt(
-    shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate, pieces, smoothed
-):
+def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate, split):
     """The :class:`_Rebuild` of the part with the C1 arcs; else, where those are above
     the degree, with the quadratic arcs; else (still above) with the C1 arcs and the
     faces and edges above fitted to ``approximate`` (or the first refusal)."""
     common = (shape, boxes, intervals, fit_tol, lipschitz, diag)
     try:
-        return _Rebuild(*common, pieces=pieces, smooth_sections=smoothed)
+        return _Rebuild(*common, split=split)
     except DegreeError as smooth_refusal:
         try:
             with conics.quadratic_arcs():
-                rebuild = _Rebuild(*common, pieces=pieces, smooth_sections=smoothed)
+                rebuild = _Rebuild(*common, split=split)
             rebuild.result.quadratic_arcs = True
             return rebuild
         except DegreeError:
             if approximate is None:
                 raise smooth_refusal from None
-        return _Rebuild(*common, approximate, pieces, smoothed)
+        return _Rebuild(*common, approximate, split)
 
 
 def _piece_boxes(shape: TopoDS_Shape, lattice: Lattice, boxes: KnotBoxes) -> list[tuple[int, int, int]]:

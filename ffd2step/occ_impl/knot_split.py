@@ -158,6 +158,13 @@ class Split:
     origins: list = field(default_factory=list)
     seconds: float = 0.0
 
+    @property
+    def pieces(self) -> frozenset:
+        """The faces of ``shape`` (1-based) that are pieces of an input face split in two
+        or more."""
+        made = np.bincount(self.origins)
+        return frozenset(i for i, o in enumerate(self.origins, 1) if made[o] > 1)
+
 
 def frame_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
     """(2, 3): the bounds of a face or edge in the lattice's local coordinates, tight
@@ -175,7 +182,7 @@ def frame_bounds(shape: TopoDS_Shape, lattice: Lattice) -> np.ndarray:
     frame = lattice.frame
     if frame.is_identity:
         return _local_bounds(shape, lattice)
-    inverse = np.linalg.inv(frame.axes)
+    inverse = frame.inverse
     out = np.empty((2, 3))
     for a in range(3):
         d = inverse[:, a]
@@ -570,17 +577,11 @@ def _rational_sections(section: TopTools_IndexedMapOfShape) -> int:
     return lowered
 
 
-def _local_gradient(lattice: Lattice) -> np.ndarray:
-    """(3, 3): column a the gradient of the lattice's local coordinate a in the world
-    (the frame is affine)."""
-    return np.linalg.inv(lattice.frame.axes)
-
-
 def _section_plane(points: np.ndarray, tol: float, lattice: Lattice, planes: list) -> tuple[int, float] | None:
     """The knot plane (axis, local value) of ``planes`` that ``points`` (n, 3) lie on
     within ``tol`` (a length); None for none (a section with an arc cut's edge)."""
     local = lattice.frame.to_local(points)
-    gradient = _local_gradient(lattice)
+    gradient = lattice.frame.inverse  # column a: the world gradient of local coordinate a
     for axis, value in planes:
         if np.abs(local[:, axis] - value).max() <= tol * np.linalg.norm(gradient[:, axis]):
             return axis, value
@@ -594,7 +595,7 @@ def _onto_section(surface: BRepAdaptor_Surface, uv: np.ndarray, lattice: Lattice
     shortest in 3-D (the surface's metric), so a point moves across the section, not
     along it."""
     frame = lattice.frame
-    gradient = _local_gradient(lattice)
+    gradient = lattice.frame.inverse  # column a: the world gradient of local coordinate a
     axes = [axis for axis, _ in planes]
     values = np.array([value for _, value in planes])
     rows = gradient[:, axes].T  # (k, 3)

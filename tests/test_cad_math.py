@@ -589,3 +589,50 @@ def test_smooth_bspline_recovers_the_input_bspline(seed):
         k2, h2, _ = smooth_bspline(pieces.breaks, bent, np.ones(len(bent) - 1, dtype=int), 1e-12)
         direct = conics.RationalCurve(breaks=pieces.breaks, coefficients=bent).evaluate(x)
         assert np.abs(bz.rational_points(evaluate_bspline(k2, p, h2, x)) - direct).max() <= 1e-11
+
+
+def _random_insertion(rng):
+    """(knots, degree, extra): a random clamped B-spline's knots and values to insert,
+    some new, some its own interior knots, no knot above the degree's multiplicity."""
+    p = int(rng.integers(1, 19))
+    n = p + 1 + int(rng.integers(0, 40))
+    t = random_knots(rng, p, n, -1.0, 2.0)
+    values, mult = np.unique(t[p + 1 : -p - 1], return_counts=True)
+    extra = [float(x) for x, m in zip(values, mult) for _ in range(int(rng.integers(0, p - m + 1)))]
+    extra += [float(x) for x in rng.uniform(-1.0, 2.0, int(rng.integers(0, 8)))]
+    return t, p, extra
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_insertion_matrix_is_knot_insertion(seed):
+    """The knot insertion matrix, every row at once (the Oslo algorithm), is Boehm's
+    insertion one knot at a time applied to the identity (insert_knot), to rounding."""
+    from ffd2step.cad.extraction import _insertion_matrix
+
+    rng = np.random.default_rng(1100 + seed)
+    for _ in range(6):
+        t, p, extra = _random_insertion(rng)
+        k, expected = t, np.eye(len(t) - p - 1)
+        for x in sorted(extra):
+            k, expected = insert_knot(k, p, expected, x, 1)
+        got = _insertion_matrix(t, p, extra)
+        assert got.shape == expected.shape
+        assert np.abs(got - expected).max() <= 1e-14
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_banded_least_squares_is_least_squares(seed):
+    """banded_lstsq on a knot insertion matrix and on a random matrix of a band that
+    moves right is numpy's dense least squares, to rounding, and gives a consistent
+    system's solution back."""
+    from ffd2step.cad.extraction import _insertion_matrix, banded_lstsq
+
+    rng = np.random.default_rng(1200 + seed)
+    t, p, extra = _random_insertion(rng)
+    band = rng.normal(size=(80, 50)) * (np.abs(np.arange(80)[:, None] * 50 / 80 - np.arange(50)[None, :]) < 4)
+    for a in (_insertion_matrix(t, p, extra), band):
+        b = rng.normal(size=(len(a), 3))
+        x = np.linalg.lstsq(a, b, rcond=None)[0]
+        assert np.abs(banded_lstsq(a, b) - x).max() <= 1e-12 * np.abs(x).max()
+        y = rng.normal(size=(a.shape[1], 2))
+        assert np.abs(banded_lstsq(a, a @ y) - y).max() <= 1e-12 * np.abs(y).max()

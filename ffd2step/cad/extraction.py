@@ -170,12 +170,72 @@ def from_pieces(breaks: np.ndarray, coefficients: np.ndarray) -> tuple[np.ndarra
 
 def _insertion_matrix(knots: np.ndarray, degree: int, extra: list[float]) -> np.ndarray:
     """(n + len(extra), n): the poles after inserting ``extra`` into a B-spline of
-    ``knots`` (n poles) as a linear map of the poles before."""
-    n = len(knots) - degree - 1
-    k, t = np.asarray(knots, dtype=float), np.eye(n)
-    for x in extra:
-        k, t = insert_knot(k, degree, t, x, 1)
-    return t
+    ``knots`` (n poles) as a linear map of the poles before, every row at once: the
+    discrete B-splines of the Oslo algorithm (Cohen, Lyche and Riesenfeld 1980), the
+    Cox-de Boor recursion on the old knots with the refined knot ``tau[i + d]`` at
+    degree d, on the old span holding ``tau[i]`` (convex steps, as Boehm's).
+
+    knots : (n + degree + 1,) float; extra : values inside the domain
+    """
+    t = np.asarray(knots, dtype=float)
+    p = int(degree)
+    n = len(t) - p - 1
+    tau = np.sort(np.concatenate([t, np.asarray(extra, dtype=float)]))
+    rows = len(tau) - p - 1
+    mu = np.clip(np.searchsorted(t, tau[:rows], side="right") - 1, p, n - 1)  # (rows,)
+    a = np.arange(p + 2)
+    j = mu[:, None] - p + a[None, :]  # (rows, p + 2): old basis index of each slot
+    alpha = np.zeros((rows, p + 2))
+    alpha[:, p] = 1.0  # degree 0: the span's own basis function
+
+    def omega(jj, d, x):  # (x - t_j) / (t_{j+d} - t_j), 0 over an empty span
+        lo, hi = t[np.clip(jj, 0, len(t) - 1)], t[np.clip(jj + d, 0, len(t) - 1)]
+        span = hi - lo
+        return np.divide(x - lo, span, out=np.zeros_like(span), where=span > 0)
+
+    for d in range(1, p + 1):
+        x = tau[np.arange(rows) + d][:, None]
+        jj = j[:, p - d : p + 1]
+        new = omega(jj, d, x) * alpha[:, p - d : p + 1] + (1.0 - omega(jj + 1, d, x)) * alpha[:, p - d + 1 : p + 2]
+        alpha[:, p - d : p + 1] = new
+    out = np.zeros((rows, n))
+    out[np.arange(rows)[:, None], j[:, : p + 1]] = alpha[:, : p + 1]
+    return out
+
+
+def banded_lstsq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The least-squares solution of ``a x = b`` for a matrix of full column rank
+    whose rows' nonzeros lie in a band that moves right down the rows (a knot
+    insertion matrix: each new pole a combination of consecutive old ones):
+    Householder QR a block of columns (the band's width) at a time, on the rows and
+    columns the block reaches, then back substitution by blocks: the dense
+    ``lstsq``'s result to rounding, in time linear in the columns, not cubic.
+
+    a : (N, n) float, N >= n; b : (N, r) float -> (n, r)
+    """
+    a = np.array(a, dtype=float)
+    b = np.array(b, dtype=float)
+    rows, n = a.shape
+    nonzero = a != 0.0
+    last_row = np.where(nonzero.any(axis=0), rows - 1 - np.argmax(nonzero[::-1], axis=0), 0)
+    last_col = np.where(nonzero.any(axis=1), n - 1 - np.argmax(nonzero[:, ::-1], axis=1), 0)
+    block = max(1, int(np.max(last_col - np.argmax(nonzero, axis=1))) + 1)
+    top = 0
+    for c in range(0, n, block):
+        e = min(c + block, n)
+        r1 = max(int(last_row[c:e].max()) + 1, top + (e - c))
+        c1 = max(int(last_col[top:r1].max()) + 1, e)
+        q, _ = np.linalg.qr(a[top:r1, c:e], mode="complete")
+        a[top:r1, c:c1] = q.T @ a[top:r1, c:c1]
+        b[top:r1] = q.T @ b[top:r1]
+        a[top + (e - c) : r1, c:e] = 0.0
+        top += e - c
+    x = np.zeros((n, b.shape[1]))
+    for c in range(((n - 1) // block) * block, -1, -block):
+        e = min(c + block, n)
+        rhs = b[c:e] - a[c:e, e:] @ x[e:]
+        x[c:e] = np.linalg.solve(a[c:e, c:e], rhs)
+    return x
 
 
 def _pole_errors(rebuilt: np.ndarray, poles: np.ndarray) -> np.ndarray:
@@ -244,7 +304,7 @@ def smooth_bspline(
         reduced = np.repeat(breaks, mult)
         extra = [float(x) for x, r in zip(breaks[1:-1], target) for _ in range(p - int(r))]
         t = _insertion_matrix(reduced, p, sorted(extra))
-        poles = np.linalg.lstsq(t, flat, rcond=None)[0]
+        poles = banded_lstsq(t, flat)
         err = _pole_errors((t @ poles).reshape(full.shape), full)
         bad = np.nonzero(err > tol)[0]
         if not len(bad):

@@ -588,7 +588,9 @@ def _section_plane(points: np.ndarray, tol: float, lattice: Lattice, planes: lis
     return None
 
 
-def _onto_section(surface: BRepAdaptor_Surface, uv: np.ndarray, lattice: Lattice, planes: list) -> np.ndarray:
+def _onto_section(
+    surface: BRepAdaptor_Surface, uv: np.ndarray, lattice: Lattice, planes: list
+) -> tuple[np.ndarray, np.ndarray]:
     """(n, 2) float (u, v) near the section of ``surface`` by one knot plane, or the
     point where two meet it -> (n, 2) on it, and (n,) the planes' largest residual
     there (a length): Newton's steps on the planes' local coordinates, each the
@@ -600,19 +602,25 @@ def _onto_section(surface: BRepAdaptor_Surface, uv: np.ndarray, lattice: Lattice
     values = np.array([value for _, value in planes])
     rows = gradient[:, axes].T  # (k, 3)
     scale = np.linalg.norm(rows, axis=1)  # local units per length
-    out = uv.copy()
-    residual = np.empty(len(out))
+    out = np.array(uv, dtype=float)
     p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
-    for i in range(len(out)):
-        for _ in range(SECTION_NEWTON):
-            surface.D1(float(out[i, 0]), float(out[i, 1]), p, du, dv)
-            g = frame.to_local(np.array([p.Coord()]))[0, axes] - values  # (k,)
-            jac = np.array([du.Coord(), dv.Coord()]).T  # (3, 2)
-            a = rows @ jac  # (k, 2)
-            metric = np.linalg.pinv(jac.T @ jac)  # at a pole S_u = 0: the residual says if it settles
-            out[i] -= metric @ a.T @ np.linalg.lstsq(a @ metric @ a.T, g, rcond=None)[0]
-        surface.D0(float(out[i, 0]), float(out[i, 1]), p)
-        residual[i] = float(np.max(np.abs(frame.to_local(np.array([p.Coord()]))[0, axes] - values) / scale))
+
+    def derivatives(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # (n, 3) points, (n, 3, 2) S_u, S_v
+        pts, jac = np.empty((len(uv), 3)), np.empty((len(uv), 3, 2))
+        for i, (u, v) in enumerate(uv.tolist()):
+            surface.D1(u, v, p, du, dv)
+            pts[i], jac[i, :, 0], jac[i, :, 1] = p.Coord(), du.Coord(), dv.Coord()
+        return pts, jac
+
+    for _ in range(SECTION_NEWTON):
+        pts, jac = derivatives(out)
+        g = frame.to_local(pts)[:, axes] - values  # (n, k)
+        a = rows @ jac  # (n, k, 2)
+        metric = np.linalg.pinv(np.swapaxes(jac, 1, 2) @ jac)  # at a pole S_u = 0: the residual says if it settles
+        at = metric @ np.swapaxes(a, 1, 2)  # (n, 2, k)
+        out -= (at @ np.linalg.pinv(a @ at) @ g[..., None])[..., 0]
+    pts = np.array([surface.Value(u, v).Coord() for u, v in out.tolist()])
+    residual = np.max(np.abs(frame.to_local(pts)[:, axes] - values) / scale, axis=1)
     return out, residual
 
 

@@ -43,13 +43,17 @@ def degrees(c: np.ndarray, nvar: int) -> tuple[int, ...]:
     return tuple(int(n) - 1 for n in np.shape(c)[:nvar])
 
 
+@cache
 def _scale(shape: tuple[int, ...], ndim: int) -> np.ndarray:
     """The outer product of binomial rows for a coefficient array of ``shape`` (its
-    polynomial axes), shaped to broadcast against an array of ``ndim`` axes."""
+    polynomial axes), shaped to broadcast against an array of ``ndim`` axes (read-only,
+    cached: a composition asks for a few shapes thousands of times)."""
     out = np.ones(())
     for n in shape:
         out = np.multiply.outer(out, binomials(n - 1))
-    return out.reshape(out.shape + (1,) * (ndim - len(shape)))
+    out = out.reshape(out.shape + (1,) * (ndim - len(shape)))
+    out.setflags(write=False)
+    return out
 
 
 def product(a: np.ndarray, b: np.ndarray, nvar: int) -> np.ndarray:

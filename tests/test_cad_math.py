@@ -636,3 +636,18 @@ def test_banded_least_squares_is_least_squares(seed):
         assert np.abs(banded_lstsq(a, b) - x).max() <= 1e-12 * np.abs(x).max()
         y = rng.normal(size=(a.shape[1], 2))
         assert np.abs(banded_lstsq(a, a @ y) - y).max() <= 1e-12 * np.abs(y).max()
+
+
+def test_banded_least_squares_on_a_band_that_is_not_monotone():
+    """A row reaching less far right than the one above it (not a knot insertion
+    matrix) still gives numpy's dense least squares."""
+    from ffd2step.cad.extraction import banded_lstsq
+
+    rng = np.random.default_rng(1300)
+    a = rng.normal(size=(40, 30)) * (np.abs(np.arange(40)[:, None] * 30 / 40 - np.arange(30)[None, :]) < 3)
+    a[10, 12:] = 0.0
+    a[25, :] = 0.0
+    a[25, 3] = 1.0
+    b = rng.normal(size=(40, 2))
+    x = np.linalg.lstsq(a, b, rcond=None)[0]
+    assert np.abs(banded_lstsq(a, b) - x).max() <= 1e-12 * np.abs(x).max()

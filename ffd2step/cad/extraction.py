@@ -217,8 +217,10 @@ def banded_lstsq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b = np.array(b, dtype=float)
     rows, n = a.shape
     nonzero = a != 0.0
-    last_row = np.where(nonzero.any(axis=0), rows - 1 - np.argmax(nonzero[::-1], axis=0), 0)
-    last_col = np.where(nonzero.any(axis=1), n - 1 - np.argmax(nonzero[:, ::-1], axis=1), 0)
+    # how far down each column and right along each row reaches, made monotone: the
+    # rotations of a block mix its rows, and their fill-in stays inside these
+    last_row = np.maximum.accumulate(np.where(nonzero.any(axis=0), rows - 1 - np.argmax(nonzero[::-1], axis=0), 0))
+    last_col = np.maximum.accumulate(np.where(nonzero.any(axis=1), n - 1 - np.argmax(nonzero[:, ::-1], axis=1), 0))
     block = max(1, int(np.max(last_col - np.argmax(nonzero, axis=1))) + 1)
     top = 0
     for c in range(0, n, block):

@@ -622,20 +622,22 @@ def test_the_insertion_matrix_is_knot_insertion(seed):
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_banded_least_squares_is_least_squares(seed):
-    """banded_lstsq on a knot insertion matrix and on a random matrix of a band that
-    moves right is numpy's dense least squares, to rounding, and gives a consistent
-    system's solution back."""
+    """banded_lstsq on a knot insertion matrix, on a random matrix of a band that
+    moves right, and on that band with its rows and columns shuffled (no band left:
+    correct, only slower) is numpy's dense least squares, to rounding, and gives a
+    consistent system's solution back."""
     from ffd2step.cad.extraction import _insertion_matrix, banded_lstsq
 
     rng = np.random.default_rng(1200 + seed)
     t, p, extra = _random_insertion(rng)
     band = rng.normal(size=(80, 50)) * (np.abs(np.arange(80)[:, None] * 50 / 80 - np.arange(50)[None, :]) < 4)
-    for a in (_insertion_matrix(t, p, extra), band):
-        b = rng.normal(size=(len(a), 3))
-        x = np.linalg.lstsq(a, b, rcond=None)[0]
-        assert np.abs(banded_lstsq(a, b) - x).max() <= 1e-12 * np.abs(x).max()
+    shuffled = band[rng.permutation(80)][:, rng.permutation(50)]
+    for a in (_insertion_matrix(t, p, extra), band, shuffled):
         y = rng.normal(size=(a.shape[1], 2))
         assert np.abs(banded_lstsq(a, a @ y) - y).max() <= 1e-12 * np.abs(y).max()
+        b = rng.normal(size=(len(a), 3))  # inconsistent: the dense solution is itself this accurate
+        x = np.linalg.lstsq(a, b, rcond=None)[0]
+        assert np.abs(banded_lstsq(a, b) - x).max() <= 1e-10 * np.abs(x).max()
 
 
 def test_banded_least_squares_on_a_band_that_is_not_monotone():

@@ -205,38 +205,46 @@ def _insertion_matrix(knots: np.ndarray, degree: int, extra: list[float]) -> np.
 
 def banded_lstsq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The least-squares solution of ``a x = b`` for a matrix of full column rank
-    whose rows' nonzeros lie in a band that moves right down the rows (a knot
-    insertion matrix: each new pole a combination of consecutive old ones):
-    Householder QR a block of columns (the band's width) at a time, on the rows and
-    columns the block reaches, then back substitution by blocks: the dense
-    ``lstsq``'s result to rounding, in time linear in the columns, not cubic.
+    whose rows' nonzeros lie in a band (a knot insertion matrix: each new pole a
+    combination of consecutive old ones): Householder QR a block of columns (the
+    band's width) at a time, of the rows the block reaches and the triangle the
+    blocks before left, the rows that QR zeroes dropped (they only hold the residual;
+    Lawson and Hanson, "Solving Least Squares Problems", Ch. 27), then back
+    substitution by blocks: the dense ``lstsq``'s result to rounding, in time
+    linear in the columns.
 
     a : (N, n) float, N >= n; b : (N, r) float -> (n, r)
     """
-    a = np.array(a, dtype=float)
-    b = np.array(b, dtype=float)
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
     rows, n = a.shape
     nonzero = a != 0.0
-    # how far down each column and right along each row reaches, made monotone: the
-    # rotations of a block mix its rows, and their fill-in stays inside these
+    # how far down each column and right along each row reaches, made monotone: a
+    # block's rows and their fill-in stay inside these
     last_row = np.maximum.accumulate(np.where(nonzero.any(axis=0), rows - 1 - np.argmax(nonzero[::-1], axis=0), 0))
     last_col = np.maximum.accumulate(np.where(nonzero.any(axis=1), n - 1 - np.argmax(nonzero[:, ::-1], axis=1), 0))
     block = max(1, int(np.max(last_col - np.argmax(nonzero, axis=1))) + 1)
-    top = 0
+    carry, carry_b = np.zeros((0, 0)), np.zeros((0, b.shape[1]))  # the triangle left, from column c on
+    done = 0  # the rows taken in
+    finished = []  # (c, e, c1, R rows (e - c, c1 - c), their right-hand sides)
     for c in range(0, n, block):
         e = min(c + block, n)
-        r1 = max(int(last_row[c:e].max()) + 1, top + (e - c))
-        c1 = max(int(last_col[top:r1].max()) + 1, e)
-        q, _ = np.linalg.qr(a[top:r1, c:e], mode="complete")
-        a[top:r1, c:c1] = q.T @ a[top:r1, c:c1]
-        b[top:r1] = q.T @ b[top:r1]
-        a[top + (e - c) : r1, c:e] = 0.0
-        top += e - c
+        r1 = max(int(last_row[e - 1]) + 1, done)
+        c1 = max(int(last_col[r1 - 1]) + 1 if r1 else e, c + carry.shape[1], e)
+        stack = np.zeros((len(carry) + r1 - done, c1 - c))
+        stack[: len(carry), : carry.shape[1]] = carry
+        stack[len(carry) :] = a[done:r1, c:c1]
+        rhs = np.concatenate([carry_b, b[done:r1]])
+        done = r1
+        q, r = np.linalg.qr(stack, mode="reduced")
+        if len(r) < e - c:
+            raise np.linalg.LinAlgError("the matrix does not have full column rank")
+        qtb = q.T @ rhs
+        finished.append((c, e, c1, r[: e - c], qtb[: e - c]))
+        carry, carry_b = r[e - c :, e - c :], qtb[e - c :]
     x = np.zeros((n, b.shape[1]))
-    for c in range(((n - 1) // block) * block, -1, -block):
-        e = min(c + block, n)
-        rhs = b[c:e] - a[c:e, e:] @ x[e:]
-        x[c:e] = np.linalg.solve(a[c:e, c:e], rhs)
+    for c, e, c1, r, qtb in reversed(finished):
+        x[c:e] = np.linalg.solve(r[:, : e - c], qtb - r[:, e - c :] @ x[e:c1])
     return x
 
 

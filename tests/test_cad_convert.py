@@ -142,6 +142,11 @@ def test_cli_converts_a_part(part_step, tmp_path):
     [
         (["--degree", "5", "5", "5"], "above Open CASCADE's degree 25"),
         (["--method", "vertex"], "--method applies to meshes only"),
+        (["--taper", "z:0"], "the lattice collapses face"),
+        (["--approximate", "0"], "the approximation tolerance must be a positive length, not 0.0"),
+        (["--approximate", "-1"], "must be a positive length, not -1.0"),
+        (["--approximate", "nan"], "must be a positive length, not nan"),
+        (["--approximate", "inf"], "must be a positive length, not inf"),
     ],
 )
 def test_cli_refusals_exit_2_with_one_line(part_step, tmp_path, options, says):
@@ -173,6 +178,26 @@ def test_cli_batch_of_parts(part_step, tmp_path):
     lines = [json.loads(line) for line in r.stdout.splitlines()]
     assert [line["status"] for line in lines] == ["ok", "ok"]
     assert files(out) == ["plate.step", "ring.step"]
+
+
+def test_cli_batch_of_a_directory_of_parts(part_step, tmp_path):
+    """A directory of CAD parts (no mesh in it) converts as a batch; one holding a
+    mesh converts its meshes only (the STEP files there may be what it was made into);
+    a part's output named as the part is refused, naming it a CAD part."""
+    parts, out = tmp_path / "parts", tmp_path / "out"
+    parts.mkdir()
+    out.mkdir()
+    (parts / "plate.step").write_bytes(part_step.read_bytes())
+    bd.export_brep(bd.Torus(6, 2), str(parts / "ring.brep"))
+    r = run("convert", parts, "-o", f"{out}/", "-j", "1", "--json", "--twist", "z:20")
+    assert r.returncode == 0, r.stderr
+    assert files(out) == ["plate.step", "ring.step"]
+    (parts / "cube.stl").write_bytes((ROOT / "samples" / "cube.stl").read_bytes())
+    r = run("convert", parts, "-o", f"{out}/", "-j", "1", "--json")
+    assert r.returncode == 0, r.stderr
+    assert [json.loads(line)["mesh"] for line in r.stdout.splitlines()] == [str(parts / "cube.stl")]
+    r = run("convert", parts / "plate.step", "-o", parts / "plate.step")
+    assert r.returncode == 2 and "-o names the CAD part this command reads" in r.stderr, r.stderr
 
 
 def test_verify_a_part(part_step, tmp_path):
@@ -216,6 +241,7 @@ def test_cli_degree_overflow_refused_then_approximated(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "3 faces and 0 edges fitted to 0.0001" in r.stderr
     report = json.loads(rep.read_text())
+    assert f"{report['faces']} faces, {report['faces'] - 3} exact and 3 fitted (" in r.stderr, r.stderr
     assert report["verified"] and report["valid"] and len(report["fitted"]) == 3
     assert report["faces_by_type"]["BSplineSurface"]["fitted"] == 3
     assert 0 < report["fitted_deviation"] <= 1e-4 and max(report["max_degree"]) <= 25

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from ..errors import ExitCode, InputError
 from ..io.meshes import MESH_SUFFIXES
+from ..io.suffixes import CAD_SUFFIXES
 from ..settings import Settings
 from . import workers as worker_processes
 from .conversion import MeshOutcome, convert_file
@@ -122,15 +123,22 @@ def default_jobs() -> int:
 
 
 def mesh_files(paths: Iterable[str | os.PathLike]) -> list[Path]:
-    """The meshes the arguments name: a file as it is, a directory's mesh files (by
-    their suffix, :data:`.meshes.MESH_SUFFIXES`), sorted by name."""
+    """The meshes and CAD parts the arguments name: a file as it is; a directory's
+    mesh files (by their suffix, :data:`.suffixes.MESH_SUFFIXES`), or where it holds
+    none its CAD files (:data:`.suffixes.CAD_SUFFIXES`: a directory of meshes may
+    also hold the STEP files converted from them), sorted by name."""
     out: list[Path] = []
     for given in paths:
         path = Path(given)
         if path.is_dir():
-            found = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in MESH_SUFFIXES)
+            files = [p for p in path.iterdir() if p.is_file()]
+            found = sorted(p for p in files if p.suffix.lower() in MESH_SUFFIXES)
+            found = found or sorted(p for p in files if p.suffix.lower() in CAD_SUFFIXES)
             if not found:
-                raise InputError(f"{path}: the directory holds no mesh file ({', '.join(MESH_SUFFIXES)})")
+                raise InputError(
+                    f"{path}: the directory holds no mesh file ({', '.join(MESH_SUFFIXES)}) and no CAD file"
+                    f" ({', '.join(CAD_SUFFIXES)})"
+                )
             out.extend(found)
         else:
             out.append(path)

@@ -19,6 +19,7 @@ but ``cli``.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..errors import InputError, VerificationError
+from ..errors import GeometryError, InputError, VerificationError
 from ..facts import ShapeFacts
 from ..io.suffixes import CAD_SUFFIXES
 from ..settings import DEFAULTS, Method, Settings, Unit
@@ -260,13 +261,17 @@ def convert_part(
         box (:func:`part_lattice`)
     Raises, before the work: :class:`.errors.KnotPlaneError` where a face crossed by
     a knot plane cannot be split along it, :class:`.errors.DegreeError` where a degree would be above 25
-    (unless ``settings.approximate``),
-    :class:`.errors.InputError` where the part reaches outside the lattice's box.
+    (unless ``settings.approximate``), :class:`.errors.GeometryError` where the
+    lattice takes a face's area away, :class:`.errors.InputError` where the part
+    reaches outside the lattice's box or the approximation tolerance is not a
+    positive length.
     """
     from ..occ_impl.cad import deform_part, read_named_part
 
     if settings.method is not Method.EXACT:
         raise InputError(f"a CAD part is deformed exactly only (the method {settings.method.value} is for meshes)")
+    if settings.approximate is not None and not (math.isfinite(settings.approximate) and settings.approximate > 0):
+        raise InputError(f"the approximation tolerance must be a positive length, not {settings.approximate}")
     t0 = time.perf_counter()
     progress("reading the part", 0.0)
     if isinstance(part, (str, os.PathLike)):
@@ -280,6 +285,7 @@ def convert_part(
     if lattice is None:
         lattice = part_lattice(shape, settings)
     fold = part_fold(shape, lattice)
+    _refuse_collapse(shape, lattice)
     progress("exact deformation", 0.1)
     result = deform_part(shape, lattice, settings.approximate)
     timings = {"read": t1 - t0, "deform": result.seconds}
@@ -316,6 +322,24 @@ def part_fold(shape, lattice: Lattice) -> PointsFold:
     for solid in solids_of(shape):
         points += [sample_faces(solid, FOLD_POINTS_PER_FACE, seed=1)[0], part_vertices(solid)]
     return fold_on_points(lattice, np.concatenate(points))
+
+
+def _refuse_collapse(shape, lattice: Lattice) -> None:
+    """A :class:`.errors.GeometryError` naming the face where the lattice takes the
+    area away (a taper to 0, coincident control points): no B-rep face can carry an
+    image without area (docs/design.md, "Folds and collapses"). Checked at
+    :data:`FOLD_POINTS_PER_FACE` points of every face, through its own surface."""
+    from ..checks.folds import collapse_on_points
+    from ..occ_impl.cad import face_tangents, sample_faces
+
+    points, index, uv = sample_faces(shape, FOLD_POINTS_PER_FACE, seed=2)
+    collapse = collapse_on_points(lattice, points, face_tangents(shape, index, uv))
+    if collapse.collapsed:
+        x, y, z = collapse.collapse_point.tolist()
+        raise GeometryError(
+            f"the lattice collapses face {int(index[collapse.collapse_index]) + 1} near ({x:.6g}, {y:.6g}, {z:.6g}): "
+            f"its image has no area there (area ratio {collapse.min_stretch:.1e}); move the control points apart"
+        )
 
 
 def convert_part_file(

@@ -11,11 +11,13 @@ with a x b = n), and ``det J`` says whether R keeps the orientation of space the
   to 0, coincident control points); no valid B-rep face can carry it.
 
 Both are evaluated at every corner of every mesh polygon and at random points
-inside the polygons, from the cleaned mesh and the lattice alone.
+inside the polygons, from the cleaned mesh and the lattice alone; on a CAD part at
+random points of its faces, through their own surfaces.
 
 Owns: :class:`ImageHealth`, :func:`image_health`, :class:`PointsFold`,
-:func:`fold_on_points`. Layer ``checks``: may import base, ``geometry``, ``io``,
-``mesh``, ``core``, ``cad``, ``occ_impl`` and ``checks``.
+:func:`fold_on_points`, :class:`PointsCollapse`, :func:`collapse_on_points`. Layer
+``checks``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``,
+``occ_impl`` and ``checks``.
 """
 
 from __future__ import annotations
@@ -105,6 +107,47 @@ def fold_on_points(lattice: Lattice, points: np.ndarray) -> PointsFold:
         min_jacobian=float(det[f]) if len(det) else 1.0,
         fold_point=points[f] if len(det) else np.zeros(3),
         points=len(points),
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class PointsCollapse:
+    """The area element the lattice gives a set of surface points (a CAD part's
+    sampled ones), relative to their median: the collapse half of
+    :class:`ImageHealth`, under the same names; ``collapse_index`` the point's row."""
+
+    min_stretch: float
+    collapse_point: np.ndarray
+    collapse_index: int
+    points: int
+
+    @property
+    def collapsed(self) -> bool:
+        return self.min_stretch <= tol.COLLAPSE_REL
+
+
+def collapse_on_points(lattice: Lattice, points: np.ndarray, tangents: np.ndarray) -> PointsCollapse:
+    """``|J a x J b| / |a x b|`` at surface points (n, 3) world with tangents
+    (n, 2, 3) world (a, b: the surface's own S_u, S_v), over its median; points
+    outside the lattice's box and points where the surface itself has no area
+    element (a pole) are left out."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    tangents = np.asarray(tangents, dtype=float).reshape(-1, 2, 3)
+    local = lattice.frame.to_local(points)
+    area = np.linalg.norm(np.cross(tangents[:, 0], tangents[:, 1]), axis=1)
+    inside = np.all((local >= lattice.box[0]) & (local <= lattice.box[1]), axis=1)
+    keep = np.nonzero(inside & (area > 0))[0]
+    if not len(keep):
+        return PointsCollapse(min_stretch=1.0, collapse_point=np.zeros(3), collapse_index=-1, points=0)
+    jac = lattice.jacobian(local[keep])  # d(image)/d(local)
+    image = np.einsum("nij,nkj->nki", jac, tangents[keep] @ lattice.frame.inverse)  # (m, 2, 3)
+    stretch = np.linalg.norm(np.cross(image[:, 0], image[:, 1]), axis=1) / area[keep]
+    s = int(np.argmin(stretch))
+    return PointsCollapse(
+        min_stretch=float(stretch[s] / (float(np.median(stretch)) or 1.0)),
+        collapse_point=points[keep[s]],
+        collapse_index=int(keep[s]),
+        points=len(keep),
     )
 
 

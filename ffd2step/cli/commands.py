@@ -136,6 +136,13 @@ def _check_paths(
         check_writable(path)
 
 
+def _input_kind(path: str | os.PathLike) -> str:
+    """What ``convert`` reads from ``path``: a CAD part or a mesh (by its ending)."""
+    from ..io.suffixes import CAD_SUFFIXES
+
+    return "CAD part" if Path(path).suffix.lower() in CAD_SUFFIXES else "mesh"
+
+
 def _check_samples(args) -> None:
     if args.samples < 1:
         raise InputError(f"--samples must be at least 1, not {args.samples}")
@@ -167,7 +174,7 @@ def cmd_convert(args) -> int:
 
     mesh = args.mesh[0]
     _check_paths(
-        [("mesh", mesh), ("--lattice file", args.lattice)],
+        [(_input_kind(mesh), mesh), ("--lattice file", args.lattice)],
         [("-o", args.output), ("--report", args.report), ("--preview", args.preview)],
         {"-o": (STEP_SUFFIXES, "the STEP file")},
     )
@@ -259,8 +266,9 @@ def _part_line(output: str, outcome) -> str:
             + ("" if report.get("fitted_deviation") is None else f", read back {report['fitted_deviation']:.2g}")
             + ")"
         )
+    counted = f"{exact} faces exact" if not fitted else f"{report['faces']} faces, {exact} exact and {fitted} fitted"
     return (
-        f"wrote {output}: {exact} faces exact ({kinds}), max degree {du} x {dv}, "
+        f"wrote {output}: {counted} ({kinds}), max degree {du} x {dv}, "
         f"{report['solids']} solid(s), {state}, {(report['step_bytes'] or 0) / 1e3:.1f} kB in {outcome.seconds:.1f} s"
     )
 
@@ -330,7 +338,7 @@ def _convert_batch(args) -> int:
     meshes = mesh_files(args.mesh)
     jobs = plan(meshes, args.output, reports=bool(args.report))
     _check_paths(
-        [("mesh", str(m)) for m in meshes] + [("--lattice file", args.lattice)],
+        [(_input_kind(m), str(m)) for m in meshes] + [("--lattice file", args.lattice)],
         [("-o", str(out)) for _, out, _ in jobs] + [("--report", str(rep)) for _, _, rep in jobs if rep],
     )
     progress = Progress(not args.quiet and not args.json)
@@ -559,7 +567,10 @@ def cmd_info(args) -> int:
         print(f"  valid {'yes' if f.valid else 'NO'}")
         print(f"  unit {u}{UNIT_SOURCES[got.unit_source]}")
         print(f"  area {f.area:.10g} {u}^2, volume {f.volume:.10g} {u}^3")
-        print(f"  bounding box ({x0:.6g}, {y0:.6g}, {z0:.6g}) - ({x1:.6g}, {y1:.6g}, {z1:.6g}) {u}")
+        print(
+            f"  bounding box ({x0:.6g}, {y0:.6g}, {z0:.6g}) - ({x1:.6g}, {y1:.6g}, {z1:.6g}) {u}"
+            " (of the curves' and surfaces' control points: it can be larger than the shape)"
+        )
         print(f"  surface degrees {', '.join(f'{k}: {v}' for k, v in f.degrees.items())}")
     return 0
 

@@ -156,12 +156,14 @@ def _add_lattice_options(p: argparse.ArgumentParser, source: str) -> None:
         ("--degree", "K", "degrees of a new lattice", DEFAULTS.degree),
         ("--points", "N", "control points per axis of a new lattice", DEFAULTS.points),
     ):
+        # a CAD part's default lattice is a Bezier one (cad_conversion.part_lattice)
+        cad = "; a CAD part's: the degree + 1, a Bezier lattice, which splits no face" if flag == "--points" else ""
         g.add_argument(
             flag,
             nargs=3,
             type=int,
             metavar=tuple(letter + axis for axis in "UVW"),
-            help=f"{text} (default {_spaced(default)})",
+            help=f"{text} (default {_spaced(default)}{cad})",
         )
     g.add_argument(
         "--margin",
@@ -206,7 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
     subparser a command, made by one function each."""
     parser = argparse.ArgumentParser(
         prog="ffd2step",
-        description="Deform a polygon mesh with a B-spline lattice and write the exact result as a STEP B-rep.",
+        description="Deform a polygon mesh or a CAD part (STEP, IGES, BREP) with a B-spline lattice and write "
+        "the exact result as a STEP B-rep.",
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import polygons as pg
 from ..settings import Unit
-from .suffixes import MESH_SUFFIXES, METRE_SUFFIXES
+from .suffixes import CAD_SUFFIXES, MESH_SUFFIXES, METRE_SUFFIXES
 
 
 def read_mesh(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -35,7 +35,10 @@ def read_mesh(path: str | os.PathLike, unit: Unit | str = Unit.MM) -> tuple[np.n
         raise InputError(f"{path}: not a file")
     suffix = path.suffix.lower()
     if suffix not in MESH_SUFFIXES:
-        raise InputError(f"{path}: unknown mesh format '{suffix}' (use one of {', '.join(MESH_SUFFIXES)})")
+        raise InputError(
+            f"{path}: unknown mesh format '{suffix}' (use one of {', '.join(MESH_SUFFIXES)}; a CAD part one of"
+            f" {', '.join(CAD_SUFFIXES)})"
+        )
     size = path.stat().st_size
     if size == 0:
         raise InputError(f"{path}: the file is empty")

@@ -63,7 +63,7 @@ from OCP.Geom2d import (
 )
 from OCP.Geom2dAdaptor import Geom2dAdaptor_Curve
 from OCP.GeomAdaptor import GeomAdaptor_Curve, GeomAdaptor_Surface
-from OCP.gp import gp_Dir2d, gp_Pnt, gp_Pnt2d
+from OCP.gp import gp_Dir2d, gp_Pnt, gp_Pnt2d, gp_Vec
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.IGESControl import IGESControl_Reader
 from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array1OfPnt2d, TColgp_Array2OfPnt
@@ -1256,6 +1256,21 @@ def sample_faces(shape: TopoDS_Shape, per_face: int, seed: int = 0):
             uvs.append((u, v))
             got += 1
     return np.array(pts).reshape(-1, 3), np.array(idx, dtype=np.int64), np.array(uvs).reshape(-1, 2)
+
+
+def face_tangents(shape: TopoDS_Shape, index: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """(n, 2, 3): the surface's (S_u, S_v) of face ``index`` (n,) (:func:`faces_of`
+    order) at ``uv`` (n, 2), as :func:`sample_faces` gives them."""
+    faces = faces_of(shape)
+    out = np.empty((len(index), 2, 3))
+    p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
+    surfaces = {}
+    for k, (i, (u, v)) in enumerate(zip(index.tolist(), uv.tolist())):
+        if i not in surfaces:
+            surfaces[i] = BRep_Tool.Surface_s(faces[i])
+        surfaces[i].D1(u, v, p, du, dv)
+        out[k, 0], out[k, 1] = du.Coord(), dv.Coord()
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -215,7 +215,9 @@ def test_verify_a_part(part_step, tmp_path):
     r = run("verify", out, "--mesh", part_step, "--lattice", made)
     assert r.returncode == 0 and "OK (" in r.stderr, r.stderr
     check, failures, unit = verify_part_file(out, part_step, read_lattice(other))
-    assert unit == "mm" and check.valid and len(failures) == 1 and "off its face" in failures[0]
+    # its points near none of the file's faces: a finite lower bound, not "inf off its face"
+    assert unit == "mm" and check.valid and len(failures) == 1 and "lies near none of the file's faces" in failures[0]
+    assert 0 < check.far_bound < np.inf and f"at least {check.far_bound:.3g} off every one" in failures[0]
 
 
 def test_cli_degree_overflow_refused_then_approximated(tmp_path):

@@ -232,7 +232,13 @@ def part_failures(
         out.append(f"{check.file.free_boundaries} free boundaries, the input has {check.input.free_boundaries}")
     if check.file.solids != check.input.solids:
         out.append(f"{check.file.solids} solids, the input has {check.input.solids}")
-    if not check.max_deviation <= rel * check.diagonal:
+    if not math.isfinite(check.max_deviation):  # the locator found no face near a point
+        out.append(
+            f"a sampled point lies near none of the file's faces, at least {check.far_bound:.3g} off every one"
+            f" ({check.far_bound / check.diagonal:.3g} of the diagonal; is the file made from this part with this"
+            " lattice?)"
+        )
+    elif not check.max_deviation <= rel * check.diagonal:
         out.append(
             f"a sampled point is {check.max_deviation:.3g} off its face ({check.max_deviation / check.diagonal:.3g}"
             f" of the diagonal, more than {rel:g})"

@@ -1309,7 +1309,9 @@ class CadCheck:
     """What the file read back is, against the input: ``file`` and ``input``, their
     :class:`PartFacts`; ``valid`` BRepCheck on the file; ``max_deviation`` the largest
     distance of the ``points`` sampled on the input's faces (mapped by the lattice)
-    from the file's faces, ``fitted_deviation`` that of the ``fitted_points`` on faces
+    from the file's faces (inf where one lies near none: ``far_bound`` then the largest
+    distance to the file of :data:`FAR_POINTS` such points, a lower bound of how far
+    off they are), ``fitted_deviation`` that of the ``fitted_points`` on faces
     whose images were fitted (held to the approximation tolerance instead);
     ``faces`` the file's faces per surface kind; ``area_fine``, ``volume_fine`` the
     file's by adaptive integration, where asked for."""
@@ -1320,6 +1322,7 @@ class CadCheck:
     max_deviation: float
     points: int
     diagonal: float
+    far_bound: float = 0.0
     fitted_deviation: float = 0.0
     fitted_points: int = 0
     faces: dict = field(default_factory=dict)
@@ -1377,11 +1380,13 @@ def check_part(
             far = dist > np.where(loose, fitted[1] if fitted else 0.0, CAD_POINT_REL * diag)
         if far.any():  # and searched, where its (u, v) settles nothing
             dist[far] = np.minimum(dist[far], locator.distances(mapped[far], pad))
+    unlocated = ~loose & ~np.isfinite(dist)  # near no face of the file
     out = CadCheck(
         valid=is_valid(back),
         file=part_facts(back, diag),
         input=part_facts(shape_in, diag),
         max_deviation=float(dist[~loose].max()) if (~loose).any() else 0.0,
+        far_bound=_nearest_distance(back, mapped[unlocated][:FAR_POINTS]) if unlocated.any() else 0.0,
         points=int((~loose).sum()),
         fitted_deviation=float(dist[loose].max()) if loose.any() else 0.0,
         fitted_points=int(loose.sum()),
@@ -1392,6 +1397,26 @@ def check_part(
     if fine is not None:
         out.area_fine, out.volume_fine = area_volume(back, fine)
     return out, back
+
+
+#: The points near no face whose distance to the whole file is measured, at most
+#: (:func:`_nearest_distance`; only where a check has failed).
+FAR_POINTS = 8
+
+
+def _nearest_distance(shape: TopoDS_Shape, points: np.ndarray) -> float:
+    """The largest over ``points`` (n, 3) of their distance to ``shape``
+    (``BRepExtrema_DistShapeShape`` from a vertex at each): what :class:`CadCheck`'s
+    ``far_bound`` says."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+
+    out = 0.0
+    for p in np.asarray(points, dtype=float).reshape(-1, 3).tolist():
+        dist = BRepExtrema_DistShapeShape(BRepBuilderAPI_MakeVertex(gp_Pnt(*p)).Vertex(), shape)
+        if dist.IsDone():
+            out = max(out, dist.Value())
+    return out
 
 
 def solids_of(shape: TopoDS_Shape) -> list:

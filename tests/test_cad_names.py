@@ -1,6 +1,6 @@
 """A CAD part's product names and assembly structure survive the conversion
 (docs/design.md, "CAD parts"): every product of the input named as before, the
-same assembly usages, ``--name`` renaming the top product only. Checked on the
+same assembly usages under their names, ``--name`` renaming the top product only. Checked on the
 file's text (its PRODUCT and NEXT_ASSEMBLY_USAGE_OCCURRENCE entities), sharing no
 code with the reader or the writer."""
 
@@ -20,6 +20,14 @@ PRODUCT = re.compile(r"PRODUCT\('((?:[^']|'')*)','((?:[^']|'')*)'")
 def products(path) -> list[str]:
     """The names (second field) of a STEP file's PRODUCT entities, in file order."""
     return [m.group(2) for m in PRODUCT.finditer(path.read_text(errors="replace"))]
+
+
+USAGE = re.compile(r"NEXT_ASSEMBLY_USAGE_OCCURRENCE\('((?:[^']|'')*)','((?:[^']|'')*)'")
+
+
+def instances(path) -> list[str]:
+    """The names (second field) of a STEP file's assembly usages, in file order."""
+    return [m.group(2) for m in USAGE.finditer(path.read_text(errors="replace"))]
 
 
 def usages(path) -> int:
@@ -55,6 +63,7 @@ def test_assembly_names_kept(assembly_step, tmp_path):
     assert check.valid and check.file.solids == check.input.solids == 3
     assert sorted(products(out)) == sorted(want)
     assert usages(out) == usages(assembly_step) == 3
+    assert instances(out) == instances(assembly_step) == ["base plate", "peg 1", "peg 2"]
     again = tmp_path / "again" / "out.step"
     again.parent.mkdir()
     ffd2step.convert_part(assembly_step, settings=settings).write_step(again)
@@ -94,6 +103,7 @@ def test_real_assembly_names(tmp_path):
     assert r.returncode == 0, r.stderr
     assert sorted(products(out)) == sorted(products(src)) == ["DIN Clips (3)", "SKR Bracket", "SKR Bracket (1)"]
     assert usages(out) == usages(src) == 2
+    assert sorted(instances(out)) == sorted(instances(src)) == ["DIN Clips (3):1", "SKR Bracket:1"]
 
 
 def test_several_free_parts_keep_their_names(tmp_path):

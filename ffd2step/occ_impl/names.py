@@ -1,4 +1,4 @@
-"""A STEP part's product names and assembly structure, read and written again
+"""A STEP part's product and instance names and assembly structure, read and written again
 (docs/design.md, "CAD parts").
 
 A CAD part is read through Open CASCADE's document reader (``STEPCAFControl_Reader``),
@@ -17,7 +17,7 @@ from. Layer ``occ_impl``: may import base and OCP.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from OCP.BRep import BRep_Builder
 from OCP.STEPCAFControl import STEPCAFControl_Reader
@@ -41,11 +41,14 @@ class PartNames:
         solid inside a part, the compound of several free parts)
     assembly : the node is an assembly of the children (else one part)
     children : one entry per child of the node's compound (empty for a part)
+    instance : the name of the node's placement in its assembly (STEP's
+        ``NEXT_ASSEMBLY_USAGE_OCCURRENCE``), where it has one
     """
 
     name: str | None
     assembly: bool = False
     children: tuple[PartNames, ...] = ()
+    instance: str | None = None
 
     def names(self) -> list[str]:
         """Every product name in the tree, depth first."""
@@ -78,7 +81,15 @@ def _tree(tool: XCAFDoc_ShapeTool, shape: TopoDS_Shape) -> PartNames:
     if not tool.FindShape(shape.Located(TopLoc_Location()), label, False):
         return PartNames(name=None, children=tuple(_tree(tool, c) for c in _shape_children(shape)))
     if XCAFDoc_ShapeTool.IsAssembly_s(label):
-        return PartNames(name=_name(label), assembly=True, children=tuple(_tree(tool, c) for c in _children(shape)))
+        kids = _children(shape)
+        components = TDF_LabelSequence()
+        XCAFDoc_ShapeTool.GetComponents_s(label, components, False)
+        # the assembly's compound holds its components in their labels' order
+        instances = [_name(components.Value(i)) for i in range(1, components.Length() + 1)]
+        if len(instances) != len(kids):
+            instances = [None] * len(kids)
+        children = tuple(replace(_tree(tool, c), instance=n) for c, n in zip(kids, instances, strict=True))
+        return PartNames(name=_name(label), assembly=True, children=children)
     return PartNames(name=_name(label))
 
 
@@ -156,8 +167,10 @@ def _label(tool: XCAFDoc_ShapeTool, shape: TopoDS_Shape, names: PartNames) -> TD
         label = tool.NewShape()
         for child, child_names in _paired(shape, names):
             if child_names.name is None:
-                child_names = PartNames(name="")
-            tool.AddComponent(label, _label(tool, child, child_names), TopLoc_Location())
+                child_names = PartNames(name="", instance=child_names.instance)
+            component = tool.AddComponent(label, _label(tool, child, child_names), TopLoc_Location())
+            if child_names.instance is not None:
+                TDataStd_Name.Set_s(component, TCollection_ExtendedString(child_names.instance))
     else:
         label = tool.AddShape(shape, False, False)
     TDataStd_Name.Set_s(label, TCollection_ExtendedString(names.name))

@@ -4,6 +4,7 @@
 line and leave no file; a failed check keeps the file as ``NAME.invalid.step``."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from conftest import ROOT, files, run
 
 import ffd2step
 from ffd2step.app.conversion import convert_file
-from ffd2step.errors import DegreeError, InputError, KnotPlaneError
+from ffd2step.errors import DegreeError, GeometryError, InputError, KnotPlaneError
 from ffd2step.geometry.lattice import Lattice, identity_lattice
 from ffd2step.settings import Settings
 
@@ -157,6 +158,19 @@ def test_cli_refusals_exit_2_with_one_line(part_step, tmp_path, options, says):
     assert files(tmp_path) == []
 
 
+@pytest.mark.parametrize("rotate", [None, (0.0, 0.0, 30.0)])
+def test_a_collapse_is_refused_and_a_strong_taper_is_not(part_step, rotate):
+    """A taper to 0 of the part's lattice (its box rotated about z or not: its top
+    on the part's top face) takes the area of that face away: refused before the
+    work, naming a face; a taper to 0.05 and a twist of 180 degrees keep area
+    everywhere: no refusal."""
+    base = Settings(rotate=rotate, shaped=("rotate",) if rotate else ())
+    with pytest.raises(GeometryError, match=r"the lattice collapses face \d+ near"):
+        ffd2step.convert_part(part_step, settings=replace(base, deformations=(("taper", "z:0"),)))
+    for kind, text in (("taper", "z:0.05"), ("twist", "z:180")):
+        ffd2step.convert_part(part_step, settings=replace(base, deformations=((kind, text),)))
+
+
 def test_brep_input(tmp_path):
     path = tmp_path / "ring.brep"
     bd.export_brep(bd.Torus(6, 2), str(path))
@@ -196,6 +210,7 @@ def test_cli_batch_of_a_directory_of_parts(part_step, tmp_path):
     r = run("convert", parts, "-o", f"{out}/", "-j", "1", "--json")
     assert r.returncode == 0, r.stderr
     assert [json.loads(line)["mesh"] for line in r.stdout.splitlines()] == [str(parts / "cube.stl")]
+    assert "2 CAD file(s) left out (plate.step, ring.brep)" in r.stderr, r.stderr
     r = run("convert", parts / "plate.step", "-o", parts / "plate.step")
     assert r.returncode == 2 and "-o names the CAD part this command reads" in r.stderr, r.stderr
 
@@ -215,9 +230,17 @@ def test_verify_a_part(part_step, tmp_path):
     r = run("verify", out, "--mesh", part_step, "--lattice", made)
     assert r.returncode == 0 and "OK (" in r.stderr, r.stderr
     check, failures, unit = verify_part_file(out, part_step, read_lattice(other))
-    # its points near none of the file's faces: a finite lower bound, not "inf off its face"
-    assert unit == "mm" and check.valid and len(failures) == 1 and "lies near none of the file's faces" in failures[0]
-    assert 0 < check.far_bound < np.inf and f"at least {check.far_bound:.3g} off every one" in failures[0]
+    # the face search finds some points near no face: their exact distance to the file
+    assert unit == "mm" and check.valid and len(failures) == 1 and "off its face" in failures[0]
+    assert 0 < check.max_deviation < np.inf and check.far_bound == 0.0
+    # another part, more of its points near no face than are measured: a finite
+    # lower bound, not "inf off its face"
+    corner = tmp_path / "corner.step"
+    bd.export_step(bd.Pos(6.5, 5.5, 3.7) * bd.Box(0.2, 0.2, 0.2), str(corner))
+    check, failures, _ = verify_part_file(out, corner, read_lattice(made))
+    assert check.max_deviation == np.inf and 0 < check.far_bound < np.inf, check
+    assert len(failures) == 1 and "lie near none of the file's faces" in failures[0]
+    assert f"at least {check.far_bound:.3g} off" in failures[0]
 
 
 def test_cli_degree_overflow_refused_then_approximated(tmp_path):

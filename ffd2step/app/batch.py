@@ -145,6 +145,19 @@ def mesh_files(paths: Iterable[str | os.PathLike]) -> list[Path]:
     return out
 
 
+def left_out(paths: Iterable[str | os.PathLike]) -> list[Path]:
+    """The CAD files of the directories among ``paths`` that :func:`mesh_files` leaves
+    out (the directory holds meshes), sorted by name."""
+    out: list[Path] = []
+    for given in paths:
+        path = Path(given)
+        if path.is_dir():
+            files = [p for p in path.iterdir() if p.is_file()]
+            if any(p.suffix.lower() in MESH_SUFFIXES for p in files):
+                out.extend(sorted(p for p in files if p.suffix.lower() in CAD_SUFFIXES))
+    return out
+
+
 def plan(
     meshes: Sequence[Path], out_dir: str | os.PathLike, *, reports: bool = False
 ) -> list[tuple[Path, Path, Path | None]]:

@@ -233,10 +233,14 @@ def part_failures(
     if check.file.solids != check.input.solids:
         out.append(f"{check.file.solids} solids, the input has {check.input.solids}")
     if not math.isfinite(check.max_deviation):  # the locator found no face near a point
+        bound = (
+            f", at least {check.far_bound:.3g} off ({check.far_bound / check.diagonal:.3g} of the diagonal)"
+            if check.far_bound > 0
+            else ""
+        )
         out.append(
-            f"a sampled point lies near none of the file's faces, at least {check.far_bound:.3g} off every one"
-            f" ({check.far_bound / check.diagonal:.3g} of the diagonal; is the file made from this part with this"
-            " lattice?)"
+            f"sampled points lie near none of the file's faces{bound}: a file made from another part or with another"
+            " lattice?"
         )
     elif not check.max_deviation <= rel * check.diagonal:
         out.append(
@@ -290,8 +294,9 @@ def convert_part(
     t1 = time.perf_counter()
     if lattice is None:
         lattice = part_lattice(shape, settings)
-    fold = part_fold(shape, lattice)
-    _refuse_collapse(shape, lattice)
+    samples = part_samples(shape)
+    fold = part_fold(shape, lattice, samples)
+    _refuse_collapse(shape, lattice, samples)
     progress("exact deformation", 0.1)
     result = deform_part(shape, lattice, settings.approximate)
     timings = {"read": t1 - t0, "deform": result.seconds}
@@ -312,39 +317,49 @@ def convert_part(
 FOLD_POINTS_PER_FACE = 12
 
 
-def part_fold(shape, lattice: Lattice) -> PointsFold:
-    """det J of the lattice over points sampled on the faces of the part's solids
-    (through their own surfaces, :func:`.cad.sample_faces`) and at their vertices:
-    below 0 the lattice turns a solid inside out there, and its image intersects
-    itself, which BRepCheck does not see. Loose faces and open shells bound no
-    material, so no det J says they fold (their image's area element is what matters,
-    and the exact composition carries it)."""
+def part_samples(shape) -> tuple:
+    """:data:`FOLD_POINTS_PER_FACE` points inside each face of the part, through its
+    own surface (:func:`.cad.sample_faces`: points (n, 3), face index (n,), (u, v)
+    (n, 2)): where :func:`part_fold` and the collapse check look."""
+    from ..occ_impl.cad import sample_faces
+
+    return sample_faces(shape, FOLD_POINTS_PER_FACE, seed=1)
+
+
+def part_fold(shape, lattice: Lattice, samples: tuple | None = None) -> PointsFold:
+    """det J of the lattice over the points of :func:`part_samples` (or ``samples``)
+    on the faces of the part's solids and at their vertices: below 0 the lattice
+    turns a solid inside out there, and its image intersects itself, which BRepCheck
+    does not see. Loose faces and open shells bound no material, so no det J says
+    they fold (their image's area element is what matters, and the exact
+    composition carries it)."""
     import numpy as np
 
     from ..checks.folds import fold_on_points
-    from ..occ_impl.cad import part_vertices, sample_faces, solids_of
+    from ..occ_impl.cad import faces_in_solids, part_vertices, solids_of
 
-    points = [np.zeros((0, 3))]
-    for solid in solids_of(shape):
-        points += [sample_faces(solid, FOLD_POINTS_PER_FACE, seed=1)[0], part_vertices(solid)]
-    return fold_on_points(lattice, np.concatenate(points))
+    points, index, _ = part_samples(shape) if samples is None else samples
+    held = faces_in_solids(shape)
+    corners = [part_vertices(solid) for solid in solids_of(shape)]
+    return fold_on_points(lattice, np.concatenate([points[held[index]], *corners]))
 
 
-def _refuse_collapse(shape, lattice: Lattice) -> None:
+def _refuse_collapse(shape, lattice: Lattice, samples: tuple) -> None:
     """A :class:`.errors.GeometryError` naming the face where the lattice takes the
     area away (a taper to 0, coincident control points): no B-rep face can carry an
-    image without area (docs/design.md, "Folds and collapses"). Checked at
-    :data:`FOLD_POINTS_PER_FACE` points of every face, through its own surface."""
+    image without area (docs/design.md, "Folds and collapses"). Checked at the
+    points of :func:`part_samples` on every face."""
     from ..checks.folds import collapse_on_points
-    from ..occ_impl.cad import face_tangents, sample_faces
+    from ..occ_impl.cad import face_tangents
 
-    points, index, uv = sample_faces(shape, FOLD_POINTS_PER_FACE, seed=2)
+    points, index, uv = samples
     collapse = collapse_on_points(lattice, points, face_tangents(shape, index, uv))
     if collapse.collapsed:
         x, y, z = collapse.collapse_point.tolist()
         raise GeometryError(
             f"the lattice collapses face {int(index[collapse.collapse_index]) + 1} near ({x:.6g}, {y:.6g}, {z:.6g}): "
-            f"its image has no area there (area ratio {collapse.min_stretch:.1e}); move the control points apart"
+            f"its image has no area there (its area element {collapse.min_stretch:.1e} of the median one); move "
+            "the control points apart"
         )
 
 

@@ -330,12 +330,20 @@ def _outcome_table(outcomes, seconds: float) -> list[str]:
 
 
 def _convert_batch(args) -> int:
-    from ..app.batch import BatchInterrupted, convert_many, mesh_files, plan
+    from ..app.batch import BatchInterrupted, convert_many, left_out, mesh_files, plan
     from ..app.conversion import strict_json
 
     if args.name:
         raise InputError("--name names one mesh's product: it cannot be given with several meshes")
     meshes = mesh_files(args.mesh)
+    skipped = left_out(args.mesh)
+    if skipped:
+        _say(
+            args,
+            f"ffd2step: note: {len(skipped)} CAD file(s) left out ({', '.join(p.name for p in skipped[:3])}"
+            f"{', ...' if len(skipped) > 3 else ''}): a directory holding meshes converts its meshes; name the"
+            " parts to convert them",
+        )
     jobs = plan(meshes, args.output, reports=bool(args.report))
     _check_paths(
         [(_input_kind(m), str(m)) for m in meshes] + [("--lattice file", args.lattice)],
@@ -569,7 +577,7 @@ def cmd_info(args) -> int:
         print(f"  area {f.area:.10g} {u}^2, volume {f.volume:.10g} {u}^3")
         print(
             f"  bounding box ({x0:.6g}, {y0:.6g}, {z0:.6g}) - ({x1:.6g}, {y1:.6g}, {z1:.6g}) {u}"
-            " (of the curves' and surfaces' control points: it can be larger than the shape)"
+            " (B-spline curves and surfaces boxed by their control points: it can be larger than the shape)"
         )
         print(f"  surface degrees {', '.join(f'{k}: {v}' for k, v in f.degrees.items())}")
     return 0

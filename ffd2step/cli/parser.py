@@ -246,7 +246,7 @@ def _convert_parser(command) -> None:
         nargs="+",
         help="the mesh: an STL, OBJ, PLY, OFF or GLB file, or a CAD part: a STEP, IGES or BREP file; several, "
         "or a directory (its mesh files: "
-        f"{', '.join(MESH_SUFFIXES)}), convert each into OUTDIR",
+        f"{', '.join(MESH_SUFFIXES)}; where it holds none, its CAD files), convert each into OUTDIR",
     )
     p.add_argument(
         "-o",

@@ -81,6 +81,7 @@ from OCP.TopAbs import (
     TopAbs_VERTEX,
     TopAbs_WIRE,
 )
+from OCP.TopExp import TopExp
 from OCP.TopoDS import (
     TopoDS,
     TopoDS_Compound,
@@ -1258,9 +1259,18 @@ def sample_faces(shape: TopoDS_Shape, per_face: int, seed: int = 0):
     return np.array(pts).reshape(-1, 3), np.array(idx, dtype=np.int64), np.array(uvs).reshape(-1, 2)
 
 
+def faces_in_solids(shape: TopoDS_Shape) -> np.ndarray:
+    """(f,) bool per face (:func:`faces_of` order): whether a solid of the part holds it."""
+    held = TopTools_IndexedMapOfShape()
+    for solid in solids_of(shape):
+        TopExp.MapShapes_s(solid, TopAbs_FACE, held)
+    return np.array([held.Contains(f) for f in faces_of(shape)], dtype=bool)
+
+
 def face_tangents(shape: TopoDS_Shape, index: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """(n, 2, 3): the surface's (S_u, S_v) of face ``index`` (n,) (:func:`faces_of`
-    order) at ``uv`` (n, 2), as :func:`sample_faces` gives them."""
+    order) at ``uv`` (n, 2), as :func:`sample_faces` gives them; zero where Open
+    CASCADE cannot differentiate it."""
     faces = faces_of(shape)
     out = np.empty((len(index), 2, 3))
     p, du, dv = gp_Pnt(), gp_Vec(), gp_Vec()
@@ -1268,7 +1278,11 @@ def face_tangents(shape: TopoDS_Shape, index: np.ndarray, uv: np.ndarray) -> np.
     for k, (i, (u, v)) in enumerate(zip(index.tolist(), uv.tolist())):
         if i not in surfaces:
             surfaces[i] = BRep_Tool.Surface_s(faces[i])
-        surfaces[i].D1(u, v, p, du, dv)
+        try:
+            surfaces[i].D1(u, v, p, du, dv)
+        except Exception:  # a singular point (an offset surface's): no area element, left out
+            out[k] = 0.0
+            continue
         out[k, 0], out[k, 1] = du.Coord(), dv.Coord()
     return out
 
@@ -1309,9 +1323,10 @@ class CadCheck:
     """What the file read back is, against the input: ``file`` and ``input``, their
     :class:`PartFacts`; ``valid`` BRepCheck on the file; ``max_deviation`` the largest
     distance of the ``points`` sampled on the input's faces (mapped by the lattice)
-    from the file's faces (inf where one lies near none: ``far_bound`` then the largest
-    distance to the file of :data:`FAR_POINTS` such points, a lower bound of how far
-    off they are), ``fitted_deviation`` that of the ``fitted_points`` on faces
+    from the file's faces (the face search's, or for up to :data:`FAR_POINTS` points
+    it found near no face the exact distance to the file; inf where more were:
+    ``far_bound`` then the largest of those measured, a lower bound of how far off
+    they are), ``fitted_deviation`` that of the ``fitted_points`` on faces
     whose images were fitted (held to the approximation tolerance instead);
     ``faces`` the file's faces per surface kind; ``area_fine``, ``volume_fine`` the
     file's by adaptive integration, where asked for."""
@@ -1380,13 +1395,19 @@ def check_part(
             far = dist > np.where(loose, fitted[1] if fitted else 0.0, CAD_POINT_REL * diag)
         if far.any():  # and searched, where its (u, v) settles nothing
             dist[far] = np.minimum(dist[far], locator.distances(mapped[far], pad))
-    unlocated = ~loose & ~np.isfinite(dist)  # near no face of the file
+    # points the search found near no face (or gave up on): the exact distance to the
+    # file of a few, which settles them where they are all
+    unlocated = np.nonzero(~loose & ~np.isfinite(dist))[0][:FAR_POINTS]
+    dist[unlocated] = _nearest_distances(back, mapped[unlocated])
+    measured = dist[unlocated][np.isfinite(dist[unlocated])]
+    if np.isfinite(dist[~loose]).all():
+        measured = measured[:0]  # every point settled: no bound to give
     out = CadCheck(
         valid=is_valid(back),
         file=part_facts(back, diag),
         input=part_facts(shape_in, diag),
         max_deviation=float(dist[~loose].max()) if (~loose).any() else 0.0,
-        far_bound=_nearest_distance(back, mapped[unlocated][:FAR_POINTS]) if unlocated.any() else 0.0,
+        far_bound=float(measured.max()) if len(measured) else 0.0,
         points=int((~loose).sum()),
         fitted_deviation=float(dist[loose].max()) if loose.any() else 0.0,
         fitted_points=int(loose.sum()),
@@ -1399,23 +1420,22 @@ def check_part(
     return out, back
 
 
-#: The points near no face whose distance to the whole file is measured, at most
-#: (:func:`_nearest_distance`; only where a check has failed).
+#: The points the face search finds near no face whose distance to the whole file
+#: is measured instead, at most (:func:`_nearest_distances`).
 FAR_POINTS = 8
 
 
-def _nearest_distance(shape: TopoDS_Shape, points: np.ndarray) -> float:
-    """The largest over ``points`` (n, 3) of their distance to ``shape``
-    (``BRepExtrema_DistShapeShape`` from a vertex at each): what :class:`CadCheck`'s
-    ``far_bound`` says."""
+def _nearest_distances(shape: TopoDS_Shape, points: np.ndarray) -> np.ndarray:
+    """(n,): each of ``points`` (n, 3)'s distance to ``shape``
+    (``BRepExtrema_DistShapeShape`` from a vertex at it; inf where it fails)."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
     from OCP.BRepExtrema import BRepExtrema_DistShapeShape
 
-    out = 0.0
-    for p in np.asarray(points, dtype=float).reshape(-1, 3).tolist():
+    out = np.full(len(points), np.inf)
+    for k, p in enumerate(np.asarray(points, dtype=float).reshape(-1, 3).tolist()):
         dist = BRepExtrema_DistShapeShape(BRepBuilderAPI_MakeVertex(gp_Pnt(*p)).Vertex(), shape)
         if dist.IsDone():
-            out = max(out, dist.Value())
+            out[k] = dist.Value()
     return out
 
 

@@ -171,6 +171,25 @@ def test_a_collapse_is_refused_and_a_strong_taper_is_not(part_step, rotate):
         ffd2step.convert_part(part_step, settings=replace(base, deformations=((kind, text),)))
 
 
+def test_a_part_without_a_solid_is_written_with_a_note(tmp_path):
+    """A STEP file of one face (no solid) converts, exit 0, and says it holds no
+    solid, on stderr and in the report; a solid part says nothing of the kind."""
+    src = tmp_path / "face.step"
+    bd.export_step(bd.Face(bd.Wire.make_rect(5, 5)), str(src))
+    rep = tmp_path / "face.json"
+    r = run("convert", src, "-o", tmp_path / "out.step", "--twist", "z:20", "--report", rep)
+    assert r.returncode == 0, r.stderr
+    assert "ffd2step: note: the part holds no solid" in r.stderr
+    assert any(n.startswith("the part holds no solid") for n in json.loads(rep.read_text())["notes"])
+    r = run("convert", _step_of(bd.Box(2, 2, 2), tmp_path / "box.step"), "-o", tmp_path / "b.step")
+    assert r.returncode == 0 and "holds no solid" not in r.stderr, r.stderr
+
+
+def _step_of(part, path):
+    bd.export_step(part, str(path))
+    return path
+
+
 def test_brep_input(tmp_path):
     path = tmp_path / "ring.brep"
     bd.export_brep(bd.Torus(6, 2), str(path))

@@ -384,6 +384,12 @@ def convert_part_file(
     t0 = time.perf_counter()
     conversion = convert_part(part_path, settings=settings, progress=progress)
     notes = []
+    solid_count, shell_count = _solids_and_shells(conversion.shape)
+    if solid_count == 0:
+        notes.append(
+            f"the part holds no solid ({shell_count} shell(s)): its faces and edges are deformed and written as they"
+            " are, no solid made of them"
+        )
     if conversion.result.quadratic_arcs:
         notes.append(
             "arcs and angles are written as quadratic arcs, joined C0 (FreeCAD's check(True) flags such joins), "
@@ -417,6 +423,12 @@ def convert_part_file(
 def _unitless(path: str | os.PathLike) -> bool:
     """Whether a part's file carries no unit (BREP): its numbers are taken as the unit asked for."""
     return Path(path).suffix.lower() in (".brep", ".brp")
+
+
+def _solids_and_shells(shape) -> tuple[int, int]:
+    from ..occ_impl.cad import solids_and_shells
+
+    return solids_and_shells(shape)
 
 
 def _bounds(shape):

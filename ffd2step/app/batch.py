@@ -122,18 +122,25 @@ def default_jobs() -> int:
         return os.cpu_count() or 1
 
 
+def _directory(path: Path) -> tuple[list[Path], list[Path]]:
+    """(taken, left out) of a directory's files, each sorted by name: its mesh files
+    (by their suffix, :data:`.suffixes.MESH_SUFFIXES`) and its CAD files
+    (:data:`.suffixes.CAD_SUFFIXES`) left out, or where it holds no mesh its CAD
+    files (a directory of meshes may also hold the STEP files converted from them)."""
+    files = [p for p in path.iterdir() if p.is_file()]
+    meshes = sorted(p for p in files if p.suffix.lower() in MESH_SUFFIXES)
+    parts = sorted(p for p in files if p.suffix.lower() in CAD_SUFFIXES)
+    return (meshes, parts) if meshes else (parts, [])
+
+
 def mesh_files(paths: Iterable[str | os.PathLike]) -> list[Path]:
     """The meshes and CAD parts the arguments name: a file as it is; a directory's
-    mesh files (by their suffix, :data:`.suffixes.MESH_SUFFIXES`), or where it holds
-    none its CAD files (:data:`.suffixes.CAD_SUFFIXES`: a directory of meshes may
-    also hold the STEP files converted from them), sorted by name."""
+    as :func:`_directory` takes them."""
     out: list[Path] = []
     for given in paths:
         path = Path(given)
         if path.is_dir():
-            files = [p for p in path.iterdir() if p.is_file()]
-            found = sorted(p for p in files if p.suffix.lower() in MESH_SUFFIXES)
-            found = found or sorted(p for p in files if p.suffix.lower() in CAD_SUFFIXES)
+            found = _directory(path)[0]
             if not found:
                 raise InputError(
                     f"{path}: the directory holds no mesh file ({', '.join(MESH_SUFFIXES)}) and no CAD file"
@@ -148,14 +155,7 @@ def mesh_files(paths: Iterable[str | os.PathLike]) -> list[Path]:
 def left_out(paths: Iterable[str | os.PathLike]) -> list[Path]:
     """The CAD files of the directories among ``paths`` that :func:`mesh_files` leaves
     out (the directory holds meshes), sorted by name."""
-    out: list[Path] = []
-    for given in paths:
-        path = Path(given)
-        if path.is_dir():
-            files = [p for p in path.iterdir() if p.is_file()]
-            if any(p.suffix.lower() in MESH_SUFFIXES for p in files):
-                out.extend(sorted(p for p in files if p.suffix.lower() in CAD_SUFFIXES))
-    return out
+    return [p for given in paths if Path(given).is_dir() for p in _directory(Path(given))[1]]
 
 
 def plan(

@@ -138,9 +138,9 @@ def _check_paths(
 
 def _input_kind(path: str | os.PathLike) -> str:
     """What ``convert`` reads from ``path``: a CAD part or a mesh (by its ending)."""
-    from ..io.suffixes import CAD_SUFFIXES
+    from ..app.cad_conversion import is_part
 
-    return "CAD part" if Path(path).suffix.lower() in CAD_SUFFIXES else "mesh"
+    return "CAD part" if is_part(path) else "mesh"
 
 
 def _check_samples(args) -> None:

@@ -1400,14 +1400,13 @@ def check_part(
     unlocated = np.nonzero(~loose & ~np.isfinite(dist))[0][:FAR_POINTS]
     dist[unlocated] = _nearest_distances(back, mapped[unlocated])
     measured = dist[unlocated][np.isfinite(dist[unlocated])]
-    if np.isfinite(dist[~loose]).all():
-        measured = measured[:0]  # every point settled: no bound to give
+    settled = np.isfinite(dist[~loose]).all()  # then no bound to give
     out = CadCheck(
         valid=is_valid(back),
         file=part_facts(back, diag),
         input=part_facts(shape_in, diag),
         max_deviation=float(dist[~loose].max()) if (~loose).any() else 0.0,
-        far_bound=float(measured.max()) if len(measured) else 0.0,
+        far_bound=float(measured.max()) if len(measured) and not settled else 0.0,
         points=int((~loose).sum()),
         fitted_deviation=float(dist[loose].max()) if loose.any() else 0.0,
         fitted_points=int(loose.sum()),

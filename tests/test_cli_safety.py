@@ -848,3 +848,60 @@ def test_convert_takes_rotate_and_box_as_lattice_does(tmp_path):
     assert a.read_bytes() == b.read_bytes()
     r = run("convert", BRACKET, "-o", b, "--lattice", lat, "--rotate", "0,0,10")
     assert r.returncode == 2 and "--rotate describes a new lattice" in one_line(r)
+
+
+# --- 13. a damaged STEP file -------------------------------------------------------------
+
+POINT = "#1=CARTESIAN_POINT('#9',(0.,0.,0.));\n"
+SOUND = (
+    "ISO-10303-21;\nHEADER;\nFILE_NAME('a#1','',(''),(''),'','','');\nENDSEC;\nDATA;\n"
+    f"{POINT}#2=VERTEX_POINT('',#1);\nENDSEC;\nEND-ISO-10303-21;\n"
+)
+DANGLING = "".join(f"#{k}=VERTEX_POINT('',#{k + 90});\n" for k in range(2, 7))
+
+
+@pytest.mark.parametrize(
+    ("text", "said"),
+    [
+        (SOUND, None),  # a '#' inside a string is no reference
+        (SOUND.replace(POINT, ""), "#2 refers to #1, which the file does not define"),
+        (
+            SOUND.replace("ENDSEC;\nEND-ISO", "END-ISO"),
+            "its DATA section has no end (ENDSEC): the file may be cut short",
+        ),
+        (SOUND[: SOUND.index("DATA;")], "it has no DATA section"),
+        (
+            SOUND.replace("#2=VERTEX_POINT('',#1);", DANGLING),
+            "#2 refers to #92; #3 refers to #93; #4 refers to #94, which the file does not define "
+            "(5 such references in all)",
+        ),
+    ],
+)
+def test_a_damaged_step_file_is_told_by_its_text(tmp_path, text, said):
+    from ffd2step.io.step_damage import damage
+
+    path = tmp_path / "part.step"
+    path.write_text(text)
+    assert damage(path) == said
+
+
+def test_a_crash_names_the_damaged_step_file(tmp_path):
+    """A STEP file with entities deleted crashes Open CASCADE's reader (SIGSEGV): the
+    supervisor's line names the file and what is wrong with it, not a bug to report;
+    a crash with only sound files named stays a bug to report."""
+    from ffd2step.cli.supervisor import _crash_cause
+
+    bd = pytest.importorskip("build123d")
+    sound = tmp_path / "box.step"
+    bd.export_step(bd.Box(10, 10, 10) - bd.Cylinder(2, 10), str(sound))
+    lines = sound.read_text().split("\n")
+    data = lines.index("DATA;")
+    damaged = tmp_path / "damaged.step"
+    damaged.write_text("\n".join(s for i, s in enumerate(lines) if not (i > data + 30 and i % 5 == 0 and s[:1] == "#")))
+    assert _crash_cause(["convert", str(sound), "-o", "out.step"]).endswith("please report it")
+    cause = _crash_cause(["verify", "out.step", f"--mesh={damaged}", "--lattice", "l.json"])
+    assert cause.startswith(f"{damaged} is damaged: #") and "which the file does not define" in cause
+    r = run("convert", damaged, "-o", tmp_path / "out.step", "--twist", "z:10")
+    assert r.returncode == 128 + signal.SIGSEGV, r.stderr  # Open CASCADE 7.9's reader
+    assert f"it crashed (SIGSEGV; {damaged} is damaged: #" in r.stderr and "export it again" in r.stderr
+    assert files(tmp_path) == ["box.step", "damaged.step"]

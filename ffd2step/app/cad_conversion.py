@@ -112,6 +112,8 @@ class PartConversion:
     lattice: object
     name: str | None
     names: object = None
+    #: the input's colours (:class:`.occ_impl.styles.Colours`, a STEP part's), in its numbering
+    colours: object = None
     approximate: float | None = None
     #: det J of the lattice over points sampled on the part's faces (:func:`.folds.fold_on_points`)
     fold: PointsFold | None = None
@@ -125,7 +127,8 @@ class PartConversion:
         along knot planes or their own arcs, ``pieces``: the faces they became;
         ``along_arcs`` those split along their arcs, a whole torus's), the degrees
         made, the pcurves, the split's new edges per curve type with their largest
-        tolerance."""
+        tolerance, the input's solids and faces given a colour (the result's images of
+        them get it)."""
         r = self.result
         kinds = {
             k: {
@@ -163,6 +166,10 @@ class PartConversion:
             "quadratic_arcs": r.quadratic_arcs,
             "approximation_error": r.approximation_error,
             "raised_tolerances": {"edges": r.raised.edges, "vertices": r.raised.vertices},
+            "colours": {
+                "solids": 0 if self.colours is None else len(self.colours.solids),
+                "faces": 0 if self.colours is None else len(self.colours.faces),
+            },
             "timings_s": dict(self.timings),
         }
 
@@ -191,7 +198,16 @@ class PartConversion:
         from ..occ_impl.cad import check_part, write_part
 
         t0 = time.perf_counter()
-        write_part(self.result, tmp, self.name, schema=schema, unit=unit, file_name=file_name, names=self.names)
+        write_part(
+            self.result,
+            tmp,
+            self.name,
+            schema=schema,
+            unit=unit,
+            file_name=file_name,
+            names=self.names,
+            colours=self.colours,
+        )
         self.timings["step_write"] = time.perf_counter() - t0
         if not verify:
             return []
@@ -285,11 +301,11 @@ def convert_part(
     t0 = time.perf_counter()
     progress("reading the part", 0.0)
     if isinstance(part, (str, os.PathLike)):
-        shape, names = read_named_part(part, settings.unit)
+        shape, names, colours = read_named_part(part, settings.unit)
         # a STEP part's products keep their names unless one is given
         name = name or settings.name or (None if names is not None else Path(part).stem)
     else:
-        shape, names = getattr(part, "wrapped", part), None
+        shape, names, colours = getattr(part, "wrapped", part), None, None
         name = name or settings.name or "ffd2step"
     t1 = time.perf_counter()
     if lattice is None:
@@ -306,6 +322,7 @@ def convert_part(
         lattice=lattice,
         name=name,
         names=names,
+        colours=colours,
         approximate=settings.approximate,
         fold=fold,
         allow_folded=settings.allow_folded,

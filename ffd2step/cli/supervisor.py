@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
             os.close(fd)
         _child(argv, write, parent, previous)  # never returns
     os.close(write)
-    code = _supervise(pid, read, wake_read, caught)
+    code = _supervise(pid, read, wake_read, caught, argv)
     _flush()
     os._exit(code)
 
@@ -182,9 +182,11 @@ def _drain(fd: int, temps: _Temporaries | None) -> bool:
             temps.feed(data)
 
 
-def _supervise(pid: int, fd: int, wake: int, caught: list[int]) -> int:
+def _supervise(pid: int, fd: int, wake: int, caught: list[int], argv: list[str] = ()) -> int:
     """Wait for the command (pid), passing signals on; its exit code, or 128 + the
-    signal that ended it. ``fd``: the announcements; ``wake``: the signals' wake-up pipe."""
+    signal that ended it. ``fd``: the announcements; ``wake``: the signals' wake-up
+    pipe; ``argv``: the command's arguments (a crash names the damaged STEP files among
+    them)."""
     temps = _Temporaries()
     closed, first, deadline, status, killed = False, None, None, None, False
     while status is None:
@@ -224,10 +226,30 @@ def _supervise(pid: int, fd: int, wake: int, caught: list[int]) -> int:
         if signum == signal.SIGKILL:
             why = "it was killed (SIGKILL: by the system when memory runs out, or by a user)"
         else:
-            why = f"it crashed ({signal.Signals(signum).name}; a bug in ffd2step or Open CASCADE: please report it)"
+            why = f"it crashed ({signal.Signals(signum).name}; {_crash_cause(argv)})"
         _say(f"ffd2step: the command's process ended before it finished: {why}; {_written(temps)}")
         return 128 + signum
     return os.waitstatus_to_exitcode(status)
+
+
+def _crash_cause(argv: list[str]) -> str:
+    """Why the command may have crashed: the STEP files it named that are damaged
+    (:func:`.step_damage.damage`), or else a bug to report."""
+    from ..io.step_damage import damage
+
+    found = []
+    for arg in argv:
+        path = arg.partition("=")[2] if arg.startswith("--") else arg
+        if path.lower().endswith((".step", ".stp")) and os.path.isfile(path):
+            try:
+                why = damage(path)
+            except OSError:
+                continue
+            if why is not None:
+                found.append(f"{path} is damaged: {why}")
+    if found:
+        return "; ".join(found) + "; Open CASCADE's reader crashes on such a file: export it again"
+    return "a bug in ffd2step or Open CASCADE: please report it"
 
 
 def _signal(pid: int, signum: int) -> None:

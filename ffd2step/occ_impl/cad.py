@@ -146,6 +146,7 @@ from .inspection import (
 from .knot_split import Split
 from .names import PartNames, named_step_reader, read_named_step
 from .step import _parsed, occ_messages, read_step_as, set_read_unit, set_static, write_step
+from .styles import Colours
 
 #: File suffixes read as each format.
 FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges", ".brep": "brep", ".brp": "brep"}
@@ -158,9 +159,12 @@ def read_part(path: str | os.PathLike, unit: Unit | str | None = None) -> TopoDS
     return read_named_part(path, unit)[0]
 
 
-def read_named_part(path: str | os.PathLike, unit: Unit | str | None = None) -> tuple[TopoDS_Shape, PartNames | None]:
+def read_named_part(
+    path: str | os.PathLike, unit: Unit | str | None = None
+) -> tuple[TopoDS_Shape, PartNames | None, Colours | None]:
     """:func:`read_part`'s shape, and a STEP file's product names and assemblies
-    (:mod:`.names`; None for IGES and BREP, which name no products)."""
+    (:mod:`.names`) and colours (:mod:`.styles`); None for IGES and BREP, which name
+    no products (their colours are not read)."""
     path = Path(path)
     kind = FORMATS.get(path.suffix.lower())
     if kind is None:
@@ -185,13 +189,13 @@ def read_named_part(path: str | os.PathLike, unit: Unit | str | None = None) -> 
         shape = reader.OneShape()
         if shape.IsNull():
             raise InputError(f"{path}: the IGES file holds no shape")
-        return shape, None
+        return shape, None, None
     shape = TopoDS_Shape()
     with occ_messages() as log:
         ok = BRepTools.Read_s(shape, str(path), BRep_Builder())
     if not ok or shape.IsNull():
         raise InputError(f"{path}: not a readable BREP file ({log.summary('no shape')})")
-    return shape, None
+    return shape, None, None
 
 
 # --- geometry as numpy -------------------------------------------------------------
@@ -483,6 +487,9 @@ class CadResult:
         the edges they became (:mod:`.edge_cuts`); one_span_edges : the loose conic
         edges (a pcurve off the curve in the input, so left whole) written as one
         span, not a chain of arcs (:func:`.conics.one_span_circle`)
+    face_origins, solid_origins : per face and per solid of ``shape``
+        (``TopExp::MapShapes`` order), the input's face or solid it is the image of
+        (1-based; a piece of a split face names the face)
     """
 
     shape: TopoDS_Shape
@@ -504,6 +511,8 @@ class CadResult:
     cut_edges: int = 0
     edge_pieces: int = 0
     one_span_edges: int = 0
+    face_origins: list = field(default_factory=list)
+    solid_origins: list = field(default_factory=list)
 
     @property
     def split(self) -> dict:
@@ -1190,8 +1199,29 @@ def deform_part(shape: TopoDS_Shape, lattice: Lattice, approximate: float | None
         rebuild.result.knot_split = split
     fmap = shape_map(shape, TopAbs_FACE)
     rebuild.result.input_faces = surface_kinds([TopoDS.Face_s(fmap.FindKey(i)) for i in range(1, fmap.Extent() + 1)])
+    _origins(shape, rebuild.result, None if split is None else split.origins)
     rebuild.result.seconds = time.perf_counter() - start
     return rebuild.result
+
+
+def _origins(shape: TopoDS_Shape, result: CadResult, pieces: list[int] | None) -> None:
+    """Set ``result``'s face and solid origins: its faces are the input's in order, or
+    the pieces of a split whose origins are ``pieces``; a solid is the image of the
+    input solid that holds its first face's origin."""
+    out_faces = shape_map(result.shape, TopAbs_FACE)
+    result.face_origins = list(range(1, out_faces.Extent() + 1)) if pieces is None else list(pieces)
+    if len(result.face_origins) != out_faces.Extent():
+        raise InternalError(f"the deformed part has {out_faces.Extent()} faces for {len(result.face_origins)} made")
+    in_faces = shape_map(shape, TopAbs_FACE)
+    solid_of = np.zeros(in_faces.Extent() + 1, dtype=int)
+    in_solids, out_solids = shape_map(shape, TopAbs_SOLID), shape_map(result.shape, TopAbs_SOLID)
+    for i in range(1, in_solids.Extent() + 1):
+        held = shape_map(in_solids.FindKey(i), TopAbs_FACE)
+        solid_of[[in_faces.FindIndex(held.FindKey(k)) for k in range(1, held.Extent() + 1)]] = i
+    result.solid_origins = []
+    for i in range(1, out_solids.Extent() + 1):
+        first = shape_map(out_solids.FindKey(i), TopAbs_FACE).FindKey(1)
+        result.solid_origins.append(int(solid_of[result.face_origins[out_faces.FindIndex(first) - 1]]))
 
 
 def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate, split):
@@ -1456,14 +1486,18 @@ def write_part(
     unit: Unit | str = Unit.MM,
     file_name: str | None = None,
     names: PartNames | None = None,
+    colours: Colours | None = None,
 ) -> None:
     """The deformed part as STEP (``write_step``: 17 significant digits), its numbers
     in ``unit``; ``file_name`` the name recorded in the header; ``names`` the input's
     product names and assemblies (``name`` then renames the top product; None keeps
-    the input's)."""
+    the input's); ``colours`` the input's (in its numbering), given to the images of
+    its solids and faces (written with ``names`` only: the document writer's)."""
     if name is None:
         name = names.name if names is not None and names.name else "deformed"
-    write_step(result.shape, path, name, schema=schema, unit=unit, file_name=file_name, names=names)
+    if colours is not None:
+        colours = colours.moved(result.solid_origins, result.face_origins)
+    write_step(result.shape, path, name, schema=schema, unit=unit, file_name=file_name, names=names, colours=colours)
 
 
 __all__ = [

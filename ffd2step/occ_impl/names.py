@@ -10,6 +10,8 @@ of the deformed shapes in the input's structure and writes it with the document
 writer. The lattice deforms every instance of a repeated part differently, so each
 instance becomes a part of its own, named as the input's.
 
+Its colours are read and set with the names (:mod:`.styles`).
+
 Owns: reading a STEP part with its names; the document a named result is written
 from. Layer ``occ_impl``: may import base and OCP.
 """
@@ -31,6 +33,7 @@ from OCP.TopoDS import TopoDS_Compound, TopoDS_Iterator, TopoDS_Shape
 from OCP.XCAFDoc import XCAFDoc_DocumentTool, XCAFDoc_ShapeTool
 
 from ..errors import InputError, OccError
+from .styles import Colours, paint, read_colours
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -105,38 +108,47 @@ def named_step_reader() -> STEPCAFControl_Reader:
     return reader
 
 
-def read_named_step(reader: STEPCAFControl_Reader, path: str | os.PathLike) -> tuple[TopoDS_Shape, PartNames]:
-    """The shape and product names of a STEP file ``reader`` has parsed (its unit
-    set: ``xstep.cascade.unit``)."""
+def read_named_step(reader: STEPCAFControl_Reader, path: str | os.PathLike) -> tuple[TopoDS_Shape, PartNames, Colours]:
+    """The shape, product names and colours (:mod:`.styles`) of a STEP file ``reader``
+    has parsed (its unit set: ``xstep.cascade.unit``)."""
     doc = _document()
     if not reader.Transfer(doc):
         raise InputError(f"{path}: the STEP file holds no shape")
     tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     free = TDF_LabelSequence()
     tool.GetFreeShapes(free)
-    shapes = [XCAFDoc_ShapeTool.GetShape_s(free.Value(i)) for i in range(1, free.Length() + 1)]
-    shapes = [s for s in shapes if not s.IsNull()]
+    labels = [free.Value(i) for i in range(1, free.Length() + 1)]
+    labels = [label for label in labels if not XCAFDoc_ShapeTool.GetShape_s(label).IsNull()]
+    shapes = [XCAFDoc_ShapeTool.GetShape_s(label) for label in labels]
     if not shapes:
         raise InputError(f"{path}: the STEP file holds no shape")
     if len(shapes) == 1:
-        return shapes[0], _tree(tool, shapes[0])
+        return shapes[0], _tree(tool, shapes[0]), read_colours(labels, shapes[0])
     top = TopoDS_Compound()
     builder = BRep_Builder()
     builder.MakeCompound(top)
     for s in shapes:
         builder.Add(top, s)
-    return top, PartNames(name=None, children=tuple(_tree(tool, s) for s in shapes))
+    names = PartNames(name=None, children=tuple(_tree(tool, s) for s in shapes))
+    return top, names, read_colours(labels, top)
 
 
-def named_document(shape: TopoDS_Shape, names: PartNames, top_name: str | None = None) -> TDocStd_Document:
+def named_document(
+    shape: TopoDS_Shape, names: PartNames, top_name: str | None = None, colours: Colours | None = None
+) -> TDocStd_Document:
     """A document of ``shape`` (rebuilt in the tree ``names`` describes) whose
-    products carry the names; ``top_name`` renames the top product."""
+    products carry the names and whose solids and faces the ``colours`` (in
+    ``shape``'s numbering, :mod:`.styles`); ``top_name`` renames the top product."""
     doc = _document()
     tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     if top_name is not None and names.name is not None:
         names = PartNames(name=top_name, assembly=names.assembly, children=names.children)
     _add(tool, shape, names)
     tool.UpdateAssemblies()
+    if colours:
+        painted, given = paint(doc, shape, colours), len(colours.solids) + len(colours.faces)
+        if painted != given:
+            raise OccError(f"the document took {painted} of the part's {given} colours")
     return doc
 
 

@@ -58,6 +58,7 @@ from ..io.atomic import discard, new_temporary
 from ..settings import Schema, Unit
 from ..step.text import REAL_FORMAT, REAL_FORMAT_OUTSIDE, REAL_FORMAT_RANGE, TIMESTAMP
 from .names import PartNames, named_document
+from .styles import Colours
 
 #: The length unit names ``STEPControl_Reader.FileUnits`` gives (lower-cased): SI
 #: units by prefix and "metre", conversion-based ones by the name in the file.
@@ -170,10 +171,12 @@ def write_step(
     progress: StepProgress | None = None,
     descriptions: list[str] | None = None,
     names: PartNames | None = None,
+    colours: Colours | None = None,
 ) -> None:
     """Write ``shape`` to ``path`` (the caller handles temporary names and renames);
     ``names``: a CAD part's product names and assemblies, ``shape`` rebuilt in their
-    tree (``product_name`` then renames the top product only);
+    tree (``product_name`` then renames the top product only), and ``colours`` its
+    solids' and faces' (:mod:`.styles`; only with ``names``);
     ``file_name`` is the name recorded in the header (default: ``path``'s);
     ``descriptions`` the header's FILE_DESCRIPTION strings (default: Open CASCADE's
     one, "Open CASCADE Model"); ``progress`` hears after the transfer and after the
@@ -184,7 +187,7 @@ def write_step(
     set_static("xstep.cascade.unit", unit.occ_name)  # the shape's numbers are in this unit: no scaling
     set_static("write.surfacecurve.mode", 1)  # keep pcurves (FreeCAD needs them)
     set_static("write.precision.mode", 0)
-    writer, _owner = _transferred(shape, product_name, names)
+    writer, _owner = _transferred(shape, product_name, names, colours)
     if progress is not None:
         progress(FIRST_STEP_SHARE)
     model = writer.Model()
@@ -203,13 +206,13 @@ def write_step(
         progress(1.0)
 
 
-def _transferred(shape: TopoDS_Shape, product_name: str, names: PartNames | None):
-    """(the writer holding ``shape`` transferred, with its products named; what must
-    live as long as the writer)."""
+def _transferred(shape: TopoDS_Shape, product_name: str, names: PartNames | None, colours: Colours | None = None):
+    """(the writer holding ``shape`` transferred, with its products named and
+    coloured; what must live as long as the writer)."""
     if names is not None:
         caf = STEPCAFControl_Writer()
         caf.SetNameMode(True)
-        doc = named_document(shape, names, product_name)
+        doc = named_document(shape, names, product_name, colours)
         with occ_messages() as log:
             ok = caf.Transfer(doc, STEPControl_AsIs)
         if not ok:

@@ -101,6 +101,16 @@ def files(d: Path) -> list[str]:
     return sorted(p.name for p in d.iterdir())
 
 
+def older_style(path: Path, to: Path) -> Path:
+    """A copy of a STEP file with its header's record of what it was made from taken
+    out (Open CASCADE's one description in its place), as a file written before it."""
+    text = path.read_text()
+    start = text.index("FILE_DESCRIPTION(")
+    end = text.index(";", start)
+    to.write_text(text[:start] + "FILE_DESCRIPTION(('Open CASCADE Model'),'2;1')" + text[end:])
+    return to
+
+
 def unit_cube() -> trimesh.Trimesh:
     m = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
     m.apply_translation((0.5, 0.5, 0.5))

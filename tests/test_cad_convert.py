@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import ROOT, files, run
+from conftest import ROOT, files, older_style, run
 
 import ffd2step
 from ffd2step.app.conversion import convert_file
@@ -236,8 +236,11 @@ def test_cli_batch_of_a_directory_of_parts(part_step, tmp_path):
 
 def test_verify_a_part(part_step, tmp_path):
     """``ffd2step verify OUT.step --mesh PART.step --lattice L.json``: passes for the
-    lattice it was made with, fails (exit 1 through the API's failures) for another."""
+    lattice it was made with; another is named by the file's header before the work
+    (tests/test_provenance.py), and a file that does not say is held to it by its
+    geometry (exit 1 through the API's failures)."""
     from ffd2step.app.cad_conversion import verify_part_file
+    from ffd2step.errors import VerificationError
     from ffd2step.io.lattice_json import read_lattice
 
     made, other = tmp_path / "made.json", tmp_path / "other.json"
@@ -248,7 +251,12 @@ def test_verify_a_part(part_step, tmp_path):
     assert convert_file(part_step, out, Settings(lattice=str(made))).code == 0
     r = run("verify", out, "--mesh", part_step, "--lattice", made)
     assert r.returncode == 0 and "OK (" in r.stderr, r.stderr
-    check, failures, unit = verify_part_file(out, part_step, read_lattice(other))
+    with pytest.raises(VerificationError, match="the lattice does not match the one out.step was made from"):
+        verify_part_file(out, part_step, read_lattice(other))
+    out = older_style(out, tmp_path / "old.step")
+    verified = verify_part_file(out, part_step, read_lattice(other))
+    check, failures, unit = verified.check, verified.failures, verified.unit
+    assert "old.step does not say what it was made from" in verified.notes[0]
     # the face search finds some points near no face: their exact distance to the file
     assert unit == "mm" and check.valid and len(failures) == 1 and "off its face" in failures[0]
     assert 0 < check.max_deviation < np.inf and check.far_bound == 0.0
@@ -256,7 +264,8 @@ def test_verify_a_part(part_step, tmp_path):
     # lower bound, not "inf off its face"
     corner = tmp_path / "corner.step"
     bd.export_step(bd.Pos(6.5, 5.5, 3.7) * bd.Box(0.2, 0.2, 0.2), str(corner))
-    check, failures, _ = verify_part_file(out, corner, read_lattice(made))
+    verified = verify_part_file(out, corner, read_lattice(made))
+    check, failures = verified.check, verified.failures
     assert check.max_deviation == np.inf and 0 < check.far_bound < np.inf, check
     assert len(failures) == 1 and "lie near none of the file's faces" in failures[0]
     assert f"at least {check.far_bound:.3g} off" in failures[0]

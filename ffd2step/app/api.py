@@ -34,7 +34,15 @@ from ..errors import GeometryError, InputError, VerificationError
 from ..geometry.intersections import self_intersections
 from ..geometry.lattice import Lattice, identity_lattice
 from ..io.atomic import atomic_write, publish, temporary_beside
-from ..io.provenance import Provenance, lattice_digest, mesh_digest, read_provenance
+from ..io.provenance import (
+    PartProvenance,
+    Provenance,
+    lattice_digest,
+    mesh_digest,
+    mismatch_lines,
+    other_input_line,
+    read_provenance,
+)
 from ..mesh.clean import load
 from ..mesh.polygon_mesh import PolygonMesh
 from ..settings import DEFAULTS, SIDE_CHECKS_FROM, FrameKind, Method, PatchMode, Unit
@@ -365,15 +373,8 @@ def lattice_on_mesh(
 def _check_made_from(step: Path, made_from: Provenance, mesh: PolygonMesh, lattice: Lattice) -> None:
     """Raise :class:`VerificationError` where the mesh (as read) or the lattice is not
     the one the file's header records it was made from, saying which."""
-    given = {
-        "mesh": mesh_digest(mesh.raw.vertices, mesh.raw.indices, mesh.raw.offsets),
-        "lattice": lattice_digest(lattice),
-    }
-    lines = [
-        f"the {what} does not match the one {step.name} was made from (its digest {given[what]}, the file's "
-        f"{getattr(made_from, what)}): give the {what} it was converted with"
-        for what in made_from.mismatches(given["mesh"], given["lattice"])
-    ]
+    source = mesh_digest(mesh.raw.vertices, mesh.raw.indices, mesh.raw.offsets)
+    lines = mismatch_lines(step.name, made_from, source, lattice_digest(lattice))
     if lines:
         raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
 
@@ -397,8 +398,10 @@ def verify_file(
 
     The file's header says what it was made from (:mod:`.provenance`): a mesh or a
     lattice other than the one it records raises :class:`VerificationError` saying
-    which, before the file is read; its method decides what is checked (a baseline is
-    checked for validity and closedness, and its deviation measured). A file without
+    which, before the file is read, and so does a file made from a CAD part (before
+    the mesh is read: :func:`.cad_conversion.verify_part_file` checks those); its
+    method decides what is checked (a baseline is checked for validity and
+    closedness, and its deviation measured). A file without
     that header (older-style) is checked as exact. ``frames`` and ``patches`` are no
     longer used (the checks need neither) and warn where given.
 
@@ -418,6 +421,11 @@ def verify_file(
     progress("reading mesh", 0.0)  # four stages, a quarter each
     step = Path(step)
     made_from = read_provenance(step) if step.is_file() else None
+    if isinstance(made_from, PartProvenance):
+        # the lattice compared all the same (the part is not: its recorded digest stands in for it)
+        lines = [other_input_line(step.name, made_from)]
+        lines += mismatch_lines(step.name, made_from, made_from.part, lattice_digest(lattice))
+        raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
     # a mesh read here is read in the unit the file was written in (a glTF file's
     # metres are converted to it, as convert did)
     recorded = None if made_from is None else made_from.unit

@@ -12,9 +12,13 @@ be above Open CASCADE's degree is refused before the work, or, with the setting
 lattice over a part without given control point counts is a Bézier one (as many
 points as the degree plus one per axis: no face is split).
 
+The file's header records what it was made from (:class:`.provenance.PartProvenance`:
+the part's and the lattice's digests), which :func:`verify_part_file` compares
+before the work, as for a mesh.
+
 Owns: :func:`is_part`, :func:`convert_part`, :class:`PartConversion`,
-:func:`convert_part_file` and the CAD report. Layer ``app``: may import every layer
-but ``cli``.
+:func:`convert_part_file`, :func:`verify_part_file`, :class:`PartVerification` and the
+CAD report. Layer ``app``: may import every layer but ``cli``.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .. import __version__
 from ..errors import GeometryError, InputError, VerificationError
 from ..facts import ShapeFacts
 from ..io.suffixes import CAD_SUFFIXES
@@ -36,6 +41,7 @@ from .lattice_setup import make_lattice
 if TYPE_CHECKING:
     from ..checks.folds import PointsFold
     from ..geometry.lattice import Lattice
+    from ..io.provenance import PartProvenance
     from ..occ_impl.cad import CadCheck
     from .conversion import MeshOutcome
 
@@ -105,7 +111,9 @@ class PartConversion:
     """A deformed part: ``shape`` the input's B-rep, ``result`` the deformed one
     (:class:`.cad.CadResult`), ``lattice``, ``name`` the STEP product name (None: a
     STEP part's products keep the names in ``names``, :class:`.occ_impl.names.PartNames`),
-    ``check`` the read-back check once written (:class:`.cad.CadCheck`)."""
+    ``check`` the read-back check once written (:class:`.cad.CadCheck`),
+    ``part_digest`` the part file's digest (:func:`.provenance.part_digest`; None for
+    a part given as a shape: its file then records nothing)."""
 
     shape: object
     result: object
@@ -113,6 +121,7 @@ class PartConversion:
     name: str | None
     names: object = None
     approximate: float | None = None
+    part_digest: str | None = None
     #: det J of the lattice over points sampled on the part's faces (:func:`.folds.fold_on_points`)
     fold: PointsFold | None = None
     allow_folded: bool = False
@@ -166,6 +175,22 @@ class PartConversion:
             "timings_s": dict(self.timings),
         }
 
+    def provenance(self, unit: str = DEFAULTS.unit) -> PartProvenance | None:
+        """What the file is made from, for its header (:mod:`.provenance`), written in
+        ``unit``; None for a part given as a shape, not a file."""
+        from ..io.provenance import PartProvenance, lattice_digest
+
+        if self.part_digest is None:
+            return None
+        return PartProvenance(
+            version=__version__,
+            method=Method.EXACT.value,
+            approximate=self.approximate,
+            part=self.part_digest,
+            lattice=lattice_digest(self.lattice),
+            unit=Unit(unit).value,
+        )
+
     def write_step(
         self, path: str | os.PathLike, *, schema: str = DEFAULTS.schema, unit: str = DEFAULTS.unit, verify: bool = True
     ) -> CadCheck | None:
@@ -191,7 +216,18 @@ class PartConversion:
         from ..occ_impl.cad import check_part, write_part
 
         t0 = time.perf_counter()
-        write_part(self.result, tmp, self.name, schema=schema, unit=unit, file_name=file_name, names=self.names)
+        made_from = self.provenance(unit)
+        descriptions = None if made_from is None else made_from.descriptions()
+        write_part(
+            self.result,
+            tmp,
+            self.name,
+            schema=schema,
+            unit=unit,
+            file_name=file_name,
+            names=self.names,
+            descriptions=descriptions,
+        )
         self.timings["step_write"] = time.perf_counter() - t0
         if not verify:
             return []
@@ -276,6 +312,7 @@ def convert_part(
     reaches outside the lattice's box or the approximation tolerance is not a
     positive length.
     """
+    from ..io.provenance import part_digest
     from ..occ_impl.cad import deform_part, read_named_part
 
     if settings.method is not Method.EXACT:
@@ -286,10 +323,11 @@ def convert_part(
     progress("reading the part", 0.0)
     if isinstance(part, (str, os.PathLike)):
         shape, names = read_named_part(part, settings.unit)
+        digest = part_digest(part)  # what the file's header records it was made from
         # a STEP part's products keep their names unless one is given
         name = name or settings.name or (None if names is not None else Path(part).stem)
     else:
-        shape, names = getattr(part, "wrapped", part), None
+        shape, names, digest = getattr(part, "wrapped", part), None, None
         name = name or settings.name or "ffd2step"
     t1 = time.perf_counter()
     if lattice is None:
@@ -307,6 +345,7 @@ def convert_part(
         name=name,
         names=names,
         approximate=settings.approximate,
+        part_digest=digest,
         fold=fold,
         allow_folded=settings.allow_folded,
         timings=timings,
@@ -439,11 +478,13 @@ def _bounds(shape):
 
 def part_report(conversion: PartConversion, settings: Settings, step: Path, failure, notes) -> dict:
     """The ``--report`` contents of a part: :meth:`PartConversion.statistics`, the
-    check, the lattice."""
+    check, the lattice, what the file's header records it was made from
+    (``provenance``: :meth:`PartConversion.provenance`, None for a part given as a shape)."""
     from ..occ_impl.cad import solids_and_shells
 
     check = conversion.check
     lattice = conversion.lattice
+    made_from = conversion.provenance(settings.unit)
     solids, shells = solids_and_shells(conversion.result.shape)
     return {
         **conversion.statistics(),
@@ -462,6 +503,7 @@ def part_report(conversion: PartConversion, settings: Settings, step: Path, fail
         "lattice": {"degree": list(lattice.degree), "points": list(lattice.counts)},
         "approximate": conversion.approximate,
         "fitted_deviation": None if check is None or not check.fitted_points else check.fitted_deviation,
+        "provenance": None if made_from is None else made_from.as_dict(),
     }
 
 
@@ -469,6 +511,37 @@ def _check_dict(check) -> dict:
     from dataclasses import asdict
 
     return {k: v for k, v in asdict(check).items() if v is not None}
+
+
+@dataclass(frozen=True, kw_only=True)
+class PartVerification:
+    """What :func:`verify_part_file` finds: ``check`` the file against the part
+    (:class:`.cad.CadCheck`), ``failures`` one line each, ``unit`` the unit the file was
+    read in, ``provenance`` what its header records it was made from (None for a file
+    that does not say), ``notes`` what was not checked, and why."""
+
+    check: CadCheck
+    failures: list[str]
+    unit: str
+    provenance: PartProvenance | None = None
+    notes: tuple[str, ...] = ()
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+    def as_dict(self) -> dict:
+        """The ``--report`` contents (the check's fields, then the outcome)."""
+        from dataclasses import asdict
+
+        return {
+            **asdict(self.check),
+            "passed": self.passed,
+            "failures": list(self.failures),
+            "unit": self.unit,
+            "provenance": None if self.provenance is None else self.provenance.as_dict(),
+            "notes": list(self.notes),
+        }
 
 
 def verify_part_file(
@@ -479,21 +552,63 @@ def verify_part_file(
     unit: str | None = None,
     tolerance: float | None = None,
     allow_folded: bool = False,
-) -> tuple[CadCheck, list[str], str]:
+) -> PartVerification:
     """Check an existing STEP file against the exact deformation of a CAD part by a
     lattice (what ``ffd2step verify`` does for a part): the file read in ``unit`` (by
     default the one it declares), the part in the same unit, the checks of
-    :func:`part_failures`. Returns (the check, its failures, the unit)."""
+    :func:`part_failures`.
+
+    The file's header says what it was made from (:mod:`.provenance`), read first as
+    text: a part or a lattice other than the one it records, or a file made from a
+    mesh, raises :class:`VerificationError` saying which, before either is read by Open
+    CASCADE. A file that does not say (older-style, or made from a part given as a
+    shape) is checked by its geometry all the same, with a note. Faces fitted to an
+    approximation tolerance are held to the exact bound: the header records the
+    tolerance, not which faces were fitted (a note says so)."""
+    from ..io.provenance import (
+        Provenance,
+        lattice_digest,
+        mismatch_lines,
+        other_input_line,
+        part_digest,
+        read_provenance,
+    )
     from ..occ_impl.cad import check_part, read_part
     from ..occ_impl.step import read_step_as
+    from ..tolerances import CAD_POINT_REL
 
+    step = Path(step)
+    made_from = read_provenance(step) if step.is_file() else None
+    notes = []
+    if isinstance(made_from, Provenance):  # a mesh's: the part cannot be compared with it
+        lines = [other_input_line(step.name, made_from)]
+        lines += mismatch_lines(step.name, made_from, made_from.mesh, lattice_digest(lattice))
+        raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
+    if made_from is None:
+        notes.append(
+            f"{step.name} does not say what it was made from (an older-style file, or one made from a shape): "
+            "checked by its geometry alone"
+        )
+    else:
+        source = part_digest(part) if Path(part).is_file() else made_from.part  # else read_part says what is wrong
+        lines = mismatch_lines(step.name, made_from, source, lattice_digest(lattice))
+        if lines:
+            raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
+        if made_from.approximate is not None:
+            rel = CAD_POINT_REL if tolerance is None else tolerance
+            notes.append(
+                f"{step.name} was made with faces fitted to {made_from.approximate:g}; the file does not say which, "
+                f"so every sampled point is held to {rel:g} of the diagonal"
+            )
     back, read_unit = read_step_as(step, unit)
     shape = read_part(part, read_unit)
     check, _ = check_part(shape, step, lattice, back=back)
-    return (
-        check,
-        part_failures(check, tolerance, fold=part_fold(shape, lattice), allow_folded=allow_folded),
-        read_unit.value,
+    return PartVerification(
+        check=check,
+        failures=part_failures(check, tolerance, fold=part_fold(shape, lattice), allow_folded=allow_folded),
+        unit=read_unit.value,
+        provenance=made_from,
+        notes=tuple(notes),
     )
 
 

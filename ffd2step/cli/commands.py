@@ -484,17 +484,12 @@ def cmd_verify(args) -> int:
             allow_folded=args.allow_folded,
             progress=progress,
         )
-    except VerificationError as exc:  # the file was made from another mesh or lattice
+    except VerificationError as exc:  # the file was made from another mesh or lattice, or from a part
         mismatch = exc
     finally:
         progress.done()
     if mismatch is not None:
-        if args.report:
-            text = strict_json({"passed": False, "failures": mismatch.failures}, indent=1)
-            atomic_write_text(args.report, text + "\n")
-        for line in mismatch.failures:
-            print(line, file=sys.stderr)
-        return 1
+        return _mismatch(args, mismatch)
     if args.report:
         data = {**rep.as_dict(), "unit": unit.value}
         atomic_write_text(args.report, strict_json(data, indent=1) + "\n")
@@ -512,23 +507,40 @@ def cmd_verify(args) -> int:
     return 1
 
 
+def _mismatch(args, mismatch: VerificationError) -> int:
+    """A file not made from the inputs given (another mesh, part or lattice, or the
+    other kind of input): its lines on stderr, the report saying so, exit 1."""
+    from ..app.conversion import strict_json
+    from ..io.atomic import atomic_write_text
+
+    if args.report:
+        text = strict_json({"passed": False, "failures": mismatch.failures}, indent=1)
+        atomic_write_text(args.report, text + "\n")
+    for line in mismatch.failures:
+        print(line, file=sys.stderr)
+    return 1
+
+
 def _verify_part(args, lattice) -> int:
     """``verify OUT.step --mesh PART.step --lattice L.json`` for a CAD part."""
-    from dataclasses import asdict
-
     from ..app.cad_conversion import verify_part_file
     from ..app.conversion import strict_json
     from ..io.atomic import atomic_write_text
 
     tolerance = None if args.tolerance == _default_tolerance() else args.tolerance
-    check, failures, unit = verify_part_file(
-        args.step, args.mesh, lattice, unit=args.unit, tolerance=tolerance, allow_folded=args.allow_folded
-    )
+    try:
+        verified = verify_part_file(
+            args.step, args.mesh, lattice, unit=args.unit, tolerance=tolerance, allow_folded=args.allow_folded
+        )
+    except VerificationError as exc:  # the file was made from another part or lattice, or from a mesh
+        return _mismatch(args, exc)
+    check = verified.check
     if args.report:
-        data = {**asdict(check), "passed": not failures, "failures": failures, "unit": unit}
-        atomic_write_text(args.report, strict_json(data, indent=1) + "\n")
-    if failures:
-        for f in failures:
+        atomic_write_text(args.report, strict_json(verified.as_dict(), indent=1) + "\n")
+    for note in verified.notes:
+        _say(args, f"{args.step}: note: {spoken(note)}")
+    if verified.failures:
+        for f in verified.failures:
             print(f"{args.step}: {spoken(f)}", file=sys.stderr)
         return 1
     _say(

@@ -8,18 +8,26 @@ mesh and of the lattice it was made from, and the length unit. ``verify`` reads 
 not match; a file without them (written before they existed) is "older-style"
 and is checked all the same.
 
+A file made from a CAD part carries a record of its own (:class:`PartProvenance`):
+the version, the method (``exact``), the approximation tolerance where faces were
+fitted, a digest of the part and of the lattice, and the unit. It has a ``part``
+key where a mesh's record has ``mesh`` (and no ``patches`` nor ``frames``), so a
+reader tells them apart by that key, and a reader that knows only the mesh's record
+finds it incomplete and reads the file as older-style, never as made from a mesh.
+
 The digests are SHA-256 (the first :data:`DIGEST_HEX` hex digits) of canonical
 bytes: for the mesh, the arrays as read, before any cleaning (vertices as float64,
 polygon indices and offsets as int64); for the lattice, its degrees, knot vectors,
-control points and frame as float64. The same inputs give the same strings, so
-output stays byte-identical from run to run.
+control points and frame as float64; for a CAD part, its file's bytes as they are
+(:func:`part_digest`). The same inputs give the same strings, so output stays
+byte-identical from run to run.
 
 Pure Python: reading a header needs no Open CASCADE. The header is read as text
 (ISO 10303-21: line breaks are not part of the file's tokens); the strings written
 are short and plain ASCII, so no line of the header splits one.
 
-Owns: :class:`Provenance`, the digests and the STEP header record. Layer ``io``: may
-import base, ``geometry`` and ``io``.
+Owns: :class:`Provenance`, :class:`PartProvenance`, the digests and the STEP header
+record. Layer ``io``: may import base, ``geometry`` and ``io``.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -67,6 +76,24 @@ def mesh_digest(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) 
     return _digest([b"ffd2step-mesh/1", _ints(v.shape), _floats(v), _ints(indices), _ints(offsets)])
 
 
+def part_digest(path: str | os.PathLike) -> str:
+    """The digest of a CAD part (STEP, IGES, BREP): SHA-256 of its file's bytes as
+    read, nothing parsed. Canonical and cheap: it needs no Open CASCADE and no reader
+    can change it, and its hex digits are the first of what ``sha256sum`` prints for
+    the file. The same part saved again (other bytes, the same shape) is another part
+    to it."""
+    h = hashlib.sha256()
+    with Path(path).open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return f"{DIGEST_SCHEME}:{h.hexdigest()[:DIGEST_HEX]}"
+
+
+def _differs(mine: str, given: str) -> bool:
+    """Whether two digests differ (one of another scheme is not compared)."""
+    return mine.split(":")[0] == given.split(":")[0] and mine != given
+
+
 def lattice_digest(lattice: Lattice) -> str:
     """The digest of a lattice: degrees, knots, control points and frame."""
     parts = [b"ffd2step-lattice/1", _ints(lattice.degree)]
@@ -89,6 +116,9 @@ class Provenance:
     depends on it; None in files written before it was recorded). Keys a later
     release adds are kept in ``extra``.
     """
+
+    #: the key of the input's digest: what a file is made from
+    INPUT: ClassVar[str] = "mesh"
 
     version: str
     method: str
@@ -123,21 +153,79 @@ class Provenance:
         return [
             name
             for name, mine, given in (("mesh", self.mesh, mesh_sha), ("lattice", self.lattice, lattice_sha))
-            if mine.split(":")[0] == given.split(":")[0] and mine != given
+            if _differs(mine, given)
         ]
 
 
+@dataclass(frozen=True, kw_only=True)
+class PartProvenance:
+    """The settings and inputs a file made from a CAD part was made with.
+
+    version : the ffd2step that wrote it; method : "exact" (a part is deformed
+    exactly only); approximate : the tolerance (a length) faces and edges whose images
+    would be above Open CASCADE's degree were fitted to (None where none was given);
+    part, lattice : ``sha256:<hex>`` digests (:func:`part_digest`, :func:`lattice_digest`);
+    unit : the length unit the part was read in and the file written in. Keys a later
+    release adds are kept in ``extra``.
+    """
+
+    INPUT: ClassVar[str] = "part"
+
+    version: str
+    method: str
+    part: str
+    lattice: str
+    approximate: float | None = None
+    unit: str | None = None
+    extra: tuple[tuple[str, str], ...] = ()
+
+    def descriptions(self) -> list[str]:
+        """The header's description strings, in a fixed order."""
+        items = [("version", self.version), ("method", self.method)]
+        if self.approximate is not None:
+            items.append(("approximate", repr(float(self.approximate))))  # read back bit for bit
+        items += [("part", self.part), ("lattice", self.lattice)]
+        if self.unit is not None:
+            items.append(("unit", self.unit))
+        items += list(self.extra)
+        return [f"{PREFIX}{k}={v}" for k, v in items]
+
+    def as_dict(self) -> dict:
+        out = {"version": self.version, "method": self.method, "approximate": self.approximate, "part": self.part}
+        out.update({"lattice": self.lattice, "unit": self.unit})
+        out.update(dict(self.extra))
+        return out
+
+    def mismatches(self, part_sha: str, lattice_sha: str) -> list[str]:
+        """Which of "part" and "lattice" differ from the digests given (a digest of
+        another scheme is not compared)."""
+        return [
+            name
+            for name, mine, given in (("part", self.part, part_sha), ("lattice", self.lattice, lattice_sha))
+            if _differs(mine, given)
+        ]
+
+
+#: What a record made from either input is: :func:`read_provenance`'s answer.
+Record = Provenance | PartProvenance
+
 _REQUIRED = ("version", "method", "patches", "frames", "mesh", "lattice")
+_PART_REQUIRED = ("version", "method", "part", "lattice")
 
 
-def from_descriptions(strings: list[str]) -> Provenance | None:
-    """The provenance in a header's description strings; None where they hold none
-    (an older-style file) or not all of :data:`_REQUIRED`."""
+def from_descriptions(strings: list[str]) -> Record | None:
+    """The provenance in a header's description strings: a :class:`PartProvenance`
+    where they hold a ``part`` key and all of :data:`_PART_REQUIRED`, a
+    :class:`Provenance` where they hold all of :data:`_REQUIRED`; None where they hold
+    none (an older-style file), not all of either, or both a ``part`` and a ``mesh``
+    (no file is made from both)."""
     items: dict[str, str] = {}
     for s in strings:
         if s.startswith(PREFIX) and "=" in s:
             key, _, value = s[len(PREFIX) :].partition("=")
             items.setdefault(key.strip(), value.strip())
+    if "part" in items:
+        return None if "mesh" in items else _part_record(items)
     if not all(k in items for k in _REQUIRED):
         return None
     known = {*_REQUIRED, "levels", "unit"}
@@ -147,6 +235,56 @@ def from_descriptions(strings: list[str]) -> Provenance | None:
         levels=int(levels) if levels is not None and levels.isdigit() else None,
         unit=items.get("unit"),
         extra=tuple((k, v) for k, v in items.items() if k not in known),
+    )
+
+
+def _part_record(items: dict[str, str]) -> PartProvenance | None:
+    """The :class:`PartProvenance` of a header's keys, or None where one of
+    :data:`_PART_REQUIRED` is missing (an approximation tolerance that is not a
+    number is kept in ``extra``)."""
+    if not all(k in items for k in _PART_REQUIRED):
+        return None
+    approximate = _number(items.get("approximate"))
+    known = {*_PART_REQUIRED, "unit"} | ({"approximate"} if approximate is not None else set())
+    return PartProvenance(
+        **{k: items[k] for k in _PART_REQUIRED},
+        approximate=approximate,
+        unit=items.get("unit"),
+        extra=tuple((k, v) for k, v in items.items() if k not in known),
+    )
+
+
+def _number(text: str | None) -> float | None:
+    try:
+        return None if text is None else float(text)
+    except ValueError:
+        return None
+
+
+def mismatch_lines(file_name: str, record: Record, source: str, lattice: str) -> list[str]:
+    """One line for each input whose digest is not the one ``record`` holds
+    (``source`` that of the mesh or part given, as ``record`` is made from one or the
+    other; ``lattice`` that of the lattice): which input, both digests, what to give."""
+    given = {record.INPUT: source, "lattice": lattice}
+    return [
+        f"the {what} does not match the one {file_name} was made from (its digest {given[what]}, the file's "
+        f"{getattr(record, what)}): give the {what} it was converted with"
+        for what in record.mismatches(source, lattice)
+    ]
+
+
+#: How a line names each input a file is made from.
+_INPUTS = {"mesh": "a mesh", "part": "a CAD part"}
+
+
+def other_input_line(file_name: str, record: Record) -> str:
+    """The line that says ``file_name`` was made from the other kind of input (a mesh
+    where a CAD part is given, or the reverse) and what to give."""
+    made = record.INPUT
+    given = "part" if made == "mesh" else "mesh"
+    return (
+        f"{file_name} was made from {_INPUTS[made]}, not {_INPUTS[given]} (its header records the {made}'s digest "
+        f"{getattr(record, made)}): give the {made} it was converted with"
     )
 
 
@@ -178,8 +316,9 @@ def header_descriptions(text: str) -> list[str] | None:
         pos = m.end()
 
 
-def read_provenance(path: str | os.PathLike) -> Provenance | None:
-    """The provenance a STEP file's header records, or None for a file without it
+def read_provenance(path: str | os.PathLike) -> Record | None:
+    """The provenance a STEP file's header records (a mesh's :class:`Provenance` or a
+    part's :class:`PartProvenance`), or None for a file without it
     (older-style) or a file whose header cannot be read as text (the STEP reader
     then says what is wrong with it)."""
     with Path(path).open("rb") as fh:

@@ -1456,14 +1456,18 @@ def write_part(
     unit: Unit | str = Unit.MM,
     file_name: str | None = None,
     names: PartNames | None = None,
+    descriptions: list[str] | None = None,
 ) -> None:
     """The deformed part as STEP (``write_step``: 17 significant digits), its numbers
     in ``unit``; ``file_name`` the name recorded in the header; ``names`` the input's
     product names and assemblies (``name`` then renames the top product; None keeps
-    the input's)."""
+    the input's); ``descriptions`` the header's FILE_DESCRIPTION strings (what it was
+    made from: :mod:`ffd2step.io.provenance`)."""
     if name is None:
         name = names.name if names is not None and names.name else "deformed"
-    write_step(result.shape, path, name, schema=schema, unit=unit, file_name=file_name, names=names)
+    write_step(
+        result.shape, path, name, schema=schema, unit=unit, file_name=file_name, names=names, descriptions=descriptions
+    )
 
 
 __all__ = [

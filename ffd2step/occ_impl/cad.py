@@ -1487,17 +1487,30 @@ def write_part(
     file_name: str | None = None,
     names: PartNames | None = None,
     colours: Colours | None = None,
+    descriptions: list[str] | None = None,
 ) -> None:
     """The deformed part as STEP (``write_step``: 17 significant digits), its numbers
     in ``unit``; ``file_name`` the name recorded in the header; ``names`` the input's
     product names and assemblies (``name`` then renames the top product; None keeps
     the input's); ``colours`` the input's (in its numbering), given to the images of
-    its solids and faces (written with ``names`` only: the document writer's)."""
+    its solids and faces (written with ``names`` only: the document writer's);
+    ``descriptions`` the header's FILE_DESCRIPTION strings (what it was made from:
+    :mod:`ffd2step.io.provenance`)."""
     if name is None:
         name = names.name if names is not None and names.name else "deformed"
     if colours is not None:
         colours = colours.moved(result.solid_origins, result.face_origins)
-    write_step(result.shape, path, name, schema=schema, unit=unit, file_name=file_name, names=names, colours=colours)
+    write_step(
+        result.shape,
+        path,
+        name,
+        schema=schema,
+        unit=unit,
+        file_name=file_name,
+        names=names,
+        colours=colours,
+        descriptions=descriptions,
+    )
 
 
 __all__ = [

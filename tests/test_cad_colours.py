@@ -174,7 +174,8 @@ def test_colours_follow_faces_and_their_pieces(tmp_path):
 
 def test_a_coloured_assembly_reads_back_in_its_colours(tmp_path):
     """A build123d assembly of three coloured parts, exported by build123d and read
-    back by build123d after the conversion: each part in its colour."""
+    back by build123d after the conversion: each part in its colour; a second
+    conversion writes the same bytes."""
     plate = bd.Box(30, 20, 4)
     plate.label, plate.color = "plate", bd.Color(*RED)
     pegs = []
@@ -192,6 +193,10 @@ def test_a_coloured_assembly_reads_back_in_its_colours(tmp_path):
         top = bd.import_step(str(path))
         return {c.label: tuple(c.color)[:3] for c in top.children}
 
+    again = tmp_path / "again" / "out.step"
+    again.parent.mkdir()
+    assert run("convert", src, "-o", again, "--twist", "z:20", "--quiet").returncode == 0
+    assert again.read_bytes() == out.read_bytes()  # colours written in a fixed order
     want, got = colours(src), colours(out)
     assert set(want) == {"plate", "peg_1", "peg_2"}
     assert set(got) == set(want)
@@ -249,3 +254,75 @@ def test_real_part_colours(tmp_path):
     want = styled(src)
     assert sum(want.values()) == 4 and {kind for kind, _ in want} == {"MANIFOLD_SOLID_BREP"}
     assert styled(out) == want
+
+
+def _tail(order: list[int], colours: dict[int, tuple], parts: dict[int, list[int]]) -> str:
+    """A STEP file whose colours are written with the chains numbered in ``order`` (a
+    permutation of the styled items), as the document writer might: ``parts`` maps a
+    context (#N before the tail) to its styled targets, ``colours`` a target to its
+    RGB; items of one colour share its COLOUR_RGB."""
+    head = "ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n" + "".join(
+        f"#{k} = DUMMY('#{k + 1}',#{k});\n" for k in range(1, 100)
+    )
+    lines, n, rgb_at = [], 100, {}
+    by_part = {ctx: [t for t in order if t in targets] for ctx, targets in parts.items()}
+    for ctx in sorted(parts, key=lambda c: order.index(by_part[c][0])):
+        rep, items = n, []
+        n += 1
+        chains = []
+        for target in by_part[ctx]:
+            items.append(n)
+            chain = [f"STYLED_ITEM('color',(#{n + 1}),#{target})", f"PRESENTATION_STYLE_ASSIGNMENT((#{n + 2}))"]
+            chain.append(f"FILL_AREA_STYLE_COLOUR('',#{rgb_at.get(colours[target], n + 3)})")
+            chains += [(n + k, c) for k, c in enumerate(chain)]
+            n += 3
+            if colours[target] not in rgb_at:
+                rgb_at[colours[target]] = n
+                chains.append((n, "COLOUR_RGB('',{},{},{})".format(*colours[target])))
+                n += 1
+        lines.append(f"#{rep} = {REP}('',(\n    {','.join(f'#{i}' for i in items)}),#{ctx});\n")
+        lines += [f"#{k} = {c};\n" for k, c in chains]
+    return head + "".join(lines) + "ENDSEC;\nEND-ISO-10303-21;\n"
+
+
+REP = "MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION"
+
+
+def _meaning(text: str) -> set:
+    """What a file's colours say: (context, target, RGB) for each styled item, found
+    by following the references."""
+    body = {int(m.group(1)): m.group(2) for m in ENTITY.finditer(text[text.index("DATA;") + 5 :])}
+    out = set()
+    for b in body.values():
+        if b.startswith(REP):
+            refs = [int(r) for r in REF.findall(b)]
+            for item in refs[:-1]:
+                style, target = (int(r) for r in REF.findall(body[item]))
+                colour = int(REF.findall(body[int(REF.findall(body[style])[0])])[0])
+                out.add((refs[-1], target, body[colour]))
+    return out
+
+
+def test_colours_are_written_in_an_order_their_content_fixes():
+    """Whatever order the document writer visits the styled items in (seeded random
+    permutations), the tail comes out as one text, meaning what it meant."""
+    from ffd2step.step.presentation import in_fixed_order
+
+    rng = np.random.default_rng(7)
+    targets = list(range(10, 40, 3))
+    colours = {t: (round(float(c), 3), 0.5, 0.25) for t, c in zip(targets, rng.choice([0.1, 0.2, 0.3], len(targets)))}
+    parts = {5: targets[:4], 9: targets[4:7], 2: targets[7:]}
+    texts = set()
+    for _ in range(12):
+        order = [int(t) for t in rng.permutation(targets)]
+        text = _tail(order, colours, parts)
+        fixed = in_fixed_order(text)
+        assert (
+            _meaning(fixed)
+            == _meaning(text)
+            == {(c, t, f"COLOUR_RGB('',{colours[t][0]},0.5,0.25)") for c in parts for t in parts[c]}
+        )
+        assert fixed[: fixed.index(REP)] == text[: text.index(REP)]  # the rest untouched
+        texts.add(fixed)
+    assert len(texts) == 1
+    assert in_fixed_order("ISO-10303-21;\nDATA;\n#1 = A();\nENDSEC;\n") == "ISO-10303-21;\nDATA;\n#1 = A();\nENDSEC;\n"

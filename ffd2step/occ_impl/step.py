@@ -56,6 +56,7 @@ from .. import __version__
 from ..errors import InputError, OccError
 from ..io.atomic import discard, new_temporary
 from ..settings import Schema, Unit
+from ..step.presentation import in_fixed_order
 from ..step.text import REAL_FORMAT, REAL_FORMAT_OUTSIDE, REAL_FORMAT_RANGE, TIMESTAMP
 from .names import PartNames, named_document
 from .styles import Colours
@@ -202,6 +203,9 @@ def write_step(
         set_descriptions(header, descriptions)
     with occ_messages():  # its messages go nowhere near the terminal
         _write_model(writer, path)
+    if colours:  # the document writer numbers them in an order of its hash maps
+        text = Path(path).read_bytes().decode("latin-1")
+        Path(path).write_bytes(in_fixed_order(text).encode("latin-1"))
     if progress is not None:
         progress(1.0)
 

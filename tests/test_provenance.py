@@ -133,13 +133,19 @@ def test_records_are_told_apart_by_their_input_key():
     own kind, one with both as none; a reader that knows only the mesh's (its keys
     required) finds a part's incomplete, never a mesh's."""
     part = PartProvenance(
-        version="0.1.0", method="exact", approximate=0.1 + 0.2, part="sha256:" + "a" * 16, lattice="sha256:" + "b" * 16
+        version="0.1.0",
+        method="exact",
+        approximate=0.1 + 0.2,
+        fitted=(3, 4, 5, 9, 11, 12),
+        part="sha256:" + "a" * 16,
+        lattice="sha256:" + "b" * 16,
     )
     mesh = Provenance(
         version="0.1.0", method="exact", patches="region", frames="skew", mesh="sha256:" + "c" * 16, lattice="sha256:1"
     )
     assert from_descriptions(part.descriptions()) == part  # the tolerance read back bit for bit
     assert "ffd2step approximate=0.30000000000000004" in part.descriptions()
+    assert "ffd2step fitted=3-5,9,11-12" in part.descriptions()
     assert from_descriptions(mesh.descriptions()) == mesh
     assert from_descriptions([*part.descriptions(), f"ffd2step mesh={mesh.mesh}"]) is None
     assert from_descriptions([s for s in part.descriptions() if "lattice=" not in s]) is None
@@ -224,8 +230,9 @@ def test_a_mesh_file_given_a_part_and_a_part_file_given_a_mesh(made, tmp_path, c
 
 def test_an_approximated_part_records_its_tolerance(tmp_path):
     """A loft whose faces would be above degree 25 under the twist, fitted to 1e-4:
-    the tolerance has a key of its own; verify says the file does not say which
-    faces were fitted (they are held to the exact bound)."""
+    the tolerance and the fitted faces have keys of their own, and verify holds those
+    faces to it (the others to the exact bound) and passes; without the record of
+    the faces, every point is held to the exact bound and it fails."""
     with bd.BuildPart() as p:
         with bd.BuildSketch():
             bd.Rectangle(8, 6)
@@ -239,6 +246,14 @@ def test_an_approximated_part_records_its_tolerance(tmp_path):
     got = read_provenance(out)
     assert got.approximate == 1e-4 and "ffd2step approximate=0.0001" in header_descriptions(out.read_text())
     assert json.loads(report.read_text())["provenance"]["approximate"] == 1e-4
+    fitted = json.loads(report.read_text())["fitted"]
+    assert got.fitted and len(got.fitted) == len(fitted)
+    (said,) = [d for d in header_descriptions(out.read_text()) if d.startswith("ffd2step fitted=")]
     verified = verify_part_file(out, src, read_lattice(lat))
-    assert verified.provenance == got
-    assert any("was made with faces fitted to 0.0001; the file does not say which" in n for n in verified.notes)
+    assert verified.provenance == got and verified.failures == []
+    assert 0 < verified.check.fitted_deviation <= 1e-4 and verified.check.max_deviation <= 1e-9 * verified.check.diagonal
+    assert _main("verify", out, "--mesh", src, "--lattice", lat) == 0
+    text = out.read_text()
+    (tmp_path / "unsaid.step").write_text(text.replace(f"'{said}',", ""))
+    assert "fitted=" not in (tmp_path / "unsaid.step").read_text()
+    assert verify_part_file(tmp_path / "unsaid.step", src, read_lattice(lat)).failures

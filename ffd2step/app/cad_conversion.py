@@ -193,6 +193,7 @@ class PartConversion:
             version=__version__,
             method=Method.EXACT.value,
             approximate=self.approximate,
+            fitted=tuple(sorted(self.result.fitted_face_indices)) if self.result.fitted else (),
             part=self.part_digest,
             lattice=lattice_digest(self.lattice),
             unit=Unit(unit).value,
@@ -571,9 +572,9 @@ def verify_part_file(
     text: a part or a lattice other than the one it records, or a file made from a
     mesh, raises :class:`VerificationError` saying which, before either is read by Open
     CASCADE. A file that does not say (older-style, or made from a part given as a
-    shape) is checked by its geometry all the same, with a note. Faces fitted to an
-    approximation tolerance are held to the exact bound: the header records the
-    tolerance, not which faces were fitted (a note says so)."""
+    shape) is checked by its geometry all the same, with a note. The faces the header
+    records as fitted to an approximation tolerance are held to it, the others to the
+    exact bound."""
     from ..io.provenance import (
         Provenance,
         lattice_digest,
@@ -584,7 +585,6 @@ def verify_part_file(
     )
     from ..occ_impl.cad import check_part, read_part
     from ..occ_impl.step import read_step_as
-    from ..tolerances import CAD_POINT_REL
 
     step = Path(step)
     made_from = read_provenance(step) if step.is_file() else None
@@ -603,18 +603,17 @@ def verify_part_file(
         lines = mismatch_lines(step.name, made_from, source, lattice_digest(lattice))
         if lines:
             raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
-        if made_from.approximate is not None:
-            rel = CAD_POINT_REL if tolerance is None else tolerance
-            notes.append(
-                f"{step.name} was made with faces fitted to {made_from.approximate:g}; the file does not say which, "
-                f"so every sampled point is held to {rel:g} of the diagonal"
-            )
+    fitted = None
+    if made_from is not None and made_from.approximate is not None and made_from.fitted:
+        fitted = (set(made_from.fitted), made_from.approximate)
     back, read_unit = read_step_as(step, unit)
     shape = read_part(part, read_unit)
-    check, _ = check_part(shape, step, lattice, back=back)
+    check, _ = check_part(shape, step, lattice, back=back, fitted=fitted)
+    approximate = None if fitted is None else fitted[1]
+    fold = part_fold(shape, lattice)
     return PartVerification(
         check=check,
-        failures=part_failures(check, tolerance, fold=part_fold(shape, lattice), allow_folded=allow_folded),
+        failures=part_failures(check, tolerance, approximate, fold=fold, allow_folded=allow_folded),
         unit=read_unit.value,
         provenance=made_from,
         notes=tuple(notes),

@@ -164,6 +164,8 @@ class PartProvenance:
     version : the ffd2step that wrote it; method : "exact" (a part is deformed
     exactly only); approximate : the tolerance (a length) faces and edges whose images
     would be above Open CASCADE's degree were fitted to (None where none was given);
+    fitted : the input's faces (1-based, ``TopExp::MapShapes`` order) whose images
+    were fitted to it, written as ranges ("3-5,9"; none without ``approximate``);
     part, lattice : ``sha256:<hex>`` digests (:func:`part_digest`, :func:`lattice_digest`);
     unit : the length unit the part was read in and the file written in. Keys a later
     release adds are kept in ``extra``.
@@ -176,6 +178,7 @@ class PartProvenance:
     part: str
     lattice: str
     approximate: float | None = None
+    fitted: tuple[int, ...] = ()
     unit: str | None = None
     extra: tuple[tuple[str, str], ...] = ()
 
@@ -184,6 +187,8 @@ class PartProvenance:
         items = [("version", self.version), ("method", self.method)]
         if self.approximate is not None:
             items.append(("approximate", repr(float(self.approximate))))  # read back bit for bit
+        if self.fitted:
+            items.append(("fitted", _ranges(self.fitted)))
         items += [("part", self.part), ("lattice", self.lattice)]
         if self.unit is not None:
             items.append(("unit", self.unit))
@@ -191,7 +196,8 @@ class PartProvenance:
         return [f"{PREFIX}{k}={v}" for k, v in items]
 
     def as_dict(self) -> dict:
-        out = {"version": self.version, "method": self.method, "approximate": self.approximate, "part": self.part}
+        out = {"version": self.version, "method": self.method, "approximate": self.approximate}
+        out.update({"fitted": list(self.fitted), "part": self.part})
         out.update({"lattice": self.lattice, "unit": self.unit})
         out.update(dict(self.extra))
         return out
@@ -245,13 +251,42 @@ def _part_record(items: dict[str, str]) -> PartProvenance | None:
     if not all(k in items for k in _PART_REQUIRED):
         return None
     approximate = _number(items.get("approximate"))
+    fitted = _faces(items.get("fitted"))
     known = {*_PART_REQUIRED, "unit"} | ({"approximate"} if approximate is not None else set())
+    known |= {"fitted"} if fitted is not None else set()
     return PartProvenance(
         **{k: items[k] for k in _PART_REQUIRED},
         approximate=approximate,
+        fitted=fitted or (),
         unit=items.get("unit"),
         extra=tuple((k, v) for k, v in items.items() if k not in known),
     )
+
+
+def _ranges(faces: tuple[int, ...]) -> str:
+    """1-based face numbers as ranges: (3, 4, 5, 9) -> "3-5,9"."""
+    out, run = [], []
+    for f in sorted(set(faces)):
+        if run and f == run[-1] + 1:
+            run.append(f)
+            continue
+        if run:
+            out.append(str(run[0]) if len(run) == 1 else f"{run[0]}-{run[-1]}")
+        run = [f]
+    if run:
+        out.append(str(run[0]) if len(run) == 1 else f"{run[0]}-{run[-1]}")
+    return ",".join(out)
+
+
+def _faces(text: str | None) -> tuple[int, ...] | None:
+    """:func:`_ranges` read back; None where ``text`` is None or not such ranges."""
+    if text is None or not re.fullmatch(r"\d+(-\d+)?(,\d+(-\d+)?)*", text):
+        return None
+    out: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out += range(int(lo), int(hi or lo) + 1)
+    return tuple(out)
 
 
 def _number(text: str | None) -> float | None:

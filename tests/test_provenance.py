@@ -251,7 +251,8 @@ def test_an_approximated_part_records_its_tolerance(tmp_path):
     (said,) = [d for d in header_descriptions(out.read_text()) if d.startswith("ffd2step fitted=")]
     verified = verify_part_file(out, src, read_lattice(lat))
     assert verified.provenance == got and verified.failures == []
-    assert 0 < verified.check.fitted_deviation <= 1e-4 and verified.check.max_deviation <= 1e-9 * verified.check.diagonal
+    check = verified.check
+    assert 0 < check.fitted_deviation <= 1e-4 and check.max_deviation <= 1e-9 * check.diagonal
     assert _main("verify", out, "--mesh", src, "--lattice", lat) == 0
     text = out.read_text()
     (tmp_path / "unsaid.step").write_text(text.replace(f"'{said}',", ""))

@@ -6,6 +6,7 @@ back. Every check starts from the input: points sampled inside the input's faces
 through its own surfaces, mapped by ``Lattice.deform``, must lie on the faces of the
 file read back."""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -196,9 +197,16 @@ def test_degree_above_25_is_refused_naming_the_face():
     counted."""
     shape = _loft(lambda: bd.Rectangle(8, 6), (lambda: bd.Circle(2.5),)).wrapped
     _, lat = lattices(shape)
-    pattern = r"3 of 7 faces and 0 of 15 edges .* degree 25 .*\(face 1 \(BSplineSurface 7x1\): degree 42 x 6; face 2 "
-    with pytest.raises(DegreeError, match=pattern):
+    pattern = (
+        r"3 of 7 faces and 0 of 15 edges .* degree 25 .*\(face 1 \(B-spline surface of degree 7x1\): degree 42 x 6"
+    )
+    with pytest.raises(DegreeError, match=pattern) as refusal:
         deform_part(shape, lat)
+    # where the face is (its box's centre, the input's own numbers), and a degree that keeps it below
+    near = [float(x) for x in re.search(r"degree 42 x 6, near \(([^)]*)\)", str(refusal.value)).group(1).split(",")]
+    lo, hi = part_bounds(shape)
+    assert np.all(near >= lo - 1e-9) and np.all(near <= hi + 1e-9)
+    assert "a lattice of degree 1 or lower on each axis (degree 1) keeps them below it" in str(refusal.value)
 
 
 @pytest.mark.parametrize("suffix", [".brep", ".iges"])

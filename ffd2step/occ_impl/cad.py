@@ -148,6 +148,20 @@ from .names import PartNames, named_step_reader, read_named_step
 from .step import _parsed, occ_messages, read_step_as, set_read_unit, set_static, write_step
 from .styles import Colours
 
+#: Open CASCADE's surface classes (without ``Geom_``) in words, for messages.
+KIND_WORDS = {
+    "Plane": "plane",
+    "CylindricalSurface": "cylinder",
+    "ConicalSurface": "cone",
+    "SphericalSurface": "sphere",
+    "ToroidalSurface": "torus",
+    "BSplineSurface": "B-spline surface",
+    "BezierSurface": "Bézier surface",
+    "SurfaceOfRevolution": "surface of revolution",
+    "SurfaceOfLinearExtrusion": "extrusion",
+    "OffsetSurface": "offset surface",
+}
+
 #: File suffixes read as each format.
 FORMATS = {".step": "step", ".stp": "step", ".iges": "iges", ".igs": "iges", ".brep": "brep", ".brp": "brep"}
 
@@ -902,30 +916,57 @@ class _Rebuild:
         """The faces and edges whose images would be above :data:`OCC_MAX_DEGREE`: a
         :class:`DegreeError` naming them, or, with an approximation tolerance, the
         ones to fit (``fit_faces``, ``fit_edges``: 1-based indices)."""
-        faces, edges = {}, {}
+        faces, edges, top = {}, {}, 0
         for i, (surface, kind) in enumerate(self.surfaces, 1):
             d = surface_degrees(surface, self.face_box[i - 1])
             if max(d) > OCC_MAX_DEGREE:
                 p, q = surface.degrees
                 faces[i] = f"face {i} ({kind} {p}x{q}): degree {d[0]} x {d[1]}"
+                top = max(top, *d)
         for i, curve in enumerate(self.curves, 1):
             if curve is not None and (d := curve_degree(curve, self.edge_box[i - 1])) > OCC_MAX_DEGREE:
                 edges[i] = f"edge {i} (degree {curve.degree}): degree {d}"
+                top = max(top, d)
         named = [*faces.values(), *edges.values()]
         if named and self.approximate is None:
-            shown = "; ".join(named[:4]) + ("; ..." if len(named) > 4 else "")
-            raise DegreeError(
-                Line(
-                    f"{len(faces)} of {len(self.surfaces)} faces and {len(edges)} of {len(self.curves)} edges would "
-                    f"have images above Open CASCADE's degree {OCC_MAX_DEGREE} under this lattice ({shown}); a lattice "
-                    "of lower degree keeps them below it, or ",
-                    Setting("approximate", "TOL"),
-                    " fits those to a tolerance TOL (a length) and names them in the report",
-                )
-            )
+            raise DegreeError(self._degree_refusal(faces, edges, top))
         self.fit_faces, self.fit_edges = set(faces), set(edges)
         self.result.fitted_face_indices = set(faces)
         self.result.fitted = named
+
+    def _degree_refusal(self, faces: dict, edges: dict, top: int) -> Line:
+        """The line of a :class:`DegreeError`: how many faces and edges, the first four
+        in words and where they are, and the two ways out. An image's degree is the sum
+        over the axes of the lattice's degree times the input's in that coordinate, so
+        a lattice of degree ``k`` on every axis, with ``k`` at most
+        ``OCC_MAX_DEGREE * min(degree) / top``, keeps every image at or below the limit."""
+        shown = []
+        named = [(self.fmap.FindKey(i), t) for i, t in faces.items()]
+        named += [(self.emap.FindKey(i), t) for i, t in edges.items()]
+        for what, text in named[:4]:
+            centre = np.mean(bounding_box(what), axis=0)
+            place = ", ".join(f"{c:.4g}" for c in centre)
+            for name, words in KIND_WORDS.items():
+                text = text.replace(f"({name} ", f"({words} of degree ")
+            shown.append(f"{text}, near ({place})")
+        listed = "; ".join(shown) + ("; ..." if len(named) > 4 else "")
+        lower = int(OCC_MAX_DEGREE * min(self.knot_boxes.lattice.degree) // top)
+        way = (
+            (
+                f"a lattice of degree {lower} or lower on each axis (",
+                Setting("degree", str(lower)),
+                ") keeps them below it, or ",
+            )
+            if lower >= 1 and lower < min(self.knot_boxes.lattice.degree)
+            else ("a lattice of lower degree keeps them below it, or ",)
+        )
+        return Line(
+            f"{len(faces)} of {len(self.surfaces)} faces and {len(edges)} of {len(self.curves)} edges would "
+            f"have images above Open CASCADE's degree {OCC_MAX_DEGREE} under this lattice ({listed}); ",
+            *way,
+            Setting("approximate", "TOL"),
+            " fits those to a tolerance TOL (a length) and names them in the report",
+        )
 
     def _boxes(self) -> None:
         """The knot box of every edge and vertex: that of the first face they bound

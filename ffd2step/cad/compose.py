@@ -256,6 +256,34 @@ def compose(hpatch: np.ndarray, box: BoxMap, nvar: int, forms: AxisForms | None 
     return np.concatenate([num * 1.0, weight[..., None]], axis=-1)
 
 
+def compose_many(forms: list[AxisForms], boxes: list[BoxMap], nvar: int) -> list[np.ndarray]:
+    """:func:`compose` of many patches, given their :func:`analyse` forms and boxes:
+    the patches of one box whose forms have the same shapes go through it together,
+    stacked on an axis after the polynomial ones (the Bernstein products broadcast
+    over it), so a part of many faces costs a few products per kind of patch, not a
+    few per patch. Each patch's coefficients are the ones :func:`compose` gives it
+    alone (the same operations on each element).
+
+    forms, boxes : one per patch -> one (P + 1, [Q + 1,] 4) float array per patch
+    """
+    out: list[np.ndarray | None] = [None] * len(forms)
+    groups: dict[tuple, list[int]] = {}
+    for k, (f, box) in enumerate(zip(forms, boxes, strict=True)):
+        key = (box.span, *(np.shape(x) for x in (*f.numerators, *f.denominators)))
+        groups.setdefault(key, []).append(k)
+    for members in groups.values():
+        first = forms[members[0]]
+        stacked = AxisForms(
+            numerators=tuple(np.stack([forms[k].numerators[a] for k in members], axis=-1) for a in range(3)),
+            denominators=tuple(np.stack([forms[k].denominators[a] for k in members], axis=-1) for a in range(3)),
+            degrees=first.degrees,
+        )
+        images = compose(None, boxes[members[0]], nvar, stacked)  # (*degrees, batch, 4)
+        for b, k in enumerate(members):
+            out[k] = images[..., b, :]
+    return out  # type: ignore[return-value]
+
+
 def surface_degrees(surface: RationalSurface, box: BoxMap) -> tuple[int, int]:
     """The degree of :func:`compose_surface`'s result, found without composing: the
     largest over the patches of :func:`predicted_degrees`."""
@@ -272,23 +300,44 @@ def compose_surface(
     :data:`OCC_MAX_DEGREE` before any product is formed unless not ``limited``: an
     image to be fitted, :mod:`.approximate`): same breaks, same parameters
     (``angular`` kept)."""
-    degrees = surface_degrees(surface, box)
-    if limited:
-        check_degrees(degrees, what)
-    mu, mv = surface.coefficients.shape[:2]
-    out = np.empty((mu, mv, degrees[0] + 1, degrees[1] + 1, 4))
-    for i in range(mu):
-        for j in range(mv):
-            out[i, j] = bz.elevate(compose(surface.coefficients[i, j], box, 2), degrees, 2)
-    return RationalSurface(
-        ubreaks=surface.ubreaks,
-        vbreaks=surface.vbreaks,
-        coefficients=_matched_scales(out),
-        angular=surface.angular,
-        one_span=surface.one_span,
-        ucontinuity=surface.ucontinuity,
-        vcontinuity=surface.vcontinuity,
-    )
+    return compose_surfaces([surface], [box], [what], [limited])[0]
+
+
+def compose_surfaces(
+    surfaces: list[RationalSurface], boxes: list[BoxMap], whats: list[str], limited: list[bool]
+) -> list[RationalSurface]:
+    """:func:`compose_surface` of many surfaces, each in its box, their patches
+    composed together (:func:`compose_many`); every degree checked before any
+    product is formed."""
+    forms, patch_boxes, degrees = [], [], []
+    for surface, box, what, limit in zip(surfaces, boxes, whats, limited, strict=True):
+        mu, mv = surface.coefficients.shape[:2]
+        own = [analyse(surface.coefficients[i, j], box, 2) for i in range(mu) for j in range(mv)]
+        degrees.append(tuple(int(max(f.degrees[k] for f in own)) for k in range(2)))
+        if limit:
+            check_degrees(degrees[-1], what)
+        forms += own
+        patch_boxes += [box] * len(own)
+    images = iter(compose_many(forms, patch_boxes, 2))
+    out = []
+    for surface, (p, q) in zip(surfaces, degrees, strict=True):
+        mu, mv = surface.coefficients.shape[:2]
+        coefficients = np.empty((mu, mv, p + 1, q + 1, 4))
+        for i in range(mu):
+            for j in range(mv):
+                coefficients[i, j] = bz.elevate(next(images), (p, q), 2)
+        out.append(
+            RationalSurface(
+                ubreaks=surface.ubreaks,
+                vbreaks=surface.vbreaks,
+                coefficients=_matched_scales(coefficients),
+                angular=surface.angular,
+                one_span=surface.one_span,
+                ucontinuity=surface.ucontinuity,
+                vcontinuity=surface.vcontinuity,
+            )
+        )
+    return out
 
 
 def _ratio(a: np.ndarray, b: np.ndarray) -> float | None:
@@ -329,17 +378,33 @@ def curve_degree(curve: RationalCurve, box: BoxMap) -> int:
 
 def compose_curve(curve: RationalCurve, box: BoxMap, what: str = "a curve", limited: bool = True) -> RationalCurve:
     """The image of a 3-D curve under one knot box's polynomial, as :func:`compose_surface`."""
-    if curve.coefficients.shape[-1] != 4:
-        raise GeometryError("only a 3-D curve has an image under the lattice")
-    degree = curve_degree(curve, box)
-    if limited:
-        check_degrees((degree,), what)
-    out = np.stack([bz.elevate(compose(c, box, 1), (degree,), 1) for c in curve.coefficients])
-    for i in range(1, len(out)):  # as _matched_scales
-        c = _ratio(out[i - 1, -1], out[i, 0])
-        if c is not None:
-            out[i] /= c
-    return replace(curve, coefficients=out)
+    return compose_curves([curve], [box], [what], [limited])[0]
+
+
+def compose_curves(
+    curves: list[RationalCurve], boxes: list[BoxMap], whats: list[str], limited: list[bool]
+) -> list[RationalCurve]:
+    """:func:`compose_curve` of many curves, as :func:`compose_surfaces`."""
+    forms, piece_boxes, degrees = [], [], []
+    for curve, box, what, limit in zip(curves, boxes, whats, limited, strict=True):
+        if curve.coefficients.shape[-1] != 4:
+            raise GeometryError("only a 3-D curve has an image under the lattice")
+        own = [analyse(c, box, 1) for c in curve.coefficients]
+        degrees.append(int(max(f.degrees[0] for f in own)))
+        if limit:
+            check_degrees((degrees[-1],), what)
+        forms += own
+        piece_boxes += [box] * len(own)
+    images = iter(compose_many(forms, piece_boxes, 1))
+    result = []
+    for curve, degree in zip(curves, degrees, strict=True):
+        out = np.stack([bz.elevate(next(images), (degree,), 1) for _ in curve.coefficients])
+        for i in range(1, len(out)):  # as _matched_scales
+            c = _ratio(out[i - 1, -1], out[i, 0])
+            if c is not None:
+                out[i] /= c
+        result.append(replace(curve, coefficients=out))
+    return result
 
 
 def lipschitz_bound(lattice: Lattice) -> float:

@@ -104,8 +104,8 @@ from ..cad.compose import (
     BoxMap,
     box_map,
     box_nets,
-    compose_curve,
-    compose_surface,
+    compose_curves,
+    compose_surfaces,
     curve_degree,
     lipschitz_bound,
     surface_degrees,
@@ -783,6 +783,7 @@ class _Rebuild:
         self.input_gaps = pcurve_deviations(shape, TOLERANCE_SAMPLES, self.emap, validate_above=0.5)
         self._boxes()
         self._inputs()
+        self._compose()
         if self.fit_faces or self.fit_edges:  # a fitted face lies up to its tolerance off its edges
             self.gap_floor += 2.0 * float(approximate)
         self.vertices = [self._vertex(TopoDS.Vertex_s(self.vmap.FindKey(i))) for i in range(1, self.vmap.Extent() + 1)]
@@ -912,6 +913,28 @@ class _Rebuild:
             self.curves.append(pieces)
         self._degrees()
 
+    def _compose(self) -> None:
+        """Every face's and edge's image, composed together (:func:`compose_surfaces`,
+        :func:`compose_curves`: the patches of a kind in one product), before the
+        B-rep is built from them; those to fit composed beyond the degree limit."""
+        n = len(self.surfaces)
+        self.face_images = compose_surfaces(
+            [surface for surface, _ in self.surfaces],
+            self.face_box,
+            [f"face {i}" for i in range(1, n + 1)],
+            [i not in self.fit_faces for i in range(1, n + 1)],
+        )
+        curved = [i for i, c in enumerate(self.curves, 1) if c is not None]
+        images = compose_curves(
+            [self.curves[i - 1] for i in curved],
+            [self.edge_box[i - 1] for i in curved],
+            [f"edge {i}" for i in curved],
+            [i not in self.fit_edges for i in curved],
+        )
+        self.edge_images: list = [None] * len(self.curves)
+        for i, image in zip(curved, images, strict=True):
+            self.edge_images[i - 1] = image
+
     def _degrees(self) -> None:
         """The faces and edges whose images would be above :data:`OCC_MAX_DEGREE`: a
         :class:`DegreeError` naming them, or, with an approximation tolerance, the
@@ -1013,7 +1036,7 @@ class _Rebuild:
             self.builder.Degenerated(out, True)
         else:
             fitted = self.emap.FindIndex(e) in self.fit_edges
-            image = compose_curve(pieces, self.edge_box[self.emap.FindIndex(e) - 1], limited=not fitted)
+            image = self.edge_images[self.emap.FindIndex(e) - 1]
             if fitted:
                 image, err = fit_curve(image, APPROX_FIT_SHARE * float(self.approximate))
                 self.result.approximation_error = max(self.result.approximation_error, err)
@@ -1032,7 +1055,7 @@ class _Rebuild:
     def _face(self, f: TopoDS_Face, index: int) -> TopoDS_Face:
         f = TopoDS.Face_s(f.Oriented(TopAbs_FORWARD))
         surface, kind = self.surfaces[index - 1]
-        image = compose_surface(surface, self.face_box[index - 1], f"face {index}", limited=index not in self.fit_faces)
+        image = self.face_images[index - 1]
         if index in self.fit_faces:
             image, err = fit_surface(image, APPROX_FIT_SHARE * float(self.approximate))
             self.result.approximation_error = max(self.result.approximation_error, err)

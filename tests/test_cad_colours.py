@@ -59,34 +59,52 @@ def _rgba(rgb):
 
 
 def _read(path):
-    """(the file's shape, a function giving a face of it its colour: its own, else its
-    solid's), by Open CASCADE's document reader."""
+    """(the file's faces, placed, and the colour a viewer gives each: its own, else its
+    solid's, else its part's or instance's), by Open CASCADE's document reader and its
+    presentation's style resolution (``XCAFPrs``), not the converter's code."""
+    from OCP.XCAFPrs import (
+        XCAFPrs,
+        XCAFPrs_DocumentExplorer,
+        XCAFPrs_DocumentExplorerFlags_OnlyLeafNodes,
+        XCAFPrs_IndexedDataMapOfShapeStyle,
+    )
+
     reader = STEPCAFControl_Reader()
     reader.SetColorMode(True)
     assert reader.ReadFile(str(path)) == 1
     doc = _document()
     assert reader.Transfer(doc)
-    shapes, colours = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()), XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
-    free = TDF_LabelSequence()
-    shapes.GetFreeShapes(free)
-    assert free.Length() == 1
-    shape = XCAFDoc_ShapeTool.GetShape_s(free.Value(1))
+    faces, colours = [], []
+    leaves = XCAFPrs_DocumentExplorer(doc, XCAFPrs_DocumentExplorerFlags_OnlyLeafNodes)
+    while leaves.More():
+        node = leaves.Current()
+        shape = XCAFDoc_ShapeTool.GetShape_s(node.RefLabel).Moved(node.Location)
+        styles = XCAFPrs_IndexedDataMapOfShapeStyle()
+        XCAFPrs.CollectStyleSettings_s(node.Label, node.Location, styles)  # an instance's colours too
+        # its shapes are placed twice over (the component's placement and the node's):
+        # looked up unplaced, each sub-shape is once in a node's shape
+        plain, rgbs = TopTools_IndexedMapOfShape(), {}
+        for i in range(1, styles.Extent() + 1):
+            if styles.FindFromIndex(i).IsSetColorSurf():
+                rgb = styles.FindFromIndex(i).GetColorSurfRGBA().GetRGB()
+                rgbs[plain.Add(styles.FindKey(i).Located(TopLoc_Location()))] = (rgb.Red(), rgb.Green(), rgb.Blue())
 
-    def colour_of(s):
-        c = Quantity_ColorRGBA()
-        if colours.GetColor(s, SURF, c):
-            rgb = c.GetRGB()
-            return rgb.Red(), rgb.Green(), rgb.Blue()
-        return None
+        def style(s, plain=plain, rgbs=rgbs):
+            return rgbs.get(plain.FindIndex(s.Located(TopLoc_Location())))
 
-    solids = TopTools_IndexedDataMapOfShapeListOfShape()
-    TopExp.MapShapesAndAncestors_s(shape, TopAbs_FACE, TopAbs_SOLID, solids)
-
-    def face_colour(face):
-        own = colour_of(face)
-        return own if own is not None else colour_of(solids.FindFromKey(face).First())
-
-    return shape, face_colour, doc  # the document holds the shapes' colours: kept alive
+        solids = TopTools_IndexedDataMapOfShapeListOfShape()
+        TopExp.MapShapesAndAncestors_s(shape, TopAbs_FACE, TopAbs_SOLID, solids)
+        for f in _map(shape, TopAbs_FACE):
+            colour = style(f)
+            if colour is None and solids.Contains(f) and solids.FindFromKey(f).Size():
+                colour = style(solids.FindFromKey(f).First())
+            if colour is None and node.Style.IsSetColorSurf():
+                rgb = node.Style.GetColorSurfRGBA().GetRGB()
+                colour = rgb.Red(), rgb.Green(), rgb.Blue()
+            faces.append(TopoDS.Face_s(f))
+            colours.append(colour)
+        leaves.Next()
+    return faces, colours
 
 
 def _coloured_part(path):
@@ -111,32 +129,29 @@ def _coloured_part(path):
     return path
 
 
-def _inner_points(shape, per_face=6):
-    """(faces, points (n, 3)): points inside each face of ``shape`` (its triangles'
-    centres in the face's (u, v), on its surface), ``per_face`` of each face at most."""
-    BRepMesh_IncrementalMesh(shape, 0.5, False, 0.3, True)
-    faces, points = [], []
-    for f in _map(shape, TopAbs_FACE):
-        face = TopoDS.Face_s(f)
-        tri = BRep_Tool.Triangulation_s(face, TopLoc_Location())
-        surface = BRep_Tool.Surface_s(face)
-        picks = np.linspace(1, tri.NbTriangles(), min(per_face, tri.NbTriangles())).astype(int)
-        for k in picks:
-            corners = tri.Triangle(int(k)).Get()
-            uv = np.mean([(tri.UVNode(c).X(), tri.UVNode(c).Y()) for c in corners], axis=0)
-            p = surface.Value(*uv)
-            faces.append(face)
-            points.append((p.X(), p.Y(), p.Z()))
-    return faces, np.array(points)
+def _inner_points(face, count=6):
+    """(n, 3): points inside a face (its triangles' centres in its (u, v), on its
+    surface), ``count`` at most."""
+    BRepMesh_IncrementalMesh(face, 0.5, False, 0.3, True)
+    tri = BRep_Tool.Triangulation_s(face, TopLoc_Location())
+    surface = BRep_Tool.Surface_s(face)
+    out = []
+    for k in np.linspace(1, tri.NbTriangles(), min(count, tri.NbTriangles())).astype(int):
+        corners = tri.Triangle(int(k)).Get()
+        uv = np.mean([(tri.UVNode(c).X(), tri.UVNode(c).Y()) for c in corners], axis=0)
+        p = surface.Value(*uv)  # the face's surface, placed
+        out.append((p.X(), p.Y(), p.Z()))
+    return np.array(out)
 
 
 def _nearest_face(faces, point):
+    """(distance, index) of the face of ``faces`` nearest to ``point``."""
     vertex = BRepBuilderAPI_MakeVertex(gp_Pnt(*point)).Vertex()
     best = (np.inf, None)
-    for face in faces:
+    for k, face in enumerate(faces):
         dist = BRepExtrema_DistShapeShape(vertex, face)
         if dist.IsDone() and dist.Value() < best[0]:
-            best = (dist.Value(), face)
+            best = (dist.Value(), k)
     return best
 
 
@@ -152,24 +167,139 @@ def test_colours_follow_faces_and_their_pieces(tmp_path):
     check = conversion.write_step(out)
     assert check.valid and check.file.solids == 2
     assert conversion.statistics()["colours"] == {"solids": 2, "faces": 2}
-    inp, in_colour, _in_doc = _read(src)
-    res, out_colour, _out_doc = _read(out)
-    in_faces, points = _inner_points(inp)
-    images = conversion.lattice.deform(points)
-    out_faces = [TopoDS.Face_s(f) for f in _map(res, TopAbs_FACE)]
-    assert len(out_faces) > len(_map(inp, TopAbs_FACE))  # pieces
-    diag = float(np.linalg.norm(np.ptp(images, axis=0)))
+    in_faces, in_colours = _read(src)
+    out_faces, out_colours = _read(out)
+    assert len(out_faces) > len(in_faces)  # pieces
     seen = Counter()
-    for face, image in zip(in_faces, images, strict=True):
-        want = in_colour(face)
+    for face, want in zip(in_faces, in_colours, strict=True):
         assert want is not None
-        dist, hit = _nearest_face(out_faces, image)
-        assert dist < POINT_REL * diag
-        got = out_colour(hit)
-        assert got is not None and np.allclose(got, want, atol=COLOUR_ABS), (got, want)
+        points = _inner_points(face)
+        images = conversion.lattice.deform(points)
+        for image in images:
+            dist, hit = _nearest_face(out_faces, image)
+            assert dist < POINT_REL * check.diagonal
+            got = out_colours[hit]
+            assert got is not None and np.allclose(got, want, atol=COLOUR_ABS), (got, want)
         seen[tuple(np.round(want, 3))] += 1
     assert len(seen) == 4  # red, green, blue and grey faces were all sampled
-    assert all(out_colour(f) is not None for f in out_faces)
+    assert all(c is not None for c in out_colours)
+
+
+def _placed(x: float):
+    from OCP.gp import gp_Trsf, gp_Vec
+
+    if x == 0:  # (the document writer drops the colour of an instance placed by a zero translation)
+        return TopLoc_Location()
+    move = gp_Trsf()
+    move.SetTranslation(gp_Vec(x, 0.0, 0.0))
+    return TopLoc_Location(move)
+
+
+def _instanced_part(path):
+    """An assembly of one box placed twice (at x = 0 and x = 30): the part grey with a
+    blue top face, its first instance red."""
+    box = bd.Box(20, 16, 10).wrapped
+    doc = _document()
+    shapes, colours = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()), XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
+    part = shapes.AddShape(box, False, False)
+    colours.SetColor(part, _rgba(GREY), SURF)
+    top = max(_map(box, TopAbs_FACE), key=lambda f: bd.Face(TopoDS.Face_s(f)).center().Z)
+    assert colours.SetColor(top, _rgba(BLUE), SURF)
+    assembly = shapes.NewShape()
+    placed = [shapes.AddComponent(assembly, part, _placed(x)) for x in (0.0, 30.0)]
+    colours.SetColor(placed[0], _rgba(RED), SURF)
+    shapes.UpdateAssemblies()
+    writer = STEPCAFControl_Writer()
+    assert writer.Transfer(doc, STEPControl_AsIs)
+    assert writer.Write(str(path)) == 1
+    return path
+
+
+def test_an_instance_colour_is_over_its_part_s_and_under_its_faces(tmp_path):
+    """One part placed twice, the first instance red: that instance comes out red,
+    the other in the part's grey, the top face blue on both (a face's colour is more
+    specific than an instance's), as a viewer shows the input."""
+    src = _instanced_part(tmp_path / "two.step")
+    out = tmp_path / "out.step"
+    conversion = ffd2step.convert_part(src, settings=Settings(deformations=(("twist", "z:20"),)))
+    check = conversion.write_step(out)
+    assert check.file.solids == 2
+    in_faces, in_colours = _read(src)
+    out_faces, out_colours = _read(out)
+    seen = Counter()
+    for face, want in zip(in_faces, in_colours, strict=True):
+        x, _, z = _inner_points(face, 1)[0]
+        made = BLUE if z > 5 - 1e-6 else RED if x < 15 else GREY
+        assert np.allclose(want, made, atol=COLOUR_ABS), (x, z, want, made)  # as the input was made
+        for image in conversion.lattice.deform(_inner_points(face)):
+            dist, hit = _nearest_face(out_faces, image)
+            assert dist < POINT_REL * check.diagonal
+            assert np.allclose(out_colours[hit], made, atol=COLOUR_ABS), (out_colours[hit], made)
+        seen[made] += 1
+    assert seen == {BLUE: 2, RED: 5, GREY: 5}
+
+
+def _colours_in_memory(build):
+    """:func:`.styles.read_colours` of a document ``build(shapes, colours)`` fills (its
+    free shapes as a reader hands them over), as {(x of the shape's centre, its kind):
+    RGB} rounded."""
+    from ffd2step.occ_impl.styles import read_colours
+
+    doc = _document()
+    shapes, colours = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main()), XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
+    build(shapes, colours)
+    shapes.UpdateAssemblies()
+    free = TDF_LabelSequence()
+    shapes.GetFreeShapes(free)
+    (label,) = [free.Value(i) for i in range(1, free.Length() + 1)]
+    whole = XCAFDoc_ShapeTool.GetShape_s(label)
+    got = read_colours([label], whole)
+    out = {}
+    for kind, table in (("solid", got.solids), ("face", got.faces)):
+        listed = _map(whole, TopAbs_SOLID if kind == "solid" else TopAbs_FACE)
+        for index, colour in table.items():
+            centre = bd.Shape.cast(listed[index - 1]).center()
+            out[round(centre.X), round(centre.Z), kind] = tuple(round(c, 3) for c in colour.rgb)
+    return out
+
+
+def test_the_more_specific_colour_wins_in_an_assembly():
+    """Read from documents made in memory (Open CASCADE's writer drops an instance's
+    colour over a part of several solids, so no file of ours holds one): an
+    instance's colour is over its part's own but under the part's sub-shapes' (a
+    solid of two), and an inner instance's is over an outer one's."""
+    r, g, grey = (tuple(round(c, 3) for c in rgb) for rgb in (RED, GREEN, GREY))
+
+    def two_solids(shapes, colours):
+        box, peg = bd.Box(20, 16, 10).wrapped, (bd.Pos(22, 0, 0) * bd.Cylinder(4, 10)).wrapped
+        both = TopoDS_Compound()
+        BRep_Builder().MakeCompound(both)
+        BRep_Builder().Add(both, box)
+        BRep_Builder().Add(both, peg)
+        part = shapes.AddShape(both, False, False)
+        colours.SetColor(part, _rgba(GREY), SURF)
+        assert colours.SetColor(peg, _rgba(GREEN), SURF)
+        assembly = shapes.NewShape()
+        first = shapes.AddComponent(assembly, part, _placed(0.0))
+        shapes.AddComponent(assembly, part, _placed(40.0))
+        colours.SetColor(first, _rgba(RED), SURF)
+
+    assert _colours_in_memory(two_solids) == {
+        (0, 0, "solid"): r,
+        (22, 0, "solid"): g,
+        (40, 0, "solid"): grey,
+        (62, 0, "solid"): g,
+    }
+
+    def nested(shapes, colours):
+        part = shapes.AddShape(bd.Box(20, 16, 10).wrapped, False, False)
+        inner = shapes.NewShape()
+        colours.SetColor(shapes.AddComponent(inner, part, _placed(0.0)), _rgba(GREEN), SURF)
+        shapes.AddComponent(inner, part, _placed(30.0))
+        outer = shapes.NewShape()
+        colours.SetColor(shapes.AddComponent(outer, inner, _placed(0.0)), _rgba(RED), SURF)
+
+    assert _colours_in_memory(nested) == {(0, 0, "solid"): g, (30, 0, "solid"): r}
 
 
 def test_a_coloured_assembly_reads_back_in_its_colours(tmp_path):
@@ -326,3 +456,10 @@ def test_colours_are_written_in_an_order_their_content_fixes():
         texts.add(fixed)
     assert len(texts) == 1
     assert in_fixed_order("ISO-10303-21;\nDATA;\n#1 = A();\nENDSEC;\n") == "ISO-10303-21;\nDATA;\n#1 = A();\nENDSEC;\n"
+    # a name holding ';', '#' and ENDSEC; is read as a string
+    orders = [[int(t) for t in rng.permutation(targets)] for _ in range(8)]
+    named = {_tail(order, colours, parts).replace("'color'", "'a;ENDSEC;#5'") for order in orders}
+    assert len({in_fixed_order(t) for t in named}) == 1 < len(named)
+    # a layout it does not know (an entity before the tail refers into it): left as written
+    odd = _tail(targets, colours, parts).replace("#1 = DUMMY('#2',#1);", "#1 = DUMMY('#2',#100);")
+    assert in_fixed_order(odd) == odd

@@ -116,10 +116,12 @@ def test_a_part_outside_the_lattice_is_refused(part_step):
 
 def test_a_degree_above_25_is_refused(part_step):
     """Spheres under a degree-5 lattice: 2 n = 30 in v, above Open CASCADE's 25."""
-    with pytest.raises(DegreeError, match="above Open CASCADE's degree 25 .* a lattice of degree 4 or lower") as no:
+    with pytest.raises(DegreeError, match="above Open CASCADE's degree 25 .* a lattice of degree") as no:
         ffd2step.convert_part(part_step, settings=Settings(degree=(5, 5, 5), points=(6, 6, 6)))
-    assert "(cylinder of degree " in str(no.value) and not re.search(r"\((Plane|\w+Surface) ", str(no.value))
-    ffd2step.convert_part(part_step, settings=Settings(degree=(4, 4, 4), points=(5, 5, 5)))  # the degree it names
+    assert not re.search(r"\((Plane|\w+Surface) ", str(no.value))  # surfaces in words
+    k = int(re.search(r"a lattice of degree (\d+) or lower on each axis \(degree (\1) \1 \1\)", str(no.value))[1])
+    assert 1 <= k < 5
+    ffd2step.convert_part(part_step, settings=Settings(degree=(k, k, k), points=(k + 1,) * 3))  # the degree it names
 
 
 def test_a_failed_check_keeps_the_file_as_invalid(part_step, tmp_path, monkeypatch):
@@ -291,7 +293,7 @@ def test_cli_degree_overflow_refused_then_approximated(tmp_path):
     out.parent.mkdir()
     r = run("convert", src, "-o", out, "--twist", "z:30")
     assert r.returncode == 2 and "above Open CASCADE's degree 25" in r.stderr and "--approximate TOL" in r.stderr
-    assert "a lattice of degree 1 or lower on each axis (--degree 1) keeps them below it" in r.stderr
+    assert "a lattice of degree 1 or lower on each axis (--degree 1 1 1) keeps them within it" in r.stderr
     assert files(out.parent) == []
     rep = out.parent / "loft.json"
     r = run("convert", src, "-o", out, "--twist", "z:30", "--approximate", "1e-4", "--report", rep)

@@ -206,7 +206,7 @@ def test_degree_above_25_is_refused_naming_the_face():
     near = [float(x) for x in re.search(r"degree 42 x 6, near \(([^)]*)\)", str(refusal.value)).group(1).split(",")]
     lo, hi = part_bounds(shape)
     assert np.all(near >= lo - 1e-9) and np.all(near <= hi + 1e-9)
-    assert "a lattice of degree 1 or lower on each axis (degree 1) keeps them below it" in str(refusal.value)
+    assert "a lattice of degree 1 or lower on each axis (degree 1 1 1) keeps them within it" in str(refusal.value)
 
 
 @pytest.mark.parametrize("suffix", [".brep", ".iges"])

@@ -864,6 +864,10 @@ DANGLING = "".join(f"#{k}=VERTEX_POINT('',#{k + 90});\n" for k in range(2, 7))
     ("text", "said"),
     [
         (SOUND, None),  # a '#' inside a string is no reference
+        (SOUND.replace("#2=VERTEX_POINT('',#1);", "#2=VERTEX_POINT('',#1 /* was #7 */);"), None),  # a comment
+        (SOUND.replace("DATA;", "DATA('d',('AP242'));").replace("ENDSEC;\nEND", "ENDSEC ;\nEND"), None),  # edition 3
+        (SOUND.replace(POINT, "ENDSEC;\nDATA;\n" + POINT), None),  # two DATA sections
+        (SOUND.replace("FILE_NAME('a#1'", "FILE_NAME('DATA;'"), None),  # DATA; in a header string
         (SOUND.replace(POINT, ""), "#2 refers to #1, which the file does not define"),
         (
             SOUND.replace("ENDSEC;\nEND-ISO", "END-ISO"),

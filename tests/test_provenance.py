@@ -146,6 +146,9 @@ def test_records_are_told_apart_by_their_input_key():
     assert from_descriptions(part.descriptions()) == part  # the tolerance read back bit for bit
     assert "ffd2step approximate=0.30000000000000004" in part.descriptions()
     assert "ffd2step fitted=3-5,9,11-12" in part.descriptions()
+    for bad in ("5-3", "1-99999999", "1,,2", "a"):  # kept as an unknown key, not read as faces
+        odd = from_descriptions([s if "fitted=" not in s else f"ffd2step fitted={bad}" for s in part.descriptions()])
+        assert odd.fitted == () and ("fitted", bad) in odd.extra
     assert from_descriptions(mesh.descriptions()) == mesh
     assert from_descriptions([*part.descriptions(), f"ffd2step mesh={mesh.mesh}"]) is None
     assert from_descriptions([s for s in part.descriptions() if "lattice=" not in s]) is None

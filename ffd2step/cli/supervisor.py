@@ -26,6 +26,7 @@ import select
 import signal
 import sys
 import time
+from collections.abc import Sequence
 
 #: Seconds the command has to end by itself after a signal, before it is killed.
 GRACE_S = 0.3
@@ -182,7 +183,7 @@ def _drain(fd: int, temps: _Temporaries | None) -> bool:
             temps.feed(data)
 
 
-def _supervise(pid: int, fd: int, wake: int, caught: list[int], argv: list[str] = ()) -> int:
+def _supervise(pid: int, fd: int, wake: int, caught: list[int], argv: Sequence[str] = ()) -> int:
     """Wait for the command (pid), passing signals on; its exit code, or 128 + the
     signal that ended it. ``fd``: the announcements; ``wake``: the signals' wake-up
     pipe; ``argv``: the command's arguments (a crash names the damaged STEP files among
@@ -232,7 +233,7 @@ def _supervise(pid: int, fd: int, wake: int, caught: list[int], argv: list[str] 
     return os.waitstatus_to_exitcode(status)
 
 
-def _crash_cause(argv: list[str]) -> str:
+def _crash_cause(argv: Sequence[str]) -> str:
     """Why the command may have crashed: the STEP files it named that are damaged
     (:func:`.step_damage.damage`), or else a bug to report."""
     from ..io.step_damage import damage

@@ -49,6 +49,8 @@ PREFIX = "ffd2step "
 DIGEST_HEX = 16
 #: How a digest is named in the header; another scheme (a later release) is not compared.
 DIGEST_SCHEME = "sha256"
+#: The most faces a ``fitted`` record names (more than any part is read with).
+MAX_FACES = 1 << 20
 #: The header ends before this many bytes in every file ffd2step writes (a few hundred).
 HEADER_BYTES = 1 << 16
 
@@ -279,13 +281,17 @@ def _ranges(faces: tuple[int, ...]) -> str:
 
 
 def _faces(text: str | None) -> tuple[int, ...] | None:
-    """:func:`_ranges` read back; None where ``text`` is None or not such ranges."""
+    """:func:`_ranges` read back; None where ``text`` is None or not such ranges (a
+    range that runs backwards, or more faces than :data:`MAX_FACES`)."""
     if text is None or not re.fullmatch(r"\d+(-\d+)?(,\d+(-\d+)?)*", text):
         return None
     out: list[int] = []
     for part in text.split(","):
         lo, _, hi = part.partition("-")
-        out += range(int(lo), int(hi or lo) + 1)
+        first, last = int(lo), int(hi or lo)
+        if last < first or len(out) + last - first >= MAX_FACES:
+            return None
+        out += range(first, last + 1)
     return tuple(out)
 
 

@@ -525,8 +525,8 @@ class CadResult:
     cut_edges: int = 0
     edge_pieces: int = 0
     one_span_edges: int = 0
-    face_origins: list = field(default_factory=list)
-    solid_origins: list = field(default_factory=list)
+    face_origins: list[int] = field(default_factory=list)
+    solid_origins: list[int] = field(default_factory=list)
 
     @property
     def split(self) -> dict:
@@ -767,6 +767,8 @@ class _Rebuild:
         # faces that are pieces of a face split along knot planes (1-based): transposed
         # only where the splitter's sections are exact (:data:`EXACT_SECTION_KINDS`)
         self.pieces = frozenset() if split is None else split.pieces
+        # per face, the input face it is a piece of (None where nothing was split)
+        self.origins = None if split is None else split.origins
         # the section edges made anew, C2 fits (1-based): not cut at their own knots
         self.smooth_sections = frozenset() if split is None else split.smoothed
         self.approximate = approximate
@@ -939,49 +941,54 @@ class _Rebuild:
         """The faces and edges whose images would be above :data:`OCC_MAX_DEGREE`: a
         :class:`DegreeError` naming them, or, with an approximation tolerance, the
         ones to fit (``fit_faces``, ``fit_edges``: 1-based indices)."""
-        faces, edges, top = {}, {}, 0
+        faces, edges = {}, {}  # index -> (kind, its degrees, its image's)
         for i, (surface, kind) in enumerate(self.surfaces, 1):
             d = surface_degrees(surface, self.face_box[i - 1])
             if max(d) > OCC_MAX_DEGREE:
-                p, q = surface.degrees
-                faces[i] = f"face {i} ({kind} {p}x{q}): degree {d[0]} x {d[1]}"
-                top = max(top, *d)
+                faces[i] = (kind, surface.degrees, d)
         for i, curve in enumerate(self.curves, 1):
             if curve is not None and (d := curve_degree(curve, self.edge_box[i - 1])) > OCC_MAX_DEGREE:
-                edges[i] = f"edge {i} (degree {curve.degree}): degree {d}"
-                top = max(top, d)
-        named = [*faces.values(), *edges.values()]
-        if named and self.approximate is None:
-            raise DegreeError(self._degree_refusal(faces, edges, top))
+                edges[i] = (None, (curve.degree,), (d,))
+        if (faces or edges) and self.approximate is None:
+            raise DegreeError(self._degree_refusal(faces, edges))
         self.fit_faces, self.fit_edges = set(faces), set(edges)
         self.result.fitted_face_indices = set(faces)
-        self.result.fitted = named
+        self.result.fitted = [
+            f"face {i} ({kind} {p}x{q}): degree {d[0]} x {d[1]}" for i, (kind, (p, q), d) in faces.items()
+        ] + [f"edge {i} (degree {own[0]}): degree {d[0]}" for i, (_, own, d) in edges.items()]
 
-    def _degree_refusal(self, faces: dict, edges: dict, top: int) -> Line:
+    def _degree_refusal(self, faces: dict, edges: dict) -> Line:
         """The line of a :class:`DegreeError`: how many faces and edges, the first four
-        in words and where they are, and the two ways out. An image's degree is the sum
-        over the axes of the lattice's degree times the input's in that coordinate, so
-        a lattice of degree ``k`` on every axis, with ``k`` at most
-        ``OCC_MAX_DEGREE * min(degree) / top``, keeps every image at or below the limit."""
+        in words and where they are (the mean of their vertices), and the two ways
+        out. An image's degree is the sum over the axes of the lattice's degree times
+        the input's in that coordinate, so a lattice of degree ``k`` on every axis,
+        with ``k`` at most ``OCC_MAX_DEGREE * min(degree) / top`` (``top`` the highest
+        image degree), keeps every image within the limit."""
         shown = []
-        named = [(self.fmap.FindKey(i), t) for i, t in faces.items()]
-        named += [(self.emap.FindKey(i), t) for i, t in edges.items()]
-        for what, text in named[:4]:
-            centre = np.mean(bounding_box(what), axis=0)
+        for i, (kind, own, image) in [*faces.items(), *edges.items()][:4]:
+            what = self.fmap.FindKey(i) if kind is not None else self.emap.FindKey(i)
+            corners = part_vertices(what)
+            centre = corners.mean(axis=0) if len(corners) else np.mean(bounding_box(what), axis=0)
             place = ", ".join(f"{c:.4g}" for c in centre)
-            for name, words in KIND_WORDS.items():
-                text = text.replace(f"({name} ", f"({words} of degree ")
-            shown.append(f"{text}, near ({place})")
-        listed = "; ".join(shown) + ("; ..." if len(named) > 4 else "")
-        lower = int(OCC_MAX_DEGREE * min(self.knot_boxes.lattice.degree) // top)
+            if kind is None:
+                shown.append(f"edge {i} (a curve of degree {own[0]}): degree {image[0]}, near ({place})")
+                continue
+            piece = "" if self.origins is None else f", a piece of input face {self.origins[i - 1]}"
+            words = KIND_WORDS.get(kind, kind)
+            degrees = f"degree {image[0]} x {image[1]}"
+            shown.append(f"face {i} ({words} of degree {own[0]}x{own[1]}{piece}): {degrees}, near ({place})")
+        listed = "; ".join(shown) + ("; ..." if len(faces) + len(edges) > 4 else "")
+        top = max(max(image) for _, _, image in [*faces.values(), *edges.values()])
+        least = min(self.knot_boxes.lattice.degree)
+        lower = OCC_MAX_DEGREE * least // top
         way = (
             (
                 f"a lattice of degree {lower} or lower on each axis (",
-                Setting("degree", str(lower)),
-                ") keeps them below it, or ",
+                Setting("degree", f"{lower} {lower} {lower}"),
+                ") keeps them within it, or ",
             )
-            if lower >= 1 and lower < min(self.knot_boxes.lattice.degree)
-            else ("a lattice of lower degree keeps them below it, or ",)
+            if 1 <= lower < least
+            else ("a lattice of lower degree keeps them within it, or ",)
         )
         return Line(
             f"{len(faces)} of {len(self.surfaces)} faces and {len(edges)} of {len(self.curves)} edges would "
@@ -1291,7 +1298,8 @@ def _origins(shape: TopoDS_Shape, result: CadResult, pieces: list[int] | None) -
 def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, lipschitz, diag, approximate, split):
     """The :class:`_Rebuild` of the part with the C1 arcs; else, where those are above
     the degree, with the quadratic arcs; else (still above) with the C1 arcs and the
-    faces and edges above fitted to ``approximate`` (or the first refusal)."""
+    faces and edges above fitted to ``approximate`` (or the refusal with the quadratic
+    arcs, the lowest degrees: the lattice degree it names is enough)."""
     common = (shape, boxes, intervals, fit_tol, lipschitz, diag)
     try:
         return _Rebuild(*common, split=split)
@@ -1301,9 +1309,9 @@ def _rebuilt(shape: TopoDS_Shape, boxes: KnotBoxes, intervals: list, fit_tol, li
                 rebuild = _Rebuild(*common, split=split)
             rebuild.result.quadratic_arcs = True
             return rebuild
-        except DegreeError:
-            if approximate is None:
-                raise smooth_refusal from None
+        except DegreeError as lowest_refusal:
+            if approximate is None:  # the faces above the degree in their lowest form
+                raise lowest_refusal from smooth_refusal
         return _Rebuild(*common, approximate, split)
 
 

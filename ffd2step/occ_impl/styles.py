@@ -9,7 +9,8 @@ its free shapes, carrying each instance's placement, and turns every colour into
 of the part's solids or faces in the numbering of the whole shape as read
 (``TopExp::MapShapes`` order, :func:`.inspection.shape_map`): a colour on a compound or
 shell goes to the solids it holds (its faces, where it holds none). The more specific
-colour wins: a face's over its solid's, an instance's over its part's. Those indices are
+colour wins: an instance's over its part's own, a sub-shape's over either, a face's
+over its solid's, an inner instance's over an outer one's. Those indices are
 pure data (:class:`Colours`); the converter moves them to the deformed part's
 numbering (a face split along knot planes gives its colour to every piece), and
 :func:`paint` sets them on the document the result is written from. Curve colours
@@ -112,10 +113,12 @@ class _Reading:
             if index:
                 out[index] = colour
 
-    def walk(self, label: TDF_Label, place: TopLoc_Location) -> None:
-        """The colours of ``label`` (a part or assembly, placed by ``place``), its
-        sub-shapes' and its components'."""
-        own = _label_colour(label)
+    def walk(self, label: TDF_Label, place: TopLoc_Location, instance: Colour | None = None) -> None:
+        """The colours of ``label`` (a part or assembly, placed by ``place``), least
+        specific first so that the more specific overwrite them: the instance's colour
+        ``instance`` (over the part's own) or the part's own, on its whole shape; its
+        sub-shapes'; its components', each walked with its instance's colour."""
+        own = instance if instance is not None else _label_colour(label)
         if own is not None:
             self.give(XCAFDoc_ShapeTool.GetShape_s(label).Moved(place), own)
         subs = TDF_LabelSequence()
@@ -130,13 +133,9 @@ class _Reading:
         XCAFDoc_ShapeTool.GetComponents_s(label, components, False)
         for i in range(1, components.Length() + 1):
             component, part = components.Value(i), TDF_Label()
-            if not XCAFDoc_ShapeTool.GetReferredShape_s(component, part):
-                continue
-            at = place.Multiplied(XCAFDoc_ShapeTool.GetLocation_s(component))
-            self.walk(part, at)
-            colour = _label_colour(component)
-            if colour is not None:  # an instance's colour over its part's
-                self.give(XCAFDoc_ShapeTool.GetShape_s(part).Moved(at), colour)
+            if XCAFDoc_ShapeTool.GetReferredShape_s(component, part):
+                at = place.Multiplied(XCAFDoc_ShapeTool.GetLocation_s(component))
+                self.walk(part, at, _label_colour(component))
 
 
 def read_colours(free: list[TDF_Label], shape: TopoDS_Shape) -> Colours:

@@ -72,18 +72,27 @@ def _replaced(body: str, how) -> str:
 def in_fixed_order(text: str) -> str:
     """``text`` (a whole STEP file) with the entities from its first
     :data:`REPRESENTATION` to the end of DATA renumbered in the order their content
-    fixes (see the module docstring); unchanged where it has none."""
+    fixes (see the module docstring); unchanged where it has none, or where that tail
+    is not laid out as Open CASCADE's writer lays it out (one run of numbers that
+    nothing before it refers to): the file is then as good, only not byte-identical
+    from run to run."""
     first = re.search(r"#(\d+)\s*=\s*" + REPRESENTATION + r"\(", text)
     if first is None:
         return text
-    start, end = first.start(), text.find("ENDSEC;", first.start())
-    entities = _entities(text[start:end])
+    start = first.start()
+    blank = _STRING.sub(lambda m: "'" + " " * (len(m.group(0)) - 2) + "'", text[start:])  # offsets kept
+    close = re.search(r"\bENDSEC\s*;", blank)
+    if close is None:
+        return text
+    end = start + close.start()
+    try:
+        entities = _entities(text[start:end])
+    except InternalError:
+        return text
     numbers = [n for n, _ in entities]
     base = numbers[0]
-    if numbers != list(range(base, base + len(numbers))):
-        raise InternalError("the STEP file's colours are not numbered in one run")
-    if any(r >= base for r in _references(text[:start])):
-        raise InternalError("an entity before the STEP file's colours refers to them")
+    if numbers != list(range(base, base + len(numbers))) or any(r >= base for r in _references(text[:start])):
+        return text
     body = dict(entities)
     refs = {n: _references(b) for n, b in entities}
     signature: dict[int, str] = {}
@@ -97,7 +106,9 @@ def in_fixed_order(text: str) -> str:
         m = _ITEMS.match(b.strip())
         if m is not None:
             items = sorted(_references(m.group("items")), key=sign)
-            body[n] = f"{REPRESENTATION}({m.group('name')},({','.join(f'#{i}' for i in items)}),{m.group('context')})"
+            # lines of the writer's width, as it wraps them
+            listed = ",\n    ".join(",".join(f"#{i}" for i in items[k : k + 8]) for k in range(0, len(items), 8))
+            body[n] = f"{REPRESENTATION}({m.group('name')},(\n    {listed}),{m.group('context')})"
             refs[n] = [*items, int(m.group("context")[1:])]
     signature.clear()
     order: list[int] = []
@@ -113,6 +124,5 @@ def in_fixed_order(text: str) -> str:
             stack.extend(reversed(refs[n]))
     order += sorted((n for n in body if n not in seen), key=sign)
     new = {old: base + k for k, old in enumerate(order)}
-
     tail = "".join(f"#{new[n]} = {_replaced(body[n], lambda r: f'#{new.get(r, r)}')};\n" for n in order)
     return text[:start] + tail + text[end:]

@@ -404,3 +404,18 @@ def test_a_compsolid_becomes_its_two_solids(tmp_path, options):
     else:
         assert faces == plain.read_text().count("ADVANCED_FACE(") == 12
         assert data["volume"] == pytest.approx(2000.0, rel=1e-9)
+
+
+def test_a_part_s_progress_comes_in_order_with_its_stages(part_step, tmp_path):
+    """``convert_part_file`` reports its stages in order, each at a larger share, the
+    check's included (the progress bar's estimate of the time left rests on them)."""
+    from ffd2step.app.cad_conversion import convert_part_file
+
+    heard = []
+    settings = Settings(deformations=(("twist", "z:30"),))
+    outcome = convert_part_file(part_step, tmp_path / "out.step", settings, progress=lambda *a: heard.append(a))
+    assert outcome.code == 0
+    stages = [s for s, _ in heard]
+    assert stages == ["reading the part", "exact deformation", "writing STEP", "checking"]
+    shares = [f for _, f in heard]
+    assert shares == sorted(shares) and len(set(shares)) == len(shares) and shares[-1] < 1

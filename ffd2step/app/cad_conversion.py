@@ -219,8 +219,9 @@ class PartConversion:
             publish(tmp, path)
         return self.check
 
-    def _write(self, tmp: Path, file_name: str, schema, unit, verify: bool) -> list[str]:
-        """Write to ``tmp`` and, with ``verify``, check it: the failures, one line each."""
+    def _write(self, tmp: Path, file_name: str, schema, unit, verify: bool, progress: Progress = _quiet) -> list[str]:
+        """Write to ``tmp`` and, with ``verify``, check it: the failures, one line each.
+        ``progress`` hears "checking" (at :data:`CHECK_SHARE` of the whole command)."""
         from ..occ_impl.cad import check_part, write_part
 
         t0 = time.perf_counter()
@@ -240,6 +241,7 @@ class PartConversion:
         self.timings["step_write"] = time.perf_counter() - t0
         if not verify:
             return []
+        progress("checking", CHECK_SHARE)
         t1 = time.perf_counter()
         fitted = (self.result.fitted_face_indices, self.approximate) if self.result.fitted else None
         self.check, _ = check_part(
@@ -344,7 +346,7 @@ def convert_part(
     samples = part_samples(shape)
     fold = part_fold(shape, lattice, samples)
     _refuse_collapse(shape, lattice, samples)
-    progress("exact deformation", 0.1)
+    progress("exact deformation", DEFORM_SHARE)
     result = deform_part(shape, lattice, settings.approximate)
     timings = {"read": t1 - t0, "deform": result.seconds}
     return PartConversion(
@@ -361,6 +363,11 @@ def convert_part(
         timings=timings,
     )
 
+
+#: Where each stage of a part's conversion starts, as a share of the whole (the
+#: progress bar's estimate of the time left): SKR's CLI run spends 0.4 s reading,
+#: 2 s on the lattice checks, 8.4 s deforming, 0.6 s writing and 7 s checking.
+DEFORM_SHARE, WRITE_SHARE, CHECK_SHARE = 0.13, 0.6, 0.64
 
 #: Points sampled on each face of a part for the fold check (:func:`part_fold`).
 FOLD_POINTS_PER_FACE = 12
@@ -459,8 +466,8 @@ def convert_part_file(
     out = Path(output)
     with OutputSet() as outputs:
         step = outputs.directory(out, ".tmp.step") / out.name
-        progress("writing STEP", 0.4)
-        failures = conversion._write(step, out.name, settings.schema, settings.unit, settings.verify)
+        progress("writing STEP", WRITE_SHARE)
+        failures = conversion._write(step, out.name, settings.schema, settings.unit, settings.verify, progress)
         failure = f"verification failed: {out}: {'; '.join(failures)}" if failures else None
         total = time.perf_counter() - t0
         conversion.timings["total"] = total

@@ -111,6 +111,22 @@ def older_style(path: Path, to: Path) -> Path:
     return to
 
 
+def rectangle_to_circle_step(path: Path) -> Path:
+    """A STEP file of a loft from an 8 x 6 rectangle to a circle of radius 2.5, 10
+    above it: Open CASCADE makes its side faces B-splines of degree 7 and 8 in u,
+    above degree 25 under a degree-2 lattice (the degree refusal's part)."""
+    import build123d as bd
+
+    with bd.BuildPart() as p:
+        with bd.BuildSketch():
+            bd.Rectangle(8, 6)
+        with bd.BuildSketch(bd.Plane.XY.offset(10)):
+            bd.Circle(2.5)
+        bd.loft()
+    bd.export_step(p.part, str(path))
+    return path
+
+
 def unit_cube() -> trimesh.Trimesh:
     m = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
     m.apply_translation((0.5, 0.5, 0.5))

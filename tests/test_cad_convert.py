@@ -9,7 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import ROOT, files, older_style, run
+from conftest import ROOT, files, older_style, rectangle_to_circle_step, run
 
 import ffd2step
 from ffd2step.app.conversion import convert_file
@@ -281,14 +281,7 @@ def test_cli_degree_overflow_refused_then_approximated(tmp_path):
     under the default lattice: refused naming ``--approximate``, exit 2, no file;
     with ``--approximate`` written, its fitted faces named in the report; a mesh
     refuses the option."""
-    with bd.BuildPart() as p:
-        with bd.BuildSketch():
-            bd.Rectangle(8, 6)
-        with bd.BuildSketch(bd.Plane.XY.offset(10)):
-            bd.Circle(2.5)
-        bd.loft()
-    src = tmp_path / "loft.step"
-    bd.export_step(p.part, str(src))
+    src = rectangle_to_circle_step(tmp_path / "loft.step")
     out = tmp_path / "out" / "loft.step"
     out.parent.mkdir()
     r = run("convert", src, "-o", out, "--twist", "z:30")

@@ -11,7 +11,7 @@ import json
 from types import SimpleNamespace
 
 import pytest
-from conftest import SAMPLES, older_style
+from conftest import SAMPLES, older_style, rectangle_to_circle_step
 
 import ffd2step
 from ffd2step.app.cad_conversion import verify_part_file
@@ -236,14 +236,8 @@ def test_an_approximated_part_records_its_tolerance(tmp_path):
     the tolerance and the fitted faces have keys of their own, and verify holds those
     faces to it (the others to the exact bound) and passes; without the record of
     the faces, every point is held to the exact bound and it fails."""
-    with bd.BuildPart() as p:
-        with bd.BuildSketch():
-            bd.Rectangle(8, 6)
-        with bd.BuildSketch(bd.Plane.XY.offset(10)):
-            bd.Circle(2.5)
-        bd.loft()
-    src, lat, out, report = tmp_path / "loft.step", tmp_path / "lat.json", tmp_path / "out.step", tmp_path / "c.json"
-    bd.export_step(p.part, str(src))
+    src = rectangle_to_circle_step(tmp_path / "loft.step")
+    lat, out, report = tmp_path / "lat.json", tmp_path / "out.step", tmp_path / "c.json"
     assert _main("lattice", src, "-o", lat, "--twist", "z:30") == 0
     assert _main("convert", src, "-o", out, "--lattice", lat, "--approximate", "1e-4", "--report", report) == 0
     got = read_provenance(out)

@@ -91,6 +91,11 @@ def part_digest(path: str | os.PathLike) -> str:
     return f"{DIGEST_SCHEME}:{h.hexdigest()[:DIGEST_HEX]}"
 
 
+def _mismatching(*pairs: tuple[str, str, str]) -> list[str]:
+    """The names of the (name, recorded digest, given digest) whose digests differ."""
+    return [name for name, mine, given in pairs if _differs(mine, given)]
+
+
 def _differs(mine: str, given: str) -> bool:
     """Whether two digests differ (one of another scheme is not compared)."""
     return mine.split(":")[0] == given.split(":")[0] and mine != given
@@ -152,11 +157,7 @@ class Provenance:
     def mismatches(self, mesh_sha: str, lattice_sha: str) -> list[str]:
         """Which of "mesh" and "lattice" differ from the digests given (a digest of
         another scheme is not compared)."""
-        return [
-            name
-            for name, mine, given in (("mesh", self.mesh, mesh_sha), ("lattice", self.lattice, lattice_sha))
-            if _differs(mine, given)
-        ]
+        return _mismatching(("mesh", self.mesh, mesh_sha), ("lattice", self.lattice, lattice_sha))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -207,11 +208,7 @@ class PartProvenance:
     def mismatches(self, part_sha: str, lattice_sha: str) -> list[str]:
         """Which of "part" and "lattice" differ from the digests given (a digest of
         another scheme is not compared)."""
-        return [
-            name
-            for name, mine, given in (("part", self.part, part_sha), ("lattice", self.lattice, lattice_sha))
-            if _differs(mine, given)
-        ]
+        return _mismatching(("part", self.part, part_sha), ("lattice", self.lattice, lattice_sha))
 
 
 #: What a record made from either input is: :func:`read_provenance`'s answer.

@@ -239,6 +239,27 @@ def test_cli_batch_of_a_directory_of_parts(part_step, tmp_path):
     assert r.returncode == 2 and "-o names the CAD part this command reads" in r.stderr, r.stderr
 
 
+def test_a_damaged_part_in_a_batch_is_refused_and_the_others_convert(part_step, tmp_path):
+    """A STEP part with entities deleted (which crashes Open CASCADE's reader) is
+    refused before it is read, exit 2 alone and "bad input" in a batch, whose other
+    parts convert; the table speaks of parts."""
+    parts, out = tmp_path / "parts", tmp_path / "out"
+    parts.mkdir()
+    out.mkdir()
+    (parts / "plate.step").write_bytes(part_step.read_bytes())
+    lines = part_step.read_text().split("\n")
+    data = lines.index("DATA;")
+    kept = [s for i, s in enumerate(lines) if not (i > data + 30 and i % 5 == 0 and s[:1] == "#")]
+    (parts / "broken.step").write_text("\n".join(kept))
+    r = run("convert", parts / "broken.step", "-o", out / "broken.step", "--twist", "z:20")
+    assert r.returncode == 2 and "broken.step: the STEP file is damaged: #" in r.stderr, r.stderr
+    assert "which the file does not define" in r.stderr and "export it again" in r.stderr
+    r = run("convert", parts, "-o", f"{out}/", "-j", "1", "--twist", "z:20")
+    assert r.returncode == 2, r.stderr  # one input was bad
+    assert files(out) == ["plate.step"]
+    assert "1 of 2 parts converted" in r.stderr and "bad input" in r.stderr, r.stderr
+
+
 def test_verify_a_part(part_step, tmp_path):
     """``ffd2step verify OUT.step --mesh PART.step --lattice L.json``: passes for the
     lattice it was made with; another is named by the file's header before the work

@@ -892,7 +892,8 @@ def test_a_damaged_step_file_is_told_by_its_text(tmp_path, text, said):
 def test_a_crash_names_the_damaged_step_file(tmp_path):
     """A STEP file with entities deleted crashes Open CASCADE's reader (SIGSEGV): the
     supervisor's line names the file and what is wrong with it, not a bug to report;
-    a crash with only sound files named stays a bug to report."""
+    a crash with only sound files named stays a bug to report; a part to convert is
+    refused before it is read."""
     from ffd2step.cli.supervisor import _crash_cause
 
     bd = pytest.importorskip("build123d")
@@ -905,7 +906,11 @@ def test_a_crash_names_the_damaged_step_file(tmp_path):
     assert _crash_cause(["convert", str(sound), "-o", "out.step"]).endswith("please report it")
     cause = _crash_cause(["verify", "out.step", f"--mesh={damaged}", "--lattice", "l.json"])
     assert cause.startswith(f"{damaged} is damaged: #") and "which the file does not define" in cause
-    r = run("convert", damaged, "-o", tmp_path / "out.step", "--twist", "z:10")
-    assert r.returncode == 128 + signal.SIGSEGV, r.stderr  # Open CASCADE 7.9's reader
+    # info reads a file without scanning it first (a result may be large): Open CASCADE 7.9's reader crashes
+    r = run("info", damaged)
+    assert r.returncode == 128 + signal.SIGSEGV, r.stderr
     assert f"it crashed (SIGSEGV; {damaged} is damaged: #" in r.stderr and "export it again" in r.stderr
+    # a part to convert is scanned before it is read: refused
+    r = run("convert", damaged, "-o", tmp_path / "out.step", "--twist", "z:10")
+    assert r.returncode == 2 and f"{damaged}: the STEP file is damaged: #" in r.stderr, r.stderr
     assert files(tmp_path) == ["box.step", "damaged.step"]

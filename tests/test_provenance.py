@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from types import SimpleNamespace
 
 import pytest
@@ -88,8 +89,11 @@ def test_a_part_file_records_what_it_was_made_from(made, tmp_path):
         lattice=lattice_digest(read_lattice(made.lat)),
         unit="mm",
     )
-    # the part's digest: the first hex digits of SHA-256 of its bytes (what sha256sum prints)
-    assert got.part == "sha256:" + hashlib.sha256(made.part.read_bytes()).hexdigest()[:16]
+    # the part's digest: SHA-256 of its DATA section on (with a tag and its length), not of its header
+    data = made.part.read_bytes()
+    data = data[data.index(b"DATA;") :]
+    tagged = b"".join(len(x).to_bytes(8, "little") + x for x in (b"ffd2step-part/1", data))
+    assert got.part == "sha256:" + hashlib.sha256(tagged).hexdigest()[:16]
     assert header_descriptions(made.out.read_text()) == got.descriptions()
     assert got.descriptions() == [
         f"ffd2step version={ffd2step.__version__}",
@@ -185,6 +189,22 @@ def test_another_lattice_is_named_before_the_work(made, tmp_path, capsys, monkey
     assert json.loads(report.read_text()) == {"passed": False, "failures": [line]}
 
 
+def test_the_same_part_exported_again_is_the_same_part(made, tmp_path, capsys):
+    """Another header (a file name, a time stamp: what a second export of the same
+    script changes) is the same part to verify; one number changed in its data is
+    another part."""
+    text = made.part.read_text()
+    stamp = re.search(r"FILE_NAME\('[^']*','[^']*'", text)[0]
+    again = tmp_path / "again.step"
+    again.write_text(text.replace(stamp, "FILE_NAME('again.step','2031-01-01T00:00:00'", 1))
+    assert again.read_bytes() != made.part.read_bytes() and part_digest(again) == part_digest(made.part)
+    assert commands.main(["verify", str(made.out), "--mesh", str(again), "--lattice", str(made.lat), "--quiet"]) == 0
+    moved = tmp_path / "moved.step"
+    point = re.search(r"CARTESIAN_POINT\('[^']*',\(([-0-9.E+]+)", text)
+    moved.write_text(text[: point.start(1)] + "7.25" + text[point.end(1) :])
+    assert part_digest(moved) != part_digest(made.part)
+
+
 def test_another_part_is_named_before_the_work(made, tmp_path, capsys, monkeypatch):
     holed = tmp_path / "holed.step"
     bd.export_step(bd.Box(4, 3, 2) - bd.Cylinder(0.5, 2), str(holed))
@@ -231,7 +251,7 @@ def test_a_mesh_file_given_a_part_and_a_part_file_given_a_mesh(made, tmp_path, c
     assert err.value.failures[1].startswith("the lattice does not match the one box-out.step was made from")
 
 
-def test_an_approximated_part_records_its_tolerance(tmp_path):
+def test_an_approximated_part_records_its_tolerance(tmp_path, capsys):
     """A loft whose faces would be above degree 25 under the twist, fitted to 1e-4:
     the tolerance and the fitted faces have keys of their own, and verify holds those
     faces to it (the others to the exact bound) and passes; without the record of
@@ -250,7 +270,10 @@ def test_an_approximated_part_records_its_tolerance(tmp_path):
     assert verified.provenance == got and verified.failures == []
     check = verified.check
     assert 0 < check.fitted_deviation <= 1e-4 and check.max_deviation <= 1e-9 * check.diagonal
-    assert _main("verify", out, "--mesh", src, "--lattice", lat) == 0
+    capsys.readouterr()
+    assert commands.main(["verify", str(out), "--mesh", str(src), "--lattice", str(lat)]) == 0
+    printed = capsys.readouterr().err
+    assert f"; {len(got.fitted)} fitted face(s) " in printed and "off, within their tolerance 0.0001)" in printed
     text = out.read_text()
     (tmp_path / "unsaid.step").write_text(text.replace(f"'{said}',", ""))
     assert "fitted=" not in (tmp_path / "unsaid.step").read_text()

@@ -307,8 +307,13 @@ def _outcome_line(outcome) -> str:
 
 
 def _outcome_table(outcomes, seconds: float) -> list[str]:
-    """The final table, one row per mesh, and a line with the totals."""
-    rows = [("mesh", "faces", "solids", "seconds", "status")]
+    """The final table, one row per mesh or part, and a line with the totals (a
+    batch of CAD parts says parts, a mixed one files)."""
+    from ..app.cad_conversion import is_part
+
+    parts = sum(1 for o in outcomes if is_part(o.mesh))
+    kind = "meshes" if parts == 0 else "parts" if parts == len(outcomes) else "files"
+    rows = [({"meshes": "mesh", "parts": "part", "files": "file"}[kind], "faces", "solids", "seconds", "status")]
     for o in outcomes:
         rows.append(
             (
@@ -324,8 +329,8 @@ def _outcome_table(outcomes, seconds: float) -> list[str]:
         "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))) for row in rows
     ]
     ok = sum(1 for o in outcomes if o.code == 0)
-    rate = f", {60 * len(outcomes) / seconds:.2f} meshes per minute" if seconds > 0 else ""
-    lines.append(f"{ok} of {len(outcomes)} meshes converted in {seconds:.1f} s{rate}")
+    rate = f", {60 * len(outcomes) / seconds:.2f} {kind} per minute" if seconds > 0 else ""
+    lines.append(f"{ok} of {len(outcomes)} {kind} converted in {seconds:.1f} s{rate}")
     return lines
 
 
@@ -543,10 +548,17 @@ def _verify_part(args, lattice) -> int:
         for f in verified.failures:
             print(f"{args.step}: {spoken(f)}", file=sys.stderr)
         return 1
+    fitted = ""
+    if check.fitted_points:  # faces the file records as fitted, held to their tolerance
+        recorded = verified.provenance
+        fitted = (
+            f"; {len(recorded.fitted)} fitted face(s) {check.fitted_deviation:.1e} off, within their tolerance "
+            f"{recorded.approximate:g}"
+        )
     _say(
         args,
         f"{args.step}: OK ({check.file.faces} faces, {check.file.solids} solid(s), valid, "
-        f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal)",
+        f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal{fitted})",
     )
     return 0
 

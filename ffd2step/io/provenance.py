@@ -18,8 +18,8 @@ finds it incomplete and reads the file as older-style, never as made from a mesh
 The digests are SHA-256 (the first :data:`DIGEST_HEX` hex digits) of canonical
 bytes: for the mesh, the arrays as read, before any cleaning (vertices as float64,
 polygon indices and offsets as int64); for the lattice, its degrees, knot vectors,
-control points and frame as float64; for a CAD part, its file's bytes as they are
-(:func:`part_digest`). The same inputs give the same strings, so output stays
+control points and frame as float64; for a CAD part, its file's content, its header
+left out (:func:`part_digest`). The same inputs give the same strings, so output stays
 byte-identical from run to run.
 
 Pure Python: reading a header needs no Open CASCADE. The header is read as text
@@ -79,16 +79,21 @@ def mesh_digest(vertices: np.ndarray, indices: np.ndarray, offsets: np.ndarray) 
 
 
 def part_digest(path: str | os.PathLike) -> str:
-    """The digest of a CAD part (STEP, IGES, BREP): SHA-256 of its file's bytes as
-    read, nothing parsed. Canonical and cheap: it needs no Open CASCADE and no reader
-    can change it, and its hex digits are the first of what ``sha256sum`` prints for
-    the file. The same part saved again (other bytes, the same shape) is another part
-    to it."""
-    h = hashlib.sha256()
-    with Path(path).open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return f"{DIGEST_SCHEME}:{h.hexdigest()[:DIGEST_HEX]}"
+    """The digest of a CAD part (STEP, IGES, BREP): SHA-256 of its file's content as
+    bytes, nothing parsed: a STEP file's from its DATA section on, an IGES file's
+    directory and parameter lines (column 73 ``D`` or ``P``), a BREP file whole. The
+    header of a STEP file and the start and global sections of an IGES file hold its
+    name and the time it was written, so the same part exported again (a script run
+    twice) has the same digest; another shape, or the same one written otherwise, has
+    another. Needs no Open CASCADE, and no reader can change it."""
+    data = Path(path).read_bytes()
+    suffix = Path(path).suffix.lower()
+    if suffix in (".step", ".stp"):
+        start = re.search(rb"\bDATA\s*[;(]", data)
+        data = data if start is None else data[start.start() :]
+    elif suffix in (".iges", ".igs"):
+        data = b"\n".join(line for line in data.splitlines() if line[72:73] in (b"D", b"P"))
+    return _digest([b"ffd2step-part/1", data])
 
 
 def _mismatching(*pairs: tuple[str, str, str]) -> list[str]:

@@ -3,14 +3,17 @@
 
 Open CASCADE's STEP reader trusts a file's references: an entity that refers to one
 the file does not define (a line deleted, a file cut short) can crash the process
-(SIGSEGV) in the middle of the transfer, with no message. The command's supervisor
-then looks at the STEP files the command named (:func:`damage`): a reference to an
-undefined entity or a missing end of the data section is said in its line, so the
-user learns that the file, not ffd2step, is at fault.
+(SIGSEGV) in the middle of the transfer, with no message. So a CAD part's STEP file
+is scanned before it is read (:func:`damage`, a refusal naming the first references
+that point nowhere), and where a crash still happens (another file, such as a large
+result given to ``verify`` or ``info``, is not scanned first) the command's supervisor
+scans the STEP files the command named and says what it found, so the user learns
+that the file, not ffd2step, is at fault.
 
-Pure Python, run only after such a crash (a read of the whole text: a second or so
-on a 20 MB file). Strings and comments are blanked first (a name may hold ``#``);
-every DATA section is read (edition 3 allows several, named).
+Pure Python, a read of the whole text: 0.15 s on SKR's 1.1 MB, 1.7 s on a 20 MB
+file (so results are not scanned before they are read). Strings and comments are
+blanked first (a name may hold ``#``); every DATA section is read (edition 3 allows
+several, named).
 
 Owns: the damage scan. Layer ``io``: may import base, ``geometry`` and ``io``.
 """

@@ -116,6 +116,7 @@ from ..cad.pcurves import fit, mobius_line
 from ..cad.transpose import inner_breaks, transposed, transposed_uv, transposes
 from ..errors import DegreeError, GeometryError, InputError, InternalError, KnotPlaneError
 from ..geometry.lattice import Lattice
+from ..io.step_damage import damage
 from ..lines import Line, Setting
 from ..settings import Unit
 from ..tolerances import (
@@ -188,6 +189,8 @@ def read_named_part(
     if path.is_dir():
         raise InputError(f"{path}: is a directory, not a CAD file")
     if kind == "step":
+        if path.is_file() and (why := damage(path)) is not None:  # Open CASCADE's reader may crash on it
+            raise InputError(f"{path}: the STEP file is damaged: {why}; export it again")
         reader = _parsed(path, named_step_reader())
         set_read_unit(reader.ChangeReader(), path, unit)
         return read_named_step(reader, path)

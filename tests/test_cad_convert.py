@@ -433,3 +433,13 @@ def test_a_part_s_progress_comes_in_order_with_its_stages(part_step, tmp_path):
     assert stages == ["reading the part", "exact deformation", "writing STEP", "checking"]
     shares = [f for _, f in heard]
     assert shares == sorted(shares) and len(set(shares)) == len(shares) and shares[-1] < 1
+
+
+def test_info_lists_degrees_in_their_order_as_numbers(part_step, tmp_path):
+    """The surface degrees of a deformed part (2x2 up to 12x6 and more) are listed by
+    their numbers, not as text (where 12x2 came before 2x2)."""
+    out = tmp_path / "out.step"
+    ffd2step.convert_part(part_step, settings=Settings(deformations=(("twist", "z:30"),))).write_step(out)
+    degrees = json.loads(run("info", out, "--json").stdout)["degrees"]
+    pairs = [tuple(int(n) for n in key.split("x")) for key in degrees]
+    assert pairs == sorted(pairs) and max(pairs)[0] >= 10  # two-digit degrees among them

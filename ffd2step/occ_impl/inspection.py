@@ -238,7 +238,8 @@ def bounding_box(shape: TopoDS_Shape) -> list:
 
 
 def surface_degrees(shape: TopoDS_Shape, faces: list | None = None) -> dict:
-    """Histogram of 'UxV' surface degrees (larger first) over the faces."""
+    """Histogram of 'UxV' surface degrees (larger first) over the faces, in the order
+    of the degrees as numbers (2x2, 4x2, 12x2; other surfaces by name after them)."""
     hist: dict[str, int] = {}
     for f in faces_of(shape) if faces is None else faces:
         s = BRep_Tool.Surface_s(f)
@@ -249,7 +250,12 @@ def surface_degrees(shape: TopoDS_Shape, faces: list | None = None) -> dict:
         else:
             key = f"{max(du, dv)}x{min(du, dv)}"
         hist[key] = hist.get(key, 0) + 1
-    return dict(sorted(hist.items()))
+
+    def order(key: str) -> tuple:
+        u, _, v = key.partition("x")
+        return (0, int(u), int(v), "") if u.isdigit() and v.isdigit() else (1, 0, 0, key)
+
+    return dict(sorted(hist.items(), key=lambda item: order(item[0])))
 
 
 def facts(

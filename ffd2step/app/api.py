@@ -37,10 +37,10 @@ from ..io.atomic import atomic_write, publish, temporary_beside
 from ..io.provenance import (
     PartProvenance,
     Provenance,
+    Record,
     lattice_digest,
+    made_from_lines,
     mesh_digest,
-    mismatch_lines,
-    other_input_line,
     read_provenance,
 )
 from ..mesh.clean import load
@@ -370,11 +370,13 @@ def lattice_on_mesh(
     return over, health
 
 
-def _check_made_from(step: Path, made_from: Provenance, mesh: PolygonMesh, lattice: Lattice) -> None:
+def _check_made_from(step: Path, made_from: Record, mesh: PolygonMesh | None, lattice: Lattice) -> None:
     """Raise :class:`VerificationError` where the mesh (as read) or the lattice is not
-    the one the file's header records it was made from, saying which."""
-    source = mesh_digest(mesh.raw.vertices, mesh.raw.indices, mesh.raw.offsets)
-    lines = mismatch_lines(step.name, made_from, source, lattice_digest(lattice))
+    the one the file's header records it was made from, or the file was made from a
+    CAD part, saying which (:func:`.provenance.made_from_lines`; ``mesh`` None: not
+    read yet)."""
+    source = mesh_digest(mesh.raw.vertices, mesh.raw.indices, mesh.raw.offsets) if mesh is not None else None
+    lines = made_from_lines(step.name, made_from, "mesh", source, lattice_digest(lattice))
     if lines:
         raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
 
@@ -421,11 +423,8 @@ def verify_file(
     progress("reading mesh", 0.0)  # four stages, a quarter each
     step = Path(step)
     made_from = read_provenance(step) if step.is_file() else None
-    if isinstance(made_from, PartProvenance):
-        # the lattice compared all the same (the part is not: its recorded digest stands in for it)
-        lines = [other_input_line(step.name, made_from)]
-        lines += mismatch_lines(step.name, made_from, made_from.part, lattice_digest(lattice))
-        raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
+    if isinstance(made_from, PartProvenance):  # said before the mesh is read (the lattice compared too)
+        _check_made_from(step, made_from, None, lattice)
     # a mesh read here is read in the unit the file was written in (a glTF file's
     # metres are converted to it, as convert did)
     recorded = None if made_from is None else made_from.unit

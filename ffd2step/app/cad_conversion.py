@@ -582,32 +582,21 @@ def verify_part_file(
     shape) is checked by its geometry all the same, with a note. The faces the header
     records as fitted to an approximation tolerance are held to it, the others to the
     exact bound."""
-    from ..io.provenance import (
-        Provenance,
-        lattice_digest,
-        mismatch_lines,
-        other_input_line,
-        part_digest,
-        read_provenance,
-    )
+    from ..io.provenance import lattice_digest, made_from_lines, part_digest, read_provenance
     from ..occ_impl.cad import check_part, read_part
     from ..occ_impl.step import read_step_as
 
     step = Path(step)
     made_from = read_provenance(step) if step.is_file() else None
     notes = []
-    if isinstance(made_from, Provenance):  # a mesh's: the part cannot be compared with it
-        lines = [other_input_line(step.name, made_from)]
-        lines += mismatch_lines(step.name, made_from, made_from.mesh, lattice_digest(lattice))
-        raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
     if made_from is None:
         notes.append(
             f"{step.name} does not say what it was made from (an older-style file, or one made from a shape): "
             "checked by its geometry alone"
         )
-    else:
-        source = part_digest(part) if Path(part).is_file() else made_from.part  # else read_part says what is wrong
-        lines = mismatch_lines(step.name, made_from, source, lattice_digest(lattice))
+    else:  # a part that is no file: read_part says what is wrong with it
+        source = part_digest(part) if Path(part).is_file() else None
+        lines = made_from_lines(step.name, made_from, "part", source, lattice_digest(lattice))
         if lines:
             raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
     fitted = None

@@ -320,6 +320,20 @@ def mismatch_lines(file_name: str, record: Record, source: str, lattice: str) ->
 _INPUTS = {"mesh": "a mesh", "part": "a CAD part"}
 
 
+def made_from_lines(file_name: str, record: Record, given: str, source: str | None, lattice: str) -> list[str]:
+    """What a file's ``record`` says against the inputs given: ``given`` the kind of
+    input ("mesh" or "part"), ``source`` its digest (None: not known yet, the record's
+    own stands in), ``lattice`` the lattice's. Made from the other kind: that line,
+    then the lattice's if it does not match; else a line per input that does not
+    match (:func:`mismatch_lines`); none where all match."""
+    if record.INPUT != given:
+        return [
+            other_input_line(file_name, record),
+            *mismatch_lines(file_name, record, getattr(record, record.INPUT), lattice),
+        ]
+    return mismatch_lines(file_name, record, getattr(record, given) if source is None else source, lattice)
+
+
 def other_input_line(file_name: str, record: Record) -> str:
     """The line that says ``file_name`` was made from the other kind of input (a mesh
     where a CAD part is given, or the reverse) and what to give."""

@@ -284,12 +284,25 @@ def compose_many(forms: list[AxisForms], boxes: list[BoxMap], nvar: int) -> list
     return out  # type: ignore[return-value]
 
 
+def patch_forms(item: RationalSurface | RationalCurve, box: BoxMap) -> list[AxisForms]:
+    """:func:`analyse` of each Bézier patch (piece) of a surface (curve) in ``box``, in
+    the order of its coefficients: what its degree is found from and it is composed
+    with (found once, used for both)."""
+    c = item.coefficients
+    nvar = (c.ndim - 1) // 2  # (mu, mv, p + 1, q + 1, 4) or (m, p + 1, 4)
+    return [analyse(patch, box, nvar) for patch in c.reshape((-1, *c.shape[nvar:]))]
+
+
+def forms_degrees(forms: list[AxisForms]) -> tuple[int, ...]:
+    """The composed degree per parameter of an item whose patches have ``forms``: the
+    largest over them (all patches are written at one degree)."""
+    return tuple(int(max(f.degrees[k] for f in forms)) for k in range(len(forms[0].degrees)))
+
+
 def surface_degrees(surface: RationalSurface, box: BoxMap) -> tuple[int, int]:
     """The degree of :func:`compose_surface`'s result, found without composing: the
     largest over the patches of :func:`predicted_degrees`."""
-    mu, mv = surface.coefficients.shape[:2]
-    degs = [predicted_degrees(surface.coefficients[i, j], box, 2) for i in range(mu) for j in range(mv)]
-    return tuple(int(max(d[k] for d in degs)) for k in range(2))  # type: ignore[return-value]
+    return forms_degrees(patch_forms(surface, box))  # type: ignore[return-value]
 
 
 def compose_surface(
@@ -304,21 +317,17 @@ def compose_surface(
 
 
 def compose_surfaces(
-    surfaces: list[RationalSurface], boxes: list[BoxMap], whats: list[str], limited: list[bool]
+    surfaces: list[RationalSurface],
+    boxes: list[BoxMap],
+    whats: list[str],
+    limited: list[bool],
+    forms: list[list[AxisForms]] | None = None,
 ) -> list[RationalSurface]:
     """:func:`compose_surface` of many surfaces, each in its box, their patches
     composed together (:func:`compose_many`); every degree checked before any
-    product is formed."""
-    forms, patch_boxes, degrees = [], [], []
-    for surface, box, what, limit in zip(surfaces, boxes, whats, limited, strict=True):
-        mu, mv = surface.coefficients.shape[:2]
-        own = [analyse(surface.coefficients[i, j], box, 2) for i in range(mu) for j in range(mv)]
-        degrees.append(tuple(int(max(f.degrees[k] for f in own)) for k in range(2)))
-        if limit:
-            check_degrees(degrees[-1], what)
-        forms += own
-        patch_boxes += [box] * len(own)
-    images = iter(compose_many(forms, patch_boxes, 2))
+    product is formed. ``forms``: each surface's :func:`patch_forms`, where already
+    found."""
+    degrees, images = _composed(surfaces, boxes, whats, limited, forms)
     out = []
     for surface, (p, q) in zip(surfaces, degrees, strict=True):
         mu, mv = surface.coefficients.shape[:2]
@@ -338,6 +347,22 @@ def compose_surfaces(
             )
         )
     return out
+
+
+def _composed(items: list, boxes: list[BoxMap], whats: list[str], limited: list[bool], forms: list | None):
+    """(each item's degrees, checked against :data:`OCC_MAX_DEGREE` where limited;
+    an iterator over all their patches composed, item by item, in each one's order):
+    the part :func:`compose_surfaces` and :func:`compose_curves` share."""
+    forms = [patch_forms(item, box) for item, box in zip(items, boxes, strict=True)] if forms is None else forms
+    degrees, patch_boxes = [], []
+    for own, box, what, limit in zip(forms, boxes, whats, limited, strict=True):
+        degrees.append(forms_degrees(own))
+        if limit:
+            check_degrees(degrees[-1], what)
+        patch_boxes += [box] * len(own)
+    return degrees, iter(
+        compose_many([f for own in forms for f in own], patch_boxes, len(degrees[0]) if degrees else 1)
+    )
 
 
 def _ratio(a: np.ndarray, b: np.ndarray) -> float | None:
@@ -373,7 +398,7 @@ def _matched_scales(out: np.ndarray) -> np.ndarray:
 
 def curve_degree(curve: RationalCurve, box: BoxMap) -> int:
     """The degree of :func:`compose_curve`'s result, found without composing."""
-    return int(max(predicted_degrees(c, box, 1)[0] for c in curve.coefficients))
+    return forms_degrees(patch_forms(curve, box))[0]
 
 
 def compose_curve(curve: RationalCurve, box: BoxMap, what: str = "a curve", limited: bool = True) -> RationalCurve:
@@ -382,22 +407,19 @@ def compose_curve(curve: RationalCurve, box: BoxMap, what: str = "a curve", limi
 
 
 def compose_curves(
-    curves: list[RationalCurve], boxes: list[BoxMap], whats: list[str], limited: list[bool]
+    curves: list[RationalCurve],
+    boxes: list[BoxMap],
+    whats: list[str],
+    limited: list[bool],
+    forms: list[list[AxisForms]] | None = None,
 ) -> list[RationalCurve]:
     """:func:`compose_curve` of many curves, as :func:`compose_surfaces`."""
-    forms, piece_boxes, degrees = [], [], []
-    for curve, box, what, limit in zip(curves, boxes, whats, limited, strict=True):
+    for curve in curves:
         if curve.coefficients.shape[-1] != 4:
             raise GeometryError("only a 3-D curve has an image under the lattice")
-        own = [analyse(c, box, 1) for c in curve.coefficients]
-        degrees.append(int(max(f.degrees[0] for f in own)))
-        if limit:
-            check_degrees((degrees[-1],), what)
-        forms += own
-        piece_boxes += [box] * len(own)
-    images = iter(compose_many(forms, piece_boxes, 1))
+    degrees, images = _composed(curves, boxes, whats, limited, forms)
     result = []
-    for curve, degree in zip(curves, degrees, strict=True):
+    for curve, (degree,) in zip(curves, degrees, strict=True):
         out = np.stack([bz.elevate(next(images), (degree,), 1) for _ in curve.coefficients])
         for i in range(1, len(out)):  # as _matched_scales
             c = _ratio(out[i - 1, -1], out[i, 0])

@@ -107,7 +107,9 @@ from ..cad.compose import (
     compose_curves,
     compose_surfaces,
     curve_degree,
+    forms_degrees,
     lipschitz_bound,
+    patch_forms,
     surface_degrees,
 )
 from ..cad.conics import RationalCurve, RationalSurface
@@ -928,6 +930,7 @@ class _Rebuild:
             self.face_box,
             [f"face {i}" for i in range(1, n + 1)],
             [i not in self.fit_faces for i in range(1, n + 1)],
+            self.face_forms,
         )
         curved = [i for i, c in enumerate(self.curves, 1) if c is not None]
         images = compose_curves(
@@ -935,6 +938,7 @@ class _Rebuild:
             [self.edge_box[i - 1] for i in curved],
             [f"edge {i}" for i in curved],
             [i not in self.fit_edges for i in curved],
+            [self.edge_forms[i - 1] for i in curved],
         )
         self.edge_images: list = [None] * len(self.curves)
         for i, image in zip(curved, images, strict=True):
@@ -945,13 +949,19 @@ class _Rebuild:
         :class:`DegreeError` naming them, or, with an approximation tolerance, the
         ones to fit (``fit_faces``, ``fit_edges``: 1-based indices)."""
         faces, edges = {}, {}  # index -> (kind, its degrees, its image's)
-        for i, (surface, kind) in enumerate(self.surfaces, 1):
-            d = surface_degrees(surface, self.face_box[i - 1])
-            if max(d) > OCC_MAX_DEGREE:
+        # the patches' forms, found once: for the degrees here and the composition
+        self.face_forms = [
+            patch_forms(surface, box) for (surface, _), box in zip(self.surfaces, self.face_box, strict=True)
+        ]
+        self.edge_forms = [
+            None if c is None else patch_forms(c, box) for c, box in zip(self.curves, self.edge_box, strict=True)
+        ]
+        for i, ((surface, kind), forms) in enumerate(zip(self.surfaces, self.face_forms), 1):
+            if max(d := forms_degrees(forms)) > OCC_MAX_DEGREE:
                 faces[i] = (kind, surface.degrees, d)
-        for i, curve in enumerate(self.curves, 1):
-            if curve is not None and (d := curve_degree(curve, self.edge_box[i - 1])) > OCC_MAX_DEGREE:
-                edges[i] = (None, (curve.degree,), (d,))
+        for i, (curve, forms) in enumerate(zip(self.curves, self.edge_forms), 1):
+            if forms is not None and (d := forms_degrees(forms))[0] > OCC_MAX_DEGREE:
+                edges[i] = (None, (curve.degree,), d)
         if (faces or edges) and self.approximate is None:
             raise DegreeError(self._degree_refusal(faces, edges))
         self.fit_faces, self.fit_edges = set(faces), set(edges)

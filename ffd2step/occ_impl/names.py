@@ -13,7 +13,7 @@ instance becomes a part of its own, named as the input's.
 Its colours are read and set with the names (:mod:`.styles`).
 
 Owns: reading a STEP part with its names; the document a named result is written
-from. Layer ``occ_impl``: may import base and OCP.
+from. Layer ``occ_impl``: may import base, ``occ_impl`` and OCP.
 """
 
 from __future__ import annotations
@@ -117,9 +117,9 @@ def read_named_step(reader: STEPCAFControl_Reader, path: str | os.PathLike) -> t
     tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     free = TDF_LabelSequence()
     tool.GetFreeShapes(free)
-    labels = [free.Value(i) for i in range(1, free.Length() + 1)]
-    labels = [label for label in labels if not XCAFDoc_ShapeTool.GetShape_s(label).IsNull()]
-    shapes = [XCAFDoc_ShapeTool.GetShape_s(label) for label in labels]
+    found = [(free.Value(i), XCAFDoc_ShapeTool.GetShape_s(free.Value(i))) for i in range(1, free.Length() + 1)]
+    labels = [label for label, shape in found if not shape.IsNull()]
+    shapes = [shape for _, shape in found if not shape.IsNull()]
     if not shapes:
         raise InputError(f"{path}: the STEP file holds no shape")
     if len(shapes) == 1:

@@ -204,6 +204,44 @@ def test_the_files_of_a_stopped_batch_are_told_by_the_disk(tmp_path):
     ]
 
 
+#: Installed in every process of a run: a worker given a mesh named crash* dies of
+#: SIGSEGV, as one does inside Open CASCADE.
+CRASHING_WORKER = """
+import os, signal
+import ffd2step.app.batch as batch
+_convert_file = batch.convert_file
+def convert_file(mesh, *args, **kwargs):
+    if os.path.basename(str(mesh)).startswith("crash"):
+        os.kill(os.getpid(), signal.SIGSEGV)
+    return _convert_file(mesh, *args, **kwargs)
+batch.convert_file = convert_file
+"""
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_a_worker_that_crashes_costs_its_file_only(tmp_path, jobs):
+    """A worker that dies on one file (SIGSEGV) breaks its pool: the files it was
+    running are each tried again alone, the one that crashes again is reported with
+    how its worker ended, and every other file converts."""
+    src, out, hook = tmp_path / "in", tmp_path / "out", tmp_path / "hook"
+    for d in (src, out, hook):
+        d.mkdir()
+    for name in ("a", "crash", "b", "c"):
+        shutil.copy(SAMPLES / "cube.stl", src / f"{name}.stl")
+    (hook / "sitecustomize.py").write_text(CRASHING_WORKER)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(hook), os.environ.get("PYTHONPATH")]))}
+    r = subprocess.run(
+        [*BASE, "convert", src, "-o", f"{out}/", "-j", jobs, "--json"], capture_output=True, text=True, env=env
+    )
+    assert r.returncode == 3, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["a.step", "b.step", "c.step"], r.stderr
+    lines = [json.loads(line) for line in r.stdout.splitlines() if line.strip()]
+    crashed = [line for line in lines if line.get("mesh", "").endswith("crash.stl")]
+    said = "the worker process converting it ended (SIGSEGV), twice (once beside others, once alone)"
+    assert len(crashed) == 1 and said in crashed[0]["error"], crashed
+    assert sum(line["status"] == "ok" for line in lines) == 3, r.stdout
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")
 def test_workers_die_with_their_parent_on_sigkill(tmp_path, meshes):
     out = tmp_path / "out"

@@ -284,7 +284,8 @@ def test_verify_a_part(part_step, tmp_path):
     check, failures, unit = verified.check, verified.failures, verified.unit
     assert "old.step does not say what it was made from" in verified.notes[0]
     # the face search finds some points near no face: their exact distance to the file
-    assert unit == "mm" and check.valid and len(failures) == 1 and "off its face" in failures[0]
+    assert unit == "mm" and check.valid and len(failures) == 2 and "off its face" in failures[0]
+    assert "a point sampled on an edge of the part lies" in failures[1] and check.edge_deviation > 1e-3
     assert 0 < check.max_deviation < np.inf and check.far_bound == 0.0
     # another part, more of its points near no face than are measured: a finite
     # lower bound, not "inf off its face"
@@ -293,8 +294,43 @@ def test_verify_a_part(part_step, tmp_path):
     verified = verify_part_file(out, corner, read_lattice(made))
     check, failures = verified.check, verified.failures
     assert check.max_deviation == np.inf and 0 < check.far_bound < np.inf, check
-    assert len(failures) == 1 and "lie near none of the file's faces" in failures[0]
+    assert len(failures) == 2 and "lie near none of the file's faces" in failures[0]
+    assert "near none of the file's edges" in failures[1]
     assert f"at least {check.far_bound:.3g} off" in failures[0]
+
+
+def _move_a_pole(step, out, which: str, by: float) -> None:
+    """Write ``step`` to ``out`` with one pole of its first edge's 3-D curve
+    (``which``: its middle or its last) moved by ``by`` in z: its faces untouched."""
+    text = step.read_text()
+    edge = re.search(r"EDGE_CURVE\('[^']*',#\d+,#\d+,#(\d+)", text)
+    curve = re.search(rf"#{edge.group(1)} = SURFACE_CURVE\('[^']*',#(\d+)", text).group(1)
+    poles = re.search(r"\((#\d+(?:,#\d+)*)\)", re.search(rf"#{curve} = ([^;]*);", text).group(1)).group(1)
+    poles = poles.split(",")
+    pole = poles[len(poles) // 2] if which == "middle" else poles[-1]
+    point = re.search(rf"{pole} = CARTESIAN_POINT\('[^']*',\(([^)]*)\)\)", text)
+    x, y, z = (float(c) for c in point.group(1).split(","))
+    moved = f"{pole} = CARTESIAN_POINT('',({x!r},{y!r},{z + by!r}))"
+    out.write_text(text[: point.start()] + moved + text[point.end() :])
+
+
+@pytest.mark.parametrize("which", ["middle", "end"])
+def test_verify_sees_an_edge_curve_moved(part_step, tmp_path, which):
+    """An edge's curve moved by 1e-3 (its middle pole, or its end one off its
+    vertex) while its faces stay: the points sampled on the faces pass (the reader
+    gives the edge a tolerance that covers the move), the points sampled on the
+    input's edges through their own curves do not."""
+    lattice = tmp_path / "l.json"
+    r = run("lattice", "-o", lattice, "--box=-7,-6,-4:14,12,8", "--points", "3", "3", "3", "--twist", "z:30")
+    assert r.returncode == 0, r.stderr
+    out, moved = tmp_path / "out.step", tmp_path / "moved.step"
+    assert convert_file(part_step, out, Settings(lattice=str(lattice))).code == 0
+    r = run("verify", out, "--mesh", part_step, "--lattice", lattice)
+    assert r.returncode == 0 and "on edges)" in r.stderr, r.stderr
+    _move_a_pole(out, moved, which, 1e-3)
+    r = run("verify", moved, "--mesh", part_step, "--lattice", lattice)
+    assert r.returncode == 1, r.stderr
+    assert "a point sampled on an edge of the part lies" in r.stderr and "off its face" not in r.stderr, r.stderr
 
 
 def test_cli_degree_overflow_refused_then_approximated(tmp_path):
@@ -309,6 +345,12 @@ def test_cli_degree_overflow_refused_then_approximated(tmp_path):
     assert r.returncode == 2 and "above Open CASCADE's degree 25" in r.stderr and "--approximate TOL" in r.stderr
     assert "a lattice of degree 1 or lower on each axis (--degree 1 1 1) keeps them within it" in r.stderr
     assert files(out.parent) == []
+    # a lattice file: --degree cannot be combined with it, the degree is the file's to be made with
+    lattice = tmp_path / "l.json"
+    assert run("lattice", src, "-o", lattice, "--twist", "z:30").returncode == 0
+    r = run("convert", src, "-o", out, "--lattice", lattice)
+    assert r.returncode == 2 and "(a lattice made with degree 1 1 1) keeps them within it" in r.stderr, r.stderr
+    assert "--degree" not in r.stderr and "--approximate TOL" in r.stderr and files(out.parent) == []
     rep = out.parent / "loft.json"
     r = run("convert", src, "-o", out, "--twist", "z:30", "--approximate", "1e-4", "--report", rep)
     assert r.returncode == 0, r.stderr
@@ -344,6 +386,34 @@ def test_info_of_a_part_in_each_format(part_step, tmp_path):
         assert data["volume"] == pytest.approx(shape.volume, rel=1e-6)
     r = run("info", ROOT / "samples" / "cube.stl")
     assert r.returncode == 2 and "a mesh; info describes CAD files" in r.stderr
+
+
+def test_info_says_products_colours_and_what_a_file_was_made_from(tmp_path):
+    """``info`` of a STEP file names its products, counts its coloured solids and
+    faces, and says what its header records it was made from: nothing for the part,
+    the part's and the lattice's digests for its conversion, the mesh's for a mesh's."""
+    from ffd2step.io.provenance import part_digest
+
+    part = _part()
+    part.label, part.color = "bracket", bd.Color(0.8, 0.1, 0.1)
+    src, out, mesh_out = tmp_path / "bracket.step", tmp_path / "out.step", tmp_path / "cube.step"
+    bd.export_step(part, str(src))
+    assert run("convert", src, "-o", out, "--twist", "z:20").returncode == 0
+    assert run("convert", ROOT / "samples" / "cube.stl", "-o", mesh_out, "--twist", "z:20").returncode == 0
+    r = run("info", src)
+    assert r.returncode == 0 and '  products "bracket"\n' in r.stdout and "  colours 1 solid(s), 0 face(s)" in r.stdout
+    assert "  made from not recorded" in r.stdout, r.stdout
+    r = run("info", out)
+    digest = part_digest(src)
+    assert '  products "bracket"\n' in r.stdout and "  colours 1 solid(s), 0 face(s)" in r.stdout, r.stdout
+    assert f"  made from a part {digest[:19]}... (method exact, every face exact), lattice sha256:" in r.stdout
+    data = json.loads(run("info", out, "--json").stdout)
+    assert data["products"] == ["bracket"] and data["colours"] == {"solids": 1, "faces": 0}
+    assert data["made_from"]["part"] == digest and data["made_from"]["unit"] == "mm"
+    r = run("info", mesh_out)
+    assert "  made from a mesh sha256:" in r.stdout, r.stdout
+    assert "(method exact, patches region, frames skew)" in r.stdout, r.stdout
+    assert json.loads(run("info", mesh_out, "--json").stdout)["made_from"]["mesh"].startswith("sha256:")
 
 
 def test_a_lattice_that_folds_a_part_fails_unless_allowed(tmp_path):

@@ -178,17 +178,45 @@ def plan(
     return [(m, out_dir / f"{m.stem}.step", out_dir / f"{m.stem}.json" if reports else None) for m in meshes]
 
 
-def _stop_pool(pool, jobs: Sequence[tuple[Path, Path, Path | None]]) -> None:
-    """Stop every worker of ``pool`` (:func:`_stop`) and remove what the killed ones
-    left in the jobs' directories and the temporary one."""
+def _stop_pool(run: _Run, jobs: Sequence[tuple[Path, Path, Path | None]]) -> None:
+    """Stop every worker of ``run``'s pool (:func:`_stop`) and remove what the killed
+    ones left in the jobs' directories and the temporary one."""
     from ..io import atomic
 
-    # pool._processes: the worker processes this pool started (no public handle)
-    _stop(list((getattr(pool, "_processes", None) or {}).values()))
-    pool.shutdown(wait=True, cancel_futures=True)
+    run.seen()
+    _stop(list(run.processes.values()))
+    run.pool.shutdown(wait=True, cancel_futures=True)
     places = [Path(p).parent for _, out, rep in jobs for p in (out, rep) if p] + [Path(tempfile.gettempdir())]
     for directory in dict.fromkeys(places):
         atomic.sweep(directory, again=True)  # what the killed workers left
+
+
+def _ended(process) -> str:
+    """How a worker process ended, in words ("SIGSEGV", "exit code 1")."""
+    code = process.exitcode
+    if code is None:
+        return "still running"
+    if code < 0:
+        try:
+            return signal.Signals(-code).name
+        except ValueError:
+            return f"signal {-code}"
+    return f"exit code {code}"
+
+
+class _Run:
+    """One pool of workers over some of a batch's jobs (:func:`convert_many`): the
+    futures not yet heard of, and every worker process the pool started."""
+
+    def __init__(self, count: int):
+        self.pool = worker_processes.pool(count)
+        self.pending: dict = {}
+        self.processes: dict = {}
+
+    def seen(self) -> None:
+        # pool._processes: the worker processes this pool started (no public handle);
+        # kept here too, since a broken pool forgets them
+        self.processes.update(getattr(self.pool, "_processes", None) or {})
 
 
 def convert_many(
@@ -206,6 +234,14 @@ def convert_many(
     function, which a worker imports by name). Returns the outcomes in the order of
     ``jobs``.
 
+    A worker that dies (a crash in Open CASCADE, out of memory, killed) breaks its
+    pool, and every job not yet done with it. The jobs its workers were running are
+    among the first ``workers`` of those (a pool hands its jobs out in the order
+    given, so every job before a running one is done or running): each is run again
+    alone, in a pool of its own, and one that breaks that too is the one that killed
+    its worker (an internal-error outcome saying how it ended). The jobs after them,
+    which had not started, go on in a new pool.
+
     An interrupt stops every worker: SIGTERM (one in Python code removes its
     temporaries and ends at once), then, after :data:`WORKER_GRACE_S`, SIGKILL (one
     inside a long Open CASCADE call), whose temporaries are removed here
@@ -214,6 +250,7 @@ def convert_many(
     outcome arrived, and those a worker committed before it was stopped, whose
     outcome never did (told by the file on disk, not by the worker)."""
     from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures.process import BrokenProcessPool
 
     from ..checks.verify import invalid_path
 
@@ -223,19 +260,25 @@ def convert_many(
     outcomes: list[MeshOutcome | None] = [None] * len(jobs)
     targets = [(Path(out), invalid_path(out)) for _, out, _ in jobs]
     before = [[_file_state(path) for path in pair] for pair in targets]
-    pool = worker_processes.pool(count)
-    pending: dict = {}
+    run: _Run | None = None
 
-    def finish(future, n: int) -> None:
-        try:
-            outcome = future.result()
-        except Exception as exc:  # the worker died (out of memory, killed)
-            outcome = MeshOutcome(
-                mesh=str(jobs[n][0]), output=None, code=ExitCode.INTERNAL, error=f"the worker process ended: {exc}"
-            )
+    def tell(n: int, outcome: MeshOutcome) -> None:
         outcomes[n] = outcome
         if on_done is not None:
             on_done(outcome)
+
+    def finish(future, n: int) -> bool:
+        """Tell job ``n``'s outcome; False where its pool broke before it was done."""
+        try:
+            outcome = future.result()
+        except BrokenProcessPool:
+            return False
+        except Exception as exc:  # the job's result did not come back
+            outcome = MeshOutcome(
+                mesh=str(jobs[n][0]), output=None, code=ExitCode.INTERNAL, error=f"the worker process ended: {exc}"
+            )
+        tell(n, outcome)
+        return True
 
     def finish_stopped(future, n: int) -> None:
         """An outcome that arrived while the interrupt was raised: a second interrupt
@@ -245,22 +288,53 @@ def convert_many(
         except KeyboardInterrupt:
             pass
 
-    try:
-        for n, (mesh, out, rep) in enumerate(jobs):
+    def in_pool(indices: list[int], size: int) -> list[int]:
+        """Run ``indices`` in a pool of ``size`` workers; the jobs its breaking left
+        undone, in order (none where it did not break)."""
+        nonlocal run
+        run = _Run(size)
+        for n in indices:
+            mesh, out, rep = jobs[n]
             job = (str(mesh), str(out), None if rep is None else str(rep), settings, failure)
-            pending[pool.submit(_convert_job, job)] = n
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            run.pending[run.pool.submit(_convert_job, job)] = n
+            run.seen()
+        undone = []
+        while run.pending:
+            finished, _ = wait(run.pending, return_when=FIRST_COMPLETED)
+            run.seen()
             for future in finished:
-                finish(future, pending.pop(future))
+                n = run.pending.pop(future)
+                if not finish(future, n):
+                    undone.append(n)
+        run.pool.shutdown(wait=True)
+        return sorted(undone)
+
+    try:
+        todo = list(range(len(jobs)))
+        while todo:
+            undone = in_pool(todo, count)
+            suspects, todo = undone[:count], undone[count:]
+            for n in suspects:  # alone, each: only the one that killed its worker breaks again
+                if in_pool([n], 1):
+                    ended = ", ".join(_ended(p) for p in run.processes.values()) or "unknown"
+                    tell(
+                        n,
+                        MeshOutcome(
+                            mesh=str(jobs[n][0]),
+                            output=None,
+                            code=ExitCode.INTERNAL,
+                            error=f"the worker process converting it ended ({ended}), twice (once beside others, "
+                            "once alone)",
+                        ),
+                    )
     except BaseException as exc:
-        _stop_pool(pool, jobs)
+        if run is not None:
+            _stop_pool(run, jobs)
         if not isinstance(exc, KeyboardInterrupt):
             raise
-        for future, n in pending.items():  # outcomes that arrived while the interrupt was raised
+        for future, n in (run.pending if run is not None else {}).items():  # arrived while the interrupt was raised
             if future.done() and not future.cancelled() and future.exception() is None:
                 finish_stopped(future, n)
         signum = getattr(exc, "signum", signal.SIGINT)
         raise BatchInterrupted(_written_files(outcomes, targets, before), signum) from None
-    pool.shutdown(wait=True)
     return [o for o in outcomes if o is not None]

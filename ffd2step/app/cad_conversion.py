@@ -32,16 +32,17 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import __version__
-from ..errors import GeometryError, InputError, VerificationError
+from ..errors import DegreeError, GeometryError, InputError, VerificationError
 from ..facts import ShapeFacts
 from ..io.suffixes import CAD_SUFFIXES
+from ..lines import Line, Setting
 from ..settings import DEFAULTS, Method, Settings, Unit
 from .lattice_setup import make_lattice
 
 if TYPE_CHECKING:
     from ..checks.folds import PointsFold
     from ..geometry.lattice import Lattice
-    from ..io.provenance import PartProvenance
+    from ..io.provenance import PartProvenance, Record
     from ..occ_impl.cad import CadCheck
     from .conversion import MeshOutcome
 
@@ -261,8 +262,9 @@ def part_failures(
     """What the file read back fails of the checks rooted in the input (docs/design.md,
     "CAD parts"): valid, no more free edges (where no face was split: splitting splits
     free edges) nor free boundaries and as many solids as the input, sampled
-    points on its faces to ``tolerance`` of the diagonal (by default
-    :data:`.tolerances.CAD_POINT_REL`), those on fitted faces to ``approximate``; and
+    points on its faces and on its edges to ``tolerance`` of the diagonal (by default
+    :data:`.tolerances.CAD_POINT_REL`), those on fitted faces and their edges to
+    ``approximate``; and
     no fold of the lattice on the part (``fold``), unless ``allow_folded``."""
     from ..checks.verify import fold_failures
     from ..tolerances import CAD_POINT_REL
@@ -294,6 +296,14 @@ def part_failures(
             f"a sampled point is {check.max_deviation:.3g} off its face ({check.max_deviation / check.diagonal:.3g}"
             f" of the diagonal, more than {rel:g})"
         )
+    if check.edge_points and not check.edge_deviation <= rel * check.diagonal:
+        where = (
+            "near none of the file's edges"
+            if not math.isfinite(check.edge_deviation)
+            else f"{check.edge_deviation:.3g} off the file's edges ({check.edge_deviation / check.diagonal:.3g} of the"
+            f" diagonal, more than {rel:g})"
+        )
+        out.append(f"a point sampled on an edge of the part lies {where}")
     if check.fitted_points and not check.fitted_deviation <= (approximate or 0.0):
         out.append(
             f"a point sampled on a fitted face is {check.fitted_deviation:.3g} off its face, more than the "
@@ -341,13 +351,19 @@ def convert_part(
         shape, names, colours, digest = getattr(part, "wrapped", part), None, None, None
         name = name or settings.name or "ffd2step"
     t1 = time.perf_counter()
+    made_here = lattice is None and not (settings.lattice or settings.source)  # of the settings' degree
     if lattice is None:
         lattice = part_lattice(shape, settings)
     samples = part_samples(shape)
     fold = part_fold(shape, lattice, samples)
     _refuse_collapse(shape, lattice, samples)
     progress("exact deformation", DEFORM_SHARE)
-    result = deform_part(shape, lattice, settings.approximate)
+    try:
+        result = deform_part(shape, lattice, settings.approximate)
+    except DegreeError as exc:
+        if made_here or not isinstance(exc.args[0], Line):
+            raise
+        raise DegreeError(_of_a_given_lattice(exc.args[0])) from None
     timings = {"read": t1 - t0, "deform": result.seconds}
     return PartConversion(
         shape=shape,
@@ -361,6 +377,17 @@ def convert_part(
         fold=fold,
         allow_folded=settings.allow_folded,
         timings=timings,
+    )
+
+
+def _of_a_given_lattice(line: Line) -> Line:
+    """A degree refusal for a lattice given whole (a file, or an object): the degree it
+    suggests is the lattice's to be made with, not a setting of this conversion."""
+    return Line(
+        *(
+            f"a lattice made with degree {p.value}" if isinstance(p, Setting) and p.name == "degree" else p
+            for p in line.parts
+        )
     )
 
 
@@ -620,11 +647,26 @@ def verify_part_file(
 class FileFacts:
     """What ``ffd2step info`` says of a CAD file: its shape's facts, the unit its
     lengths are in, and where that unit came from ("declared", "asked", "IGES default",
-    "none": a BREP file's numbers as they are)."""
+    "none": a BREP file's numbers as they are); a STEP file's product names (depth
+    first), its coloured solids and faces, and what its header records it was made
+    from (None where it does not say)."""
 
     facts: ShapeFacts
     unit: str
     unit_source: str
+    products: tuple[str, ...] = ()
+    coloured: tuple[int, int] = (0, 0)
+    made_from: Record | None = None
+
+    def as_dict(self) -> dict:
+        """``info --json``: the shape's facts, then the file's."""
+        return {
+            **self.facts.as_dict(),
+            "unit": self.unit,
+            "products": list(self.products),
+            "colours": {"solids": self.coloured[0], "faces": self.coloured[1]},
+            "made_from": None if self.made_from is None else self.made_from.as_dict(),
+        }
 
 
 def file_facts(
@@ -632,12 +674,12 @@ def file_facts(
 ) -> FileFacts:
     """Counts, validity, measures and degrees of a STEP, IGES or BREP file, in ``unit``
     (default: the unit a STEP file declares; IGES files in millimetres; a BREP file's
-    numbers as they are). A mesh is refused with a line saying so. ``progress(stage,
+    numbers as they are); a STEP file's products, colours and header record too
+    (:class:`FileFacts`). A mesh is refused with a line saying so. ``progress(stage,
     fraction)`` hears "reading the file" (within it, for STEP) and "checking"."""
+    from ..io.provenance import read_provenance
     from ..io.suffixes import MESH_SUFFIXES
-    from ..occ_impl import facts
-    from ..occ_impl.cad import read_part
-    from ..occ_impl.step import read_step_as
+    from ..occ_impl.cad import read_named_step_file, read_part
 
     path = Path(path)
     suffix = path.suffix.lower()
@@ -647,8 +689,23 @@ def file_facts(
     if suffix in CAD_SUFFIXES and suffix not in (".step", ".stp"):
         shape = read_part(path, unit)
         read_unit, source = Unit(unit or Unit.MM), "asked" if unit else ("none" if _unitless(path) else "IGES default")
-    else:  # any other suffix: read as STEP
-        shape, read_unit = read_step_as(path, unit, lambda share: progress("reading the file", share / 2))
-        source = "asked" if unit else "declared"
+        return FileFacts(facts=_checked(shape, progress), unit=read_unit.value, unit_source=source)
+    # any other suffix: read as STEP
+    shape, names, colours, read_unit = read_named_step_file(
+        path, unit, lambda share: progress("reading the file", share / 2)
+    )
+    return FileFacts(
+        facts=_checked(shape, progress),
+        unit=read_unit.value,
+        unit_source="asked" if unit else "declared",
+        products=tuple(names.names()),
+        coloured=(len(colours.solids), len(colours.faces)),
+        made_from=read_provenance(path),
+    )
+
+
+def _checked(shape, progress: Callable[[str, float], None]) -> ShapeFacts:
+    from ..occ_impl import facts
+
     progress("checking", 1 / 2)
-    return FileFacts(facts=facts(shape), unit=read_unit.value, unit_source=source)
+    return facts(shape)

@@ -254,6 +254,8 @@ def _part_line(output: str, outcome) -> str:
     else:
         state = "valid" if report["valid"] else "INVALID"
         state += f", max deviation {report['max_deviation'] / report['bbox_diagonal']:.1e} of the diagonal"
+        if checks.get("edge_points"):
+            state += f" ({checks['edge_deviation'] / report['bbox_diagonal']:.1e} on edges)"
     du, dv = report["max_degree"]
     fitted = sum(row["fitted"] for row in report["faces_by_type"].values())
     exact = report["faces"] - fitted
@@ -558,9 +560,14 @@ def _verify_part(args, lattice) -> int:
     _say(
         args,
         f"{args.step}: OK ({check.file.faces} faces, {check.file.solids} solid(s), valid, "
-        f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal{fitted})",
+        f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal{_on_edges(check)}{fitted})",
     )
     return 0
+
+
+def _on_edges(check) -> str:
+    """`` (E on edges)``: the deviation of the points sampled on a part's edges."""
+    return f" ({check.edge_deviation / check.diagonal:.1e} on edges)" if check.edge_points else ""
 
 
 def _default_tolerance() -> float:
@@ -591,7 +598,7 @@ def cmd_info(args) -> int:
     if args.json:
         from ..app.conversion import strict_json
 
-        print(strict_json({**f.as_dict(), "unit": u}, indent=1))
+        print(strict_json(got.as_dict(), indent=1))
     else:
         (x0, y0, z0), (x1, y1, z1) = f.bbox
         print(f"{args.step}")
@@ -604,7 +611,38 @@ def cmd_info(args) -> int:
             " (B-spline curves and surfaces boxed by their control points: it can be larger than the shape)"
         )
         print(f"  surface degrees {', '.join(f'{k}: {v}' for k, v in f.degrees.items())}")
+        if Path(args.step).suffix.lower() not in (".iges", ".igs", ".brep", ".brp"):  # read as STEP
+            print(f"  products {_listed(got.products)}")
+            print(f"  colours {got.coloured[0]} solid(s), {got.coloured[1]} face(s)")
+            print(f"  made from {_made_from(got.made_from)}")
     return 0
+
+
+#: The product names ``info`` lists, at most.
+LISTED_NAMES = 8
+
+
+def _listed(names: tuple[str, ...]) -> str:
+    """Product names as ``info`` lists them: quoted, the first :data:`LISTED_NAMES`."""
+    if not names:
+        return "none"
+    shown = ", ".join(f'"{n}"' for n in names[:LISTED_NAMES])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > LISTED_NAMES else "")
+
+
+def _made_from(record) -> str:
+    """What a file's header records it was made from, in a line (:mod:`.io.provenance`)."""
+    if record is None:
+        return "not recorded (not written by ffd2step, or by a version before the record)"
+    short = {k: v[: len("sha256:") + 12] + "..." for k, v in record.as_dict().items() if str(v).startswith("sha256:")}
+    if record.INPUT == "part":
+        fitted = f", {len(record.fitted)} face(s) fitted to {record.approximate:g}" if record.fitted else ""
+        fitted = fitted or ", every face exact"
+        what = f"a part {short['part']} (method {record.method}{fitted})"
+    else:
+        what = f"a mesh {short['mesh']} (method {record.method}, patches {record.patches}, frames {record.frames})"
+    unit = f", unit {record.unit}" if record.unit else ""
+    return f"{what}, lattice {short['lattice']}{unit}, by ffd2step {record.version}"
 
 
 COMMANDS = {"convert": cmd_convert, "lattice": cmd_lattice, "verify": cmd_verify, "info": cmd_info}

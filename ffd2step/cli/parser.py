@@ -341,7 +341,11 @@ def _convert_output_options(p: argparse.ArgumentParser) -> None:
         help="fail (exit 1, the file kept as NAME.invalid.step) unless every component of the mesh is closed "
         "and becomes one solid",
     )
-    _samples(p, "points sampled for the check, at least 1 (a mesh's; a CAD part's check samples 12 points per face)")
+    _samples(
+        p,
+        "points sampled for the check, at least 1 (a mesh's; a CAD part's check samples 12 points per face and 4 "
+        "per edge)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress, notes, warnings or summary")
 
 
@@ -418,7 +422,7 @@ def _verify_parser(command) -> None:
         choices=_values(Unit),
         help="what the mesh's numbers mean: the file is read in this unit (default: the unit the file declares)",
     )
-    _samples(p, "points sampled on the mesh, at least 1 (a CAD part's check samples 12 points per face)")
+    _samples(p, "points sampled on the mesh, at least 1 (a CAD part's check samples 12 points per face and 4 per edge)")
     p.add_argument("--allow-folded", action="store_true", help="accept a lattice that folds the mesh over")
     p.add_argument("--report", metavar="REPORT.json", help="write the check report as JSON")
     p.add_argument("--quiet", action="store_true", help="say nothing when the check passes")

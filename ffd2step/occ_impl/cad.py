@@ -12,8 +12,9 @@ edges (tolerances, ranges and flags as the input's), wires, faces, shells and
 solids, in the same order and orientations; nothing is sewn.
 
 The checks (:func:`check_part`) start from the input: points sampled inside the
-input's faces through its own surfaces, mapped by :meth:`Lattice.deform`, against
-the faces of the file read back; validity, free edges and solids of the file.
+input's faces through its own surfaces, and on its edges through their own curves,
+mapped by :meth:`Lattice.deform`, against the faces and the edges of the file read
+back; validity, free edges and solids of the file.
 
 Owns: :func:`read_part`, :func:`deform_part`, :func:`check_part`, :func:`write_part`,
 :class:`CadResult`, :class:`CadCheck`. Layer ``occ_impl``: may import base, ``geometry``,
@@ -134,9 +135,11 @@ from ..tolerances import (
 )
 from .edge_cuts import EDGE_CUT_REL, UNCUT_GAP, cut_edges, knot_crossings
 from .inspection import (
+    EdgeLocator,
     FaceLocator,
     area_volume,
     bounding_box,
+    curved_edges,
     faces_of,
     free_boundary_count,
     free_edge_count,
@@ -148,7 +151,16 @@ from .inspection import (
 )
 from .knot_split import Split
 from .names import PartNames, named_step_reader, read_named_step
-from .step import _parsed, occ_messages, read_step_as, set_read_unit, set_static, write_step
+from .step import (
+    FIRST_STEP_SHARE,
+    StepProgress,
+    _parsed,
+    occ_messages,
+    read_step_as,
+    set_read_unit,
+    set_static,
+    write_step,
+)
 from .styles import Colours
 
 #: Open CASCADE's surface classes (without ``Geom_``) in words, for messages.
@@ -193,9 +205,7 @@ def read_named_part(
     if kind == "step":
         if path.is_file() and (why := damage(path)) is not None:  # Open CASCADE's reader may crash on it
             raise InputError(f"{path}: the STEP file is damaged: {why}; export it again")
-        reader = _parsed(path, named_step_reader())
-        set_read_unit(reader.ChangeReader(), path, unit)
-        return read_named_step(reader, path)
+        return read_named_step_file(path, unit)[:3]
     if kind == "iges":
         reader = IGESControl_Reader()
         with occ_messages() as log:
@@ -215,6 +225,22 @@ def read_named_part(
     if not ok or shape.IsNull():
         raise InputError(f"{path}: not a readable BREP file ({log.summary('no shape')})")
     return shape, None, None
+
+
+def read_named_step_file(
+    path: str | os.PathLike, unit: Unit | str | None = None, progress: StepProgress | None = None
+) -> tuple[TopoDS_Shape, PartNames, Colours, Unit]:
+    """A STEP file's shape, product names and colours, and the unit it was read in
+    (``unit``, or the one the file declares), not scanned for damage first;
+    ``progress`` hears after the file is parsed and after its shapes are transferred."""
+    reader = _parsed(path, named_step_reader())
+    if progress is not None:
+        progress(FIRST_STEP_SHARE)
+    read_unit = set_read_unit(reader.ChangeReader(), path, unit)
+    shape, names, colours = read_named_step(reader, path)
+    if progress is not None:
+        progress(1.0)
+    return shape, names, colours, read_unit
 
 
 # --- geometry as numpy -------------------------------------------------------------
@@ -1374,6 +1400,45 @@ def sample_faces(shape: TopoDS_Shape, per_face: int, seed: int = 0):
     return np.array(pts).reshape(-1, 3), np.array(idx, dtype=np.int64), np.array(uvs).reshape(-1, 2)
 
 
+#: The points sampled on an edge near its ends lie this share of its range inside
+#: them: near enough that a curve's end moved off its vertex moves them, far enough
+#: that the edges meeting at the vertex lie farther off than it moved.
+EDGE_END_SHARE = 0.01
+#: A mapped edge point lying this share of the bound from a file's edge at the
+#: parameter it had on the input's is settled there (:class:`.inspection.EdgeLocator`);
+#: the others are projected, so every figure is a distance to within this share.
+EDGE_HINT_SHARE = 1e-3
+
+
+def sample_edges(shape: TopoDS_Shape, per_edge: int, seed: int = 0):
+    """Points on each edge with a 3-D curve (:func:`.inspection.curved_edges`
+    order) through the edge's own curve: two near its ends
+    (:data:`EDGE_END_SHARE`), ``per_edge`` at random parameters between them:
+    (points (n, 3), edge index (n,), parameter (n,))."""
+    rng = np.random.default_rng(seed)
+    pts, idx, ts = [], [], []
+    near = np.array([EDGE_END_SHARE, 1.0 - EDGE_END_SHARE])
+    for i, e in enumerate(curved_edges(shape)):
+        t0, t1 = BRep_Tool.Range_s(e)
+        curve = BRep_Tool.Curve_s(e, t0, t1)  # placed where the edge is
+        shares = np.concatenate([near, rng.uniform(near[0], near[1], per_edge)])
+        for t in (t0 + np.sort(shares) * (t1 - t0)).tolist():
+            pts.append(_xyz(curve.Value(t)))
+            idx.append(i)
+            ts.append(t)
+    return np.array(pts).reshape(-1, 3), np.array(idx, dtype=np.int64), np.array(ts, dtype=float)
+
+
+def _edges_of_faces(shape: TopoDS_Shape, faces: set[int]) -> np.ndarray:
+    """(e,) bool per edge (:func:`.inspection.curved_edges` order): whether it bounds
+    one of ``faces`` (1-based, :func:`faces_of` order)."""
+    held = TopTools_IndexedMapOfShape()
+    for i, f in enumerate(faces_of(shape), start=1):
+        if i in faces:
+            TopExp.MapShapes_s(f, TopAbs_EDGE, held)
+    return np.array([held.Contains(e) for e in curved_edges(shape)], dtype=bool)
+
+
 def faces_in_solids(shape: TopoDS_Shape) -> np.ndarray:
     """(f,) bool per face (:func:`faces_of` order): whether a solid of the part holds it."""
     held = TopTools_IndexedMapOfShape()
@@ -1442,9 +1507,12 @@ class CadCheck:
     it found near no face the exact distance to the file; inf where more were:
     ``far_bound`` then the largest of those measured, a lower bound of how far off
     they are), ``fitted_deviation`` that of the ``fitted_points`` on faces
-    whose images were fitted (held to the approximation tolerance instead);
-    ``faces`` the file's faces per surface kind; ``area_fine``, ``volume_fine`` the
-    file's by adaptive integration, where asked for."""
+    whose images were fitted and on their edges (held to the approximation tolerance
+    instead); ``edge_deviation`` the largest distance of the ``edge_points`` sampled on
+    the input's other edges through their own curves (mapped by the lattice) from the
+    file's edges (inf where one lies near none); ``faces`` the file's faces per
+    surface kind; ``area_fine``, ``volume_fine`` the file's by adaptive integration,
+    where asked for."""
 
     valid: bool
     file: PartFacts
@@ -1455,6 +1523,8 @@ class CadCheck:
     far_bound: float = 0.0
     fitted_deviation: float = 0.0
     fitted_points: int = 0
+    edge_deviation: float = 0.0
+    edge_points: int = 0
     faces: dict = field(default_factory=dict)
     megabytes: float = 0.0
     area_fine: float | None = None
@@ -1468,6 +1538,7 @@ def check_part(
     per_face: int = 12,
     seed: int = 0,
     fine: float | None = None,
+    per_edge: int = 2,
     back: TopoDS_Shape | None = None,
     fitted: tuple[set[int], float] | None = None,
     quadratic_arcs: bool = False,
@@ -1477,7 +1548,9 @@ def check_part(
     ``back``: the file as already read (in the input's unit); ``fitted``: (the input
     faces, 1-based, whose images were fitted, the tolerance they were fitted to):
     their points are measured apart (``fitted_deviation``); ``quadratic_arcs``: the
-    part was built with them (:func:`deform_part`), for the points' first (u, v)."""
+    part was built with them (:func:`deform_part`), for the points' first (u, v);
+    ``per_edge``: the points sampled at random on each input edge, besides the two
+    near its ends (:func:`sample_edges`)."""
     back = read_step_as(path)[0] if back is None else back
     diag = float(np.linalg.norm(np.diff(np.array(bounding_box(shape_in)), axis=0)))
     pts, fidx, uv = sample_faces(shape_in, per_face, seed)
@@ -1516,6 +1589,12 @@ def check_part(
     dist[unlocated] = _nearest_distances(back, mapped[unlocated])
     measured = dist[unlocated][np.isfinite(dist[unlocated])]
     settled = np.isfinite(dist[~loose]).all()  # then no bound to give
+    # the edges: the input's own curves, mapped, on the file's edges (a face's
+    # check cannot see an edge curve moved within the tolerance the reader gives it)
+    epts, eidx, ets = sample_edges(shape_in, per_edge, seed)
+    edist = EdgeLocator(back).distances(lattice.deform(epts), pad, ets, EDGE_HINT_SHARE * CAD_POINT_REL * diag)
+    eloose = (_edges_of_faces(shape_in, fitted[0]) if fitted else np.zeros(len(curved_edges(shape_in)), bool))[eidx]
+    fitted_all = np.concatenate([dist[loose], edist[eloose]])
     out = CadCheck(
         valid=is_valid(back),
         file=part_facts(back, diag),
@@ -1523,8 +1602,10 @@ def check_part(
         max_deviation=float(dist[~loose].max()) if (~loose).any() else 0.0,
         far_bound=float(measured.max()) if len(measured) and not settled else 0.0,
         points=int((~loose).sum()),
-        fitted_deviation=float(dist[loose].max()) if loose.any() else 0.0,
-        fitted_points=int(loose.sum()),
+        fitted_deviation=float(fitted_all.max()) if len(fitted_all) else 0.0,
+        fitted_points=len(fitted_all),
+        edge_deviation=float(edist[~eloose].max()) if (~eloose).any() else 0.0,
+        edge_points=int((~eloose).sum()),
         diagonal=diag,
         faces=surface_kinds(faces_of(back)),
         megabytes=Path(path).stat().st_size / 1e6,

@@ -25,7 +25,7 @@ from OCP.BRepTools import BRepTools
 from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
 from OCP.Geom2d import Geom2d_BezierCurve, Geom2d_BSplineCurve, Geom2d_Line
 from OCP.GeomAbs import GeomAbs_BSplineCurve
-from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve, GeomAPI_ProjectPointOnSurf
 from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec, gp_Vec2d
 from OCP.GProp import GProp_GProps
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED, TopAbs_SHELL, TopAbs_SOLID
@@ -444,3 +444,72 @@ class FaceLocator:
             else:
                 rest.append(k)
         return np.array(rest, dtype=np.int64)
+
+
+def _xyz(p) -> tuple[float, float, float]:
+    return (p.X(), p.Y(), p.Z())
+
+
+def curved_edges(shape: TopoDS_Shape) -> list:
+    """The shape's distinct edges that have a 3-D curve (``TopExp::MapShapes`` order,
+    degenerate edges left out)."""
+    edges = shape_map(shape, TopAbs_EDGE)
+    out = []
+    for i in range(1, edges.Extent() + 1):
+        e = TopoDS.Edge_s(edges.FindKey(i))
+        if not BRep_Tool.Degenerated_s(e) and BRep_Tool.IsGeometric_s(e):
+            out.append(e)
+    return out
+
+
+class EdgeLocator:
+    """Distances from points to the edges of a shape: each point's hinted parameter
+    evaluated on the edges near it (by bounding box), else its projection onto each
+    such edge's curve within the edge's range, or the nearer end."""
+
+    def __init__(self, shape: TopoDS_Shape):
+        self.edges = curved_edges(shape)
+        self.curves, self.ranges, self.ends = [], [], []
+        boxes = np.empty((len(self.edges), 2, 3))
+        for i, e in enumerate(self.edges):
+            t0, t1 = BRep_Tool.Range_s(e)
+            curve = BRep_Tool.Curve_s(e, t0, t1)  # placed where the edge is
+            self.curves.append(curve)
+            self.ranges.append((t0, t1))
+            self.ends.append((_xyz(curve.Value(t0)), _xyz(curve.Value(t1))))
+            box = Bnd_Box()
+            BRepBndLib.Add_s(e, box, False)
+            x0, y0, z0, x1, y1, z1 = box.Get()
+            boxes[i] = [[x0, y0, z0], [x1, y1, z1]]
+        self.boxes = boxes
+
+    def distances(
+        self, points: np.ndarray, pad: float, hint_t: np.ndarray | None = None, settle: float = 0.0
+    ) -> np.ndarray:
+        """(n, 3) float points -> (n,) float distance to the nearest edge near each
+        (inf where no edge's box, ``pad`` around it, holds the point). With
+        ``hint_t`` (n,) float, the parameter each point should have on its edge, a
+        point that lies within ``settle`` of an edge at that parameter is settled
+        there; the others are projected (``GeomAPI_ProjectPointOnCurve``)."""
+        out = np.full(len(points), np.inf)
+        if not len(self.edges):
+            return out
+        lo, hi = self.boxes[:, 0] - pad, self.boxes[:, 1] + pad
+        hints = np.full(len(points), np.nan) if hint_t is None else np.asarray(hint_t, dtype=float)
+        for k, (p, t) in enumerate(zip(points.tolist(), hints.tolist())):
+            cand = np.nonzero(np.all((lo <= p) & (p <= hi), axis=1))[0].tolist()
+            for c in cand:  # the parameter the point should have: one evaluation
+                t0, t1 = self.ranges[c]
+                if t0 <= t <= t1:
+                    q = self.curves[c].Value(t)
+                    out[k] = min(out[k], math.dist((q.X(), q.Y(), q.Z()), p))
+            if out[k] <= settle:
+                continue
+            pnt = gp_Pnt(*p)
+            for c in cand:
+                t0, t1 = self.ranges[c]
+                proj = GeomAPI_ProjectPointOnCurve(pnt, self.curves[c], t0, t1)
+                if proj.NbPoints():
+                    out[k] = min(out[k], proj.LowerDistance())
+                out[k] = min(out[k], *(math.dist(end, p) for end in self.ends[c]))
+        return out

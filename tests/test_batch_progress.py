@@ -237,7 +237,8 @@ def test_a_worker_that_crashes_costs_its_file_only(tmp_path, jobs):
     assert sorted(p.name for p in out.iterdir()) == ["a.step", "b.step", "c.step"], r.stderr
     lines = [json.loads(line) for line in r.stdout.splitlines() if line.strip()]
     crashed = [line for line in lines if line.get("mesh", "").endswith("crash.stl")]
-    said = "the worker process converting it ended (SIGSEGV), twice (once beside others, once alone)"
+    how = "alone" if jobs == "1" else "twice, once beside others and once alone"  # one worker: no second try
+    said = f"the worker process converting it ended (SIGSEGV), {how}"
     assert len(crashed) == 1 and said in crashed[0]["error"], crashed
     assert sum(line["status"] == "ok" for line in lines) == 3, r.stdout
 

@@ -381,8 +381,10 @@ def test_info_of_a_part_in_each_format(part_step, tmp_path):
         r = run("info", path)
         assert r.returncode == 0 and unit in r.stdout, r.stdout + r.stderr
         said[path.suffix] = json.loads(run("info", path, "--json").stdout)
-    for data in said.values():
+    for suffix, data in said.items():
         assert (data["faces"], data["solids"], data["valid"]) == (said[".step"]["faces"], 1, True)
+        # names, colours and the header record are read from STEP files only
+        assert (data["products"] is None) == (suffix != ".step") and (data["colours"] is None) == (suffix != ".step")
         assert data["volume"] == pytest.approx(shape.volume, rel=1e-6)
     r = run("info", ROOT / "samples" / "cube.stl")
     assert r.returncode == 2 and "a mesh; info describes CAD files" in r.stderr
@@ -406,7 +408,7 @@ def test_info_says_products_colours_and_what_a_file_was_made_from(tmp_path):
     r = run("info", out)
     digest = part_digest(src)
     assert '  products "bracket"\n' in r.stdout and "  colours 1 solid(s), 0 face(s)" in r.stdout, r.stdout
-    assert f"  made from a part {digest[:19]}... (method exact, every face exact), lattice sha256:" in r.stdout
+    assert f"  made from a part {digest[:19]}... (method exact, every face and edge exact), lattice sha256:" in r.stdout
     data = json.loads(run("info", out, "--json").stdout)
     assert data["products"] == ["bracket"] and data["colours"] == {"solids": 1, "faces": 0}
     assert data["made_from"]["part"] == digest and data["made_from"]["unit"] == "mm"
@@ -414,6 +416,76 @@ def test_info_says_products_colours_and_what_a_file_was_made_from(tmp_path):
     assert "  made from a mesh sha256:" in r.stdout, r.stdout
     assert "(method exact, patches region, frames skew)" in r.stdout, r.stdout
     assert json.loads(run("info", mesh_out, "--json").stdout)["made_from"]["mesh"].startswith("sha256:")
+
+
+def _sheet_step(path):
+    """A STEP file of a planar sheet bounded by a line and a B-spline of degree 5."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
+    from OCP.Geom import Geom_BSplineCurve
+    from OCP.gp import gp_Pnt
+    from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
+    from OCP.TColgp import TColgp_Array1OfPnt
+    from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal
+
+    poles = TColgp_Array1OfPnt(1, 6)
+    for i, (x, y) in enumerate([(0, 0), (2, 3), (4, 4), (6, 4), (8, 3), (10, 0)], 1):
+        poles.SetValue(i, gp_Pnt(x, y, 0))
+    knots, mults = TColStd_Array1OfReal(1, 2), TColStd_Array1OfInteger(1, 2)
+    for i, t in ((1, 0.0), (2, 1.0)):
+        knots.SetValue(i, t)
+        mults.SetValue(i, 6)
+    curve = BRepBuilderAPI_MakeEdge(Geom_BSplineCurve(poles, knots, mults, 5)).Edge()
+    line = BRepBuilderAPI_MakeEdge(gp_Pnt(10, 0, 0), gp_Pnt(0, 0, 0)).Edge()
+    face = BRepBuilderAPI_MakeFace(BRepBuilderAPI_MakeWire(curve, line).Wire(), True).Face()
+    writer = STEPControl_Writer()
+    writer.Transfer(face, STEPControl_AsIs)
+    writer.Write(str(path))
+    return path
+
+
+def test_an_edge_fitted_on_its_own_is_held_to_the_tolerance(tmp_path):
+    """Under a degree-3 lattice a degree-5 edge's image (degree 45) is fitted while its
+    plane's (degree 9) is exact: the edge's points are held to the approximation
+    tolerance, in the conversion's check and in ``verify`` (the header records how
+    many edges were fitted), the face's to the exact bound; ``info`` says so."""
+    from ffd2step.io.provenance import read_provenance
+
+    src, out, lattice = _sheet_step(tmp_path / "sheet.step"), tmp_path / "out.step", tmp_path / "l.json"
+    shaped = ("--degree", "3", "3", "3", "--twist", "z:30", "--bend", "x:20")
+    assert run("lattice", src, "-o", lattice, *shaped).returncode == 0
+    r = run("convert", src, "-o", out, "--lattice", lattice, "--approximate", "1e-5", "--report", tmp_path / "r.json")
+    assert r.returncode == 0, r.stderr
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert [f.split()[0] for f in report["fitted"]] == ["edge"], report["fitted"]
+    checks = report["checks"]
+    assert 0 < checks["fitted_deviation"] <= 1e-5 and checks["max_deviation"] <= POINT_REL * checks["diagonal"]
+    made_from = read_provenance(out)
+    assert made_from.fitted == () and made_from.fitted_edges == 1 and made_from.approximate == 1e-5
+    r = run("verify", out, "--mesh", src, "--lattice", lattice)
+    assert r.returncode == 0, r.stderr
+    r = run("info", out)
+    assert "(method exact, 0 face(s) and 1 edge(s) fitted to 1e-05)" in r.stdout, r.stdout
+
+
+@pytest.mark.parametrize(
+    "old, new, says",
+    [
+        ("part=sha256:", "part=sha512:", "a part sha512:"),  # a digest of another scheme, shown as it is
+        ("approximate=1e-05", "approximate=small", "every face and edge exact"),  # a tolerance that is no number
+    ],
+)
+def test_info_shows_a_header_record_it_reads_whatever_it_holds(tmp_path, old, new, says):
+    """A record ``info`` reads as valid but odd (another digest scheme, a tolerance
+    that is no number) is shown, not a crash."""
+    src, out = _sheet_step(tmp_path / "sheet.step"), tmp_path / "out.step"
+    r = run("convert", src, "-o", out, "--degree", "3", "3", "3", "--twist", "z:30", "--approximate", "1e-5")
+    assert r.returncode == 0, r.stderr
+    text = out.read_text()
+    assert old in text
+    odd = tmp_path / "odd.step"
+    odd.write_text(text.replace(old, new))
+    r = run("info", odd)
+    assert r.returncode == 0 and says in r.stdout, r.stdout + r.stderr
 
 
 def test_a_lattice_that_folds_a_part_fails_unless_allowed(tmp_path):

@@ -219,6 +219,17 @@ class _Run:
         self.processes.update(getattr(self.pool, "_processes", None) or {})
 
 
+def _crashed(mesh, run: _Run, how: str) -> MeshOutcome:
+    """The outcome of the job that killed its worker (the only one of ``run``'s pool)."""
+    ended = ", ".join(_ended(p) for p in run.processes.values()) or "unknown"
+    return MeshOutcome(
+        mesh=str(mesh),
+        output=None,
+        code=ExitCode.INTERNAL,
+        error=f"the worker process converting it ended ({ended}), {how}",
+    )
+
+
 def convert_many(
     jobs: Sequence[tuple[Path, Path, Path | None]],
     settings: Settings,
@@ -239,8 +250,9 @@ def convert_many(
     among the first ``workers`` of those (a pool hands its jobs out in the order
     given, so every job before a running one is done or running): each is run again
     alone, in a pool of its own, and one that breaks that too is the one that killed
-    its worker (an internal-error outcome saying how it ended). The jobs after them,
-    which had not started, go on in a new pool.
+    its worker (an internal-error outcome saying how it ended); with one worker the
+    first is that one at once. The jobs after them, which had not started, go on in a
+    new pool.
 
     An interrupt stops every worker: SIGTERM (one in Python code removes its
     temporaries and ends at once), then, after :data:`WORKER_GRACE_S`, SIGKILL (one
@@ -293,12 +305,16 @@ def convert_many(
         undone, in order (none where it did not break)."""
         nonlocal run
         run = _Run(size)
-        for n in indices:
+        undone = []
+        for k, n in enumerate(indices):
             mesh, out, rep = jobs[n]
             job = (str(mesh), str(out), None if rep is None else str(rep), settings, failure)
-            run.pending[run.pool.submit(_convert_job, job)] = n
+            try:
+                run.pending[run.pool.submit(_convert_job, job)] = n
+            except BrokenProcessPool:  # broken while the jobs were still being handed in
+                undone += indices[k:]
+                break
             run.seen()
-        undone = []
         while run.pending:
             finished, _ = wait(run.pending, return_when=FIRST_COMPLETED)
             run.seen()
@@ -312,21 +328,15 @@ def convert_many(
     try:
         todo = list(range(len(jobs)))
         while todo:
-            undone = in_pool(todo, count)
-            suspects, todo = undone[:count], undone[count:]
+            size = min(count, len(todo))
+            undone = in_pool(todo, size)
+            suspects, todo = undone[:size], undone[size:]
+            if size == 1 and suspects:  # it ran alone already: it is the one
+                tell(suspects[0], _crashed(jobs[suspects[0]][0], run, "alone"))
+                continue
             for n in suspects:  # alone, each: only the one that killed its worker breaks again
                 if in_pool([n], 1):
-                    ended = ", ".join(_ended(p) for p in run.processes.values()) or "unknown"
-                    tell(
-                        n,
-                        MeshOutcome(
-                            mesh=str(jobs[n][0]),
-                            output=None,
-                            code=ExitCode.INTERNAL,
-                            error=f"the worker process converting it ended ({ended}), twice (once beside others, "
-                            "once alone)",
-                        ),
-                    )
+                    tell(n, _crashed(jobs[n][0], run, "twice, once beside others and once alone"))
     except BaseException as exc:
         if run is not None:
             _stop_pool(run, jobs)

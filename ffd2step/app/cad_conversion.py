@@ -195,6 +195,7 @@ class PartConversion:
             method=Method.EXACT.value,
             approximate=self.approximate,
             fitted=tuple(sorted(self.result.fitted_face_indices)) if self.result.fitted else (),
+            fitted_edges=None if self.approximate is None else self.result.fitted_edges,
             part=self.part_digest,
             lattice=lattice_digest(self.lattice),
             unit=Unit(unit).value,
@@ -246,7 +247,12 @@ class PartConversion:
         t1 = time.perf_counter()
         fitted = (self.result.fitted_face_indices, self.approximate) if self.result.fitted else None
         self.check, _ = check_part(
-            self.shape, tmp, self.lattice, fitted=fitted, quadratic_arcs=self.result.quadratic_arcs
+            self.shape,
+            tmp,
+            self.lattice,
+            fitted=fitted,
+            quadratic_arcs=self.result.quadratic_arcs,
+            fitted_edges=self.result.fitted_edges > 0,
         )
         self.timings["checks"] = time.perf_counter() - t1
         return part_failures(self.check, approximate=self.approximate, fold=self.fold, allow_folded=self.allow_folded)
@@ -306,7 +312,7 @@ def part_failures(
         out.append(f"a point sampled on an edge of the part lies {where}")
     if check.fitted_points and not check.fitted_deviation <= (approximate or 0.0):
         out.append(
-            f"a point sampled on a fitted face is {check.fitted_deviation:.3g} off its face, more than the "
+            f"a point sampled on a fitted face or edge is {check.fitted_deviation:.3g} off the file's, more than the "
             f"approximation's {approximate or 0.0:g}"
         )
     return out + fold_failures(fold, allow_folded, "part")
@@ -626,12 +632,16 @@ def verify_part_file(
         lines = made_from_lines(step.name, made_from, "part", source, lattice_digest(lattice))
         if lines:
             raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
-    fitted = None
-    if made_from is not None and made_from.approximate is not None and made_from.fitted:
+    fitted, fitted_edges = None, False
+    if made_from is not None and made_from.approximate is not None:
         fitted = (set(made_from.fitted), made_from.approximate)
+        # edges fitted, or a file that does not say how many: every edge held to the tolerance
+        fitted_edges = made_from.fitted_edges is None or made_from.fitted_edges > 0
+        if not made_from.fitted and not fitted_edges:
+            fitted = None
     back, read_unit = read_step_as(step, unit)
     shape = read_part(part, read_unit)
-    check, _ = check_part(shape, step, lattice, back=back, fitted=fitted)
+    check, _ = check_part(shape, step, lattice, back=back, fitted=fitted, fitted_edges=fitted_edges)
     approximate = None if fitted is None else fitted[1]
     fold = part_fold(shape, lattice)
     return PartVerification(
@@ -649,13 +659,14 @@ class FileFacts:
     lengths are in, and where that unit came from ("declared", "asked", "IGES default",
     "none": a BREP file's numbers as they are); a STEP file's product names (depth
     first), its coloured solids and faces, and what its header records it was made
-    from (None where it does not say)."""
+    from (None where it does not say; all three None for IGES and BREP files, whose
+    names and colours are not read)."""
 
     facts: ShapeFacts
     unit: str
     unit_source: str
-    products: tuple[str, ...] = ()
-    coloured: tuple[int, int] = (0, 0)
+    products: tuple[str, ...] | None = None
+    coloured: tuple[int, int] | None = None
     made_from: Record | None = None
 
     def as_dict(self) -> dict:
@@ -663,8 +674,8 @@ class FileFacts:
         return {
             **self.facts.as_dict(),
             "unit": self.unit,
-            "products": list(self.products),
-            "colours": {"solids": self.coloured[0], "faces": self.coloured[1]},
+            "products": None if self.products is None else list(self.products),
+            "colours": None if self.coloured is None else {"solids": self.coloured[0], "faces": self.coloured[1]},
             "made_from": None if self.made_from is None else self.made_from.as_dict(),
         }
 

@@ -611,7 +611,7 @@ def cmd_info(args) -> int:
             " (B-spline curves and surfaces boxed by their control points: it can be larger than the shape)"
         )
         print(f"  surface degrees {', '.join(f'{k}: {v}' for k, v in f.degrees.items())}")
-        if Path(args.step).suffix.lower() not in (".iges", ".igs", ".brep", ".brp"):  # read as STEP
+        if got.products is not None:  # read as STEP
             print(f"  products {_listed(got.products)}")
             print(f"  colours {got.coloured[0]} solid(s), {got.coloured[1]} face(s)")
             print(f"  made from {_made_from(got.made_from)}")
@@ -634,15 +634,21 @@ def _made_from(record) -> str:
     """What a file's header records it was made from, in a line (:mod:`.io.provenance`)."""
     if record is None:
         return "not recorded (not written by ffd2step, or by a version before the record)"
-    short = {k: v[: len("sha256:") + 12] + "..." for k, v in record.as_dict().items() if str(v).startswith("sha256:")}
+
+    def short(digest: str) -> str:  # a sha256 digest's first 12 digits; another scheme's as it is
+        return digest[: len("sha256:") + 12] + "..." if digest.startswith("sha256:") else digest
+
     if record.INPUT == "part":
-        fitted = f", {len(record.fitted)} face(s) fitted to {record.approximate:g}" if record.fitted else ""
-        fitted = fitted or ", every face exact"
-        what = f"a part {short['part']} (method {record.method}{fitted})"
+        if record.approximate is None:
+            fitted = ", every face and edge exact"
+        else:
+            edges = "" if record.fitted_edges is None else f" and {record.fitted_edges} edge(s)"
+            fitted = f", {len(record.fitted)} face(s){edges} fitted to {record.approximate:g}"
+        what = f"a part {short(record.part)} (method {record.method}{fitted})"
     else:
-        what = f"a mesh {short['mesh']} (method {record.method}, patches {record.patches}, frames {record.frames})"
+        what = f"a mesh {short(record.mesh)} (method {record.method}, patches {record.patches}, frames {record.frames})"
     unit = f", unit {record.unit}" if record.unit else ""
-    return f"{what}, lattice {short['lattice']}{unit}, by ffd2step {record.version}"
+    return f"{what}, lattice {short(record.lattice)}{unit}, by ffd2step {record.version}"
 
 
 COMMANDS = {"convert": cmd_convert, "lattice": cmd_lattice, "verify": cmd_verify, "info": cmd_info}

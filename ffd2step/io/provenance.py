@@ -174,8 +174,10 @@ class PartProvenance:
     would be above Open CASCADE's degree were fitted to (None where none was given);
     fitted : the input's faces (1-based, ``TopExp::MapShapes`` order) whose images
     were fitted to it, written as ranges ("3-5,9"; none without ``approximate``);
-    part, lattice : ``sha256:<hex>`` digests (:func:`part_digest`, :func:`lattice_digest`);
-    unit : the length unit the part was read in and the file written in. Keys a later
+    fitted_edges : how many edges were fitted to it (with ``approximate``; None where
+    the file does not say: one written before it was recorded); part, lattice :
+    ``sha256:<hex>`` digests (:func:`part_digest`, :func:`lattice_digest`); unit :
+    the length unit the part was read in and the file written in. Keys a later
     release adds are kept in ``extra``.
     """
 
@@ -187,6 +189,7 @@ class PartProvenance:
     lattice: str
     approximate: float | None = None
     fitted: tuple[int, ...] = ()
+    fitted_edges: int | None = None
     unit: str | None = None
     extra: tuple[tuple[str, str], ...] = ()
 
@@ -197,6 +200,8 @@ class PartProvenance:
             items.append(("approximate", repr(float(self.approximate))))  # read back bit for bit
         if self.fitted:
             items.append(("fitted", _ranges(self.fitted)))
+        if self.approximate is not None and self.fitted_edges is not None:
+            items.append(("fitted_edges", str(self.fitted_edges)))
         items += [("part", self.part), ("lattice", self.lattice)]
         if self.unit is not None:
             items.append(("unit", self.unit))
@@ -205,7 +210,7 @@ class PartProvenance:
 
     def as_dict(self) -> dict:
         out = {"version": self.version, "method": self.method, "approximate": self.approximate}
-        out.update({"fitted": list(self.fitted), "part": self.part})
+        out.update({"fitted": list(self.fitted), "fitted_edges": self.fitted_edges, "part": self.part})
         out.update({"lattice": self.lattice, "unit": self.unit})
         out.update(dict(self.extra))
         return out
@@ -256,12 +261,16 @@ def _part_record(items: dict[str, str]) -> PartProvenance | None:
         return None
     approximate = _number(items.get("approximate"))
     fitted = _faces(items.get("fitted"))
+    edges = items.get("fitted_edges")
+    fitted_edges = int(edges) if edges is not None and edges.isdigit() else None
     known = {*_PART_REQUIRED, "unit"} | ({"approximate"} if approximate is not None else set())
     known |= {"fitted"} if fitted is not None else set()
+    known |= {"fitted_edges"} if fitted_edges is not None else set()
     return PartProvenance(
         **{k: items[k] for k in _PART_REQUIRED},
         approximate=approximate,
         fitted=fitted or (),
+        fitted_edges=fitted_edges,
         unit=items.get("unit"),
         extra=tuple((k, v) for k, v in items.items() if k not in known),
     )

@@ -520,7 +520,9 @@ class CadResult:
         been above Open CASCADE's degree; :func:`deform_part`)
     fitted : the faces and edges fitted to the approximation tolerance (their exact
         images above Open CASCADE's degree), as ``face 3 (BSplineSurface 7x8): degree
-        42 x 48``; fitted_faces : their number per surface kind;
+        42 x 48``; fitted_faces : their number per surface kind; fitted_edges : the
+        number of edges fitted (their indices are the split shape's, where faces are
+        split, so the check holds every edge to the tolerance where any was);
         approximation_error : the largest error of a fit found, in model units
     input_faces : per surface kind, the input's faces (``faces`` counts the pieces)
     knot_split : what splitting the faces along knot planes made
@@ -548,6 +550,7 @@ class CadResult:
     fitted: list = field(default_factory=list)
     fitted_faces: dict = field(default_factory=dict)
     fitted_face_indices: set = field(default_factory=set)
+    fitted_edges: int = 0
     approximation_error: float = 0.0
     quadratic_arcs: bool = False
     input_faces: dict = field(default_factory=dict)
@@ -992,6 +995,7 @@ class _Rebuild:
             raise DegreeError(self._degree_refusal(faces, edges))
         self.fit_faces, self.fit_edges = set(faces), set(edges)
         self.result.fitted_face_indices = set(faces)
+        self.result.fitted_edges = len(edges)
         self.result.fitted = [
             f"face {i} ({kind} {p}x{q}): degree {d[0]} x {d[1]}" for i, (kind, (p, q), d) in faces.items()
         ] + [f"edge {i} (degree {own[0]}): degree {d[0]}" for i, (_, own, d) in edges.items()]
@@ -1410,7 +1414,7 @@ EDGE_END_SHARE = 0.01
 EDGE_HINT_SHARE = 1e-3
 
 
-def sample_edges(shape: TopoDS_Shape, per_edge: int, seed: int = 0):
+def sample_edges(shape: TopoDS_Shape, per_edge: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points on each edge with a 3-D curve (:func:`.inspection.curved_edges`
     order) through the edge's own curve: two near its ends
     (:data:`EDGE_END_SHARE`), ``per_edge`` at random parameters between them:
@@ -1538,10 +1542,11 @@ def check_part(
     per_face: int = 12,
     seed: int = 0,
     fine: float | None = None,
-    per_edge: int = 2,
     back: TopoDS_Shape | None = None,
     fitted: tuple[set[int], float] | None = None,
     quadratic_arcs: bool = False,
+    fitted_edges: bool = False,
+    per_edge: int = 2,
 ) -> tuple[CadCheck, TopoDS_Shape]:
     """Read the written file back and hold it to the input (see the module docstring).
     ``fine``: also integrate area and volume adaptively to this relative error;
@@ -1549,6 +1554,8 @@ def check_part(
     faces, 1-based, whose images were fitted, the tolerance they were fitted to):
     their points are measured apart (``fitted_deviation``); ``quadratic_arcs``: the
     part was built with them (:func:`deform_part`), for the points' first (u, v);
+    ``fitted_edges``: edges were fitted too (or may have been: a file that does not
+    say), so every edge is held to the tolerance, not only those of fitted faces;
     ``per_edge``: the points sampled at random on each input edge, besides the two
     near its ends (:func:`sample_edges`)."""
     back = read_step_as(path)[0] if back is None else back
@@ -1593,7 +1600,10 @@ def check_part(
     # check cannot see an edge curve moved within the tolerance the reader gives it)
     epts, eidx, ets = sample_edges(shape_in, per_edge, seed)
     edist = EdgeLocator(back).distances(lattice.deform(epts), pad, ets, EDGE_HINT_SHARE * CAD_POINT_REL * diag)
-    eloose = (_edges_of_faces(shape_in, fitted[0]) if fitted else np.zeros(len(curved_edges(shape_in)), bool))[eidx]
+    if fitted and fitted_edges:
+        eloose = np.ones(len(eidx), dtype=bool)
+    else:
+        eloose = (_edges_of_faces(shape_in, fitted[0]) if fitted else np.zeros(len(curved_edges(shape_in)), bool))[eidx]
     fitted_all = np.concatenate([dist[loose], edist[eloose]])
     out = CadCheck(
         valid=is_valid(back),

@@ -2,10 +2,12 @@
 
 Counts, validity (``BRepCheck_Analyzer`` plus ``BRepCheck_Shell`` orientation,
 which the analyzer misses inside a free shell), free edges, area and volume, the
-distance from points to a shape's faces, and the degrees of its surfaces.
+distance from points to a shape's faces and to its edges, and the degrees of its
+surfaces.
 
-Owns: counts, validity, areas and volumes, face lookup of a shape (:class:`ShapeFacts`
-filled). Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``
+Owns: counts, validity, areas and volumes, face and edge lookup of a shape
+(:class:`FaceLocator`, :class:`EdgeLocator`; :class:`ShapeFacts` filled).
+Layer ``occ_impl``: may import base, ``geometry``, ``io``, ``mesh``, ``core``, ``cad``
 and OCP (the only layer that may).
 """
 
@@ -457,7 +459,7 @@ def curved_edges(shape: TopoDS_Shape) -> list:
     out = []
     for i in range(1, edges.Extent() + 1):
         e = TopoDS.Edge_s(edges.FindKey(i))
-        if not BRep_Tool.Degenerated_s(e) and BRep_Tool.IsGeometric_s(e):
+        if not BRep_Tool.Degenerated_s(e) and BRep_Tool.Curve_s(e, 0.0, 0.0) is not None:
             out.append(e)
     return out
 
@@ -465,7 +467,11 @@ def curved_edges(shape: TopoDS_Shape) -> list:
 class EdgeLocator:
     """Distances from points to the edges of a shape: each point's hinted parameter
     evaluated on the edges near it (by bounding box), else its projection onto each
-    such edge's curve within the edge's range, or the nearer end."""
+    such edge's curve within the edge's range, or the nearer end.
+
+    edges : the shape's :func:`curved_edges`; curves, ranges, ends : per edge its 3-D
+    curve placed where the edge is, its (first, last) parameter and the points there;
+    boxes : (e, 2, 3) float, each edge's bounding box (min, max)."""
 
     def __init__(self, shape: TopoDS_Shape):
         self.edges = curved_edges(shape)

@@ -634,11 +634,10 @@ def verify_part_file(
             raise VerificationError(f"{step}: {'; '.join(lines)}", lines)
     fitted, fitted_edges = None, False
     if made_from is not None and made_from.approximate is not None:
-        fitted = (set(made_from.fitted), made_from.approximate)
         # edges fitted, or a file that does not say how many: every edge held to the tolerance
         fitted_edges = made_from.fitted_edges is None or made_from.fitted_edges > 0
-        if not made_from.fitted and not fitted_edges:
-            fitted = None
+        if made_from.fitted or fitted_edges:
+            fitted = (set(made_from.fitted), made_from.approximate)
     back, read_unit = read_step_as(step, unit)
     shape = read_part(part, read_unit)
     check, _ = check_part(shape, step, lattice, back=back, fitted=fitted, fitted_edges=fitted_edges)

@@ -254,8 +254,7 @@ def _part_line(output: str, outcome) -> str:
     else:
         state = "valid" if report["valid"] else "INVALID"
         state += f", max deviation {report['max_deviation'] / report['bbox_diagonal']:.1e} of the diagonal"
-        if checks.get("edge_points"):
-            state += f" ({checks['edge_deviation'] / report['bbox_diagonal']:.1e} on edges)"
+        state += _on_edges(checks["edge_points"], checks["edge_deviation"], report["bbox_diagonal"])
     du, dv = report["max_degree"]
     fitted = sum(row["fitted"] for row in report["faces_by_type"].values())
     exact = report["faces"] - fitted
@@ -557,17 +556,19 @@ def _verify_part(args, lattice) -> int:
             f"; {len(recorded.fitted)} fitted face(s) {check.fitted_deviation:.1e} off, within their tolerance "
             f"{recorded.approximate:g}"
         )
+    edges = _on_edges(check.edge_points, check.edge_deviation, check.diagonal)
     _say(
         args,
         f"{args.step}: OK ({check.file.faces} faces, {check.file.solids} solid(s), valid, "
-        f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal{_on_edges(check)}{fitted})",
+        f"max deviation {check.max_deviation / check.diagonal:.1e} of the diagonal{edges}{fitted})",
     )
     return 0
 
 
-def _on_edges(check) -> str:
-    """`` (E on edges)``: the deviation of the points sampled on a part's edges."""
-    return f" ({check.edge_deviation / check.diagonal:.1e} on edges)" if check.edge_points else ""
+def _on_edges(points: int, deviation: float, diagonal: float) -> str:
+    """`` (E on edges)``: the deviation of the ``points`` sampled on a part's edges,
+    over the diagonal (nothing where none were)."""
+    return f" ({deviation / diagonal:.1e} on edges)" if points else ""
 
 
 def _default_tolerance() -> float:

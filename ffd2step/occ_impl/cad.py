@@ -1600,10 +1600,12 @@ def check_part(
     # check cannot see an edge curve moved within the tolerance the reader gives it)
     epts, eidx, ets = sample_edges(shape_in, per_edge, seed)
     edist = EdgeLocator(back).distances(lattice.deform(epts), pad, ets, EDGE_HINT_SHARE * CAD_POINT_REL * diag)
-    if fitted and fitted_edges:
+    if not fitted:
+        eloose = np.zeros(len(eidx), dtype=bool)
+    elif fitted_edges:
         eloose = np.ones(len(eidx), dtype=bool)
     else:
-        eloose = (_edges_of_faces(shape_in, fitted[0]) if fitted else np.zeros(len(curved_edges(shape_in)), bool))[eidx]
+        eloose = _edges_of_faces(shape_in, fitted[0])[eidx]
     fitted_all = np.concatenate([dist[loose], edist[eloose]])
     out = CadCheck(
         valid=is_valid(back),

@@ -307,13 +307,7 @@ class FaceLocator:
     def boxes(self) -> np.ndarray:
         """(f, 2, 3) float bounding boxes of the faces, made when a search first needs them."""
         if self._boxes is None:
-            boxes = np.empty((len(self.faces), 2, 3))
-            for i, f in enumerate(self.faces):
-                box = Bnd_Box()
-                BRepBndLib.Add_s(f, box, False)
-                x0, y0, z0, x1, y1, z1 = box.Get()
-                boxes[i] = [[x0, y0, z0], [x1, y1, z1]]
-            self._boxes = boxes
+            self._boxes = np.array([bounding_box(f) for f in self.faces], dtype=float).reshape(-1, 2, 3)
         return self._boxes
 
     def distances(
@@ -448,10 +442,6 @@ class FaceLocator:
         return np.array(rest, dtype=np.int64)
 
 
-def _xyz(p) -> tuple[float, float, float]:
-    return (p.X(), p.Y(), p.Z())
-
-
 def curved_edges(shape: TopoDS_Shape) -> list:
     """The shape's distinct edges that have a 3-D curve (``TopExp::MapShapes`` order,
     degenerate edges left out)."""
@@ -476,18 +466,13 @@ class EdgeLocator:
     def __init__(self, shape: TopoDS_Shape):
         self.edges = curved_edges(shape)
         self.curves, self.ranges, self.ends = [], [], []
-        boxes = np.empty((len(self.edges), 2, 3))
-        for i, e in enumerate(self.edges):
+        for e in self.edges:
             t0, t1 = BRep_Tool.Range_s(e)
             curve = BRep_Tool.Curve_s(e, t0, t1)  # placed where the edge is
             self.curves.append(curve)
             self.ranges.append((t0, t1))
-            self.ends.append((_xyz(curve.Value(t0)), _xyz(curve.Value(t1))))
-            box = Bnd_Box()
-            BRepBndLib.Add_s(e, box, False)
-            x0, y0, z0, x1, y1, z1 = box.Get()
-            boxes[i] = [[x0, y0, z0], [x1, y1, z1]]
-        self.boxes = boxes
+            self.ends.append((curve.Value(t0).Coord(), curve.Value(t1).Coord()))
+        self.boxes = np.array([bounding_box(e) for e in self.edges], dtype=float).reshape(-1, 2, 3)
 
     def distances(
         self, points: np.ndarray, pad: float, hint_t: np.ndarray | None = None, settle: float = 0.0
